@@ -1,0 +1,31 @@
+"""wmrdyn: dynamics of wheeled mobile robots.
+
+The lecture's model, D xi_dot + n(xi) = tau with eta_dot = J(psi) xi, for a body whose centroid C
+sits at P = (x_bc, y_bc) in its body frame B. See ``shared/reference/equations.md``.
+"""
+
+from .body import CentroidAcceleration, RigidBody
+from .closed_form import torque_free_motion
+from .inputs import InputTable
+from .integrators import RK4, RK45, Euler
+from .kinematics import body_to_world, body_to_world_rate, pose_rate, world_to_body_velocity
+from .simulate import simulate
+from .trajectory import Trajectory
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "RigidBody",
+    "CentroidAcceleration",
+    "body_to_world",
+    "body_to_world_rate",
+    "pose_rate",
+    "world_to_body_velocity",
+    "torque_free_motion",
+    "simulate",
+    "Trajectory",
+    "InputTable",
+    "Euler",
+    "RK4",
+    "RK45",
+]

@@ -1,0 +1,125 @@
+"""Time integrators: small, swappable solvers for y_dot = f(t, y).
+
+Each solver says its order and its step, nothing else. ``integrate(f, t, y0)`` returns the
+solution sampled at every time of the grid ``t``; fixed-step solvers step from one grid time to the
+next, the adaptive one steps freely and interpolates onto the grid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, ClassVar
+
+import numpy as np
+
+__all__ = ["Integrator", "FixedStep", "Euler", "RK4", "RK45", "INTEGRATORS", "get_integrator"]
+
+VectorField = Callable[[float, np.ndarray], np.ndarray]
+
+
+class Integrator:
+    """Base class: ``integrate(f, t, y0, on_step=None) -> Y`` with ``Y.shape == (len(t),) + y0.shape``."""
+
+    name: ClassVar[str]
+    order: ClassVar[int]
+
+    def integrate(self, f: VectorField, t: np.ndarray, y0: np.ndarray, on_step=None) -> np.ndarray:
+        raise NotImplementedError
+
+
+class FixedStep(Integrator):
+    """A one-step method with a fixed step: subclasses define ``step(f, t, y, h)``."""
+
+    def step(self, f: VectorField, t: float, y: np.ndarray, h: float) -> np.ndarray:
+        raise NotImplementedError
+
+    def integrate(self, f, t, y0, on_step=None):
+        Y = np.empty((len(t),) + np.shape(y0))
+        Y[0] = y0
+        for k in range(len(t) - 1):
+            Y[k + 1] = self.step(f, t[k], Y[k], t[k + 1] - t[k])
+            if on_step is not None:
+                on_step(k + 1)
+        return Y
+
+
+@dataclass(frozen=True)
+class Euler(FixedStep):
+    """Explicit Euler, order 1, one stage: y+ = y + h f(t, y)."""
+
+    name: ClassVar[str] = "euler"
+    order: ClassVar[int] = 1
+
+    def step(self, f, t, y, h):
+        return y + h * f(t, y)
+
+
+@dataclass(frozen=True)
+class RK4(FixedStep):
+    """The classical Runge-Kutta method, order 4, four stages."""
+
+    name: ClassVar[str] = "rk4"
+    order: ClassVar[int] = 4
+
+    def step(self, f, t, y, h):
+        k1 = f(t, y)
+        k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
+        k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
+        k4 = f(t + h, y + h * k3)
+        return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@dataclass(frozen=True)
+class RK45(Integrator):
+    """Adaptive Dormand-Prince 5(4) through SciPy's ``solve_ivp``, sampled on the grid by its dense output.
+
+    Parameters
+    ----------
+    rtol, atol : float
+        Relative and absolute tolerances of the local error.
+    """
+
+    rtol: float = 1e-9
+    atol: float = 1e-12
+    name: ClassVar[str] = "rk45"
+    order: ClassVar[int] = 5
+
+    def integrate(self, f, t, y0, on_step=None):
+        from scipy.integrate import solve_ivp
+
+        shape = np.shape(y0)
+        t_end = t[-1]
+
+        def rhs(tt, yy):
+            if on_step is not None:
+                on_step(int(np.searchsorted(t, tt)))
+            return np.ravel(f(tt, yy.reshape(shape)))
+
+        sol = solve_ivp(rhs, (t[0], t_end), np.ravel(y0), method="RK45", t_eval=t, rtol=self.rtol, atol=self.atol)
+        if not sol.success:
+            raise RuntimeError(f"rk45 failed at t={sol.t[-1] if sol.t.size else t[0]}: {sol.message}")
+        return sol.y.T.reshape((len(t),) + shape)
+
+
+INTEGRATORS: dict[str, type[Integrator]] = {cls.name: cls for cls in (Euler, RK4, RK45)}
+
+
+def get_integrator(method: str | Integrator, **options) -> Integrator:
+    """The integrator called ``method`` (``"euler"``, ``"rk4"``, ``"rk45"``), built with ``options``.
+
+    An :class:`Integrator` instance is returned as it is. Only ``rk45`` takes options (rtol, atol);
+    ``None`` values are ignored.
+    """
+    if isinstance(method, Integrator):
+        return method
+    try:
+        cls = INTEGRATORS[method]
+    except (KeyError, TypeError):
+        raise ValueError(f"method: expected one of {sorted(INTEGRATORS)}, got {method!r}") from None
+    options = {k: v for k, v in options.items() if v is not None}
+    if cls is not RK45 and options:
+        raise ValueError(f"method {method!r} takes no options, got {sorted(options)}")
+    for key, value in options.items():
+        if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+            raise ValueError(f"{key}: expected a number > 0, got {value!r}")
+    return cls(**options)

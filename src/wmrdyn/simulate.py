@@ -1,0 +1,105 @@
+"""Simulation of one robot: integrate eta_dot = J(psi) xi and D xi_dot + n(xi) = tau in time."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _validate as check
+from ._progress import Progress
+from .body import RigidBody
+from .inputs import as_input
+from .integrators import get_integrator
+from .trajectory import Trajectory
+
+__all__ = ["simulate", "time_grid"]
+
+
+def time_grid(duration, dt) -> np.ndarray:
+    """Sample times 0, dt, 2 dt, ..., ending exactly at ``duration`` [s] (the last step may be shorter)."""
+    duration = float(check.positive("duration", duration))
+    dt = float(check.positive("dt", dt))
+    if dt > duration:
+        raise ValueError(f"dt: expected a step no longer than duration={duration}, got {dt}")
+    n = int(np.floor(duration / dt * (1 + 1e-12)))
+    t = np.arange(n + 1) * dt
+    if duration - t[-1] > 1e-9 * dt:
+        t = np.append(t, duration)
+    else:
+        t[-1] = duration
+    return t
+
+
+def simulate(
+    model: RigidBody,
+    *,
+    duration: float,
+    dt: float,
+    pose=(0.0, 0.0, 0.0),
+    velocity=(0.0, 0.0, 0.0),
+    tau=(0.0, 0.0, 0.0),
+    method="rk4",
+    rtol: float | None = None,
+    atol: float | None = None,
+    progress: bool | None = None,
+) -> Trajectory:
+    """Simulate one rigid body from an initial state under an applied force.
+
+    Parameters
+    ----------
+    model : RigidBody
+        The body (scalar parameters: one robot).
+    duration : float
+        Simulated time [s], > 0.
+    dt : float
+        Step of the fixed-step methods and sampling interval of the output [s], > 0.
+    pose : array_like, shape (3,)
+        Initial eta = (x [m], y [m], psi [rad]) of B in I.
+    velocity : array_like, shape (3,)
+        Initial xi = (u [m/s], v [m/s], r [rad/s]) in B axes.
+    tau : array_like (3,), InputTable, (times, values) or callable
+        Applied (F_x [N], F_y [N], M_z [N m]) in B: constant, piecewise linear through a table, or
+        ``tau(t, pose, velocity) -> (3,)``.
+    method : {"rk4", "euler", "rk45"} or Integrator
+        Fixed-step RK4 (default) or Euler, or adaptive RK45 sampled every ``dt``.
+    rtol, atol : float, optional
+        Tolerances of ``rk45`` (defaults 1e-9 and 1e-12).
+    progress : bool or None
+        Show a progress bar on stderr for runs longer than a couple of seconds; None (default)
+        shows it only on a terminal.
+
+    Returns
+    -------
+    Trajectory
+        Samples at every ``dt`` from 0 to ``duration``.
+    """
+    if not isinstance(model, RigidBody):
+        raise TypeError(f"model: expected a RigidBody, got {type(model).__name__}")
+    if model.batch_shape != ():
+        raise ValueError(f"model: simulate takes one robot, got parameters of batch shape {model.batch_shape}")
+    eta0 = check.vector("pose", pose, 3)
+    xi0 = check.vector("velocity", velocity, 3)
+    if eta0.shape != (3,) or xi0.shape != (3,):
+        raise ValueError(f"pose, velocity: expected shape (3,), got {eta0.shape} and {xi0.shape}")
+    signal = as_input(tau, name="tau", size=3)
+    integrator = get_integrator(method, rtol=rtol, atol=atol)
+    t = time_grid(duration, dt)
+
+    def f(time, y):
+        # eta_dot = J(psi) xi;  xi_dot = D^-1 (tau - n(xi))
+        c, s = np.cos(y[2]), np.sin(y[2])
+        u, v, r = y[3], y[4], y[5]
+        xi = y[3:]
+        xi_dot = model._solve(signal(time, y[:3], xi) - model._n(xi))
+        return np.array([c * u - s * v, s * u + c * v, r, xi_dot[0], xi_dot[1], xi_dot[2]])
+
+    bar = Progress(len(t) - 1, progress)
+    try:
+        Y = integrator.integrate(f, t, np.concatenate([eta0, xi0]), on_step=bar.update)
+    finally:
+        bar.close()
+    if not np.all(np.isfinite(Y)):
+        k = int(np.argmax(~np.all(np.isfinite(Y), axis=1)))
+        raise FloatingPointError(f"the simulation diverged: non-finite state at t={t[k]}")
+    pose_t, vel_t = Y[:, :3], Y[:, 3:]
+    tau_t = np.array([signal(tk, pk, vk) for tk, pk, vk in zip(t, pose_t, vel_t)])
+    return Trajectory(t=t, pose=pose_t, velocity=vel_t, tau=tau_t, kinetic_energy=model.kinetic_energy(vel_t))
