@@ -27,6 +27,17 @@ class CentroidAcceleration(NamedTuple):
 
     a_C = a_B + alpha_B x P + omega_B x v_B + omega_B x (omega_B x P)
           slip   tangential    Coriolis        centripetal
+
+    Attributes
+    ----------
+    slip : ndarray
+        a_B = (u_dot, v_dot), the rate of the body-frame velocity components.
+    tangential : ndarray
+        alpha_B x P = r_dot (-y_bc, x_bc).
+    coriolis : ndarray
+        omega_B x v_B = r (-v, u).
+    centripetal : ndarray
+        omega_B x (omega_B x P) = -r^2 (x_bc, y_bc), pointing from C towards B.
     """
 
     slip: np.ndarray
@@ -253,6 +264,13 @@ class RigidBody:
 
         a_cx = u_dot - v r - x_bc r^2 - y_bc r_dot;  a_cy = v_dot + u r - y_bc r^2 + x_bc r_dot.
         See :meth:`centroid_acceleration_terms` for its four parts.
+
+        Parameters
+        ----------
+        xi : array_like, shape (..., 3)
+            Body velocity (u [m/s], v [m/s], r [rad/s]) in B.
+        xi_dot : array_like, shape (..., 3)
+            Its time derivative (u_dot, v_dot [m/s^2], r_dot [rad/s^2]).
         """
         return self.centroid_acceleration_terms(xi, xi_dot).total
 

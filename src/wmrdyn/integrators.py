@@ -24,6 +24,23 @@ class Integrator:
     order: ClassVar[int]
 
     def integrate(self, f: VectorField, t: np.ndarray, y0: np.ndarray, on_step=None) -> np.ndarray:
+        """Solve y_dot = f(t, y), y(t[0]) = y0, and return y at every time of ``t``.
+
+        Parameters
+        ----------
+        f : callable
+            The vector field ``f(t, y) -> y_dot`` (same shape as ``y``).
+        t : ndarray, shape (T,)
+            Increasing output times [s]; the first is the initial time.
+        y0 : ndarray
+            The initial state.
+        on_step : callable, optional
+            Called as ``on_step(k)`` when the solution has reached ``t[k]`` (for progress bars).
+
+        Returns
+        -------
+        ndarray, shape ``(T,) + y0.shape``
+        """
         raise NotImplementedError
 
 
@@ -31,6 +48,19 @@ class FixedStep(Integrator):
     """A one-step method with a fixed step: subclasses define ``step(f, t, y, h)``."""
 
     def step(self, f: VectorField, t: float, y: np.ndarray, h: float) -> np.ndarray:
+        """One step: the state at ``t + h`` from the state ``y`` at ``t``.
+
+        Parameters
+        ----------
+        f : callable
+            The vector field ``f(t, y) -> y_dot``.
+        t : float
+            Time at the start of the step [s].
+        y : ndarray
+            State at ``t``.
+        h : float
+            Step length [s].
+        """
         raise NotImplementedError
 
     def integrate(self, f, t, y0, on_step=None):
@@ -51,6 +81,7 @@ class Euler(FixedStep):
     order: ClassVar[int] = 1
 
     def step(self, f, t, y, h):
+        # y+ = y + h f(t, y)
         return y + h * f(t, y)
 
 

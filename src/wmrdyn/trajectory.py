@@ -92,6 +92,11 @@ class Trajectory:
 
         Values are written with 17 significant digits, so :meth:`from_csv` reads back the very same
         floats. The file appears whole or not at all.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to write (replaced if it exists).
         """
         path = Path(path)
         names, table = self.columns()
@@ -101,7 +106,13 @@ class Trajectory:
 
     @classmethod
     def from_csv(cls, path) -> "Trajectory":
-        """Read a CSV written by :meth:`to_csv` (extra columns come back grouped by name)."""
+        """Read a CSV written by :meth:`to_csv` (extra columns come back grouped by name).
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to read.
+        """
         path = Path(path)
         with open(path, encoding="utf-8") as fh:
             header = fh.readline().strip().split(",")
@@ -125,7 +136,13 @@ class Trajectory:
         )
 
     def to_npz(self, path) -> Path:
-        """Write every array to a compressed NumPy ``.npz`` (extras under ``extra/<name>``)."""
+        """Write every array to a compressed NumPy ``.npz`` (extras under ``extra/<name>``).
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to write, whole or not at all.
+        """
         path = Path(path)
         arrays = {name: getattr(self, name) for name in _FIELDS}
         arrays.update({f"extra/{k}": np.asarray(v) for k, v in self.extra.items()})
@@ -135,7 +152,13 @@ class Trajectory:
 
     @classmethod
     def from_npz(cls, path) -> "Trajectory":
-        """Read a file written by :meth:`to_npz`."""
+        """Read a file written by :meth:`to_npz`.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to read.
+        """
         with np.load(path) as data:
             fields = {name: data[name] for name in _FIELDS}
             extra = {k[len("extra/"):]: data[k] for k in data.files if k.startswith("extra/")}

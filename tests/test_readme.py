@@ -1,0 +1,31 @@
+"""The README is part of the product: its commands are what CI runs, its example runs as written."""
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+def blocks(lang):
+    return re.findall(rf"```{lang}\n(.*?)```", README, flags=re.S)
+
+
+def test_ci_runs_the_readme_test_command():
+    commands = [line.strip() for block in blocks("sh") for line in block.splitlines() if line.strip()]
+    test_command = next(c for c in commands if "pytest" in c)
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    assert test_command in ci.splitlines()
+
+
+def test_python_example_runs(capsys):
+    (example,) = blocks("python")
+    exec(compile(example, "README.md", "exec"), {})
+    assert capsys.readouterr().out.strip()
+
+
+def test_scenario_example_is_valid():
+    from wmrdyn.scenario import parse_scenario, tomllib
+
+    (toml,) = blocks("toml")
+    parse_scenario(tomllib.loads(toml))
