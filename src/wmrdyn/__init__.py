@@ -2,6 +2,7 @@
 
 The lecture's model, D xi_dot + n(xi) = tau with eta_dot = J(psi) xi, for a body whose centroid C
 sits at P = (x_bc, y_bc) in its body frame B. See ``shared/reference/equations.md``.
+The symbolic derivations live in ``wmrdyn.symbolic`` (import it explicitly; it loads SymPy).
 """
 
 from .body import CentroidAcceleration, RigidBody
@@ -10,6 +11,7 @@ from .inputs import InputTable
 from .integrators import RK4, RK45, Euler
 from .kinematics import body_to_world, body_to_world_rate, pose_rate, world_to_body_velocity
 from .simulate import simulate
+from .spatial import SpatialRigidBody
 from .trajectory import Trajectory
 
 __version__ = "0.1.0"
@@ -17,6 +19,7 @@ __version__ = "0.1.0"
 __all__ = [
     "RigidBody",
     "CentroidAcceleration",
+    "SpatialRigidBody",
     "body_to_world",
     "body_to_world_rate",
     "pose_rate",

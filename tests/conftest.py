@@ -1,0 +1,76 @@
+"""Shared test fixtures: a registry of measured times, reported at the end of every pytest run."""
+
+from __future__ import annotations
+
+import pytest
+
+_TIMINGS: list[tuple[str, float]] = []
+
+
+@pytest.fixture(scope="session")
+def record_timing():
+    """``record_timing(label, seconds)``: report a measured time in the terminal summary (never assert on it)."""
+
+    def record(label: str, seconds: float) -> None:
+        _TIMINGS.append((label, float(seconds)))
+
+    return record
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _TIMINGS:
+        terminalreporter.section("wmrdyn timings")
+        for label, seconds in _TIMINGS:
+            terminalreporter.write_line(f"{label:<50s} {seconds:8.3f} s")
+
+
+def _mathtext_rows(tex: str) -> list[str]:
+    """The rows of an ``align*`` block, rewritten for matplotlib's mathtext (no matrix environments)."""
+    import re
+
+    body = tex.strip()
+    assert body.startswith(r"\begin{align*}") and body.endswith(r"\end{align*}"), body[:80]
+    body = body[len(r"\begin{align*}") : -len(r"\end{align*}")]
+
+    def flatten(match):
+        inner = match.group(2).replace("\\\\", r";\;").replace("&", r",\;")
+        return rf"\left[{inner}\right]"
+
+    rows = []
+    for row in body.split("\\\\\n"):
+        row = re.sub(r"\\left\[\\begin\{(matrix)\}(.*?)\\end\{matrix\}\\right\]", flatten, row)
+        row = re.sub(r"\\begin\{(bmatrix)\}(.*?)\\end\{bmatrix\}", flatten, row)
+        rows.append(row.replace("&", "").strip())
+    return rows
+
+
+@pytest.fixture
+def assert_latex_compiles(tmp_path):
+    """``assert_latex_compiles(tex)``: ``tex`` (an align* block, % comments allowed) typesets.
+
+    With pdflatex installed the block is compiled in a minimal amsmath document and must give no
+    error; in every case each row must also parse with matplotlib's mathtext.
+    """
+    import shutil
+    import subprocess
+
+    from matplotlib.mathtext import MathTextParser
+
+    def check(tex: str) -> None:
+        if shutil.which("pdflatex"):
+            doc = "\\documentclass{article}\n\\usepackage{amsmath}\n\\begin{document}\n" + tex + "\n\\end{document}\n"
+            (tmp_path / "eq.tex").write_text(doc)
+            res = subprocess.run(
+                ["pdflatex", "-interaction=nonstopmode", "-halt-on-error", "eq.tex"],
+                cwd=tmp_path, capture_output=True, text=True, timeout=120,
+            )
+            assert res.returncode == 0, res.stdout[-3000:]
+        parser = MathTextParser("path")
+        blocks = [b for b in tex.split(r"\end{align*}") if r"\begin{align*}" in b]
+        assert blocks, "no align* block"
+        for block in blocks:
+            block = block[block.index(r"\begin{align*}") :] + r"\end{align*}"
+            for row in _mathtext_rows(block):
+                parser.parse(f"${row}$")
+
+    return check
