@@ -12,10 +12,12 @@ import inspect
 import numpy as np
 import pytest
 import sympy as sp
+from sympy.core.cache import clear_cache
 
 from wmrdyn import RigidBody, SpatialRigidBody
 from wmrdyn.symbolic import EquationsOfMotion, lagrange_euler, newton_euler, planar_symbols, spatial_symbols
-from wmrdyn.symbolic._algebra import trig_reduce
+from wmrdyn.symbolic._algebra import skew, trig_reduce
+from wmrdyn.symbolic.symbols import centroidal_inertia
 
 m, I_cz, x_bc, y_bc = planar_symbols().parameters
 u, v, r = planar_symbols().velocity
@@ -28,6 +30,7 @@ def derived(record_timing):
     out = {}
     for spatial in (False, True):
         for method in (newton_euler, lagrange_euler):
+            clear_cache()  # time a cold derivation, not one served from SymPy's cache
             eom = method(spatial=spatial)
             record_timing(f"derive {eom.title}", eom.seconds)
             out[eom.method, spatial] = eom
@@ -113,10 +116,7 @@ def test_mass_matrix_is_symmetric_and_its_schur_complement_is_I_cz(derived):
     assert Ds.is_symmetric()
     # The 6-DOF Schur complement is the centroidal tensor I_C (what SpatialRigidBody's solve inverts).
     S = Ds[3:, 3:] - Ds[3:, :3] * Ds[:3, :3].inv() * Ds[:3, 3:]
-    sym = spatial_symbols()
-    from wmrdyn.symbolic.symbols import centroidal_inertia
-
-    assert (S - centroidal_inertia(sym)).applyfunc(sp.simplify).is_zero_matrix
+    assert (S - centroidal_inertia(spatial_symbols())).applyfunc(sp.simplify).is_zero_matrix
 
 
 # -- the power principle --------------------------------------------------------------------------
@@ -196,8 +196,8 @@ def test_lagrange_steps(derived):
             assert n in names
     K = next(s for s in derived["lagrange-euler", True].steps if s.name.startswith("Lagrange's equations in body")).rhs
     nu = spatial_symbols().velocity
-    S = lambda a: sp.Matrix([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])  # noqa: E731
-    kirchhoff = sp.Matrix(sp.BlockMatrix([[S(nu[3:]), sp.zeros(3)], [S(nu[:3]), S(nu[3:])]]))
+    v, w = nu[:3], nu[3:]
+    kirchhoff = sp.Matrix(sp.BlockMatrix([[skew(w), sp.zeros(3)], [skew(v), skew(w)]]))
     assert sp.Matrix(K) == kirchhoff
 
 
@@ -259,7 +259,8 @@ def _random_inertia(rng, shape):
 def test_generated_spatial_code_equals_SpatialRigidBody(derived, method):
     rng = np.random.default_rng(2)
     N = 200
-    mass, I, P, nu = rng.uniform(0.5, 5, N), _random_inertia(rng, (N,)), rng.normal(size=(N, 3)), rng.normal(size=(N, 6))
+    mass, I = rng.uniform(0.5, 5, N), _random_inertia(rng, (N,))
+    P, nu = rng.normal(size=(N, 3)), rng.normal(size=(N, 6))
     f = derived[method, True].to_numpy()
     args = (mass, I[:, 0, 0], I[:, 1, 1], I[:, 2, 2], I[:, 0, 1], I[:, 0, 2], I[:, 1, 2], *P.T, *nu.T)
     assert f.parameters == ("m", "I_cx", "I_cy", "I_cz", "I_cxy", "I_cxz", "I_cyz", "x_bc", "y_bc", "z_bc")

@@ -161,7 +161,7 @@ class SpatialRigidBody:
         return M
 
     def momentum(self, nu) -> np.ndarray:
-        """M nu, shape ``(..., 6)``: linear momentum m (v_B + omega_B x P) [kg m/s] and angular momentum about B [kg m^2/s], in B axes.
+        """M nu, shape ``(..., 6)``, in B axes: linear momentum m (v_B + omega_B x P) [kg m/s], angular momentum about B [kg m^2/s].
 
         Parameters
         ----------

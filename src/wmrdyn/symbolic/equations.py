@@ -15,7 +15,13 @@ METHOD_NAMES = {"newton-euler": "Newton-Euler", "lagrange-euler": "Lagrange-Eule
 
 
 def to_latex(expr) -> str:
-    """LaTeX of ``expr`` in the lecture's notation: ``u_dot`` as \\dot{u}, ``psi`` as \\psi, ``x_bc`` as x_{bc}."""
+    """LaTeX of ``expr`` in the lecture's notation: ``u_dot`` as \\dot{u}, ``psi`` as \\psi, ``x_bc`` as x_{bc}.
+
+    Parameters
+    ----------
+    expr : sympy expression or Matrix
+        What to typeset; matrices come out as ``\\left[\\begin{matrix}...\\end{matrix}\\right]``.
+    """
     expr = sp.sympify(expr) if not isinstance(expr, sp.MatrixBase) else expr
     names = {}
     for s in getattr(expr, "free_symbols", ()):
@@ -154,7 +160,14 @@ class EquationsOfMotion:
         return self.n
 
     def symbol(self, name: str) -> sp.Symbol:
-        """The symbol called ``name`` (``"x_bc"``, ``"u"``, ``"F_x"``...), for substitutions."""
+        """The symbol called ``name``, for substitutions.
+
+        Parameters
+        ----------
+        name : str
+            A documented symbol name: a parameter (``"x_bc"``), velocity (``"u"``), rate (``"u_dot"``),
+            force (``"F_x"``) or pose (``"psi"``) symbol.
+        """
         s = self.symbols
         for sym in (*s.parameters, *s.velocity, *s.acceleration, *s.force, *s.pose):
             if sym.name == name:
@@ -192,7 +205,13 @@ class EquationsOfMotion:
         return replace(self, D=self.D.applyfunc(tidy), n=self.n.applyfunc(tidy))
 
     def difference(self, other: EquationsOfMotion) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix]:
-        """(D - D_other, n - n_other), expanded; both zero matrices when the equations agree."""
+        """(D - D_other, n - n_other), expanded; both zero matrices when the equations agree.
+
+        Parameters
+        ----------
+        other : EquationsOfMotion
+            Equations in the same velocity and acceleration symbols.
+        """
         self._check_same_variables(other)
         return alg.expand_matrix(self.D - other.D), alg.expand_matrix(self.n - other.n)
 
@@ -201,6 +220,11 @@ class EquationsOfMotion:
 
         The entries are polynomials in the parameters and velocities, for which the expanded form is
         canonical: a zero expansion proves the identity for every value, not at sample points.
+
+        Parameters
+        ----------
+        other : EquationsOfMotion
+            The equations to compare with; equations in other velocities are not equal.
         """
         if not isinstance(other, EquationsOfMotion):
             raise TypeError(f"other: expected EquationsOfMotion, got {type(other).__name__}")
@@ -238,7 +262,10 @@ class EquationsOfMotion:
         )
 
     def centroid_at_body_origin(self) -> EquationsOfMotion:
-        """The special case C = B (x_bc = y_bc (= z_bc) = 0): F_x = m (u_dot - v r), F_y = m (v_dot + u r), M_z = I_cz r_dot."""
+        """The special case C = B: x_bc = y_bc (= z_bc) = 0.
+
+        Planar, it gives the lecture's F_x = m (u_dot - v r), F_y = m (v_dot + u r), M_z = I_cz r_dot.
+        """
         names = ("x_bc", "y_bc", "z_bc") if self.spatial else ("x_bc", "y_bc")
         return self.subs({n: 0 for n in names if any(p.name == n for p in self.parameters)})
 
@@ -262,7 +289,10 @@ class EquationsOfMotion:
         extra = (D.free_symbols | n.free_symbols) - set(planar.parameters) - set(planar.velocity)
         if extra:
             raise ValueError(f"planar restriction still depends on {sorted(map(str, extra))}")
-        return EquationsOfMotion(D, n, planar, self.method, False, self.steps, self.seconds)
+        restriction = Step("planar restriction", "(w, p, q)", sp.ImmutableMatrix([0, 0, 0]), r"(w, p, q)",
+                           "rows and columns (u, v, r) of the 6-DOF equations; z_bc, I_cx, I_cy, I_cxy, "
+                           "I_cxz, I_cyz drop out")
+        return EquationsOfMotion(D, n, planar, self.method, False, (*self.steps, restriction), self.seconds)
 
     # -- renderings -----------------------------------------------------------------------------------
 

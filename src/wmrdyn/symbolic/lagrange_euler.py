@@ -156,7 +156,8 @@ def _spatial() -> EquationsOfMotion:
                       * sp.MatrixSymbol("pi", 6, 1),
                       r"\frac{d}{dt}\frac{\partial T}{\partial \dot{q}} - \frac{\partial T}{\partial q}",
                       "= Q, with dT/dq_dot = W^T pi and dT/dq = (d(W q_dot)/dq)^T pi",
-                      r"W^T \dot{\pi} + \left(\dot{W}^T - \left(\frac{\partial (W \dot{q})}{\partial q}\right)^T\right) \pi"))
+                      r"W^T \dot{\pi} + \left(\dot{W}^T - \left(\frac{\partial (W \dot{q})}{\partial q}\right)^T\right)"
+                      r" \pi"))
     W_dot = sum((W.diff(qk) * qdk for qk, qdk in zip(q, q_dot)), sp.zeros(6, 6))
     K = W_inv.T * (W_dot.T - (W * q_dot).jacobian(q).T)
     K = K.xreplace(dict(zip(q_dot, W_inv * nu))).applyfunc(lambda e: alg.trig_reduce(e, angles))

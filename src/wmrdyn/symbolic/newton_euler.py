@@ -210,7 +210,8 @@ def _spatial() -> EquationsOfMotion:
     I_B = I_C + m * ((P.T * P)[0, 0] * sp.eye(3) - P * P.T)
     steps.append(Step("parallel-axis theorem", "I_B", I_B, "I_B", "I_C + m (|P|^2 1 - P P^T)"))
     alpha_B = omega_B.diff(t)
-    M_B_eq1 = I_B * alpha_B + alg.cross(omega_B, I_B * omega_B) + m * alg.cross(P, v_B.diff(t) + alg.cross(omega_B, v_B))
+    a_B = v_B.diff(t)
+    M_B_eq1 = I_B * alpha_B + alg.cross(omega_B, I_B * omega_B) + m * alg.cross(P, a_B + alg.cross(omega_B, v_B))
     _check_zero("Euler's axiom in the form of lecture eq. 1", M_B - M_B_eq1)
     steps.append(Step("Euler's axiom about B (lecture eq. 1)", "M_B", freeze(M_B_eq1), "M_B",
                       "I_B alpha_B + omega_B x (I_B omega_B) + m P x (a_B + omega_B x v_B), the same"))
