@@ -164,6 +164,10 @@ def test_spatial_special_case_centroid_at_origin(derived):
     Fx = eom.equations()[0]
     q, w = eom.symbol("q"), eom.symbol("w")
     assert sp.expand(Fx - m * (u_dot + q * w - r * v)) == 0
+    # substitution and restriction commute
+    planar = eom.planar()
+    assert planar.parameters == (m, I_cz)
+    assert planar.equals(derived["lagrange-euler", False].centroid_at_body_origin())
 
 
 # -- the steps carry the lecture's names ----------------------------------------------------------

@@ -281,6 +281,7 @@ class EquationsOfMotion:
         if not self.spatial:
             return self
         planar = planar_symbols()
+        planar = planar._replace(parameters=tuple(p for p in planar.parameters if p in self.parameters))
         nu = self.velocity
         keep = [nu.index(s) for s in planar.velocity]
         still = {s: 0 for s in nu if s not in planar.velocity}
