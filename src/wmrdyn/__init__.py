@@ -6,11 +6,15 @@ sits at P = (x_bc, y_bc) in its body frame B. See ``shared/reference/equations.m
 
 from .body import CentroidAcceleration, RigidBody
 from .closed_form import torque_free_motion
+from .drives import CarLike, DifferentialDrive, Mecanum, Omni3
 from .inputs import InputTable
 from .integrators import RK4, RK45, Euler
 from .kinematics import body_to_world, body_to_world_rate, pose_rate, world_to_body_velocity
+from .robot import WheeledRobot
 from .simulate import simulate
+from .steering import AckermannSteering, IndependentSteering
 from .trajectory import Trajectory
+from .wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
 
 __version__ = "0.1.0"
 
@@ -28,4 +32,15 @@ __all__ = [
     "Euler",
     "RK4",
     "RK45",
+    "FixedWheel",
+    "SteerableWheel",
+    "CastorWheel",
+    "SwedishWheel",
+    "WheeledRobot",
+    "IndependentSteering",
+    "AckermannSteering",
+    "DifferentialDrive",
+    "Mecanum",
+    "Omni3",
+    "CarLike",
 ]

@@ -19,8 +19,11 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from .body import RigidBody
+from .drives import CarLike, DifferentialDrive, Mecanum, Omni3
 from .inputs import Constant, InputTable
 from .integrators import INTEGRATORS
+from .robot import WheeledRobot
+from .wheels import WHEEL_KINDS
 
 __all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "default_scenario", "DEFAULT_SCENARIO_TOML"]
 
@@ -37,12 +40,12 @@ class Scenario:
 
     Attributes
     ----------
-    robot : RigidBody
+    robot : RigidBody or WheeledRobot
         The model.
     pose, velocity : ndarray, shape (3,)
         Initial eta (x [m], y [m], psi [rad]) in I and xi (u, v [m/s], r [rad/s]) in B.
     tau : Constant or InputTable
-        The applied force (F_x, F_y [N] in B, M_z [N m]).
+        The applied force (F_x, F_y [N] in B, M_z [N m]); for a wheeled robot, a force besides the wheels.
     duration, dt : float
         Simulated time and step [s].
     method : str
@@ -51,6 +54,10 @@ class Scenario:
         Tolerances for ``rk45``.
     source : str
         Where the scenario came from (a path, or ``"<default>"``).
+    wheel_torques, steering_rates : Constant, InputTable or None
+        For a wheeled robot: the driven wheels' torques [N m] and the steering-rate input [rad/s].
+    steering : ndarray or None
+        For a robot with steerable wheels: the initial steering states [rad].
     """
 
     robot: Any
@@ -63,13 +70,20 @@ class Scenario:
     rtol: float | None = None
     atol: float | None = None
     source: str = "<string>"
+    wheel_torques: Any = None
+    steering: Any = None
+    steering_rates: Any = None
 
     def simulation_options(self) -> dict:
         """Keyword arguments for :func:`wmrdyn.simulate` (all but the model)."""
-        return dict(
+        options = dict(
             duration=self.duration, dt=self.dt, pose=self.pose, velocity=self.velocity, tau=self.tau,
             method=self.method, rtol=self.rtol, atol=self.atol,
         )
+        for name in ("wheel_torques", "steering", "steering_rates"):
+            if getattr(self, name) is not None:
+                options[name] = getattr(self, name)
+        return options
 
 
 # -- field readers: each names "[table] key" in its error -------------------------------------------
@@ -132,8 +146,13 @@ def _keys(table: str, data: dict, required: set, optional: set = frozenset()) ->
 # -- robot types: each reads its [robot] table -------------------------------------------------------
 
 
-def _rigid_body(robot: dict) -> RigidBody:
-    _keys("robot", robot, {"mass", "inertia", "centroid"}, {"type"})
+# Each parser reads its [robot] table and the [[wheels]] list (None when the file has none).
+
+_CHASSIS = {"mass", "inertia", "centroid"}
+_WHEEL_PARAMETERS = {"wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia"}
+
+
+def _chassis(robot: dict) -> RigidBody:
     return RigidBody(
         mass=_number("robot", "mass", robot["mass"], positive=True),
         inertia=_number("robot", "inertia", robot["inertia"], positive=True),
@@ -141,32 +160,117 @@ def _rigid_body(robot: dict) -> RigidBody:
     )
 
 
-ROBOT_TYPES: dict[str, Callable[[dict], Any]] = {"rigid-body": _rigid_body}
+def _rigid_body(robot: dict, wheels: list | None = None):
+    """A rigid body; with a [[wheels]] list, that body (the chassis) on those wheels."""
+    _keys("robot", robot, _CHASSIS, {"type"})
+    chassis = _chassis(robot)
+    if wheels is None:
+        return chassis
+    parsed = [_wheel(i, entry) for i, entry in enumerate(wheels)]
+    try:
+        return WheeledRobot(chassis, parsed)
+    except ValueError as exc:
+        raise ScenarioError(f"[[wheels]] {exc}") from None
+
+
+_WHEEL_KEYS = {
+    "fixed": ({"position", "radius"}, {"orientation", "mass", "spin_inertia", "yaw_inertia", "driven"}),
+    "steerable": ({"position", "radius"}, {"orientation", "mass", "spin_inertia", "yaw_inertia", "driven"}),
+    "swedish": ({"position", "radius", "roller_angle"}, {"orientation", "mass", "spin_inertia", "yaw_inertia", "driven"}),
+    "castor": ({"position", "radius", "offset"}, {"orientation"}),
+}
+
+
+def _wheel(index: int, entry):
+    table = f"wheels[{index}]"
+    if not isinstance(entry, dict):
+        raise ScenarioError(f"[{table}]: expected a table, got {entry!r}")
+    kind = _string(table, "kind", entry.get("kind"), tuple(_WHEEL_KEYS))
+    required, optional = _WHEEL_KEYS[kind]
+    _keys(table, entry, required | {"kind"}, optional)
+    args = {key: _number(table, key, entry[key]) for key in required | optional if key in entry and key not in ("position", "driven")}
+    args["position"] = _numbers(table, "position", entry["position"], 2)
+    args.setdefault("orientation", 0.0)
+    if "driven" in entry:
+        if not isinstance(entry["driven"], bool):
+            raise ScenarioError(f"[{table}] driven: expected true or false, got {entry['driven']!r}")
+        args["driven"] = entry["driven"]
+    try:
+        return WHEEL_KINDS[kind](**args)
+    except ValueError as exc:
+        raise ScenarioError(f"[{table}] {exc}") from None
+
+
+def _preset(cls, geometry: tuple[str, ...]):
+    def parse(robot: dict, wheels: list | None = None):
+        if wheels is not None:
+            raise ScenarioError(f"[[wheels]]: a wheel list goes with [robot] type = \"rigid-body\", not {robot['type']!r}")
+        _keys("robot", robot, _CHASSIS | {"type", "wheel_radius"} | set(geometry), _WHEEL_PARAMETERS)
+        sizes = [_number("robot", key, robot[key], positive=True) for key in ("wheel_radius",) + geometry]
+        options = {key: _number("robot", key, robot[key]) for key in _WHEEL_PARAMETERS if key in robot}
+        return cls(_chassis(robot), *sizes, **options)
+
+    parse.__doc__ = f"[robot] type = {cls.__name__}: chassis, wheel_radius, {', '.join(geometry)}."
+    return parse
+
+
+ROBOT_TYPES: dict[str, Callable[..., Any]] = {
+    "rigid-body": _rigid_body,
+    "differential-drive": _preset(DifferentialDrive, ("half_track",)),
+    "mecanum": _preset(Mecanum, ("half_length", "half_width")),
+    "omni3": _preset(Omni3, ("radius",)),
+    "car-like": _preset(CarLike, ("wheelbase", "half_track")),
+}
+
+
+def _robot_type(data: dict) -> str:
+    return data["robot"].get("type", "rigid-body")
 
 
 def _robot(data: dict):
     robot = _table(data, "robot")
     kind = _string("robot", "type", robot.get("type", "rigid-body"), tuple(ROBOT_TYPES))
-    return ROBOT_TYPES[kind](robot)
+    wheels = data.get("wheels")
+    if wheels is not None and (not isinstance(wheels, list) or not wheels):
+        raise ScenarioError(f"[[wheels]]: expected a list of wheel tables ([[wheels]] ...), got {wheels!r}")
+    return ROBOT_TYPES[kind](robot, wheels)
 
 
-def _input(data: dict):
+def _input(data: dict, robot) -> dict:
+    """The input signals: tau, and for a wheeled robot wheel_torques and steering_rates."""
     table = _table(data, "input", required=False)
-    _keys("input", table, set(), {"tau", "times"})
+    sizes = {"tau": 3}
+    if isinstance(robot, WheeledRobot):
+        sizes["wheel_torques"] = robot.n_inputs
+        if robot.steering_size:
+            sizes["steering_rates"] = robot.steering_size
+    for key, what in (("wheel_torques", "a robot on wheels"), ("steering_rates", "a robot with steerable wheels")):
+        if key in table and key not in sizes:
+            raise ScenarioError(f"[input] {key}: only {what} takes {key}, and [robot] type = {_robot_type(data)!r} is not one")
+    _keys("input", table, set(), set(sizes) | {"times"})
     if "times" not in table:
-        return Constant(_numbers("input", "tau", table.get("tau", [0.0, 0.0, 0.0]), 3))
+        signals = {key: Constant(_numbers("input", key, table[key], size)) for key, size in sizes.items() if key in table}
+        signals.setdefault("tau", Constant(np.zeros(3)))
+        return signals
     times = table["times"]
     if not isinstance(times, list) or not times:
         raise ScenarioError(f"[input] times: expected a non-empty list of numbers, got {times!r}")
     times = np.array([_number("input", f"times[{i}]", x) for i, x in enumerate(times)])
-    if "tau" not in table:
-        raise ScenarioError("[input] tau: missing key (a table needs one row of tau per time)")
-    values = _matrix("input", "tau", table["tau"], 3)
-    if len(values) != len(times):
-        raise ScenarioError(f"[input] tau: expected {len(times)} rows to match [input] times, got {len(values)}")
+    if not any(key in table for key in sizes):
+        first = "wheel_torques" if "wheel_torques" in sizes else "tau"
+        raise ScenarioError(f"[input] {first}: missing key (a table needs one row of {' or '.join(sizes)} per time)")
     if np.any(np.diff(times) <= 0):
         raise ScenarioError(f"[input] times: expected strictly increasing times, got {times.tolist()}")
-    return InputTable(times, values)
+    signals = {}
+    for key, size in sizes.items():
+        if key not in table:
+            continue
+        values = _matrix("input", key, table[key], size)
+        if len(values) != len(times):
+            raise ScenarioError(f"[input] {key}: expected {len(times)} rows to match [input] times, got {len(values)}")
+        signals[key] = InputTable(times, values, name=key)
+    signals.setdefault("tau", Constant(np.zeros(3)))
+    return signals
 
 
 def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
@@ -177,9 +281,9 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     ScenarioError
         Naming the table and key at fault and what was expected.
     """
-    unknown = sorted(set(data) - {"robot", "initial", "input", "simulation"})
+    unknown = sorted(set(data) - {"robot", "wheels", "initial", "input", "simulation"})
     if unknown:
-        raise ScenarioError(f"[{unknown[0]}]: unknown table (expected robot, initial, input, simulation)")
+        raise ScenarioError(f"[{unknown[0]}]: unknown table (expected robot, wheels, initial, input, simulation)")
     try:
         robot = _robot(data)
     except ScenarioError:
@@ -188,9 +292,13 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
         raise ScenarioError(f"[robot] {exc}") from None
 
     initial = _table(data, "initial", required=False)
-    _keys("initial", initial, set(), {"pose", "velocity"})
+    k = robot.steering_size if isinstance(robot, WheeledRobot) else 0
+    if "steering" in initial and not k:
+        raise ScenarioError(f"[initial] steering: only a robot with steerable wheels takes a steering state, and [robot] type = {_robot_type(data)!r} is not one")
+    _keys("initial", initial, set(), {"pose", "velocity"} | ({"steering"} if k else set()))
     pose = _numbers("initial", "pose", initial.get("pose", [0.0, 0.0, 0.0]), 3)
     velocity = _numbers("initial", "velocity", initial.get("velocity", [0.0, 0.0, 0.0]), 3)
+    steering = _numbers("initial", "steering", initial["steering"], k) if "steering" in initial else None
 
     sim = _table(data, "simulation")
     _keys("simulation", sim, {"duration", "dt"}, {"method", "rtol", "atol"})
@@ -202,9 +310,11 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     tol = {k: _number("simulation", k, sim[k], positive=True) for k in ("rtol", "atol") if k in sim}
     if tol and method != "rk45":
         raise ScenarioError(f"[simulation] {next(iter(tol))}: only method = \"rk45\" takes tolerances, got method = {method!r}")
+    signals = _input(data, robot)
     return Scenario(
-        robot=robot, pose=pose, velocity=velocity, tau=_input(data), duration=duration, dt=dt,
+        robot=robot, pose=pose, velocity=velocity, tau=signals["tau"], duration=duration, dt=dt,
         method=method, rtol=tol.get("rtol"), atol=tol.get("atol"), source=source,
+        wheel_torques=signals.get("wheel_torques"), steering=steering, steering_rates=signals.get("steering_rates"),
     )
 
 

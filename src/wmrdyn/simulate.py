@@ -41,13 +41,16 @@ def simulate(
     rtol: float | None = None,
     atol: float | None = None,
     progress: bool | None = None,
+    wheel_torques=None,
+    steering=None,
+    steering_rates=None,
 ) -> Trajectory:
-    """Simulate one rigid body from an initial state under an applied force.
+    """Simulate one rigid body, or one wheeled robot, from an initial state under an applied force.
 
     Parameters
     ----------
-    model : RigidBody
-        The body (scalar parameters: one robot).
+    model : RigidBody or WheeledRobot
+        The body (scalar parameters: one robot), or a robot on wheels.
     duration : float
         Simulated time [s], > 0.
     dt : float
@@ -66,12 +69,28 @@ def simulate(
     progress : bool or None
         Show a progress bar on stderr for runs longer than a couple of seconds; None (default)
         shows it only on a terminal.
+    wheel_torques, steering, steering_rates : optional
+        For a :class:`~wmrdyn.WheeledRobot` only: the driven wheels' torques [N m] (constant, table
+        or callable, as for tau), the initial steering states [rad] and the steering-rate input
+        [rad/s]; see :func:`wmrdyn.wheeled_simulate.simulate_wheeled`, which runs such a model.
 
     Returns
     -------
     Trajectory
         Samples at every ``dt`` from 0 to ``duration``.
     """
+    from .robot import WheeledRobot
+
+    if isinstance(model, WheeledRobot):
+        from .wheeled_simulate import simulate_wheeled
+
+        return simulate_wheeled(
+            model, duration=duration, dt=dt, pose=pose, velocity=velocity, tau=tau, wheel_torques=wheel_torques,
+            steering=steering, steering_rates=steering_rates, method=method, rtol=rtol, atol=atol, progress=progress,
+        )
+    for name, value in (("wheel_torques", wheel_torques), ("steering", steering), ("steering_rates", steering_rates)):
+        if value is not None:
+            raise TypeError(f"{name}: only a WheeledRobot takes {name}, got a {type(model).__name__}")
     if not isinstance(model, RigidBody):
         raise TypeError(f"model: expected a RigidBody, got {type(model).__name__}")
     if model.batch_shape != ():

@@ -1,0 +1,178 @@
+"""Drive presets: wheeled robots built from the parameters people know.
+
+Each preset is a :class:`~wmrdyn.robot.WheeledRobot` whose wheels it lays out. Each takes the chassis
+``RigidBody`` (its own mass [kg], yaw inertia about its own centroid [kg m^2] and centroid [m] in B)
+and the wheel parameters ``wheel_mass`` [kg] (at each wheel centre), ``wheel_spin_inertia`` [kg m^2]
+(about the axle) and ``wheel_yaw_inertia`` [kg m^2] (about the vertical diameter), all defaulting to 0.
+Nothing here is a per-robot formula: the dynamics all come from the general mechanism of the robot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .body import RigidBody
+from .robot import WheeledRobot
+from .steering import AckermannSteering
+from .wheels import FixedWheel, SteerableWheel, SwedishWheel, _nonnegative, _positive
+
+__all__ = ["DifferentialDrive", "Mecanum", "Omni3", "CarLike"]
+
+
+def _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia) -> dict:
+    return dict(
+        mass=_nonnegative("wheel_mass", wheel_mass),
+        spin_inertia=_nonnegative("wheel_spin_inertia", wheel_spin_inertia),
+        yaw_inertia=_nonnegative("wheel_yaw_inertia", wheel_yaw_inertia),
+    )
+
+
+class _Preset(WheeledRobot):
+    _params: tuple[str, ...] = ()
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{name}={getattr(self, name)!r}" for name in self._params)
+        return f"{type(self).__name__}(chassis={self.chassis!r}, {args})"
+
+    def _keep(self, **values) -> None:
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+
+class DifferentialDrive(_Preset):
+    """Two coaxial driven wheels, B at the centre of their axle, x_B forward; type (2, 0).
+
+    Wheels (and wheel torques) ordered [left, right]: left at (0, +half_track), right at
+    (0, -half_track), both rolling along x_B; positive torques drive forward. The chassis centroid may
+    sit anywhere (ahead of and beside the axle). Wheel rates: R phi_dot = [u - L r, u + L r].
+
+    Parameters
+    ----------
+    chassis : RigidBody
+        The chassis alone (mass [kg], yaw inertia about its centroid [kg m^2], centroid [m] in B).
+    wheel_radius : float
+        R [m], > 0.
+    half_track : float
+        L [m], > 0: half the distance between the wheels.
+    wheel_mass, wheel_spin_inertia, wheel_yaw_inertia : float
+        Per wheel [kg, kg m^2, kg m^2], >= 0 (default 0).
+    """
+
+    _params = ("wheel_radius", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
+
+    def __init__(self, chassis: RigidBody, wheel_radius, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0):
+        R = _positive("wheel_radius", wheel_radius)
+        L = _positive("half_track", half_track)
+        opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
+        wheels = [FixedWheel((0.0, L), 0.0, R, **opts), FixedWheel((0.0, -L), 0.0, R, **opts)]
+        super().__init__(chassis, wheels)
+        self._keep(wheel_radius=R, half_track=L, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
+
+
+class Mecanum(_Preset):
+    """Four mecanum wheels at (+-half_length, +-half_width) around B, x_B forward; type (3, 0).
+
+    Wheels (and torques) ordered [front_left, front_right, rear_left, rear_right], each rolling along
+    x_B, with roller angles [-45, +45, +45, -45] deg, so that with l = half_length + half_width
+
+        R phi_dot = [u - v - l r,  u + v + l r,  u + v - l r,  u - v + l r].
+
+    Parameters
+    ----------
+    chassis : RigidBody
+        The chassis alone (mass [kg], yaw inertia about its centroid [kg m^2], centroid [m] in B).
+    wheel_radius : float
+        R [m], > 0.
+    half_length : float
+        [m], > 0: from B forward to the front axle (and back to the rear one).
+    half_width : float
+        [m], > 0: from B to the left (and right) wheels.
+    wheel_mass, wheel_spin_inertia, wheel_yaw_inertia : float
+        Per wheel [kg, kg m^2, kg m^2], >= 0 (default 0).
+    """
+
+    _params = ("wheel_radius", "half_length", "half_width", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
+
+    def __init__(self, chassis: RigidBody, wheel_radius, half_length, half_width, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0):
+        R = _positive("wheel_radius", wheel_radius)
+        a = _positive("half_length", half_length)
+        b = _positive("half_width", half_width)
+        opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
+        q = np.pi / 4
+        layout = [((a, b), -q), ((a, -b), q), ((-a, b), q), ((-a, -b), -q)]
+        wheels = [SwedishWheel(p, 0.0, R, gamma, **opts) for p, gamma in layout]
+        super().__init__(chassis, wheels)
+        self._keep(wheel_radius=R, half_length=a, half_width=b, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
+
+
+class Omni3(_Preset):
+    """Three omni wheels 120 deg apart on a circle of ``radius`` around B; type (3, 0).
+
+    Wheel i sits at angle theta_i = i 120 deg from x_B (wheel 0 on the x_B axis) and rolls
+    counter-clockwise, tangent to the circle; positive torques all turn the robot to the left.
+    Wheel rates: R phi_dot_i = -sin(theta_i) u + cos(theta_i) v + radius r.
+
+    Parameters
+    ----------
+    chassis : RigidBody
+        The chassis alone (mass [kg], yaw inertia about its centroid [kg m^2], centroid [m] in B).
+    wheel_radius : float
+        R [m], > 0.
+    radius : float
+        [m], > 0: from B to each wheel centre.
+    wheel_mass, wheel_spin_inertia, wheel_yaw_inertia : float
+        Per wheel [kg, kg m^2, kg m^2], >= 0 (default 0).
+    """
+
+    _params = ("wheel_radius", "radius", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
+
+    def __init__(self, chassis: RigidBody, wheel_radius, radius, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0):
+        R = _positive("wheel_radius", wheel_radius)
+        rho = _positive("radius", radius)
+        opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
+        wheels = []
+        for i in range(3):
+            theta = 2 * np.pi * i / 3
+            wheels.append(SwedishWheel((rho * np.cos(theta), rho * np.sin(theta)), theta + np.pi / 2, R, 0.0, **opts))
+        super().__init__(chassis, wheels)
+        self._keep(wheel_radius=R, radius=rho, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
+
+
+class CarLike(_Preset):
+    """Rear-wheel drive and Ackermann front steering; B at the centre of the rear axle; type (1, 1).
+
+    Wheels ordered [rear_left, rear_right, front_left, front_right]: the rear ones fixed and driven at
+    (0, +-half_track), the front ones steerable, not driven, at (wheelbase, +-half_track). Wheel torques
+    ordered [rear_left, rear_right], positive forward. One steering state, delta [rad], the angle of a
+    virtual front wheel on the centre line (:class:`~wmrdyn.steering.AckermannSteering`), with its rate
+    as the steering input. The admissible motions are xi = u (1, 0, tan(delta) / wheelbase).
+
+    Parameters
+    ----------
+    chassis : RigidBody
+        The chassis alone (mass [kg], yaw inertia about its centroid [kg m^2], centroid [m] in B).
+    wheel_radius : float
+        R [m], > 0.
+    wheelbase : float
+        [m], > 0: from the rear axle to the front axle.
+    half_track : float
+        [m], > 0: half the distance between the left and right wheels.
+    wheel_mass, wheel_spin_inertia, wheel_yaw_inertia : float
+        Per wheel [kg, kg m^2, kg m^2], >= 0 (default 0).
+    """
+
+    _params = ("wheel_radius", "wheelbase", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
+
+    def __init__(self, chassis: RigidBody, wheel_radius, wheelbase, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0):
+        R = _positive("wheel_radius", wheel_radius)
+        L = _positive("wheelbase", wheelbase)
+        t = _positive("half_track", half_track)
+        opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
+        wheels = [
+            FixedWheel((0.0, t), 0.0, R, **opts),
+            FixedWheel((0.0, -t), 0.0, R, **opts),
+            SteerableWheel((L, t), 0.0, R, driven=False, **opts),
+            SteerableWheel((L, -t), 0.0, R, driven=False, **opts),
+        ]
+        super().__init__(chassis, wheels, linkage=AckermannSteering(L, t))
+        self._keep(wheel_radius=R, wheelbase=L, half_track=t, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])

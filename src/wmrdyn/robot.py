@@ -1,0 +1,685 @@
+"""A wheeled mobile robot: a chassis on wheels, the wheels' constraints, and the constrained dynamics.
+
+Symbols: xi = (u, v, r) is the body velocity of B in B axes [m/s, m/s, rad/s]; s the steering states
+[rad] and beta = beta(s) the steering angles of the steerable wheels (see :mod:`wmrdyn.steering`);
+phi_dot the wheel spin rates [rad/s]; ``wheel_torques`` (the lecture's input u, called w below so that
+it is not confused with the surge u) the motor torques of the driven wheels about their axles [N m];
+tau an optional further force on the body (F_x, F_y [N] along B, M_z [N m] about B).
+
+Kinematics (rows from :mod:`wmrdyn.wheels`):
+
+    A(beta) xi = 0           no-slip rows of the fixed and steerable standard wheels
+    phi_dot = H(beta) xi     rolling rows, one per wheel
+
+Dynamics. The body is the composite of the chassis and the wheels (:attr:`WheeledRobot.body`, with
+mass matrix D and velocity terms n(xi) of the lecture). Newton-Euler on each wheel's spin: the ground's
+traction force f_i along the wheel's rolling (Swedish: roller) direction gives the body the generalized
+force H^T (R f) (virtual power: f_i moves at R phi_dot_i = R h_i . xi), and the spin obeys
+I_i phi_ddot_i = w_i - R_i f_i with R_i the effective radius (R cos gamma for a Swedish wheel). With
+phi_ddot = H xi_dot + H_dot xi, eliminating R f:
+
+    D_w xi_dot + n_w(xi) = B w + tau + A^T lambda,     A xi = 0
+    D_w = D + H^T I_w H                     (the wheel spin inertias I_w = diag(I_i) added to D)
+    n_w = n(xi) + H^T I_w H_dot xi,         H_dot = (dH/dbeta) beta_dot
+    B = H_d^T                               (the rows of the driven wheels: tau = B w)
+
+For fixed wheel geometry (no steering) H is constant, H_dot = 0, and the spin inertias add no velocity
+terms. The kinetic energy, body plus wheel spins, T = 1/2 xi^T D xi + 1/2 sum_i I_i phi_dot_i^2
+= 1/2 xi^T D_w xi, obeys the power balance
+
+    dT/dt = xi^T D_w xi_dot + xi^T H^T I_w H_dot xi = w . phi_dot_d + xi . tau + (A xi) . lambda,
+
+and (A xi) . lambda = 0: the constraint forces do no work. lambda [N] are the lateral ground forces on
+the fixed and steerable wheels, along their axles n. They follow from Gauss's principle (the KKT
+system [[D_w, -A^T], [A, 0]] [xi_dot; lambda] = [f; -A_dot xi], f = B w + tau - n_w):
+
+    a = D_w^-1 f,   lambda = (A D_w^-1 A^T)^+ (-A_dot xi - A a),   xi_dot = a + D_w^-1 A^T lambda
+
+The pseudo-inverse gives the least-norm lambda where the rows are dependent (the two coaxial wheels
+of a differential drive share one row: their lateral forces are statically indeterminate, and each
+gets half).
+
+Approximations, stated: castor wheels are massless; a steerable wheel's yaw inertia yaws with the
+body at r (the steering actuator's reaction to beta_ddot is not modelled; exact when steering rates
+are piecewise constant); steering is kinematic (the steering rates are imposed).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from . import _validate as check
+from .body import RigidBody
+from .steering import IndependentSteering
+from .wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
+
+__all__ = ["WheeledRobot"]
+
+_WHEEL_TYPES = (FixedWheel, SteerableWheel, CastorWheel, SwedishWheel)
+_RANK_TOL = 1e-9  # relative singular-value cut-off: rows equal up to round-off count once
+_GENERIC_STEERING = (0.4129, -0.7311, 0.2557)  # steering states far from any special configuration
+
+
+class _Terms(NamedTuple):
+    """What the dynamics need at one steering state (batched)."""
+
+    H: np.ndarray  # (..., n_inertial, 3) wheel-rate rows of the wheels with spin inertia
+    dH: np.ndarray  # (..., n_inertial, 3) dh/dbeta (zero rows for fixed wheels)
+    A: np.ndarray  # (..., n_c, 3) no-slip rows
+    dA: np.ndarray  # (..., n_c, 3) da/dbeta
+    D: np.ndarray  # (..., 3, 3) D_w = D + H^T I_w H
+    Dinv: np.ndarray  # (..., 3, 3)
+    W: np.ndarray  # (..., n_c, n_c) (A D_w^-1 A^T)^+
+
+
+def _stack_rows(rows, batch=()) -> np.ndarray:
+    if not rows:
+        return np.zeros(tuple(batch) + (0, 3))
+    rows = np.broadcast_arrays(*rows, np.empty(tuple(batch) + (3,)))[:-1]
+    return np.stack(rows, axis=-2)
+
+
+def _mv(M, x):
+    # M x, batched
+    return (M @ x[..., None])[..., 0]
+
+
+def _mtv(M, x):
+    # M^T x, batched
+    return (x[..., None, :] @ M)[..., 0, :]
+
+
+def _rank(M: np.ndarray) -> int:
+    if M.shape[-2] == 0:
+        return 0
+    s = np.linalg.svd(M, compute_uv=False)
+    return int(np.sum(s > _RANK_TOL * max(s[0], 1e-300)))
+
+
+class WheeledRobot:
+    """A chassis on wheels: the constraints A xi = 0, the wheel rates phi_dot = H xi, and the dynamics.
+
+    See the module docstring for the model and its derivation.
+
+    Parameters
+    ----------
+    chassis : RigidBody
+        The chassis alone: its mass [kg], its yaw inertia about its own centroid [kg m^2] and its
+        centroid (x_bc, y_bc) [m] in B. Batched parameters give one robot per entry.
+    wheels : sequence of FixedWheel, SteerableWheel, CastorWheel, SwedishWheel
+        The wheels, in the order of :meth:`wheel_rates`; the driven ones, in the same order, take the
+        wheel torques.
+    linkage : IndependentSteering, AckermannSteering or None
+        How the steering states set the steerable wheels' angles (default: one state per wheel).
+
+    Raises
+    ------
+    ValueError
+        For a layout that cannot move: degree of mobility 0.
+    """
+
+    def __init__(self, chassis: RigidBody, wheels: Sequence, *, linkage=None):
+        if not isinstance(chassis, RigidBody):
+            raise TypeError(f"chassis: expected a RigidBody, got {type(chassis).__name__}")
+        wheels = tuple(wheels)
+        if not wheels:
+            raise ValueError("wheels: expected at least one wheel, got none")
+        for i, w in enumerate(wheels):
+            if not isinstance(w, _WHEEL_TYPES):
+                raise TypeError(f"wheels[{i}]: expected a FixedWheel, SteerableWheel, CastorWheel or SwedishWheel, got {type(w).__name__}")
+        steerable = tuple(i for i, w in enumerate(wheels) if w.steerable)
+        if linkage is None:
+            linkage = IndependentSteering(len(steerable))
+        if not all(hasattr(linkage, name) for name in ("size", "n_wheels", "angles", "jacobian")):
+            raise TypeError(f"linkage: expected a steering linkage (size, n_wheels, angles, jacobian), got {linkage!r}")
+        if linkage.n_wheels != len(steerable):
+            raise ValueError(f"linkage: it steers {linkage.n_wheels} wheels, but the robot has {len(steerable)} steerable wheels")
+
+        set_ = object.__setattr__
+        set_(self, "chassis", chassis)
+        set_(self, "wheels", wheels)
+        set_(self, "linkage", linkage)
+        set_(self, "_steerable", steerable)
+        set_(self, "_castors", tuple(i for i, w in enumerate(wheels) if w.is_castor))
+        inertial = tuple(i for i, w in enumerate(wheels) if not w.is_castor)
+        set_(self, "_inertial", inertial)
+        set_(self, "_constrained", tuple(i for i, w in enumerate(wheels) if w.constrains_body))
+        set_(self, "_driven", tuple(i for i, w in enumerate(wheels) if w.driven))
+        set_(self, "_driven_rows", np.array([inertial.index(i) for i in self._driven], dtype=int))
+        set_(self, "_spin", np.array([wheels[i].spin_inertia for i in inertial]))
+        # which steering angle (column of beta) turns each inertial / constrained wheel
+        E_H = np.zeros((len(inertial), len(steerable)))
+        for row, i in enumerate(inertial):
+            if i in steerable:
+                E_H[row, steerable.index(i)] = 1.0
+        E_A = np.zeros((len(self._constrained), len(steerable)))
+        for row, i in enumerate(self._constrained):
+            if i in steerable:
+                E_A[row, steerable.index(i)] = 1.0
+        set_(self, "_E_H", E_H)
+        set_(self, "_E_A", E_A)
+        set_(self, "body", _composite_body(chassis, wheels))
+        dm, ds = self._degrees()
+        set_(self, "degree_of_mobility", dm)
+        set_(self, "degree_of_steerability", ds)
+        set_(self, "_fixed_terms", self._compute_terms(np.zeros(0)) if linkage.size == 0 else None)
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"{type(self).__name__} is immutable: cannot set {name!r}")
+
+    def __repr__(self) -> str:
+        kinds = ", ".join(w.kind for w in self.wheels)
+        return f"WheeledRobot(chassis={self.chassis!r}, wheels=[{kinds}], type={self.type})"
+
+    # -- the layout ----------------------------------------------------------------------------------
+
+    @property
+    def type(self) -> tuple[int, int]:
+        """(degree_of_mobility, degree_of_steerability): (3,0), (2,0), (2,1), (1,1) or (1,2) in Campion's classes."""
+        return (self.degree_of_mobility, self.degree_of_steerability)
+
+    @property
+    def n_wheels(self) -> int:
+        """Number of wheels (the length of :meth:`wheel_rates`)."""
+        return len(self.wheels)
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of wheel torques: the driven wheels, in wheel order."""
+        return len(self._driven)
+
+    @property
+    def n_constraints(self) -> int:
+        """Number of rows of A (one per fixed or steerable standard wheel) and of lambda."""
+        return len(self._constrained)
+
+    @property
+    def steering_size(self) -> int:
+        """k, the number of steering states (0 without steerable wheels)."""
+        return self.linkage.size
+
+    @property
+    def n_castors(self) -> int:
+        """Number of castor wheels, each with its own passive angle."""
+        return len(self._castors)
+
+    @property
+    def driven_wheels(self) -> tuple[int, ...]:
+        """Indices into :attr:`wheels` of the driven wheels, in the order of the wheel torques."""
+        return self._driven
+
+    @property
+    def constrained_wheels(self) -> tuple[int, ...]:
+        """Indices into :attr:`wheels` of the wheels whose no-slip rows make A, in row order."""
+        return self._constrained
+
+    def _degrees(self) -> tuple[int, int]:
+        k = self.steering_size
+        samples = [np.array([g + 0.37 * j for j in range(k)]) for g in _GENERIC_STEERING] if k else [np.zeros(0)]
+        rank_A = max(_rank(self._rows(s)[2]) for s in samples)
+        dm = 3 - rank_A
+        steer_rows = [row for row, i in enumerate(self._constrained) if i in self._steerable]
+        rank_s = max(_rank(self._rows(s)[2][steer_rows]) for s in samples) if steer_rows else 0
+        ds = min(rank_s, k)
+        if dm == 0:
+            hint = (
+                " for any steering angles: steer the wheels through a linkage that keeps one centre of rotation"
+                if k else ""
+            )
+            raise ValueError(
+                "wheels: this layout cannot move: the no-slip rows of its fixed and steerable wheels have rank 3, "
+                f"so A xi = 0 leaves only xi = 0 (degree of mobility 0){hint}"
+            )
+        return dm, ds
+
+    # -- states --------------------------------------------------------------------------------------
+
+    def _steering(self, steering, name="steering") -> np.ndarray:
+        k = self.steering_size
+        if steering is None:
+            return np.zeros(k)
+        if k == 0:
+            raise ValueError(f"{name}: this robot has no steerable wheels, got {steering!r}")
+        return check.vector(name, steering, k)
+
+    def _castor(self, castor) -> np.ndarray:
+        if castor is None:
+            return np.zeros(self.n_castors)
+        if self.n_castors == 0:
+            raise ValueError(f"castor: this robot has no castor wheels, got {castor!r}")
+        return check.vector("castor", castor, self.n_castors)
+
+    def _torques(self, wheel_torques) -> np.ndarray:
+        if wheel_torques is None:
+            return np.zeros(self.n_inputs)
+        return check.vector("wheel_torques", wheel_torques, self.n_inputs)
+
+    def steering_angles(self, steering=None) -> np.ndarray:
+        """beta(s) [rad], shape (..., n_steerable): the angle of each steerable wheel, in wheel order.
+
+        Parameters
+        ----------
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        """
+        return self.linkage.angles(self._steering(steering))
+
+    # -- kinematics ----------------------------------------------------------------------------------
+
+    def _rows(self, s: np.ndarray):
+        """H (inertial wheels), dH/dbeta, A, dA/dbeta at steering states s (no validation)."""
+        beta = self.linkage.angles(s) if self.steering_size else None
+        batch = np.shape(s)[:-1]
+        H, dH, A, dA = [], [], [], []
+        zero = np.zeros(3)
+        for i in self._inertial:
+            w = self.wheels[i]
+            if w.steerable:
+                b = beta[..., self._steerable.index(i)]
+                H.append(w.wheel_rate_row(b))
+                dH.append(w.wheel_rate_row_derivative(b))
+            else:
+                H.append(w.wheel_rate_row())
+                dH.append(zero)
+        for i in self._constrained:
+            w = self.wheels[i]
+            if w.steerable:
+                b = beta[..., self._steerable.index(i)]
+                A.append(w.no_slip_row(b))
+                dA.append(w.no_slip_row_derivative(b))
+            else:
+                A.append(w.no_slip_row())
+                dA.append(zero)
+        return _stack_rows(H, batch), _stack_rows(dH, batch), _stack_rows(A, batch), _stack_rows(dA, batch)
+
+    def _compute_terms(self, s: np.ndarray) -> _Terms:
+        H, dH, A, dA = self._rows(s)
+        # D_w = D + H^T I_w H
+        D = self.body.inertia_matrix() + np.einsum("...ki,k,...kj->...ij", H, self._spin, H)
+        Dinv = np.linalg.inv(D)
+        if A.shape[-2]:
+            W = np.linalg.pinv(A @ Dinv @ np.swapaxes(A, -1, -2), hermitian=True, rtol=_RANK_TOL)
+        else:
+            W = np.zeros(np.broadcast_shapes(A.shape[:-2], D.shape[:-2]) + (0, 0))
+        return _Terms(H, dH, A, dA, D, Dinv, W)
+
+    def _terms(self, s: np.ndarray) -> _Terms:
+        return self._fixed_terms if self._fixed_terms is not None else self._compute_terms(s)
+
+    def _beta_rates(self, s, s_dot):
+        # beta_dot = (dbeta/ds) s_dot
+        return _mv(self.linkage.jacobian(s), s_dot)
+
+    def constraint_matrix(self, steering=None) -> np.ndarray:
+        """A(beta), shape (..., n_constraints, 3): the no-slip rows, A xi = 0 for every admissible xi.
+
+        Row j belongs to wheel ``constrained_wheels[j]``: [-sin theta, cos theta, x cos theta + y sin theta].
+
+        Parameters
+        ----------
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        """
+        return self._rows(self._steering(steering))[2]
+
+    def constraint_matrix_rate(self, steering=None, steering_rates=None) -> np.ndarray:
+        """A_dot = (dA/dbeta) beta_dot, shape (..., n_constraints, 3) [1/s, m/s].
+
+        Parameters
+        ----------
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        steering_rates : array_like, shape (..., k), optional
+            s_dot [rad/s] (default 0).
+        """
+        s = self._steering(steering)
+        s_dot = self._steering(steering_rates, "steering_rates")
+        dA = self._rows(s)[3]
+        if not self.steering_size:
+            return dA
+        return dA * (self._beta_rates(s, s_dot) @ self._E_A.T)[..., None]
+
+    def wheel_rate_matrix(self, steering=None, castor=None) -> np.ndarray:
+        """H(beta), shape (..., n_wheels, 3): phi_dot = H xi, one row per wheel in wheel order [rad/m, rad/m, rad].
+
+        Parameters
+        ----------
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        castor : array_like, shape (..., n_castors), optional
+            Castor angles [rad] from each castor's orientation (default 0).
+        """
+        s = self._steering(steering)
+        c = self._castor(castor)
+        H_in = self._rows(s)[0]
+        rows = [None] * self.n_wheels
+        for row, i in enumerate(self._inertial):
+            rows[i] = H_in[..., row, :]
+        for j, i in enumerate(self._castors):
+            rows[i] = self.wheels[i].wheel_rate_row(c[..., j])
+        batch = np.broadcast_shapes(H_in.shape[:-2], c.shape[:-1])
+        return _stack_rows(rows, batch)
+
+    def wheel_rates(self, xi, steering=None, castor=None) -> np.ndarray:
+        """phi_dot = H(beta) xi [rad/s], shape (..., n_wheels), positive when a wheel rolls along its e.
+
+        Parameters
+        ----------
+        xi : array_like, shape (..., 3)
+            Body velocity (u [m/s], v [m/s], r [rad/s]) in B.
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        castor : array_like, shape (..., n_castors), optional
+            Castor angles [rad] (default 0).
+        """
+        xi = check.vector("xi", xi, 3)
+        return _mv(self.wheel_rate_matrix(steering, castor), xi)
+
+    def castor_rates(self, xi, castor=None) -> np.ndarray:
+        """The castors' own steering rates beta_dot = c(beta) . xi [rad/s], shape (..., n_castors).
+
+        Parameters
+        ----------
+        xi : array_like, shape (..., 3)
+            Body velocity (u [m/s], v [m/s], r [rad/s]) in B.
+        castor : array_like, shape (..., n_castors), optional
+            Castor angles [rad] (default 0).
+        """
+        xi = check.vector("xi", xi, 3)
+        return self._castor_rates(xi, self._castor(castor))
+
+    def _castor_rates(self, xi, c):
+        out = [np.sum(self.wheels[i].steering_rate_row(c[..., j]) * xi, axis=-1) for j, i in enumerate(self._castors)]
+        if not out:
+            return np.zeros(np.broadcast_shapes(xi.shape[:-1], c.shape[:-1]) + (0,))
+        return np.stack(np.broadcast_arrays(*out), axis=-1)
+
+    def input_matrix(self, steering=None) -> np.ndarray:
+        """B = H_d^T, shape (..., 3, n_inputs): tau = B w maps the wheel torques [N m] to (F_x, F_y, M_z) in B.
+
+        Column j is the wheel-rate row of the j-th driven wheel: its torque w_j at rate phi_dot_j
+        delivers the power w_j phi_dot_j = (B w) . xi.
+
+        Parameters
+        ----------
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        """
+        H = self._rows(self._steering(steering))[0]
+        return np.swapaxes(H[..., self._driven_rows, :], -1, -2)
+
+    def mobility_matrix(self, steering=None) -> np.ndarray:
+        """Sigma(beta), shape (..., 3, degree_of_mobility): orthonormal columns spanning the admissible xi.
+
+        Every admissible velocity is xi = Sigma eta_m (Campion's mobility matrix, here orthonormal).
+
+        Parameters
+        ----------
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        """
+        A = self.constraint_matrix(steering)
+        return self._mobility(A)
+
+    def _mobility(self, A):
+        dm = self.degree_of_mobility
+        if A.shape[-2] == 0:
+            return np.broadcast_to(np.eye(3), A.shape[:-2] + (3, 3)).copy()
+        _, _, Vt = np.linalg.svd(A, full_matrices=True)
+        return np.swapaxes(Vt[..., 3 - dm:, :], -1, -2)
+
+    # -- dynamics ------------------------------------------------------------------------------------
+
+    def inertia_matrix(self, steering=None) -> np.ndarray:
+        """D_w = D + H^T I_w H, shape (..., 3, 3): the body's D plus the wheel spin inertias.
+
+        Parameters
+        ----------
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        """
+        return self._terms(self._steering(steering)).D
+
+    def nonlinear_forces(self, xi, steering=None, steering_rates=None) -> np.ndarray:
+        """n_w = n(xi) + H^T I_w H_dot xi, shape (..., 3) [N, N, N m]; H_dot = 0 without steering.
+
+        Parameters
+        ----------
+        xi : array_like, shape (..., 3)
+            Body velocity (u [m/s], v [m/s], r [rad/s]) in B.
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        steering_rates : array_like, shape (..., k), optional
+            s_dot [rad/s] (default 0).
+        """
+        xi = check.vector("xi", xi, 3)
+        s = self._steering(steering)
+        s_dot = self._steering(steering_rates, "steering_rates")
+        return self._n_w(xi, s, s_dot, self._terms(s))
+
+    def _n_w(self, xi, s, s_dot, T: _Terms):
+        n = self.body._n(xi)
+        if self.steering_size and np.any(self._spin):
+            # H_dot = (dH/dbeta) beta_dot, row by row
+            Hdot = T.dH * (self._beta_rates(s, s_dot) @ self._E_H.T)[..., None]
+            n = n + _mtv(T.H, self._spin * _mv(Hdot, xi))
+        return n
+
+    def _accelerations(self, xi, w, s, s_dot, tau=None):
+        """(xi_dot, lambda) without validation; the core of forward_dynamics and constraint_forces."""
+        T = self._terms(s)
+        # f = B w + tau - n_w
+        f = _mtv(T.H[..., self._driven_rows, :], w) - self._n_w(xi, s, s_dot, T)
+        if tau is not None:
+            f = f + tau
+        a = _mv(T.Dinv, f)
+        if not self.n_constraints:
+            return a, np.zeros(a.shape[:-1] + (0,))
+        # lambda = (A D_w^-1 A^T)^+ (-A_dot xi - A a);  xi_dot = a + D_w^-1 A^T lambda
+        b = -_mv(T.A, a)
+        if self.steering_size:
+            Adot = T.dA * (self._beta_rates(s, s_dot) @ self._E_A.T)[..., None]
+            b = b - _mv(Adot, xi)
+        lam = _mv(T.W, b)
+        return a + _mv(T.Dinv, _mtv(T.A, lam)), lam
+
+    def _check_state(self, xi, wheel_torques, steering, steering_rates, tau):
+        xi = check.vector("xi", xi, 3)
+        w = self._torques(wheel_torques)
+        s = self._steering(steering)
+        s_dot = self._steering(steering_rates, "steering_rates")
+        tau = None if tau is None else check.vector("tau", tau, 3)
+        return xi, w, s, s_dot, tau
+
+    def forward_dynamics(self, xi, wheel_torques=None, *, steering=None, steering_rates=None, tau=None) -> np.ndarray:
+        """xi_dot [m/s^2, m/s^2, rad/s^2], shape (...,3): the admissible acceleration under the wheel torques.
+
+        Solves D_w xi_dot + n_w(xi) = B w + tau + A^T lambda with A xi_dot + A_dot xi = 0. ``xi`` should
+        be admissible (A xi = 0); the result keeps it so.
+
+        Parameters
+        ----------
+        xi : array_like, shape (..., 3)
+            Body velocity (u [m/s], v [m/s], r [rad/s]) in B.
+        wheel_torques : array_like, shape (..., n_inputs), optional
+            Torques w [N m] of the driven wheels about their axles, positive driving along e (default 0).
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        steering_rates : array_like, shape (..., k), optional
+            s_dot [rad/s] (default 0).
+        tau : array_like, shape (..., 3), optional
+            A further force on the body: F_x, F_y [N] along B, M_z [N m] about B (default 0).
+        """
+        return self._accelerations(*self._check_state(xi, wheel_torques, steering, steering_rates, tau))[0]
+
+    def constraint_forces(self, xi, wheel_torques=None, *, steering=None, steering_rates=None, tau=None) -> np.ndarray:
+        """lambda [N], shape (..., n_constraints): the lateral ground forces that hold A xi = 0.
+
+        lambda_j acts on wheel ``constrained_wheels[j]`` along its axle n (to the wheel's left). Their
+        generalized force on the body is A^T lambda; they do no work, (A xi) . lambda = 0. Where the
+        rows of A are dependent the split is the least-norm one. Parameters as :meth:`forward_dynamics`.
+
+        Parameters
+        ----------
+        xi : array_like, shape (..., 3)
+            Body velocity (u [m/s], v [m/s], r [rad/s]) in B.
+        wheel_torques : array_like, shape (..., n_inputs), optional
+            Torques of the driven wheels [N m] (default 0).
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        steering_rates : array_like, shape (..., k), optional
+            s_dot [rad/s] (default 0).
+        tau : array_like, shape (..., 3), optional
+            A further force on the body (F_x, F_y [N], M_z [N m]) in B (default 0).
+        """
+        return self._accelerations(*self._check_state(xi, wheel_torques, steering, steering_rates, tau))[1]
+
+    def inverse_dynamics(self, xi, xi_dot, *, steering=None, steering_rates=None, tau=None) -> np.ndarray:
+        """The wheel torques w [N m], shape (..., n_inputs), that produce an admissible acceleration xi_dot.
+
+        Projects D_w xi_dot + n_w - tau = B w + A^T lambda onto the admissible directions Sigma:
+        Sigma^T B w = Sigma^T (D_w xi_dot + n_w - tau), solved by the pseudo-inverse: the least-norm
+        torques where the robot has more actuators than its degree of mobility (mecanum, car-like),
+        the least-squares ones where it has fewer. The part of xi_dot that breaks the constraints
+        is carried by the constraint forces and ignored.
+
+        Parameters
+        ----------
+        xi : array_like, shape (..., 3)
+            Body velocity (u [m/s], v [m/s], r [rad/s]) in B.
+        xi_dot : array_like, shape (..., 3)
+            Commanded acceleration (u_dot, v_dot [m/s^2], r_dot [rad/s^2]), B-frame components.
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        steering_rates : array_like, shape (..., k), optional
+            s_dot [rad/s] (default 0).
+        tau : array_like, shape (..., 3), optional
+            A further force on the body (F_x, F_y [N], M_z [N m]) in B (default 0).
+        """
+        xi, _, s, s_dot, tau = self._check_state(xi, None, steering, steering_rates, tau)
+        xi_dot = check.vector("xi_dot", xi_dot, 3)
+        T = self._terms(s)
+        g = _mv(T.D, xi_dot) + self._n_w(xi, s, s_dot, T)
+        if tau is not None:
+            g = g - tau
+        S = self._mobility(T.A)
+        St = np.swapaxes(S, -1, -2)
+        SB = St @ np.swapaxes(T.H[..., self._driven_rows, :], -1, -2)
+        return _mv(np.linalg.pinv(SB, rtol=_RANK_TOL), _mv(St, g))
+
+    def kinetic_energy(self, xi, steering=None) -> np.ndarray:
+        """T = 1/2 xi^T D_w xi [J], shape (...): the body's and the wheel spins' kinetic energy.
+
+        Parameters
+        ----------
+        xi : array_like, shape (..., 3)
+            Body velocity (u [m/s], v [m/s], r [rad/s]) in B.
+        steering : array_like, shape (..., k), optional
+            Steering states s [rad] (default 0).
+        """
+        xi = check.vector("xi", xi, 3)
+        D = self._terms(self._steering(steering)).D
+        return 0.5 * np.sum(xi * _mv(D, xi), axis=-1)
+
+    # -- drawing -------------------------------------------------------------------------------------
+
+    def draw_footprint(self, ax, pose, steering=None, castor=None, *, color="0.25"):
+        """Draw the chassis outline and the wheels at ``pose`` on matplotlib axes ``ax`` (in I, metres).
+
+        The chassis is the box around the wheels; each wheel a rectangle 2R long along its rolling
+        direction, a Swedish wheel with a line along its roller axis, a castor with its trailing arm.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes
+            Where to draw (the inertial x-y plane).
+        pose : array_like, shape (3,)
+            eta = (x [m], y [m], psi [rad]) of B in I.
+        steering : array_like, shape (k,), optional
+            Steering states s [rad] (default 0).
+        castor : array_like, shape (n_castors,), optional
+            Castor angles [rad] (default 0).
+        color : matplotlib color
+            Colour of the outline and the wheels.
+
+        Returns
+        -------
+        list of matplotlib artists
+        """
+        from matplotlib.patches import Polygon
+
+        eta = check.vector("pose", pose, 3)
+        if eta.shape != (3,):
+            raise ValueError(f"pose: expected shape (3,), got {eta.shape}")
+        beta = self.steering_angles(steering)
+        c = self._castor(castor)
+        x0, y0, psi = eta
+        cp, sp = np.cos(psi), np.sin(psi)
+
+        def world(points):
+            points = np.atleast_2d(points)
+            return np.column_stack([x0 + cp * points[:, 0] - sp * points[:, 1], y0 + sp * points[:, 0] + cp * points[:, 1]])
+
+        def box(centre, theta, length, width):
+            e = np.array([np.cos(theta), np.sin(theta)])
+            n = np.array([-e[1], e[0]])
+            half = [0.5 * length * e + 0.5 * width * n, -0.5 * length * e + 0.5 * width * n]
+            return np.array([centre + half[0], centre + half[1], centre - half[0], centre - half[1]])
+
+        artists = []
+        centres = np.array([w.position for w in self.wheels] + [(0.0, 0.0), tuple(np.broadcast_to(self.body.centroid, (2,)))])
+        pad = max(w.radius for w in self.wheels)
+        lo, hi = centres.min(axis=0) - pad, centres.max(axis=0) + pad
+        size = hi - lo
+        for j in (0, 1):  # keep the outline from collapsing to a line (a differential drive's axle)
+            need = 0.6 * size[1 - j] - size[j]
+            if need > 0:
+                lo[j] -= need / 2
+                hi[j] += need / 2
+        outline = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+        artists.append(ax.add_patch(Polygon(world(outline), closed=True, fill=False, ec=color, lw=1.0)))
+        for i, w in enumerate(self.wheels):
+            p = np.array(w.position)
+            if w.steerable:
+                theta = w.orientation + beta[self._steerable.index(i)]
+            elif w.is_castor:
+                theta = w.orientation + c[self._castors.index(i)]
+            else:
+                theta = w.orientation
+            if w.is_castor:
+                contact = p - w.offset * np.array([np.cos(theta), np.sin(theta)])
+                (arm,) = ax.plot(*world(np.array([p, contact])).T, color=color, lw=1.0)
+                artists.append(arm)
+                p = contact
+            artists.append(ax.add_patch(Polygon(world(box(p, theta, 2 * w.radius, 0.5 * w.radius)), closed=True, fc=color, ec=color, alpha=0.8)))
+            if isinstance(w, SwedishWheel):
+                g = theta + w.roller_angle
+                d = 0.8 * w.radius * np.array([np.cos(g), np.sin(g)])
+                (roller,) = ax.plot(*world(np.array([p - d, p + d])).T, color="w", lw=1.0)
+                artists.append(roller)
+        (mark,) = ax.plot(*world(np.broadcast_to(self.body.centroid, (2,))).T, "o", ms=4, mfc="none", color=color)
+        artists.append(mark)
+        return artists
+
+
+def _composite_body(chassis: RigidBody, wheels) -> RigidBody:
+    """The chassis plus the wheel masses at their centres (castors are massless), as one RigidBody.
+
+    m = m_c + sum m_i;  P = (m_c P_c + sum m_i p_i) / m;
+    I_cz = I_c + m_c |P_c - P|^2 + sum (m_i |p_i - P|^2 + I_yaw,i)     (parallel-axis theorem)
+    """
+    masses = np.array([w.mass for w in wheels])
+    points = np.array([w.position for w in wheels])
+    yaw = sum(w.yaw_inertia for w in wheels)
+    m_c, P_c = chassis.mass, chassis.centroid
+    m = m_c + masses.sum()
+    P = (m_c[..., None] * P_c + masses @ points) / m[..., None]
+    I = (
+        chassis.inertia
+        + m_c * np.sum((P_c - P) ** 2, axis=-1)
+        + np.sum(masses * np.sum((points - P[..., None, :]) ** 2, axis=-1), axis=-1)
+        + yaw
+    )
+    return RigidBody(mass=m, inertia=I, centroid=P)
