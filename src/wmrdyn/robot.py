@@ -24,7 +24,10 @@ phi_ddot = H xi_dot + H_dot xi, eliminating R f:
     B = H_d^T                               (the rows of the driven wheels: tau = B w)
 
 For fixed wheel geometry (no steering) H is constant, H_dot = 0, and the spin inertias add no velocity
-terms. The kinetic energy, body plus wheel spins, T = 1/2 xi^T D xi + 1/2 sum_i I_i phi_dot_i^2
+terms. Nor do they for a centred steerable wheel on an admissible motion: its row h = e-row / R turns
+with beta as dh/dbeta = a / R, a its no-slip row, so H_dot xi = (beta_dot / R) (a . xi) = 0 whenever
+A xi = 0 (steering turns the wheel about its own contact point without changing its rolling speed).
+The code keeps the general term (it is what a wheel with an offset would need). The kinetic energy, body plus wheel spins, T = 1/2 xi^T D xi + 1/2 sum_i I_i phi_dot_i^2
 = 1/2 xi^T D_w xi, obeys the power balance
 
     dT/dt = xi^T D_w xi_dot + xi^T H^T I_w H_dot xi = w . phi_dot_d + xi . tau + (A xi) . lambda,
@@ -53,7 +56,7 @@ import numpy as np
 from . import _validate as check
 from .body import RigidBody
 from .steering import IndependentSteering
-from .wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
+from .wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel, _no_slip, _rolling
 
 __all__ = ["WheeledRobot"]
 
@@ -72,13 +75,6 @@ class _Terms(NamedTuple):
     D: np.ndarray  # (..., 3, 3) D_w = D + H^T I_w H
     Dinv: np.ndarray  # (..., 3, 3)
     W: np.ndarray  # (..., n_c, n_c) (A D_w^-1 A^T)^+
-
-
-def _stack_rows(rows, batch=()) -> np.ndarray:
-    if not rows:
-        return np.zeros(tuple(batch) + (0, 3))
-    rows = np.broadcast_arrays(*rows, np.empty(tuple(batch) + (3,)))[:-1]
-    return np.stack(rows, axis=-2)
 
 
 def _mv(M, x):
@@ -160,6 +156,21 @@ class WheeledRobot:
                 E_A[row, steerable.index(i)] = 1.0
         set_(self, "_E_H", E_H)
         set_(self, "_E_A", E_A)
+        # every wheel's geometry as arrays, so that all rows come from one call of the row functions
+        E_all = np.zeros((len(wheels), len(steerable)))
+        C_all = np.zeros((len(wheels), len(self._castors)))
+        for j, i in enumerate(steerable):
+            E_all[i, j] = 1.0
+        for j, i in enumerate(self._castors):
+            C_all[i, j] = 1.0
+        set_(self, "_E_all", E_all)
+        set_(self, "_C_all", C_all)
+        set_(self, "_X", np.array([w.x for w in wheels]))
+        set_(self, "_Y", np.array([w.y for w in wheels]))
+        set_(self, "_alpha", np.array([w.orientation for w in wheels]))
+        set_(self, "_rate_offset", np.array([w._rate_offset for w in wheels]))
+        set_(self, "_rate_scale", np.array([w._rate_scale for w in wheels]))
+        set_(self, "_steered", np.array([w.steerable for w in wheels], dtype=float))
         set_(self, "body", _composite_body(chassis, wheels))
         dm, ds = self._degrees()
         set_(self, "degree_of_mobility", dm)
@@ -269,30 +280,22 @@ class WheeledRobot:
     # -- kinematics ----------------------------------------------------------------------------------
 
     def _rows(self, s: np.ndarray):
-        """H (inertial wheels), dH/dbeta, A, dA/dbeta at steering states s (no validation)."""
-        beta = self.linkage.angles(s) if self.steering_size else None
-        batch = np.shape(s)[:-1]
-        H, dH, A, dA = [], [], [], []
-        zero = np.zeros(3)
-        for i in self._inertial:
-            w = self.wheels[i]
-            if w.steerable:
-                b = beta[..., self._steerable.index(i)]
-                H.append(w.wheel_rate_row(b))
-                dH.append(w.wheel_rate_row_derivative(b))
-            else:
-                H.append(w.wheel_rate_row())
-                dH.append(zero)
-        for i in self._constrained:
-            w = self.wheels[i]
-            if w.steerable:
-                b = beta[..., self._steerable.index(i)]
-                A.append(w.no_slip_row(b))
-                dA.append(w.no_slip_row_derivative(b))
-            else:
-                A.append(w.no_slip_row())
-                dA.append(zero)
-        return _stack_rows(H, batch), _stack_rows(dH, batch), _stack_rows(A, batch), _stack_rows(dA, batch)
+        """H (inertial wheels), dH/dbeta, A, dA/dbeta at steering states s (no validation).
+
+        theta = alpha + beta per wheel; h = rolling(theta + offset) / scale, dh/dbeta = no_slip(theta) / R;
+        a = no_slip(theta), da/dbeta = -rolling(theta) (the row functions of :mod:`wmrdyn.wheels`).
+        """
+        beta = self.linkage.angles(s) if self.steering_size else np.zeros(np.shape(s)[:-1] + (0,))
+        i_in, i_c = list(self._inertial), list(self._constrained)
+        X, Y = self._X, self._Y
+        theta = self._alpha[i_in] + beta @ self._E_H.T
+        scale = self._rate_scale[i_in, None]
+        H = _rolling(X[i_in], Y[i_in], theta + self._rate_offset[i_in]) / scale
+        dH = _no_slip(X[i_in], Y[i_in], theta) * (self._steered[i_in, None] / scale)
+        theta = self._alpha[i_c] + beta @ self._E_A.T
+        A = _no_slip(X[i_c], Y[i_c], theta)
+        dA = -_rolling(X[i_c], Y[i_c], theta) * self._steered[i_c, None]
+        return H, dH, A, dA
 
     def _compute_terms(self, s: np.ndarray) -> _Terms:
         H, dH, A, dA = self._rows(s)
@@ -353,14 +356,9 @@ class WheeledRobot:
         """
         s = self._steering(steering)
         c = self._castor(castor)
-        H_in = self._rows(s)[0]
-        rows = [None] * self.n_wheels
-        for row, i in enumerate(self._inertial):
-            rows[i] = H_in[..., row, :]
-        for j, i in enumerate(self._castors):
-            rows[i] = self.wheels[i].wheel_rate_row(c[..., j])
-        batch = np.broadcast_shapes(H_in.shape[:-2], c.shape[:-1])
-        return _stack_rows(rows, batch)
+        beta = self.linkage.angles(s) if self.steering_size else np.zeros(s.shape[:-1] + (0,))
+        theta = self._alpha + self._rate_offset + beta @ self._E_all.T + c @ self._C_all.T
+        return _rolling(self._X, self._Y, theta) / self._rate_scale[:, None]
 
     def wheel_rates(self, xi, steering=None, castor=None) -> np.ndarray:
         """phi_dot = H(beta) xi [rad/s], shape (..., n_wheels), positive when a wheel rolls along its e.

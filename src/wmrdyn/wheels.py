@@ -122,6 +122,13 @@ class _StandardWheel:
         """y [m] of the wheel centre in B."""
         return self.position[1]
 
+    # phi_dot = rolling(x, y, theta + _rate_offset) / _rate_scale: the wheel-rate row of every kind
+    _rate_offset = 0.0
+
+    @property
+    def _rate_scale(self) -> float:
+        return self.radius
+
 
 @dataclass(frozen=True)
 class FixedWheel(_StandardWheel):
@@ -304,11 +311,17 @@ class CastorWheel:
     yaw_inertia: ClassVar[float] = 0.0
     driven: ClassVar[bool] = False
 
+    _rate_offset = 0.0
+
     def __post_init__(self):
         object.__setattr__(self, "position", _position(self.position))
         object.__setattr__(self, "orientation", _number("orientation", self.orientation))
         object.__setattr__(self, "radius", _positive("radius", self.radius))
         object.__setattr__(self, "offset", _positive("offset", self.offset))
+
+    @property
+    def _rate_scale(self) -> float:
+        return self.radius
 
     @property
     def x(self) -> float:
@@ -419,6 +432,14 @@ class SwedishWheel(_StandardWheel):
             raise ValueError(f"roller_angle: expected |gamma| < pi/2 rad, got {gamma!r}")
         object.__setattr__(self, "roller_angle", gamma)
 
+    @property
+    def _rate_offset(self) -> float:
+        return self.roller_angle
+
+    @property
+    def _rate_scale(self) -> float:
+        return self.radius * np.cos(self.roller_angle)
+
     def rolling_row(self) -> np.ndarray:
         """[cos(alpha+gamma), sin(alpha+gamma), x sin(alpha+gamma) - y cos(alpha+gamma)], shape (3,).
 
@@ -429,7 +450,7 @@ class SwedishWheel(_StandardWheel):
 
     def wheel_rate_row(self) -> np.ndarray:
         """h = rolling_row / (R cos gamma), shape (3,): phi_dot = h . xi [rad/s]."""
-        return self.rolling_row() / (self.radius * np.cos(self.roller_angle))
+        return self.rolling_row() / self._rate_scale
 
 
 Wheel = Union[FixedWheel, SteerableWheel, CastorWheel, SwedishWheel]

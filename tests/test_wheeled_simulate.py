@@ -1,0 +1,165 @@
+"""Simulating wheeled robots: energy = work along every trajectory, constraints held, closed forms.
+
+References: the work of the wheel torques integrated by Simpson's rule from the recorded power
+(independent of the integrator); a differential drive from rest under equal torques (constant
+acceleration, exact for RK4); a castor trailing a straight motion, tan(theta/2) = tan(theta0/2) e^(-u t/d).
+"""
+
+import numpy as np
+import pytest
+from scipy.integrate import cumulative_simpson
+
+import wmrdyn
+from wheeled_cases import ALL, make, point_velocity, unit
+from wmrdyn.wheeled_simulate import simulate_wheeled
+
+OPTS = dict(wheel_mass=0.5, wheel_spin_inertia=0.004, wheel_yaw_inertia=0.002)
+
+
+def _robot(kind):
+    return make(kind, wmrdyn.RigidBody(9.0, 0.4, (0.07, -0.03)), 0.06, OPTS)
+
+
+def _torques(n):
+    phase = np.arange(n)
+    return lambda t, pose, xi: 0.4 * np.sin(1.3 * t + phase) + 0.2
+
+
+def _run(kind, **kw):
+    robot = _robot(kind)
+    k = robot.steering_size
+    options = dict(duration=2.0, dt=0.005, wheel_torques=_torques(robot.n_inputs))
+    if k:
+        options.update(steering=np.full(k, 0.1), steering_rates=lambda t, pose, xi: 0.5 * np.cos(2.0 * t + np.arange(k)))
+    options.update(kw)
+    return robot, wmrdyn.simulate(robot, **options)
+
+
+@pytest.mark.parametrize("kind", ALL)
+def test_kinetic_energy_changes_by_the_work_of_the_wheel_torques(kind):
+    robot, traj = _run(kind)
+    s = traj.extra.get("steering")
+    # the recorded power is the power of the wheel torques: w . phi_dot of the driven wheels
+    phi_dot = traj.extra["wheel_rates"][:, list(robot.driven_wheels)]
+    np.testing.assert_allclose(traj.power, np.sum(traj.extra["wheel_torques"] * phi_dot, axis=1), rtol=1e-10, atol=1e-12)
+    work = np.concatenate([[0.0], cumulative_simpson(traj.power, x=traj.t)])
+    dT = traj.kinetic_energy - traj.kinetic_energy[0]
+    assert np.abs(dT).max() > 0.1  # the torques did something
+    np.testing.assert_allclose(dT, work, atol=1e-7 * np.abs(dT).max())
+    # the recorded energy includes the wheel spins
+    np.testing.assert_allclose(traj.kinetic_energy, robot.kinetic_energy(traj.velocity, s), rtol=1e-14)
+    if OPTS["wheel_spin_inertia"]:
+        assert np.all(traj.kinetic_energy[1:] > robot.body.kinetic_energy(traj.velocity[1:]))
+
+
+@pytest.mark.parametrize("kind", ALL)
+def test_constraints_hold_and_the_records_match_the_robot(kind):
+    robot, traj = _run(kind)
+    s = traj.extra.get("steering")
+    c = traj.extra.get("castor_angles")
+    A = robot.constraint_matrix(s)
+    # held to the integrator's accuracy: where steering turns A, RK4 drifts off it by O(dt^4)
+    np.testing.assert_allclose((A @ traj.velocity[:, :, None])[..., 0], 0.0, atol=1e-10 * (1 + np.abs(traj.velocity).max()))
+    np.testing.assert_allclose(traj.extra["wheel_rates"], robot.wheel_rates(traj.velocity, s, c), rtol=1e-12, atol=1e-12)
+    w = traj.extra["wheel_torques"]
+    if robot.n_constraints:
+        lam = robot.constraint_forces(traj.velocity, w, steering=s, steering_rates=traj.extra.get("steering_rates"))
+        np.testing.assert_allclose(traj.extra["constraint_forces"], lam, rtol=1e-12, atol=1e-12)
+    else:
+        assert "constraint_forces" not in traj.extra
+    if robot.steering_size:
+        np.testing.assert_allclose(traj.extra["steering_angles"], robot.steering_angles(s))
+    assert ("castor_angles" in traj.extra) == bool(robot.n_castors)
+    assert traj.extra["wheel_rates"].shape == (len(traj), robot.n_wheels)
+
+
+def test_car_follows_the_bicycle_kinematics_under_a_constant_steering_rate():
+    robot = _robot("car-like")
+    traj = wmrdyn.simulate(robot, duration=1.5, dt=0.005, velocity=(0.8, 0.0, 0.0), wheel_torques=(0.3, 0.2), steering_rates=(0.4,))
+    delta = traj.extra["steering"][:, 0]
+    np.testing.assert_allclose(delta, 0.4 * traj.t, atol=1e-12)
+    u, v, r = traj.velocity.T
+    np.testing.assert_allclose(v, 0.0, atol=1e-10)
+    np.testing.assert_allclose(r, u * np.tan(delta) / robot.wheelbase, atol=1e-10)
+    assert traj.extra["constraint_forces"].shape == (len(traj), 4)
+
+
+def test_differential_drive_from_rest_under_equal_torques():
+    m_c, d, R, m_w, I_w = 8.0, 0.1, 0.06, 0.4, 0.003
+    robot = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(m_c, 0.3, (d, 0.0)), R, 0.2, wheel_mass=m_w, wheel_spin_inertia=I_w)
+    tau = 0.25
+    traj = wmrdyn.simulate(robot, duration=2.0, dt=0.01, pose=(1.0, -2.0, 0.4), wheel_torques=(tau, tau))
+    a = 2 * tau / R / (m_c + 2 * m_w + 2 * I_w / R**2)  # straight line, constant acceleration
+    t = traj.t
+    np.testing.assert_allclose(traj.velocity, np.column_stack([a * t, 0 * t, 0 * t]), atol=1e-12)
+    np.testing.assert_allclose(traj.pose[:, 0], 1.0 + np.cos(0.4) * a * t**2 / 2, atol=1e-12)
+    np.testing.assert_allclose(traj.pose[:, 1], -2.0 + np.sin(0.4) * a * t**2 / 2, atol=1e-12)
+    np.testing.assert_allclose(traj.extra["wheel_rates"], np.column_stack([a * t / R] * 2), atol=1e-10)
+    np.testing.assert_allclose(traj.extra["constraint_forces"], 0.0, atol=1e-12)
+
+
+def test_castor_turns_to_trail_a_straight_motion():
+    robot = make("castor-drive", wmrdyn.RigidBody(5.0, 0.2))
+    castor = robot.wheels[2]
+    u = 0.6
+    traj = wmrdyn.simulate(robot, duration=1.0, dt=0.002, velocity=(u, 0.0, 0.0))
+    theta = castor.orientation + traj.extra["castor_angles"][:, 0]
+    # theta_dot = -(u / d) sin(theta):  tan(theta / 2) = tan(theta0 / 2) exp(-u t / d)
+    expected = 2 * np.arctan(np.tan(castor.orientation / 2) * np.exp(-u * traj.t / castor.offset))
+    np.testing.assert_allclose(theta, expected, atol=1e-9)
+    # its contact point does not slip sideways and its wheel rolls with it
+    e = unit(theta)
+    vc = point_velocity(traj.velocity, castor.position)
+    np.testing.assert_allclose(traj.extra["wheel_rates"][:, 2], np.sum(vc * e, axis=1) / castor.radius, atol=1e-12)
+
+
+def test_rk45_and_tables_work_for_a_wheeled_robot():
+    robot = _robot("car-like")
+    table = wmrdyn.InputTable([0.0, 1.0, 2.0], [[0.5, 0.5], [0.0, 0.2], [0.0, 0.0]], name="wheel_torques")
+    traj = wmrdyn.simulate(robot, duration=2.0, dt=0.01, wheel_torques=table, steering_rates=([0.0, 2.0], [[0.3], [-0.3]]), method="rk45")
+    np.testing.assert_allclose(traj.extra["wheel_torques"][100], [0.0, 0.2])
+    work = np.concatenate([[0.0], cumulative_simpson(traj.power, x=traj.t)])
+    dT = traj.kinetic_energy - traj.kinetic_energy[0]
+    # the tables have kinks at t = 1 s: Simpson's rule is less exact there, hence the looser bound
+    np.testing.assert_allclose(dT, work, atol=1e-5 * np.abs(dT).max())
+
+
+def test_the_trajectory_and_its_extras_round_trip_through_csv(tmp_path):
+    _, traj = _run("car-like", duration=0.2)
+    path = traj.to_csv(tmp_path / "car.csv")
+    header = path.read_text().splitlines()[0].split(",")
+    for column in ("wheel_rates_3", "wheel_torques_1", "constraint_forces_0", "steering_0", "steering_rates_0", "steering_angles_1"):
+        assert column in header
+    back = wmrdyn.Trajectory.from_csv(path)
+    for name, value in traj.extra.items():
+        np.testing.assert_array_equal(back.extra[name], value)
+    np.testing.assert_array_equal(back.kinetic_energy, traj.kinetic_energy)
+
+
+def test_simulate_dispatches_to_the_wheeled_simulation():
+    robot = _robot("omni3")
+    a = wmrdyn.simulate(robot, duration=0.1, dt=0.01, wheel_torques=(0.1, 0.2, 0.3))
+    b = simulate_wheeled(robot, duration=0.1, dt=0.01, wheel_torques=(0.1, 0.2, 0.3))
+    np.testing.assert_array_equal(a.pose, b.pose)
+    # an extra force tau on the body is allowed and counted in the power
+    c = wmrdyn.simulate(robot, duration=0.1, dt=0.01, tau=(1.0, 0.0, 0.0))
+    assert c.velocity[-1, 0] > 0 and c.work[-1] > 0
+
+
+def test_bad_wheeled_simulations():
+    dd = _robot("differential-drive")
+    with pytest.raises(ValueError, match=r"velocity: .*no-slip.*nearest admissible velocity is \[0.5, 0.0, 0.2\]"):
+        wmrdyn.simulate(dd, duration=1.0, dt=0.1, velocity=(0.5, 0.1, 0.2))
+    with pytest.raises(ValueError, match="wheel_torques"):
+        wmrdyn.simulate(dd, duration=1.0, dt=0.1, wheel_torques=(0.1, 0.2, 0.3))
+    with pytest.raises(ValueError, match="steering: this robot has no steerable wheels"):
+        wmrdyn.simulate(dd, duration=1.0, dt=0.1, steering=(0.1,))
+    with pytest.raises(ValueError, match="steering_rates: this robot has no steerable wheels"):
+        wmrdyn.simulate(dd, duration=1.0, dt=0.1, steering_rates=(0.1,))
+    car = _robot("car-like")
+    with pytest.raises(ValueError, match="velocity: .*no-slip"):  # r must be u tan(delta) / L
+        wmrdyn.simulate(car, duration=1.0, dt=0.1, velocity=(0.5, 0.0, 0.0), steering=(0.3,))
+    with pytest.raises(ValueError, match=r"steering: expected"):
+        wmrdyn.simulate(car, duration=1.0, dt=0.1, steering=(0.3, 0.1))
+    with pytest.raises(TypeError, match="wheel_torques: only a WheeledRobot"):
+        wmrdyn.simulate(wmrdyn.RigidBody(1.0, 1.0), duration=1.0, dt=0.1, wheel_torques=(1.0,))
