@@ -244,9 +244,9 @@ def _input(data: dict, robot) -> dict:
         sizes["wheel_torques"] = robot.n_inputs
         if robot.steering_size:
             sizes["steering_rates"] = robot.steering_size
-    for key, what in (("wheel_torques", "a robot on wheels"), ("steering_rates", "a robot with steerable wheels")):
+    for key, what in (("wheel_torques", "a robot on wheels (a preset type, or [[wheels]] under a rigid body)"), ("steering_rates", "a robot with steerable wheels")):
         if key in table and key not in sizes:
-            raise ScenarioError(f"[input] {key}: only {what} takes {key}, and [robot] type = {_robot_type(data)!r} is not one")
+            raise ScenarioError(f"[input] {key}: only {what} takes {key}; this [robot] type = {_robot_type(data)!r} has none")
     _keys("input", table, set(), set(sizes) | {"times"})
     if "times" not in table:
         signals = {key: Constant(_numbers("input", key, table[key], size)) for key, size in sizes.items() if key in table}
@@ -294,7 +294,7 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     initial = _table(data, "initial", required=False)
     k = robot.steering_size if isinstance(robot, WheeledRobot) else 0
     if "steering" in initial and not k:
-        raise ScenarioError(f"[initial] steering: only a robot with steerable wheels takes a steering state, and [robot] type = {_robot_type(data)!r} is not one")
+        raise ScenarioError(f"[initial] steering: only a robot with steerable wheels takes a steering state; this [robot] type = {_robot_type(data)!r} has none")
     _keys("initial", initial, set(), {"pose", "velocity"} | ({"steering"} if k else set()))
     pose = _numbers("initial", "pose", initial.get("pose", [0.0, 0.0, 0.0]), 3)
     velocity = _numbers("initial", "velocity", initial.get("velocity", [0.0, 0.0, 0.0]), 3)
