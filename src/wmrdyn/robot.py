@@ -110,6 +110,23 @@ class WheeledRobot:
     linkage : IndependentSteering, AckermannSteering or None
         How the steering states set the steerable wheels' angles (default: one state per wheel).
 
+    Attributes
+    ----------
+    chassis : RigidBody
+        As given.
+    wheels : tuple
+        As given.
+    linkage : IndependentSteering or AckermannSteering
+        The steering linkage in use.
+    body : RigidBody
+        The composite body: chassis plus the wheel masses at their centres (total mass, centroid,
+        yaw inertia by the parallel-axis theorem, plus the wheels' yaw inertias); its D and n(xi).
+    degree_of_mobility : int
+        delta_m = 3 - rank A for generic steering angles: the dimension of the admissible velocities.
+    degree_of_steerability : int
+        delta_s: the number of steering states that independently move the constraints,
+        min(rank of the steerable wheels' no-slip rows, number of steering states).
+
     Raises
     ------
     ValueError
@@ -145,32 +162,22 @@ class WheeledRobot:
         set_(self, "_driven", tuple(i for i, w in enumerate(wheels) if w.driven))
         set_(self, "_driven_rows", np.array([inertial.index(i) for i in self._driven], dtype=int))
         set_(self, "_spin", np.array([wheels[i].spin_inertia for i in inertial]))
-        # which steering angle (column of beta) turns each inertial / constrained wheel
-        E_H = np.zeros((len(inertial), len(steerable)))
-        for row, i in enumerate(inertial):
-            if i in steerable:
-                E_H[row, steerable.index(i)] = 1.0
-        E_A = np.zeros((len(self._constrained), len(steerable)))
-        for row, i in enumerate(self._constrained):
-            if i in steerable:
-                E_A[row, steerable.index(i)] = 1.0
-        set_(self, "_E_H", E_H)
-        set_(self, "_E_A", E_A)
-        # every wheel's geometry as arrays, so that all rows come from one call of the row functions
+        # which steering angle (column of beta) or castor angle turns each wheel: theta = alpha + E beta + C c
         E_all = np.zeros((len(wheels), len(steerable)))
         C_all = np.zeros((len(wheels), len(self._castors)))
-        for j, i in enumerate(steerable):
-            E_all[i, j] = 1.0
-        for j, i in enumerate(self._castors):
-            C_all[i, j] = 1.0
+        E_all[list(steerable), range(len(steerable))] = 1.0
+        C_all[list(self._castors), range(len(self._castors))] = 1.0
         set_(self, "_E_all", E_all)
         set_(self, "_C_all", C_all)
+        set_(self, "_E_H", E_all[list(inertial)])
+        set_(self, "_E_A", E_all[list(self._constrained)])
+        set_(self, "_steered", E_all.sum(axis=1))
+        # every wheel's geometry as arrays, so that all rows come from one call of the row functions
         set_(self, "_X", np.array([w.x for w in wheels]))
         set_(self, "_Y", np.array([w.y for w in wheels]))
         set_(self, "_alpha", np.array([w.orientation for w in wheels]))
         set_(self, "_rate_offset", np.array([w._rate_offset for w in wheels]))
         set_(self, "_rate_scale", np.array([w._rate_scale for w in wheels]))
-        set_(self, "_steered", np.array([w.steerable for w in wheels], dtype=float))
         set_(self, "body", _composite_body(chassis, wheels))
         dm, ds = self._degrees()
         set_(self, "degree_of_mobility", dm)
@@ -188,7 +195,10 @@ class WheeledRobot:
 
     @property
     def type(self) -> tuple[int, int]:
-        """(degree_of_mobility, degree_of_steerability): (3,0), (2,0), (2,1), (1,1) or (1,2) in Campion's classes."""
+        """(degree_of_mobility, degree_of_steerability): Campion's type, (3,0), (2,0), (2,1), (1,1) or (1,2).
+
+        A layout that only turns about a fixed point of the body is (1,0), outside Campion's five.
+        """
         return (self.degree_of_mobility, self.degree_of_steerability)
 
     @property

@@ -292,13 +292,13 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
         raise ScenarioError(f"[robot] {exc}") from None
 
     initial = _table(data, "initial", required=False)
-    k = robot.steering_size if isinstance(robot, WheeledRobot) else 0
-    if "steering" in initial and not k:
+    n_steer = robot.steering_size if isinstance(robot, WheeledRobot) else 0
+    if "steering" in initial and not n_steer:
         raise ScenarioError(f"[initial] steering: only a robot with steerable wheels takes a steering state; this [robot] type = {_robot_type(data)!r} has none")
-    _keys("initial", initial, set(), {"pose", "velocity"} | ({"steering"} if k else set()))
+    _keys("initial", initial, set(), {"pose", "velocity"} | ({"steering"} if n_steer else set()))
     pose = _numbers("initial", "pose", initial.get("pose", [0.0, 0.0, 0.0]), 3)
     velocity = _numbers("initial", "velocity", initial.get("velocity", [0.0, 0.0, 0.0]), 3)
-    steering = _numbers("initial", "steering", initial["steering"], k) if "steering" in initial else None
+    steering = _numbers("initial", "steering", initial["steering"], n_steer) if "steering" in initial else None
 
     sim = _table(data, "simulation")
     _keys("simulation", sim, {"duration", "dt"}, {"method", "rtol", "atol"})
