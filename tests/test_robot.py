@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wmrdyn
-from wheeled_cases import ALL, chassis, finite, make, point_velocity, robots, states, unit, wheel_options
-from wmrdyn import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel, WheeledRobot
+from wheeled_cases import ALL, chassis, finite, make, point_velocity, robots, states, unit
+from wmrdyn import FixedWheel, SteerableWheel, WheeledRobot
 
 
 def _theta(robot, i, steering):
