@@ -15,8 +15,9 @@ Dynamics. The body is the composite of the chassis and the wheels (:attr:`Wheele
 mass matrix D and velocity terms n(xi) of the lecture). Newton-Euler on each wheel's spin: the ground's
 traction force f_i along the wheel's rolling (Swedish: roller) direction gives the body the generalized
 force H^T (R f) (virtual power: f_i moves at R phi_dot_i = R h_i . xi), and the spin obeys
-I_i phi_ddot_i = w_i - R_i f_i with R_i the effective radius (R cos gamma for a Swedish wheel). With
-phi_ddot = H xi_dot + H_dot xi, eliminating R f:
+I_i phi_ddot_i = w_i - R_i f_i with R_i the effective radius (R cos gamma for a Swedish wheel). The
+motor's reaction -w_i on the chassis acts about the horizontal axle: the ground's normal forces carry
+it, and it has no planar part. With phi_ddot = H xi_dot + H_dot xi, eliminating R f:
 
     D_w xi_dot + n_w(xi) = B w + tau + A^T lambda,     A xi = 0
     D_w = D + H^T I_w H                     (the wheel spin inertias I_w = diag(I_i) added to D)
@@ -27,7 +28,9 @@ For fixed wheel geometry (no steering) H is constant, H_dot = 0, and the spin in
 terms. Nor do they for a centred steerable wheel on an admissible motion: its row h = e-row / R turns
 with beta as dh/dbeta = a / R, a its no-slip row, so H_dot xi = (beta_dot / R) (a . xi) = 0 whenever
 A xi = 0 (steering turns the wheel about its own contact point without changing its rolling speed).
-The code keeps the general term (it is what a wheel with an offset would need). The kinetic energy, body plus wheel spins, T = 1/2 xi^T D xi + 1/2 sum_i I_i phi_dot_i^2
+The code keeps the general term (a wheel offset from its steering axis would need it).
+
+The kinetic energy, body plus wheel spins, T = 1/2 xi^T D xi + 1/2 sum_i I_i phi_dot_i^2
 = 1/2 xi^T D_w xi, obeys the power balance
 
     dT/dt = xi^T D_w xi_dot + xi^T H^T I_w H_dot xi = w . phi_dot_d + xi . tau + (A xi) . lambda,
@@ -43,8 +46,8 @@ of a differential drive share one row: their lateral forces are statically indet
 gets half).
 
 Approximations, stated: castor wheels are massless; a steerable wheel's yaw inertia yaws with the
-body at r (the steering actuator's reaction to beta_ddot is not modelled; exact when steering rates
-are piecewise constant); steering is kinematic (the steering rates are imposed).
+body at r (the steering actuator's reaction yaw_inertia * beta_ddot is not modelled: exact for constant
+steering rates); steering is kinematic (the steering rates are imposed, whatever torque that takes).
 """
 
 from __future__ import annotations
