@@ -46,8 +46,8 @@ of a differential drive share one row: their lateral forces are statically indet
 gets half).
 
 Approximations, stated: castor wheels are massless; a steerable wheel's yaw inertia yaws with the
-body at r (the steering actuator's reaction yaw_inertia * beta_ddot is not modelled: exact for constant
-steering rates); steering is kinematic (the steering rates are imposed, whatever torque that takes).
+body at r (the steering actuator's reaction yaw_inertia * beta_ddot is not modelled: exact while
+each beta_dot is constant); steering is kinematic (the steering rates are imposed, whatever torque it takes).
 """
 
 from __future__ import annotations

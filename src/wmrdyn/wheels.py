@@ -197,7 +197,7 @@ class SteerableWheel(_StandardWheel):
     mass, spin_inertia, yaw_inertia : float
         As for :class:`FixedWheel` [kg, kg m^2, kg m^2], >= 0. The robot counts the yaw inertia as
         yawing with the body at r; the steering actuator's own reaction (yaw_inertia * beta_ddot) is
-        not modelled (exact for constant steering rates).
+        not modelled (exact while beta_dot is constant).
     driven : bool
         Whether a motor applies a torque about the axle (default True).
     """
