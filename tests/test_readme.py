@@ -18,10 +18,24 @@ def test_ci_runs_the_readme_test_command():
     assert test_command in ci.splitlines()
 
 
-def test_python_example_runs(capsys):
-    (example,) = blocks("python")
-    exec(compile(example, "README.md", "exec"), {})
+def test_python_examples_run(capsys):
+    examples = blocks("python")
+    assert len(examples) >= 3
+    for example in examples:
+        exec(compile(example, "README.md", "exec"), {})
     assert capsys.readouterr().out.strip()
+
+
+def test_shell_examples_name_real_commands():
+    from wmrdyn.cli import build_parser
+
+    parser = build_parser()
+    for block in blocks("sh"):
+        for line in block.splitlines():
+            line = line.split("#")[0].strip()
+            if line.startswith("wmrdyn "):
+                args = line.split()[1:]
+                parser.parse_args([a for a in args if not a.startswith(">")])
 
 
 def test_scenario_example_is_valid():
