@@ -23,7 +23,9 @@ def plot_trajectory(traj: Trajectory, *, heading_marks: int = 20, draw_robot=Non
         Number of heading arrows along the path.
     draw_robot : callable, optional
         ``draw_robot(ax, pose)`` draws the robot's footprint at a pose (x, y, psi) on the path axes;
-        called at the start and the end.
+        called at the start and the end. Where the trajectory records ``steering`` or
+        ``castor_angles`` (wheeled robots), their values at that sample are passed as the keywords
+        ``steering=`` and ``castor=``.
 
     Returns
     -------
@@ -44,8 +46,9 @@ def plot_trajectory(traj: Trajectory, *, heading_marks: int = 20, draw_robot=Non
     ax.plot(x[0], y[0], "o", color="C2", label="start")
     ax.plot(x[-1], y[-1], "s", color="k", label="end")
     if draw_robot is not None:
-        draw_robot(ax, traj.pose[0])
-        draw_robot(ax, traj.pose[-1])
+        for k in (0, -1):
+            joints = {kw: traj.extra[key][k] for kw, key in (("steering", "steering"), ("castor", "castor_angles")) if key in traj.extra}
+            draw_robot(ax, traj.pose[k], **joints)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set(xlabel="x [m]", ylabel="y [m]", title="Path in the inertial frame")
     ax.legend(loc="best", fontsize="small")
