@@ -4,6 +4,7 @@ The lecture's model, D xi_dot + n(xi) = tau with eta_dot = J(psi) xi, for a body
 sits at P = (x_bc, y_bc) in its body frame B. See ``shared/reference/equations.md``.
 """
 
+from .batch import BatchTrajectory, simulate_batch
 from .body import CentroidAcceleration, RigidBody
 from .closed_form import torque_free_motion
 from .inputs import InputTable
@@ -24,6 +25,8 @@ __all__ = [
     "torque_free_motion",
     "simulate",
     "Trajectory",
+    "simulate_batch",
+    "BatchTrajectory",
     "InputTable",
     "Euler",
     "RK4",

@@ -7,8 +7,8 @@ import numpy as np
 from . import _validate as check
 from ._progress import Progress
 from .body import RigidBody
-from .inputs import as_input
-from .integrators import get_integrator
+from .inputs import Constant, InputTable, as_input
+from .integrators import Integrator, get_integrator
 from .trajectory import Trajectory
 
 __all__ = ["simulate", "time_grid"]
@@ -41,6 +41,8 @@ def simulate(
     rtol: float | None = None,
     atol: float | None = None,
     progress: bool | None = None,
+    coordinates: str = "centroidal",
+    backend: str = "auto",
 ) -> Trajectory:
     """Simulate one rigid body from an initial state under an applied force.
 
@@ -66,6 +68,15 @@ def simulate(
     progress : bool or None
         Show a progress bar on stderr for runs longer than a couple of seconds; None (default)
         shows it only on a terminal.
+    coordinates : {"centroidal", "body"}
+        The state the method integrates: ``"centroidal"`` (default), the centroid's position and
+        velocity in I with psi and r, in which torque-free motion is exact; or ``"body"``, the
+        lecture's eta and xi, eta_dot = J(psi) xi and xi_dot = D^-1 (tau - n(xi)), where Euler and RK4
+        show their textbook orders of convergence. See :mod:`wmrdyn.kernels`.
+    backend : {"auto", "numba", "numpy"}
+        Where ``euler`` and ``rk4`` run for a constant or tabulated tau: the compiled kernels
+        (``"numba"``), their NumPy twin (``"numpy"``) or the first available (``"auto"``, default).
+        A callable tau, ``rk45`` and Integrator instances always take the Python path.
 
     Returns
     -------
@@ -82,24 +93,44 @@ def simulate(
         raise ValueError(f"pose, velocity: expected shape (3,), got {eta0.shape} and {xi0.shape}")
     signal = as_input(tau, name="tau", size=3)
     integrator = get_integrator(method, rtol=rtol, atol=atol)
+    from . import kernels
+
+    if coordinates not in kernels.COORDINATES:
+        raise ValueError(f"coordinates: expected one of {sorted(kernels.COORDINATES)}, got {coordinates!r}")
+    if not isinstance(method, Integrator) and method in kernels.METHODS and isinstance(signal, (Constant, InputTable)):
+        # the fused kernels: the same numbers as simulate_batch for one robot
+        from .batch import simulate_batch
+
+        batch = simulate_batch(
+            model, duration=duration, dt=dt, pose=eta0, velocity=xi0, tau=signal, method=method,
+            coordinates=coordinates, progress=progress, backend=backend,
+        )  # fmt: skip
+        return batch.robot(0)
+    if backend not in ("auto", "numba", "numpy"):
+        raise ValueError(f"backend: expected one of ['auto', 'numba', 'numpy'], got {backend!r}")
     t = time_grid(duration, dt)
+    coords = kernels.COORDINATES[coordinates]
+    m, I, xb, yb = float(model.mass), float(model.inertia), float(model.x_bc), float(model.y_bc)
 
     def f(time, y):
-        # eta_dot = J(psi) xi;  xi_dot = D^-1 (tau - n(xi))
-        c, s = np.cos(y[2]), np.sin(y[2])
-        u, v, r = y[3], y[4], y[5]
-        xi = y[3:]
-        xi_dot = model._solve(signal(time, y[:3], xi) - model._n(xi))
-        return np.array([c * u - s * v, s * u + c * v, r, xi_dot[0], xi_dot[1], xi_dot[2]])
+        # body: eta_dot = J(psi) xi, xi_dot = D^-1 (tau - n(xi));  centroidal: see wmrdyn.kernels
+        x = kernels.body_state(xb, yb, *y) if coords == kernels.CENTROIDAL else y
+        tau_t = signal(time, np.array(x[:3]), np.array(x[3:]))
+        return np.array(kernels.state_rate(coords, m, I, xb, yb, *y, *tau_t))
 
+    y0 = np.concatenate([eta0, xi0])
+    if coords == kernels.CENTROIDAL:
+        y0 = np.array(kernels.centroidal_state(xb, yb, *y0))
     bar = Progress(len(t) - 1, progress)
     try:
-        Y = integrator.integrate(f, t, np.concatenate([eta0, xi0]), on_step=bar.update)
+        Y = integrator.integrate(f, t, y0, on_step=bar.update)
     finally:
         bar.close()
     if not np.all(np.isfinite(Y)):
         k = int(np.argmax(~np.all(np.isfinite(Y), axis=1)))
         raise FloatingPointError(f"the simulation diverged: non-finite state at t={t[k]}")
+    if coords == kernels.CENTROIDAL:
+        Y = np.stack(kernels.body_state(xb, yb, *Y.T), axis=-1)
     pose_t, vel_t = Y[:, :3], Y[:, 3:]
     tau_t = np.array([signal(tk, pk, vk) for tk, pk, vk in zip(t, pose_t, vel_t)])
     return Trajectory(t=t, pose=pose_t, velocity=vel_t, tau=tau_t, kinetic_energy=model.kinetic_energy(vel_t))

@@ -1,0 +1,412 @@
+"""Batched simulation: N robots at once, in the fused kernels of :mod:`wmrdyn.kernels`.
+
+``simulate_batch`` chooses the simulator by the model's type (:data:`BATCH_MODELS`); a
+:class:`~wmrdyn.body.RigidBody` whose parameters are arrays of length N is N robots. The result is a
+:class:`BatchTrajectory`: the samples of every robot, or only the final state (``save_every=0``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import _validate as check
+from ._files import atomic_path
+from ._progress import Progress
+from .body import RigidBody
+from .inputs import Constant, InputTable, _Checked
+from .simulate import time_grid
+from .trajectory import Trajectory
+
+__all__ = ["simulate_batch", "BatchTrajectory", "BATCH_MODELS", "BACKENDS"]
+
+BACKENDS = ("auto", "numba", "numpy")
+_FIELDS = ("t", "pose", "velocity", "tau", "kinetic_energy")
+# Robot-steps per kernel call: small enough for the progress bar to move, large enough that the
+# call overhead (tens of microseconds) does not show.
+_CHUNK_ROBOT_STEPS = 1 << 20
+
+
+@dataclass(frozen=True, eq=False)
+class BatchTrajectory:
+    """Samples of N simulated robots at K common times.
+
+    Attributes
+    ----------
+    t : ndarray, shape (K,)
+        Sample times [s].
+    pose : ndarray, shape (N, K, 3)
+        eta = (x [m], y [m], psi [rad]) of each robot's B in I; psi is not wrapped.
+    velocity : ndarray, shape (N, K, 3)
+        xi = (u [m/s], v [m/s], r [rad/s]) of B in B axes.
+    tau : ndarray, shape (N, K, 3)
+        Applied (F_x [N], F_y [N]) along B's axes and M_z [N m] about B, at the sample times (a
+        read-only broadcast view when the input is the same for every robot or constant in time).
+    kinetic_energy : ndarray, shape (N, K)
+        T = 1/2 xi^T D xi [J].
+    """
+
+    t: np.ndarray
+    pose: np.ndarray
+    velocity: np.ndarray
+    tau: np.ndarray
+    kinetic_energy: np.ndarray
+
+    def __post_init__(self):
+        if np.ndim(self.t) != 1:
+            raise ValueError(f"t: expected shape (K,), got {np.shape(self.t)}")
+        K = np.shape(self.t)[0]
+        N = np.shape(self.pose)[0] if np.ndim(self.pose) == 3 else None
+        if N is None:
+            raise ValueError(f"pose: expected shape (N, {K}, 3), got {np.shape(self.pose)}")
+        for name, shape in (("pose", (N, K, 3)), ("velocity", (N, K, 3)), ("tau", (N, K, 3)), ("kinetic_energy", (N, K))):
+            if np.shape(getattr(self, name)) != shape:
+                raise ValueError(f"{name}: expected shape {shape}, got {np.shape(getattr(self, name))}")
+
+    @property
+    def n_robots(self) -> int:
+        """N, the number of robots."""
+        return self.pose.shape[0]
+
+    @property
+    def final_pose(self) -> np.ndarray:
+        """eta at the last sample, shape (N, 3): (x [m], y [m], psi [rad]) in I."""
+        return self.pose[:, -1]
+
+    @property
+    def final_velocity(self) -> np.ndarray:
+        """xi at the last sample, shape (N, 3): (u [m/s], v [m/s], r [rad/s]) in B."""
+        return self.velocity[:, -1]
+
+    @property
+    def power(self) -> np.ndarray:
+        """xi^T tau [W], shape (N, K): the power of the applied forces at each sample."""
+        return np.sum(self.velocity * self.tau, axis=-1)
+
+    def robot(self, i: int) -> Trajectory:
+        """The samples of robot ``i`` as a :class:`~wmrdyn.trajectory.Trajectory` (arrays copied)."""
+        N = self.n_robots
+        if not isinstance(i, (int, np.integer)) or not -N <= i < N:
+            raise ValueError(f"i: expected a robot index in [-{N}, {N}), got {i!r}")
+        return Trajectory(
+            t=self.t.copy(),
+            pose=np.array(self.pose[i]),
+            velocity=np.array(self.velocity[i]),
+            tau=np.array(self.tau[i]),
+            kinetic_energy=np.array(self.kinetic_energy[i]),
+        )
+
+    def to_npz(self, path) -> Path:
+        """Write every array to a compressed NumPy ``.npz``; the file appears whole or not at all."""
+        path = Path(path)
+        with atomic_path(path, suffix=".npz") as tmp:
+            np.savez_compressed(tmp, **{name: np.asarray(getattr(self, name)) for name in _FIELDS})
+        return path
+
+    @classmethod
+    def from_npz(cls, path) -> "BatchTrajectory":
+        """Read a file written by :meth:`to_npz`."""
+        with np.load(path) as data:
+            return cls(**{name: data[name] for name in _FIELDS})
+
+
+def simulate_batch(
+    model,
+    *,
+    duration: float,
+    dt: float,
+    pose=(0.0, 0.0, 0.0),
+    velocity=(0.0, 0.0, 0.0),
+    tau=(0.0, 0.0, 0.0),
+    method: str = "rk4",
+    coordinates: str = "centroidal",
+    save_every: int = 1,
+    threads: int | None = None,
+    progress: bool | None = None,
+    backend: str = "auto",
+) -> BatchTrajectory:
+    """Simulate N robots at once with fixed steps, in compiled kernels (Numba) or their NumPy twin.
+
+    Parameters
+    ----------
+    model : RigidBody
+        The robots: parameters that are scalars (shared) or arrays of shape (N,) (one per robot).
+    duration : float
+        Simulated time [s], > 0.
+    dt : float
+        Step [s], > 0; the steps fall at 0, dt, 2 dt, ... and the last one ends exactly at
+        ``duration`` (it may be shorter), as :func:`~wmrdyn.simulate.time_grid` lays them out.
+    pose : array_like, shape (3,) or (N, 3)
+        Initial eta = (x [m], y [m], psi [rad]) of B in I, shared or per robot.
+    velocity : array_like, shape (3,) or (N, 3)
+        Initial xi = (u [m/s], v [m/s], r [rad/s]) in B axes, shared or per robot.
+    tau : array_like or InputTable
+        Applied (F_x [N], F_y [N]) along B's axes and M_z [N m] about B:
+        shape (3,) or (N, 3), constant in time; or a table of shape (T, N, 3) or (T, 1, 3) with
+        T = number of steps + 1 (= ``len(time_grid(duration, dt))``), whose row k is tau at the step
+        time t_k, piecewise linear in between (RK4's half-step stages take the mean of the two rows);
+        or an :class:`~wmrdyn.inputs.InputTable` (or ``(times, values)`` pair) shared by every robot.
+    method : {"rk4", "euler"}
+        The classical Runge-Kutta method (order 4) or explicit Euler (order 1).
+    coordinates : {"centroidal", "body"}
+        The state the method integrates. ``"centroidal"`` (default): the centroid's position and
+        velocity in I with psi and r, in which torque-free motion is exact and forced motion is more
+        accurate than MuJoCo's RK4 at the same dt. ``"body"``: the lecture's (eta, xi) with
+        eta_dot = J(psi) xi, xi_dot = D^-1 (tau - n(xi)). See :mod:`wmrdyn.kernels`.
+    save_every : int
+        Save every ``save_every``-th step (>= 1), from t = 0, and always the final state; or 0 to
+        keep only the final state (K = 1, ``t == [duration]``). Memory grows with K, not with the
+        number of steps.
+    threads : int, optional
+        The most threads the compiled path may use (1 to ``NUMBA_NUM_THREADS``); default all.
+        Restored afterwards. The NumPy path runs in one thread and ignores it.
+    progress : bool or None
+        Show a progress bar on stderr for runs longer than a couple of seconds; None (default)
+        shows it only on a terminal; False never.
+    backend : {"auto", "numba", "numpy"}
+        ``"numba"``: the compiled kernels (an error where Numba is missing or disabled by
+        ``WMRDYN_DISABLE_NUMBA=1``); ``"numpy"``: the reference path, the same arithmetic on arrays;
+        ``"auto"`` (default): Numba where it is available.
+
+    Returns
+    -------
+    BatchTrajectory
+        t (K,), pose and velocity (N, K, 3), tau (N, K, 3), kinetic_energy (N, K).
+    """
+    for cls, run in BATCH_MODELS.items():
+        if isinstance(model, cls):
+            return run(
+                model,
+                duration=duration,
+                dt=dt,
+                pose=pose,
+                velocity=velocity,
+                tau=tau,
+                method=method,
+                coordinates=coordinates,
+                save_every=save_every,
+                threads=threads,
+                progress=progress,
+                backend=backend,
+            )
+    names = ", ".join(cls.__name__ for cls in BATCH_MODELS)
+    raise TypeError(f"model: expected one of {names}, got {type(model).__name__}")
+
+
+# -- the rigid body ---------------------------------------------------------------------------------
+
+
+def _simulate_rigid_bodies(model: RigidBody, *, duration, dt, pose, velocity, tau, method, coordinates,
+                           save_every, threads, progress, backend) -> BatchTrajectory:  # fmt: skip
+    from . import kernels
+
+    method_id = _choice("method", method, kernels.METHODS)
+    coords = _choice("coordinates", coordinates, kernels.COORDINATES)
+    backend = _backend(backend, kernels)
+    save_every = _save_every(save_every)
+    threads = _threads(threads, kernels)
+    n_steps, h, h_last = _step_plan(duration, dt)
+
+    eta0 = _state_input("pose", pose)
+    xi0 = _state_input("velocity", velocity)
+    tau_nodes, tau_mids, tau_at = _tau_input(tau, duration, dt, n_steps)
+    N = _robot_count(model, eta0, xi0, tau_nodes)
+
+    params = np.ascontiguousarray(
+        np.stack(np.broadcast_arrays(model.mass, model.inertia, model.x_bc, model.y_bc, np.empty(N))[:4], axis=-1),
+        dtype=np.float64,
+    )
+    eta0 = np.broadcast_to(eta0, (N, 3))
+    xi0 = np.broadcast_to(xi0, (N, 3))
+    xb, yb = params[:, 2], params[:, 3]
+    if coords == kernels.CENTROIDAL:
+        y = kernels.centroidal_state(xb, yb, *eta0.T, *xi0.T)
+    else:
+        y = tuple(eta0.T) + tuple(xi0.T)
+    state = np.ascontiguousarray(np.stack(np.broadcast_arrays(*y), axis=-1))
+    comp = np.zeros_like(state)
+
+    index = _saved_steps(n_steps, save_every)
+    K = index.size
+    t = index * float(dt)
+    t[index == n_steps] = float(duration)
+    out_pose = np.empty((N, K, 3))
+    out_vel = np.empty((N, K, 3))
+    if save_every > 0:
+        out_pose[:, 0] = eta0
+        out_vel[:, 0] = xi0
+
+    advance = kernels.advance_numba if backend == "numba" else kernels.advance_numpy
+    chunk = max(1, _CHUNK_ROBOT_STEPS // N)
+    if save_every > 0:
+        chunk = max(save_every, chunk - chunk % save_every)
+    no_mids = np.empty((0, tau_nodes.shape[1], 3))
+    bar = Progress(n_steps, progress, label=f"simulating {N} robots")
+    try:
+        with _numba_threads(threads if backend == "numba" else None, kernels):
+            for k0 in range(0, n_steps, chunk):
+                n = min(chunk, n_steps - k0)
+                last = k0 + n == n_steps
+                if tau_nodes.shape[0] > 1:
+                    nodes = _kernel_array(tau_nodes[k0 : k0 + n + 1])
+                    mids = no_mids if tau_mids is None else _kernel_array(tau_mids[k0 : k0 + n])
+                else:
+                    nodes, mids = tau_nodes, no_mids
+                advance(
+                    params, state, comp, nodes, mids, method_id, coords, n, h, h_last if last else h,
+                    save_every if save_every > 0 else n + 1, 1 if last else 0,
+                    out_pose, out_vel, k0 // save_every + 1 if save_every > 0 else 0,
+                )  # fmt: skip
+                bar.update(k0 + n)
+    finally:
+        bar.close()
+
+    bad = ~np.all(np.isfinite(state), axis=1)
+    if np.any(bad):
+        robots = np.flatnonzero(bad)
+        raise FloatingPointError(
+            f"the simulation diverged: non-finite state at t={float(duration)} for robots {robots[:10].tolist()}"
+            + (f" and {robots.size - 10} more" if robots.size > 10 else "")
+        )
+    tau_saved = np.broadcast_to(np.swapaxes(tau_at(index, t), 0, 1), (N, K, 3))
+    body = RigidBody(params[:, 0, None], params[:, 1, None], params[:, None, 2:])
+    return BatchTrajectory(t=t, pose=out_pose, velocity=out_vel, tau=tau_saved, kinetic_energy=body.kinetic_energy(out_vel))
+
+
+BATCH_MODELS: dict[type, Callable[..., BatchTrajectory]] = {RigidBody: _simulate_rigid_bodies}
+"""Model type -> its batched simulator, called with simulate_batch's keywords."""
+
+
+# -- input checks -----------------------------------------------------------------------------------
+
+
+def _choice(name: str, value, options: dict):
+    if not isinstance(value, str) or value not in options:
+        raise ValueError(f"{name}: expected one of {sorted(options)}, got {value!r}")
+    return options[value]
+
+
+def _backend(backend, kernels) -> str:
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
+    if backend == "numba" and not kernels.HAVE_NUMBA:
+        raise ValueError("backend: 'numba' was asked for, but Numba is not installed or WMRDYN_DISABLE_NUMBA is set")
+    if backend == "auto":
+        return "numba" if kernels.HAVE_NUMBA else "numpy"
+    return backend
+
+
+def _save_every(save_every) -> int:
+    if isinstance(save_every, bool) or not isinstance(save_every, (int, np.integer)) or save_every < 0:
+        raise ValueError(f"save_every: expected an integer >= 0, got {save_every!r}")
+    return int(save_every)
+
+
+def _threads(threads, kernels) -> int | None:
+    if threads is None:
+        return None
+    top = kernels.max_threads()
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or not 1 <= threads <= top:
+        raise ValueError(f"threads: expected an integer from 1 to {top}, got {threads!r}")
+    return int(threads)
+
+
+@contextlib.contextmanager
+def _numba_threads(threads, kernels):
+    """Cap Numba's threads for the duration of the block, then restore the previous setting."""
+    if threads is None:
+        yield
+        return
+    previous = kernels.numba.get_num_threads()
+    kernels.numba.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        kernels.numba.set_num_threads(previous)
+
+
+def _step_plan(duration, dt) -> tuple[int, float, float]:
+    """(number of steps, step [s], last step [s]) of :func:`~wmrdyn.simulate.time_grid`, without the grid."""
+    duration = float(check.positive("duration", duration))
+    dt = float(check.positive("dt", dt))
+    if dt > duration:
+        raise ValueError(f"dt: expected a step no longer than duration={duration}, got {dt}")
+    n = int(np.floor(duration / dt * (1 + 1e-12)))
+    n_steps = n + 1 if duration - n * dt > 1e-9 * dt else n
+    return n_steps, dt, duration - (n_steps - 1) * dt
+
+
+def _saved_steps(n_steps: int, save_every: int) -> np.ndarray:
+    """Indices of the saved steps: 0, s, 2 s, ... and the last; or the last alone for s = 0."""
+    if save_every == 0:
+        return np.array([n_steps])
+    index = np.arange(0, n_steps + 1, save_every)
+    return index if index[-1] == n_steps else np.append(index, n_steps)
+
+
+def _state_input(name: str, value) -> np.ndarray:
+    arr = check.vector(name, value, 3)
+    if arr.ndim > 2:
+        raise ValueError(f"{name}: expected shape (3,) or (N, 3), got {arr.shape}")
+    return arr
+
+
+def _tau_input(tau, duration, dt, n_steps):
+    """(nodes (S, Nt, 3), mids (n_steps, Nt, 3) or None, tau_at(index, t) -> (K, Nt, 3))."""
+    if isinstance(tau, tuple) and len(tau) == 2 and np.ndim(tau[0]) == 1 and np.ndim(tau[1]) == 2:
+        tau = InputTable(tau[0], tau[1], name="tau")
+    if isinstance(tau, Constant):
+        tau = tau.value
+    if isinstance(tau, InputTable):
+        if tau.values.shape[-1] != 3:
+            raise ValueError(f"tau values: expected 3 values per sample, got {tau.values.shape[-1]}")
+        t = time_grid(duration, dt)
+        nodes = tau.sample(t)[:, None, :]
+        mids = tau.sample(t[:-1] + 0.5 * np.diff(t))[:, None, :]
+        return nodes, mids, lambda index, times: tau.sample(times)[:, None, :]
+    if callable(tau) or isinstance(tau, _Checked):
+        raise ValueError("tau: simulate_batch takes a constant or a table; use wmrdyn.simulate for a callable input")
+    arr = check.vector("tau", tau, 3)
+    if arr.ndim == 1:
+        arr = arr[None, None, :]
+    elif arr.ndim == 2:
+        arr = arr[None, :, :]
+    elif arr.ndim == 3:
+        if arr.shape[0] != n_steps + 1:
+            raise ValueError(
+                f"tau: a table needs one row per step time, {n_steps + 1} for duration={float(duration)} and "
+                f"dt={float(dt)}, got shape {arr.shape}"
+            )
+    else:
+        raise ValueError(f"tau: expected shape (3,), (N, 3) or (T, N, 3), got {arr.shape}")
+    nodes = _kernel_array(arr)
+    if nodes.shape[0] == 1:
+        return nodes, None, lambda index, times: np.broadcast_to(nodes, (len(times),) + nodes.shape[1:])
+    return nodes, None, lambda index, times: nodes[index]
+
+
+def _robot_count(model: RigidBody, eta0, xi0, tau_nodes) -> int:
+    shapes = {
+        "model": model.batch_shape,
+        "pose": eta0.shape[:-1],
+        "velocity": xi0.shape[:-1],
+        "tau": tau_nodes.shape[1:2] if tau_nodes.shape[1] > 1 else (),
+    }
+    if len(model.batch_shape) > 1:
+        raise ValueError(f"model: expected parameters of shape () or (N,), got batch shape {model.batch_shape}")
+    try:
+        shape = np.broadcast_shapes(*shapes.values())
+    except ValueError:
+        shown = ", ".join(f"{k} {v}" for k, v in shapes.items())
+        raise ValueError(f"model, pose, velocity, tau: the numbers of robots do not agree ({shown})") from None
+    return shape[0] if shape else 1
+
+
+def _kernel_array(arr) -> np.ndarray:
+    """A writeable, C-contiguous float64 array: the one layout the compiled kernel is built for."""
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    return arr if arr.flags.writeable else arr.copy()
