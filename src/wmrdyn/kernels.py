@@ -1,10 +1,10 @@
 """Fused time-stepping kernels for many rigid bodies: one Numba source, one NumPy twin.
 
-Each kernel advances N robots by a run of fixed steps, one robot per thread, the whole step in
-registers, and writes the pose and velocity every ``save_every`` steps. The arithmetic lives in small
-plain-Python functions (``register_jitable``): Numba compiles them into the parallel driver
-:func:`advance_numba`, and :func:`advance_numpy` calls the very same functions on arrays of N robots,
-so both paths do the same operations in the same order.
+A kernel advances N robots by a run of fixed steps and writes the pose and velocity every
+``save_every`` steps. The arithmetic lives in small plain-Python functions (``register_jitable``):
+Numba compiles them into the parallel driver :func:`advance_numba`, and :func:`advance_numpy` calls
+the very same functions on arrays of all N robots, so both paths do the same operations in the same
+order and agree to rounding (in practice to the last bit).
 
 Two state coordinates, each integrated with explicit Euler or the classical RK4:
 
@@ -17,8 +17,15 @@ Two state coordinates, each integrated with explicit Euler or the classical RK4:
     these coordinates, so Euler and RK4 follow it exactly, and a constant body-frame tau makes psi
     quadratic in time, which RK4 also integrates exactly; only the turning of F costs accuracy.
 
-Every state update y <- y + dy is summed with Kahan compensation (the carried correction lives in
-``comp``), so rounding does not build up over millions of steps.
+How a step is computed, and why:
+- cos psi and sin psi are evaluated once per step; RK4's later stages turn them by their own small
+  angle d (the stage's psi minus the step's) with the angle-sum formulas and the Taylor series of
+  cos d - 1 and sin d, exact to rounding for |d| <= 1/4. A robot whose stage angle is larger (a yaw
+  rate above 25 rad/s at dt = 1e-2) takes that step again with cos and sin of every stage's psi.
+- Every update y <- y + dy is summed with Kahan compensation (the correction is carried in ``comp``),
+  so rounding does not build up over millions of steps.
+- The compiled path works on blocks of :data:`BLOCK` robots, one block per task, each stage a loop
+  over the block with no calls in it, so that the compiler runs it in SIMD lanes.
 
 Input tau = (F_x [N], F_y [N], M_z [N m]) in B: ``tau_nodes`` holds its values at the step times of
 the run (shape (S, Nt, 3): S = 1 for a constant, S = n_steps + 1 for a table; Nt = 1 shares one input
@@ -42,6 +49,7 @@ __all__ = [
     "CENTROIDAL",
     "METHODS",
     "COORDINATES",
+    "BLOCK",
     "advance_numba",
     "advance_numpy",
     "centroidal_state",
@@ -62,17 +70,26 @@ if not _DISABLED:
 HAVE_NUMBA = numba is not None
 
 if HAVE_NUMBA:
-    from numba.extending import register_jitable
+    from numba.extending import register_jitable as _register_jitable
+
+    def register_jitable(fn=None, *, inline="never"):
+        # a fresh options dict each time: Numba's decorator pops "inline" from the one it is given
+        if fn is None:
+            return lambda f: _register_jitable(inline=inline)(f)
+        return _register_jitable(inline=inline)(fn)
+
 else:
 
-    def register_jitable(fn):
-        return fn
+    def register_jitable(fn=None, *, inline="never"):
+        return (lambda f: f) if fn is None else fn
 
 
 EULER, RK4 = 0, 1
 BODY, CENTROIDAL = 0, 1
 METHODS = {"euler": EULER, "rk4": RK4}
 COORDINATES = {"body": BODY, "centroidal": CENTROIDAL}
+BLOCK = 32  # robots per task of the compiled path: SIMD lanes times a few, for instruction-level parallelism
+_SMALL = 0.25  # the largest stage angle [rad] for which _series is exact to rounding
 
 
 # -- the arithmetic, shared by both paths (scalars under Numba, arrays of N robots under NumPy) -----
@@ -92,8 +109,11 @@ def centroidal_state(xb, yb, x, y, psi, u, v, r):
 @register_jitable
 def body_state(xb, yb, X, Y, psi, vx, vy, r):
     """(P_C, psi, v_C, r) -> (eta, xi): pose of B in I and body velocity in B."""
-    c = np.cos(psi)
-    s = np.sin(psi)
+    return _body_state(xb, yb, np.cos(psi), np.sin(psi), X, Y, psi, vx, vy, r)
+
+
+@register_jitable
+def _body_state(xb, yb, c, s, X, Y, psi, vx, vy, r):
     # P_B = P_C - R(psi) P;   xi = R(psi)^T v_C - omega x P
     return X - (c * xb - s * yb), Y - (s * xb + c * yb), psi, c * vx + s * vy + r * yb, -s * vx + c * vy - r * xb, r
 
@@ -101,36 +121,94 @@ def body_state(xb, yb, X, Y, psi, vx, vy, r):
 @register_jitable
 def state_rate(coords, m, I, xb, yb, y0, y1, y2, y3, y4, y5, Fx, Fy, Mz):
     """dy/dt in the chosen coordinates, for tau = (Fx, Fy, Mz) in B."""
-    c = np.cos(y2)
-    s = np.sin(y2)
+    return _rate(coords, m, 1.0 / m, 1.0 / I, xb, yb, np.cos(y2), np.sin(y2), y0, y1, y2, y3, y4, y5, Fx, Fy, Mz)
+
+
+@register_jitable
+def _rate(coords, m, im, iI, xb, yb, c, s, y0, y1, y2, y3, y4, y5, Fx, Fy, Mz):
+    """:func:`state_rate` given im = 1/m, iI = 1/I_cz, c = cos psi and s = sin psi."""
     if coords == CENTROIDAL:
         # m v_C_dot = R(psi) F;   I_cz r_dot = M_z - (x_bc F_y - y_bc F_x)
-        return y3, y4, y5, (c * Fx - s * Fy) / m, (s * Fx + c * Fy) / m, (Mz - (xb * Fy - yb * Fx)) / I
+        return y3, y4, y5, (c * Fx - s * Fy) * im, (s * Fx + c * Fy) * im, (Mz - (xb * Fy - yb * Fx)) * iI
     # eta_dot = J(psi) xi;   b = tau - n(xi);   xi_dot = D^-1 b (closed form, as RigidBody._solve)
     mr = m * y5
     b1 = Fx - (-mr * (y4 + xb * y5))
     b2 = Fy - mr * (y3 - yb * y5)
     b3 = Mz - mr * (xb * y3 + yb * y4)
-    rd = (b3 + yb * b1 - xb * b2) / I
-    return c * y3 - s * y4, s * y3 + c * y4, y5, b1 / m + yb * rd, b2 / m - xb * rd, rd
+    rd = (b3 + yb * b1 - xb * b2) * iI
+    return c * y3 - s * y4, s * y3 + c * y4, y5, b1 * im + yb * rd, b2 * im - xb * rd, rd
 
 
 @register_jitable
-def _increment(method, coords, m, I, xb, yb, y0, y1, y2, y3, y4, y5,
+def _series(d):
+    """(cos d - 1, sin d) by their Taylor series through d^14 and d^13: exact to rounding for |d| <= 1/4."""
+    z = d * d
+    cm1 = z * (-0.5 + z * (1.0 / 24.0 + z * (-1.0 / 720.0 + z * (1.0 / 40320.0 + z * (-1.0 / 3628800.0
+          + z * (1.0 / 479001600.0 + z * (-1.0 / 87178291200.0)))))))  # fmt: skip
+    sn = d * (1.0 + z * (-1.0 / 6.0 + z * (1.0 / 120.0 + z * (-1.0 / 5040.0 + z * (1.0 / 362880.0
+         + z * (-1.0 / 39916800.0 + z * (1.0 / 6227020800.0)))))))  # fmt: skip
+    return cm1, sn
+
+
+@register_jitable
+def _turned(c, s, d):
+    """(cos(psi + d), sin(psi + d)) from c = cos psi and s = sin psi, for |d| <= 1/4."""
+    cm1, sn = _series(d)
+    return c + (c * cm1 - s * sn), s + (s * cm1 + c * sn)
+
+
+@register_jitable(inline="always")  # inlined, so that the block loops vectorize
+def _increment(method, coords, m, im, iI, xb, yb, c1, s1, y0, y1, y2, y3, y4, y5,
                F1x, F1y, M1, F2x, F2y, M2, F4x, F4y, M4, h):  # fmt: skip
-    """dy over one step of length h: Euler uses tau at the step's start (F1), RK4 also the
-    half-step (F2) and end (F4) values."""
-    k1 = state_rate(coords, m, I, xb, yb, y0, y1, y2, y3, y4, y5, F1x, F1y, M1)
+    """(dy over one step of length h, the largest stage angle |d|), given c1 = cos psi, s1 = sin psi.
+
+    Euler uses tau at the step's start (F1); RK4 also the half-step (F2) and end (F4) values. The
+    stage rotations are exact only while the returned angle is at most 1/4 (see :func:`_exact_increment`).
+    """
+    k1 = _rate(coords, m, im, iI, xb, yb, c1, s1, y0, y1, y2, y3, y4, y5, F1x, F1y, M1)
     if method == EULER:
-        return h * k1[0], h * k1[1], h * k1[2], h * k1[3], h * k1[4], h * k1[5]
+        return h * k1[0], h * k1[1], h * k1[2], h * k1[3], h * k1[4], h * k1[5], 0.0 * h
     hh = 0.5 * h
-    k2 = state_rate(coords, m, I, xb, yb, y0 + hh * k1[0], y1 + hh * k1[1], y2 + hh * k1[2],
-                    y3 + hh * k1[3], y4 + hh * k1[4], y5 + hh * k1[5], F2x, F2y, M2)  # fmt: skip
-    k3 = state_rate(coords, m, I, xb, yb, y0 + hh * k2[0], y1 + hh * k2[1], y2 + hh * k2[2],
-                    y3 + hh * k2[3], y4 + hh * k2[4], y5 + hh * k2[5], F2x, F2y, M2)  # fmt: skip
-    k4 = state_rate(coords, m, I, xb, yb, y0 + h * k3[0], y1 + h * k3[1], y2 + h * k3[2],
-                    y3 + h * k3[3], y4 + h * k3[4], y5 + h * k3[5], F4x, F4y, M4)  # fmt: skip
+    d2 = hh * k1[2]
+    c2, s2 = _turned(c1, s1, d2)
+    k2 = _rate(coords, m, im, iI, xb, yb, c2, s2, y0 + hh * k1[0], y1 + hh * k1[1], y2 + d2,
+               y3 + hh * k1[3], y4 + hh * k1[4], y5 + hh * k1[5], F2x, F2y, M2)  # fmt: skip
+    d3 = hh * k2[2]
+    c3, s3 = _turned(c1, s1, d3)
+    k3 = _rate(coords, m, im, iI, xb, yb, c3, s3, y0 + hh * k2[0], y1 + hh * k2[1], y2 + d3,
+               y3 + hh * k2[3], y4 + hh * k2[4], y5 + hh * k2[5], F2x, F2y, M2)  # fmt: skip
+    d4 = h * k3[2]
+    c4, s4 = _turned(c1, s1, d4)
+    k4 = _rate(coords, m, im, iI, xb, yb, c4, s4, y0 + h * k3[0], y1 + h * k3[1], y2 + d4,
+               y3 + h * k3[3], y4 + h * k3[4], y5 + h * k3[5], F4x, F4y, M4)  # fmt: skip
     # dy = h/6 (k1 + 2 k2 + 2 k3 + k4)
+    h6 = h / 6.0
+    return (
+        h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+        h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+        h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+        h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+        h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]),
+        h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5]),
+        np.maximum(np.maximum(np.abs(d2), np.abs(d3)), np.abs(d4)),
+    )
+
+
+@register_jitable
+def _exact_increment(coords, m, im, iI, xb, yb, y0, y1, y2, y3, y4, y5,
+                     F1x, F1y, M1, F2x, F2y, M2, F4x, F4y, M4, h):  # fmt: skip
+    """RK4's dy with cos and sin of every stage's psi: for steps that turn by more than 1/4 rad."""
+    k1 = _rate(coords, m, im, iI, xb, yb, np.cos(y2), np.sin(y2), y0, y1, y2, y3, y4, y5, F1x, F1y, M1)
+    hh = 0.5 * h
+    p = y2 + hh * k1[2]
+    k2 = _rate(coords, m, im, iI, xb, yb, np.cos(p), np.sin(p), y0 + hh * k1[0], y1 + hh * k1[1], p,
+               y3 + hh * k1[3], y4 + hh * k1[4], y5 + hh * k1[5], F2x, F2y, M2)  # fmt: skip
+    p = y2 + hh * k2[2]
+    k3 = _rate(coords, m, im, iI, xb, yb, np.cos(p), np.sin(p), y0 + hh * k2[0], y1 + hh * k2[1], p,
+               y3 + hh * k2[3], y4 + hh * k2[4], y5 + hh * k2[5], F2x, F2y, M2)  # fmt: skip
+    p = y2 + h * k3[2]
+    k4 = _rate(coords, m, im, iI, xb, yb, np.cos(p), np.sin(p), y0 + h * k3[0], y1 + h * k3[1], p,
+               y3 + h * k3[3], y4 + h * k3[4], y5 + h * k3[5], F4x, F4y, M4)  # fmt: skip
     h6 = h / 6.0
     return (
         h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
@@ -181,40 +259,42 @@ def advance_numpy(params, state, comp, tau_nodes, tau_mids, method, coords, n_st
     h, h_last : float
         Step [s]; the last step of the run takes ``h_last``.
     save_every : int
-        Write pose and velocity after every ``save_every``-th step, to slot ``s0 + j // save_every - 1``
-        after step j (1-based).
+        Write pose and velocity after every ``save_every``-th step, to slots ``s0, s0 + 1, ...``.
     save_final : int
-        If nonzero and n_steps is not a multiple of save_every, write the final state to slot
-        ``s0 + n_steps // save_every``.
+        If nonzero and n_steps is not a multiple of save_every, write the final state to the next slot.
     out_pose, out_vel : ndarray (N, K, 3)
         eta (x, y [m], psi [rad]) in I and xi (u, v [m/s], r [rad/s]) in B, written at the slots.
     s0 : int
         The slot of the first save.
     """
     m, I, xb, yb = params[:, 0], params[:, 1], params[:, 2], params[:, 3]
+    im, iI = 1.0 / m, 1.0 / I
     y = [state[:, j].copy() for j in range(6)]
     c = [comp[:, j].copy() for j in range(6)]
     table = tau_nodes.shape[0] > 1
     averaged = tau_mids.shape[0] == 0
     F1 = F2 = F4 = tuple(tau_nodes[0, :, j] for j in range(3))
+    slot = s0
     for k in range(n_steps):
         hk = h_last if k == n_steps - 1 else h
         if table:
             F1 = tuple(tau_nodes[k, :, j] for j in range(3))
             F4 = tuple(tau_nodes[k + 1, :, j] for j in range(3))
-            if averaged:
-                F2 = tuple(0.5 * (F1[j] + F4[j]) for j in range(3))
-            else:
-                F2 = tuple(tau_mids[k, :, j] for j in range(3))
-        d = _increment(method, coords, m, I, xb, yb, *y, *F1, *F2, *F4, hk)
+            F2 = tuple(0.5 * (F1[j] + F4[j]) for j in range(3)) if averaged else tuple(tau_mids[k, :, j] for j in range(3))
+        *d, turn = _increment(method, coords, m, im, iI, xb, yb, np.cos(y[2]), np.sin(y[2]), *y, *F1, *F2, *F4, hk)
+        big = turn > _SMALL
+        if np.any(big):
+            exact = _exact_increment(coords, m, im, iI, xb, yb, *y, *F1, *F2, *F4, hk)
+            d = [np.where(big, e, f) for e, f in zip(exact, d)]
         for j in range(6):
             y[j], c[j] = _kahan(y[j], c[j], d[j])
         if (k + 1) % save_every == 0:
-            _write(out_pose, out_vel, s0 + (k + 1) // save_every - 1, _saved(coords, xb, yb, *y))
+            _write(out_pose, out_vel, slot, _saved(coords, xb, yb, *y))
+            slot += 1
     if save_final and n_steps % save_every != 0:
-        _write(out_pose, out_vel, s0 + n_steps // save_every, _saved(coords, xb, yb, *y))
-    state[:] = np.stack(y, axis=-1)
-    comp[:] = np.stack(c, axis=-1)
+        _write(out_pose, out_vel, slot, _saved(coords, xb, yb, *y))
+    state[:] = np.stack(np.broadcast_arrays(*y), axis=-1)
+    comp[:] = np.stack(np.broadcast_arrays(*c), axis=-1)
 
 
 def _write(out_pose, out_vel, slot, values):
@@ -223,58 +303,157 @@ def _write(out_pose, out_vel, slot, values):
         out_vel[:, slot, j] = values[3 + j]
 
 
-# -- the Numba path: one robot per thread, the whole step in registers ------------------------------
+# -- the Numba path: blocks of robots, each stage a call-free loop over the block -------------------
+
+# The work block of one task: rows of BLOCK robots laid end to end in one flat array, so that every
+# row is a compile-time distance from the others (the loops then vectorize without alias checks).
+_Y = 0  # state y0..y5: 6 rows
+_C = 6  # Kahan corrections: 6 rows
+_D = 12  # increments dy: 6 rows
+_TURN = 18  # the step's largest stage angle
+_CS = 19  # cos psi, sin psi: 2 rows
+_F = 21  # tau at the step's start (F1), half step (F2) and end (F4): 9 rows
+_P = 30  # m, 1/m, 1/I_cz, x_bc, y_bc: 5 rows
+_ROWS = 35
 
 if HAVE_NUMBA:
 
     @numba.njit(parallel=True, cache=True, fastmath=False)
     def advance_numba(params, state, comp, tau_nodes, tau_mids, method, coords, n_steps, h, h_last,
                       save_every, save_final, out_pose, out_vel, s0):  # fmt: skip
-        """Compiled twin of :func:`advance_numpy` (same arguments, same arithmetic)."""
+        """Compiled twin of :func:`advance_numpy` (same arguments, same arithmetic), parallel over blocks."""
         N = state.shape[0]
-        table = tau_nodes.shape[0] > 1
+        for b in numba.prange((N + BLOCK - 1) // BLOCK):
+            lo = np.int64(b) * BLOCK
+            _advance_block(lo, min(N, lo + BLOCK), params, state, comp, tau_nodes, tau_mids,
+                           method, coords, n_steps, h, h_last, save_every, save_final, out_pose, out_vel, s0)  # fmt: skip
+
+    @numba.njit(fastmath=False)
+    def _advance_block(lo, hi, params, state, comp, tau_nodes, tau_mids, method, coords, n_steps, h, h_last,
+                       save_every, save_final, out_pose, out_vel, s0):  # fmt: skip
+        B = BLOCK
+        L = hi - lo
         last = tau_nodes.shape[1] - 1
+        table = tau_nodes.shape[0] > 1
         averaged = tau_mids.shape[0] == 0
-        for i in numba.prange(N):
-            q = min(np.int64(i), last)  # 0 when one input is shared by all robots, else i
-            m = params[i, 0]
-            I = params[i, 1]
-            xb = params[i, 2]
-            yb = params[i, 3]
-            y0, y1, y2, y3, y4, y5 = state[i, 0], state[i, 1], state[i, 2], state[i, 3], state[i, 4], state[i, 5]
-            c0, c1, c2, c3, c4, c5 = comp[i, 0], comp[i, 1], comp[i, 2], comp[i, 3], comp[i, 4], comp[i, 5]
-            F1x, F1y, M1 = tau_nodes[0, q, 0], tau_nodes[0, q, 1], tau_nodes[0, q, 2]
-            F2x, F2y, M2 = F1x, F1y, M1
-            F4x, F4y, M4 = F1x, F1y, M1
-            for k in range(n_steps):
-                hk = h_last if k == n_steps - 1 else h
-                if table:
-                    F1x, F1y, M1 = tau_nodes[k, q, 0], tau_nodes[k, q, 1], tau_nodes[k, q, 2]
-                    F4x, F4y, M4 = tau_nodes[k + 1, q, 0], tau_nodes[k + 1, q, 1], tau_nodes[k + 1, q, 2]
-                    if averaged:
-                        F2x, F2y, M2 = 0.5 * (F1x + F4x), 0.5 * (F1y + F4y), 0.5 * (M1 + M4)
-                    else:
-                        F2x, F2y, M2 = tau_mids[k, q, 0], tau_mids[k, q, 1], tau_mids[k, q, 2]
-                d = _increment(method, coords, m, I, xb, yb, y0, y1, y2, y3, y4, y5,
-                               F1x, F1y, M1, F2x, F2y, M2, F4x, F4y, M4, hk)  # fmt: skip
-                y0, c0 = _kahan(y0, c0, d[0])
-                y1, c1 = _kahan(y1, c1, d[1])
-                y2, c2 = _kahan(y2, c2, d[2])
-                y3, c3 = _kahan(y3, c3, d[3])
-                y4, c4 = _kahan(y4, c4, d[4])
-                y5, c5 = _kahan(y5, c5, d[5])
-                if (k + 1) % save_every == 0:
-                    s = s0 + (k + 1) // save_every - 1
-                    p = _saved(coords, xb, yb, y0, y1, y2, y3, y4, y5)
-                    out_pose[i, s, 0], out_pose[i, s, 1], out_pose[i, s, 2] = p[0], p[1], p[2]
-                    out_vel[i, s, 0], out_vel[i, s, 1], out_vel[i, s, 2] = p[3], p[4], p[5]
-            if save_final != 0 and n_steps % save_every != 0:
-                s = s0 + n_steps // save_every
-                p = _saved(coords, xb, yb, y0, y1, y2, y3, y4, y5)
-                out_pose[i, s, 0], out_pose[i, s, 1], out_pose[i, s, 2] = p[0], p[1], p[2]
-                out_vel[i, s, 0], out_vel[i, s, 1], out_vel[i, s, 2] = p[3], p[4], p[5]
-            state[i, 0], state[i, 1], state[i, 2], state[i, 3], state[i, 4], state[i, 5] = y0, y1, y2, y3, y4, y5
-            comp[i, 0], comp[i, 1], comp[i, 2], comp[i, 3], comp[i, 4], comp[i, 5] = c0, c1, c2, c3, c4, c5
+        W = np.zeros(_ROWS * B)
+        for j in range(L):
+            i = lo + j
+            for q in range(6):
+                W[(_Y + q) * B + j] = state[i, q]
+                W[(_C + q) * B + j] = comp[i, q]
+            W[_P * B + j] = params[i, 0]
+            W[(_P + 1) * B + j] = 1.0 / params[i, 0]
+            W[(_P + 2) * B + j] = 1.0 / params[i, 1]
+            W[(_P + 3) * B + j] = params[i, 2]
+            W[(_P + 4) * B + j] = params[i, 3]
+            _load_tau(W, j, tau_nodes, tau_mids, 0, min(i, last), False, averaged)
+        until_save = save_every  # a countdown: no integer division in the loop
+        slot = s0
+        for k in range(n_steps):
+            hk = h_last if k == n_steps - 1 else h
+            if table:
+                for j in range(L):
+                    _load_tau(W, j, tau_nodes, tau_mids, k, min(lo + j, last), True, averaged)
+            for j in range(L):
+                W[_CS * B + j] = np.cos(W[(_Y + 2) * B + j])
+                W[(_CS + 1) * B + j] = np.sin(W[(_Y + 2) * B + j])
+            # the step itself, specialised for each method and coordinates so that the loop over the
+            # block has no branch and no call in it
+            if method == RK4:
+                if coords == CENTROIDAL:
+                    _step_block(W, L, RK4, CENTROIDAL, hk)
+                else:
+                    _step_block(W, L, RK4, BODY, hk)
+            elif coords == CENTROIDAL:
+                _step_block(W, L, EULER, CENTROIDAL, hk)
+            else:
+                _step_block(W, L, EULER, BODY, hk)
+            for j in range(L):
+                if W[_TURN * B + j] > _SMALL:
+                    _exact_step(W, j, coords, hk)
+            for q in range(6):
+                for j in range(L):
+                    o = q * B + j
+                    W[_Y * B + o], W[_C * B + o] = _kahan(W[_Y * B + o], W[_C * B + o], W[_D * B + o])
+            until_save -= 1
+            if until_save == 0:
+                until_save = save_every
+                _save_block(W, lo, L, coords, out_pose, out_vel, slot)
+                slot += 1
+        if save_final != 0 and until_save != save_every:
+            _save_block(W, lo, L, coords, out_pose, out_vel, slot)
+        for j in range(L):
+            for q in range(6):
+                state[lo + j, q] = W[(_Y + q) * B + j]
+                comp[lo + j, q] = W[(_C + q) * B + j]
+
+    @numba.njit(fastmath=False, inline="always")
+    def _step_block(W, L, method, coords, hk):
+        B = BLOCK
+        for j in range(L):
+            d = _increment(
+                method, coords,
+                W[_P * B + j], W[(_P + 1) * B + j], W[(_P + 2) * B + j], W[(_P + 3) * B + j], W[(_P + 4) * B + j],
+                W[_CS * B + j], W[(_CS + 1) * B + j],
+                W[_Y * B + j], W[(_Y + 1) * B + j], W[(_Y + 2) * B + j],
+                W[(_Y + 3) * B + j], W[(_Y + 4) * B + j], W[(_Y + 5) * B + j],
+                W[_F * B + j], W[(_F + 1) * B + j], W[(_F + 2) * B + j],
+                W[(_F + 3) * B + j], W[(_F + 4) * B + j], W[(_F + 5) * B + j],
+                W[(_F + 6) * B + j], W[(_F + 7) * B + j], W[(_F + 8) * B + j],
+                hk,
+            )  # fmt: skip
+            W[_D * B + j] = d[0]
+            W[(_D + 1) * B + j] = d[1]
+            W[(_D + 2) * B + j] = d[2]
+            W[(_D + 3) * B + j] = d[3]
+            W[(_D + 4) * B + j] = d[4]
+            W[(_D + 5) * B + j] = d[5]
+            W[_TURN * B + j] = d[6]
+
+    @numba.njit(fastmath=False)
+    def _exact_step(W, j, coords, hk):
+        B = BLOCK
+        e = _exact_increment(
+            coords,
+            W[_P * B + j], W[(_P + 1) * B + j], W[(_P + 2) * B + j], W[(_P + 3) * B + j], W[(_P + 4) * B + j],
+            W[_Y * B + j], W[(_Y + 1) * B + j], W[(_Y + 2) * B + j],
+            W[(_Y + 3) * B + j], W[(_Y + 4) * B + j], W[(_Y + 5) * B + j],
+            W[_F * B + j], W[(_F + 1) * B + j], W[(_F + 2) * B + j],
+            W[(_F + 3) * B + j], W[(_F + 4) * B + j], W[(_F + 5) * B + j],
+            W[(_F + 6) * B + j], W[(_F + 7) * B + j], W[(_F + 8) * B + j],
+            hk,
+        )  # fmt: skip
+        for q in range(6):
+            W[(_D + q) * B + j] = e[q]
+
+    @numba.njit(fastmath=False)
+    def _load_tau(W, j, tau_nodes, tau_mids, k, q, table, averaged):
+        """tau at the step's start (F1), half step (F2) and end (F4) into the work block."""
+        B = BLOCK
+        for a in range(3):
+            f1 = tau_nodes[k, q, a]
+            f4 = tau_nodes[k + 1, q, a] if table else f1
+            if not table:
+                f2 = f1
+            elif averaged:
+                f2 = 0.5 * (f1 + f4)
+            else:
+                f2 = tau_mids[k, q, a]
+            W[(_F + a) * B + j] = f1
+            W[(_F + 3 + a) * B + j] = f2
+            W[(_F + 6 + a) * B + j] = f4
+
+    @numba.njit(fastmath=False)
+    def _save_block(W, lo, L, coords, out_pose, out_vel, slot):
+        B = BLOCK
+        for j in range(L):
+            p = _saved(coords, W[(_P + 3) * B + j], W[(_P + 4) * B + j],
+                       W[_Y * B + j], W[(_Y + 1) * B + j], W[(_Y + 2) * B + j],
+                       W[(_Y + 3) * B + j], W[(_Y + 4) * B + j], W[(_Y + 5) * B + j])  # fmt: skip
+            for a in range(3):
+                out_pose[lo + j, slot, a] = p[a]
+                out_vel[lo + j, slot, a] = p[3 + a]
 
 else:
     advance_numba = None
