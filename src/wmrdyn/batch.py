@@ -47,7 +47,7 @@ class BatchTrajectory:
         Applied (F_x [N], F_y [N]) along B's axes and M_z [N m] about B, at the sample times (a
         read-only broadcast view when the input is the same for every robot or constant in time).
     kinetic_energy : ndarray, shape (N, K)
-        T = 1/2 xi^T D xi [J].
+        T = 1/2 xi^T D xi = 1/2 m |v_C|^2 + 1/2 I_cz r^2 [J].
     """
 
     t: np.ndarray
@@ -236,9 +236,11 @@ def _simulate_rigid_bodies(model: RigidBody, *, duration, dt, pose, velocity, ta
     t[index == n_steps] = float(duration)
     out_pose = np.empty((N, K, 3))
     out_vel = np.empty((N, K, 3))
+    out_energy = np.empty((N, K))
     if save_every > 0:
         out_pose[:, 0] = eta0
         out_vel[:, 0] = xi0
+        out_energy[:, 0] = _saved_now(kernels, coords, params, state)
 
     advance = kernels.advance_numba if backend == "numba" else kernels.advance_numpy
     chunk = max(1, _CHUNK_ROBOT_STEPS // N)
@@ -259,7 +261,7 @@ def _simulate_rigid_bodies(model: RigidBody, *, duration, dt, pose, velocity, ta
                 advance(
                     params, state, comp, nodes, mids, method_id, coords, n, h, h_last if last else h,
                     save_every if save_every > 0 else n + 1, 1 if last else 0,
-                    out_pose, out_vel, k0 // save_every + 1 if save_every > 0 else 0,
+                    out_pose, out_vel, out_energy, k0 // save_every + 1 if save_every > 0 else 0,
                 )  # fmt: skip
                 bar.update(k0 + n)
     finally:
@@ -273,8 +275,7 @@ def _simulate_rigid_bodies(model: RigidBody, *, duration, dt, pose, velocity, ta
             + (f" and {robots.size - 10} more" if robots.size > 10 else "")
         )
     tau_saved = np.broadcast_to(np.swapaxes(tau_at(index, t), 0, 1), (N, K, 3))
-    body = RigidBody(params[:, 0, None], params[:, 1, None], params[:, None, 2:])
-    return BatchTrajectory(t=t, pose=out_pose, velocity=out_vel, tau=tau_saved, kinetic_energy=body.kinetic_energy(out_vel))
+    return BatchTrajectory(t=t, pose=out_pose, velocity=out_vel, tau=tau_saved, kinetic_energy=out_energy)
 
 
 BATCH_MODELS: dict[type, Callable[..., BatchTrajectory]] = {RigidBody: _simulate_rigid_bodies}
@@ -403,7 +404,14 @@ def _robot_count(model: RigidBody, eta0, xi0, tau_nodes) -> int:
     except ValueError:
         shown = ", ".join(f"{k} {v}" for k, v in shapes.items())
         raise ValueError(f"model, pose, velocity, tau: the numbers of robots do not agree ({shown})") from None
+    if shape == (0,):
+        raise ValueError(f"model, pose, velocity, tau: expected at least one robot, got batch shapes {shapes}")
     return shape[0] if shape else 1
+
+
+def _saved_now(kernels, coords, params, state) -> np.ndarray:
+    """The kinetic energy of the initial states, by the kernels' own formula."""
+    return kernels._saved(coords, params[:, 0], params[:, 1], params[:, 2], params[:, 3], *state.T)[6]
 
 
 def _kernel_array(arr) -> np.ndarray:

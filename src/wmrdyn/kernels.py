@@ -229,17 +229,24 @@ def _kahan(y, c, d):
 
 
 @register_jitable
-def _saved(coords, xb, yb, y0, y1, y2, y3, y4, y5):
+def _saved(coords, m, I, xb, yb, y0, y1, y2, y3, y4, y5):
+    """(eta, xi, T): the pose in I, the body velocity in B and the kinetic energy [J] of a state."""
     if coords == CENTROIDAL:
-        return body_state(xb, yb, y0, y1, y2, y3, y4, y5)
-    return y0, y1, y2, y3, y4, y5
+        x, y, psi, u, v, r = body_state(xb, yb, y0, y1, y2, y3, y4, y5)
+        # T = 1/2 m |v_C|^2 + 1/2 I_cz r^2 (Koenig): exact for the centroidal state itself
+        return x, y, psi, u, v, r, 0.5 * (m * (y3 * y3 + y4 * y4) + I * (y5 * y5))
+    # T = 1/2 xi^T D xi
+    Du = m * (y3 - yb * y5)
+    Dv = m * (y4 + xb * y5)
+    Dr = m * (xb * y4 - yb * y3) + (I + m * (xb * xb + yb * yb)) * y5
+    return y0, y1, y2, y3, y4, y5, 0.5 * (y3 * Du + y4 * Dv + y5 * Dr)
 
 
 # -- the NumPy path: the same functions on arrays of N robots ---------------------------------------
 
 
 def advance_numpy(params, state, comp, tau_nodes, tau_mids, method, coords, n_steps, h, h_last,
-                  save_every, save_final, out_pose, out_vel, s0):  # fmt: skip
+                  save_every, save_final, out_pose, out_vel, out_energy, s0):  # fmt: skip
     """Advance every robot by ``n_steps`` steps, in place; the reference path.
 
     Parameters
@@ -264,6 +271,8 @@ def advance_numpy(params, state, comp, tau_nodes, tau_mids, method, coords, n_st
         If nonzero and n_steps is not a multiple of save_every, write the final state to the next slot.
     out_pose, out_vel : ndarray (N, K, 3)
         eta (x, y [m], psi [rad]) in I and xi (u, v [m/s], r [rad/s]) in B, written at the slots.
+    out_energy : ndarray (N, K)
+        The kinetic energy T [J] at the slots.
     s0 : int
         The slot of the first save.
     """
@@ -289,18 +298,19 @@ def advance_numpy(params, state, comp, tau_nodes, tau_mids, method, coords, n_st
         for j in range(6):
             y[j], c[j] = _kahan(y[j], c[j], d[j])
         if (k + 1) % save_every == 0:
-            _write(out_pose, out_vel, slot, _saved(coords, xb, yb, *y))
+            _write(out_pose, out_vel, out_energy, slot, _saved(coords, m, I, xb, yb, *y))
             slot += 1
     if save_final and n_steps % save_every != 0:
-        _write(out_pose, out_vel, slot, _saved(coords, xb, yb, *y))
+        _write(out_pose, out_vel, out_energy, slot, _saved(coords, m, I, xb, yb, *y))
     state[:] = np.stack(np.broadcast_arrays(*y), axis=-1)
     comp[:] = np.stack(np.broadcast_arrays(*c), axis=-1)
 
 
-def _write(out_pose, out_vel, slot, values):
+def _write(out_pose, out_vel, out_energy, slot, values):
     for j in range(3):
         out_pose[:, slot, j] = values[j]
         out_vel[:, slot, j] = values[3 + j]
+    out_energy[:, slot] = values[6]
 
 
 # -- the Numba path: blocks of robots, each stage a call-free loop over the block -------------------
@@ -313,24 +323,24 @@ _D = 12  # increments dy: 6 rows
 _TURN = 18  # the step's largest stage angle
 _CS = 19  # cos psi, sin psi: 2 rows
 _F = 21  # tau at the step's start (F1), half step (F2) and end (F4): 9 rows
-_P = 30  # m, 1/m, 1/I_cz, x_bc, y_bc: 5 rows
-_ROWS = 35
+_P = 30  # m, 1/m, 1/I_cz, x_bc, y_bc, I_cz: 6 rows
+_ROWS = 36
 
 if HAVE_NUMBA:
 
     @numba.njit(parallel=True, cache=True, fastmath=False)
     def advance_numba(params, state, comp, tau_nodes, tau_mids, method, coords, n_steps, h, h_last,
-                      save_every, save_final, out_pose, out_vel, s0):  # fmt: skip
+                      save_every, save_final, out_pose, out_vel, out_energy, s0):  # fmt: skip
         """Compiled twin of :func:`advance_numpy` (same arguments, same arithmetic), parallel over blocks."""
         N = state.shape[0]
         for b in numba.prange((N + BLOCK - 1) // BLOCK):
             lo = np.int64(b) * BLOCK
             _advance_block(lo, min(N, lo + BLOCK), params, state, comp, tau_nodes, tau_mids,
-                           method, coords, n_steps, h, h_last, save_every, save_final, out_pose, out_vel, s0)  # fmt: skip
+                           method, coords, n_steps, h, h_last, save_every, save_final, out_pose, out_vel, out_energy, s0)  # fmt: skip
 
     @numba.njit(fastmath=False)
     def _advance_block(lo, hi, params, state, comp, tau_nodes, tau_mids, method, coords, n_steps, h, h_last,
-                       save_every, save_final, out_pose, out_vel, s0):  # fmt: skip
+                       save_every, save_final, out_pose, out_vel, out_energy, s0):  # fmt: skip
         B = BLOCK
         L = hi - lo
         last = tau_nodes.shape[1] - 1
@@ -347,6 +357,7 @@ if HAVE_NUMBA:
             W[(_P + 2) * B + j] = 1.0 / params[i, 1]
             W[(_P + 3) * B + j] = params[i, 2]
             W[(_P + 4) * B + j] = params[i, 3]
+            W[(_P + 5) * B + j] = params[i, 1]
             _load_tau(W, j, tau_nodes, tau_mids, 0, min(i, last), False, averaged)
         until_save = save_every  # a countdown: no integer division in the loop
         slot = s0
@@ -379,10 +390,10 @@ if HAVE_NUMBA:
             until_save -= 1
             if until_save == 0:
                 until_save = save_every
-                _save_block(W, lo, L, coords, out_pose, out_vel, slot)
+                _save_block(W, lo, L, coords, out_pose, out_vel, out_energy, slot)
                 slot += 1
         if save_final != 0 and until_save != save_every:
-            _save_block(W, lo, L, coords, out_pose, out_vel, slot)
+            _save_block(W, lo, L, coords, out_pose, out_vel, out_energy, slot)
         for j in range(L):
             for q in range(6):
                 state[lo + j, q] = W[(_Y + q) * B + j]
@@ -445,15 +456,16 @@ if HAVE_NUMBA:
             W[(_F + 6 + a) * B + j] = f4
 
     @numba.njit(fastmath=False)
-    def _save_block(W, lo, L, coords, out_pose, out_vel, slot):
+    def _save_block(W, lo, L, coords, out_pose, out_vel, out_energy, slot):
         B = BLOCK
         for j in range(L):
-            p = _saved(coords, W[(_P + 3) * B + j], W[(_P + 4) * B + j],
+            p = _saved(coords, W[_P * B + j], W[(_P + 5) * B + j], W[(_P + 3) * B + j], W[(_P + 4) * B + j],
                        W[_Y * B + j], W[(_Y + 1) * B + j], W[(_Y + 2) * B + j],
                        W[(_Y + 3) * B + j], W[(_Y + 4) * B + j], W[(_Y + 5) * B + j])  # fmt: skip
             for a in range(3):
                 out_pose[lo + j, slot, a] = p[a]
                 out_vel[lo + j, slot, a] = p[3 + a]
+            out_energy[lo + j, slot] = p[6]
 
 else:
     advance_numba = None

@@ -1,0 +1,193 @@
+"""The fused kernels: the compiled path against its NumPy twin, the coordinate maps, the stage rotations,
+and the body-frame kernel against the textbook RK4 of wmrdyn.integrators."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import wmrdyn
+from wmrdyn import kernels as K
+from wmrdyn.integrators import RK4, Euler
+
+needs_numba = pytest.mark.skipif(not K.HAVE_NUMBA, reason="Numba is not installed or is disabled")
+
+BODY = wmrdyn.RigidBody(12.0, 0.7, (0.15, -0.08))
+XI0 = np.array([0.8, -0.3, 2.0])
+
+
+def _robots(N, seed=0):
+    rng = np.random.default_rng(seed)
+    params = np.column_stack(
+        [rng.uniform(1, 20, N), rng.uniform(0.1, 2, N), rng.uniform(-0.3, 0.3, N), rng.uniform(-0.3, 0.3, N)]
+    )
+    state = np.column_stack([rng.normal(size=(N, 2)), rng.uniform(-3, 3, N), rng.normal(size=(N, 2)), rng.uniform(-3, 3, N)])
+    return rng, params, state
+
+
+def _run(advance, params, state, tau_nodes, tau_mids, method, coords, n_steps, h, h_last, save_every, chunks=1):
+    """Run ``advance`` over n_steps in ``chunks`` pieces as batch.py does; returns (state, pose, vel)."""
+    N = state.shape[0]
+    K_slots = n_steps // save_every + (n_steps % save_every != 0)
+    s, c = state.copy(), np.zeros_like(state)
+    out_pose, out_vel = np.full((N, K_slots, 3), np.nan), np.full((N, K_slots, 3), np.nan)
+    out_energy = np.full((N, K_slots), np.nan)
+    bounds = np.linspace(0, n_steps, chunks + 1).astype(int)
+    for k0, k1 in zip(bounds[:-1], bounds[1:]):
+        n = k1 - k0
+        last = k1 == n_steps
+        nodes = tau_nodes if tau_nodes.shape[0] == 1 else np.ascontiguousarray(tau_nodes[k0 : k1 + 1])
+        mids = tau_mids if tau_mids.shape[0] == 0 else np.ascontiguousarray(tau_mids[k0:k1])
+        advance(params, s, c, nodes, mids, method, coords, n, h, h_last if last else h,
+                save_every, 1 if last else 0, out_pose, out_vel, out_energy, k0 // save_every)  # fmt: skip
+    assert not np.isnan(out_energy).any()
+    return s, out_pose, out_vel
+
+
+CASES = [(method, coords) for method in (K.EULER, K.RK4) for coords in (K.BODY, K.CENTROIDAL)]
+
+
+@needs_numba
+@pytest.mark.parametrize("method, coords", CASES)
+@pytest.mark.parametrize("tau_kind", ["constant-shared", "constant", "table", "table-mids"])
+def test_compiled_path_equals_numpy_path(method, coords, tau_kind):
+    # 70 robots: two full blocks and a partial one; per-robot parameters and states
+    N, n_steps, h = 70, 60, 7e-3
+    rng, params, state = _robots(N)
+    if tau_kind == "constant-shared":
+        nodes, mids = rng.normal(size=(1, 1, 3)), np.empty((0, 1, 3))
+    elif tau_kind == "constant":
+        nodes, mids = rng.normal(size=(1, N, 3)), np.empty((0, N, 3))
+    elif tau_kind == "table":
+        nodes, mids = rng.normal(size=(n_steps + 1, N, 3)), np.empty((0, N, 3))
+    else:
+        nodes, mids = rng.normal(size=(n_steps + 1, N, 3)), rng.normal(size=(n_steps, N, 3))
+    args = (params, state, nodes, mids, method, coords, n_steps, h, 0.4 * h, 7)
+    s1, p1, v1 = _run(K.advance_numba, *args)
+    s2, p2, v2 = _run(K.advance_numpy, *args)
+    assert not np.isnan(p1).any() and not np.isnan(v1).any()
+    np.testing.assert_allclose(s1, s2, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(p1, p2, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(v1, v2, rtol=1e-12, atol=1e-12)
+
+
+@needs_numba
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_chunked_runs_equal_one_run(backend):
+    # the Kahan corrections travel with the state, so cutting a run into pieces changes nothing
+    advance = K.advance_numba if backend == "numba" else K.advance_numpy
+    N, n_steps, h = 40, 84, 1e-2
+    rng, params, state = _robots(N, seed=3)
+    nodes = rng.normal(size=(n_steps + 1, N, 3))
+    args = (params, state, nodes, np.empty((0, N, 3)), K.RK4, K.CENTROIDAL, n_steps, h, h, 4)
+    s1, p1, v1 = _run(advance, *args, chunks=1)
+    s3, p3, v3 = _run(advance, *args, chunks=3)
+    np.testing.assert_array_equal(s1, s3)
+    np.testing.assert_array_equal(p1, p3)
+    np.testing.assert_array_equal(v1, v3)
+
+
+@needs_numba
+@pytest.mark.parametrize("coords", [K.BODY, K.CENTROIDAL])
+def test_fast_spin_takes_the_exact_step_in_both_paths(coords):
+    # yaw rates of 40-200 rad/s at h = 1e-2 turn a stage by more than 1/4 rad: those robots take
+    # the step with cos and sin of every stage's psi; robots that turn slowly keep the series
+    N, n_steps, h = 36, 30, 1e-2
+    rng, params, state = _robots(N, seed=5)
+    state[::2, 5] = rng.uniform(40, 200, N // 2) * rng.choice([-1, 1], N // 2)
+    nodes = rng.normal(size=(1, N, 3))
+    args = (params, state, nodes, np.empty((0, N, 3)), K.RK4, coords, n_steps, h, h, 1)
+    s1, p1, v1 = _run(K.advance_numba, *args)
+    s2, p2, v2 = _run(K.advance_numpy, *args)
+    np.testing.assert_allclose(p1, p2, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(v1, v2, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("coords", ["body", "centroidal"])
+@pytest.mark.parametrize("spin", [2.0, 150.0])
+def test_kernel_rk4_equals_the_textbook_rk4(coords, spin):
+    # wmrdyn.integrators.RK4 steps y + h/6 (k1 + 2 k2 + 2 k3 + k4) with cos and sin of every stage's
+    # psi and no compensation; the kernel (series-turned stages, Kahan sums) must give the same
+    # numbers to rounding, in both coordinates, at a slow and at a fast (exact-step) spin
+    xi0 = np.array([0.8, -0.3, spin])
+    tau = np.array([1.0, 0.5, 0.2])
+    fast = wmrdyn.simulate(BODY, duration=0.5, dt=2e-3, velocity=xi0, tau=tau, coordinates=coords)
+    slow = wmrdyn.simulate(BODY, duration=0.5, dt=2e-3, velocity=xi0, tau=lambda t, p, v: tau, coordinates=coords, method=RK4())
+    np.testing.assert_allclose(fast.pose, slow.pose, rtol=0, atol=1e-12 * max(1.0, spin))
+    np.testing.assert_allclose(fast.velocity, slow.velocity, rtol=0, atol=1e-12 * max(1.0, spin))
+
+
+@pytest.mark.parametrize("coords", ["body", "centroidal"])
+def test_kernel_euler_equals_the_textbook_euler(coords):
+    tau = np.array([1.0, 0.5, 0.2])
+    fast = wmrdyn.simulate(BODY, duration=0.5, dt=2e-3, velocity=XI0, tau=tau, coordinates=coords, method="euler")
+    slow = wmrdyn.simulate(BODY, duration=0.5, dt=2e-3, velocity=XI0, tau=lambda t, p, v: tau, coordinates=coords, method=Euler())
+    np.testing.assert_allclose(fast.pose, slow.pose, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.velocity, slow.velocity, rtol=0, atol=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.floats(-0.3, 0.3), st.floats(-0.3, 0.3),
+    st.lists(st.floats(-10, 10), min_size=6, max_size=6),
+)  # fmt: skip
+def test_centroidal_and_body_states_are_inverse(xb, yb, y):
+    there = K.centroidal_state(xb, yb, *y)
+    back = K.body_state(xb, yb, *there)
+    np.testing.assert_allclose(back, y, rtol=1e-13, atol=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3), st.lists(st.floats(-5, 5), min_size=6, max_size=6))
+def test_centroidal_state_is_position_and_velocity_of_C(xb, yb, y):
+    # P_C = P_B + R(psi) P, and v_C = d/dt P_C with eta_dot = J(psi) xi (forward difference of the map)
+    x, yy, psi, u, v, r = y
+    X, Y, _, vx, vy, _ = K.centroidal_state(xb, yb, x, yy, psi, u, v, r)
+    c, s = math.cos(psi), math.sin(psi)
+    assert X == pytest.approx(x + c * xb - s * yb, abs=1e-12)
+    assert Y == pytest.approx(yy + s * xb + c * yb, abs=1e-12)
+    eps = 1e-6
+    eta_dot = wmrdyn.pose_rate([x, yy, psi], [u, v, r])
+    ahead = K.centroidal_state(xb, yb, *(np.array([x, yy, psi]) + eps * eta_dot), u, v, r)
+    behind = K.centroidal_state(xb, yb, *(np.array([x, yy, psi]) - eps * eta_dot), u, v, r)
+    assert (ahead[0] - behind[0]) / (2 * eps) == pytest.approx(vx, abs=1e-6)
+    assert (ahead[1] - behind[1]) / (2 * eps) == pytest.approx(vy, abs=1e-6)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(0.5, 30), st.floats(0.05, 3), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3),
+       st.lists(st.floats(-3, 3), min_size=6, max_size=6), st.lists(st.floats(-5, 5), min_size=3, max_size=3))  # fmt: skip
+def test_centroidal_rate_is_the_body_rate_mapped(m, I, xb, yb, y, tau):
+    # d/dt of the centroidal state, by the chain rule from the body-frame rate, equals the centroidal
+    # rate: the two coordinates describe the same motion D xi_dot + n(xi) = tau
+    body_rate = np.array(K.state_rate(K.BODY, m, I, xb, yb, *y, *tau))
+    eps = 1e-6
+    plus = np.array(K.centroidal_state(xb, yb, *(np.array(y) + eps * body_rate)))
+    minus = np.array(K.centroidal_state(xb, yb, *(np.array(y) - eps * body_rate)))
+    expected = (plus - minus) / (2 * eps)
+    got = np.array(K.state_rate(K.CENTROIDAL, m, I, xb, yb, *K.centroidal_state(xb, yb, *y), *tau))
+    np.testing.assert_allclose(got, expected, rtol=1e-6, atol=1e-6)
+
+
+def test_stage_series_is_cos_and_sin_to_rounding():
+    d = np.linspace(-K._SMALL, K._SMALL, 20001)
+    cm1, sn = K._series(d)
+    # cos d - 1 computed stably as -2 sin^2(d/2)
+    np.testing.assert_allclose(cm1, -2.0 * np.sin(0.5 * d) ** 2, rtol=0, atol=1e-16)
+    np.testing.assert_allclose(sn, np.sin(d), rtol=0, atol=1e-16)
+    c, s = K._turned(np.cos(1.3), np.sin(1.3), d)
+    np.testing.assert_allclose(c, np.cos(1.3 + d), rtol=0, atol=4e-16)
+    np.testing.assert_allclose(s, np.sin(1.3 + d), rtol=0, atol=4e-16)
+
+
+def test_kahan_sum_keeps_what_plain_sums_lose():
+    # 10^5 additions of 1e-3 to 20: the plain sum drifts by ~1e-11, the compensated one stays exact to an ulp
+    y, c = 20.0, 0.0
+    plain = 20.0
+    for _ in range(100_000):
+        y, c = K._kahan(y, c, 1e-3)
+        plain += 1e-3
+    assert abs(y - 120.0) <= 1.5e-14
+    assert abs(plain - 120.0) > 1e-12
