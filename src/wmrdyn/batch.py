@@ -411,7 +411,8 @@ def _robot_count(model: RigidBody, eta0, xi0, tau_nodes) -> int:
 
 def _saved_now(kernels, coords, params, state) -> np.ndarray:
     """The kinetic energy of the initial states, by the kernels' own formula."""
-    return kernels._saved(coords, params[:, 0], params[:, 1], params[:, 2], params[:, 3], *state.T)[6]
+    psi = state[:, 2]
+    return kernels._saved(coords, params[:, 0], params[:, 1], params[:, 2], params[:, 3], np.cos(psi), np.sin(psi), *state.T)[6]
 
 
 def _kernel_array(arr) -> np.ndarray:

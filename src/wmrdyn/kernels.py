@@ -229,10 +229,11 @@ def _kahan(y, c, d):
 
 
 @register_jitable
-def _saved(coords, m, I, xb, yb, y0, y1, y2, y3, y4, y5):
-    """(eta, xi, T): the pose in I, the body velocity in B and the kinetic energy [J] of a state."""
+def _saved(coords, m, I, xb, yb, c, s, y0, y1, y2, y3, y4, y5):
+    """(eta, xi, T) of a state whose psi = y2 has c = cos psi, s = sin psi: the pose in I, the body
+    velocity in B and the kinetic energy [J]."""
     if coords == CENTROIDAL:
-        x, y, psi, u, v, r = body_state(xb, yb, y0, y1, y2, y3, y4, y5)
+        x, y, psi, u, v, r = _body_state(xb, yb, c, s, y0, y1, y2, y3, y4, y5)
         # T = 1/2 m |v_C|^2 + 1/2 I_cz r^2 (Koenig): exact for the centroidal state itself
         return x, y, psi, u, v, r, 0.5 * (m * (y3 * y3 + y4 * y4) + I * (y5 * y5))
     # T = 1/2 xi^T D xi
@@ -284,24 +285,26 @@ def advance_numpy(params, state, comp, tau_nodes, tau_mids, method, coords, n_st
     averaged = tau_mids.shape[0] == 0
     F1 = F2 = F4 = tuple(tau_nodes[0, :, j] for j in range(3))
     slot = s0
+    cs, sn = np.cos(y[2]), np.sin(y[2])
     for k in range(n_steps):
         hk = h_last if k == n_steps - 1 else h
         if table:
             F1 = tuple(tau_nodes[k, :, j] for j in range(3))
             F4 = tuple(tau_nodes[k + 1, :, j] for j in range(3))
             F2 = tuple(0.5 * (F1[j] + F4[j]) for j in range(3)) if averaged else tuple(tau_mids[k, :, j] for j in range(3))
-        *d, turn = _increment(method, coords, m, im, iI, xb, yb, np.cos(y[2]), np.sin(y[2]), *y, *F1, *F2, *F4, hk)
+        *d, turn = _increment(method, coords, m, im, iI, xb, yb, cs, sn, *y, *F1, *F2, *F4, hk)
         big = turn > _SMALL
         if np.any(big):
             exact = _exact_increment(coords, m, im, iI, xb, yb, *y, *F1, *F2, *F4, hk)
             d = [np.where(big, e, f) for e, f in zip(exact, d)]
         for j in range(6):
             y[j], c[j] = _kahan(y[j], c[j], d[j])
+        cs, sn = np.cos(y[2]), np.sin(y[2])  # for the save and the next step
         if (k + 1) % save_every == 0:
-            _write(out_pose, out_vel, out_energy, slot, _saved(coords, m, I, xb, yb, *y))
+            _write(out_pose, out_vel, out_energy, slot, _saved(coords, m, I, xb, yb, cs, sn, *y))
             slot += 1
     if save_final and n_steps % save_every != 0:
-        _write(out_pose, out_vel, out_energy, slot, _saved(coords, m, I, xb, yb, *y))
+        _write(out_pose, out_vel, out_energy, slot, _saved(coords, m, I, xb, yb, cs, sn, *y))
     state[:] = np.stack(np.broadcast_arrays(*y), axis=-1)
     comp[:] = np.stack(np.broadcast_arrays(*c), axis=-1)
 
@@ -325,6 +328,7 @@ _CS = 19  # cos psi, sin psi: 2 rows
 _F = 21  # tau at the step's start (F1), half step (F2) and end (F4): 9 rows
 _P = 30  # m, 1/m, 1/I_cz, x_bc, y_bc, I_cz: 6 rows
 _ROWS = 36
+_HELD = 128  # saves held per robot before they are written out
 
 if HAVE_NUMBA:
 
@@ -359,16 +363,18 @@ if HAVE_NUMBA:
             W[(_P + 4) * B + j] = params[i, 3]
             W[(_P + 5) * B + j] = params[i, 1]
             _load_tau(W, j, tau_nodes, tau_mids, 0, min(i, last), False, averaged)
+        _cos_sin(W, L)
         until_save = save_every  # a countdown: no integer division in the loop
         slot = s0
+        # saves are held here and written out _HELD at a time, so that each robot's samples go to
+        # memory in contiguous runs rather than one scattered sample per step
+        S = np.empty((L, _HELD, 7))
+        held = 0
         for k in range(n_steps):
             hk = h_last if k == n_steps - 1 else h
             if table:
                 for j in range(L):
                     _load_tau(W, j, tau_nodes, tau_mids, k, min(lo + j, last), True, averaged)
-            for j in range(L):
-                W[_CS * B + j] = np.cos(W[(_Y + 2) * B + j])
-                W[(_CS + 1) * B + j] = np.sin(W[(_Y + 2) * B + j])
             # the step itself, specialised for each method and coordinates so that the loop over the
             # block has no branch and no call in it
             if method == RK4:
@@ -387,13 +393,20 @@ if HAVE_NUMBA:
                 for j in range(L):
                     o = q * B + j
                     W[_Y * B + o], W[_C * B + o] = _kahan(W[_Y * B + o], W[_C * B + o], W[_D * B + o])
+            _cos_sin(W, L)  # for the save and the next step
             until_save -= 1
             if until_save == 0:
                 until_save = save_every
-                _save_block(W, lo, L, coords, out_pose, out_vel, out_energy, slot)
-                slot += 1
+                _save_block(W, L, coords, S, held)
+                held += 1
+                if held == _HELD:
+                    _flush(S, lo, L, held, out_pose, out_vel, out_energy, slot)
+                    slot += held
+                    held = 0
         if save_final != 0 and until_save != save_every:
-            _save_block(W, lo, L, coords, out_pose, out_vel, out_energy, slot)
+            _save_block(W, L, coords, S, held)
+            held += 1
+        _flush(S, lo, L, held, out_pose, out_vel, out_energy, slot)
         for j in range(L):
             for q in range(6):
                 state[lo + j, q] = W[(_Y + q) * B + j]
@@ -456,16 +469,29 @@ if HAVE_NUMBA:
             W[(_F + 6 + a) * B + j] = f4
 
     @numba.njit(fastmath=False)
-    def _save_block(W, lo, L, coords, out_pose, out_vel, out_energy, slot):
+    def _cos_sin(W, L):
+        B = BLOCK
+        for j in range(L):
+            W[_CS * B + j] = np.cos(W[(_Y + 2) * B + j])
+            W[(_CS + 1) * B + j] = np.sin(W[(_Y + 2) * B + j])
+
+    @numba.njit(fastmath=False)
+    def _save_block(W, L, coords, S, held):
         B = BLOCK
         for j in range(L):
             p = _saved(coords, W[_P * B + j], W[(_P + 5) * B + j], W[(_P + 3) * B + j], W[(_P + 4) * B + j],
-                       W[_Y * B + j], W[(_Y + 1) * B + j], W[(_Y + 2) * B + j],
+                       W[_CS * B + j], W[(_CS + 1) * B + j], W[_Y * B + j], W[(_Y + 1) * B + j], W[(_Y + 2) * B + j],
                        W[(_Y + 3) * B + j], W[(_Y + 4) * B + j], W[(_Y + 5) * B + j])  # fmt: skip
-            for a in range(3):
-                out_pose[lo + j, slot, a] = p[a]
-                out_vel[lo + j, slot, a] = p[3 + a]
-            out_energy[lo + j, slot] = p[6]
+            S[j, held, 0], S[j, held, 1], S[j, held, 2], S[j, held, 3], S[j, held, 4], S[j, held, 5], S[j, held, 6] = p
+
+    @numba.njit(fastmath=False)
+    def _flush(S, lo, L, held, out_pose, out_vel, out_energy, slot):
+        for j in range(L):
+            P, V, E = out_pose[lo + j], out_vel[lo + j], out_energy[lo + j]
+            for b in range(held):
+                P[slot + b, 0], P[slot + b, 1], P[slot + b, 2] = S[j, b, 0], S[j, b, 1], S[j, b, 2]
+                V[slot + b, 0], V[slot + b, 1], V[slot + b, 2] = S[j, b, 3], S[j, b, 4], S[j, b, 5]
+                E[slot + b] = S[j, b, 6]
 
 else:
     advance_numba = None

@@ -1,0 +1,372 @@
+#!/usr/bin/env python
+"""wmrdyn against MuJoCo and Pinocchio, in one run on one machine: speed, accuracy, energy drift.
+
+    python benchmarks/run.py            # the full run (a minute or two); prints the tables and
+                                        # writes docs/benchmarks.md
+    python benchmarks/run.py --smoke    # a tiny run (seconds): checks that the script works and that
+                                        # the compiled and NumPy paths agree; writes nothing
+
+Speed is the median of several timed repeats after an untimed warm-up (which also excludes Numba's
+compile time), in robot-steps per second: robots x steps / wall time of the call. Exit status 1 if
+the compiled and reference paths disagree beyond 1e-12.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))  # benchmark the checkout this script lives in
+
+import numpy as np  # noqa: E402
+
+import wmrdyn  # noqa: E402
+from wmrdyn import kernels, peers  # noqa: E402
+from wmrdyn._files import atomic_path  # noqa: E402
+from wmrdyn.closed_form import constant_force_motion, torque_free_motion  # noqa: E402
+
+BODY = wmrdyn.RigidBody(12.0, 0.7, (0.15, -0.08))
+XI0 = np.array([0.8, -0.3, 2.0])
+TAU = np.array([1.0, 0.5, 0.2])  # the forced accuracy case: constant, in B
+DT = 1e-3
+
+SIZES = {
+    "full": dict(robots=1000, steps=1000, single_steps=10_000, repeats=7, slow_repeats=3, pin_robots=10,
+                 drift_steps=1_000_000, drift_every=1000),  # fmt: skip
+    "smoke": dict(robots=70, steps=40, single_steps=300, repeats=1, slow_repeats=1, pin_robots=2,
+                  drift_steps=3000, drift_every=100),  # fmt: skip
+}
+
+
+def _optional(name):
+    try:
+        return __import__(name)
+    except ImportError:
+        return None
+
+
+mujoco = _optional("mujoco")
+pinocchio = _optional("pinocchio")
+
+
+def timed(fn, repeats):
+    """(median seconds, result of the last call) over ``repeats`` calls after one warm-up call."""
+    fn()
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+# -- speed ----------------------------------------------------------------------------------------
+
+
+def speed_batch(size, threads_all):
+    """Rows for N robots x steps RK4 steps at DT, constant random body-frame tau per robot."""
+    N, steps, R, R_slow = size["robots"], size["steps"], size["repeats"], size["slow_repeats"]
+    tau = np.random.default_rng(0).normal(size=(N, 3))
+    duration = steps * DT
+    work = N * steps
+    rows, results = [], {}
+
+    def ours(threads, save_every, backend="numba"):
+        return lambda: wmrdyn.simulate_batch(BODY, duration=duration, dt=DT, velocity=XI0, tau=tau, save_every=save_every,
+                                             threads=threads, progress=False, backend=backend)  # fmt: skip
+
+    if kernels.HAVE_NUMBA:
+        for threads in sorted({1, threads_all}):
+            sec, out = timed(ours(threads, 1), R)
+            rows.append(("wmrdyn simulate_batch, compiled, full trajectory", threads, work / sec))
+            results["fast"] = out
+        sec, _ = timed(ours(threads_all, 0), R)
+        rows.append(("wmrdyn simulate_batch, compiled, final state only", threads_all, work / sec))
+    sec, out = timed(ours(None, 1, "numpy"), R_slow)
+    rows.append(("wmrdyn simulate_batch, NumPy path", 1, work / sec))
+    results["numpy"] = out
+    if mujoco is not None:
+        from mujoco import rollout
+
+        model = peers.mujoco_model(BODY, DT)
+        state0 = peers.mujoco_state(model, np.zeros((N, 3)), np.broadcast_to(XI0, (N, 3)))
+        control = np.ascontiguousarray(tau[:, None, :])
+        for threads in sorted({1, threads_all}):
+            datas = [mujoco.MjData(model) for _ in range(threads)]
+            if threads == 1:
+                def call():
+                    return rollout.rollout(model, datas[0], state0, control, nstep=steps)
+
+                sec, _ = timed(call, R_slow)
+            else:
+                with rollout.Rollout(nthread=threads) as pool:
+                    sec, _ = timed(lambda: pool.rollout(model, datas, state0, control, nstep=steps), R_slow)
+            rows.append(("mujoco.rollout (RK4), full trajectory", threads, work / sec))
+    else:
+        rows.append(("mujoco.rollout: MuJoCo not installed", 1, float("nan")))
+    if pinocchio is not None:
+        n_pin = size["pin_robots"]
+
+        def pin_loop():
+            for i in range(n_pin):
+                peers.pinocchio_rk4(BODY, dt=DT, n_steps=steps, pose=(0, 0, 0), velocity=XI0, tau=tau[i])
+
+        sec, _ = timed(pin_loop, R_slow)
+        rows.append((f"Pinocchio aba in a Python RK4 loop ({n_pin} of the robots)", 1, n_pin * steps / sec))
+    else:
+        rows.append(("Pinocchio: not installed", 1, float("nan")))
+    return rows, results
+
+
+def speed_single(size):
+    """Rows for one robot x single_steps RK4 steps at DT."""
+    steps, R, R_slow = size["single_steps"], size["repeats"], size["slow_repeats"]
+    tau = np.random.default_rng(1).normal(size=3)
+    duration = steps * DT
+    rows, results = [], {}
+
+    def ours(backend):
+        return lambda: wmrdyn.simulate(BODY, duration=duration, dt=DT, velocity=XI0, tau=tau, progress=False, backend=backend)
+
+    if kernels.HAVE_NUMBA:
+        sec, results["fast"] = timed(ours("numba"), R)
+        rows.append(("wmrdyn.simulate, compiled (returns a Trajectory)", 1, steps / sec))
+    sec, results["numpy"] = timed(ours("numpy"), R_slow)
+    rows.append(("wmrdyn.simulate, NumPy path", 1, steps / sec))
+    if mujoco is not None:
+        from mujoco import rollout
+
+        model = peers.mujoco_model(BODY, DT)
+        data = mujoco.MjData(model)
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        state0 = peers.mujoco_state(model, (0, 0, 0), XI0)
+
+        def loop():
+            mujoco.mj_setState(model, data, state0[0], spec)
+            data.ctrl[:] = tau
+            for _ in range(steps):
+                mujoco.mj_step(model, data)
+
+        sec, _ = timed(loop, R)
+        rows.append(("MuJoCo mj_step in a Python loop", 1, steps / sec))
+        results["mj_step"] = steps / sec
+        sec, _ = timed(lambda: rollout.rollout(model, data, state0, tau[None, None, :], nstep=steps), R)
+        rows.append(("mujoco.rollout, one robot", 1, steps / sec))
+    else:
+        rows.append(("MuJoCo: not installed", 1, float("nan")))
+    if pinocchio is not None:
+        n = min(steps, 2000)
+        sec, _ = timed(lambda: peers.pinocchio_rk4(BODY, dt=DT, n_steps=n, pose=(0, 0, 0), velocity=XI0, tau=tau), R_slow)
+        rows.append(("Pinocchio aba in a Python RK4 loop", 1, n / sec))
+    else:
+        rows.append(("Pinocchio: not installed", 1, float("nan")))
+    return rows, results
+
+
+# -- accuracy and drift ---------------------------------------------------------------------------
+
+
+def accuracy():
+    """Position error of B after 10 s [m], for the torque-free and the forced case, at two steps."""
+    table = []
+    exact_free, _ = torque_free_motion(BODY, [10.0], (0, 0, 0), XI0)
+    exact_forced, _ = constant_force_motion(BODY, [10.0], (0, 0, 0), XI0, TAU)
+    rk45 = wmrdyn.simulate(BODY, duration=10.0, dt=1e-2, velocity=XI0, tau=TAU, method="rk45", rtol=1e-13, atol=1e-14,
+                           coordinates="body", progress=False).pose[-1]  # fmt: skip
+    for case, tau, exact in (("torque-free", np.zeros(3), exact_free[0]), ("forced", TAU, exact_forced[0])):
+        for dt in (1e-2, 1e-3):
+            n = int(round(10.0 / dt))
+            row = {"case": case, "dt": dt}
+            for name, coordinates in (("wmrdyn default (centroidal RK4)", "centroidal"), ("wmrdyn body-frame RK4", "body")):
+                pose = wmrdyn.simulate(BODY, duration=10.0, dt=dt, velocity=XI0, tau=tau, coordinates=coordinates,
+                                       progress=False).pose[-1]  # fmt: skip
+                row[name] = float(np.linalg.norm(pose[:2] - exact[:2]))
+            if mujoco is not None:
+                pose = peers.mujoco_rollout(BODY, dt=dt, n_steps=n, pose=(0, 0, 0), velocity=XI0, tau=tau)[0][0]
+                row["MuJoCo RK4"] = float(np.linalg.norm(pose[:2] - exact[:2]))
+            table.append(row)
+    reference_gap = float(np.linalg.norm(rk45[:2] - exact_forced[0, :2]))
+    return table, reference_gap
+
+
+def energy_drift(size):
+    """max |T(t) - T(0)| / T(0) over torque-free motion sampled every drift_every steps."""
+    steps, every = size["drift_steps"], size["drift_every"]
+    T0 = float(BODY.kinetic_energy(XI0))
+    out = {}
+    for name, coordinates in (("wmrdyn default (centroidal RK4)", "centroidal"), ("wmrdyn body-frame RK4", "body")):
+        run = wmrdyn.simulate_batch(BODY, duration=steps * DT, dt=DT, velocity=XI0, save_every=every, progress=False,
+                                    coordinates=coordinates)  # fmt: skip
+        T = BODY.kinetic_energy(run.velocity[0])
+        out[name] = (float(np.max(np.abs(T - T0)) / T0), float(abs(T[-1] - T0) / T0))
+    if mujoco is not None:
+        from mujoco import rollout
+
+        model = peers.mujoco_model(BODY, DT)
+        state0 = peers.mujoco_state(model, (0, 0, 0), XI0)
+        state, _ = rollout.rollout(model, mujoco.MjData(model), state0, np.zeros((1, 1, 3)), nstep=steps)
+        qpos, qvel = state[0, every - 1 :: every, 1:4], state[0, every - 1 :: every, 4:7]
+        T = BODY.kinetic_energy(wmrdyn.world_to_body_velocity(qpos, qvel))
+        out["MuJoCo RK4"] = (float(np.max(np.abs(T - T0)) / T0), float(abs(T[-1] - T0) / T0))
+    return out
+
+
+def agreement(batch_results, single_results):
+    """Largest |compiled - NumPy| over the batch and single runs (pose and velocity), or None."""
+    if "fast" not in batch_results:
+        return None
+    gaps = []
+    for res in (batch_results, single_results):
+        for name in ("pose", "velocity"):
+            gaps.append(float(np.max(np.abs(getattr(res["fast"], name) - getattr(res["numpy"], name)))))
+    return max(gaps)
+
+
+# -- report ---------------------------------------------------------------------------------------
+
+
+def _fmt_rate(x):
+    return "n/a" if not np.isfinite(x) else f"{x:.3g}"
+
+
+def _ratio_rows(rows, reference):
+    """Markdown rows with a ratio column against ``reference(threads) -> rate``."""
+    lines = []
+    for name, threads, rate in rows:
+        ref = reference(threads)
+        ratio = f"{rate / ref:.3g}x" if ref and np.isfinite(rate) else ""
+        lines.append(f"| {name} | {threads} | {_fmt_rate(rate)} | {ratio} |")
+    return lines
+
+
+def machine():
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            cpu = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), cpu)
+    except OSError:
+        pass
+    versions = [f"Python {platform.python_version()}", f"NumPy {np.__version__}"]
+    if kernels.HAVE_NUMBA:
+        versions.append(f"Numba {kernels.numba.__version__}")
+    if mujoco is not None:
+        versions.append(f"MuJoCo {mujoco.__version__}")
+    if pinocchio is not None:
+        versions.append(f"Pinocchio {pinocchio.__version__}")
+    return f"{cpu}, {os.cpu_count()} logical CPUs, {platform.system()}; " + ", ".join(versions)
+
+
+def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, seconds):
+    rollout = {t: r for name, t, r in batch_rows if name.startswith("mujoco.rollout (RK4)")}
+    mj_step = next((r for name, _, r in single_rows if name.startswith("MuJoCo mj_step")), None)
+    fast = {t: r for name, t, r in batch_rows if name == "wmrdyn simulate_batch, compiled, full trajectory"}
+    single_fast = next((r for name, _, r in single_rows if name.startswith("wmrdyn.simulate, compiled")), None)
+    L = [
+        "# Benchmarks",
+        "",
+        "Written by `python benchmarks/run.py` (rerun it to refresh this page; `--smoke` runs a tiny version).",
+        f"Machine: {machine()}. Total run time {seconds:.0f} s.",
+        "",
+        "Speed is the median over repeats after a warm-up call (which excludes Numba's compile time), in",
+        "robot-steps per second. Every contender runs the classical RK4 at dt = 1e-3 s on the lecture's",
+        "rigid body (m = 12 kg, I_cz = 0.7 kg m^2, centroid (0.15, -0.08) m) with a constant body-frame tau.",
+        "The MuJoCo model: slide x, slide y, hinge z at B, inertial at the centroid, three motors on a site at",
+        "B with body-frame gears, integrator RK4 (`wmrdyn.peers.mujoco_xml`). The wmrdyn calls are the public",
+        "API end to end (input checks, allocation of the saved arrays, the kinetic energy); `mujoco.rollout`",
+        "gets its initial states prepared, and records the full state at every step, like `save_every=1`.",
+        "",
+        f"## {size['robots']} robots x {size['steps']} steps",
+        "",
+        "| contender | threads | robot-steps/s | vs mujoco.rollout, same threads |",
+        "| --- | --- | --- | --- |",
+        *_ratio_rows(batch_rows, lambda t: rollout.get(t)),
+        "",
+        f"## One robot x {size['single_steps']} steps",
+        "",
+        "| contender | threads | robot-steps/s | vs MuJoCo mj_step loop |",
+        "| --- | --- | --- | --- |",
+        *_ratio_rows(single_rows, lambda t: mj_step),
+        "",
+    ]
+    if fast and rollout and single_fast and mj_step:
+        batch_ratios = ", ".join(f"{fast[t] / rollout[t]:.0f}x at {t} thread{'s' if t > 1 else ''}" for t in sorted(fast) if t in rollout)
+        L += [
+            f"Targets: compiled batch >= 100x `mujoco.rollout` at equal threads (this run: {batch_ratios});",
+            f"one robot >= 10x MuJoCo's Python step loop (this run: {single_fast / mj_step:.0f}x).",
+            "",
+        ]
+    L += [
+        "## Accuracy",
+        "",
+        "Position error of B after 10 s [m], torque-free case against the closed form, forced case",
+        f"(tau = {tuple(TAU.tolist())} in B) against `wmrdyn.closed_form.constant_force_motion` (yaw exact,",
+        "centroid by Gauss-Legendre quadrature; it agrees with an RK45 run at rtol = 1e-13 to "
+        f"{ref_gap:.1e} m, the RK45 run's own error). Initial xi0 = (0.8, -0.3, 2.0).",
+        "",
+    ]
+    names = [k for k in acc[0] if k not in ("case", "dt")]
+    L += ["| case | dt [s] | " + " | ".join(names) + " |", "| --- | --- |" + " --- |" * len(names)]
+    for row in acc:
+        L.append(f"| {row['case']} | {row['dt']:g} | " + " | ".join(f"{row[n]:.2e}" for n in names) + " |")
+    L += [
+        "",
+        "The default integrator runs RK4 on the centroid's position and velocity in the inertial frame",
+        "(with psi and r), where torque-free motion is linear and RK4 exact, and sums its updates with Kahan",
+        "compensation; the body-frame RK4 is the lecture's state (eta, xi), `coordinates=\"body\"`.",
+        "",
+        "## Energy drift",
+        "",
+        f"Torque-free motion, {size['drift_steps']:,} RK4 steps of {DT:g} s: relative change of the kinetic energy",
+        f"T = 1/2 xi^T D xi, sampled every {size['drift_every']} steps.",
+        "",
+        "| integrator | max over the run | at the end |",
+        "| --- | --- | --- |",
+    ]
+    for name, (worst, end) in drift.items():
+        L.append(f"| {name} | {worst:.2e} | {end:.2e} |")
+    L += [
+        "",
+        "## Agreement of the two wmrdyn paths",
+        "",
+        "Largest |compiled - NumPy| over the poses and velocities of the runs above: "
+        + ("n/a (Numba missing)" if gap is None else f"{gap:.1e}") + ".",
+        "",
+    ]
+    return "\n".join(L)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--smoke", action="store_true", help="a tiny run that checks the script and path agreement")
+    parser.add_argument("--out", type=Path, default=None, help="where to write the report (default docs/benchmarks.md; none for --smoke)")
+    args = parser.parse_args(argv)
+    size = SIZES["smoke" if args.smoke else "full"]
+    threads_all = kernels.max_threads()
+    start = time.perf_counter()
+    batch_rows, batch_results = speed_batch(size, threads_all)
+    single_rows, single_results = speed_single(size)
+    acc, ref_gap = accuracy()
+    drift = energy_drift(size)
+    gap = agreement(batch_results, single_results)
+    text = report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, time.perf_counter() - start)
+    print(text)
+    out = args.out if args.out is not None else (None if args.smoke else ROOT / "docs" / "benchmarks.md")
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(out) as tmp:
+            tmp.write_text(text + "\n", encoding="utf-8")
+        print(f"\nwrote {out}", file=sys.stderr)
+    if gap is not None and gap > 1e-12:
+        print(f"error: the compiled and NumPy paths differ by {gap:.2e} (> 1e-12)", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
