@@ -35,6 +35,8 @@ BODY = wmrdyn.RigidBody(12.0, 0.7, (0.15, -0.08))
 XI0 = np.array([0.8, -0.3, 2.0])
 TAU = np.array([1.0, 0.5, 0.2])  # the forced accuracy case: constant, in B
 DT = 1e-3
+FULL = "wmrdyn simulate_batch, compiled, full trajectory"
+FINAL = "wmrdyn simulate_batch, compiled, final state only"
 
 SIZES = {
     "full": dict(robots=1000, steps=1000, single_steps=10_000, repeats=7, slow_repeats=3, pin_robots=10,
@@ -84,13 +86,22 @@ def speed_batch(size, threads_all):
     if kernels.HAVE_NUMBA:
         for threads in sorted({1, threads_all}):
             sec, out = timed(ours(threads, 1), R)
-            rows.append(("wmrdyn simulate_batch, compiled, full trajectory", threads, work / sec))
+            rows.append((FULL, threads, work / sec))
             results["fast"] = out
-        sec, _ = timed(ours(threads_all, 0), R)
-        rows.append(("wmrdyn simulate_batch, compiled, final state only", threads_all, work / sec))
+        for threads in sorted({1, threads_all}):
+            sec, _ = timed(ours(threads, 0), R)
+            rows.append((FINAL, threads, work / sec))
     sec, out = timed(ours(None, 1, "numpy"), R_slow)
-    rows.append(("wmrdyn simulate_batch, NumPy path", 1, work / sec))
+    rows.append(("wmrdyn simulate_batch, NumPy path, full trajectory", 1, work / sec))
     results["numpy"] = out
+
+    def write_only():
+        # the memory floor of a full trajectory: allocate and fill what save_every=1 returns
+        pose, vel, energy = np.empty((N, steps + 1, 3)), np.empty((N, steps + 1, 3)), np.empty((N, steps + 1))
+        pose.fill(1.0), vel.fill(1.0), energy.fill(1.0)
+
+    sec, _ = timed(write_only, R)
+    rows.append(("(memory floor: allocating and filling the saved arrays alone)", 1, work / sec))
     if mujoco is not None:
         from mujoco import rollout
 
@@ -240,7 +251,7 @@ def _ratio_rows(rows, reference):
     lines = []
     for name, threads, rate in rows:
         ref = reference(threads)
-        ratio = f"{rate / ref:.3g}x" if ref and np.isfinite(rate) else ""
+        ratio = f"{rate / ref:.3g}x" if ref and np.isfinite(rate) and not name.startswith("(") else ""
         lines.append(f"| {name} | {threads} | {_fmt_rate(rate)} | {ratio} |")
     return lines
 
@@ -265,7 +276,8 @@ def machine():
 def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, seconds):
     rollout = {t: r for name, t, r in batch_rows if name.startswith("mujoco.rollout (RK4)")}
     mj_step = next((r for name, _, r in single_rows if name.startswith("MuJoCo mj_step")), None)
-    fast = {t: r for name, t, r in batch_rows if name == "wmrdyn simulate_batch, compiled, full trajectory"}
+    full = {t: r for name, t, r in batch_rows if name == FULL}
+    final = {t: r for name, t, r in batch_rows if name == FINAL}
     single_fast = next((r for name, _, r in single_rows if name.startswith("wmrdyn.simulate, compiled")), None)
     L = [
         "# Benchmarks",
@@ -294,11 +306,17 @@ def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all,
         *_ratio_rows(single_rows, lambda t: mj_step),
         "",
     ]
-    if fast and rollout and single_fast and mj_step:
-        batch_ratios = ", ".join(f"{fast[t] / rollout[t]:.0f}x at {t} thread{'s' if t > 1 else ''}" for t in sorted(fast) if t in rollout)
+    if full and rollout and single_fast and mj_step:
+
+        def ratios(ours):
+            return ", ".join(f"{ours[t] / rollout[t]:.0f}x at {t} thread{'s' if t > 1 else ''}" for t in sorted(ours) if t in rollout)
+
         L += [
-            f"Targets: compiled batch >= 100x `mujoco.rollout` at equal threads (this run: {batch_ratios});",
-            f"one robot >= 10x MuJoCo's Python step loop (this run: {single_fast / mj_step:.0f}x).",
+            "Targets: compiled batch >= 100x `mujoco.rollout` at equal threads (this run: final state only",
+            f"{ratios(final)}; full trajectory {ratios(full)}), one robot >= 10x MuJoCo's Python step loop (this run:",
+            f"{single_fast / mj_step:.0f}x). A full trajectory of {size['robots']} x {size['steps']} steps is"
+            f" {7 * 8 * size['robots'] * (size['steps'] + 1) / 1e6:.0f} MB of float64; the memory-floor row shows",
+            "what writing that much costs on this machine alone.",
             "",
         ]
     L += [

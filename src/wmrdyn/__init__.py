@@ -6,7 +6,7 @@ sits at P = (x_bc, y_bc) in its body frame B. See ``shared/reference/equations.m
 
 from .batch import BatchTrajectory, simulate_batch
 from .body import CentroidAcceleration, RigidBody
-from .closed_form import torque_free_motion
+from .closed_form import constant_force_motion, torque_free_motion
 from .inputs import InputTable
 from .integrators import RK4, RK45, Euler
 from .kinematics import body_to_world, body_to_world_rate, pose_rate, world_to_body_velocity
@@ -23,6 +23,7 @@ __all__ = [
     "pose_rate",
     "world_to_body_velocity",
     "torque_free_motion",
+    "constant_force_motion",
     "simulate",
     "Trajectory",
     "simulate_batch",

@@ -1,0 +1,27 @@
+"""The benchmark script runs (tiny sizes) and finds the compiled and NumPy paths in agreement.
+No timing is asserted: speed is measured by benchmarks/run.py, not tested."""
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_benchmark_smoke_run(tmp_path):
+    out = tmp_path / "bench.md"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]))
+    run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "run.py"), "--smoke", "--out", str(out)],
+                         capture_output=True, text=True, env=env, timeout=300)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    text = out.read_text(encoding="utf-8")
+    assert text.strip() == run.stdout.strip()
+    for heading in ("## 70 robots x 40 steps", "## One robot x 300 steps", "## Accuracy", "## Energy drift"):
+        assert heading in text
+    gap = re.search(r"Largest \|compiled - NumPy\| over the poses and velocities of the runs above: ([^.]+\.\de[+-]\d+|n/a[^.]*)", text)
+    assert gap is not None
+    if not gap.group(1).startswith("n/a"):
+        assert float(gap.group(1)) <= 1e-12
+    assert not list(tmp_path.glob(".bench.md.*"))  # written atomically, no leftovers
