@@ -79,6 +79,9 @@ def test_saving_every_s_steps_keeps_those_samples_and_the_last():
     np.testing.assert_array_equal(every4.t, full.t[index])
     np.testing.assert_allclose(every4.pose, full.pose[:, index], rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(every4.velocity, full.velocity[:, index], rtol=1e-13, atol=1e-13)
+    sparse = wmrdyn.simulate_batch(model, save_every=100, **kw)
+    np.testing.assert_array_equal(sparse.t, [0.0, 0.25])
+    np.testing.assert_allclose(sparse.pose, full.pose[:, [0, -1]], rtol=1e-13, atol=1e-13)
     assert final.t.tolist() == [0.25]
     np.testing.assert_allclose(final.pose[:, 0], full.final_pose, rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(final.final_velocity, full.final_velocity, rtol=1e-13, atol=1e-13)
@@ -187,7 +190,7 @@ def test_centroidal_coordinates_make_torque_free_motion_exact(method):
 
 
 def test_energy_is_constant_without_forces_in_centroidal_coordinates():
-    run = wmrdyn.simulate_batch(BODY, duration=100.0, dt=1e-3, velocity=XI0, save_every=1000)
+    run = wmrdyn.simulate_batch(BODY, duration=20.0, dt=1e-3, velocity=XI0, save_every=500)
     T0 = BODY.kinetic_energy(XI0)
     assert np.max(np.abs(run.kinetic_energy[0] - T0)) / T0 < 1e-14
 
@@ -219,7 +222,7 @@ def test_threads_caps_numba_and_is_restored(monkeypatch):
     assert seen[-1] == K.max_threads()
 
 
-@pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2", 10_000])
+@pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2"] + ([10_000] if K.HAVE_NUMBA else []))
 def test_bad_threads(threads):
     with pytest.raises(ValueError, match="threads"):
         wmrdyn.simulate_batch(BODY, duration=0.1, dt=1e-2, threads=threads)

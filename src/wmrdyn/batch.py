@@ -310,9 +310,9 @@ def _save_every(save_every) -> int:
 def _threads(threads, kernels) -> int | None:
     if threads is None:
         return None
-    top = kernels.max_threads()
-    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or not 1 <= threads <= top:
-        raise ValueError(f"threads: expected an integer from 1 to {top}, got {threads!r}")
+    top = kernels.max_threads() if kernels.HAVE_NUMBA else None  # the NumPy path ignores it
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1 or (top and threads > top):
+        raise ValueError(f"threads: expected an integer from 1 to {top or 'any'}, got {threads!r}")
     return int(threads)
 
 

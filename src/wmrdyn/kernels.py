@@ -97,7 +97,11 @@ _SMALL = 0.25  # the largest stage angle [rad] for which _series is exact to rou
 
 @register_jitable
 def centroidal_state(xb, yb, x, y, psi, u, v, r):
-    """(eta, xi) -> (P_C, psi, v_C, r): centroid position and velocity in I."""
+    """(eta, xi) -> (P_C, psi, v_C, r): centroid position [m] and velocity [m/s] in I.
+
+    Scalars or arrays (one entry per robot): (xb, yb) = (x_bc, y_bc) [m] in B; (x, y, psi) = eta in I
+    [m, m, rad]; (u, v, r) = xi in B [m/s, m/s, rad/s]. Returns (X_C, Y_C, psi, V_Cx, V_Cy, r).
+    """
     c = np.cos(psi)
     s = np.sin(psi)
     # P_C = P_B + R(psi) P;   v_C = R(psi) (v_B + omega x P) = R(psi) [u - r y_bc, v + r x_bc]
@@ -108,7 +112,11 @@ def centroidal_state(xb, yb, x, y, psi, u, v, r):
 
 @register_jitable
 def body_state(xb, yb, X, Y, psi, vx, vy, r):
-    """(P_C, psi, v_C, r) -> (eta, xi): pose of B in I and body velocity in B."""
+    """(P_C, psi, v_C, r) -> (eta, xi): the inverse of :func:`centroidal_state`.
+
+    (xb, yb) = (x_bc, y_bc) [m]; (X, Y) = P_C [m] and (vx, vy) = v_C [m/s] in I; psi [rad]; r [rad/s].
+    Returns (x, y, psi, u, v, r): the pose of B in I and xi in B.
+    """
     return _body_state(xb, yb, np.cos(psi), np.sin(psi), X, Y, psi, vx, vy, r)
 
 
@@ -120,7 +128,11 @@ def _body_state(xb, yb, c, s, X, Y, psi, vx, vy, r):
 
 @register_jitable
 def state_rate(coords, m, I, xb, yb, y0, y1, y2, y3, y4, y5, Fx, Fy, Mz):
-    """dy/dt in the chosen coordinates, for tau = (Fx, Fy, Mz) in B."""
+    """dy/dt of the state y = (y0, ..., y5) in coordinates ``coords`` (:data:`BODY` or :data:`CENTROIDAL`).
+
+    m [kg], I = I_cz [kg m^2], (xb, yb) = (x_bc, y_bc) [m]; tau = (Fx [N], Fy [N], Mz [N m]) in B.
+    Body: y = (x, y, psi, u, v, r); centroidal: y = (X_C, Y_C, psi, V_Cx, V_Cy, r) (see the module).
+    """
     return _rate(coords, m, 1.0 / m, 1.0 / I, xb, yb, np.cos(y2), np.sin(y2), y0, y1, y2, y3, y4, y5, Fx, Fy, Mz)
 
 
@@ -277,6 +289,13 @@ def advance_numpy(params, state, comp, tau_nodes, tau_mids, method, coords, n_st
     s0 : int
         The slot of the first save.
     """
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported by the caller
+        _advance_numpy(params, state, comp, tau_nodes, tau_mids, method, coords, n_steps, h, h_last,
+                       save_every, save_final, out_pose, out_vel, out_energy, s0)  # fmt: skip
+
+
+def _advance_numpy(params, state, comp, tau_nodes, tau_mids, method, coords, n_steps, h, h_last,
+                   save_every, save_final, out_pose, out_vel, out_energy, s0):  # fmt: skip
     m, I, xb, yb = params[:, 0], params[:, 1], params[:, 2], params[:, 3]
     im, iI = 1.0 / m, 1.0 / I
     y = [state[:, j].copy() for j in range(6)]
