@@ -5,8 +5,9 @@ sits at P = (x_bc, y_bc) in its body frame B. See ``shared/reference/equations.m
 The symbolic derivations live in ``wmrdyn.symbolic`` (import it explicitly; it loads SymPy).
 """
 
+from .batch import BatchTrajectory, simulate_batch
 from .body import CentroidAcceleration, RigidBody
-from .closed_form import torque_free_motion
+from .closed_form import constant_force_motion, torque_free_motion
 from .drives import CarLike, DifferentialDrive, Mecanum, Omni3
 from .inputs import InputTable
 from .integrators import RK4, RK45, Euler
@@ -29,8 +30,11 @@ __all__ = [
     "pose_rate",
     "world_to_body_velocity",
     "torque_free_motion",
+    "constant_force_motion",
     "simulate",
     "Trajectory",
+    "simulate_batch",
+    "BatchTrajectory",
     "InputTable",
     "Euler",
     "RK4",
