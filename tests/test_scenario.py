@@ -60,6 +60,14 @@ def test_optional_tables_default_to_rest():
     np.testing.assert_array_equal(s.pose, 0) and np.testing.assert_array_equal(s.velocity, 0)
 
 
+def test_coordinates():
+    s = parse_scenario(tomllib.loads(GOOD.replace('method = "rk4"', 'method = "rk4"\ncoordinates = "body"')))
+    assert s.simulation_options()["coordinates"] == "body"
+    assert "coordinates" not in parse_scenario(tomllib.loads(GOOD)).simulation_options()
+    with pytest.raises(ScenarioError, match=r"\[simulation\] coordinates: expected one of 'body', 'centroidal'|\[simulation\] coordinates: expected one of 'centroidal', 'body'"):
+        parse_scenario(tomllib.loads(GOOD.replace('method = "rk4"', 'coordinates = "polar"')))
+
+
 def test_rk45_takes_tolerances():
     s = parse_scenario(tomllib.loads(GOOD.replace('method = "rk4"', 'method = "rk45"\nrtol = 1e-8\natol = 1e-10')))
     assert (s.rtol, s.atol) == (1e-8, 1e-10)

@@ -58,6 +58,8 @@ class Scenario:
         For a wheeled robot: the driven wheels' torques [N m] and the steering-rate input [rad/s].
     steering : ndarray or None
         For a robot with steerable wheels: the initial steering states [rad].
+    coordinates : str or None
+        For a rigid body: the integrated state, ``"centroidal"`` or ``"body"`` (None: simulate's default).
     """
 
     robot: Any
@@ -73,6 +75,7 @@ class Scenario:
     wheel_torques: Any = None
     steering: Any = None
     steering_rates: Any = None
+    coordinates: str | None = None
 
     def simulation_options(self) -> dict:
         """Keyword arguments for :func:`wmrdyn.simulate` (all but the model)."""
@@ -80,7 +83,7 @@ class Scenario:
             duration=self.duration, dt=self.dt, pose=self.pose, velocity=self.velocity, tau=self.tau,
             method=self.method, rtol=self.rtol, atol=self.atol,
         )
-        for name in ("wheel_torques", "steering", "steering_rates"):
+        for name in ("wheel_torques", "steering", "steering_rates", "coordinates"):
             if getattr(self, name) is not None:
                 options[name] = getattr(self, name)
         return options
@@ -301,7 +304,7 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     steering = _numbers("initial", "steering", initial["steering"], n_steer) if "steering" in initial else None
 
     sim = _table(data, "simulation")
-    _keys("simulation", sim, {"duration", "dt"}, {"method", "rtol", "atol"})
+    _keys("simulation", sim, {"duration", "dt"}, {"method", "rtol", "atol", "coordinates"})
     duration = _number("simulation", "duration", sim["duration"], positive=True)
     dt = _number("simulation", "dt", sim["dt"], positive=True)
     if dt > duration:
@@ -310,11 +313,19 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     tol = {k: _number("simulation", k, sim[k], positive=True) for k in ("rtol", "atol") if k in sim}
     if tol and method != "rk45":
         raise ScenarioError(f"[simulation] {next(iter(tol))}: only method = \"rk45\" takes tolerances, got method = {method!r}")
+    coordinates = None
+    if "coordinates" in sim:
+        from .kernels import COORDINATES
+
+        coordinates = _string("simulation", "coordinates", sim["coordinates"], tuple(COORDINATES))
+        if not isinstance(robot, RigidBody):
+            raise ScenarioError("[simulation] coordinates: only a rigid-body robot takes coordinates (a wheeled robot integrates eta and xi)")
     signals = _input(data, robot)
     return Scenario(
         robot=robot, pose=pose, velocity=velocity, tau=signals["tau"], duration=duration, dt=dt,
         method=method, rtol=tol.get("rtol"), atol=tol.get("atol"), source=source,
         wheel_torques=signals.get("wheel_torques"), steering=steering, steering_rates=signals.get("steering_rates"),
+        coordinates=coordinates,
     )
 
 
