@@ -1,16 +1,17 @@
 """Batched simulation: N robots at once, in the fused kernels of :mod:`wmrdyn.kernels`.
 
 ``simulate_batch`` chooses the simulator by the model's type (:data:`BATCH_MODELS`); a
-:class:`~wmrdyn.body.RigidBody` whose parameters are arrays of length N is N robots. The result is a
+:class:`~wmrdyn.body.RigidBody` whose parameters are arrays of length N is N robots, and so is a
+:class:`~wmrdyn.robot.WheeledRobot` on such a chassis (:mod:`wmrdyn.wheeled_batch`). The result is a
 :class:`BatchTrajectory`: the samples of every robot, or only the final state (``save_every=0``).
 """
 
 from __future__ import annotations
 
 import contextlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -19,6 +20,7 @@ from ._files import atomic_path
 from ._progress import Progress
 from .body import RigidBody
 from .inputs import Constant, InputTable, _Checked
+from .robot import WheeledRobot
 from .simulate import time_grid
 from .trajectory import Trajectory
 
@@ -26,6 +28,7 @@ __all__ = ["simulate_batch", "BatchTrajectory", "BATCH_MODELS", "BACKENDS"]
 
 BACKENDS = ("auto", "numba", "numpy")
 _FIELDS = ("t", "pose", "velocity", "tau", "kinetic_energy")
+_EXTRA_PREFIX = "extra__"  # how the entries of BatchTrajectory.extra are named in an .npz file
 # Robot-steps per kernel call: small enough for the progress bar to move, large enough that the
 # call overhead (tens of microseconds) does not show.
 _CHUNK_ROBOT_STEPS = 1 << 20
@@ -47,7 +50,11 @@ class BatchTrajectory:
         Applied (F_x [N], F_y [N]) along B's axes and M_z [N m] about B, at the sample times (a
         read-only broadcast view when the input is the same for every robot or constant in time).
     kinetic_energy : ndarray, shape (N, K)
-        T = 1/2 xi^T D xi = 1/2 m |v_C|^2 + 1/2 I_cz r^2 [J].
+        T = 1/2 xi^T D xi = 1/2 m |v_C|^2 + 1/2 I_cz r^2 [J] (for wheeled robots 1/2 xi^T D_w xi,
+        wheel spins included).
+    extra : mapping of str to ndarray, shape (N, K) or (N, K, k)
+        Further recorded signals, per robot and sample (for wheeled robots: ``wheel_torques``,
+        ``wheel_rates`` and others, see :func:`simulate_batch`); empty for rigid bodies.
     """
 
     t: np.ndarray
@@ -55,6 +62,7 @@ class BatchTrajectory:
     velocity: np.ndarray
     tau: np.ndarray
     kinetic_energy: np.ndarray
+    extra: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self):
         if np.ndim(self.t) != 1:
@@ -66,6 +74,9 @@ class BatchTrajectory:
         for name, shape in (("pose", (N, K, 3)), ("velocity", (N, K, 3)), ("tau", (N, K, 3)), ("kinetic_energy", (N, K))):
             if np.shape(getattr(self, name)) != shape:
                 raise ValueError(f"{name}: expected shape {shape}, got {np.shape(getattr(self, name))}")
+        for name, arr in self.extra.items():
+            if np.shape(arr)[:2] != (N, K) or np.ndim(arr) > 3:
+                raise ValueError(f"extra[{name!r}]: expected shape ({N}, {K}) or ({N}, {K}, k), got {np.shape(arr)}")
 
     @property
     def n_robots(self) -> int:
@@ -98,6 +109,7 @@ class BatchTrajectory:
             velocity=np.array(self.velocity[i]),
             tau=np.array(self.tau[i]),
             kinetic_energy=np.array(self.kinetic_energy[i]),
+            extra={name: np.array(arr[i]) for name, arr in self.extra.items()},
         )
 
     def to_npz(self, path) -> Path:
@@ -110,7 +122,9 @@ class BatchTrajectory:
         """
         path = Path(path)
         with atomic_path(path, suffix=".npz") as tmp:
-            np.savez_compressed(tmp, **{name: np.asarray(getattr(self, name)) for name in _FIELDS})
+            arrays = {name: np.asarray(getattr(self, name)) for name in _FIELDS}
+            arrays.update({_EXTRA_PREFIX + name: np.asarray(arr) for name, arr in self.extra.items()})
+            np.savez_compressed(tmp, **arrays)
         return path
 
     @classmethod
@@ -123,7 +137,8 @@ class BatchTrajectory:
             The file to read.
         """
         with np.load(path) as data:
-            return cls(**{name: data[name] for name in _FIELDS})
+            extra = {key[len(_EXTRA_PREFIX):]: data[key] for key in data.files if key.startswith(_EXTRA_PREFIX)}
+            return cls(**{name: data[name] for name in _FIELDS}, extra=extra)
 
 
 def simulate_batch(
@@ -134,19 +149,25 @@ def simulate_batch(
     pose=(0.0, 0.0, 0.0),
     velocity=(0.0, 0.0, 0.0),
     tau=(0.0, 0.0, 0.0),
+    wheel_torques=None,
+    steering=None,
+    steering_rates=None,
     method: str = "rk4",
-    coordinates: str = "centroidal",
+    coordinates: str | None = None,
     save_every: int = 1,
     threads: int | None = None,
     progress: bool | None = None,
     backend: str = "auto",
+    constraint_forces: bool = False,
 ) -> BatchTrajectory:
     """Simulate N robots at once with fixed steps, in compiled kernels (Numba) or their NumPy twin.
 
     Parameters
     ----------
-    model : RigidBody
-        The robots: parameters that are scalars (shared) or arrays of shape (N,) (one per robot).
+    model : RigidBody or WheeledRobot
+        The robots: a RigidBody whose parameters are scalars (shared) or arrays of shape (N,) (one
+        per robot); or a WheeledRobot whose chassis is such a RigidBody (N robots of one wheel
+        layout, see :mod:`wmrdyn.wheeled_batch`).
     duration : float
         Simulated time [s], > 0.
     dt : float
@@ -162,13 +183,26 @@ def simulate_batch(
         T = number of steps + 1 (= ``len(time_grid(duration, dt))``), whose row k is tau at the step
         time t_k, piecewise linear in between (RK4's half-step stages take the mean of the two rows);
         or an :class:`~wmrdyn.inputs.InputTable` (or ``(times, values)`` pair) shared by every robot.
+        For a WheeledRobot: a further force on the body besides the wheels (default 0).
+    wheel_torques : array_like or InputTable, optional
+        WheeledRobot only: the driven wheels' torques w [N m] about their axles, in the robot's order
+        (positive drives the wheel along its rolling direction), with tau's conventions: shape
+        (n_inputs,) or (N, n_inputs) constant; (T, N, n_inputs) or (T, 1, n_inputs) tabulated at the
+        step times; or an InputTable. Default 0.
+    steering : array_like, shape (k,) or (N, k), optional
+        WheeledRobot with steerable wheels only: the initial steering states s [rad] (default 0).
+    steering_rates : array_like or InputTable, optional
+        WheeledRobot with steerable wheels only: the steering input s_dot [rad/s], with tau's
+        conventions for shapes (k,), (N, k), (T, N|1, k) or an InputTable (default 0).
     method : {"rk4", "euler"}
         The classical Runge-Kutta method (order 4) or explicit Euler (order 1).
-    coordinates : {"centroidal", "body"}
-        The state the method integrates. ``"centroidal"`` (default): the centroid's position and
-        velocity in I with psi and r, in which torque-free motion is exact and forced motion is more
-        accurate than MuJoCo's RK4 at the same dt. ``"body"``: the lecture's (eta, xi) with
-        eta_dot = J(psi) xi, xi_dot = D^-1 (tau - n(xi)). See :mod:`wmrdyn.kernels`.
+    coordinates : {"centroidal", "body"} or None
+        The state the method integrates. ``"centroidal"`` (the default for a RigidBody, also chosen
+        by None): the centroid's position and velocity in I with psi and r, in which torque-free
+        motion is exact and forced motion is more accurate than MuJoCo's RK4 at the same dt.
+        ``"body"``: the lecture's (eta, xi) with eta_dot = J(psi) xi, xi_dot = D^-1 (tau - n(xi)).
+        See :mod:`wmrdyn.kernels`. A WheeledRobot integrates eta and its admissible body velocity
+        (None or ``"body"``; see :mod:`wmrdyn.wheeled_batch`).
     save_every : int
         Save every ``save_every``-th step (>= 1), from t = 0, and always the final state; or 0 to
         keep only the final state (K = 1, ``t == [duration]``). Memory grows with K, not with the
@@ -182,13 +216,33 @@ def simulate_batch(
     backend : {"auto", "numba", "numpy"}
         ``"numba"``: the compiled kernels (an error where Numba is missing or disabled by
         ``WMRDYN_DISABLE_NUMBA=1``); ``"numpy"``: the reference path, the same arithmetic on arrays;
-        ``"auto"`` (default): Numba where it is available.
+        ``"auto"`` (default): Numba where it is available. Wheeled layouts with steering or castors
+        run in a batched NumPy path whatever the backend.
+    constraint_forces : bool
+        WheeledRobot only: also record the lateral ground forces lambda [N] at the samples, in
+        ``extra["constraint_forces"]`` (N, K, n_constraints) (default False: they cost about as much
+        as the simulation of a fixed layout).
 
     Returns
     -------
     BatchTrajectory
-        t (K,), pose and velocity (N, K, 3), tau (N, K, 3), kinetic_energy (N, K).
+        t (K,), pose and velocity (N, K, 3), tau (N, K, 3), kinetic_energy (N, K). For a WheeledRobot
+        tau is B w + tau, the body-frame force of the wheel torques (and of tau), kinetic_energy
+        includes the wheel spins, and ``extra`` holds ``wheel_torques`` (N, K, n_inputs) [N m],
+        ``wheel_rates`` (N, K, n_wheels) [rad/s] and, where the robot has them, ``steering`` and
+        ``steering_rates`` (N, K, k), ``steering_angles`` (N, K, n_steerable) [rad], ``castor_angles``
+        (N, K, n_castors) [rad] (as :func:`~wmrdyn.wheeled_simulate.simulate_wheeled` records them).
     """
+    wheeled = {
+        name: value
+        for name, value, unset in (
+            ("wheel_torques", wheel_torques, None),
+            ("steering", steering, None),
+            ("steering_rates", steering_rates, None),
+            ("constraint_forces", constraint_forces, False),
+        )
+        if value is not unset
+    }
     for cls, run in BATCH_MODELS.items():
         if isinstance(model, cls):
             return run(
@@ -204,6 +258,7 @@ def simulate_batch(
                 threads=threads,
                 progress=progress,
                 backend=backend,
+                **wheeled,
             )
     names = ", ".join(cls.__name__ for cls in BATCH_MODELS)
     raise TypeError(f"model: expected one of {names}, got {type(model).__name__}")
@@ -213,9 +268,12 @@ def simulate_batch(
 
 
 def _simulate_rigid_bodies(model: RigidBody, *, duration, dt, pose, velocity, tau, method, coordinates,
-                           save_every, threads, progress, backend) -> BatchTrajectory:  # fmt: skip
+                           save_every, threads, progress, backend, **wheeled) -> BatchTrajectory:  # fmt: skip
     from . import kernels
 
+    for name in wheeled:
+        raise TypeError(f"{name}: only a WheeledRobot takes {name}, got a {type(model).__name__}")
+    coordinates = "centroidal" if coordinates is None else coordinates
     method_id = _choice("method", method, kernels.METHODS)
     coords = _choice("coordinates", coordinates, kernels.COORDINATES)
     backend = _backend(backend, kernels)
@@ -290,7 +348,16 @@ def _simulate_rigid_bodies(model: RigidBody, *, duration, dt, pose, velocity, ta
     return BatchTrajectory(t=t, pose=out_pose, velocity=out_vel, tau=tau_saved, kinetic_energy=out_energy)
 
 
-BATCH_MODELS: dict[type, Callable[..., BatchTrajectory]] = {RigidBody: _simulate_rigid_bodies}
+def _simulate_wheeled_robots(model: WheeledRobot, **keywords) -> BatchTrajectory:
+    from .wheeled_batch import simulate_wheeled_batch  # imported late: it builds on this module
+
+    return simulate_wheeled_batch(model, **keywords)
+
+
+BATCH_MODELS: dict[type, Callable[..., BatchTrajectory]] = {
+    RigidBody: _simulate_rigid_bodies,
+    WheeledRobot: _simulate_wheeled_robots,
+}
 """Model type -> its batched simulator, called with simulate_batch's keywords."""
 
 
@@ -368,22 +435,25 @@ def _state_input(name: str, value) -> np.ndarray:
     return arr
 
 
-def _tau_input(tau, duration, dt, n_steps):
-    """(nodes (S, Nt, 3), mids (n_steps, Nt, 3) or None, tau_at(index, t) -> (K, Nt, 3))."""
+def _tau_input(tau, duration, dt, n_steps, *, name="tau", size=3):
+    """(nodes (S, Nt, size), mids (n_steps, Nt, size) or None, tau_at(index, t) -> (K, Nt, size)).
+
+    ``name`` and ``size``: the input's name in messages and its length (the wheel torques use it too).
+    """
     if isinstance(tau, tuple) and len(tau) == 2 and np.ndim(tau[0]) == 1 and np.ndim(tau[1]) == 2:
-        tau = InputTable(tau[0], tau[1], name="tau")
+        tau = InputTable(tau[0], tau[1], name=name)
     if isinstance(tau, Constant):
         tau = tau.value
     if isinstance(tau, InputTable):
-        if tau.values.shape[-1] != 3:
-            raise ValueError(f"tau values: expected 3 values per sample, got {tau.values.shape[-1]}")
+        if tau.values.shape[-1] != size:
+            raise ValueError(f"{name} values: expected {size} values per sample, got {tau.values.shape[-1]}")
         t = time_grid(duration, dt)
         nodes = tau.sample(t)[:, None, :]
         mids = tau.sample(t[:-1] + 0.5 * np.diff(t))[:, None, :]
         return nodes, mids, lambda index, times: tau.sample(times)[:, None, :]
     if callable(tau) or isinstance(tau, _Checked):
-        raise ValueError("tau: simulate_batch takes a constant or a table; use wmrdyn.simulate for a callable input")
-    arr = check.vector("tau", tau, 3)
+        raise ValueError(f"{name}: simulate_batch takes a constant or a table; use wmrdyn.simulate for a callable input")
+    arr = check.vector(name, tau, size)
     if arr.ndim == 1:
         arr = arr[None, None, :]
     elif arr.ndim == 2:
@@ -391,11 +461,11 @@ def _tau_input(tau, duration, dt, n_steps):
     elif arr.ndim == 3:
         if arr.shape[0] != n_steps + 1:
             raise ValueError(
-                f"tau: a table needs one row per step time, {n_steps + 1} for duration={float(duration)} and "
+                f"{name}: a table needs one row per step time, {n_steps + 1} for duration={float(duration)} and "
                 f"dt={float(dt)}, got shape {arr.shape}"
             )
     else:
-        raise ValueError(f"tau: expected shape (3,), (N, 3) or (T, N, 3), got {arr.shape}")
+        raise ValueError(f"{name}: expected shape ({size},), (N, {size}) or (T, N, {size}), got {arr.shape}")
     nodes = _kernel_array(arr)
     if nodes.shape[0] == 1:
         return nodes, None, lambda index, times: np.broadcast_to(nodes, (len(times),) + nodes.shape[1:])

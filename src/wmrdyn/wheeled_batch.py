@@ -1,0 +1,484 @@
+"""Batched simulation of wheeled robots: N robots of one wheel layout under their wheel torques.
+
+The N robots are one :class:`~wmrdyn.robot.WheeledRobot` whose chassis is a
+:class:`~wmrdyn.body.RigidBody` with parameters of shape (N,) (mass, yaw inertia, centroid per
+robot); the wheels, and so the geometry and the wheel inertias, are shared. (A list of robots is not
+taken: stack their chassis parameters into one RigidBody instead.) :func:`wmrdyn.simulate_batch`
+calls :func:`simulate_wheeled_batch` for such a model.
+
+Two paths, both the constrained dynamics of :mod:`wmrdyn.robot`:
+
+- Fixed geometry (no steerable wheels and no castors: differential drive, mecanum, omni, any layout
+  of fixed standard and Swedish wheels): the dynamics reduce exactly to the k = degree-of-mobility
+  coordinates z of xi = S z, M_r z_dot + S^T n(S z) = S^T (B w + tau) with M_r = S^T D_w S (derived in
+  :mod:`wmrdyn.wheeled_kernels`), integrated in fused compiled kernels (or their NumPy twin).
+  The constraints A xi = A S z = 0 hold at every sample to rounding.
+- Steering or castors (car-like, tricycles, castor drives): the state (eta, xi, s, c) is integrated
+  with the very arithmetic of :func:`~wmrdyn.wheeled_simulate.simulate_wheeled` (KKT solve of
+  :meth:`~wmrdyn.WheeledRobot.forward_dynamics`, the same RK4 or Euler step), vectorized over the N
+  robots in NumPy. (Castors are massless and leave the body dynamics alone, but their angles are
+  states, which the reduced kernel does not carry.)
+
+Either way the result is what :func:`~wmrdyn.wheeled_simulate.simulate_wheeled` gives each robot,
+to rounding: tau holds B w + tau, kinetic_energy the body's and wheel spins' energy, ``extra`` the
+wheel torques, the wheel rates and the steering and castor states.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _validate as check
+from ._progress import Progress
+from .batch import (
+    _CHUNK_ROBOT_STEPS,
+    BatchTrajectory,
+    _backend,
+    _choice,
+    _kernel_array,
+    _numba_threads,
+    _save_every,
+    _saved_steps,
+    _state_input,
+    _step_plan,
+    _tau_input,
+    _threads,
+)
+from .robot import WheeledRobot, _mtv, _mv
+
+__all__ = ["simulate_wheeled_batch", "uses_reduced_kernel", "reduced_dynamics"]
+
+_ADMISSIBLE_TOL = 1e-9  # as wmrdyn.wheeled_simulate
+_POST_ROBOT_SAMPLES = 1 << 16  # robot-samples per block of the after-the-fact quantities (bounds memory)
+
+
+def uses_reduced_kernel(robot: WheeledRobot) -> bool:
+    """Whether ``robot`` runs in the fused mobility-coordinate kernels: no steering states, no castors.
+
+    Parameters
+    ----------
+    robot : WheeledRobot
+        The robot (or N robots of one layout).
+    """
+    return robot.steering_size == 0 and robot.n_castors == 0
+
+
+def reduced_dynamics(robot: WheeledRobot):
+    """(S, M_r, S^T B) of a robot of fixed geometry: M_r z_dot + S^T n(S z) = S^T (B w + tau), xi = S z.
+
+    Parameters
+    ----------
+    robot : WheeledRobot
+        A robot without steering states (its chassis may be batched, shape (N,)).
+
+    Returns
+    -------
+    S : ndarray, shape (3, k)
+        The mobility matrix (orthonormal columns spanning the admissible xi; S^T A^T = 0).
+    M_r : ndarray, shape (..., k, k)
+        S^T D_w S [kg, kg m, kg m^2]: the reduced mass matrix, body and wheel spins.
+    G : ndarray, shape (k, n_inputs)
+        S^T B: the reduced generalized force of unit wheel torques [1/m, 1/m, 1].
+    """
+    if robot.steering_size:
+        raise ValueError(f"robot: the reduction to constant mobility coordinates needs fixed geometry, got {robot.steering_size} steering states")
+    S = robot.mobility_matrix()
+    D = robot._fixed_terms.D
+    return S, S.T @ D @ S, S.T @ robot.input_matrix()
+
+
+def simulate_wheeled_batch(
+    robot: WheeledRobot,
+    *,
+    duration: float,
+    dt: float,
+    pose=(0.0, 0.0, 0.0),
+    velocity=(0.0, 0.0, 0.0),
+    tau=(0.0, 0.0, 0.0),
+    wheel_torques=None,
+    steering=None,
+    steering_rates=None,
+    method: str = "rk4",
+    coordinates: str | None = None,
+    save_every: int = 1,
+    threads: int | None = None,
+    progress: bool | None = None,
+    backend: str = "auto",
+    constraint_forces: bool = False,
+) -> BatchTrajectory:
+    """Simulate N wheeled robots of one layout at once, with fixed steps (see the module).
+
+    Parameters
+    ----------
+    robot : WheeledRobot
+        The robots: chassis parameters scalars (shared) or of shape (N,); one wheel layout.
+    duration : float
+        Simulated time [s], > 0.
+    dt : float
+        Step [s], > 0; the steps fall at 0, dt, 2 dt, ... and the last one ends at ``duration``.
+    pose : array_like, shape (3,) or (N, 3)
+        Initial eta = (x [m], y [m], psi [rad]) of B in I.
+    velocity : array_like, shape (3,) or (N, 3)
+        Initial xi = (u [m/s], v [m/s], r [rad/s]) in B; admissible, A xi = 0 at the initial steering.
+    tau : array_like or InputTable
+        A further force on the body: F_x, F_y [N] along B, M_z [N m] about B; shape (3,) or (N, 3),
+        a table (T, N|1, 3) at the T = steps + 1 step times (piecewise linear), or an InputTable.
+    wheel_torques : array_like or InputTable, optional
+        The driven wheels' torques w [N m], in the robot's order: shape (n_inputs,) or (N, n_inputs),
+        a table (T, N|1, n_inputs), or an InputTable (default 0).
+    steering : array_like, shape (k,) or (N, k), optional
+        Initial steering states s [rad] (default 0); only for robots with steerable wheels.
+    steering_rates : array_like or InputTable, optional
+        The steering input s_dot [rad/s]: shape (k,) or (N, k), a table (T, N|1, k), or an
+        InputTable (default 0); only for robots with steerable wheels.
+    method : {"rk4", "euler"}
+        Classical RK4 (order 4) or explicit Euler (order 1).
+    coordinates : {"body"} or None
+        The wheeled robot integrates its pose eta in I and its admissible body velocity (fixed
+        geometry: the mobility coordinates z of xi = S z); ``"body"`` or None (default) say so.
+    save_every : int
+        Save every ``save_every``-th step (>= 1) and the final state; 0 keeps only the final state.
+    threads : int, optional
+        The most threads of the compiled kernels (default all); the NumPy paths ignore it.
+    progress : bool or None
+        Progress bar on stderr for long runs (None: only on a terminal).
+    backend : {"auto", "numba", "numpy"}
+        For fixed geometry: the compiled kernels, their NumPy twin (the same numbers), or the first
+        available. Robots with steering or castors take the batched NumPy path for every backend.
+    constraint_forces : bool
+        Also record lambda [N] (N, K, n_constraints) in ``extra["constraint_forces"]`` (default False).
+
+    Returns
+    -------
+    BatchTrajectory
+        t (K,); pose, velocity (N, K, 3); tau = B w + tau (N, K, 3) in B; kinetic_energy (N, K) [J]
+        with the wheel spins; extra ``wheel_torques`` (N, K, n_inputs) [N m], ``wheel_rates``
+        (N, K, n_wheels) [rad/s], and where they exist ``constraint_forces`` (if asked for),
+        ``steering``, ``steering_rates`` (N, K, k), ``steering_angles`` (N, K, n_steerable) [rad],
+        ``castor_angles`` (N, K, n_castors) [rad].
+    """
+    from . import kernels
+
+    if not isinstance(robot, WheeledRobot):
+        raise TypeError(f"model: expected a WheeledRobot, got {type(robot).__name__}")
+    if len(robot.body.batch_shape) > 1:
+        raise ValueError(f"model: expected chassis parameters of shape () or (N,), got batch shape {robot.body.batch_shape}")
+    method_id = _choice("method", method, kernels.METHODS)
+    if coordinates not in (None, "body"):
+        raise ValueError(
+            "coordinates: a WheeledRobot integrates its pose and admissible body velocity; "
+            f"expected 'body' or None, got {coordinates!r}"
+        )
+    backend = _backend(backend, kernels)
+    save_every = _save_every(save_every)
+    threads = _threads(threads, kernels)
+    if not isinstance(constraint_forces, (bool, np.bool_)):
+        raise ValueError(f"constraint_forces: expected True or False, got {constraint_forces!r}")
+    n_steps, h, h_last = _step_plan(duration, dt)
+
+    k = robot.steering_size
+    eta0 = _state_input("pose", pose)
+    xi0 = _state_input("velocity", velocity)
+    if k == 0:
+        for name, value in (("steering", steering), ("steering_rates", steering_rates)):
+            if value is not None:
+                raise ValueError(f"{name}: this robot has no steerable wheels, got {value!r}")
+        s0 = np.zeros(0)
+    else:
+        s0 = check.vector("steering", np.zeros(k) if steering is None else steering, k)
+        if s0.ndim > 2:
+            raise ValueError(f"steering: expected shape ({k},) or (N, {k}), got {s0.shape}")
+    inputs = {
+        "tau": _tau_input(tau, duration, dt, n_steps),
+        "wheel_torques": _tau_input(
+            np.zeros(robot.n_inputs) if wheel_torques is None else wheel_torques, duration, dt, n_steps,
+            name="wheel_torques", size=robot.n_inputs,
+        ),  # fmt: skip
+    }
+    if k:
+        rates = np.zeros(k) if steering_rates is None else steering_rates
+        inputs["steering_rates"] = _tau_input(rates, duration, dt, n_steps, name="steering_rates", size=k)
+    N = _robot_count(robot, eta0, xi0, s0, inputs)
+    eta0 = np.broadcast_to(eta0, (N, 3))
+    xi0 = np.broadcast_to(xi0, (N, 3))
+    s0 = np.broadcast_to(s0, (N, k))
+    _check_admissible(robot, xi0, s0)
+
+    index = _saved_steps(n_steps, save_every)
+    t = index * float(dt)
+    t[index == n_steps] = float(duration)
+    plan = dict(n_steps=n_steps, h=h, h_last=h_last, save_every=save_every, progress=progress)
+    if uses_reduced_kernel(robot):
+        out = _run_reduced(robot, N, eta0, xi0, inputs, method_id, backend, threads, kernels, **plan)
+    else:
+        out = _run_constrained(robot, N, eta0, xi0, s0, inputs, method_id, index.size, **plan)
+    bad = ~np.all(np.isfinite(out["state"]), axis=1)
+    if np.any(bad):
+        robots = np.flatnonzero(bad)
+        raise FloatingPointError(
+            f"the simulation diverged: non-finite state at t={float(duration)} for robots {robots[:10].tolist()}"
+            + (f" and {robots.size - 10} more" if robots.size > 10 else "")
+        )
+    at = {name: _sampled(entry, index, t) for name, entry in inputs.items()}  # (Nt, K or 1, size)
+    if uses_reduced_kernel(robot):
+        tau_saved, kinetic_energy, extra = _fixed_samples(robot, N, out, at, constraint_forces)
+    else:
+        tau_saved, kinetic_energy, extra = _steered_samples(robot, N, out, at, constraint_forces)
+    return BatchTrajectory(t=t, pose=out["pose"], velocity=out["velocity"], tau=tau_saved, kinetic_energy=kinetic_energy, extra=extra)
+
+
+# -- fixed geometry: the fused kernels in mobility coordinates ------------------------------------
+
+
+def _run_reduced(robot, N, eta0, xi0, inputs, method_id, backend, threads, kernels, *, n_steps, h, h_last, save_every, progress):
+    from . import wheeled_kernels as wk
+
+    S, M, G = reduced_dynamics(robot)
+    dm = S.shape[1]
+    # pad to three mobility coordinates: zero columns of S, zero rows and columns of M_r^-1
+    Sp = np.zeros((3, 3))
+    Sp[:, :dm] = S
+    Gp = np.zeros((3, robot.n_inputs))
+    Gp[:dm] = G
+    Mp = np.zeros((N, 3, 3))
+    Mi = np.zeros((N, 3, 3))
+    Mp[:, :dm, :dm] = M
+    Mi[:, :dm, :dm] = np.linalg.inv(np.broadcast_to(M, (N, dm, dm)))
+    Mi = 0.5 * (Mi + np.swapaxes(Mi, -1, -2))  # the kernels read its upper triangle
+    body = robot.body
+    upper = ([0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2])
+    params = np.ascontiguousarray(np.concatenate(
+        [np.stack(np.broadcast_arrays(body.mass, body.x_bc, body.y_bc, np.empty(N))[:3], axis=-1),
+         Mi[:, upper[0], upper[1]], Mp[:, upper[0], upper[1]]], axis=-1), dtype=np.float64)  # fmt: skip
+    S_rows = np.ascontiguousarray(Sp.reshape(9))
+    H = robot.wheel_rate_matrix()  # (n_wheels, 3): phi_dot = H xi
+    rate_rows = np.ascontiguousarray(H @ Sp)
+
+    # q = S^T (B w + tau), the reduced generalized force, at the step times and half steps
+    (w_nodes, w_mids, _), (f_nodes, f_mids, _) = inputs["wheel_torques"], inputs["tau"]
+    q_nodes = _kernel_array(w_nodes @ Gp.T + f_nodes @ Sp)
+    q_mids = None
+    if w_mids is not None or f_mids is not None:
+        q_mids = _mids(w_nodes, w_mids) @ Gp.T + _mids(f_nodes, f_mids) @ Sp
+        q_mids = np.broadcast_to(q_mids, (n_steps, q_nodes.shape[1], 3))
+
+    z0 = xi0 @ Sp  # S^T xi0
+    state = np.ascontiguousarray(np.concatenate([eta0, z0], axis=-1))
+    comp = np.zeros_like(state)
+    K = _saved_steps(n_steps, save_every).size
+    out_pose, out_vel, out_energy = np.empty((N, K, 3)), np.empty((N, K, 3)), np.empty((N, K))
+    out_rates = np.empty((N, K, H.shape[0]))
+    if save_every > 0:
+        out_pose[:, 0] = eta0
+        out_vel[:, 0] = xi0
+        out_energy[:, 0] = wk.saved_values(tuple(params.T), tuple(S_rows), *z0.T)[3]
+        out_rates[:, 0] = xi0 @ H.T
+
+    advance = wk.advance_numba if backend == "numba" else wk.advance_numpy
+    chunk = max(1, _CHUNK_ROBOT_STEPS // N)
+    if save_every > 0:
+        chunk = max(save_every, chunk - chunk % save_every)
+    no_mids = np.empty((0, q_nodes.shape[1], 3))
+    bar = Progress(n_steps, progress, label=f"simulating {N} robots")
+    try:
+        with _numba_threads(threads if backend == "numba" else None, kernels):
+            for k0 in range(0, n_steps, chunk):
+                n = min(chunk, n_steps - k0)
+                last = k0 + n == n_steps
+                if q_nodes.shape[0] > 1:
+                    nodes = _kernel_array(q_nodes[k0 : k0 + n + 1])
+                else:
+                    nodes = q_nodes
+                mids = no_mids if q_mids is None else _kernel_array(q_mids[k0 : k0 + n])
+                advance(
+                    params, S_rows, rate_rows, state, comp, nodes, mids, method_id, n, h, h_last if last else h,
+                    save_every if save_every > 0 else n + 1, 1 if last else 0,
+                    out_pose, out_vel, out_energy, out_rates, k0 // save_every + 1 if save_every > 0 else 0,
+                )  # fmt: skip
+                bar.update(k0 + n)
+    finally:
+        bar.close()
+    return dict(state=state, pose=out_pose, velocity=out_vel, kinetic_energy=out_energy, wheel_rates=out_rates)
+
+
+def _sampled(entry, index, t):
+    """An input at the saved steps, shape (Nt, K, size), or (Nt, 1, size) for a constant one."""
+    nodes, mids, at = entry
+    if nodes.shape[0] == 1 and mids is None:
+        return np.swapaxes(nodes, 0, 1)
+    return np.swapaxes(at(index, t), 0, 1)
+
+
+def _mids(nodes, mids):
+    """The input at the half steps: the given values, or the mean of the neighbouring nodes."""
+    if mids is not None:
+        return mids
+    if nodes.shape[0] == 1:
+        return nodes
+    return 0.5 * (nodes[:-1] + nodes[1:])
+
+
+def _fixed_samples(robot, N, out, at, constraint_forces):
+    """(tau = B w + tau, kinetic energy, extra) at the samples of a run of the reduced kernels."""
+    B = robot.input_matrix()  # (3, n_inputs)
+    w, f = at["wheel_torques"], at["tau"]
+    xi = out["velocity"]
+    K = xi.shape[1]
+    # tau = B w + tau_ext, on the inputs as given (a constant stays one row, broadcast to the samples)
+    applied = np.broadcast_to(_matvec(w, B.T) + f, (N, K, 3))
+    extra = {"wheel_torques": np.broadcast_to(w, (N, K, robot.n_inputs)), "wheel_rates": out["wheel_rates"]}
+    if constraint_forces and robot.n_constraints:
+        # lambda after the fact, with the robot's own KKT solve (samples first, robots second)
+        w, f = (np.swapaxes(np.broadcast_to(x, (x.shape[0], K, x.shape[2])), 0, 1) for x in (w, f))
+        lam = robot._accelerations(np.swapaxes(xi, 0, 1), w, np.zeros(0), np.zeros(0), f)[1]
+        extra["constraint_forces"] = np.ascontiguousarray(np.swapaxes(lam, 0, 1))
+    return applied, out["kinetic_energy"], extra
+
+
+def _matvec(x, M):
+    """x @ M for x (..., a) and M (a, b), as one matrix product over all leading entries."""
+    return (np.reshape(x, (-1, x.shape[-1])) @ M).reshape(x.shape[:-1] + (M.shape[-1],))
+
+
+# -- steering or castors: the constrained dynamics of simulate_wheeled, vectorized over the robots --
+
+
+def _run_constrained(robot, N, eta0, xi0, s0, inputs, method_id, K, *, n_steps, h, h_last, save_every, progress):
+    from . import kernels
+
+    k, nc = robot.steering_size, robot.n_castors
+    i_xi, i_s, i_c = slice(3, 6), slice(6, 6 + k), slice(6 + k, 6 + k + nc)
+    names = ["wheel_torques", "tau"] + (["steering_rates"] if k else [])
+
+    def f(y, w, tau, s_dot):
+        xi, s = y[:, i_xi], y[:, i_s]
+        xi_dot, _ = robot._accelerations(xi, w, s, s_dot, tau)
+        c, sn = np.cos(y[:, 2]), np.sin(y[:, 2])
+        out = np.empty_like(y)
+        # eta_dot = J(psi) xi
+        out[:, 0] = c * xi[:, 0] - sn * xi[:, 1]
+        out[:, 1] = sn * xi[:, 0] + c * xi[:, 1]
+        out[:, 2] = xi[:, 2]
+        out[:, i_xi] = xi_dot
+        out[:, i_s] = s_dot
+        if nc:
+            out[:, i_c] = robot._castor_rates(xi, y[:, i_c])
+        return out
+
+    def stage_inputs(step):
+        """(start, half step, end) values of each input over step ``step``."""
+        start, half, end = [], [], []
+        for name in names:
+            nodes, mids, _ = inputs[name]
+            table = nodes.shape[0] > 1
+            a, b = (nodes[step], nodes[step + 1]) if table else (nodes[0], nodes[0])
+            start.append(a)
+            end.append(b)
+            half.append(mids[step] if mids is not None else (0.5 * (a + b) if table else a))
+        if not k:
+            start.append(np.zeros(0)), half.append(np.zeros(0)), end.append(np.zeros(0))
+        return start, half, end
+
+    y = np.concatenate([eta0, xi0, s0, np.zeros((N, nc))], axis=-1)
+    states = np.empty((N, K, y.shape[1]))
+    slot = 0
+    if save_every > 0:
+        states[:, 0] = y
+        slot = 1
+    bar = Progress(n_steps, progress, label=f"simulating {N} robots")
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported by the caller
+            for step in range(n_steps):
+                hk = h_last if step == n_steps - 1 else h
+                F1, F2, F4 = stage_inputs(step)
+                if method_id == kernels.EULER:
+                    # y+ = y + h f(t, y)
+                    y = y + hk * f(y, *F1)
+                else:
+                    # the classical RK4, as wmrdyn.integrators.RK4.step
+                    k1 = f(y, *F1)
+                    k2 = f(y + 0.5 * hk * k1, *F2)
+                    k3 = f(y + 0.5 * hk * k2, *F2)
+                    k4 = f(y + hk * k3, *F4)
+                    y = y + (hk / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                if (save_every > 0 and (step + 1) % save_every == 0) or (step == n_steps - 1 and slot < K):
+                    states[:, slot] = y
+                    slot += 1
+                bar.update(step + 1)
+    finally:
+        bar.close()
+    return dict(state=y, states=states, pose=np.ascontiguousarray(states[:, :, :3]), velocity=np.ascontiguousarray(states[:, :, 3:6]))
+
+
+def _steered_samples(robot, N, out, at, constraint_forces):
+    """(tau = B w + tau, kinetic energy, extra) at the samples of the constrained NumPy path."""
+    k, nc = robot.steering_size, robot.n_castors
+    states = out["states"]
+    K = states.shape[1]
+    w = np.broadcast_to(at["wheel_torques"], (N, K, robot.n_inputs))
+    f = np.broadcast_to(at["tau"], (N, K, 3))
+    s_dot = np.broadcast_to(at["steering_rates"], (N, K, k)) if k else np.zeros((N, K, 0))
+    applied = np.empty((N, K, 3))
+    energy = np.empty((N, K))
+    extra = {"wheel_torques": w, "wheel_rates": np.empty((N, K, robot.n_wheels))}
+    if constraint_forces and robot.n_constraints:
+        extra["constraint_forces"] = np.empty((N, K, robot.n_constraints))
+    if k:
+        extra["steering"] = np.ascontiguousarray(states[:, :, 6 : 6 + k])
+        extra["steering_rates"] = s_dot
+        extra["steering_angles"] = robot.steering_angles(extra["steering"])
+    if nc:
+        extra["castor_angles"] = np.ascontiguousarray(states[:, :, 6 + k :])
+    # in blocks of samples, each laid out samples first and robots second (the chassis' batch axis last)
+    block = max(1, _POST_ROBOT_SAMPLES // N)
+    for a in range(0, K, block):
+        part = slice(a, min(K, a + block))
+        Y = np.swapaxes(states[:, part], 0, 1)
+        xi, s, c = Y[..., 3:6], Y[..., 6 : 6 + k], Y[..., 6 + k :]
+        wp, fp, sdp = (np.swapaxes(x[:, part], 0, 1) for x in (w, f, s_dot))
+        T = robot._terms(s)
+        # tau = B w + tau_ext;  T = 1/2 xi^T D_w xi
+        applied[:, part] = np.swapaxes(_mtv(T.H[..., robot._driven_rows, :], wp) + fp, 0, 1)
+        energy[:, part] = np.swapaxes(0.5 * np.sum(xi * _mv(T.D, xi), axis=-1), 0, 1)
+        extra["wheel_rates"][:, part] = np.swapaxes(robot.wheel_rates(xi, s if k else None, c if nc else None), 0, 1)
+        if "constraint_forces" in extra:
+            extra["constraint_forces"][:, part] = np.swapaxes(robot._accelerations(xi, wp, s, sdp, fp)[1], 0, 1)
+    return applied, energy, extra
+
+
+# -- input checks ---------------------------------------------------------------------------------
+
+
+def _robot_count(robot, eta0, xi0, s0, inputs) -> int:
+    shapes = {"model": robot.body.batch_shape, "pose": eta0.shape[:-1], "velocity": xi0.shape[:-1]}
+    if robot.steering_size:
+        shapes["steering"] = s0.shape[:-1]
+    for name, (nodes, _, _) in inputs.items():
+        shapes[name] = nodes.shape[1:2] if nodes.shape[1] > 1 else ()
+    try:
+        shape = np.broadcast_shapes(*shapes.values())
+    except ValueError:
+        shown = ", ".join(f"{k} {v}" for k, v in shapes.items())
+        raise ValueError(f"{', '.join(shapes)}: the numbers of robots do not agree ({shown})") from None
+    if shape == (0,):
+        raise ValueError(f"{', '.join(shapes)}: expected at least one robot, got batch shapes {shapes}")
+    return shape[0] if shape else 1
+
+
+def _check_admissible(robot, xi0, s0) -> None:
+    """Every robot's initial xi satisfies its no-slip constraints, A(beta(s0)) xi0 = 0."""
+    if not robot.n_constraints:
+        return
+    A = robot._terms(s0).A
+    residual = _mv(A, xi0)
+    scale = np.maximum(1.0, np.max(np.abs(xi0), axis=-1))
+    bad = np.flatnonzero(np.max(np.abs(residual), axis=-1) > _ADMISSIBLE_TOL * scale)
+    if bad.size:
+        i = int(bad[0])
+        S = robot._mobility(A if A.ndim == 2 else A[i])
+        nearest = S @ (S.T @ xi0[i])
+        raise ValueError(
+            f"velocity: the initial velocity of robots {bad[:10].tolist()} breaks the wheels' no-slip constraints "
+            f"at the initial steering; robot {i}: xi = {xi0[i].tolist()}, A xi = {residual[i].tolist()}, "
+            f"the nearest admissible velocity is {nearest.tolist()}"
+        )
