@@ -97,8 +97,10 @@ def _rate(P, S, c, s, z0, z1, z2, q0, q1, q2):
 def reduced_rate(P, S, psi, z0, z1, z2, q0, q1, q2):
     """dy/dt for y = (x, y, psi, z_0, z_1, z_2): (J(psi) S z [m/s, m/s, rad/s], M_r^-1 (q - S^T n(S z))).
 
-    P: the per-robot parameters (a row of ``params``, see the module); S: the 9 entries of S row by
-    row; psi [rad]; z the mobility coordinates; q = S^T (B w + tau) the reduced generalized force.
+    Scalars or arrays (one entry per robot). P: the per-robot parameters (a row of ``params``, see
+    the module); S: the 9 entries of S row by row; psi [rad], the heading of B in I; (z0, z1, z2)
+    the mobility coordinates z, xi = S z; (q0, q1, q2) the reduced generalized force
+    q = S^T (B w + tau) [N, N, N m along S's columns].
     """
     return _rate(P, S, np.cos(psi), np.sin(psi), z0, z1, z2, q0, q1, q2)
 
@@ -162,7 +164,8 @@ def _exact_increment(P, S, y2, y3, y4, y5, Q1, Q2, Q4, h):
 def saved_values(P, S, z0, z1, z2):
     """(u, v, r, T) of mobility coordinates z: xi = S z in B [m/s, m/s, rad/s] and T = 1/2 z^T M_r z [J].
 
-    P: the per-robot parameters (M_r's upper triangle in P[9:15]); S: the 9 entries of S row by row.
+    P: the per-robot parameters (M_r's upper triangle in P[9:15]); S: the 9 entries of S row by row;
+    (z0, z1, z2): the mobility coordinates z. Scalars or arrays (one entry per robot).
     """
     # T = 1/2 xi^T D_w xi = 1/2 z^T M_r z
     Mz0 = P[9] * z0 + P[10] * z1 + P[11] * z2
