@@ -3,12 +3,14 @@
 
     python benchmarks/run.py            # the full run (a minute or two); prints the tables and
                                         # writes docs/benchmarks.md
-    python benchmarks/run.py --smoke    # a tiny run (seconds): checks that the script works and that
-                                        # the compiled and NumPy paths agree; writes nothing
+    python benchmarks/run.py --smoke    # a tiny run (seconds): checks that the script works, that
+                                        # the compiled and NumPy paths agree and that the wheeled
+                                        # batch agrees with the single-robot path; writes nothing
 
 Speed is the median of several timed repeats after an untimed warm-up (which also excludes Numba's
 compile time), in robot-steps per second: robots x steps / wall time of the call. Exit status 1 if
-the compiled and reference paths disagree beyond 1e-12.
+the compiled and reference paths disagree beyond 1e-12, or the wheeled batch and the single-robot
+wheeled path beyond 1e-9.
 """
 
 from __future__ import annotations
@@ -40,9 +42,9 @@ FINAL = "wmrdyn simulate_batch, compiled, final state only"
 
 SIZES = {
     "full": dict(robots=1000, steps=1000, single_steps=10_000, repeats=7, slow_repeats=3, pin_robots=10,
-                 drift_steps=1_000_000, drift_every=1000),  # fmt: skip
+                 drift_steps=1_000_000, drift_every=1000, wheeled_python_robots=3),  # fmt: skip
     "smoke": dict(robots=70, steps=40, single_steps=300, repeats=1, slow_repeats=1, pin_robots=2,
-                  drift_steps=3000, drift_every=100),  # fmt: skip
+                  drift_steps=3000, drift_every=100, wheeled_python_robots=2),  # fmt: skip
 }
 
 
@@ -180,6 +182,77 @@ def speed_single(size):
     return rows, results
 
 
+def wheeled_fleet(kind, N):
+    """(N robots of one preset with per-robot chassis, admissible xi0 (N, 3), wheel torques (N, n_inputs))."""
+    rng = np.random.default_rng(2)
+    chassis = wmrdyn.RigidBody(rng.uniform(8, 12, N), rng.uniform(0.4, 0.6, N), rng.uniform(-0.05, 0.05, (N, 2)))
+    opts = dict(wheel_mass=0.5, wheel_spin_inertia=2e-3, wheel_yaw_inertia=1e-3)
+    if kind == "differential drive":
+        robot = wmrdyn.DifferentialDrive(chassis, 0.06, 0.2, **opts)
+    else:
+        robot = wmrdyn.Mecanum(chassis, 0.05, 0.2, 0.15, **opts)
+    S = robot.mobility_matrix()
+    xi0 = np.broadcast_to(S @ (S.T @ XI0), (N, 3))  # XI0's admissible part
+    return robot, xi0, 0.2 * rng.normal(size=(N, robot.n_inputs))
+
+
+def _one_robot(robot, i):
+    """Robot ``i`` of a batched preset, as a robot of its own."""
+    c = robot.chassis
+    chassis = wmrdyn.RigidBody(c.mass[i], c.inertia[i], c.centroid[i])
+    return type(robot)(chassis, *(getattr(robot, name) for name in robot._params[:-3]), wheel_mass=robot.wheel_mass,
+                       wheel_spin_inertia=robot.wheel_spin_inertia, wheel_yaw_inertia=robot.wheel_yaw_inertia)  # fmt: skip
+
+
+def speed_wheeled(size, threads_all):
+    """Rows for N wheeled robots x steps RK4 steps at DT (differential drive and mecanum, per-robot chassis
+    and constant wheel torques): simulate_batch against wmrdyn.simulate one robot at a time."""
+    N, steps, R, R_slow, n_py = size["robots"], size["steps"], size["repeats"], size["slow_repeats"], size["wheeled_python_robots"]
+    duration = steps * DT
+    work = N * steps
+    rows, results = [], {}
+    for kind in ("differential drive", "mecanum"):
+        robot, xi0, torques = wheeled_fleet(kind, N)
+
+        def ours(threads, save_every, backend="numba"):
+            return lambda: wmrdyn.simulate_batch(robot, duration=duration, dt=DT, velocity=xi0, wheel_torques=torques, save_every=save_every,
+                                                 threads=threads, progress=False, backend=backend)  # fmt: skip
+
+        if kernels.HAVE_NUMBA:
+            for threads in sorted({1, threads_all}):
+                sec, out = timed(ours(threads, 1), R)
+                rows.append((kind, f"wmrdyn simulate_batch, {kind}, compiled, full trajectory", threads, work / sec))
+                results[kind, "fast"] = out
+            for threads in sorted({1, threads_all}):
+                sec, _ = timed(ours(threads, 0), R)
+                rows.append((kind, f"wmrdyn simulate_batch, {kind}, compiled, final state only", threads, work / sec))
+        sec, out = timed(ours(None, 1, "numpy"), R_slow)
+        rows.append((kind, f"wmrdyn simulate_batch, {kind}, NumPy twin, full trajectory", 1, work / sec))
+        results[kind, "numpy"] = out
+        singles = [_one_robot(robot, i) for i in range(n_py)]
+
+        def python_path():
+            return [wmrdyn.simulate(one, duration=duration, dt=DT, velocity=xi0[i], wheel_torques=torques[i], progress=False)
+                    for i, one in enumerate(singles)]  # fmt: skip
+
+        sec, out = timed(python_path, R_slow)
+        rows.append((kind, f"wmrdyn.simulate one robot at a time, {kind}, Python path ({n_py} of the robots)", 1, n_py * steps / sec))
+        results[kind, "python"] = out
+    return rows, results
+
+
+def wheeled_gaps(results):
+    """(largest |compiled - NumPy twin|, largest |batch - single-robot Python path|) of the wheeled runs, pose and velocity."""
+    twin, python = [], []
+    for kind in ("differential drive", "mecanum"):
+        batch = results.get((kind, "fast"), results[kind, "numpy"])
+        if (kind, "fast") in results:
+            twin += [float(np.max(np.abs(getattr(batch, n) - getattr(results[kind, "numpy"], n)))) for n in ("pose", "velocity")]
+        for i, one in enumerate(results[kind, "python"]):
+            python += [float(np.max(np.abs(getattr(batch, n)[i] - getattr(one, n)))) for n in ("pose", "velocity")]
+    return (max(twin) if twin else None), max(python)
+
+
 # -- accuracy and drift ---------------------------------------------------------------------------
 
 
@@ -273,7 +346,36 @@ def machine():
     return f"{cpu}, {os.cpu_count()} logical CPUs, {platform.system()}; " + ", ".join(versions)
 
 
-def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, seconds):
+def wheeled_report(size, rows, gaps):
+    """The markdown section of the wheeled rows: ratios to the single-robot Python path of the same preset."""
+    python = {kind: rate for kind, name, _, rate in rows if "Python path" in name}
+    L = [
+        f"## Wheeled robots: {size['robots']} robots x {size['steps']} steps",
+        "",
+        "A differential drive and a mecanum platform (wheel mass 0.5 kg, spin inertia 2e-3 kg m^2, per-robot chassis",
+        "mass, yaw inertia and centroid, constant random wheel torques per robot, RK4 at dt = 1e-3 s).",
+        "`simulate_batch` runs them in the fused kernels in mobility coordinates (`wmrdyn.wheeled_kernels`);",
+        "the reference is `wmrdyn.simulate`, the single-robot Python path (KKT solve per RK4 stage), run on",
+        f"{size['wheeled_python_robots']} of the robots and scaled. Both record poses, velocities, B w, kinetic energy and wheel rates.",
+        "",
+        "| contender | threads | robot-steps/s | vs wmrdyn.simulate one at a time |",
+        "| --- | --- | --- | --- |",
+    ]
+    for kind, name, threads, rate in rows:
+        ref = python.get(kind)
+        ratio = f"{rate / ref:.3g}x" if ref and np.isfinite(rate) else ""
+        L.append(f"| {name} | {threads} | {_fmt_rate(rate)} | {ratio} |")
+    twin, single = gaps
+    L += [
+        "",
+        "Largest |batch - single-robot path| over the poses and velocities of the robots run both ways: "
+        f"{single:.1e}; |compiled - NumPy twin|: " + ("n/a (Numba missing)" if twin is None else f"{twin:.1e}") + ".",
+        "",
+    ]
+    return L
+
+
+def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, seconds, wheeled=()):
     rollout = {t: r for name, t, r in batch_rows if name.startswith("mujoco.rollout (RK4)")}
     mj_step = next((r for name, _, r in single_rows if name.startswith("MuJoCo mj_step")), None)
     full = {t: r for name, t, r in batch_rows if name == FULL}
@@ -319,6 +421,7 @@ def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all,
             "what writing that much costs on this machine alone.",
             "",
         ]
+    L += list(wheeled)
     L += [
         "## Accuracy",
         "",
@@ -369,10 +472,15 @@ def main(argv=None):
     start = time.perf_counter()
     batch_rows, batch_results = speed_batch(size, threads_all)
     single_rows, single_results = speed_single(size)
+    wheeled_rows, wheeled_results = speed_wheeled(size, threads_all)
+    gaps = wheeled_gaps(wheeled_results)
     acc, ref_gap = accuracy()
     drift = energy_drift(size)
     gap = agreement(batch_results, single_results)
-    text = report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, time.perf_counter() - start)
+    if gap is not None and gaps[0] is not None:
+        gap = max(gap, gaps[0])
+    text = report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, time.perf_counter() - start,
+                  wheeled=wheeled_report(size, wheeled_rows, gaps))  # fmt: skip
     print(text)
     out = args.out if args.out is not None else (None if args.smoke else ROOT / "docs" / "benchmarks.md")
     if out is not None:
@@ -382,6 +490,9 @@ def main(argv=None):
         print(f"\nwrote {out}", file=sys.stderr)
     if gap is not None and gap > 1e-12:
         print(f"error: the compiled and NumPy paths differ by {gap:.2e} (> 1e-12)", file=sys.stderr)
+        return 1
+    if gaps[1] > 1e-9:
+        print(f"error: the wheeled batch and the single-robot path differ by {gaps[1]:.2e} (> 1e-9)", file=sys.stderr)
         return 1
     return 0
 

@@ -128,6 +128,33 @@ def test_euler_and_an_uneven_last_step(kind, method):
         assert_same(run, i, ref)
 
 
+@pytest.mark.parametrize("kind", ["omni3", "pivot", "car-like"])
+def test_one_chassis_shared_by_robots_that_differ_in_their_states(kind):
+    robot = layout(kind, wmrdyn.RigidBody(7.0, 0.4, (0.03, -0.02)))
+    rng = np.random.default_rng(9)
+    k = robot.steering_size
+    steering = rng.uniform(-0.3, 0.3, (4, k))
+    S = robot.mobility_matrix(steering if k else None)
+    xi0 = np.einsum("...ij,...j->...i", np.broadcast_to(S, (4,) + S.shape[-2:]), rng.normal(size=(4, robot.degree_of_mobility)))
+    w = rng.normal(size=robot.n_inputs)  # shared by all
+    kw = dict(steering=steering) if k else {}
+    run = wmrdyn.simulate_batch(robot, duration=0.1, dt=1e-2, velocity=xi0, wheel_torques=w, **kw)
+    assert run.n_robots == 4
+    for i in range(4):
+        ref = wmrdyn.simulate(robot, duration=0.1, dt=1e-2, velocity=xi0[i], wheel_torques=w, **(dict(steering=steering[i]) if k else {}))
+        assert_same(run, i, ref)
+
+
+def test_a_robot_without_driven_wheels_coasts():
+    robot = WheeledRobot(wmrdyn.RigidBody(5.0, 0.3, (0.1, 0.05)), [FixedWheel((0.2, 0.0), 0.0, 0.05, driven=False, spin_inertia=1e-3),
+                                                                   FixedWheel((0.0, 0.2), np.pi / 2, 0.05, driven=False)])  # fmt: skip
+    xi0 = robot.mobility_matrix() @ [1.5]
+    run = wmrdyn.simulate_batch(robot, duration=0.2, dt=1e-2, velocity=xi0, constraint_forces=True)
+    assert run.extra["wheel_torques"].shape == (1, 21, 0)
+    np.testing.assert_allclose(run.kinetic_energy, run.kinetic_energy[0, 0], rtol=1e-13)
+    assert_same(run, 0, wmrdyn.simulate(robot, duration=0.2, dt=1e-2, velocity=xi0))
+
+
 def test_the_layouts_that_take_the_reduced_kernel():
     body = wmrdyn.RigidBody(5.0, 0.3)
     assert all(uses_reduced_kernel(layout(kind, body)) for kind in FIXED)

@@ -337,6 +337,8 @@ def _fixed_samples(robot, N, out, at, constraint_forces):
 
 def _matvec(x, M):
     """x @ M for x (..., a) and M (a, b), as one matrix product over all leading entries."""
+    if x.shape[-1] == 0:  # a robot without driven wheels
+        return np.zeros(x.shape[:-1] + (M.shape[-1],))
     return (np.reshape(x, (-1, x.shape[-1])) @ M).reshape(x.shape[:-1] + (M.shape[-1],))
 
 
