@@ -363,7 +363,7 @@ def wheeled_report(size, rows, gaps):
     ]
     for kind, name, threads, rate in rows:
         ref = python.get(kind)
-        ratio = f"{rate / ref:.3g}x" if ref and np.isfinite(rate) else ""
+        ratio = "" if not (ref and np.isfinite(rate)) else (f"{rate / ref:.0f}x" if rate / ref >= 100 else f"{rate / ref:.3g}x")
         L.append(f"| {name} | {threads} | {_fmt_rate(rate)} | {ratio} |")
     twin, single = gaps
     L += [
