@@ -270,17 +270,16 @@ def _write(out_pose, out_vel, out_energy, out_rates, rate_rows, slot, y, values)
 
 # -- the Numba path: blocks of robots, each stage a call-free loop over the block -------------------
 
-_Y = 0  # state y0..y5: 6 rows
-_C = 6  # Kahan corrections: 6 rows
-_D = 12  # increments dy: 6 rows
-_TURN = 18  # the step's largest stage angle
-_CS = 19  # cos psi, sin psi: 2 rows
-_F = 21  # q at the step's start (Q1), half step (Q2) and end (Q4): 9 rows
+# The rows up to _P are laid out as in wmrdyn.kernels (state, Kahan corrections, increments, turn,
+# cos/sin, the input at the step's start, half step and end), so its block helpers serve here too.
+from .kernels import _C, _CS, _D, _F, _TURN, _Y  # noqa: E402
+
 _P = 30  # the per-robot parameters: N_PARAMS rows
 _ROWS = _P + N_PARAMS
 _HELD = 128  # saves held per robot before they are written out
 
 if HAVE_NUMBA:
+    from .kernels import _cos_sin, _load_tau
 
     @numba.njit(parallel=True, cache=True, fastmath=False)
     def advance_numba(params, S, rate_rows, state, comp, q_nodes, q_mids, method, n_steps, h, h_last,
@@ -309,7 +308,7 @@ if HAVE_NUMBA:
                 W[(_C + a) * B + j] = comp[i, a]
             for a in range(N_PARAMS):
                 W[(_P + a) * B + j] = params[i, a]
-            _load_q(W, j, q_nodes, q_mids, 0, min(i, last), False, averaged)
+            _load_tau(W, j, q_nodes, q_mids, 0, min(i, last), False, averaged)
         _cos_sin(W, L)
         until_save = save_every  # a countdown: no integer division in the loop
         slot = s0
@@ -319,7 +318,7 @@ if HAVE_NUMBA:
             hk = h_last if k == n_steps - 1 else h
             if table:
                 for j in range(L):
-                    _load_q(W, j, q_nodes, q_mids, k, min(lo + j, last), True, averaged)
+                    _load_tau(W, j, q_nodes, q_mids, k, min(lo + j, last), True, averaged)
             if method == RK4:
                 _step_block(W, L, S, RK4, hk)
             else:
@@ -395,30 +394,6 @@ if HAVE_NUMBA:
                              W[(_Y + 5) * B + j], Q1, Q2, Q4, hk)  # fmt: skip
         for a in range(6):
             W[(_D + a) * B + j] = e[a]
-
-    @numba.njit(fastmath=False)
-    def _load_q(W, j, q_nodes, q_mids, k, q, table, averaged):
-        """q at the step's start (Q1), half step (Q2) and end (Q4) into the work block."""
-        B = BLOCK
-        for a in range(3):
-            f1 = q_nodes[k, q, a]
-            f4 = q_nodes[k + 1, q, a] if table else f1
-            if not table:
-                f2 = f1
-            elif averaged:
-                f2 = 0.5 * (f1 + f4)
-            else:
-                f2 = q_mids[k, q, a]
-            W[(_F + a) * B + j] = f1
-            W[(_F + 3 + a) * B + j] = f2
-            W[(_F + 6 + a) * B + j] = f4
-
-    @numba.njit(fastmath=False)
-    def _cos_sin(W, L):
-        B = BLOCK
-        for j in range(L):
-            W[_CS * B + j] = np.cos(W[(_Y + 2) * B + j])
-            W[(_CS + 1) * B + j] = np.sin(W[(_Y + 2) * B + j])
 
     @numba.njit(fastmath=False)
     def _save_block(W, L, S, rate_rows, held_out, held):
