@@ -32,6 +32,7 @@ import wmrdyn  # noqa: E402
 from wmrdyn import kernels, peers  # noqa: E402
 from wmrdyn._files import atomic_path  # noqa: E402
 from wmrdyn.closed_form import constant_force_motion, torque_free_motion  # noqa: E402
+from wmrdyn.wheeled_simulate import simulate_wheeled  # noqa: E402
 
 BODY = wmrdyn.RigidBody(12.0, 0.7, (0.15, -0.08))
 XI0 = np.array([0.8, -0.3, 2.0])
@@ -206,7 +207,7 @@ def _one_robot(robot, i):
 
 def speed_wheeled(size, threads_all):
     """Rows for N wheeled robots x steps RK4 steps at DT (differential drive and mecanum, per-robot chassis
-    and constant wheel torques): simulate_batch against wmrdyn.simulate one robot at a time."""
+    and constant wheel torques): simulate_batch against the single-robot Python path one robot at a time."""
     N, steps, R, R_slow, n_py = size["robots"], size["steps"], size["repeats"], size["slow_repeats"], size["wheeled_python_robots"]
     duration = steps * DT
     work = N * steps
@@ -232,11 +233,11 @@ def speed_wheeled(size, threads_all):
         singles = [_one_robot(robot, i) for i in range(n_py)]
 
         def python_path():
-            return [wmrdyn.simulate(one, duration=duration, dt=DT, velocity=xi0[i], wheel_torques=torques[i], progress=False)
+            return [simulate_wheeled(one, duration=duration, dt=DT, velocity=xi0[i], wheel_torques=torques[i], progress=False)
                     for i, one in enumerate(singles)]  # fmt: skip
 
         sec, out = timed(python_path, R_slow)
-        rows.append((kind, f"wmrdyn.simulate one robot at a time, {kind}, Python path ({n_py} of the robots)", 1, n_py * steps / sec))
+        rows.append((kind, f"simulate_wheeled one robot at a time, {kind}, Python path ({n_py} of the robots)", 1, n_py * steps / sec))
         results[kind, "python"] = out
     return rows, results
 
@@ -355,10 +356,11 @@ def wheeled_report(size, rows, gaps):
         "A differential drive and a mecanum platform (wheel mass 0.5 kg, spin inertia 2e-3 kg m^2, per-robot chassis",
         "mass, yaw inertia and centroid, constant random wheel torques per robot, RK4 at dt = 1e-3 s).",
         "`simulate_batch` runs them in the fused kernels in mobility coordinates (`wmrdyn.wheeled_kernels`);",
-        "the reference is `wmrdyn.simulate`, the single-robot Python path (KKT solve per RK4 stage), run on",
+        "the reference is `wmrdyn.wheeled_simulate.simulate_wheeled`, the single-robot Python path (KKT solve",
+        "per RK4 stage; `wmrdyn.simulate` itself now takes the kernels for fixed layouts), run on",
         f"{size['wheeled_python_robots']} of the robots and scaled. Both record poses, velocities, B w, kinetic energy and wheel rates.",
         "",
-        "| contender | threads | robot-steps/s | vs wmrdyn.simulate one at a time |",
+        "| contender | threads | robot-steps/s | vs the Python path one at a time |",
         "| --- | --- | --- | --- |",
     ]
     for kind, name, threads, rate in rows:

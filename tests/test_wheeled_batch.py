@@ -16,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wmrdyn
+from wmrdyn.wheeled_simulate import simulate_wheeled  # the single-robot Python path, the reference
 from wmrdyn import FixedWheel, InputTable, SwedishWheel, WheeledRobot
 from wmrdyn import kernels as K
 from wmrdyn import wheeled_batch, wheeled_kernels
@@ -95,7 +96,7 @@ def test_each_robot_equals_the_single_robot_simulation(kind, inputs):
                                 constraint_forces=True, **kw)  # fmt: skip
     assert run.pose.shape == (N, t.size, 3) and run.extra["wheel_rates"].shape == (N, t.size, robot.n_wheels)
     for i, one in enumerate(singles):
-        ref = wmrdyn.simulate(one, duration=duration, dt=dt, pose=pose[i], velocity=xi0[i], tau=tau[i], wheel_torques=w_i[i], **kw_i[i])
+        ref = simulate_wheeled(one, duration=duration, dt=dt, pose=pose[i], velocity=xi0[i], tau=tau[i], wheel_torques=w_i[i], **kw_i[i])
         assert_same(run, i, ref)
         if one.n_constraints:
             np.testing.assert_allclose(run.extra["constraint_forces"][i], ref.extra["constraint_forces"], rtol=1e-9, atol=1e-9)
@@ -111,7 +112,7 @@ def test_a_shared_input_table_with_its_own_times(kind):
     run = wmrdyn.simulate_batch(robot, duration=0.25, dt=1e-2, velocity=xi0, wheel_torques=table, **kw)
     for i, one in enumerate(singles):
         kw_i = dict(steering=steering[i], steering_rates=rates) if robot.steering_size else {}
-        assert_same(run, i, wmrdyn.simulate(one, duration=0.25, dt=1e-2, velocity=xi0[i], wheel_torques=table, **kw_i))
+        assert_same(run, i, simulate_wheeled(one, duration=0.25, dt=1e-2, velocity=xi0[i], wheel_torques=table, **kw_i))
 
 
 @pytest.mark.parametrize("method", ["euler", "rk4"])
@@ -123,7 +124,7 @@ def test_euler_and_an_uneven_last_step(kind, method):
     run = wmrdyn.simulate_batch(robot, duration=0.105, dt=1e-2, velocity=xi0, wheel_torques=w, method=method,
                                 **(dict(steering=steering) if k else {}))  # fmt: skip
     for i, one in enumerate(singles):
-        ref = wmrdyn.simulate(one, duration=0.105, dt=1e-2, velocity=xi0[i], wheel_torques=w[i], method=method,
+        ref = simulate_wheeled(one, duration=0.105, dt=1e-2, velocity=xi0[i], wheel_torques=w[i], method=method,
                               **(dict(steering=steering[i]) if k else {}))  # fmt: skip
         assert_same(run, i, ref)
 
@@ -141,7 +142,7 @@ def test_one_chassis_shared_by_robots_that_differ_in_their_states(kind):
     run = wmrdyn.simulate_batch(robot, duration=0.1, dt=1e-2, velocity=xi0, wheel_torques=w, **kw)
     assert run.n_robots == 4
     for i in range(4):
-        ref = wmrdyn.simulate(robot, duration=0.1, dt=1e-2, velocity=xi0[i], wheel_torques=w, **(dict(steering=steering[i]) if k else {}))
+        ref = simulate_wheeled(robot, duration=0.1, dt=1e-2, velocity=xi0[i], wheel_torques=w, **(dict(steering=steering[i]) if k else {}))
         assert_same(run, i, ref)
 
 
@@ -152,7 +153,7 @@ def test_a_robot_without_driven_wheels_coasts():
     run = wmrdyn.simulate_batch(robot, duration=0.2, dt=1e-2, velocity=xi0, constraint_forces=True)
     assert run.extra["wheel_torques"].shape == (1, 21, 0)
     np.testing.assert_allclose(run.kinetic_energy, run.kinetic_energy[0, 0], rtol=1e-13)
-    assert_same(run, 0, wmrdyn.simulate(robot, duration=0.2, dt=1e-2, velocity=xi0))
+    assert_same(run, 0, simulate_wheeled(robot, duration=0.2, dt=1e-2, velocity=xi0))
 
 
 def test_the_layouts_that_take_the_reduced_kernel():

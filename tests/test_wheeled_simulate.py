@@ -138,9 +138,17 @@ def test_the_trajectory_and_its_extras_round_trip_through_csv(tmp_path):
 
 def test_simulate_dispatches_to_the_wheeled_simulation():
     robot = _robot("omni3")
+    # a fixed layout with a constant input runs in the compiled mobility-coordinate kernels ...
     a = wmrdyn.simulate(robot, duration=0.1, dt=0.01, wheel_torques=(0.1, 0.2, 0.3))
     b = simulate_wheeled(robot, duration=0.1, dt=0.01, wheel_torques=(0.1, 0.2, 0.3))
-    np.testing.assert_array_equal(a.pose, b.pose)
+    np.testing.assert_allclose(a.pose, b.pose, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(a.velocity, b.velocity, rtol=0, atol=1e-13)
+    assert sorted(a.extra) == sorted(b.extra)
+    for key in a.extra:
+        np.testing.assert_allclose(a.extra[key], b.extra[key], rtol=0, atol=1e-11, err_msg=key)
+    # ... a callable input takes the Python path itself
+    w = lambda t, pose, xi: np.array([0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(wmrdyn.simulate(robot, duration=0.1, dt=0.01, wheel_torques=w).pose, b.pose)
     # an extra force tau on the body is allowed and counted in the power
     c = wmrdyn.simulate(robot, duration=0.1, dt=0.01, tau=(1.0, 0.0, 0.0))
     assert c.velocity[-1, 0] > 0 and c.work[-1] > 0

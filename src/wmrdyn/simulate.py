@@ -80,8 +80,10 @@ def simulate(
         Where ``euler`` and ``rk4`` run for a constant or tabulated tau: the compiled kernels
         (``"numba"``), their NumPy twin (``"numpy"``) or the first available (``"auto"``, default).
         A callable tau, ``rk45`` and Integrator instances always take the Python path.
-        ``coordinates`` and ``backend`` apply to a RigidBody; a WheeledRobot runs its own
-        constrained dynamics in (eta, xi).
+        ``coordinates`` applies to a RigidBody; a WheeledRobot runs its own constrained dynamics in
+        (eta, xi): in the compiled mobility-coordinate kernels (``backend`` as above) for a fixed
+        layout (no steering, no castors) under a constant or tabulated input with ``euler`` or
+        ``rk4``, else through :func:`wmrdyn.wheeled_simulate.simulate_wheeled`.
     wheel_torques, steering, steering_rates : optional
         For a :class:`~wmrdyn.WheeledRobot` only: the driven wheels' torques [N m] (constant, table
         or callable, as for tau), the initial steering states [rad] and the steering-rate input
@@ -95,8 +97,22 @@ def simulate(
     from .robot import WheeledRobot
 
     if isinstance(model, WheeledRobot):
+        from .wheeled_batch import uses_reduced_kernel
         from .wheeled_simulate import simulate_wheeled
 
+        if (
+            uses_reduced_kernel(model) and model.body.batch_shape == () and method in ("euler", "rk4")
+            and rtol is None and atol is None
+            and not any(callable(x) and not isinstance(x, (Constant, InputTable)) for x in (tau, wheel_torques))
+        ):
+            # fixed layouts: the fused mobility-coordinate kernels, the same numbers as simulate_batch
+            from .batch import simulate_batch
+
+            return simulate_batch(
+                model, duration=duration, dt=dt, pose=pose, velocity=velocity, tau=tau, wheel_torques=wheel_torques,
+                steering=steering, steering_rates=steering_rates, method=method, progress=progress, backend=backend,
+                constraint_forces=True,
+            ).robot(0)
         return simulate_wheeled(
             model, duration=duration, dt=dt, pose=pose, velocity=velocity, tau=tau, wheel_torques=wheel_torques,
             steering=steering, steering_rates=steering_rates, method=method, rtol=rtol, atol=atol, progress=progress,
