@@ -294,6 +294,21 @@ def advance_numpy(params, state, comp, tau_nodes, tau_mids, method, coords, n_st
                        save_every, save_final, out_pose, out_vel, out_energy, s0)  # fmt: skip
 
 
+def _step_inputs(nodes, mids, k):
+    """The input of step k at its start, half step and end, each a tuple of 3 arrays over the robots.
+
+    ``nodes`` (S, Nt, 3) holds values at the step times (S = 1: a constant); ``mids`` (n_steps, Nt, 3)
+    the half-step values, or is empty for the mean of the two nodes (a piecewise-linear input).
+    """
+    start = tuple(nodes[k, :, j] for j in range(3))
+    if nodes.shape[0] == 1:
+        return start, start, start
+    end = tuple(nodes[k + 1, :, j] for j in range(3))
+    if mids.shape[0] == 0:
+        return start, tuple(0.5 * (start[j] + end[j]) for j in range(3)), end
+    return start, tuple(mids[k, :, j] for j in range(3)), end
+
+
 def _advance_numpy(params, state, comp, tau_nodes, tau_mids, method, coords, n_steps, h, h_last,
                    save_every, save_final, out_pose, out_vel, out_energy, s0):  # fmt: skip
     m, I, xb, yb = params[:, 0], params[:, 1], params[:, 2], params[:, 3]
@@ -301,16 +316,13 @@ def _advance_numpy(params, state, comp, tau_nodes, tau_mids, method, coords, n_s
     y = [state[:, j].copy() for j in range(6)]
     c = [comp[:, j].copy() for j in range(6)]
     table = tau_nodes.shape[0] > 1
-    averaged = tau_mids.shape[0] == 0
-    F1 = F2 = F4 = tuple(tau_nodes[0, :, j] for j in range(3))
+    F1, F2, F4 = _step_inputs(tau_nodes, tau_mids, 0)
     slot = s0
     cs, sn = np.cos(y[2]), np.sin(y[2])
     for k in range(n_steps):
         hk = h_last if k == n_steps - 1 else h
         if table:
-            F1 = tuple(tau_nodes[k, :, j] for j in range(3))
-            F4 = tuple(tau_nodes[k + 1, :, j] for j in range(3))
-            F2 = tuple(0.5 * (F1[j] + F4[j]) for j in range(3)) if averaged else tuple(tau_mids[k, :, j] for j in range(3))
+            F1, F2, F4 = _step_inputs(tau_nodes, tau_mids, k)
         *d, turn = _increment(method, coords, m, im, iI, xb, yb, cs, sn, *y, *F1, *F2, *F4, hk)
         big = turn > _SMALL
         if np.any(big):

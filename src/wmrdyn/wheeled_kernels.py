@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kernels import BLOCK, EULER, HAVE_NUMBA, RK4, _SMALL, _kahan, _turned, numba, register_jitable
+from .kernels import BLOCK, EULER, HAVE_NUMBA, RK4, _SMALL, _kahan, _step_inputs, _turned, numba, register_jitable
 
 __all__ = ["HAVE_NUMBA", "N_PARAMS", "advance_numba", "advance_numpy", "reduced_rate", "saved_values"]
 
@@ -231,16 +231,13 @@ def _advance_numpy(params, S, rate_rows, state, comp, q_nodes, q_mids, method, n
     y = [state[:, j].copy() for j in range(6)]
     c = [comp[:, j].copy() for j in range(6)]
     table = q_nodes.shape[0] > 1
-    averaged = q_mids.shape[0] == 0
-    Q1 = Q2 = Q4 = tuple(q_nodes[0, :, j] for j in range(3))
+    Q1, Q2, Q4 = _step_inputs(q_nodes, q_mids, 0)
     slot = s0
     cs, sn = np.cos(y[2]), np.sin(y[2])
     for k in range(n_steps):
         hk = h_last if k == n_steps - 1 else h
         if table:
-            Q1 = tuple(q_nodes[k, :, j] for j in range(3))
-            Q4 = tuple(q_nodes[k + 1, :, j] for j in range(3))
-            Q2 = tuple(0.5 * (Q1[j] + Q4[j]) for j in range(3)) if averaged else tuple(q_mids[k, :, j] for j in range(3))
+            Q1, Q2, Q4 = _step_inputs(q_nodes, q_mids, k)
         *d, turn = _increment(method, P, S, cs, sn, y[2], y[3], y[4], y[5], Q1, Q2, Q4, hk)
         big = turn > _SMALL
         if np.any(big):
