@@ -64,6 +64,8 @@ class RigidBody:
     centroid : array_like, shape (..., 2)
         P = (x_bc, y_bc) [m], position of C relative to B in B axes.
 
+    Notes
+    -----
     Array-valued parameters describe one robot per entry and broadcast against the states passed to
     the methods. The object is immutable (its arrays are read-only) and validated once, here.
     """

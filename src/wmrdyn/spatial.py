@@ -73,6 +73,8 @@ class SpatialRigidBody:
     centroid : array_like, shape (..., 3)
         P = (x_bc, y_bc, z_bc) [m], position of C relative to B in B axes.
 
+    Notes
+    -----
     Array-valued parameters describe one body per entry and broadcast against the states passed to
     the methods. The object is immutable (read-only arrays) and validated once, here.
     """
