@@ -1,7 +1,7 @@
 """wmrdyn: dynamics of wheeled mobile robots.
 
 The lecture's model, D xi_dot + n(xi) = tau with eta_dot = J(psi) xi, for a body whose centroid C
-sits at P = (x_bc, y_bc) in its body frame B. See ``shared/reference/equations.md``.
+sits at P = (x_bc, y_bc) in its body frame B. See ``docs/equations.md``.
 The symbolic derivations live in ``wmrdyn.symbolic`` (import it explicitly; it loads SymPy).
 """
 
