@@ -1,6 +1,6 @@
 """wmrdyn.symbolic: the two derivations agree, match the reference sheet, and generate correct code.
 
-References: ``shared/reference/equations.md`` (the matrices typed in from the sheet), the power
+References: the lecture's matrices as ``docs/equations.md`` writes them out, the power
 principle, the hand-written numeric models RigidBody and SpatialRigidBody (the latter checked against
 Pinocchio in test_spatial.py).
 """

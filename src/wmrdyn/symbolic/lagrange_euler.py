@@ -5,7 +5,7 @@
     q_dot = W^-1 nu,  then premultiply by W^-T                          to body velocities: D nu_dot + n = tau
 
 Planar: q = eta = (x, y, psi), W = J(psi)^T, so Q = J(psi) tau and the map is q_dot = J xi,
-q_ddot = J xi_dot + J_dot xi followed by a product with J^T (``shared/reference/equations.md``).
+q_ddot = J xi_dot + J_dot xi followed by a product with J^T (``docs/equations.md``).
 T is written out in q and q_dot and differentiated directly.
 
 6-DOF: q = (x, y, z, phi, theta, psi) with Z-Y-X Euler angles, nu = W(q) q_dot with

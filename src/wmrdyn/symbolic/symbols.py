@@ -1,6 +1,6 @@
 """The documented symbols of the derivations, in the lecture's notation.
 
-Planar model (``shared/reference/equations.md``)
+Planar model (``docs/equations.md``)
 
     parameters  m, I_cz, x_bc, y_bc        mass [kg], yaw inertia about C [kg m^2], P = (x_bc, y_bc) [m]
     velocity    xi     = (u, v, r)          surge, sway [m/s], yaw rate [rad/s], of B in B axes
