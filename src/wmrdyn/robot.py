@@ -674,6 +674,47 @@ class WheeledRobot:
         artists.append(mark)
         return artists
 
+    def support_polygon(self) -> np.ndarray:
+        """The convex hull of the wheels' ground contacts (x, y) [m] in B, counter-clockwise.
+
+        A wheel touches the ground below its centre; a castor's contact trails its pivot by
+        ``offset`` and is taken at castor angle 0 (its contact at the start of a simulation), so the
+        polygon does not follow the castors' swing. The robot stands on this polygon: with its centre
+        of mass (``body.centroid``) outside, it would tip over, which the planar model cannot show.
+
+        Returns
+        -------
+        ndarray, shape (k, 2)
+            The hull's vertices, counter-clockwise, no point repeated: k >= 3 for a polygon; k = 2
+            (the end points of a segment) when all contacts lie on one line, as a differential
+            drive's two wheels do; k = 1 for a single contact.
+        """
+        points = []
+        for w in self.wheels:
+            x, y = w.position
+            if w.is_castor:
+                x, y = x - w.offset * np.cos(w.orientation), y - w.offset * np.sin(w.orientation)
+            points.append((float(x), float(y)))
+        points = sorted(set(points))
+        if len(points) <= 2:
+            return np.array(points, dtype=float).reshape(-1, 2)
+
+        def cross(o, a, b):
+            return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+        # Andrew's monotone chain; collinear points are dropped
+        lower, upper = [], []
+        for p in points:
+            while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+                lower.pop()
+            lower.append(p)
+        for p in reversed(points):
+            while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+                upper.pop()
+            upper.append(p)
+        hull = lower[:-1] + upper[:-1]
+        return np.array(hull if len(hull) >= 2 else points[:1], dtype=float)
+
 
 def _composite_body(chassis: RigidBody, wheels) -> RigidBody:
     """The chassis plus the wheel masses at their centres (castors are massless), as one RigidBody.
