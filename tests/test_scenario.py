@@ -126,3 +126,26 @@ def test_file_errors(tmp_path):
 def test_template_is_the_default():
     assert "# kg" in DEFAULT_SCENARIO_TOML  # it is commented
     assert parse_scenario(tomllib.loads(DEFAULT_SCENARIO_TOML)).simulation_options().keys() == default_scenario().simulation_options().keys()
+
+
+@pytest.mark.parametrize("duration, dt", [(10.0, 0.001), (1.0, 0.3), (0.5, 0.5), (6.0, 0.005), (1.0, 1e-3 / 3), (7.3, 0.1)])
+def test_n_steps_is_the_time_grid_without_building_it(duration, dt):
+    from wmrdyn.scenario import n_steps
+    from wmrdyn.simulate import time_grid
+
+    assert n_steps(duration, dt) == len(time_grid(duration, dt)) - 1
+
+
+def test_short_values_in_messages():
+    from wmrdyn.scenario import short
+
+    assert short(list(range(10**6))) == "[0, 1, 2, ..., 999999] (1000000 entries)"
+    assert short("x" * 10**6).endswith("... (1000000 characters)") and len(short("x" * 10**6)) < 80
+    assert short(-1.0) == "-1.0" and short(1e308) == "1e+308" and short(-1e12) == "-1e+12" and short(True) == "true"
+    assert len(short([[[[[[1]]]]]] * 100)) < 80
+
+
+def test_save_every_is_read_and_passed_on():
+    s = parse_scenario(tomllib.loads(GOOD.replace('method = "rk4"', 'method = "rk4"\nsave_every = 10')))
+    assert s.save_every == 10 and s.simulation_options()["save_every"] == 10
+    assert "save_every" not in parse_scenario(tomllib.loads(GOOD)).simulation_options()

@@ -1,4 +1,4 @@
-"""Scenario files for wheeled robots, the examples/ folder, and ``wmrdyn simulate`` running them."""
+"""Scenario files for wheeled robots, the example templates (package data), and ``wmrdyn simulate`` running them."""
 
 import subprocess
 import sys
@@ -16,13 +16,13 @@ try:
 except ModuleNotFoundError:  # pragma: no cover
     import tomli as tomllib
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[1] / "src" / "wmrdyn" / "data" / "examples"
 EXPECTED = {
-    "differential_drive.toml": wmrdyn.DifferentialDrive,
+    "differential-drive.toml": wmrdyn.DifferentialDrive,
     "mecanum.toml": wmrdyn.Mecanum,
     "omni3.toml": wmrdyn.Omni3,
-    "car_like.toml": wmrdyn.CarLike,
-    "custom_castor.toml": wmrdyn.WheeledRobot,
+    "car-like.toml": wmrdyn.CarLike,
+    "custom.toml": wmrdyn.WheeledRobot,
 }
 
 DD = """
@@ -50,7 +50,7 @@ def _dd(robot="", rest=""):
 
 
 def test_there_is_one_example_per_preset():
-    assert sorted(p.name for p in EXAMPLES.glob("*.toml")) == sorted(EXPECTED)
+    assert sorted(p.name for p in EXAMPLES.glob("*.toml")) == sorted(EXPECTED) + ["rigid-body.toml"]
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
@@ -73,7 +73,7 @@ def test_each_example_runs_through_the_cli(name, tmp_path, capsys):
 
 def test_an_example_runs_as_a_subprocess(tmp_path):
     done = subprocess.run(
-        [sys.executable, "-m", "wmrdyn", "simulate", str(EXAMPLES / "car_like.toml"), "--out", str(tmp_path), "--no-plot", "-q"],
+        [sys.executable, "-m", "wmrdyn", "simulate", str(EXAMPLES / "car-like.toml"), "--out", str(tmp_path), "--no-plot", "-q"],
         capture_output=True, text=True, check=False,
     )
     assert done.returncode == 0, done.stderr

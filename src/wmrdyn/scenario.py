@@ -1,12 +1,29 @@
 """Scenario files (TOML): a robot, its initial state, its input and the simulation settings.
 
-Every error names the table and key at fault and says what was expected, as a :class:`ScenarioError`.
+Every error names the table and key at fault and says what was expected, as a :class:`ScenarioError`;
+the values it quotes are shortened (:func:`short`), so that a huge list is never echoed whole.
+
+Limits, so that a scenario's arithmetic stays finite and its reading bounded:
+
+- a scenario file is a regular file of at most :data:`MAX_SCENARIO_BYTES` (16 MiB) of UTF-8 text;
+- every number is finite and at most :data:`LARGEST` (1e12) in magnitude, in SI units;
+- the sizes that the model divides by (masses, inertias, wheel radii and castor offsets, the presets'
+  lengths) are at least :data:`SMALLEST` (1e-12);
+- a run has at most :data:`MAX_STEPS` (1e12) steps of ``dt``.
+
+A wheeled robot's initial velocity must satisfy its wheels' no-slip constraints (``[initial]
+velocity``). A centre of mass outside the wheels' support polygon is accepted with a warning
+(:attr:`Scenario.warnings`). The commented templates that ``wmrdyn scenario --robot NAME`` prints,
+one per robot type, are the package's example scenarios (:data:`TEMPLATES`, :func:`template`).
 """
 
 from __future__ import annotations
 
+import math
+import os
+import stat
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any, Callable
@@ -25,9 +42,54 @@ from .integrators import INTEGRATORS
 from .robot import WheeledRobot
 from .wheels import WHEEL_KINDS
 
-__all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "default_scenario", "DEFAULT_SCENARIO_TOML"]
+__all__ = [
+    "Scenario", "ScenarioError", "load_scenario", "parse_scenario", "default_scenario", "DEFAULT_SCENARIO_TOML",
+    "TEMPLATES", "template", "short", "read_scenario_text", "n_steps", "MAX_SCENARIO_BYTES", "LARGEST", "SMALLEST", "MAX_STEPS",
+]  # fmt: skip
 
-DEFAULT_SCENARIO_TOML = resources.files("wmrdyn").joinpath("data/default.toml").read_text(encoding="utf-8")
+MAX_SCENARIO_BYTES = 16 * 2**20
+"""The largest scenario file read [bytes]."""
+LARGEST = 1e12
+"""No number in a scenario is larger in magnitude (SI units)."""
+SMALLEST = 1e-12
+"""The sizes the model divides by (mass, inertia, wheel radius, castor offset, preset lengths) are at least this."""
+MAX_STEPS = 10**12
+"""The most steps of ``dt`` in one run (``duration / dt``)."""
+
+TEMPLATES: dict[str, str] = {
+    "rigid-body": "the lecture's planar rigid body, its centroid away from its body frame (the default)",
+    "differential-drive": "two coaxial driven wheels, the centroid ahead of the axle",
+    "mecanum": "four mecanum wheels: driving sideways while turning",
+    "omni3": "three omni wheels 120 deg apart",
+    "car-like": "rear-wheel drive with Ackermann steering",
+    "custom": "a [[wheels]] list: two driven wheels and a castor",
+}
+"""The commented scenario templates, one per robot type: name -> what it shows.
+
+Each is the package data file ``wmrdyn/data/examples/NAME.toml``; :func:`template` reads it.
+"""
+
+
+def template(name: str = "rigid-body") -> str:
+    """The commented scenario template ``name`` (a key of :data:`TEMPLATES`), as TOML text.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`TEMPLATES`: ``"rigid-body"`` (default), ``"differential-drive"``,
+        ``"mecanum"``, ``"omni3"``, ``"car-like"`` or ``"custom"``.
+
+    Returns
+    -------
+    str
+        The template, which runs as it is: ``wmrdyn scenario --robot NAME > my.toml``.
+    """
+    if name not in TEMPLATES:
+        raise ValueError(f"name: expected one of {', '.join(TEMPLATES)}, got {short(name)}")
+    return resources.files("wmrdyn").joinpath(f"data/examples/{name}.toml").read_text(encoding="utf-8")
+
+
+DEFAULT_SCENARIO_TOML = template("rigid-body")
 
 
 class ScenarioError(ValueError):
@@ -43,7 +105,8 @@ class Scenario:
     robot : RigidBody or WheeledRobot
         The model.
     pose, velocity : ndarray, shape (3,)
-        Initial eta (x [m], y [m], psi [rad]) in I and xi (u, v [m/s], r [rad/s]) in B.
+        Initial eta (x [m], y [m], psi [rad]) in I and xi (u, v [m/s], r [rad/s]) in B; for a wheeled
+        robot xi satisfies the wheels' no-slip constraints at the initial steering.
     tau : Constant or InputTable
         The applied force (F_x, F_y [N] in B, M_z [N m]); for a wheeled robot, a force besides the wheels.
     duration, dt : float
@@ -60,6 +123,15 @@ class Scenario:
         For a robot with steerable wheels: the initial steering states [rad].
     coordinates : str or None
         For a rigid body: the integrated state, ``"centroidal"`` or ``"body"`` (None: simulate's default).
+    save_every : int or None
+        ``[simulation] save_every``: keep every ``save_every``-th step in the output (and the last);
+        None where the file does not say (every step).
+    inputs : tuple of str
+        The ``[input]`` keys the file gives (``"tau"``, ``"wheel_torques"``, ``"steering_rates"``);
+        the others are zero.
+    warnings : tuple of str
+        Things that the run accepts but the user should know, each one line naming its table and
+        key (e.g. a centre of mass outside the wheels' support polygon).
     """
 
     robot: Any
@@ -76,52 +148,148 @@ class Scenario:
     steering: Any = None
     steering_rates: Any = None
     coordinates: str | None = None
+    save_every: int | None = None
+    inputs: tuple = ()
+    warnings: tuple = field(default=())
 
     def simulation_options(self) -> dict:
-        """Keyword arguments for :func:`wmrdyn.simulate` (all but the model)."""
+        """Keyword arguments for :func:`wmrdyn.simulate` (all but the model).
+
+        ``save_every`` is among them only where the scenario sets it.
+        """
         options = dict(
             duration=self.duration, dt=self.dt, pose=self.pose, velocity=self.velocity, tau=self.tau,
             method=self.method, rtol=self.rtol, atol=self.atol,
         )
-        for name in ("wheel_torques", "steering", "steering_rates", "coordinates"):
+        for name in ("wheel_torques", "steering", "steering_rates", "coordinates", "save_every"):
             if getattr(self, name) is not None:
                 options[name] = getattr(self, name)
         return options
+
+    @property
+    def n_steps(self) -> int:
+        """The number of steps of ``dt`` to ``duration`` (the last one may be shorter), as ``time_grid`` lays them out."""
+        return n_steps(self.duration, self.dt)
+
+
+def n_steps(duration: float, dt: float) -> int:
+    """The number of steps of ``dt`` from 0 to ``duration``, counted without building the time grid.
+
+    The same count as :func:`wmrdyn.simulate.time_grid`: steps at 0, dt, 2 dt, ... and a last, shorter
+    one where ``duration`` is not a multiple of ``dt``.
+
+    Parameters
+    ----------
+    duration, dt : float
+        Simulated time and step [s], > 0, with ``duration / dt`` at most :data:`MAX_STEPS`.
+    """
+    n = int(math.floor(duration / dt * (1 + 1e-12)))
+    return n + 1 if duration - n * dt > 1e-9 * dt else max(n, 1)
+
+
+# -- short values in messages ------------------------------------------------------------------------
+
+
+def short(value, limit: int = 60) -> str:
+    """``value`` as a message quotes it: TOML-like, at most about ``limit`` characters.
+
+    A long list shows its first and last entries and its length, a long string its start; so a
+    message about a list of a million numbers stays one short line.
+
+    Parameters
+    ----------
+    value : object
+        What to show (numbers, strings, lists, tables, arrays).
+    limit : int
+        About the longest text returned.
+    """
+    return _short(value, limit, 0)
+
+
+def _short(value, limit: int, depth: int) -> str:
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        if depth >= 3:
+            return "[...]"
+        n = len(value)
+        shown = [_short(v, 20, depth + 1) for v in (value if n <= 6 else list(value[:3]) + list(value[-1:]))]
+        inner = ", ".join(shown) if n <= 6 else ", ".join(shown[:3]) + ", ..., " + shown[-1]
+        text = f"[{inner}]" + ("" if n <= 6 else f" ({n} entries)")
+    elif isinstance(value, dict):
+        if depth >= 3:
+            return "{...}"
+        items = list(value.items())
+        inner = ", ".join(f"{_key(k, 20)} = {_short(v, 20, depth + 1)}" for k, v in items[:3])
+        text = "{" + inner + (", ..." if len(items) > 3 else "") + "}"
+    elif isinstance(value, bool):
+        text = "true" if value else "false"
+    elif isinstance(value, (float, np.floating)):
+        text = repr(float(value))  # the shortest text that reads back the same float, or a shorter one
+        if len(text) > 10 and float(f"{float(value):g}") == float(value):
+            text = f"{float(value):g}"
+    elif isinstance(value, str):
+        text = repr(value) if len(value) <= limit else repr(value[: max(limit - 20, 8)]) + f"... ({len(value)} characters)"
+        return text
+    else:
+        text = repr(value)
+    if len(text) > limit + 30:
+        text = text[:limit] + "..."
+    return text
+
+
+def _key(name, limit: int = 40) -> str:
+    """A key or table name as a message shows it: bare where short, else cut."""
+    name = str(name)
+    return name if len(name) <= limit else name[: limit - 3] + "..."
 
 
 # -- field readers: each names "[table] key" in its error -------------------------------------------
 
 
 def _where(table: str, key: str) -> str:
-    return f"[{table}] {key}"
+    return f"[{table}] {_key(key)}"
 
 
-def _number(table: str, key: str, value, *, positive: bool = False) -> float:
+def _number(table: str, key: str, value, *, positive: bool = False, size: bool = False) -> float:
+    """A finite number of magnitude <= LARGEST; ``positive``: > 0; ``size``: > 0 and >= SMALLEST."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{_where(table, key)}: expected a number, got {value!r} ({type(value).__name__})")
-    value = float(value)
+        raise ScenarioError(f"{_where(table, key)}: expected a number, got {short(value)} ({type(value).__name__})")
+    try:
+        value = float(value)
+    except OverflowError:  # a TOML integer beyond the float range
+        value = math.copysign(math.inf, value)
     if not np.isfinite(value):
-        raise ScenarioError(f"{_where(table, key)}: expected a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise ScenarioError(f"{_where(table, key)}: expected a number > 0, got {value!r}")
+        raise ScenarioError(f"{_where(table, key)}: expected a finite number, got {short(value)}")
+    if (positive or size) and value <= 0:
+        raise ScenarioError(f"{_where(table, key)}: expected a number > 0, got {short(value)}")
+    if abs(value) > LARGEST or (size and value < SMALLEST):
+        low = f"from {SMALLEST:g} to" if size else "of magnitude at most"
+        raise ScenarioError(f"{_where(table, key)}: expected a number {low} {LARGEST:g} (SI units), got {short(value)}")
     return value
 
 
 def _numbers(table: str, key: str, value, size: int) -> np.ndarray:
     if not isinstance(value, list) or len(value) != size:
-        raise ScenarioError(f"{_where(table, key)}: expected a list of {size} numbers, got {value!r}")
-    return np.array([_number(table, f"{key}[{i}]", x) for i, x in enumerate(value)])
+        raise ScenarioError(f"{_where(table, key)}: expected a list of {size} numbers, got {short(value)}")
+    return np.array([_number(table, f"{key}[{i}]", x) for i, x in enumerate(value)], dtype=float).reshape(size)
 
 
 def _matrix(table: str, key: str, value, width: int) -> np.ndarray:
     if not isinstance(value, list) or not value or not all(isinstance(row, list) for row in value):
-        raise ScenarioError(f"{_where(table, key)}: expected a list of rows of {width} numbers, got {value!r}")
-    return np.array([_numbers(table, f"{key}[{i}]", row, width) for i, row in enumerate(value)])
+        raise ScenarioError(f"{_where(table, key)}: expected a list of rows of {width} numbers, got {short(value)}")
+    return np.array([_numbers(table, f"{key}[{i}]", row, width) for i, row in enumerate(value)], dtype=float).reshape(len(value), width)
 
 
 def _string(table: str, key: str, value, choices) -> str:
     if not isinstance(value, str) or value not in choices:
-        raise ScenarioError(f"{_where(table, key)}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
+        raise ScenarioError(f"{_where(table, key)}: expected one of {', '.join(map(repr, choices))}, got {short(value)}")
+    return value
+
+
+def _integer(table: str, key: str, value, *, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ScenarioError(f"{_where(table, key)}: expected an integer >= {minimum}, got {short(value)}")
     return value
 
 
@@ -132,7 +300,7 @@ def _table(data: dict, name: str, *, required: bool = True) -> dict:
         return {}
     value = data[name]
     if not isinstance(value, dict):
-        raise ScenarioError(f"[{name}]: expected a table, got {value!r}")
+        raise ScenarioError(f"[{name}]: expected a table, got {short(value)}")
     return value
 
 
@@ -157,8 +325,8 @@ _WHEEL_PARAMETERS = {"wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia"}
 
 def _chassis(robot: dict) -> RigidBody:
     return RigidBody(
-        mass=_number("robot", "mass", robot["mass"], positive=True),
-        inertia=_number("robot", "inertia", robot["inertia"], positive=True),
+        mass=_number("robot", "mass", robot["mass"], size=True),
+        inertia=_number("robot", "inertia", robot["inertia"], size=True),
         centroid=_numbers("robot", "centroid", robot["centroid"], 2),
     )
 
@@ -182,21 +350,25 @@ _WHEEL_KEYS = {
     "swedish": ({"position", "radius", "roller_angle"}, {"orientation", "mass", "spin_inertia", "yaw_inertia", "driven"}),
     "castor": ({"position", "radius", "offset"}, {"orientation"}),
 }
+_WHEEL_SIZES = {"radius", "offset"}  # divided by: at least SMALLEST where > 0 (the wheel itself refuses <= 0)
 
 
 def _wheel(index: int, entry):
     table = f"wheels[{index}]"
     if not isinstance(entry, dict):
-        raise ScenarioError(f"[{table}]: expected a table, got {entry!r}")
+        raise ScenarioError(f"[{table}]: expected a table, got {short(entry)}")
     kind = _string(table, "kind", entry.get("kind"), tuple(_WHEEL_KEYS))
     required, optional = _WHEEL_KEYS[kind]
     _keys(table, entry, required | {"kind"}, optional)
-    args = {key: _number(table, key, entry[key]) for key in required | optional if key in entry and key not in ("position", "driven")}
+    args = {key: _number(table, key, entry[key]) for key in sorted(required | optional) if key in entry and key not in ("position", "driven")}
+    for key in _WHEEL_SIZES & set(args):
+        if 0 < args[key] < SMALLEST:
+            raise ScenarioError(f"[{table}] {key}: expected a number from {SMALLEST:g} to {LARGEST:g} (SI units), got {short(args[key])}")
     args["position"] = _numbers(table, "position", entry["position"], 2)
     args.setdefault("orientation", 0.0)
     if "driven" in entry:
         if not isinstance(entry["driven"], bool):
-            raise ScenarioError(f"[{table}] driven: expected true or false, got {entry['driven']!r}")
+            raise ScenarioError(f"[{table}] driven: expected true or false, got {short(entry['driven'])}")
         args["driven"] = entry["driven"]
     try:
         return WHEEL_KINDS[kind](**args)
@@ -207,10 +379,10 @@ def _wheel(index: int, entry):
 def _preset(cls, geometry: tuple[str, ...]):
     def parse(robot: dict, wheels: list | None = None):
         if wheels is not None:
-            raise ScenarioError(f"[[wheels]]: a wheel list goes with [robot] type = \"rigid-body\", not {robot['type']!r}")
+            raise ScenarioError(f"[[wheels]]: a wheel list goes with [robot] type = \"rigid-body\", not {short(robot['type'])}")
         _keys("robot", robot, _CHASSIS | {"type", "wheel_radius"} | set(geometry), _WHEEL_PARAMETERS)
-        sizes = [_number("robot", key, robot[key], positive=True) for key in ("wheel_radius",) + geometry]
-        options = {key: _number("robot", key, robot[key]) for key in _WHEEL_PARAMETERS if key in robot}
+        sizes = [_number("robot", key, robot[key], size=True) for key in ("wheel_radius",) + geometry]
+        options = {key: _number("robot", key, robot[key]) for key in sorted(_WHEEL_PARAMETERS) if key in robot}
         return cls(_chassis(robot), *sizes, **options)
 
     parse.__doc__ = f"[robot] type = {cls.__name__}: chassis, wheel_radius, {', '.join(geometry)}."
@@ -235,7 +407,7 @@ def _robot(data: dict):
     kind = _string("robot", "type", robot.get("type", "rigid-body"), tuple(ROBOT_TYPES))
     wheels = data.get("wheels")
     if wheels is not None and (not isinstance(wheels, list) or not wheels):
-        raise ScenarioError(f"[[wheels]]: expected a list of wheel tables ([[wheels]] ...), got {wheels!r}")
+        raise ScenarioError(f"[[wheels]]: expected a list of wheel tables ([[wheels]] ...), got {short(wheels)}")
     return ROBOT_TYPES[kind](robot, wheels)
 
 
@@ -249,7 +421,7 @@ def _input(data: dict, robot) -> dict:
             sizes["steering_rates"] = robot.steering_size
     for key, what in (("wheel_torques", "a robot on wheels (a preset type, or [[wheels]] under a rigid body)"), ("steering_rates", "a robot with steerable wheels")):
         if key in table and key not in sizes:
-            raise ScenarioError(f"[input] {key}: only {what} takes {key}; this [robot] type = {_robot_type(data)!r} has none")
+            raise ScenarioError(f"[input] {key}: only {what} takes {key}; this [robot] type = {short(_robot_type(data))} has none")
     _keys("input", table, set(), set(sizes) | {"times"})
     if "times" not in table:
         signals = {key: Constant(_numbers("input", key, table[key], size)) for key, size in sizes.items() if key in table}
@@ -257,13 +429,16 @@ def _input(data: dict, robot) -> dict:
         return signals
     times = table["times"]
     if not isinstance(times, list) or not times:
-        raise ScenarioError(f"[input] times: expected a non-empty list of numbers, got {times!r}")
+        raise ScenarioError(f"[input] times: expected a non-empty list of numbers, got {short(times)}")
     times = np.array([_number("input", f"times[{i}]", x) for i, x in enumerate(times)])
     if not any(key in table for key in sizes):
         first = "wheel_torques" if "wheel_torques" in sizes else "tau"
         raise ScenarioError(f"[input] {first}: missing key (a table needs one row of {' or '.join(sizes)} per time)")
     if np.any(np.diff(times) <= 0):
-        raise ScenarioError(f"[input] times: expected strictly increasing times, got {times.tolist()}")
+        k = int(np.argmax(np.diff(times) <= 0)) + 1
+        raise ScenarioError(
+            f"[input] times: expected strictly increasing times, got times[{k}] = {short(times[k])} after times[{k - 1}] = {short(times[k - 1])}"
+        )
     signals = {}
     for key, size in sizes.items():
         if key not in table:
@@ -276,43 +451,133 @@ def _input(data: dict, robot) -> dict:
     return signals
 
 
+# -- checks of the whole: admissible initial velocity, support polygon --------------------------------
+
+_ADMISSIBLE_TOL = 1e-9  # as wmrdyn.wheeled_simulate: |A xi| <= tol * max(1, |xi|)
+
+
+def _vector(values) -> str:
+    return short([float(f"{v:.6g}") + 0.0 for v in np.asarray(values, dtype=float).ravel()])
+
+
+def _check_admissible(robot: WheeledRobot, velocity: np.ndarray, steering) -> None:
+    """``[initial] velocity`` must satisfy the no-slip constraints A xi = 0 at the initial steering."""
+    A = robot.constraint_matrix(steering)
+    if not A.shape[-2]:
+        return
+    residual = A @ velocity
+    tol = _ADMISSIBLE_TOL * max(1.0, float(np.max(np.abs(velocity))))
+    broken = np.flatnonzero(np.abs(residual) > tol)
+    if not broken.size:
+        return
+    S = robot.mobility_matrix(steering)
+    nearest = S @ (S.T @ velocity)
+    wheels = [robot.constrained_wheels[j] for j in broken]
+    names = ", ".join(f"wheel {i} ({robot.wheels[i].kind})" for i in wheels[:4]) + (", ..." if len(wheels) > 4 else "")
+    at = " at the initial steering" if robot.steering_size else ""
+    raise ScenarioError(
+        f"[initial] velocity: expected a velocity the wheels can roll with (no-slip constraints A xi = 0{at}), "
+        f"got {_vector(velocity)}, which makes {names} slip sideways (A xi = {_vector(residual)}); "
+        f"the nearest admissible velocity is {_vector(nearest)}"
+    )
+
+
+def _outside(polygon: np.ndarray, point: np.ndarray, tol: float) -> bool:
+    """Whether ``point`` lies outside the convex counter-clockwise ``polygon`` by more than ``tol``."""
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    lengths = np.hypot(edges[:, 0], edges[:, 1])
+    rel = point - polygon
+    # the signed distance of the point to the left of each edge: all >= -tol inside
+    distance = (edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0]) / lengths
+    return bool(np.any(distance < -tol))
+
+
+def _tipping(robot) -> list[str]:
+    """A warning where the centre of mass lies outside the wheels' support polygon.
+
+    Only for layouts of 3 or more wheels whose contacts span a polygon: a robot on 2 wheels (a
+    differential drive without its castor) has a segment for support and is assumed balanced by a
+    support the model leaves out (a castor, a skid), so it gets no warning.
+    """
+    if not isinstance(robot, WheeledRobot) or robot.n_wheels < 3:
+        return []
+    polygon = robot.support_polygon()
+    if len(polygon) < 3:
+        return []
+    com = np.broadcast_to(np.asarray(robot.body.centroid, dtype=float), (2,))
+    scale = float(np.max(np.abs(polygon))) or 1.0
+    com = np.where(np.abs(com) < 1e-12 * max(scale, float(np.max(np.abs(com)))), 0.0, com)  # no 1e-19 noise
+    if not _outside(polygon, com, 1e-9 * scale):
+        return []
+    given = np.broadcast_to(np.asarray(robot.chassis.centroid, dtype=float), (2,))
+    corners = ", ".join(f"({x:.4g}, {y:.4g})" for x, y in polygon[:8]) + (", ..." if len(polygon) > 8 else "")
+    return [
+        f"[robot] centroid = {_vector(given)}: the centre of mass (with the wheels) at {_vector(com)} m "
+        f"lies outside the support polygon of the wheels' contacts [{corners}] m: the robot would tip over "
+        f"(the planar model simulates it as if it stayed upright)"
+    ]
+
+
 def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     """Validate a scenario given as the dict that ``tomllib`` reads.
+
+    Parameters
+    ----------
+    data : dict
+        The tables ``robot``, ``wheels``, ``initial``, ``input`` and ``simulation``.
+    source : str
+        Where it came from, kept as :attr:`Scenario.source`.
 
     Raises
     ------
     ScenarioError
         Naming the table and key at fault and what was expected.
     """
+    if not isinstance(data, dict):
+        raise ScenarioError(f"expected the tables of a scenario, got {short(data)}")
     unknown = sorted(set(data) - {"robot", "wheels", "initial", "input", "simulation"})
     if unknown:
-        raise ScenarioError(f"[{unknown[0]}]: unknown table (expected robot, wheels, initial, input, simulation)")
+        raise ScenarioError(f"[{_key(unknown[0])}]: unknown table (expected robot, wheels, initial, input, simulation)")
     try:
         robot = _robot(data)
     except ScenarioError:
         raise
+    except np.linalg.LinAlgError:  # (a ValueError) the inertia matrix D + H^T I_w H, numerically singular
+        where = "[[wheels]] radius, spin_inertia" if data.get("wheels") is not None else "[robot] wheel_radius, wheel_spin_inertia"
+        raise ScenarioError(
+            f"{where}: the robot's inertia matrix cannot be inverted (singular to machine precision): the wheels' "
+            f"spin inertia over radius squared is too large against [robot] mass and inertia"
+        ) from None
     except ValueError as exc:  # a model's own validation names its field
         raise ScenarioError(f"[robot] {exc}") from None
 
     initial = _table(data, "initial", required=False)
     n_steer = robot.steering_size if isinstance(robot, WheeledRobot) else 0
     if "steering" in initial and not n_steer:
-        raise ScenarioError(f"[initial] steering: only a robot with steerable wheels takes a steering state; this [robot] type = {_robot_type(data)!r} has none")
+        raise ScenarioError(f"[initial] steering: only a robot with steerable wheels takes a steering state; this [robot] type = {short(_robot_type(data))} has none")
     _keys("initial", initial, set(), {"pose", "velocity"} | ({"steering"} if n_steer else set()))
     pose = _numbers("initial", "pose", initial.get("pose", [0.0, 0.0, 0.0]), 3)
     velocity = _numbers("initial", "velocity", initial.get("velocity", [0.0, 0.0, 0.0]), 3)
     steering = _numbers("initial", "steering", initial["steering"], n_steer) if "steering" in initial else None
+    if isinstance(robot, WheeledRobot):
+        _check_admissible(robot, velocity, steering)
 
     sim = _table(data, "simulation")
-    _keys("simulation", sim, {"duration", "dt"}, {"method", "rtol", "atol", "coordinates"})
+    _keys("simulation", sim, {"duration", "dt"}, {"method", "rtol", "atol", "coordinates", "save_every"})
     duration = _number("simulation", "duration", sim["duration"], positive=True)
     dt = _number("simulation", "dt", sim["dt"], positive=True)
     if dt > duration:
-        raise ScenarioError(f"[simulation] dt: expected a step no longer than duration={duration}, got {dt}")
+        raise ScenarioError(f"[simulation] dt: expected a step no longer than duration={short(duration)}, got {short(dt)}")
+    if duration / dt > MAX_STEPS:
+        raise ScenarioError(
+            f"[simulation] dt: expected a step of at least duration / {MAX_STEPS:.0e} = {short(duration / MAX_STEPS)} s "
+            f"(at most {MAX_STEPS:.0e} steps), got {short(dt)}"
+        )
     method = _string("simulation", "method", sim.get("method", "rk4"), tuple(INTEGRATORS))
     tol = {k: _number("simulation", k, sim[k], positive=True) for k in ("rtol", "atol") if k in sim}
     if tol and method != "rk45":
-        raise ScenarioError(f"[simulation] {next(iter(tol))}: only method = \"rk45\" takes tolerances, got method = {method!r}")
+        raise ScenarioError(f"[simulation] {next(iter(tol))}: only method = \"rk45\" takes tolerances, got method = {short(method)}")
+    save_every = _integer("simulation", "save_every", sim["save_every"], minimum=1) if "save_every" in sim else None
     coordinates = None
     if "coordinates" in sim:
         from .kernels import COORDINATES
@@ -321,31 +586,96 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
         if not isinstance(robot, RigidBody):
             raise ScenarioError("[simulation] coordinates: only a rigid-body robot takes coordinates (a wheeled robot integrates eta and xi)")
     signals = _input(data, robot)
+    inputs = tuple(key for key in ("tau", "wheel_torques", "steering_rates") if key in _table(data, "input", required=False))
     return Scenario(
         robot=robot, pose=pose, velocity=velocity, tau=signals["tau"], duration=duration, dt=dt,
         method=method, rtol=tol.get("rtol"), atol=tol.get("atol"), source=source,
         wheel_torques=signals.get("wheel_torques"), steering=steering, steering_rates=signals.get("steering_rates"),
-        coordinates=coordinates,
+        coordinates=coordinates, save_every=save_every, inputs=inputs, warnings=tuple(_tipping(robot)),
     )
+
+
+# -- reading a file, bounded -------------------------------------------------------------------------
+
+
+def _kind_of(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):  # fmt: skip
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def _check_file(path: Path, info: os.stat_result) -> None:
+    if not stat.S_ISREG(info.st_mode):
+        raise ScenarioError(f"{path}: not a scenario file: expected a regular file, got {_kind_of(info.st_mode)}")
+    if info.st_size > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"{path}: too large for a scenario file ({info.st_size / 2**20:.1f} MiB; at most {MAX_SCENARIO_BYTES // 2**20} MiB)")
+
+
+def read_scenario_text(path) -> str:
+    """The text of a scenario file, read with bounds: a regular file of at most 16 MiB of UTF-8.
+
+    The file is checked before it is opened (a FIFO or a device such as ``/dev/zero`` is never read)
+    and opened without blocking.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file: it cannot be read, is not a regular file, is over :data:`MAX_SCENARIO_BYTES`,
+        or is not UTF-8 text.
+    """
+    path = Path(path)
+    try:
+        _check_file(path, os.stat(path))
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the scenario file ({exc.strerror or exc})") from None
+    try:
+        _check_file(path, os.fstat(fd))  # the file opened is the one checked (not swapped meanwhile)
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            raw = fh.read(MAX_SCENARIO_BYTES + 1)
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the scenario file ({exc.strerror or exc})") from None
+    finally:
+        os.close(fd)
+    if len(raw) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"{path}: too large for a scenario file (over {MAX_SCENARIO_BYTES // 2**20} MiB)")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}): a scenario file is TOML text"
+        ) from None
 
 
 def load_scenario(path) -> Scenario:
     """Read and validate a scenario file (TOML).
 
+    Parameters
+    ----------
+    path : str or Path
+        The file: a regular file of at most :data:`MAX_SCENARIO_BYTES` of UTF-8 text.
+
     Raises
     ------
     ScenarioError
-        If the file cannot be read, is not valid TOML, or its content is not a valid scenario.
+        If the file cannot be read, is not valid TOML, or its content is not a valid scenario; the
+        message starts with the file's name.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the scenario file ({exc.strerror or exc})") from None
+    text = read_scenario_text(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: not valid TOML (nested too deeply)") from None
     try:
         return parse_scenario(data, source=str(path))
     except ScenarioError as exc:
