@@ -1,7 +1,14 @@
-"""Plots of a trajectory: the path in the plane, velocities, inputs and energy over time."""
+"""Plots of a trajectory: the path in the plane, and every recorded signal over time with its unit.
+
+Every panel's y axis says what it shows and in which unit, and no panel mixes units: the linear
+velocities u, v [m/s] and the yaw rate r [rad/s] have a panel each, as do the forces F_x, F_y [N] and
+the moment M_z [N m]. A wheeled robot's trajectory adds what its user gave and wants: the wheel
+torques [N m], the wheel rates [rad/s], and the steering (and castor) angles [rad] where it has them.
+"""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -9,11 +16,60 @@ import numpy as np
 from ._files import atomic_path
 from .trajectory import Trajectory
 
-__all__ = ["plot_trajectory", "save_trajectory_plot"]
+__all__ = ["plot_trajectory", "save_trajectory_plot", "time_panels"]
+
+
+def time_panels(traj: Trajectory) -> list[tuple[str, str, list[tuple[str, np.ndarray]]]]:
+    """The panels over time that :func:`plot_trajectory` draws for ``traj``, in order.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The samples; its ``extra`` entries ``wheel_torques``, ``wheel_rates``, ``steering_angles``
+        and ``castor_angles`` (a wheeled robot's) get panels of their own.
+
+    Returns
+    -------
+    list of (title, ylabel, lines)
+        ``ylabel`` names the quantity and its unit in brackets; ``lines`` are (label, values) pairs.
+        The labels of a wheeled robot's signals are their CSV columns (``wheel_torques_0``, ...).
+    """
+
+    def columns(name):
+        values = np.asarray(traj.extra[name], dtype=float).reshape(len(traj), -1)
+        return [(f"{name}_{j}", values[:, j]) for j in range(values.shape[1])]
+
+    velocity = [
+        ("Body velocity in B: u, v", "u, v [m/s]", [("u", traj.velocity[:, 0]), ("v", traj.velocity[:, 1])]),
+        ("Yaw rate", "r [rad/s]", [("r", traj.velocity[:, 2])]),
+    ]
+    energy = [("Energy: power balance", "energy [J]", [("T(t) - T(0)", traj.kinetic_energy - traj.kinetic_energy[0]), ("work of tau", traj.work)])]
+    wheeled = "wheel_torques" in traj.extra or "wheel_rates" in traj.extra
+    on = "Force of the wheels (and tau) on the body" if wheeled else "Applied force tau in B"
+    force = [
+        (f"{on}: F_x, F_y", "F_x, F_y [N]", [("F_x", traj.tau[:, 0]), ("F_y", traj.tau[:, 1])]),
+        (f"{on}: M_z", "M_z [N m]", [("M_z", traj.tau[:, 2])]),
+    ]
+    if not wheeled:
+        return velocity + force + energy
+    wheels = []
+    if "wheel_torques" in traj.extra:
+        wheels.append(("Wheel torques (the input)", "torque [N m]", columns("wheel_torques")))
+    if "wheel_rates" in traj.extra:
+        wheels.append(("Wheel rates", "phi_dot [rad/s]", columns("wheel_rates")))
+    angles = [line for name in ("steering_angles", "castor_angles") if name in traj.extra for line in columns(name)]
+    if angles:
+        wheels.append(("Steering and castor angles", "angle [rad]", angles))
+    # (the order fills the right column, then the left one under the path: F_x, F_y and M_z side by side)
+    return velocity + wheels + energy + force
 
 
 def plot_trajectory(traj: Trajectory, *, heading_marks: int = 20, draw_robot=None):
-    """A 2x2 figure: path of B in I with heading arrows; u, v, r; F_x, F_y, M_z; energy and work.
+    """A figure: the path of B in I with heading arrows, and each of :func:`time_panels` over time.
+
+    The path takes the top of the left column; the time panels (u and v; r; for a wheeled robot the
+    wheel torques, wheel rates and steering angles; F_x and F_y; M_z; energy and work) fill the rest,
+    each with its unit on its y axis.
 
     Parameters
     ----------
@@ -34,15 +90,39 @@ def plot_trajectory(traj: Trajectory, *, heading_marks: int = 20, draw_robot=Non
     # A bare Figure (no pyplot) opens no window and needs no GUI backend.
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(11, 8), layout="constrained")
-    axes = fig.subplots(2, 2)
-    ax = axes[0, 0]
+    panels = time_panels(traj)
+    n = len(panels)
+    rows = math.ceil(n / 2) + 1
+    span_rows = 2 * rows - n  # the path's height in rows (2 or 3); the rest of the grid holds panels
+    fig = Figure(figsize=(12, 2.3 * rows + 0.6), layout="constrained")
+    grid = fig.add_gridspec(rows, 2)
+    ax = fig.add_subplot(grid[:span_rows, 0])
+    _draw_path(ax, traj, heading_marks, draw_robot)
+
+    cells = [grid[i, 1] for i in range(rows)] + [grid[i, 0] for i in range(span_rows, rows)]
+    first = None
+    for (title, ylabel, lines), cell in zip(panels, cells):
+        ax = fig.add_subplot(cell, sharex=first)
+        first = first or ax
+        for label, values in lines:
+            ax.plot(traj.t, values, lw=1.1, ls="--" if label == "work of tau" else "-", label=label)
+        if max(float(np.max(np.abs(values), initial=0.0)) for _, values in lines) < 1e-10:
+            ax.set_ylim(-1.0, 1.0)  # zero but for rounding: no axis zoomed in on 1e-17 noise
+        ax.set(ylabel=ylabel, title=title, xlabel="t [s]")
+        ax.title.set_fontsize("medium")
+        ax.grid(True, lw=0.4, alpha=0.5)
+        if len(lines) > 1:
+            ax.legend(fontsize="x-small", ncol=min(len(lines), 4), loc="best")
+    return fig
+
+
+def _draw_path(ax, traj: Trajectory, heading_marks: int, draw_robot) -> None:
     x, y, psi = traj.pose.T
     ax.plot(x, y, lw=1.2, color="C0", label="path of B")
     idx = np.unique(np.linspace(0, len(traj) - 1, max(heading_marks, 2)).astype(int))
-    span = max(np.ptp(x), np.ptp(y), 1e-9)
+    span = max(float(np.max(x) - np.min(x)), float(np.max(y) - np.min(y)), 1e-9)
     ax.quiver(x[idx], y[idx], np.cos(psi[idx]), np.sin(psi[idx]), angles="xy", scale_units="xy",
-              scale=1.0 / (0.06 * span), width=0.004, color="C3", label="heading")
+              scale=1.0 / (0.06 * span), width=0.004, color="C3", label="heading")  # fmt: skip
     ax.plot(x[0], y[0], "o", color="C2", label="start")
     ax.plot(x[-1], y[-1], "s", color="k", label="end")
     if draw_robot is not None:
@@ -50,31 +130,28 @@ def plot_trajectory(traj: Trajectory, *, heading_marks: int = 20, draw_robot=Non
             joints = {kw: traj.extra[key][k] for kw, key in (("steering", "steering"), ("castor", "castor_angles")) if key in traj.extra}
             draw_robot(ax, traj.pose[k], **joints)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set(xlabel="x [m]", ylabel="y [m]", title="Path in the inertial frame")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title="Path of B in the inertial frame")
+    ax.grid(True, lw=0.4, alpha=0.5)
     ax.legend(loc="best", fontsize="small")
-
-    ax = axes[0, 1]
-    for j, (name, unit) in enumerate((("u", "m/s"), ("v", "m/s"), ("r", "rad/s"))):
-        ax.plot(traj.t, traj.velocity[:, j], label=f"{name} [{unit}]")
-    ax.set(xlabel="t [s]", title="Body velocity xi in B")
-    ax.legend(fontsize="small")
-
-    ax = axes[1, 0]
-    for j, (name, unit) in enumerate((("F_x", "N"), ("F_y", "N"), ("M_z", "N m"))):
-        ax.plot(traj.t, traj.tau[:, j], label=f"{name} [{unit}]")
-    ax.set(xlabel="t [s]", title="Applied force tau in B")
-    ax.legend(fontsize="small")
-
-    ax = axes[1, 1]
-    ax.plot(traj.t, traj.kinetic_energy - traj.kinetic_energy[0], label="T(t) - T(0)")
-    ax.plot(traj.t, traj.work, "--", label="work of tau")
-    ax.set(xlabel="t [s]", ylabel="[J]", title="Energy: power balance")
-    ax.legend(fontsize="small")
-    return fig
 
 
 def save_trajectory_plot(traj: Trajectory, path, **options) -> Path:
-    """Draw :func:`plot_trajectory` into ``path`` (PNG, PDF or SVG by its extension), whole or not at all."""
+    """Draw :func:`plot_trajectory` into ``path`` (PNG, PDF or SVG by its extension), whole or not at all.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        What to plot.
+    path : str or Path
+        The file to write (replaced if it exists).
+    **options
+        Passed to :func:`plot_trajectory` (``heading_marks``, ``draw_robot``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     fig = plot_trajectory(traj, **options)
     with atomic_path(path) as tmp:
