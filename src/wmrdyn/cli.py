@@ -1,26 +1,94 @@
 """The ``wmrdyn`` command line: ``wmrdyn simulate``, ``wmrdyn scenario``, ``wmrdyn derive``.
 
-Exit status: 0 on success, 2 on bad input (one line on stderr, no traceback, no files written),
-1 when the computation itself fails (e.g. a diverging simulation).
+Exit status: 0 on success; 2 on bad input (a bad scenario, option or output folder: one line on
+stderr, no traceback, no files written); 1 when the computation itself fails (e.g. a diverging
+simulation, or a file that cannot be written after the run); 128 + the signal's number when
+SIGINT (130), SIGTERM (143) or SIGHUP (129) stops it, with no temporary file left behind.
+Results go to stdout, messages to stderr.
+
+``wmrdyn simulate`` refuses, before simulating, a run whose CSV would be larger than
+:data:`MAX_CSV_BYTES` (1 GiB, estimated at :data:`CSV_BYTES_PER_VALUE` bytes a value):
+``--save-every N`` or ``[simulation] save_every = N`` keeps every Nth sample only.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
+import os
+import signal
 import sys
+import threading
+import warnings
 from pathlib import Path
-
 
 from . import __version__
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+
+MAX_CSV_BYTES = 2**30
+"""The largest trajectory.csv that ``wmrdyn simulate`` writes (estimated before the run) [bytes]."""
+CSV_BYTES_PER_VALUE = 24
+"""The estimate of one CSV value's size [bytes]: 17 significant digits, sign, exponent and comma."""
+_PNG_BYTES = 1 << 20  # room kept for the plot when checking the free space
 
 
 class UsageError(Exception):
     """Bad input from the user: reported as one line, exit status 2."""
 
 
+class RunError(Exception):
+    """The computation failed, or its files could not be written: one line, exit status 1."""
+
+
+class InternalError(Exception):
+    """Something the command did not expect: one line asking for a report, exit status 1."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT, SIGTERM or SIGHUP, raised where the program is, so that every cleanup runs.
+
+    Parameters
+    ----------
+    signum : int
+        The signal's number; the command exits with status 128 + signum.
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _one_line(text, limit: int = 300) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+@contextlib.contextmanager
+def _numerics():
+    """NumPy's floating-point warnings become exceptions (FloatingPointError), other warnings are
+    silenced: nothing reaches stderr but the command's own one-line messages."""
+    import numpy as np
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        warnings.simplefilter("error", RuntimeWarning)
+        with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
+            yield
+
+
 # -- wmrdyn simulate ---------------------------------------------------------------------------------
+
+
+def _save_every_option(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1 or str(value) != text.strip():
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text[:40]!r}")
+    return value
 
 
 def _add_simulate(sub) -> None:
@@ -28,53 +96,345 @@ def _add_simulate(sub) -> None:
         "simulate",
         help="simulate a scenario and write trajectory.csv and trajectory.png",
         description="Simulate a scenario file (or the built-in default) and write DIR/trajectory.csv "
-        "and DIR/trajectory.png; print a summary.",
+        "and DIR/trajectory.png, both or neither; print a summary. The output folder is created and "
+        f"checked before the run; a CSV over {MAX_CSV_BYTES // 2**30} GiB is refused (use --save-every).",
     )
     p.add_argument("scenario", nargs="?", type=Path, help="scenario file (TOML); the built-in default if omitted")
-    p.add_argument("--out", type=Path, default=Path("."), metavar="DIR", help="output folder (default: current folder)")
+    p.add_argument("--out", default=".", metavar="DIR", help="output folder, created if missing (default: the current folder)")
+    p.add_argument("--save-every", type=_save_every_option, metavar="N",
+                   help="keep every Nth step's sample (and the last) in the output; overrides [simulation] save_every")  # fmt: skip
     p.add_argument("--no-plot", action="store_true", help="write the CSV only")
     p.add_argument("-q", "--quiet", action="store_true", help="print no summary")
-    p.set_defaults(run=_run_simulate)
+    p.set_defaults(run=_run_simulate, parser=p)
+
+
+# the API's argument names -> the scenario's "[table] key"
+_API_FIELDS = {
+    "duration": "[simulation] duration", "dt": "[simulation] dt", "save_every": "[simulation] save_every",
+    "method": "[simulation] method", "rtol": "[simulation] rtol", "atol": "[simulation] atol",
+    "coordinates": "[simulation] coordinates", "pose": "[initial] pose", "velocity": "[initial] velocity",
+    "steering": "[initial] steering", "tau": "[input] tau", "wheel_torques": "[input] wheel_torques",
+    "steering_rates": "[input] steering_rates", "mass": "[robot] mass", "inertia": "[robot] inertia",
+    "centroid": "[robot] centroid", "model": "[robot]", "robot": "[robot]",
+}  # fmt: skip
+
+
+def _api_message(exc: BaseException) -> str | None:
+    """An API error ``"dt: expected ..."`` (or ``"duration, dt: ..."``) in the scenario's words,
+    ``"[simulation] dt: expected ..."``; None where it names no argument the scenario sets."""
+    text = _one_line(exc)
+    head, sep, rest = text.partition(": ")
+    if not sep:
+        return None
+    names = [name.strip() for name in head.split(",")]
+    first = [name.split()[0] if name else "" for name in names]
+    if not all(name in _API_FIELDS for name in first):
+        return None
+    fields = ", ".join(_API_FIELDS[f] + name[len(f):] for f, name in zip(first, names))
+    return f"{fields}: {rest}"
+
+
+def _prefix(scenario) -> str:
+    return "" if scenario.source == "<default>" else f"{scenario.source}: "
+
+
+def _csv_columns(robot) -> int:
+    """The number of trajectory.csv columns a run of ``robot`` writes."""
+    from .robot import WheeledRobot
+    from .trajectory import BASE_COLUMNS
+
+    columns = len(BASE_COLUMNS)
+    if isinstance(robot, WheeledRobot):
+        k = robot.steering_size
+        columns += robot.n_inputs + robot.n_wheels + robot.n_constraints + robot.n_castors
+        if k:
+            columns += 2 * k + len(robot.steering_angles(None))
+    return columns
+
+
+def _saved_samples(n_steps: int, save_every: int) -> int:
+    """Samples kept of a run of ``n_steps``: t = 0, every ``save_every``-th step, and the last."""
+    return n_steps // save_every + 1 + (1 if n_steps % save_every else 0)
+
+
+def _csv_estimate(scenario, save_every: int) -> tuple[int, int, int]:
+    """(rows, columns, bytes) of the CSV a run writes."""
+    rows = _saved_samples(scenario.n_steps, save_every)
+    columns = _csv_columns(scenario.robot)
+    return rows, columns, rows * columns * CSV_BYTES_PER_VALUE
+
+
+def _size(n: float) -> str:
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{int(n)} bytes"
+
+
+def _check_csv_size(scenario, save_every: int, given: bool) -> int:
+    """Refuse a CSV over MAX_CSV_BYTES, naming [simulation] dt / duration and the save_every that fits."""
+    rows, columns, nbytes = _csv_estimate(scenario, save_every)
+    if nbytes <= MAX_CSV_BYTES:
+        return nbytes
+    max_rows = MAX_CSV_BYTES // (columns * CSV_BYTES_PER_VALUE)
+    fits = max(2, math.ceil(scenario.n_steps / max(max_rows - 2, 1)))
+    while _csv_estimate(scenario, fits)[2] > MAX_CSV_BYTES:
+        fits += 1
+    what = f"[simulation] save_every = {save_every} still leaves" if given else "makes"
+    raise UsageError(
+        f"{_prefix(scenario)}[simulation] dt: duration = {scenario.duration:g} s in steps of dt = {scenario.dt:g} s "
+        f"{what} {rows} samples x {columns} columns, a CSV of about {_size(nbytes)}, over the limit of "
+        f"{MAX_CSV_BYTES // 2**30} GiB; keep every Nth sample with [simulation] save_every = N or --save-every N "
+        f"(N >= {fits} fits), or use a larger dt or a shorter duration"
+    )
+
+
+class _OutputFolder:
+    """``--out DIR``: created and checked before the run (the folders it made are removed again
+    where the check fails)."""
+
+    def __init__(self, text: str, names, need_bytes: int):
+        if text == "":
+            raise UsageError("--out '': expected a folder name (--out . for the current folder)")
+        self.text, self.path, self.created = text, Path(text), []
+        label = f"--out {text}"
+        if os.path.lexists(self.path) and not self.path.is_dir():
+            raise UsageError(f"{label}: not a folder")
+        missing, p = [], self.path
+        while not os.path.lexists(p) and p != p.parent:
+            missing.append(p)
+            p = p.parent
+        try:
+            for folder in reversed(missing):
+                folder.mkdir()
+                self.created.append(folder)
+        except OSError as exc:
+            self.remove_created()
+            raise UsageError(f"{label}: cannot create the folder {folder} ({exc.strerror or exc})") from None
+        try:
+            self._check(label, names, need_bytes)
+        except BaseException:
+            self.remove_created()
+            raise
+
+    def _check(self, label: str, names, need_bytes: int) -> None:
+        from ._files import atomic_path
+
+        for name in names:
+            target = self.path / name
+            if target.is_dir():
+                raise UsageError(f"{label}: {target} is a folder, so the file {name} cannot be written")
+        try:  # a probe: can a file be created here (and removed)? atomic_path removes it again
+            with atomic_path(self.path / ".wmrdyn-probe") as probe:
+                raise _Probe(probe)
+        except _Probe:
+            pass
+        except OSError as exc:
+            raise UsageError(f"{label}: cannot create files in this folder ({exc.strerror or exc})") from None
+        try:
+            st = os.statvfs(self.path)
+        except (OSError, AttributeError):
+            return
+        free = st.f_bavail * st.f_frsize
+        if free < need_bytes:
+            raise UsageError(f"{label}: not enough free space: the output needs about {_size(need_bytes)}, {_size(free)} free")
+
+    def remove_created(self) -> None:
+        """Remove the folders this made, where they are still empty."""
+        for folder in reversed(self.created):
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        self.created = []
+
+
+class _Probe(Exception):
+    pass
+
+
+def _every(traj, save_every: int):
+    """The samples at t = 0, every ``save_every``-th step and the last (until wmrdyn.simulate takes save_every)."""
+    import numpy as np
+
+    from .trajectory import Trajectory
+
+    n = len(traj) - 1
+    index = np.arange(0, n + 1, save_every)
+    if index[-1] != n:
+        index = np.append(index, n)
+    return Trajectory(
+        t=traj.t[index], pose=traj.pose[index], velocity=traj.velocity[index], tau=traj.tau[index],
+        kinetic_energy=traj.kinetic_energy[index], extra={k: np.asarray(v)[index] for k, v in traj.extra.items()},
+    )
+
+
+def _takes_save_every() -> bool:
+    import inspect
+
+    from .simulate import simulate
+
+    return "save_every" in inspect.signature(simulate).parameters
+
+
+_DIVERGED_HINT = "a smaller [simulation] dt may help, or smaller values in [initial] velocity and [input]"
+
+
+def _simulate(scenario, save_every: int):
+    """Run the scenario: its errors in the scenario's words (UsageError, RunError)."""
+    from .simulate import simulate
+
+    options = scenario.simulation_options()
+    options.pop("save_every", None)
+    subsample = save_every > 1 and not _takes_save_every()
+    if save_every > 1 and not subsample:
+        options["save_every"] = save_every
+    where = _prefix(scenario)
+    try:
+        with _numerics():
+            traj = simulate(scenario.robot, **options)
+    except MemoryError as exc:
+        mapped = _api_message(exc) if str(exc) else None
+        rows = _saved_samples(scenario.n_steps, save_every)
+        raise RunError(
+            f"{where}{mapped or '[simulation] duration, dt'}: not enough memory for a run of {scenario.n_steps} steps "
+            f"({rows} samples); keep fewer samples with --save-every N, or use a larger dt or a shorter duration"
+        ) from None
+    except (ArithmeticError, RuntimeWarning) as exc:  # FloatingPointError, OverflowError, ZeroDivisionError
+        text = _one_line(exc)
+        if "diverged" not in text:
+            text = f"the simulation overflowed ({text})"
+        raise RunError(f"{where}{text}; {_DIVERGED_HINT}") from None
+    except (ValueError, TypeError) as exc:
+        raise UsageError(f"{where}{_api_message(exc) or _one_line(exc)}") from None
+    if subsample:
+        traj = _every(traj, save_every)
+    _check_finite(traj, where)
+    return traj
+
+
+def _check_finite(traj, where: str) -> None:
+    """A trajectory whose every saved value is finite, or a RunError naming the first column that is not."""
+    import numpy as np
+
+    columns = [("pose", traj.pose), ("velocity", traj.velocity), ("tau", traj.tau), ("kinetic_energy", traj.kinetic_energy)]
+    for name, values in columns + list(traj.extra.items()):
+        values = np.asarray(values, dtype=float).reshape(len(traj), -1)
+        bad = ~np.all(np.isfinite(values), axis=1)
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise RunError(f"{where}the simulation diverged: non-finite {name} at t={traj.t[k]:g}; {_DIVERGED_HINT}")
+
+
+def _write(traj, scenario, folder: _OutputFolder, plot: bool) -> list[Path]:
+    """trajectory.csv and trajectory.png, both or neither."""
+    from ._files import atomic_paths
+
+    paths = [folder.path / "trajectory.csv"] + ([folder.path / "trajectory.png"] if plot else [])
+    try:
+        with atomic_paths(*paths) as temps:
+            traj.to_csv(temps[0])  # writes straight into the temporary file: no nested one
+            if plot:
+                from .plots import save_trajectory_plot
+
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    save_trajectory_plot(traj, temps[1], draw_robot=getattr(scenario.robot, "draw_footprint", None))
+    except OSError as exc:
+        name = Path(exc.filename).name if getattr(exc, "filename", None) else "the output"
+        if name.startswith(".trajectory.csv"):
+            name = "trajectory.csv"
+        elif name.startswith(".trajectory.png"):
+            name = "trajectory.png"
+        raise RunError(f"--out {folder.text}: cannot write {name} ({exc.strerror or _one_line(exc)}); nothing was written") from None
+    except (Interrupted, KeyboardInterrupt, RunError, UsageError):
+        raise
+    except Exception as exc:
+        raise InternalError(f"writing the output: {type(exc).__name__}: {_one_line(exc)}") from exc
+    return paths
 
 
 def _run_simulate(args) -> int:
-    from ._files import atomic_path
     from .scenario import ScenarioError, default_scenario, load_scenario
-    from .simulate import simulate
 
     try:
-        scenario = load_scenario(args.scenario) if args.scenario is not None else default_scenario()
+        with _numerics():
+            scenario = load_scenario(args.scenario) if args.scenario is not None else default_scenario()
     except ScenarioError as exc:
-        raise UsageError(str(exc)) from None
-    if args.out.exists() and not args.out.is_dir():
-        raise UsageError(f"--out {args.out}: not a folder")
-
-    traj = simulate(scenario.robot, **scenario.simulation_options())
-
-    args.out.mkdir(parents=True, exist_ok=True)
-    csv_path, png_path = args.out / "trajectory.csv", args.out / "trajectory.png"
-    # Both files appear together or neither does: each is written to a temporary file first.
-    with atomic_path(csv_path) as csv_tmp:
-        traj.to_csv(csv_tmp)
-        if not args.no_plot:
-            from .plots import save_trajectory_plot
-
-            save_trajectory_plot(traj, png_path, draw_robot=getattr(scenario.robot, "draw_footprint", None))
+        raise UsageError(_one_line(exc, 400)) from None
+    except ArithmeticError as exc:
+        raise UsageError(f"{args.scenario or '<default>'}: a number in the scenario is out of range ({_one_line(exc)})") from None
+    given = args.save_every is not None or scenario.save_every is not None
+    save_every = args.save_every if args.save_every is not None else (scenario.save_every or 1)
+    names = ["trajectory.csv"] + ([] if args.no_plot else ["trajectory.png"])
+    need = _check_csv_size(scenario, save_every, given) + (0 if args.no_plot else _PNG_BYTES)
+    folder = _OutputFolder(args.out, names, need)
+    for line in scenario.warnings:
+        print(f"wmrdyn simulate: warning: {_prefix(scenario)}{line}", file=sys.stderr)
+    traj = _simulate(scenario, save_every)
+    written = _write(traj, scenario, folder, plot=not args.no_plot)
     if not args.quiet:
-        _print_summary(scenario, traj, [csv_path] + ([] if args.no_plot else [png_path]))
+        _print_summary(scenario, traj, written, save_every)
     return EXIT_OK
 
 
-def _print_summary(scenario, traj, written) -> None:
+def _vector(values) -> str:
+    return "[" + ", ".join(f"{float(v):g}" for v in values) + "]"
+
+
+def _signal_text(signal_, unit: str) -> str:
+    from .inputs import Constant, InputTable
+
+    if isinstance(signal_, Constant):
+        return f"= {_vector(signal_.value)} {unit} (constant)"
+    if isinstance(signal_, InputTable):
+        times = signal_.times
+        return f"[{unit}] (table of {len(times)} rows, t = {times[0]:g} to {times[-1]:g} s)"
+    return f"[{unit}] (a function)"
+
+
+def _input_text(scenario) -> str:
+    """What the run applies, in plain words: the wheel torques, steering rates, the force tau."""
+    from .robot import WheeledRobot
+
+    robot, given = scenario.robot, set(scenario.inputs)
+    if not isinstance(robot, WheeledRobot):
+        return f"tau {_signal_text(scenario.tau, 'N, N, N m')}" if "tau" in given else "no force (tau = 0)"
+    parts = [f"wheel torques {_signal_text(scenario.wheel_torques, 'N m')}" if "wheel_torques" in given else "no wheel torques"]
+    if robot.steering_size:
+        parts.append(f"steering rates {_signal_text(scenario.steering_rates, 'rad/s')}" if "steering_rates" in given else "no steering rates (steering held)")
+    if "tau" in given:
+        parts.append(f"external force tau {_signal_text(scenario.tau, 'N, N, N m')}")
+    return "; ".join(parts)
+
+
+def _wrapped(angle: float) -> float:
+    """``angle`` [rad] wrapped to (-pi, pi]."""
+    w = math.remainder(angle, 2 * math.pi)
+    return math.pi if w <= -math.pi else w
+
+
+def _print_summary(scenario, traj, written, save_every: int = 1) -> None:
     x, y, psi = traj.pose[-1]
     dT = traj.kinetic_energy[-1] - traj.kinetic_energy[0]
     work = traj.work[-1]
+    samples = len(traj)
+    if scenario.method == "rk45":
+        tolerances = "".join(f", {k} = {v:g}" for k, v in (("rtol", scenario.rtol), ("atol", scenario.atol)) if v is not None)
+        kept = f", every {save_every}th kept" if save_every > 1 else ""
+        run = f"{traj.t[-1]:g} s, {samples} output samples every {scenario.dt:g} s{kept} (rk45, adaptive steps{tolerances})"
+    else:
+        run = f"{traj.t[-1]:g} s in {scenario.n_steps} steps of {scenario.dt:g} s ({scenario.method})"
+        if save_every > 1:
+            run += f"; {samples} samples saved (every {save_every}th step and the last)"
+    wrapped = _wrapped(float(psi))
+    heading = f"psi = {psi:.6f} rad" + (f" ({wrapped:.6f} rad wrapped to (-pi, pi])" if abs(wrapped - psi) > 1e-12 else "")
+    basis = f" (trapezoid rule on the {samples} saved samples)" if save_every > 1 else ""
     print(f"scenario:     {scenario.source}")
     print(f"robot:        {scenario.robot!r}")
-    print(f"simulated:    {traj.t[-1]:g} s in {len(traj) - 1} steps of {scenario.dt:g} s ({scenario.method})")
-    print(f"final pose:   x = {x:.6f} m, y = {y:.6f} m, psi = {psi:.6f} rad")
+    print(f"input:        {_input_text(scenario)}")
+    print(f"simulated:    {run}")
+    print(f"final pose:   x = {x:.6f} m, y = {y:.6f} m, {heading}")
     print(f"final xi:     u = {traj.velocity[-1, 0]:.6f} m/s, v = {traj.velocity[-1, 1]:.6f} m/s, r = {traj.velocity[-1, 2]:.6f} rad/s")
-    print(f"energy:       T(end) - T(0) = {dT:.9g} J, work of tau = {work:.9g} J (difference {dT - work:.3g} J)")
+    print(f"energy:       T(end) - T(0) = {dT:.9g} J, work of tau = {work:.9g} J (difference {dT - work:.3g} J){basis}")
     for path in written:
         print(f"wrote:        {path}")
 
@@ -83,19 +443,29 @@ def _print_summary(scenario, traj, written) -> None:
 
 
 def _add_scenario(sub) -> None:
+    from .scenario import TEMPLATES
+
     p = sub.add_parser(
         "scenario",
-        help="print the default scenario as a commented TOML template",
-        description="Print the built-in default scenario, a commented TOML template to start from: "
-        "wmrdyn scenario > my.toml",
+        help="print a commented scenario template (one per robot type)",
+        description="Print a commented TOML scenario template to start from, one per robot type: "
+        "wmrdyn scenario --robot mecanum > my.toml. Each runs as printed.",
     )
-    p.set_defaults(run=_run_scenario)
+    p.add_argument("--robot", choices=list(TEMPLATES), default="rigid-body", metavar="NAME",
+                   help=f"the robot type: {', '.join(TEMPLATES)} (default: rigid-body)")  # fmt: skip
+    p.add_argument("--list", action="store_true", help="list the templates' names and what each shows")
+    p.set_defaults(run=_run_scenario, parser=p)
 
 
 def _run_scenario(args) -> int:
-    from .scenario import DEFAULT_SCENARIO_TOML
+    from .scenario import TEMPLATES, template
 
-    sys.stdout.write(DEFAULT_SCENARIO_TOML)
+    if args.list:
+        width = max(map(len, TEMPLATES))
+        for name, what in TEMPLATES.items():
+            print(f"{name:<{width}}  {what}")
+        return EXIT_OK
+    sys.stdout.write(template(args.robot))
     return EXIT_OK
 
 
@@ -124,7 +494,7 @@ def _add_derive(sub) -> None:
         default="text",
         help="plain text (default), a LaTeX align* block (amsmath), or a NumPy module for D and n",
     )
-    p.set_defaults(run=_run_derive)
+    p.set_defaults(run=_run_derive, parser=p)
 
 
 def _run_derive(args) -> int:
@@ -162,9 +532,11 @@ def _run_derive(args) -> int:
 # -- entry point -------------------------------------------------------------------------------------
 
 COMMANDS = [_add_simulate, _add_scenario, _add_derive]
+_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``wmrdyn`` argument parser, with its subcommands."""
     parser = argparse.ArgumentParser(
         prog="wmrdyn",
         description="Dynamics of wheeled mobile robots: D xi_dot + n(xi) = tau, eta_dot = J(psi) xi.",
@@ -176,30 +548,104 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@contextlib.contextmanager
+def _signals_raise():
+    """While the command runs, SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted`: the cleanup
+    of the files being written runs, whichever comes. A second signal while that exception unwinds is
+    ignored, so the cleanup finishes. Signals the caller ignores (``nohup``) stay ignored; the
+    previous handlers come back at the end."""
+    state = {"active": True, "raised": False}
+
+    def handler(signum, frame):
+        if not state["active"] or state["raised"]:
+            return
+        state["raised"] = True
+        raise Interrupted(signum)
+
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for name in _SIGNALS:
+            number = getattr(signal, name, None)
+            if number is None or signal.getsignal(number) is signal.SIG_IGN:
+                continue
+            try:
+                previous[number] = signal.signal(number, handler)
+            except (ValueError, OSError):  # pragma: no cover - not settable here
+                pass
+    try:
+        yield
+    finally:
+        state["active"] = False
+        for number, old in previous.items():
+            signal.signal(number, signal.SIG_DFL if old is None else old)
+
+
+def _parse(parser, argv):
+    """Parse ``argv``; an unknown option of a subcommand is reported with that subcommand's usage."""
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        sub = getattr(args, "parser", None)
+        tokens = list(sys.argv[1:] if argv is None else argv)
+        after = tokens.index(args.command) + 1 if args.command in tokens else 0
+        if sub is not None and all(t in tokens[after:] for t in extra):
+            sub.error(f"unrecognized arguments: {' '.join(extra)}")
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
+
+
 def main(argv=None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Raises
+    ------
+    SystemExit
+        For ``--help`` and ``--version`` (status 0) and for bad options (status 2), which argparse
+        reports with the usage of the command at fault.
+    """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = _parse(parser, argv)  # --help, --version and usage errors raise SystemExit, as argparse does
     if getattr(args, "run", None) is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    name = f"wmrdyn {args.command}"
     try:
-        return args.run(args)
-    except UsageError as exc:
-        print(f"wmrdyn {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except (ValueError, TypeError) as exc:
-        print(f"wmrdyn {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except (FloatingPointError, RuntimeError) as exc:
-        print(f"wmrdyn {args.command}: failed: {exc}", file=sys.stderr)
-        return EXIT_FAILURE
-    except OSError as exc:
-        print(f"wmrdyn {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_FAILURE
-    except KeyboardInterrupt:
-        print(f"wmrdyn {args.command}: interrupted", file=sys.stderr)
-        return 130
+        with _signals_raise():
+            try:
+                return args.run(args)
+            except UsageError as exc:
+                print(f"{name}: error: {_one_line(exc, 600)}", file=sys.stderr)
+                return EXIT_USAGE
+            except RunError as exc:
+                print(f"{name}: failed: {_one_line(exc, 600)}", file=sys.stderr)
+                return EXIT_FAILURE
+            except InternalError as exc:
+                print(f"{name}: internal error: {_one_line(exc)} (please report)", file=sys.stderr)
+                return EXIT_FAILURE
+            except (ValueError, TypeError) as exc:
+                print(f"{name}: error: {_one_line(exc, 600)}", file=sys.stderr)
+                return EXIT_USAGE
+            except (FloatingPointError, RuntimeError) as exc:
+                print(f"{name}: failed: {_one_line(exc, 600)}", file=sys.stderr)
+                return EXIT_FAILURE
+            except OSError as exc:
+                print(f"{name}: error: {_one_line(exc, 600)}", file=sys.stderr)
+                return EXIT_FAILURE
+            except MemoryError:
+                print(f"{name}: failed: out of memory", file=sys.stderr)
+                return EXIT_FAILURE
+            except Exception as exc:  # the last guard: never a traceback
+                print(f"{name}: internal error: {type(exc).__name__}: {_one_line(exc)} (please report)", file=sys.stderr)
+                return EXIT_FAILURE
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        with contextlib.suppress(Exception):
+            print(f"{name}: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+        return 128 + int(signum)
 
 
 if __name__ == "__main__":  # pragma: no cover
