@@ -54,3 +54,15 @@ def test_a_wheeled_robot_plots_what_its_user_gave_and_wants():
     assert lines["phi_dot [rad/s]"] == [f"wheel_rates_{i}" for i in range(4)]
     assert lines["angle [rad]"] == ["steering_angles_0", "steering_angles_1"]
     np.testing.assert_array_equal(fig.axes[labels.index("torque [N m]")].get_lines()[0].get_ydata(), traj.extra["wheel_torques"][:, 0])
+
+
+def test_a_long_run_is_drawn_through_its_extremes():
+    n = 200_001
+    t = np.linspace(0.0, 200.0, n)
+    spike = np.zeros(n)
+    spike[123_457] = 5.0  # one sample: the plot must still show it
+    traj = wmrdyn.Trajectory(t, np.zeros((n, 3)), np.column_stack([spike, np.zeros(n), np.zeros(n)]), np.zeros((n, 3)), np.zeros(n))
+    fig = plot_trajectory(traj)
+    (u, v) = fig.axes[1].get_lines()
+    assert len(u.get_xdata()) <= 25_000 and u.get_ydata().max() == 5.0
+    assert u.get_xdata()[0] == 0.0 and u.get_xdata()[-1] == 200.0

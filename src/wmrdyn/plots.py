@@ -64,12 +64,29 @@ def time_panels(traj: Trajectory) -> list[tuple[str, str, list[tuple[str, np.nda
     return velocity + wheels + energy + force
 
 
+_MAX_POINTS = 20_000  # per line: a long run is drawn through the extremes of each stretch of samples
+
+
+def _envelope(n: int, values: np.ndarray) -> np.ndarray:
+    """Indices of at most about _MAX_POINTS samples of ``values`` that keep its extremes: the first
+    and last sample, and the smallest and largest of each stretch, so no peak is lost."""
+    if n <= _MAX_POINTS:
+        return np.arange(n)
+    size = math.ceil(n / (_MAX_POINTS // 2))
+    m = (n // size) * size
+    blocks = values[:m].reshape(-1, size)
+    start = np.arange(0, m, size)
+    picks = np.concatenate([start + np.argmin(blocks, axis=1), start + np.argmax(blocks, axis=1), np.arange(m, n), [0, n - 1]])
+    return np.unique(picks)
+
+
 def plot_trajectory(traj: Trajectory, *, heading_marks: int = 20, draw_robot=None):
     """A figure: the path of B in I with heading arrows, and each of :func:`time_panels` over time.
 
     The path takes the top of the left column; the time panels (u and v; r; for a wheeled robot the
     wheel torques, wheel rates and steering angles; F_x and F_y; M_z; energy and work) fill the rest,
-    each with its unit on its y axis.
+    each with its unit on its y axis. A line of more than 20 000 samples is drawn through the
+    smallest and largest sample of each stretch of them, so that its extremes stay visible.
 
     Parameters
     ----------
@@ -105,7 +122,8 @@ def plot_trajectory(traj: Trajectory, *, heading_marks: int = 20, draw_robot=Non
         ax = fig.add_subplot(cell, sharex=first)
         first = first or ax
         for label, values in lines:
-            ax.plot(traj.t, values, lw=1.1, ls="--" if label == "work of tau" else "-", label=label)
+            keep = _envelope(len(traj), np.asarray(values))
+            ax.plot(traj.t[keep], values[keep], lw=1.1, ls="--" if label == "work of tau" else "-", label=label)
         if max(float(np.max(np.abs(values), initial=0.0)) for _, values in lines) < 1e-10:
             ax.set_ylim(-1.0, 1.0)  # zero but for rounding: no axis zoomed in on 1e-17 noise
         ax.set(ylabel=ylabel, title=title, xlabel="t [s]")
@@ -118,7 +136,8 @@ def plot_trajectory(traj: Trajectory, *, heading_marks: int = 20, draw_robot=Non
 
 def _draw_path(ax, traj: Trajectory, heading_marks: int, draw_robot) -> None:
     x, y, psi = traj.pose.T
-    ax.plot(x, y, lw=1.2, color="C0", label="path of B")
+    keep = np.unique(np.concatenate([_envelope(len(traj), x), _envelope(len(traj), y)]))
+    ax.plot(x[keep], y[keep], lw=1.2, color="C0", label="path of B")
     idx = np.unique(np.linspace(0, len(traj) - 1, max(heading_marks, 2)).astype(int))
     span = max(float(np.max(x) - np.min(x)), float(np.max(y) - np.min(y)), 1e-9)
     ax.quiver(x[idx], y[idx], np.cos(psi[idx]), np.sin(psi[idx]), angles="xy", scale_units="xy",
