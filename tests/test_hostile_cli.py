@@ -298,11 +298,12 @@ def test_a_signal_while_writing_leaves_no_temporary_file(tmp_path, signals, stat
     out = tmp_path / "o"
     proc = _start(tmp_path, scenario, "--out", out, "--no-plot")
     _wait_for(lambda: _writing(out), proc)
-    for sig in signals:
+    for sig in signals:  # a second one at once: while the first one's cleanup runs
         proc.send_signal(sig)
-        time.sleep(0.05)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == status, err
+    # 128 + N; or killed by N (what a shell reports as 128 + N too), where a second signal came after
+    # main() had cleaned up, reported and put back the default handler
+    assert proc.returncode == status or (len(signals) > 1 and proc.returncode == -signals[0]), err
     assert one_line(err) == f"wmrdyn simulate: interrupted ({signal.Signals(signals[0]).name})"
     assert list(out.iterdir()) == []
 

@@ -171,7 +171,7 @@ def _size(n: float) -> str:
     return f"{int(n)} bytes"
 
 
-def _check_csv_size(scenario, save_every: int, given: bool) -> int:
+def _check_csv_size(scenario, save_every: int, given: str | None) -> int:
     """Refuse a CSV over MAX_CSV_BYTES, naming [simulation] dt / duration and the save_every that fits."""
     rows, columns, nbytes = _csv_estimate(scenario, save_every)
     if nbytes <= MAX_CSV_BYTES:
@@ -180,7 +180,7 @@ def _check_csv_size(scenario, save_every: int, given: bool) -> int:
     fits = max(2, math.ceil(scenario.n_steps / max(max_rows - 2, 1)))
     while _csv_estimate(scenario, fits)[2] > MAX_CSV_BYTES:
         fits += 1
-    what = f"[simulation] save_every = {save_every} still leaves" if given else "makes"
+    what = f"with {given} {save_every} still makes" if given else "makes"
     raise UsageError(
         f"{_prefix(scenario)}[simulation] dt: duration = {scenario.duration:g} s in steps of dt = {scenario.dt:g} s "
         f"{what} {rows} samples x {columns} columns, a CSV of about {_size(nbytes)}, over the limit of "
@@ -288,6 +288,13 @@ def _simulate(scenario, save_every: int):
     if save_every > 1 and not subsample:
         options["save_every"] = save_every
     where = _prefix(scenario)
+    if subsample and (scenario.n_steps + 1) * _csv_columns(scenario.robot) * 8 > MAX_CSV_BYTES:
+        # this wmrdyn.simulate keeps every step: thinning comes after the run, in memory
+        raise UsageError(
+            f"{where}[simulation] dt: a run of {scenario.n_steps} steps would hold every step in memory "
+            f"(about {_size((scenario.n_steps + 1) * _csv_columns(scenario.robot) * 8)}) before keeping every "
+            f"{save_every}th; use a larger dt or a shorter duration"
+        )
     try:
         with _numerics():
             traj = simulate(scenario.robot, **options)
@@ -304,6 +311,9 @@ def _simulate(scenario, save_every: int):
             text = f"the simulation overflowed ({text})"
         raise RunError(f"{where}{text}; {_DIVERGED_HINT}") from None
     except (ValueError, TypeError) as exc:
+        if "Maximum allowed size exceeded" in str(exc):  # NumPy: an array too large to describe
+            raise RunError(f"{where}[simulation] duration, dt: a run of {scenario.n_steps} steps is too large to hold; "
+                           "use a larger dt or a shorter duration") from None  # fmt: skip
         raise UsageError(f"{where}{_api_message(exc) or _one_line(exc)}") from None
     if subsample:
         traj = _every(traj, save_every)
@@ -362,8 +372,10 @@ def _run_simulate(args) -> int:
         raise UsageError(_one_line(exc, 400)) from None
     except ArithmeticError as exc:
         raise UsageError(f"{args.scenario or '<default>'}: a number in the scenario is out of range ({_one_line(exc)})") from None
-    given = args.save_every is not None or scenario.save_every is not None
-    save_every = args.save_every if args.save_every is not None else (scenario.save_every or 1)
+    if args.save_every is not None:
+        save_every, given = args.save_every, "--save-every"
+    else:
+        save_every, given = scenario.save_every or 1, "[simulation] save_every =" if scenario.save_every else None
     names = ["trajectory.csv"] + ([] if args.no_plot else ["trajectory.png"])
     need = _check_csv_size(scenario, save_every, given) + (0 if args.no_plot else _PNG_BYTES)
     folder = _OutputFolder(args.out, names, need)
