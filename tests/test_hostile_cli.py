@@ -401,6 +401,7 @@ def test_huge_lists_are_never_echoed_whole(tmp_path, capsys):
 HUGE = [
     ("rigid-body", "mass = 12.0", "mass = 1e-300", "[robot] mass"),
     ("rigid-body", "inertia = 0.7", "inertia = 1e308", "[robot] inertia"),
+    ("rigid-body", "mass = 12.0", "mass = 1" + "0" * 400, "[robot] mass"),  # an integer beyond the floats
     ("rigid-body", "centroid = [0.15, -0.08]", "centroid = [1e308, 0.0]", "[robot] centroid[0]"),
     ("rigid-body", "velocity = [0.8, -0.3, 2.0]", "velocity = [1e200, 1e200, 1e200]", "[initial] velocity[0]"),
     ("rigid-body", "pose = [0.0, 0.0, 0.0]", "pose = [1e308, 0.0, 1e308]", "[initial] pose[0]"),

@@ -258,7 +258,7 @@ def _number(table: str, key: str, value, *, positive: bool = False, size: bool =
     try:
         value = float(value)
     except OverflowError:  # a TOML integer beyond the float range
-        value = math.copysign(math.inf, value)
+        value = math.inf if value > 0 else -math.inf
     if not np.isfinite(value):
         raise ScenarioError(f"{_where(table, key)}: expected a finite number, got {short(value)}")
     if (positive or size) and value <= 0:
