@@ -100,6 +100,14 @@ def test_a_binary_file_is_named_as_not_utf8(tmp_path, capsys):
     assert str(binary) in line and "not UTF-8 text" in line
 
 
+def test_an_integer_too_long_for_python_is_invalid_toml_naming_the_file(tmp_path, capsys):
+    path = tmp_path / "digits.toml"
+    path.write_text("[robot]\nmass = " + "9" * 5000 + "\n")
+    assert main(["simulate", str(path), "--out", str(tmp_path / "o")]) == 2
+    line = one_line(capsys.readouterr().err)
+    assert f"{path}: not valid TOML" in line and len(line) < 300
+
+
 # -- 2. --out is checked before simulating; the files are all or nothing --------------------------------
 
 

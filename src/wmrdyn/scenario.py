@@ -676,6 +676,8 @@ def load_scenario(path) -> Scenario:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
     except RecursionError:
         raise ScenarioError(f"{path}: not valid TOML (nested too deeply)") from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise ScenarioError(f"{path}: not valid TOML ({str(exc)[:120]})") from None
     try:
         return parse_scenario(data, source=str(path))
     except ScenarioError as exc:
