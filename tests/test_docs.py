@@ -160,16 +160,16 @@ def relative_residual(scenario, dt):
 
 
 def test_the_quoted_energy_residuals_are_the_measured_ones():
-    from wmrdyn.scenario import default_scenario, load_scenario
+    from wmrdyn.scenario import default_scenario, parse_scenario, template, tomllib
 
     equations, readme = prose((DOCS / "equations.md").read_text(encoding="utf-8")), prose(README)
     rigid = relative_residual(default_scenario(), 1e-3)
     assert f"{rigid:.1e}" == "2.0e-08"
     assert "2.0e-8 relative for the default scenario at dt = 1e-3" in readme
     assert "differ by 2.0e-8 of the energy change" in readme and "differ by 2.0e-8 of the energy change" in equations
-    wheeled = relative_residual(load_scenario(ROOT / "examples" / "differential_drive.toml"), 1e-3)
+    wheeled = relative_residual(parse_scenario(tomllib.loads(template("differential-drive"))), 1e-3)
     assert f"{wheeled:.1e}" == "2.7e-08"
-    assert "2.7e-8 for `examples/differential_drive.toml` at dt = 1e-3" in readme
+    assert "2.7e-8 for the `differential-drive` template at dt = 1e-3" in readme
     # what is left is the trapezoid rule's O(dt^2), not the model: halving dt quarters it
     assert 3.8 < rigid / relative_residual(default_scenario(), 5e-4) < 4.2
 
