@@ -21,8 +21,9 @@ from ._progress import Progress
 from .body import RigidBody
 from .inputs import Constant, InputTable, _Checked
 from .robot import WheeledRobot
-from .simulate import time_grid
-from .trajectory import Trajectory
+from .simulate import _save_every, _saved_count, _saved_steps, _step_times
+from .simulate import _step_plan as _plan
+from .trajectory import Trajectory, _fmt_extras, _fmt_samples, _fmt_vector
 
 __all__ = ["simulate_batch", "BatchTrajectory", "BATCH_MODELS", "BACKENDS"]
 
@@ -32,6 +33,9 @@ _EXTRA_PREFIX = "extra__"  # how the entries of BatchTrajectory.extra are named 
 # Robot-steps per kernel call: small enough for the progress bar to move, large enough that the
 # call overhead (tens of microseconds) does not show.
 _CHUNK_ROBOT_STEPS = 1 << 20
+# Steps per kernel call of a run under an InputTable, which is sampled chunk by chunk: its values
+# take a couple of MB whatever the length of the run.
+_CHUNK_TABLE_STEPS = 1 << 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,6 +82,19 @@ class BatchTrajectory:
             if np.shape(arr)[:2] != (N, K) or np.ndim(arr) > 3:
                 raise ValueError(f"extra[{name!r}]: expected shape ({N}, {K}) or ({N}, {K}, k), got {np.shape(arr)}")
 
+    def __repr__(self) -> str:
+        N, K = self.pose.shape[:2]
+        robots = f"{N} robot" + ("s" if N != 1 else "")
+        if K == 0 or N == 0:
+            return f"BatchTrajectory({robots}, {_fmt_samples(self.t)}, {_fmt_extras(self.extra)})"
+        pose = self.final_pose
+        if N == 1:
+            final = f"final pose {_fmt_vector(pose[0])}, final velocity {_fmt_vector(self.final_velocity[0])}"
+        else:
+            lo, hi = np.min(pose, axis=0), np.max(pose, axis=0)
+            final = f"final pose of robot 0 {_fmt_vector(pose[0])}, final poses from {_fmt_vector(lo)} to {_fmt_vector(hi)}"
+        return f"BatchTrajectory({robots}, {_fmt_samples(self.t)}, {final}, {_fmt_extras(self.extra)})"
+
     @property
     def n_robots(self) -> int:
         """N, the number of robots."""
@@ -102,7 +119,7 @@ class BatchTrajectory:
         """The samples of robot ``i`` as a :class:`~wmrdyn.trajectory.Trajectory` (arrays copied)."""
         N = self.n_robots
         if not isinstance(i, (int, np.integer)) or not -N <= i < N:
-            raise ValueError(f"i: expected a robot index in [-{N}, {N}), got {i!r}")
+            raise ValueError(f"i: expected a robot index in [-{N}, {N}), got {check._show(i)}")
         return Trajectory(
             t=self.t.copy(),
             pose=np.array(self.pose[i]),
@@ -280,11 +297,17 @@ def _simulate_rigid_bodies(model: RigidBody, *, duration, dt, pose, velocity, ta
     save_every = _save_every(save_every)
     threads = _threads(threads, kernels)
     n_steps, h, h_last = _step_plan(duration, dt)
+    duration, dt = float(duration), float(dt)
 
     eta0 = _state_input("pose", pose)
     xi0 = _state_input("velocity", velocity)
-    tau_nodes, tau_mids, tau_at = _tau_input(tau, duration, dt, n_steps)
-    N = _robot_count(model, eta0, xi0, tau_nodes)
+    force = _tau_input(tau, duration, dt, n_steps)
+    N = _robot_count(model, eta0, xi0, force)
+
+    check.check_run_size(_saved_count(n_steps, save_every), N, 10, duration=duration, dt=dt, save_every=save_every)
+    index = _saved_steps(n_steps, save_every)
+    K = index.size
+    t = _step_times(index, dt, n_steps, duration)
 
     params = np.ascontiguousarray(
         np.stack(np.broadcast_arrays(model.mass, model.inertia, model.x_bc, model.y_bc, np.empty(N))[:4], axis=-1),
@@ -293,59 +316,103 @@ def _simulate_rigid_bodies(model: RigidBody, *, duration, dt, pose, velocity, ta
     eta0 = np.broadcast_to(eta0, (N, 3))
     xi0 = np.broadcast_to(xi0, (N, 3))
     xb, yb = params[:, 2], params[:, 3]
-    if coords == kernels.CENTROIDAL:
-        y = kernels.centroidal_state(xb, yb, *eta0.T, *xi0.T)
-    else:
-        y = tuple(eta0.T) + tuple(xi0.T)
-    state = np.ascontiguousarray(np.stack(np.broadcast_arrays(*y), axis=-1))
+    with np.errstate(all="ignore"):  # a diverging run is reported below, in one message
+        if coords == kernels.CENTROIDAL:
+            y = kernels.centroidal_state(xb, yb, *eta0.T, *xi0.T)
+        else:
+            y = tuple(eta0.T) + tuple(xi0.T)
+        state = np.ascontiguousarray(np.stack(np.broadcast_arrays(*y), axis=-1))
+        energy0 = _saved_now(kernels, coords, params, state)
+    check.check_saved(np.zeros(1), {"kinetic_energy": energy0[:, None]}, batch=True)  # the initial state
     comp = np.zeros_like(state)
 
-    index = _saved_steps(n_steps, save_every)
-    K = index.size
-    t = index * float(dt)
-    t[index == n_steps] = float(duration)
     out_pose = np.empty((N, K, 3))
     out_vel = np.empty((N, K, 3))
     out_energy = np.empty((N, K))
     if save_every > 0:
         out_pose[:, 0] = eta0
         out_vel[:, 0] = xi0
-        out_energy[:, 0] = _saved_now(kernels, coords, params, state)
+        out_energy[:, 0] = energy0
 
     advance = kernels.advance_numba if backend == "numba" else kernels.advance_numpy
     chunk = max(1, _CHUNK_ROBOT_STEPS // N)
-    if save_every > 0:
-        chunk = max(save_every, chunk - chunk % save_every)
-    no_mids = np.empty((0, tau_nodes.shape[1], 3))
-    bar = Progress(n_steps, progress, label=f"simulating {N} robots")
+    if force.sampled:
+        chunk = min(chunk, _CHUNK_TABLE_STEPS)
+    no_mids = np.empty((0, force.width, 3))
+    bar = Progress(n_steps, progress, label=_label(N))
     try:
         with _numba_threads(threads if backend == "numba" else None, kernels):
-            for k0 in range(0, n_steps, chunk):
-                n = min(chunk, n_steps - k0)
+            for k0, n, every, final, slot in _kernel_calls(n_steps, save_every, chunk):
                 last = k0 + n == n_steps
-                if tau_nodes.shape[0] > 1:
-                    nodes = _kernel_array(tau_nodes[k0 : k0 + n + 1])
-                    mids = no_mids if tau_mids is None else _kernel_array(tau_mids[k0 : k0 + n])
-                else:
-                    nodes, mids = tau_nodes, no_mids
+                nodes = force.nodes(k0, n)
+                mids = force.mids(k0, n)
                 advance(
-                    params, state, comp, nodes, mids, method_id, coords, n, h, h_last if last else h,
-                    save_every if save_every > 0 else n + 1, 1 if last else 0,
-                    out_pose, out_vel, out_energy, k0 // save_every + 1 if save_every > 0 else 0,
+                    params, state, comp, nodes, no_mids if mids is None else mids, method_id, coords, n, h,
+                    h_last if last else h, every, final, out_pose, out_vel, out_energy, slot,
                 )  # fmt: skip
                 bar.update(k0 + n)
     finally:
         bar.close()
 
-    bad = ~np.all(np.isfinite(state), axis=1)
-    if np.any(bad):
-        robots = np.flatnonzero(bad)
-        raise FloatingPointError(
-            f"the simulation diverged: non-finite state at t={float(duration)} for robots {robots[:10].tolist()}"
-            + (f" and {robots.size - 10} more" if robots.size > 10 else "")
-        )
-    tau_saved = np.broadcast_to(np.swapaxes(tau_at(index, t), 0, 1), (N, K, 3))
-    return BatchTrajectory(t=t, pose=out_pose, velocity=out_vel, tau=tau_saved, kinetic_energy=out_energy)
+    with np.errstate(all="ignore"):
+        tau_saved = np.broadcast_to(np.swapaxes(force.at(index, t), 0, 1), (N, K, 3))
+    fields = {"pose": out_pose, "velocity": out_vel, "tau": tau_saved, "kinetic_energy": out_energy}
+    check.check_saved(t, fields, batch=True, certified=_certified(state, ("pose", "velocity")))
+    return BatchTrajectory(t=t, **fields)
+
+
+def _certified(state: np.ndarray, names: tuple) -> tuple:
+    """``names`` if every robot's final state is finite (then so were all its states), else ()."""
+    return names if np.all(np.isfinite(state)) else ()
+
+
+def _label(N: int) -> str:
+    return f"simulating {N} robot" + ("s" if N != 1 else "")
+
+
+def _kernel_calls(n_steps: int, save_every: int, chunk: int):
+    """The kernel calls of a run: ``(k0, n, every, final, slot)`` for each, in order.
+
+    Each call takes the ``n`` steps from step ``k0``, saves after every ``every``-th of them to the
+    slots from ``slot`` on and, if ``final`` is 1 and ``n`` is not a multiple of ``every``, saves its
+    last state to the next slot (the kernels' ``save_every``, ``save_final`` and ``s0``). Calls take at
+    most ``chunk`` steps (at least one save period where it is shorter, so that the kernel's count of
+    steps since the last save never spans two calls); a period longer than ``chunk`` is cut into
+    calls that save nothing, but the last, which saves its final state.
+    """
+    if save_every == 0:  # the final state alone
+        for k0 in range(0, n_steps, chunk):
+            n = min(chunk, n_steps - k0)
+            yield k0, n, n + 1, int(k0 + n == n_steps), 0
+        return
+    if save_every <= chunk:
+        chunk -= chunk % save_every
+        for k0 in range(0, n_steps, chunk):
+            n = min(chunk, n_steps - k0)
+            yield k0, n, save_every, int(k0 + n == n_steps), k0 // save_every + 1
+        return
+    k0 = 0
+    while k0 < n_steps:
+        k1 = min(k0 + chunk, (k0 // save_every + 1) * save_every, n_steps)
+        on_period = k1 % save_every == 0
+        yield k0, k1 - k0, k1 - k0 + 1, int(on_period or k1 == n_steps), k1 // save_every + (0 if on_period else 1)
+        k0 = k1
+
+
+def _only_robot(batch: BatchTrajectory) -> Trajectory:
+    """The one robot of a batch as a :class:`~wmrdyn.trajectory.Trajectory`, without copying its samples
+    (a broadcast tau or extra, read-only, is made an array of its own)."""
+    if batch.n_robots != 1:
+        return batch.robot(0)
+
+    def own(arr):
+        arr = arr[0]
+        return arr if arr.flags.writeable else np.array(arr)
+
+    return Trajectory(
+        t=batch.t, pose=own(batch.pose), velocity=own(batch.velocity), tau=own(batch.tau),
+        kinetic_energy=own(batch.kinetic_energy), extra={name: own(arr) for name, arr in batch.extra.items()},
+    )  # fmt: skip
 
 
 def _simulate_wheeled_robots(model: WheeledRobot, **keywords) -> BatchTrajectory:
@@ -366,13 +433,13 @@ BATCH_MODELS: dict[type, Callable[..., BatchTrajectory]] = {
 
 def _choice(name: str, value, options: dict):
     if not isinstance(value, str) or value not in options:
-        raise ValueError(f"{name}: expected one of {sorted(options)}, got {value!r}")
+        raise ValueError(f"{name}: expected one of {sorted(options)}, got {check._show(value)}")
     return options[value]
 
 
 def _backend(backend, kernels) -> str:
     if backend not in BACKENDS:
-        raise ValueError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
+        raise ValueError(f"backend: expected one of {list(BACKENDS)}, got {check._show(backend)}")
     if backend == "numba" and not kernels.HAVE_NUMBA:
         raise ValueError("backend: 'numba' was asked for, but Numba is not installed or WMRDYN_DISABLE_NUMBA is set")
     if backend == "auto":
@@ -380,18 +447,12 @@ def _backend(backend, kernels) -> str:
     return backend
 
 
-def _save_every(save_every) -> int:
-    if isinstance(save_every, bool) or not isinstance(save_every, (int, np.integer)) or save_every < 0:
-        raise ValueError(f"save_every: expected an integer >= 0, got {save_every!r}")
-    return int(save_every)
-
-
 def _threads(threads, kernels) -> int | None:
     if threads is None:
         return None
     top = kernels.max_threads() if kernels.HAVE_NUMBA else None  # the NumPy path ignores it
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1 or (top and threads > top):
-        raise ValueError(f"threads: expected an integer from 1 to {top or 'any'}, got {threads!r}")
+        raise ValueError(f"threads: expected an integer from 1 to {top or 'any'}, got {check._show(threads)}")
     return int(threads)
 
 
@@ -411,21 +472,8 @@ def _numba_threads(threads, kernels):
 
 def _step_plan(duration, dt) -> tuple[int, float, float]:
     """(number of steps, step [s], last step [s]) of :func:`~wmrdyn.simulate.time_grid`, without the grid."""
-    duration = float(check.positive("duration", duration))
-    dt = float(check.positive("dt", dt))
-    if dt > duration:
-        raise ValueError(f"dt: expected a step no longer than duration={duration}, got {dt}")
-    n = int(np.floor(duration / dt * (1 + 1e-12)))
-    n_steps = n + 1 if duration - n * dt > 1e-9 * dt else n
+    n_steps, dt, duration = _plan(duration, dt)
     return n_steps, dt, duration - (n_steps - 1) * dt
-
-
-def _saved_steps(n_steps: int, save_every: int) -> np.ndarray:
-    """Indices of the saved steps: 0, s, 2 s, ... and the last; or the last alone for s = 0."""
-    if save_every == 0:
-        return np.array([n_steps])
-    index = np.arange(0, n_steps + 1, save_every)
-    return index if index[-1] == n_steps else np.append(index, n_steps)
 
 
 def _state_input(name: str, value) -> np.ndarray:
@@ -435,8 +483,55 @@ def _state_input(name: str, value) -> np.ndarray:
     return arr
 
 
-def _tau_input(tau, duration, dt, n_steps, *, name="tau", size=3):
-    """(nodes (S, Nt, size), mids (n_steps, Nt, size) or None, tau_at(index, t) -> (K, Nt, size)).
+class _Input:
+    """An input of a batched run (tau, the wheel torques, the steering rates), served chunk by chunk.
+
+    ``width`` is Nt, 1 (shared by every robot) or N; ``size`` the length of the input vector. An
+    :class:`~wmrdyn.inputs.InputTable` (``sampled``) is evaluated at the step times of each chunk
+    only, so that a long run never holds its values over every step; a constant is one row; a
+    user's table (T, Nt, size) is sliced.
+    """
+
+    def __init__(self, *, size, values=None, signal=None, plan=None):
+        self.size = size
+        self.signal = signal  # an InputTable, or None
+        self.values = values  # (1, Nt, size) constant or (T, Nt, size) table, for signal None
+        self.plan = plan  # (n_steps, dt, duration)
+        self.sampled = signal is not None
+        self.constant = not self.sampled and values.shape[0] == 1
+        self.width = 1 if self.sampled else values.shape[1]
+
+    def _times(self, k0: int, n: int) -> np.ndarray:
+        n_steps, dt, duration = self.plan
+        return _step_times(np.arange(k0, k0 + n + 1), dt, n_steps, duration)
+
+    def nodes(self, k0: int, n: int) -> np.ndarray:
+        """The input at the step times t_k0 .. t_(k0+n), shape (n + 1, Nt, size); (1, Nt, size) if constant."""
+        if self.sampled:
+            return _kernel_array(self.signal.sample(self._times(k0, n))[:, None, :])
+        if self.constant:
+            return self.values
+        return _kernel_array(self.values[k0 : k0 + n + 1])
+
+    def mids(self, k0: int, n: int):
+        """The input at the half steps of steps k0 .. k0+n-1, shape (n, Nt, size), or None where the
+        kernels take the mean of the two nodes (a constant or a user's table)."""
+        if not self.sampled:
+            return None
+        t = self._times(k0, n)
+        return _kernel_array(self.signal.sample(t[:-1] + 0.5 * np.diff(t))[:, None, :])
+
+    def at(self, index: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """The input at the saved steps ``index`` (times ``times`` [s]), shape (K, Nt, size)."""
+        if self.sampled:
+            return self.signal.sample(times)[:, None, :]
+        if self.constant:
+            return np.broadcast_to(self.values, (len(times),) + self.values.shape[1:])
+        return self.values[index]
+
+
+def _tau_input(tau, duration, dt, n_steps, *, name="tau", size=3) -> _Input:
+    """The input ``tau`` of a batched run as an :class:`_Input`, or a ``ValueError`` naming ``name``.
 
     ``name`` and ``size``: the input's name in messages and its length (the wheel torques use it too).
     """
@@ -447,10 +542,7 @@ def _tau_input(tau, duration, dt, n_steps, *, name="tau", size=3):
     if isinstance(tau, InputTable):
         if tau.values.shape[-1] != size:
             raise ValueError(f"{name} values: expected {size} values per sample, got {tau.values.shape[-1]}")
-        t = time_grid(duration, dt)
-        nodes = tau.sample(t)[:, None, :]
-        mids = tau.sample(t[:-1] + 0.5 * np.diff(t))[:, None, :]
-        return nodes, mids, lambda index, times: tau.sample(times)[:, None, :]
+        return _Input(size=size, signal=tau, plan=(n_steps, float(dt), float(duration)))
     if callable(tau) or isinstance(tau, _Checked):
         raise ValueError(f"{name}: simulate_batch takes a constant or a table; use wmrdyn.simulate for a callable input")
     arr = check.vector(name, tau, size)
@@ -466,18 +558,15 @@ def _tau_input(tau, duration, dt, n_steps, *, name="tau", size=3):
             )
     else:
         raise ValueError(f"{name}: expected shape ({size},), (N, {size}) or (T, N, {size}), got {arr.shape}")
-    nodes = _kernel_array(arr)
-    if nodes.shape[0] == 1:
-        return nodes, None, lambda index, times: np.broadcast_to(nodes, (len(times),) + nodes.shape[1:])
-    return nodes, None, lambda index, times: nodes[index]
+    return _Input(size=size, values=_kernel_array(arr))
 
 
-def _robot_count(model: RigidBody, eta0, xi0, tau_nodes) -> int:
+def _robot_count(model: RigidBody, eta0, xi0, force: _Input) -> int:
     shapes = {
         "model": model.batch_shape,
         "pose": eta0.shape[:-1],
         "velocity": xi0.shape[:-1],
-        "tau": tau_nodes.shape[1:2] if tau_nodes.shape[1] > 1 else (),
+        "tau": (force.width,) if force.width > 1 else (),
     }
     if len(model.batch_shape) > 1:
         raise ValueError(f"model: expected parameters of shape () or (N,), got batch shape {model.batch_shape}")

@@ -118,6 +118,7 @@ class RigidBody:
 
     # -- the equations of motion --------------------------------------------------------------------
 
+    @check.finite_result()
     def inertia_matrix(self) -> np.ndarray:
         """D, shape ``batch_shape + (3, 3)`` [kg, kg m, kg m^2]; the same matrix as Pinocchio's ``crba``.
 
@@ -134,6 +135,7 @@ class RigidBody:
         D[..., 2, 2] = self.inertia_about_body
         return D
 
+    @check.finite_result("xi")
     def coriolis_matrix(self, xi) -> np.ndarray:
         """C_b(xi), shape ``(..., 3, 3)``, skew-symmetric, with n(xi) = C_b(xi) xi.
 
@@ -156,6 +158,7 @@ class RigidBody:
         C[..., 2, 1] = mr * yb
         return C
 
+    @check.finite_result("xi")
     def nonlinear_forces(self, xi) -> np.ndarray:
         """n(xi), shape ``(..., 3)`` [N, N, N m]: the velocity terms; Pinocchio's ``nonLinearEffects``.
 
@@ -175,6 +178,7 @@ class RigidBody:
         mr = m * r
         return _stack3(-mr * (v + xb * r), mr * (u - yb * r), mr * (xb * u + yb * v))
 
+    @check.finite_result("b")
     def solve_inertia(self, b) -> np.ndarray:
         """D^-1 b in closed form, shape ``(..., 3)``: no general linear solver.
 
@@ -194,6 +198,7 @@ class RigidBody:
         rd = (b3 + yb * b1 - xb * b2) / I
         return _stack3(b1 / m + yb * rd, b2 / m - xb * rd, rd)
 
+    @check.finite_result("xi", "tau")
     def forward_dynamics(self, xi, tau) -> np.ndarray:
         """xi_dot = D^-1 (tau - n(xi)), shape ``(..., 3)`` [m/s^2, m/s^2, rad/s^2] in B; Pinocchio's ``aba``.
 
@@ -208,6 +213,7 @@ class RigidBody:
         tau = check.vector("tau", tau, 3)
         return self._solve(tau - self._n(xi))
 
+    @check.finite_result("xi", "xi_dot")
     def inverse_dynamics(self, xi, xi_dot) -> np.ndarray:
         """tau = D xi_dot + n(xi), shape ``(..., 3)`` [N, N, N m] in B; Pinocchio's ``rnea``.
 
@@ -229,6 +235,7 @@ class RigidBody:
             m * (a1 - yb * a3), m * (a2 + xb * a3), m * (xb * a2 - yb * a1) + self.inertia_about_body * a3
         )
 
+    @check.finite_result("xi", "xi_dot")
     def centroid_acceleration_terms(self, xi, xi_dot) -> CentroidAcceleration:
         """The four named parts of a_C in B [m/s^2], each shape ``(..., 2)`` (lecture eq. 4-6).
 
@@ -259,6 +266,7 @@ class RigidBody:
             centripetal=part(-(r**2) * xb, -(r**2) * yb),
         )
 
+    @check.finite_result("xi", "xi_dot")
     def centroid_acceleration(self, xi, xi_dot) -> np.ndarray:
         """a_C, shape ``(..., 2)`` [m/s^2], the inertial acceleration of C expressed in B axes.
 
@@ -274,6 +282,7 @@ class RigidBody:
         """
         return self.centroid_acceleration_terms(xi, xi_dot).total
 
+    @check.finite_result("xi")
     def kinetic_energy(self, xi) -> np.ndarray:
         """T = 1/2 xi^T D xi [J], shape ``(...)``.
 
@@ -285,11 +294,13 @@ class RigidBody:
         xi = check.vector("xi", xi, 3)
         return 0.5 * np.sum(xi * self._D_times(xi), axis=-1)
 
+    @check.finite_result("xi")
     def momentum(self, xi) -> np.ndarray:
         """D xi, shape ``(..., 3)``: linear momentum [kg m/s] in B axes and angular momentum about B [kg m^2/s]."""
         xi = check.vector("xi", xi, 3)
         return self._D_times(xi)
 
+    @check.finite_result("xi", "tau")
     def power(self, xi, tau) -> np.ndarray:
         """xi^T tau [W], shape ``(...)``: the power of the applied forces, equal to dT/dt.
 
@@ -306,6 +317,7 @@ class RigidBody:
 
     # -- the inertial-frame form (lecture 12) -------------------------------------------------------
 
+    @check.finite_result("psi")
     def inertial_mass_matrix(self, psi) -> np.ndarray:
         """M(psi) = J D J^T, shape ``(..., 3, 3)``, the mass matrix for eta_ddot in I.
 
@@ -317,6 +329,7 @@ class RigidBody:
         J = body_to_world(psi)
         return J @ self.inertia_matrix() @ np.swapaxes(J, -1, -2)
 
+    @check.finite_result("psi", "psi_dot")
     def inertial_coriolis_matrix(self, psi, psi_dot) -> np.ndarray:
         """C(psi, psi_dot) = J D J_dot^T + J C_b(r) J^T, shape ``(..., 3, 3)``.
 
@@ -338,6 +351,7 @@ class RigidBody:
         xi_r = np.stack(np.broadcast_arrays(0.0, 0.0, psi_dot), axis=-1)  # C_b depends on r alone
         return J @ self.inertia_matrix() @ Jd_t + J @ self.coriolis_matrix(xi_r) @ Jt
 
+    @check.finite_result("eta", "eta_dot", "tau")
     def inertial_forward_dynamics(self, eta, eta_dot, tau) -> np.ndarray:
         """eta_ddot = M^-1 (J tau - C eta_dot), shape ``(..., 3)``: (x_ddot, y_ddot) [m/s^2] in I, psi_ddot [rad/s^2].
 

@@ -27,6 +27,9 @@ def _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia) -> dict:
     )
 
 
+_WHEEL_FIELDS = {"radius": "wheel_radius", "mass": "wheel_mass", "spin_inertia": "wheel_spin_inertia", "yaw_inertia": "wheel_yaw_inertia"}
+
+
 class _Preset(WheeledRobot):
     _params: tuple[str, ...] = ()
 
@@ -59,14 +62,16 @@ class DifferentialDrive(_Preset):
     """
 
     _params = ("wheel_radius", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
+    _wheel_names = ("left", "right")
+    _field_names = {**_WHEEL_FIELDS, "position": (None, "half_track")}
 
     def __init__(self, chassis: RigidBody, wheel_radius, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0):
         R = _positive("wheel_radius", wheel_radius)
         L = _positive("half_track", half_track)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
+        self._keep(wheel_radius=R, half_track=L, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
         wheels = [FixedWheel((0.0, L), 0.0, R, **opts), FixedWheel((0.0, -L), 0.0, R, **opts)]
         super().__init__(chassis, wheels)
-        self._keep(wheel_radius=R, half_track=L, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
 
 
 class Mecanum(_Preset):
@@ -92,17 +97,19 @@ class Mecanum(_Preset):
     """
 
     _params = ("wheel_radius", "half_length", "half_width", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
+    _wheel_names = ("front_left", "front_right", "rear_left", "rear_right")
+    _field_names = {**_WHEEL_FIELDS, "position": ("half_length", "half_width")}
 
     def __init__(self, chassis: RigidBody, wheel_radius, half_length, half_width, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0):
         R = _positive("wheel_radius", wheel_radius)
         a = _positive("half_length", half_length)
         b = _positive("half_width", half_width)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
+        self._keep(wheel_radius=R, half_length=a, half_width=b, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
         q = np.pi / 4
         layout = [((a, b), -q), ((a, -b), q), ((-a, b), q), ((-a, -b), -q)]
         wheels = [SwedishWheel(p, 0.0, R, gamma, **opts) for p, gamma in layout]
         super().__init__(chassis, wheels)
-        self._keep(wheel_radius=R, half_length=a, half_width=b, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
 
 
 class Omni3(_Preset):
@@ -125,17 +132,18 @@ class Omni3(_Preset):
     """
 
     _params = ("wheel_radius", "radius", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
+    _field_names = {**_WHEEL_FIELDS, "position": ("radius", "radius")}
 
     def __init__(self, chassis: RigidBody, wheel_radius, radius, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0):
         R = _positive("wheel_radius", wheel_radius)
         rho = _positive("radius", radius)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
+        self._keep(wheel_radius=R, radius=rho, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
         wheels = []
         for i in range(3):
             theta = 2 * np.pi * i / 3
             wheels.append(SwedishWheel((rho * np.cos(theta), rho * np.sin(theta)), theta + np.pi / 2, R, 0.0, **opts))
         super().__init__(chassis, wheels)
-        self._keep(wheel_radius=R, radius=rho, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
 
 
 class CarLike(_Preset):
@@ -162,12 +170,15 @@ class CarLike(_Preset):
     """
 
     _params = ("wheel_radius", "wheelbase", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
+    _wheel_names = ("rear_left", "rear_right", "front_left", "front_right")
+    _field_names = {**_WHEEL_FIELDS, "position": ("wheelbase", "half_track")}
 
     def __init__(self, chassis: RigidBody, wheel_radius, wheelbase, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0):
         R = _positive("wheel_radius", wheel_radius)
         L = _positive("wheelbase", wheelbase)
         t = _positive("half_track", half_track)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
+        self._keep(wheel_radius=R, wheelbase=L, half_track=t, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
         wheels = [
             FixedWheel((0.0, t), 0.0, R, **opts),
             FixedWheel((0.0, -t), 0.0, R, **opts),
@@ -175,4 +186,3 @@ class CarLike(_Preset):
             SteerableWheel((L, -t), 0.0, R, driven=False, **opts),
         ]
         super().__init__(chassis, wheels, linkage=AckermannSteering(L, t))
-        self._keep(wheel_radius=R, wheelbase=L, half_track=t, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])

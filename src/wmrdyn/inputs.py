@@ -66,19 +66,32 @@ class InputTable:
         return (1.0 - w) * self.values[k] + w * self.values[k + 1]
 
     def sample(self, t) -> np.ndarray:
-        """The input at each time of ``t`` (shape ``(T,)``), shape ``(T, size)``."""
-        t = np.asarray(t, dtype=float)
+        """The input at each time of ``t`` (shape ``(T,)``), shape ``(T, size)``.
+
+        Parameters
+        ----------
+        t : array_like, shape (T,)
+            Times [s].
+        """
+        t = check.as_float_array("t", t)
         return np.stack([np.interp(t, self.times, col) for col in self.values.T], axis=-1)
 
 
 class _Checked:
-    """Wraps a user callable and checks what it returns: the right shape, finite values."""
+    """Wraps a user callable: hands it copies of the state and checks what it returns.
+
+    The callable gets ``pose`` and ``velocity`` as arrays of its own, so that writing into them
+    cannot change the simulation or its saved samples; it must return numbers (not strings, bools or
+    complex values) of shape ``(size,)``, all finite.
+    """
 
     def __init__(self, fn: Callable, name: str, size: int):
         self.fn, self.name, self.size = fn, name, size
 
     def __call__(self, t, pose=None, velocity=None) -> np.ndarray:
-        out = np.asarray(self.fn(t, pose, velocity), dtype=float)
+        pose = None if pose is None else np.array(pose, dtype=float)
+        velocity = None if velocity is None else np.array(velocity, dtype=float)
+        out = check.as_float_array(f"{self.name} (the value the callable returned at t={t})", self.fn(t, pose, velocity))
         if out.shape != (self.size,):
             raise ValueError(f"{self.name}: the callable returned shape {out.shape} at t={t}, expected ({self.size},)")
         if not np.all(np.isfinite(out)):

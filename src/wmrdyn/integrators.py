@@ -12,6 +12,8 @@ from typing import Callable, ClassVar
 
 import numpy as np
 
+from . import _validate as check
+
 __all__ = ["Integrator", "FixedStep", "Euler", "RK4", "RK45", "INTEGRATORS", "get_integrator"]
 
 VectorField = Callable[[float, np.ndarray], np.ndarray]
@@ -120,15 +122,27 @@ class RK45(Integrator):
 
         shape = np.shape(y0)
         t_end = t[-1]
+        reached = [float(t[0])]  # the latest time the solver evaluated f at
+        blew_up = []  # the first time f was not finite
 
         def rhs(tt, yy):
             if on_step is not None:
                 on_step(int(np.searchsorted(t, tt)))
-            return np.ravel(f(tt, yy.reshape(shape)))
+            reached[0] = max(reached[0], float(tt))
+            out = np.ravel(f(tt, yy.reshape(shape)))
+            if not blew_up and not np.all(np.isfinite(out)):
+                blew_up.append(float(tt))
+            return out
 
-        sol = solve_ivp(rhs, (t[0], t_end), np.ravel(y0), method="RK45", t_eval=t, rtol=self.rtol, atol=self.atol)
-        if not sol.success:
-            raise RuntimeError(f"rk45 failed at t={sol.t[-1] if sol.t.size else t[0]}: {sol.message}")
+        with np.errstate(all="ignore"):  # a failure is reported below, in one message
+            sol = solve_ivp(rhs, (t[0], t_end), np.ravel(y0), method="RK45", t_eval=t, rtol=self.rtol, atol=self.atol)
+        if not sol.success or np.size(sol.t) != len(t):
+            if blew_up:
+                raise FloatingPointError(
+                    f"the simulation diverged: rk45 met a non-finite state rate at t = {blew_up[0]:.6g} s "
+                    f"and stopped ({sol.message})"
+                )
+            raise RuntimeError(f"rk45 failed at t = {reached[0]:.6g} s: {sol.message}")
         return sol.y.T.reshape((len(t),) + shape)
 
 
@@ -146,11 +160,13 @@ def get_integrator(method: str | Integrator, **options) -> Integrator:
     try:
         cls = INTEGRATORS[method]
     except (KeyError, TypeError):
-        raise ValueError(f"method: expected one of {sorted(INTEGRATORS)}, got {method!r}") from None
+        raise ValueError(f"method: expected one of {sorted(INTEGRATORS)}, got {check._show(method)}") from None
     options = {k: v for k, v in options.items() if v is not None}
     if cls is not RK45 and options:
         raise ValueError(f"method {method!r} takes no options, got {sorted(options)}")
     for key, value in options.items():
-        if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-            raise ValueError(f"{key}: expected a number > 0, got {value!r}")
+        arr = check.positive(key, value)
+        if arr.ndim != 0:
+            raise ValueError(f"{key}: expected one number > 0, got shape {arr.shape}")
+        options[key] = float(arr)
     return cls(**options)

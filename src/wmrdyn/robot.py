@@ -149,7 +149,7 @@ class WheeledRobot:
         if linkage is None:
             linkage = IndependentSteering(len(steerable))
         if not all(hasattr(linkage, name) for name in ("size", "n_wheels", "angles", "jacobian")):
-            raise TypeError(f"linkage: expected a steering linkage (size, n_wheels, angles, jacobian), got {linkage!r}")
+            raise TypeError(f"linkage: expected a steering linkage (size, n_wheels, angles, jacobian), got {check._show(linkage)}")
         if linkage.n_wheels != len(steerable):
             raise ValueError(f"linkage: it steers {linkage.n_wheels} wheels, but the robot has {len(steerable)} steerable wheels")
 
@@ -181,14 +181,56 @@ class WheeledRobot:
         set_(self, "_alpha", np.array([w.orientation for w in wheels]))
         set_(self, "_rate_offset", np.array([w._rate_offset for w in wheels]))
         set_(self, "_rate_scale", np.array([w._rate_scale for w in wheels]))
-        set_(self, "body", _composite_body(chassis, wheels))
+        _check_wheel_sizes(self)
+        with np.errstate(all="ignore"):
+            body = _composite_body(chassis, wheels)
+        if body is None:
+            raise ValueError(
+                f"chassis, wheels: the composite body (chassis {chassis!r} plus the wheel masses at their centres) "
+                "overflows float64; use smaller masses or distances"
+            )
+        set_(self, "body", body)
         dm, ds = self._degrees()
         set_(self, "degree_of_mobility", dm)
         set_(self, "degree_of_steerability", ds)
-        set_(self, "_fixed_terms", self._compute_terms(np.zeros(0)) if linkage.size == 0 else None)
+        set_(self, "_fixed_terms", self._checked_terms() if linkage.size == 0 else None)
 
     def __setattr__(self, name, value):
         raise AttributeError(f"{type(self).__name__} is immutable: cannot set {name!r}")
+
+    # what the messages call a wheel's parameters: presets name them by their own arguments
+    _wheel_names: tuple[str, ...] = ()  # e.g. ("left", "right")
+    _field_names: dict = {}  # field -> argument name, "position" -> (name of |x|, name of |y|)
+
+    def _wheel_label(self, i: int) -> str:
+        name = self._wheel_names[i] if i < len(self._wheel_names) else self.wheels[i].kind
+        return f"wheel {i} ({name})"
+
+    def _parameter(self, i: int, field: str, coordinate: int = 0) -> tuple[str, float]:
+        """(the name of wheel i's ``field`` in messages, its value): a preset's own argument where it has one."""
+        name = self._field_names.get(field)
+        if isinstance(name, tuple):
+            name = name[coordinate]
+        if name is not None and hasattr(self, name):
+            return name, getattr(self, name)
+        wheel = self.wheels[i]
+        value = wheel.position[coordinate] if field == "position" else getattr(wheel, field)
+        return f"wheels[{i}].{field}" + ("" if field != "position" else f"[{coordinate}]"), value
+
+    def _checked_terms(self, s=np.zeros(0)) -> _Terms:
+        """:meth:`_compute_terms` at a steering state, refused if D_w, its inverse or W overflow."""
+        with np.errstate(all="ignore"):
+            try:
+                T = self._compute_terms(s)
+                ok = all(np.all(np.isfinite(a)) for a in (T.D, T.Dinv, T.W))
+            except np.linalg.LinAlgError:
+                ok = False
+        if not ok:
+            raise ValueError(
+                f"chassis, wheels: the robot's mass matrix D_w = D + H^T I_w H (or its inverse) overflows float64 "
+                f"for {self!r}; use masses, inertias and distances of ordinary sizes"
+            )
+        return T
 
     def __repr__(self) -> str:
         kinds = ", ".join(w.kind for w in self.wheels)
@@ -265,14 +307,14 @@ class WheeledRobot:
         if steering is None:
             return np.zeros(k)
         if k == 0:
-            raise ValueError(f"{name}: this robot has no steerable wheels, got {steering!r}")
+            raise ValueError(f"{name}: this robot has no steerable wheels, got {check._show(steering)}")
         return check.vector(name, steering, k)
 
     def _castor(self, castor) -> np.ndarray:
         if castor is None:
             return np.zeros(self.n_castors)
         if self.n_castors == 0:
-            raise ValueError(f"castor: this robot has no castor wheels, got {castor!r}")
+            raise ValueError(f"castor: this robot has no castor wheels, got {check._show(castor)}")
         return check.vector("castor", castor, self.n_castors)
 
     def _torques(self, wheel_torques) -> np.ndarray:
@@ -373,6 +415,7 @@ class WheeledRobot:
         theta = self._alpha + self._rate_offset + beta @ self._E_all.T + c @ self._C_all.T
         return _rolling(self._X, self._Y, theta) / self._rate_scale[:, None]
 
+    @check.finite_result("xi", "steering", "castor")
     def wheel_rates(self, xi, steering=None, castor=None) -> np.ndarray:
         """phi_dot = H(beta) xi [rad/s], shape (..., n_wheels), positive when a wheel rolls along its e.
 
@@ -386,6 +429,9 @@ class WheeledRobot:
             Castor angles [rad] (default 0).
         """
         xi = check.vector("xi", xi, 3)
+        return self._rates(xi, steering, castor)
+
+    def _rates(self, xi, steering=None, castor=None) -> np.ndarray:
         return _mv(self.wheel_rate_matrix(steering, castor), xi)
 
     def castor_rates(self, xi, castor=None) -> np.ndarray:
@@ -443,6 +489,7 @@ class WheeledRobot:
 
     # -- dynamics ------------------------------------------------------------------------------------
 
+    @check.finite_result("steering")
     def inertia_matrix(self, steering=None) -> np.ndarray:
         """D_w = D + H^T I_w H, shape (..., 3, 3): the body's D plus the wheel spin inertias.
 
@@ -453,6 +500,7 @@ class WheeledRobot:
         """
         return self._terms(self._steering(steering)).D
 
+    @check.finite_result("xi", "steering", "steering_rates")
     def nonlinear_forces(self, xi, steering=None, steering_rates=None) -> np.ndarray:
         """n_w = n(xi) + H^T I_w H_dot xi, shape (..., 3) [N, N, N m]; H_dot = 0 without steering.
 
@@ -504,6 +552,7 @@ class WheeledRobot:
         tau = None if tau is None else check.vector("tau", tau, 3)
         return xi, w, s, s_dot, tau
 
+    @check.finite_result("xi", "wheel_torques", "steering", "steering_rates", "tau")
     def forward_dynamics(self, xi, wheel_torques=None, *, steering=None, steering_rates=None, tau=None) -> np.ndarray:
         """xi_dot [m/s^2, m/s^2, rad/s^2], shape (...,3): the admissible acceleration under the wheel torques.
 
@@ -525,6 +574,7 @@ class WheeledRobot:
         """
         return self._accelerations(*self._check_state(xi, wheel_torques, steering, steering_rates, tau))[0]
 
+    @check.finite_result("xi", "wheel_torques", "steering", "steering_rates", "tau")
     def constraint_forces(self, xi, wheel_torques=None, *, steering=None, steering_rates=None, tau=None) -> np.ndarray:
         """lambda [N], shape (..., n_constraints): the lateral ground forces that hold A xi = 0.
 
@@ -547,6 +597,7 @@ class WheeledRobot:
         """
         return self._accelerations(*self._check_state(xi, wheel_torques, steering, steering_rates, tau))[1]
 
+    @check.finite_result("xi", "xi_dot", "steering", "steering_rates", "tau")
     def inverse_dynamics(self, xi, xi_dot, *, steering=None, steering_rates=None, tau=None) -> np.ndarray:
         """The wheel torques w [N m], shape (..., n_inputs), that produce an admissible acceleration xi_dot.
 
@@ -580,6 +631,7 @@ class WheeledRobot:
         SB = St @ np.swapaxes(T.H[..., self._driven_rows, :], -1, -2)
         return _mv(np.linalg.pinv(SB, rtol=_RANK_TOL), _mv(St, g))
 
+    @check.finite_result("xi", "steering")
     def kinetic_energy(self, xi, steering=None) -> np.ndarray:
         """T = 1/2 xi^T D_w xi [J], shape (...): the body's and the wheel spins' kinetic energy.
 
@@ -591,6 +643,10 @@ class WheeledRobot:
             Steering states s [rad] (default 0).
         """
         xi = check.vector("xi", xi, 3)
+        return self._energy(xi, steering)
+
+    def _energy(self, xi, steering=None) -> np.ndarray:
+        # T = 1/2 xi^T D_w xi
         D = self._terms(self._steering(steering)).D
         return 0.5 * np.sum(xi * _mv(D, xi), axis=-1)
 
@@ -675,8 +731,99 @@ class WheeledRobot:
         return artists
 
 
-def _composite_body(chassis: RigidBody, wheels) -> RigidBody:
-    """The chassis plus the wheel masses at their centres (castors are massless), as one RigidBody.
+_ADMISSIBLE_TOL = 1e-9  # |A xi| allowed, relative to max(1, |xi|)
+_HEADROOM = 6.0  # log2 of the margin kept below the float64 range, for the sums over wheels
+
+
+def _check_wheel_sizes(robot: WheeledRobot) -> None:
+    """Refuse wheels whose derived quantities overflow float64, naming the parameter that makes them.
+
+    For every wheel, with d = |x| + |y| + 2 R its reach from B and R_e its effective radius (R cos gamma
+    for a Swedish wheel): d^2 (the robot's outline, the parallel-axis terms), m_w d^2 (its yaw inertia
+    about B), (1 + d) / R_e (its wheel-rate row h), spin_inertia ((1 + d) / R_e)^2 (its share of
+    D_w = D + H^T I_w H) and, for a castor, (1 + d) / offset. Each must stay :data:`_HEADROOM` bits
+    below the float64 range. The blame goes to the factor with the largest share of the product's
+    exponent (for a position: the larger of its coordinates).
+    """
+
+    def log2(x: float) -> float:
+        return np.log2(x) if x > 0 else -np.inf
+
+    for i, w in enumerate(robot.wheels):
+        x, y = abs(w.position[0]), abs(w.position[1])
+        xy = 0 if x >= y else 1  # the coordinate a position's blame goes to
+        d = log2(x + y + 2.0 * w.radius)
+        near = log2(1.0 + x + y + 2.0 * w.radius)
+        # the part of d that dominates: the position or the radius (d is at most twice the larger)
+        lever = ("position", xy) if x + y >= 2.0 * w.radius else ("radius", 0)
+        small = -log2(w._rate_scale)
+        checks = [  # (what, [(field, coordinate, share of log2 of the product, "large" or "small")])
+            ("the robot's outline (|x| + |y| + 2 R)^2", [(*lever, 2 * d, "large")]),
+            ("the wheel's yaw inertia about B, mass * (|x| + |y| + 2 R)^2",
+             [("mass", 0, log2(w.mass), "large"), (*lever, 2 * d, "large")]),
+            ("the wheel-rate row, (1 + |x| + |y| + 2 R) / R", [(*lever, near, "large"), ("radius", 0, small, "small")]),
+            ("the wheel's spin inertia in D_w, spin_inertia * ((1 + |x| + |y| + 2 R) / R)^2",
+             [("spin_inertia", 0, log2(w.spin_inertia), "large"), (*lever, 2 * near, "large"), ("radius", 0, 2 * small, "small")]),
+        ]  # fmt: skip
+        if w.is_castor:
+            checks.append(("the castor's steering-rate row, (1 + |x| + |y| + 2 R) / offset",
+                           [(*lever, near, "large"), ("offset", 0, -log2(w.offset), "small")]))  # fmt: skip
+        for what, factors in checks:
+            shares = [f[2] for f in factors]
+            if -np.inf in shares or sum(shares) + _HEADROOM < 1024:  # a zero mass or inertia: nothing to overflow
+                continue
+            field, coordinate, _, adjective = max(factors, key=lambda f: f[2])
+            name, value = robot._parameter(i, field, coordinate)
+            raise ValueError(
+                f"{name}: {check._show(value)} is too {adjective}: {what} overflows float64 for {robot._wheel_label(i)}"
+            )
+
+
+def _check_admissible(robot: WheeledRobot, xi, s, *, per_robot: bool = False) -> None:
+    """Raise a one-line ``ValueError`` naming ``velocity`` if xi breaks a wheel's no-slip row, A(beta(s)) xi != 0.
+
+    ``xi`` (N, 3) and ``s`` (N, k) are the initial states of N robots (or (3,) and (k,) for one). The
+    message names the wheels whose no-slip rows n . v_p = 0 are broken and by how much [m/s], and the
+    nearest admissible velocity (the projection S S^T xi on the admissible ones, rounded); where the
+    robots' initial states differ (``per_robot``), it names the first robot that breaks them and how
+    many do.
+    """
+    if not robot.n_constraints:
+        return
+    xi = np.atleast_2d(xi)
+    with np.errstate(all="ignore"):
+        A = robot._rows(np.asarray(s, dtype=float))[2]
+        residual = _mv(A, xi)  # (N, n_c): the sideways speed of each constrained wheel's contact point [m/s]
+        scale = np.maximum(1.0, np.max(np.abs(xi), axis=-1))
+        broken = np.abs(residual) > _ADMISSIBLE_TOL * scale[:, None]
+    bad = np.flatnonzero(np.any(broken, axis=-1))
+    if not bad.size:
+        return
+    i = int(bad[0])
+    A_i = A if A.ndim == 2 else A[i]
+    S = robot._mobility(A_i)
+    nearest = [round(float(v), 6) + 0.0 for v in S @ (S.T @ xi[i])]
+    rows = np.flatnonzero(broken[i])
+    wheels = [robot._wheel_label(robot.constrained_wheels[j]) for j in rows[:4]]
+    more = f" and {rows.size - 4} more" if rows.size > 4 else ""
+    slips = ", ".join(f"{residual[i, j]:.3g}" for j in rows[:4])
+    plural = "s" if rows.size > 1 else ""
+    who = f"robot {i}'s initial velocity " if per_robot else ""
+    robots = f" ({bad.size} of the {xi.shape[0]} robots break it: {bad[:10].tolist()})" if per_robot else ""
+    raise ValueError(
+        f"velocity: {who}{_fmt(xi[i])} breaks the no-slip constraint{plural} of {', '.join(wheels)}{more}: "
+        f"no-slip row{plural} n . v_p = {slips} m/s, expected 0 (the wheel{plural} would slide sideways); "
+        f"the nearest admissible velocity is {nearest}{robots}"
+    )
+
+
+def _fmt(x) -> str:
+    return "(" + ", ".join(f"{float(v):.6g}" for v in x) + ")"
+
+
+def _composite_body(chassis: RigidBody, wheels) -> RigidBody | None:
+    """The chassis plus the wheel masses at their centres (castors are massless), as one RigidBody
+    (None where its parameters overflow float64).
 
     m = m_c + sum m_i;  P = (m_c P_c + sum m_i p_i) / m;
     I_cz = I_c + m_c |P_c - P|^2 + sum (m_i |p_i - P|^2 + I_yaw,i)     (parallel-axis theorem)
@@ -693,4 +840,6 @@ def _composite_body(chassis: RigidBody, wheels) -> RigidBody:
         + np.sum(masses * np.sum((points - P[..., None, :]) ** 2, axis=-1), axis=-1)
         + yaw
     )
+    if not all(np.all(np.isfinite(a)) for a in (m, P, I)):
+        return None
     return RigidBody(mass=m, inertia=I, centroid=P)

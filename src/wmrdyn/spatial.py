@@ -145,6 +145,7 @@ class SpatialRigidBody:
 
     # -- the equations of motion ---------------------------------------------------------------------
 
+    @check.finite_result()
     def mass_matrix(self) -> np.ndarray:
         """M (the lecture's D), shape ``batch_shape + (6, 6)``: Pinocchio's ``crba`` for a free flyer at B.
 
@@ -160,6 +161,7 @@ class SpatialRigidBody:
         M[..., 3:, 3:] = self.inertia_about_body
         return M
 
+    @check.finite_result("nu")
     def momentum(self, nu) -> np.ndarray:
         """M nu, shape ``(..., 6)``, in B axes: linear momentum m (v_B + omega_B x P) [kg m/s], angular momentum about B [kg m^2/s].
 
@@ -177,6 +179,7 @@ class SpatialRigidBody:
         angular = _matvec(self.inertia_about_body, w) + m * np.cross(P, v)
         return np.concatenate(np.broadcast_arrays(linear, angular), axis=-1)
 
+    @check.finite_result("nu")
     def coriolis_matrix(self, nu) -> np.ndarray:
         """C(nu), shape ``(..., 6, 6)``, skew-symmetric, with n(nu) = C(nu) nu (Kirchhoff's form).
 
@@ -197,6 +200,7 @@ class SpatialRigidBody:
         C[..., 3:, 3:] = -Sw
         return C
 
+    @check.finite_result("nu")
     def nonlinear_forces(self, nu) -> np.ndarray:
         """n(nu), shape ``(..., 6)`` [N, N m]: Pinocchio's ``nonLinearEffects`` with gravity off.
 
@@ -218,6 +222,7 @@ class SpatialRigidBody:
         moment = np.cross(w, _matvec(self.inertia_about_body, w)) + m * np.cross(P, w_x_v)
         return np.concatenate(np.broadcast_arrays(force, moment), axis=-1)
 
+    @check.finite_result("b")
     def solve_mass_matrix(self, b) -> np.ndarray:
         """M^-1 b in closed form, shape ``(..., 6)``: only the 3x3 I_C is inverted (its Schur complement).
 
@@ -237,6 +242,7 @@ class SpatialRigidBody:
         a = bF / self.mass[..., None] + np.cross(P, alpha)
         return np.concatenate(np.broadcast_arrays(a, alpha), axis=-1)
 
+    @check.finite_result("nu", "tau")
     def forward_dynamics(self, nu, tau) -> np.ndarray:
         """nu_dot = M^-1 (tau - n(nu)), shape ``(..., 6)`` [m/s^2, rad/s^2] in B; Pinocchio's ``aba``.
 
@@ -251,6 +257,7 @@ class SpatialRigidBody:
         tau = check.vector("tau", tau, 6)
         return self._solve(tau - self._n(nu))
 
+    @check.finite_result("nu", "nu_dot")
     def inverse_dynamics(self, nu, nu_dot) -> np.ndarray:
         """tau = M nu_dot + n(nu), shape ``(..., 6)`` [N, N m] in B; Pinocchio's ``rnea`` (gravity off).
 
@@ -265,6 +272,7 @@ class SpatialRigidBody:
         nu_dot = check.vector("nu_dot", nu_dot, 6)
         return self._momentum(nu_dot) + self._n(nu)
 
+    @check.finite_result("nu")
     def kinetic_energy(self, nu) -> np.ndarray:
         """T = 1/2 nu^T M nu [J], shape ``(...)``.
 
@@ -276,6 +284,7 @@ class SpatialRigidBody:
         nu = check.vector("nu", nu, 6)
         return 0.5 * np.sum(nu * self._momentum(nu), axis=-1)
 
+    @check.finite_result("nu", "tau")
     def power(self, nu, tau) -> np.ndarray:
         """nu^T tau [W], shape ``(...)``: the power of the applied forces, equal to dT/dt.
 

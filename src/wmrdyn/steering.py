@@ -34,7 +34,7 @@ class IndependentSteering:
 
     def __post_init__(self):
         if isinstance(self.n_wheels, bool) or not isinstance(self.n_wheels, (int, np.integer)) or self.n_wheels < 0:
-            raise ValueError(f"n_wheels: expected an integer >= 0, got {self.n_wheels!r}")
+            raise ValueError(f"n_wheels: expected an integer >= 0, got {check._show(self.n_wheels)}")
 
     @property
     def size(self) -> int:
@@ -49,7 +49,7 @@ class IndependentSteering:
         s : array_like, shape (..., n)
             Steering states [rad].
         """
-        return np.asarray(s, dtype=float)
+        return check.as_float_array("s", s)
 
     def jacobian(self, s) -> np.ndarray:
         """dbeta/ds = identity, shape (..., n, n).
@@ -59,7 +59,7 @@ class IndependentSteering:
         s : array_like, shape (..., n)
             Steering states [rad].
         """
-        s = np.asarray(s, dtype=float)
+        s = check.as_float_array("s", s)
         return np.broadcast_to(np.eye(self.n_wheels), s.shape[:-1] + (self.n_wheels, self.n_wheels))
 
 
@@ -98,7 +98,7 @@ class AckermannSteering:
     n_wheels = 2
 
     def _terms(self, s):
-        delta = np.asarray(s, dtype=float)[..., 0]
+        delta = check.as_float_array("s", s)[..., 0]
         L, t = self.wheelbase, self.half_track
         Y = L * np.sin(delta)
         X = np.stack([L * np.cos(delta) - t * np.sin(delta), L * np.cos(delta) + t * np.sin(delta)], axis=-1)

@@ -18,6 +18,27 @@ _FIELDS = ("t", "pose", "velocity", "tau", "kinetic_energy")
 _EXTRA_COLUMN = re.compile(r"^(?P<name>.+)_(?P<index>\d+)$")
 
 
+def _fmt_vector(x) -> str:
+    """A short vector, each entry to 6 significant digits: (1, 0.5, -2.25)."""
+    return "(" + ", ".join(f"{float(v):.6g}" for v in np.ravel(x)) + ")"
+
+
+def _fmt_samples(t) -> str:
+    """The number of samples, their time span and their step, for a summary."""
+    t = np.asarray(t)
+    K = t.shape[0]
+    text = f"{K} sample" + ("s" if K != 1 else "")
+    if K:
+        text += f", t = {float(t[0]):.6g} .. {float(t[-1]):.6g} s"
+    if K > 1:
+        text += f", dt = {float(t[1] - t[0]):.6g} s"
+    return text
+
+
+def _fmt_extras(extra) -> str:
+    return "extra: " + (", ".join(extra) if extra else "none")
+
+
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """Samples of one simulated robot.
@@ -56,6 +77,12 @@ class Trajectory:
         for name, arr in self.extra.items():
             if np.shape(arr)[:1] != (T,) or np.ndim(arr) > 2:
                 raise ValueError(f"extra[{name!r}]: expected shape ({T},) or ({T}, k), got {np.shape(arr)}")
+
+    def __repr__(self) -> str:
+        if len(self.t) == 0:
+            return f"Trajectory({_fmt_samples(self.t)}, {_fmt_extras(self.extra)})"
+        final = f"final pose {_fmt_vector(self.pose[-1])}, final velocity {_fmt_vector(self.velocity[-1])}"
+        return f"Trajectory({_fmt_samples(self.t)}, {final}, {_fmt_extras(self.extra)})"
 
     def __len__(self) -> int:
         return len(self.t)

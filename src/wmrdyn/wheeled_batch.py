@@ -32,23 +32,29 @@ from . import _validate as check
 from ._progress import Progress
 from .batch import (
     _CHUNK_ROBOT_STEPS,
+    _CHUNK_TABLE_STEPS,
     BatchTrajectory,
     _backend,
+    _certified,
     _choice,
     _kernel_array,
+    _kernel_calls,
+    _label,
     _numba_threads,
     _save_every,
+    _saved_count,
     _saved_steps,
     _state_input,
     _step_plan,
+    _step_times,
     _tau_input,
     _threads,
 )
-from .robot import WheeledRobot, _mtv, _mv
+from .robot import WheeledRobot, _check_admissible, _mtv, _mv
 
 __all__ = ["simulate_wheeled_batch", "uses_reduced_kernel", "reduced_dynamics"]
 
-_ADMISSIBLE_TOL = 1e-9  # as wmrdyn.wheeled_simulate
+_CONSTRAINED_CHUNK = 1 << 12  # steps whose inputs the constrained NumPy path fetches at once
 _POST_ROBOT_SAMPLES = 1 << 16  # robot-samples per block of the after-the-fact quantities (bounds memory)
 
 
@@ -167,13 +173,13 @@ def simulate_wheeled_batch(
     if coordinates not in (None, "body"):
         raise ValueError(
             "coordinates: a WheeledRobot integrates its pose and admissible body velocity; "
-            f"expected 'body' or None, got {coordinates!r}"
+            f"expected 'body' or None, got {check._show(coordinates)}"
         )
     backend = _backend(backend, kernels)
     save_every = _save_every(save_every)
     threads = _threads(threads, kernels)
     if not isinstance(constraint_forces, (bool, np.bool_)):
-        raise ValueError(f"constraint_forces: expected True or False, got {constraint_forces!r}")
+        raise ValueError(f"constraint_forces: expected True or False, got {check._show(constraint_forces)}")
     n_steps, h, h_last = _step_plan(duration, dt)
 
     k = robot.steering_size
@@ -182,7 +188,7 @@ def simulate_wheeled_batch(
     if k == 0:
         for name, value in (("steering", steering), ("steering_rates", steering_rates)):
             if value is not None:
-                raise ValueError(f"{name}: this robot has no steerable wheels, got {value!r}")
+                raise ValueError(f"{name}: this robot has no steerable wheels, got {check._show(value)}")
         s0 = np.zeros(0)
     else:
         s0 = check.vector("steering", np.zeros(k) if steering is None else steering, k)
@@ -199,31 +205,35 @@ def simulate_wheeled_batch(
         rates = np.zeros(k) if steering_rates is None else steering_rates
         inputs["steering_rates"] = _tau_input(rates, duration, dt, n_steps, name="steering_rates", size=k)
     N = _robot_count(robot, eta0, xi0, s0, inputs)
+    per_robot = xi0.ndim == 2 or (k > 0 and s0.ndim == 2)  # the robots start from states of their own
     eta0 = np.broadcast_to(eta0, (N, 3))
     xi0 = np.broadcast_to(xi0, (N, 3))
     s0 = np.broadcast_to(s0, (N, k))
-    _check_admissible(robot, xi0, s0)
+    _check_admissible(robot, xi0, s0, per_robot=per_robot and N > 1)
 
+    fixed = uses_reduced_kernel(robot)
+    n_c = robot.n_constraints if constraint_forces else 0
+    values = 10 + robot.n_inputs + robot.n_wheels + n_c + 2 * k + len(robot._steerable) + robot.n_castors
+    if not fixed:  # the state samples, of which pose and velocity are copies
+        values += 6 + k + robot.n_castors
+    K = _saved_count(n_steps, save_every)
+    check.check_run_size(K, N, values, duration=float(duration), dt=float(dt), save_every=save_every)
     index = _saved_steps(n_steps, save_every)
-    t = index * float(dt)
-    t[index == n_steps] = float(duration)
+    t = _step_times(index, float(dt), n_steps, float(duration))
     plan = dict(n_steps=n_steps, h=h, h_last=h_last, save_every=save_every, progress=progress)
-    if uses_reduced_kernel(robot):
-        out = _run_reduced(robot, N, eta0, xi0, inputs, method_id, backend, threads, kernels, **plan)
-    else:
-        out = _run_constrained(robot, N, eta0, xi0, s0, inputs, method_id, index.size, **plan)
-    bad = ~np.all(np.isfinite(out["state"]), axis=1)
-    if np.any(bad):
-        robots = np.flatnonzero(bad)
-        raise FloatingPointError(
-            f"the simulation diverged: non-finite state at t={float(duration)} for robots {robots[:10].tolist()}"
-            + (f" and {robots.size - 10} more" if robots.size > 10 else "")
-        )
-    at = {name: _sampled(entry, index, t) for name, entry in inputs.items()}  # (Nt, K or 1, size)
-    if uses_reduced_kernel(robot):
-        tau_saved, kinetic_energy, extra = _fixed_samples(robot, N, out, at, constraint_forces)
-    else:
-        tau_saved, kinetic_energy, extra = _steered_samples(robot, N, out, at, constraint_forces)
+    with np.errstate(all="ignore"):  # a diverging run is reported in one message
+        if fixed:
+            out = _run_reduced(robot, N, eta0, xi0, inputs, method_id, backend, threads, kernels, **plan)
+        else:
+            out = _run_constrained(robot, N, eta0, xi0, s0, inputs, method_id, index.size, **plan)
+        certified = _certified(out["state"], ("pose", "velocity", "wheel_rates")) if fixed else ()
+        check.check_saved(t, {"pose": out["pose"], "velocity": out["velocity"]}, batch=True, certified=certified)
+        at = {name: _sampled(entry, index, t) for name, entry in inputs.items()}  # (Nt, K or 1, size)
+        if fixed:
+            tau_saved, kinetic_energy, extra = _fixed_samples(robot, N, out, at, constraint_forces)
+        else:
+            tau_saved, kinetic_energy, extra = _steered_samples(robot, N, out, at, constraint_forces)
+    check.check_saved(t, {"tau": tau_saved, "kinetic_energy": kinetic_energy, **extra}, batch=True, certified=certified)
     return BatchTrajectory(t=t, pose=out["pose"], velocity=out["velocity"], tau=tau_saved, kinetic_energy=kinetic_energy, extra=extra)
 
 
@@ -255,12 +265,19 @@ def _run_reduced(robot, N, eta0, xi0, inputs, method_id, backend, threads, kerne
     rate_rows = np.ascontiguousarray(H @ Sp)
 
     # q = S^T (B w + tau), the reduced generalized force, at the step times and half steps
-    (w_nodes, w_mids, _), (f_nodes, f_mids, _) = inputs["wheel_torques"], inputs["tau"]
-    q_nodes = _kernel_array(w_nodes @ Gp.T + f_nodes @ Sp)
-    q_mids = None
-    if w_mids is not None or f_mids is not None:
-        q_mids = _mids(w_nodes, w_mids) @ Gp.T + _mids(f_nodes, f_mids) @ Sp
-        q_mids = np.broadcast_to(q_mids, (n_steps, q_nodes.shape[1], 3))
+    w_in, f_in = inputs["wheel_torques"], inputs["tau"]
+    width = max(w_in.width, f_in.width)
+    no_mids = np.empty((0, width, 3))
+
+    def reduced_force(k0, n):
+        """q at the step times of steps k0 .. k0+n (n + 1 rows, or 1 for constant inputs) and at
+        their half steps (n rows, or none where the kernels take the mean of the nodes)."""
+        w_nodes, f_nodes = w_in.nodes(k0, n), f_in.nodes(k0, n)
+        q_nodes = _kernel_array(w_nodes @ Gp.T + f_nodes @ Sp)
+        if not (w_in.sampled or f_in.sampled):
+            return q_nodes, no_mids
+        q_mids = _mids(w_nodes, w_in.mids(k0, n)) @ Gp.T + _mids(f_nodes, f_in.mids(k0, n)) @ Sp
+        return q_nodes, _kernel_array(np.broadcast_to(q_mids, (n, width, 3)))
 
     z0 = xi0 @ Sp  # S^T xi0
     state = np.ascontiguousarray(np.concatenate([eta0, z0], axis=-1))
@@ -268,32 +285,30 @@ def _run_reduced(robot, N, eta0, xi0, inputs, method_id, backend, threads, kerne
     K = _saved_steps(n_steps, save_every).size
     out_pose, out_vel, out_energy = np.empty((N, K, 3)), np.empty((N, K, 3)), np.empty((N, K))
     out_rates = np.empty((N, K, H.shape[0]))
+    energy0 = wk.saved_values(tuple(params.T), tuple(S_rows), *z0.T)[3]
+    check.check_saved(np.zeros(1), {"kinetic_energy": np.broadcast_to(energy0, (N,))[:, None]}, batch=True)
     if save_every > 0:
         out_pose[:, 0] = eta0
         out_vel[:, 0] = xi0
-        out_energy[:, 0] = wk.saved_values(tuple(params.T), tuple(S_rows), *z0.T)[3]
+        out_energy[:, 0] = energy0
         out_rates[:, 0] = xi0 @ H.T
 
     advance = wk.advance_numba if backend == "numba" else wk.advance_numpy
     chunk = max(1, _CHUNK_ROBOT_STEPS // N)
-    if save_every > 0:
-        chunk = max(save_every, chunk - chunk % save_every)
-    no_mids = np.empty((0, q_nodes.shape[1], 3))
-    bar = Progress(n_steps, progress, label=f"simulating {N} robots")
+    if w_in.sampled or f_in.sampled:
+        chunk = min(chunk, _CHUNK_TABLE_STEPS)
+    constant = w_in.constant and f_in.constant
+    if constant:
+        forces = reduced_force(0, n_steps)
+    bar = Progress(n_steps, progress, label=_label(N))
     try:
         with _numba_threads(threads if backend == "numba" else None, kernels):
-            for k0 in range(0, n_steps, chunk):
-                n = min(chunk, n_steps - k0)
+            for k0, n, every, final, slot in _kernel_calls(n_steps, save_every, chunk):
                 last = k0 + n == n_steps
-                if q_nodes.shape[0] > 1:
-                    nodes = _kernel_array(q_nodes[k0 : k0 + n + 1])
-                else:
-                    nodes = q_nodes
-                mids = no_mids if q_mids is None else _kernel_array(q_mids[k0 : k0 + n])
+                nodes, mids = forces if constant else reduced_force(k0, n)
                 advance(
                     params, S_rows, rate_rows, state, comp, nodes, mids, method_id, n, h, h_last if last else h,
-                    save_every if save_every > 0 else n + 1, 1 if last else 0,
-                    out_pose, out_vel, out_energy, out_rates, k0 // save_every + 1 if save_every > 0 else 0,
+                    every, final, out_pose, out_vel, out_energy, out_rates, slot,
                 )  # fmt: skip
                 bar.update(k0 + n)
     finally:
@@ -303,10 +318,9 @@ def _run_reduced(robot, N, eta0, xi0, inputs, method_id, backend, threads, kerne
 
 def _sampled(entry, index, t):
     """An input at the saved steps, shape (Nt, K, size), or (Nt, 1, size) for a constant one."""
-    nodes, mids, at = entry
-    if nodes.shape[0] == 1 and mids is None:
-        return np.swapaxes(nodes, 0, 1)
-    return np.swapaxes(at(index, t), 0, 1)
+    if entry.constant:
+        return np.swapaxes(entry.values, 0, 1)
+    return np.swapaxes(entry.at(index, t), 0, 1)
 
 
 def _mids(nodes, mids):
@@ -367,16 +381,15 @@ def _run_constrained(robot, N, eta0, xi0, s0, inputs, method_id, K, *, n_steps, 
             out[:, i_c] = robot._castor_rates(xi, y[:, i_c])
         return out
 
-    def stage_inputs(step):
-        """(start, half step, end) values of each input over step ``step``."""
+    def stage_inputs(chunk, j):
+        """(start, half step, end) values of each input over step j of a chunk of (nodes, mids)."""
         start, half, end = [], [], []
-        for name in names:
-            nodes, mids, _ = inputs[name]
+        for nodes, mids in chunk:
             table = nodes.shape[0] > 1
-            a, b = (nodes[step], nodes[step + 1]) if table else (nodes[0], nodes[0])
+            a, b = (nodes[j], nodes[j + 1]) if table else (nodes[0], nodes[0])
             start.append(a)
             end.append(b)
-            half.append(mids[step] if mids is not None else (0.5 * (a + b) if table else a))
+            half.append(mids[j] if mids is not None else (0.5 * (a + b) if table else a))
         if not k:
             start.append(np.zeros(0)), half.append(np.zeros(0)), end.append(np.zeros(0))
         return start, half, end
@@ -387,26 +400,29 @@ def _run_constrained(robot, N, eta0, xi0, s0, inputs, method_id, K, *, n_steps, 
     if save_every > 0:
         states[:, 0] = y
         slot = 1
-    bar = Progress(n_steps, progress, label=f"simulating {N} robots")
+    bar = Progress(n_steps, progress, label=_label(N))
     try:
         with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported by the caller
-            for step in range(n_steps):
-                hk = h_last if step == n_steps - 1 else h
-                F1, F2, F4 = stage_inputs(step)
-                if method_id == kernels.EULER:
-                    # y+ = y + h f(t, y)
-                    y = y + hk * f(y, *F1)
-                else:
-                    # the classical RK4, as wmrdyn.integrators.RK4.step
-                    k1 = f(y, *F1)
-                    k2 = f(y + 0.5 * hk * k1, *F2)
-                    k3 = f(y + 0.5 * hk * k2, *F2)
-                    k4 = f(y + hk * k3, *F4)
-                    y = y + (hk / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                if (save_every > 0 and (step + 1) % save_every == 0) or (step == n_steps - 1 and slot < K):
-                    states[:, slot] = y
-                    slot += 1
-                bar.update(step + 1)
+            for k0 in range(0, n_steps, _CONSTRAINED_CHUNK):
+                n = min(_CONSTRAINED_CHUNK, n_steps - k0)
+                chunk = [(inputs[name].nodes(k0, n), inputs[name].mids(k0, n)) for name in names]
+                for step in range(k0, k0 + n):
+                    hk = h_last if step == n_steps - 1 else h
+                    F1, F2, F4 = stage_inputs(chunk, step - k0)
+                    if method_id == kernels.EULER:
+                        # y+ = y + h f(t, y)
+                        y = y + hk * f(y, *F1)
+                    else:
+                        # the classical RK4, as wmrdyn.integrators.RK4.step
+                        k1 = f(y, *F1)
+                        k2 = f(y + 0.5 * hk * k1, *F2)
+                        k3 = f(y + 0.5 * hk * k2, *F2)
+                        k4 = f(y + hk * k3, *F4)
+                        y = y + (hk / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                    if (save_every > 0 and (step + 1) % save_every == 0) or (step == n_steps - 1 and slot < K):
+                        states[:, slot] = y
+                        slot += 1
+                    bar.update(step + 1)
     finally:
         bar.close()
     return dict(state=y, states=states, pose=np.ascontiguousarray(states[:, :, :3]), velocity=np.ascontiguousarray(states[:, :, 3:6]))
@@ -442,7 +458,7 @@ def _steered_samples(robot, N, out, at, constraint_forces):
         # tau = B w + tau_ext;  T = 1/2 xi^T D_w xi
         applied[:, part] = np.swapaxes(_mtv(T.H[..., robot._driven_rows, :], wp) + fp, 0, 1)
         energy[:, part] = np.swapaxes(0.5 * np.sum(xi * _mv(T.D, xi), axis=-1), 0, 1)
-        extra["wheel_rates"][:, part] = np.swapaxes(robot.wheel_rates(xi, s if k else None, c if nc else None), 0, 1)
+        extra["wheel_rates"][:, part] = np.swapaxes(robot._rates(xi, s if k else None, c if nc else None), 0, 1)
         if "constraint_forces" in extra:
             extra["constraint_forces"][:, part] = np.swapaxes(robot._accelerations(xi, wp, s, sdp, fp)[1], 0, 1)
     return applied, energy, extra
@@ -455,8 +471,8 @@ def _robot_count(robot, eta0, xi0, s0, inputs) -> int:
     shapes = {"model": robot.body.batch_shape, "pose": eta0.shape[:-1], "velocity": xi0.shape[:-1]}
     if robot.steering_size:
         shapes["steering"] = s0.shape[:-1]
-    for name, (nodes, _, _) in inputs.items():
-        shapes[name] = nodes.shape[1:2] if nodes.shape[1] > 1 else ()
+    for name, entry in inputs.items():
+        shapes[name] = (entry.width,) if entry.width > 1 else ()
     try:
         shape = np.broadcast_shapes(*shapes.values())
     except ValueError:
@@ -465,22 +481,3 @@ def _robot_count(robot, eta0, xi0, s0, inputs) -> int:
     if shape == (0,):
         raise ValueError(f"{', '.join(shapes)}: expected at least one robot, got batch shapes {shapes}")
     return shape[0] if shape else 1
-
-
-def _check_admissible(robot, xi0, s0) -> None:
-    """Every robot's initial xi satisfies its no-slip constraints, A(beta(s0)) xi0 = 0."""
-    if not robot.n_constraints:
-        return
-    A = robot._terms(s0).A
-    residual = _mv(A, xi0)
-    scale = np.maximum(1.0, np.max(np.abs(xi0), axis=-1))
-    bad = np.flatnonzero(np.max(np.abs(residual), axis=-1) > _ADMISSIBLE_TOL * scale)
-    if bad.size:
-        i = int(bad[0])
-        S = robot._mobility(A if A.ndim == 2 else A[i])
-        nearest = S @ (S.T @ xi0[i])
-        raise ValueError(
-            f"velocity: the initial velocity of robots {bad[:10].tolist()} breaks the wheels' no-slip constraints "
-            f"at the initial steering; robot {i}: xi = {xi0[i].tolist()}, A xi = {residual[i].tolist()}, "
-            f"the nearest admissible velocity is {nearest.tolist()}"
-        )

@@ -19,12 +19,10 @@ from . import _validate as check
 from ._progress import Progress
 from .inputs import as_input
 from .integrators import get_integrator
-from .robot import WheeledRobot
+from .robot import WheeledRobot, _check_admissible
 from .trajectory import Trajectory
 
 __all__ = ["simulate_wheeled"]
-
-_ADMISSIBLE_TOL = 1e-9
 
 
 def simulate_wheeled(
@@ -42,6 +40,7 @@ def simulate_wheeled(
     rtol: float | None = None,
     atol: float | None = None,
     progress: bool | None = None,
+    save_every: int = 1,
 ) -> Trajectory:
     """Simulate one wheeled robot from an admissible initial state under wheel torques.
 
@@ -73,6 +72,9 @@ def simulate_wheeled(
         Tolerances of ``rk45``.
     progress : bool or None
         Progress bar on stderr for long runs (None: only on a terminal).
+    save_every : int
+        Keep every ``save_every``-th step's sample (>= 1, default 1) and always the final state, as
+        :func:`wmrdyn.simulate` does.
 
     Returns
     -------
@@ -94,7 +96,7 @@ def simulate_wheeled(
         raise ValueError(f"pose, velocity: expected shape (3,), got {eta0.shape} and {xi0.shape}")
     k, nc = robot.steering_size, robot.n_castors
     if k == 0 and steering_rates is not None:
-        raise ValueError(f"steering_rates: this robot has no steerable wheels, got {steering_rates!r}")
+        raise ValueError(f"steering_rates: this robot has no steerable wheels, got {check._show(steering_rates)}")
     s0 = robot._steering(steering)
     if s0.shape != (k,):
         raise ValueError(f"steering: expected shape ({k},), got {s0.shape}")
@@ -103,12 +105,19 @@ def simulate_wheeled(
     force = as_input(tau, name="tau", size=3)
     _check_admissible(robot, xi0, s0)
     integrator = get_integrator(method, rtol=rtol, atol=atol)
-    from .simulate import time_grid
+    from .simulate import _integrate_saved, _save_every, _saved_count, _saved_steps, _step_plan, _step_times
 
-    t = time_grid(duration, dt)
+    save_every = _save_every(save_every, least=1)
+    n_steps, dt, duration = _step_plan(duration, dt)
+    n_c = robot.n_constraints
+    values = 10 + robot.n_inputs + robot.n_wheels + n_c + 2 * k + len(robot._steerable) + nc + (6 + k + nc)
+    check.check_run_size(_saved_count(n_steps, save_every), 1, values, duration=duration, dt=dt, save_every=save_every)
+    index = _saved_steps(n_steps, save_every)
+    t = _step_times(index, dt, n_steps, duration)
     i_xi, i_s, i_c = slice(3, 6), slice(6, 6 + k), slice(6 + k, 6 + k + nc)
 
     def f(time, y):
+        # the callables get copies of eta and xi (wmrdyn.inputs)
         eta, xi, s = y[:3], y[i_xi], y[i_s]
         s_dot = rate(time, eta, xi)
         xi_dot, _ = robot._accelerations(xi, torque(time, eta, xi), s, s_dot, force(time, eta, xi))
@@ -124,29 +133,15 @@ def simulate_wheeled(
             out[i_c] = robot._castor_rates(xi, y[i_c])
         return out
 
-    bar = Progress(len(t) - 1, progress)
-    try:
-        Y = integrator.integrate(f, t, np.concatenate([eta0, xi0, s0, np.zeros(nc)]), on_step=bar.update)
-    finally:
-        bar.close()
-    if not np.all(np.isfinite(Y)):
-        j = int(np.argmax(~np.all(np.isfinite(Y), axis=1)))
-        raise FloatingPointError(f"the simulation diverged: non-finite state at t={t[j]}")
-    return _trajectory(robot, t, Y, torque, rate, force)
-
-
-def _check_admissible(robot: WheeledRobot, xi0, s0) -> None:
-    A = robot._terms(s0).A
-    if not A.shape[-2]:
-        return
-    residual = A @ xi0
-    if np.max(np.abs(residual)) > _ADMISSIBLE_TOL * max(1.0, float(np.max(np.abs(xi0)))):
-        S = robot._mobility(A)
-        nearest = S @ (S.T @ xi0)
-        raise ValueError(
-            f"velocity: {xi0.tolist()} breaks the wheels' no-slip constraints at the initial steering "
-            f"(A xi = {residual.tolist()}); the nearest admissible velocity is {nearest.tolist()}"
-        )
+    y0 = np.concatenate([eta0, xi0, s0, np.zeros(nc)])
+    with np.errstate(all="ignore"):  # a diverging run is reported in one message
+        Y = _integrate_saved(integrator, f, y0, index, dt, n_steps, duration, progress)
+        names = ["pose", "velocity"] + (["steering"] if k else []) + (["castor_angles"] if nc else [])
+        parts = [Y[:, :3], Y[:, 3:6]] + ([Y[:, i_s]] if k else []) + ([Y[:, i_c]] if nc else [])
+        check.check_saved(t, dict(zip(names, parts)), batch=False)
+        traj = _trajectory(robot, t, Y, torque, rate, force)
+    check.check_saved(t, {"tau": traj.tau, "kinetic_energy": traj.kinetic_energy, **traj.extra}, batch=False)
+    return traj
 
 
 def _trajectory(robot: WheeledRobot, t, Y, torque, rate, force) -> Trajectory:
@@ -158,7 +153,7 @@ def _trajectory(robot: WheeledRobot, t, Y, torque, rate, force) -> Trajectory:
     _, lam = robot._accelerations(xi, w, s, s_dot, tau)
     B = robot.input_matrix(s if k else None)
     applied = (B @ w[..., None])[..., 0] + tau  # tau = B w + tau_ext, so Trajectory.work is their work
-    extra = {"wheel_torques": w, "wheel_rates": robot.wheel_rates(xi, s if k else None, c if nc else None)}
+    extra = {"wheel_torques": w, "wheel_rates": robot._rates(xi, s if k else None, c if nc else None)}
     if robot.n_constraints:
         extra["constraint_forces"] = lam
     if k:
@@ -167,4 +162,5 @@ def _trajectory(robot: WheeledRobot, t, Y, torque, rate, force) -> Trajectory:
         extra["steering_angles"] = robot.steering_angles(s)
     if nc:
         extra["castor_angles"] = c
-    return Trajectory(t=t, pose=pose, velocity=xi, tau=applied, kinetic_energy=robot.kinetic_energy(xi, s if k else None), extra=extra)
+    T = robot._energy(xi, s if k else None)
+    return Trajectory(t=t, pose=pose, velocity=xi, tau=applied, kinetic_energy=T, extra=extra)

@@ -66,9 +66,7 @@ def _angle(name: str, value) -> np.ndarray:
 
 
 def _number(name: str, value) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{name}: expected a number, got {value!r}")
-    arr = check.finite(name, value)
+    arr = check.finite(name, value)  # a bool, a string, ... is an ArgumentTypeError
     if arr.ndim != 0:
         raise ValueError(f"{name}: expected one number, got shape {arr.shape}")
     return float(arr)
@@ -97,7 +95,7 @@ def _position(value) -> tuple[float, float]:
 
 def _flag(name: str, value) -> bool:
     if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name}: expected True or False, got {value!r}")
+        raise ValueError(f"{name}: expected True or False, got {check._show(value)}")
     return bool(value)
 
 
