@@ -65,7 +65,8 @@ def _show(value) -> str:
         elif arr.ndim == 0:
             text = repr(arr.item())
         else:
-            text = np.array2string(arr, threshold=6, edgeitems=2, separator=", ", precision=6, max_line_width=10**9)
+            text = np.array2string(arr, threshold=6, edgeitems=2, separator=", ", max_line_width=10**9,
+                                   formatter={"float_kind": lambda x: f"{x:.6g}"})
             if arr.ndim > 1 or arr.size > 6:
                 text = f"{text} (shape {arr.shape})"
     except Exception:  # noqa: BLE001 - a repr that fails (an int of 5000 digits) still gives a message

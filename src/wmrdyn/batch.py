@@ -221,9 +221,9 @@ def simulate_batch(
         See :mod:`wmrdyn.kernels`. A WheeledRobot integrates eta and its admissible body velocity
         (None or ``"body"``; see :mod:`wmrdyn.wheeled_batch`).
     save_every : int
-        Save every ``save_every``-th step (>= 1), from t = 0, and always the final state; or 0 to
-        keep only the final state (K = 1, ``t == [duration]``). Memory grows with K, not with the
-        number of steps.
+        Save every ``save_every``-th step (1 to 2**53), from t = 0, and always the final state; or 0
+        to keep only the final state (K = 1, ``t == [duration]``). Memory grows with K, not with the
+        number of steps (a tabulated input is evaluated a chunk of steps at a time).
     threads : int, optional
         The most threads the compiled path may use (1 to ``NUMBA_NUM_THREADS``); default all.
         Restored afterwards. The NumPy path runs in one thread and ignores it.
@@ -249,6 +249,19 @@ def simulate_batch(
         ``wheel_rates`` (N, K, n_wheels) [rad/s] and, where the robot has them, ``steering`` and
         ``steering_rates`` (N, K, k), ``steering_angles`` (N, K, n_steerable) [rad], ``castor_angles``
         (N, K, n_castors) [rad] (as :func:`~wmrdyn.wheeled_simulate.simulate_wheeled` records them).
+
+    Raises
+    ------
+    ValueError
+        For a bad argument, named first in the one-line message; for more than 2**53 steps (``dt``);
+        for a run whose K samples of N robots would not fit in memory (``duration, dt``: see
+        :func:`wmrdyn._validate.check_run_size`; a larger ``save_every`` shrinks it).
+    TypeError
+        For a model of another type, or an argument that is not numbers (a string, a bool, a
+        complex value...).
+    FloatingPointError
+        When a saved quantity is not finite: the message names it, the first sample time at which
+        it is not, and the robots.
     """
     wheeled = {
         name: value

@@ -249,10 +249,11 @@ def simulate(
         if coords == kernels.CENTROIDAL:
             Y = np.stack(kernels.body_state(xb, yb, *Y.T), axis=-1)
         pose_t, vel_t = Y[:, :3], Y[:, 3:]
-        check.check_saved(t, {"pose": pose_t, "velocity": vel_t}, batch=False)
-        tau_t = np.array([signal(tk, pk, vk) for tk, pk, vk in zip(t, pose_t, vel_t)]).reshape(len(t), 3)
         energy = 0.5 * np.sum(vel_t * model._D_times(vel_t), axis=-1)  # T = 1/2 xi^T D xi
-    check.check_saved(t, {"tau": tau_t, "kinetic_energy": energy}, batch=False)
+        saved = {"pose": pose_t, "velocity": vel_t, "kinetic_energy": energy}
+        check.check_saved(t, saved, batch=False)  # before tau(t, pose, velocity) sees them
+        tau_t = np.array([signal(tk, pk, vk) for tk, pk, vk in zip(t, pose_t, vel_t)]).reshape(len(t), 3)
+    check.check_saved(t, {"tau": tau_t}, batch=False)
     return Trajectory(t=t, pose=pose_t, velocity=vel_t, tau=tau_t, kinetic_energy=energy)
 
 

@@ -226,14 +226,20 @@ def simulate_wheeled_batch(
             out = _run_reduced(robot, N, eta0, xi0, inputs, method_id, backend, threads, kernels, **plan)
         else:
             out = _run_constrained(robot, N, eta0, xi0, s0, inputs, method_id, index.size, **plan)
+        states = {"pose": out["pose"], "velocity": out["velocity"]}
         certified = _certified(out["state"], ("pose", "velocity", "wheel_rates")) if fixed else ()
-        check.check_saved(t, {"pose": out["pose"], "velocity": out["velocity"]}, batch=True, certified=certified)
+        if not fixed:  # before the KKT solves of the samples see them
+            check.check_saved(t, states, batch=True)
         at = {name: _sampled(entry, index, t) for name, entry in inputs.items()}  # (Nt, K or 1, size)
-        if fixed:
-            tau_saved, kinetic_energy, extra = _fixed_samples(robot, N, out, at, constraint_forces)
-        else:
-            tau_saved, kinetic_energy, extra = _steered_samples(robot, N, out, at, constraint_forces)
-    check.check_saved(t, {"tau": tau_saved, "kinetic_energy": kinetic_energy, **extra}, batch=True, certified=certified)
+        try:
+            if fixed:
+                tau_saved, kinetic_energy, extra = _fixed_samples(robot, N, out, at, constraint_forces)
+            else:
+                tau_saved, kinetic_energy, extra = _steered_samples(robot, N, out, at, constraint_forces)
+        except np.linalg.LinAlgError:  # a solve on a state of infinities
+            check.check_saved(t, states, batch=True)
+            raise
+    check.check_saved(t, {**states, "tau": tau_saved, "kinetic_energy": kinetic_energy, **extra}, batch=True, certified=certified)
     return BatchTrajectory(t=t, pose=out["pose"], velocity=out["velocity"], tau=tau_saved, kinetic_energy=kinetic_energy, extra=extra)
 
 

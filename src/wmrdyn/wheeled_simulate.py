@@ -138,9 +138,10 @@ def simulate_wheeled(
         Y = _integrate_saved(integrator, f, y0, index, dt, n_steps, duration, progress)
         names = ["pose", "velocity"] + (["steering"] if k else []) + (["castor_angles"] if nc else [])
         parts = [Y[:, :3], Y[:, 3:6]] + ([Y[:, i_s]] if k else []) + ([Y[:, i_c]] if nc else [])
-        check.check_saved(t, dict(zip(names, parts)), batch=False)
+        states = dict(zip(names, parts))
+        check.check_saved(t, states, batch=False)  # before the inputs and the KKT solve see them
         traj = _trajectory(robot, t, Y, torque, rate, force)
-    check.check_saved(t, {"tau": traj.tau, "kinetic_energy": traj.kinetic_energy, **traj.extra}, batch=False)
+    check.check_saved(t, {**states, "tau": traj.tau, "kinetic_energy": traj.kinetic_energy, **traj.extra}, batch=False)
     return traj
 
 
