@@ -331,7 +331,7 @@ def test_what_is_not_a_number_is_a_type_error_naming_the_argument(value):
             continue
         with pytest.raises(TypeError, match=rf"^{name}\b") as err:
             call(value)
-        assert isinstance(err.value, ValueError)  # ArgumentTypeError: code that catches ValueError still does
+        assert isinstance(err.value, ArgumentTypeError) and isinstance(err.value, ValueError)  # caught as either
         one_line(err)
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import numpy as np
 
 from . import _validate as check
-from ._progress import Progress
 from .inputs import as_input
 from .integrators import get_integrator
 from .robot import WheeledRobot, _check_admissible
