@@ -19,7 +19,9 @@ import argparse
 import os
 import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -43,9 +45,9 @@ FINAL = "wmrdyn simulate_batch, compiled, final state only"
 
 SIZES = {
     "full": dict(robots=1000, steps=1000, single_steps=10_000, repeats=7, slow_repeats=3, pin_robots=10,
-                 drift_steps=1_000_000, drift_every=1000, wheeled_python_robots=3),  # fmt: skip
+                 drift_steps=1_000_000, drift_every=1000, wheeled_python_robots=3, first_runs=3),  # fmt: skip
     "smoke": dict(robots=70, steps=40, single_steps=300, repeats=1, slow_repeats=1, pin_robots=2,
-                  drift_steps=3000, drift_every=100, wheeled_python_robots=2),  # fmt: skip
+                  drift_steps=3000, drift_every=100, wheeled_python_robots=2, first_runs=0),  # fmt: skip
 }
 
 
@@ -313,6 +315,61 @@ def agreement(batch_results, single_results):
     return max(gaps)
 
 
+# -- the first run on a machine -------------------------------------------------------------------
+
+
+def _cli_seconds(args, env, cwd):
+    """Wall time [s] of ``python -m wmrdyn ARGS`` in a fresh process (imports included)."""
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "wmrdyn", *args], env=env, cwd=cwd, check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    return time.perf_counter() - t0
+
+
+def first_run(size):
+    """Seconds of ``wmrdyn simulate`` on the built-in scenario: cold (empty Numba cache) and warm.
+
+    The cold run gets an empty ``NUMBA_CACHE_DIR`` and no background compile (so that nothing else
+    runs beside it); then the kernel is compiled into that cache (timed: what a job that waits for it
+    pays once) and the warm runs load it. With ``first_runs = 0`` (smoke) the warm run uses the
+    cache as it is and nothing is compiled.
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]),
+                   NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"), WMRDYN_BACKGROUND_COMPILE="0")  # fmt: skip
+        args = ["simulate", "--out", str(Path(tmp) / "out"), "-q"]
+        cold = _cli_seconds(args, env, tmp)
+        compile_s = float("nan")
+        if size["first_runs"] and kernels.HAVE_NUMBA:
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "wmrdyn._compile", "wmrdyn.kernels"], env=env, check=True,
+                           stdout=subprocess.DEVNULL)  # fmt: skip
+            compile_s = time.perf_counter() - t0
+        else:
+            env.pop("NUMBA_CACHE_DIR")
+        warm = statistics.median(_cli_seconds(args, env, tmp) for _ in range(max(size["first_runs"], 1)))
+    return cold, warm, compile_s
+
+
+def first_run_report(cold, warm, compile_s):
+    return [
+        "## First run",
+        "",
+        "`wmrdyn simulate` on the built-in scenario (one robot, 10^4 RK4 steps, CSV and PNG written), wall",
+        "time of the whole command in a fresh process. Cold: Numba's cache empty, so the job runs on the",
+        "kernels' NumPy twin (the same numbers) instead of waiting for the compile (`wmrdyn._compile`); warm:",
+        "the kernel loaded from the cache. Target: cold at most twice warm.",
+        "",
+        "| run | seconds | vs warm |",
+        "| --- | --- | --- |",
+        f"| cold (empty cache) | {cold:.2f} | {cold / warm:.2f}x |",
+        f"| warm (kernel cached), median | {warm:.2f} | 1x |",
+        f"| (compiling the rigid-body kernel, what a job that waits pays once) | {compile_s:.1f} | |"
+        if np.isfinite(compile_s) else "| (compile not timed in this run) | n/a | |",
+        "",
+    ]
+
+
 # -- report ---------------------------------------------------------------------------------------
 
 
@@ -377,7 +434,7 @@ def wheeled_report(size, rows, gaps):
     return L
 
 
-def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, seconds, wheeled=()):
+def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, seconds, wheeled=(), first=()):
     rollout = {t: r for name, t, r in batch_rows if name.startswith("mujoco.rollout (RK4)")}
     mj_step = next((r for name, _, r in single_rows if name.startswith("MuJoCo mj_step")), None)
     full = {t: r for name, t, r in batch_rows if name == FULL}
@@ -424,6 +481,7 @@ def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all,
             "",
         ]
     L += list(wheeled)
+    L += list(first)
     L += [
         "## Accuracy",
         "",
@@ -479,10 +537,11 @@ def main(argv=None):
     acc, ref_gap = accuracy()
     drift = energy_drift(size)
     gap = agreement(batch_results, single_results)
+    first = first_run_report(*first_run(size))
     if gap is not None and gaps[0] is not None:
         gap = max(gap, gaps[0])
     text = report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, time.perf_counter() - start,
-                  wheeled=wheeled_report(size, wheeled_rows, gaps))  # fmt: skip
+                  wheeled=wheeled_report(size, wheeled_rows, gaps), first=first)  # fmt: skip
     print(text)
     out = args.out if args.out is not None else (None if args.smoke else ROOT / "docs" / "benchmarks.md")
     if out is not None:

@@ -19,7 +19,7 @@ def test_benchmark_smoke_run(tmp_path):
     text = out.read_text(encoding="utf-8")
     assert text.strip() == run.stdout.strip()
     for heading in ("## 70 robots x 40 steps", "## One robot x 300 steps", "## Wheeled robots: 70 robots x 40 steps",
-                    "## Accuracy", "## Energy drift"):
+                    "## First run", "## Accuracy", "## Energy drift"):
         assert heading in text
     gap = re.search(r"Largest \|compiled - NumPy\| over the poses and velocities of the runs above: ([^.]+\.\de[+-]\d+|n/a[^.]*)", text)
     assert gap is not None

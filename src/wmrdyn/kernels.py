@@ -531,3 +531,25 @@ else:
 def max_threads() -> int:
     """The most threads the compiled path may use (Numba's ``NUMBA_NUM_THREADS``; 1 without Numba)."""
     return int(numba.config.NUMBA_NUM_THREADS) if HAVE_NUMBA else 1
+
+
+# -- the first run on a machine (see wmrdyn._compile) -----------------------------------------------
+
+from ._compile import KernelCost  # noqa: E402
+
+COST = KernelCost(compile_seconds=10.0, numpy_step_seconds=1.5e-4, numpy_robot_step_seconds=4e-7)
+"""Compile time and NumPy-twin speed of :func:`advance_numba` on a two-core machine (measured)."""
+
+
+def warm_up() -> None:
+    """Compile :func:`advance_numba` for the argument types the simulators pass (or load it from the cache).
+
+    One RK4 step of one robot, on arrays of the layout :func:`wmrdyn.simulate_batch` builds
+    (C-contiguous, writeable float64; Python ints and floats for the scalars).
+    """
+    if not HAVE_NUMBA:
+        return
+    state = np.zeros((1, 6))
+    out_pose, out_vel, out_energy = np.empty((1, 1, 3)), np.empty((1, 1, 3)), np.empty((1, 1))
+    advance_numba(np.ones((1, 4)), state, np.zeros((1, 6)), np.zeros((1, 1, 3)), np.empty((0, 1, 3)), RK4, CENTROIDAL,
+                  1, 1e-3, 1e-3, 2, 1, out_pose, out_vel, out_energy, 0)  # fmt: skip

@@ -420,3 +420,27 @@ if HAVE_NUMBA:
 
 else:
     advance_numba = None
+
+
+# -- the first run on a machine (see wmrdyn._compile) -----------------------------------------------
+
+from ._compile import KernelCost  # noqa: E402
+
+COST = KernelCost(compile_seconds=12.0, numpy_step_seconds=3e-4, numpy_robot_step_seconds=9e-7)
+"""Compile time and NumPy-twin speed of :func:`advance_numba` on a two-core machine (measured)."""
+
+
+def warm_up() -> None:
+    """Compile :func:`advance_numba` for the argument types the simulators pass (or load it from the cache).
+
+    One RK4 step of one robot with two wheels, on arrays of the layout
+    :func:`wmrdyn.simulate_batch` builds (C-contiguous, writeable float64; Python ints and floats).
+    """
+    if not HAVE_NUMBA:
+        return
+    params = np.zeros((1, N_PARAMS))
+    params[0, 0] = 1.0
+    S = np.zeros(9)
+    out_pose, out_vel, out_energy, out_rates = np.empty((1, 1, 3)), np.empty((1, 1, 3)), np.empty((1, 1)), np.empty((1, 1, 2))
+    advance_numba(params, S, np.zeros((2, 3)), np.zeros((1, 6)), np.zeros((1, 6)), np.zeros((1, 1, 3)), np.empty((0, 1, 3)),
+                  RK4, 1, 1e-3, 1e-3, 2, 1, out_pose, out_vel, out_energy, out_rates, 0)  # fmt: skip

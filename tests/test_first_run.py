@@ -1,0 +1,133 @@
+"""The first run on a machine: small jobs do not wait for Numba's compile, large ones say that they do.
+
+Each test runs in fresh processes with an empty ``NUMBA_CACHE_DIR``, as on a machine where wmrdyn was
+just installed. No timing is asserted (that is ``benchmarks/run.py``'s "First run" table); what is
+checked is where each job runs, what it prints, and that the numbers do not depend on it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from wmrdyn import kernels
+
+ROOT = Path(__file__).resolve().parents[1]
+
+pytestmark = pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="Numba is not installed or disabled")
+
+# what a job chose: every decision of wmrdyn._compile.pick_backend, printed as JSON at exit
+_SPY = """
+import atexit, json, sys
+import wmrdyn._compile as c
+chosen = []
+_pick = c.pick_backend
+def spy(kernels, args, **kw):
+    chosen.append((kernels.__name__, _pick(kernels, args, **kw)))
+    return chosen[-1][1]
+c.pick_backend = spy
+atexit.register(lambda: print("CHOSEN=" + json.dumps(chosen)))
+"""
+
+
+def _env(cache: Path, background: bool = False) -> dict:
+    return dict(
+        os.environ,
+        NUMBA_CACHE_DIR=str(cache),
+        WMRDYN_BACKGROUND_COMPILE="1" if background else "0",
+        PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]),
+    )
+
+
+def _python(code: str, env: dict, cwd: Path) -> tuple[list, str, str]:
+    done = subprocess.run([sys.executable, "-c", _SPY + code], env=env, cwd=cwd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    line = next(ln for ln in done.stdout.splitlines() if ln.startswith("CHOSEN="))
+    return json.loads(line[len("CHOSEN="):]), done.stdout, done.stderr
+
+
+def _cached_kernels(cache: Path) -> list[str]:
+    return sorted(p.name for p in cache.rglob("*.nbi"))
+
+
+SMALL = """
+import numpy as np, wmrdyn
+from wmrdyn.scenario import default_scenario
+s = default_scenario()
+traj = wmrdyn.simulate(s.robot, **s.simulation_options())
+np.save("small.npy", np.hstack([traj.pose, traj.velocity, traj.kinetic_energy[:, None]]))
+"""
+
+LARGE = """
+import numpy as np, wmrdyn
+robots = wmrdyn.RigidBody(mass=np.linspace(8, 16, 20000), inertia=0.7, centroid=(0.15, -0.08))
+wmrdyn.simulate_batch(robots, duration=1.0, dt=1e-3, velocity=(0.8, -0.3, 2.0), tau=(1.0, 0.0, 0.2), save_every=0)
+"""
+
+
+def test_small_jobs_take_the_numpy_twin_until_a_large_job_compiles(tmp_path):
+    cache = tmp_path / "cache"
+    env = _env(cache)
+    chosen, _, err = _python(SMALL, env, tmp_path)
+    assert chosen == [["wmrdyn.kernels", "numpy"]]
+    assert err == ""  # nothing to say: the job did not wait
+    assert _cached_kernels(cache) == []  # and nothing was compiled
+    first = (tmp_path / "small.npy").read_bytes()
+
+    chosen, _, err = _python(LARGE, env, tmp_path)
+    assert chosen == [["wmrdyn.kernels", "numba"]]
+    assert err.count("compiling the kernels, once per machine, about") == 1
+    assert len(_cached_kernels(cache)) == 1
+
+    chosen, _, err = _python(SMALL, env, tmp_path)
+    assert chosen == [["wmrdyn.kernels", "numba"]]  # now loaded from the cache
+    assert err == ""
+    assert (tmp_path / "small.npy").read_bytes() == first  # the same numbers to the bit on both paths
+
+
+def test_a_small_job_compiles_the_kernel_in_the_background(tmp_path):
+    cache = tmp_path / "cache"
+    env = _env(cache, background=True)
+    chosen, _, _ = _python(SMALL, env, tmp_path)
+    assert chosen == [["wmrdyn.kernels", "numpy"]]
+    deadline = time.monotonic() + 240
+    while not _cached_kernels(cache) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert _cached_kernels(cache), "the background compile wrote nothing"
+    time.sleep(1.0)  # let the detached process finish writing and remove its lock
+    chosen, _, _ = _python(SMALL, env, tmp_path)
+    assert chosen == [["wmrdyn.kernels", "numba"]]
+
+
+def test_warm_up_compiles_the_signature_the_simulators_use(tmp_path):
+    """Both kernels: after ``python -m wmrdyn._compile``, the jobs find them compiled (no second signature)."""
+    cache = tmp_path / "cache"
+    env = _env(cache)
+    done = subprocess.run([sys.executable, "-m", "wmrdyn._compile"], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert len(_cached_kernels(cache)) == 2
+    code = SMALL + """
+robot = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(8.0, 0.25, (0.08, 0.0)), wheel_radius=0.06, half_track=0.18,
+                                 wheel_mass=0.4, wheel_spin_inertia=7.2e-4)
+wmrdyn.simulate(robot, duration=1.0, dt=1e-3, velocity=(0.3, 0.0, 0.1), wheel_torques=[0.3, 0.25])
+wmrdyn.simulate_batch(robot, duration=0.1, dt=1e-3, wheel_torques=np.array([[[0.3, 0.25]]] * 101), save_every=10)
+"""
+    chosen, _, err = _python(code, env, tmp_path)
+    assert chosen == [["wmrdyn.kernels", "numba"], ["wmrdyn.wheeled_kernels", "numba"], ["wmrdyn.wheeled_kernels", "numba"]]
+    assert len(_cached_kernels(cache)) == 2 and err == ""
+
+
+def test_is_compiled_answers_true_where_numbas_cache_cannot_be_read():
+    from wmrdyn._compile import is_compiled
+
+    class Opaque:
+        def typeof_pyval(self, value):
+            raise RuntimeError("another Numba")
+
+    assert is_compiled(Opaque(), (1,)) is True
