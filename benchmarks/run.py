@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT / "src"))  # benchmark the checkout this script live
 import numpy as np  # noqa: E402
 
 import wmrdyn  # noqa: E402
-from wmrdyn import kernels, peers  # noqa: E402
+from wmrdyn import _compile, kernels, peers  # noqa: E402
 from wmrdyn._files import atomic_path  # noqa: E402
 from wmrdyn.closed_form import constant_force_motion, torque_free_motion  # noqa: E402
 from wmrdyn.wheeled_simulate import simulate_wheeled  # noqa: E402
@@ -342,7 +342,7 @@ def first_run(size):
         compile_s = float("nan")
         if size["first_runs"] and kernels.HAVE_NUMBA:
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "wmrdyn._compile", "wmrdyn.kernels"], env=env, check=True,
+            subprocess.run([sys.executable, "-c", _compile._COMMAND, "wmrdyn.kernels"], env=env, check=True,
                            stdout=subprocess.DEVNULL)  # fmt: skip
             compile_s = time.perf_counter() - t0
         else:

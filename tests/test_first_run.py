@@ -106,10 +106,12 @@ def test_a_small_job_compiles_the_kernel_in_the_background(tmp_path):
 
 
 def test_warm_up_compiles_the_signature_the_simulators_use(tmp_path):
-    """Both kernels: after ``python -m wmrdyn._compile``, the jobs find them compiled (no second signature)."""
+    """Both kernels: after ``_compile._main`` (what the background process runs), jobs find them compiled."""
     cache = tmp_path / "cache"
     env = _env(cache)
-    done = subprocess.run([sys.executable, "-m", "wmrdyn._compile"], env=env, capture_output=True, text=True, timeout=300)
+    from wmrdyn._compile import _COMMAND
+
+    done = subprocess.run([sys.executable, "-c", _COMMAND], env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert len(_cached_kernels(cache)) == 2
     code = SMALL + """

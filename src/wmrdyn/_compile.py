@@ -11,7 +11,8 @@ waits for the compile and says so on stderr, once per process.
 background compile (small jobs then stay on the NumPy twin until a large job, or an explicit
 ``backend="numba"``, compiles the kernel).
 
-Run as ``python -m wmrdyn._compile`` to compile every kernel into the cache and wait for it.
+``python -c "import wmrdyn._compile as c; c.compile_now()"`` compiles every kernel into the cache
+and waits for it (what the background process runs, one kernel at a time).
 """
 
 from __future__ import annotations
@@ -135,7 +136,7 @@ def compile_in_background(module: str) -> bool:
     env = dict(os.environ, WMRDYN_COMPILE_LOCK=str(lock))
     try:
         subprocess.Popen(
-            [sys.executable, "-m", "wmrdyn._compile", module],
+            [sys.executable, "-c", _COMMAND, module],
             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
             start_new_session=True, env=env, close_fds=True,
         )  # fmt: skip
@@ -159,6 +160,9 @@ def compile_now(modules=KERNELS) -> dict[str, float]:
     return times
 
 
+_COMMAND = "import sys; from wmrdyn._compile import _main; sys.exit(_main(sys.argv[1:]))"
+
+
 def _main(argv: list[str]) -> int:
     lock = os.environ.get("WMRDYN_COMPILE_LOCK")
     try:
@@ -170,7 +174,3 @@ def _main(argv: list[str]) -> int:
             with contextlib.suppress(OSError):
                 os.unlink(lock)
     return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(_main(sys.argv[1:]))

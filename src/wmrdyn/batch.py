@@ -15,6 +15,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
+from . import _compile
 from . import _validate as check
 from ._files import atomic_path
 from ._progress import Progress
@@ -233,8 +234,11 @@ def simulate_batch(
     backend : {"auto", "numba", "numpy"}
         ``"numba"``: the compiled kernels (an error where Numba is missing or disabled by
         ``WMRDYN_DISABLE_NUMBA=1``); ``"numpy"``: the reference path, the same arithmetic on arrays;
-        ``"auto"`` (default): Numba where it is available. Wheeled layouts with steering or castors
-        run in a batched NumPy path whatever the backend.
+        ``"auto"`` (default): Numba where it is available, except that while a kernel is not yet
+        compiled on this machine a small job (a few seconds on the NumPy path) runs there and the
+        kernel is compiled in the background, and a large one says on stderr that it waits for the
+        compile (:mod:`wmrdyn._compile`). Wheeled layouts with steering or castors run in a batched
+        NumPy path whatever the backend.
     constraint_forces : bool
         WheeledRobot only: also record the lateral ground forces lambda [N] at the samples, in
         ``extra["constraint_forces"]`` (N, K, n_constraints) (default False: they cost about as much
@@ -334,22 +338,23 @@ def _simulate_rigid_bodies(model: RigidBody, *, duration, dt, pose, velocity, ta
         out_vel[:, 0] = xi0
         out_energy[:, 0] = energy0
 
-    advance = kernels.advance_numba if backend == "numba" else kernels.advance_numpy
+    advance = None
     chunk = max(1, _CHUNK_ROBOT_STEPS // N)
     if force.sampled:
         chunk = min(chunk, _CHUNK_TABLE_STEPS)
     no_mids = np.empty((0, force.width, 3))
     bar = Progress(n_steps, progress, label=_label(N))
     try:
-        with _numba_threads(threads if backend == "numba" else None, kernels):
+        with _numba_threads(threads if backend != "numpy" else None, kernels):
             for k0, n, every, final, slot in _kernel_calls(n_steps, save_every, chunk):
                 last = k0 + n == n_steps
                 nodes = force.nodes(k0, n)
                 mids = force.mids(k0, n)
-                advance(
-                    params, state, comp, nodes, no_mids if mids is None else mids, method_id, coords, n, h,
-                    h_last if last else h, every, final, out_pose, out_vel, out_energy, slot,
-                )  # fmt: skip
+                args = (params, state, comp, nodes, no_mids if mids is None else mids, method_id, coords, n, h,
+                        h_last if last else h, every, final, out_pose, out_vel, out_energy, slot)  # fmt: skip
+                if advance is None:
+                    advance = _advance(kernels, backend, args, n_steps=n_steps, n_robots=N, progress=progress)
+                advance(*args)
                 bar.update(k0 + n)
     finally:
         bar.close()
@@ -442,9 +447,21 @@ def _backend(backend, kernels) -> str:
         raise ValueError(f"backend: expected one of {list(BACKENDS)}, got {check._show(backend)}")
     if backend == "numba" and not kernels.HAVE_NUMBA:
         raise ValueError("backend: 'numba' was asked for, but Numba is not installed or WMRDYN_DISABLE_NUMBA is set")
+    if backend == "auto" and not kernels.HAVE_NUMBA:
+        return "numpy"
+    return backend  # "auto" is settled per job by _advance, once the job's arguments are known
+
+
+def _advance(kernels, backend: str, args: tuple, *, n_steps: int, n_robots: int, progress):
+    """The kernel of module ``kernels`` that runs a job: ``advance_numba`` or ``advance_numpy``.
+
+    ``backend`` is what :func:`_backend` returned; ``"auto"`` takes the compiled kernel where it is
+    already compiled, and otherwise lets :func:`wmrdyn._compile.pick_backend` choose by the job's size
+    (``args``: the first kernel call's arguments; only their types matter).
+    """
     if backend == "auto":
-        return "numba" if kernels.HAVE_NUMBA else "numpy"
-    return backend
+        backend = _compile.pick_backend(kernels, args, n_steps=n_steps, n_robots=n_robots, progress=progress)
+    return kernels.advance_numba if backend == "numba" else kernels.advance_numpy
 
 
 def _threads(threads, kernels) -> int | None:

@@ -144,7 +144,9 @@ def simulate(
         show their textbook orders of convergence. See :mod:`wmrdyn.kernels`.
     backend : {"auto", "numba", "numpy"}
         Where ``euler`` and ``rk4`` run for a constant or tabulated tau: the compiled kernels
-        (``"numba"``), their NumPy twin (``"numpy"``) or the first available (``"auto"``, default).
+        (``"numba"``), their NumPy twin (``"numpy"``) or the first available (``"auto"``, default;
+        while the kernel is not yet compiled on this machine, a small job runs on the NumPy twin, see
+        :func:`wmrdyn.simulate_batch`).
         A callable tau, ``rk45`` and Integrator instances always take the Python path.
         ``coordinates`` applies to a RigidBody; a WheeledRobot runs its own constrained dynamics in
         (eta, xi): in the compiled mobility-coordinate kernels (``backend`` as above) for a fixed

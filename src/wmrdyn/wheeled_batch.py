@@ -34,6 +34,7 @@ from .batch import (
     _CHUNK_ROBOT_STEPS,
     _CHUNK_TABLE_STEPS,
     BatchTrajectory,
+    _advance,
     _backend,
     _certified,
     _choice,
@@ -293,7 +294,7 @@ def _run_reduced(robot, N, eta0, xi0, inputs, method_id, backend, threads, kerne
         out_energy[:, 0] = energy0
         out_rates[:, 0] = xi0 @ H.T
 
-    advance = wk.advance_numba if backend == "numba" else wk.advance_numpy
+    advance = None
     chunk = max(1, _CHUNK_ROBOT_STEPS // N)
     if w_in.sampled or f_in.sampled:
         chunk = min(chunk, _CHUNK_TABLE_STEPS)
@@ -302,14 +303,15 @@ def _run_reduced(robot, N, eta0, xi0, inputs, method_id, backend, threads, kerne
         forces = reduced_force(0, n_steps)
     bar = Progress(n_steps, progress, label=_label(N))
     try:
-        with _numba_threads(threads if backend == "numba" else None, kernels):
+        with _numba_threads(threads if backend != "numpy" else None, kernels):
             for k0, n, every, final, slot in _kernel_calls(n_steps, save_every, chunk):
                 last = k0 + n == n_steps
                 nodes, mids = forces if constant else reduced_force(k0, n)
-                advance(
-                    params, S_rows, rate_rows, state, comp, nodes, mids, method_id, n, h, h_last if last else h,
-                    every, final, out_pose, out_vel, out_energy, out_rates, slot,
-                )  # fmt: skip
+                args = (params, S_rows, rate_rows, state, comp, nodes, mids, method_id, n, h, h_last if last else h,
+                        every, final, out_pose, out_vel, out_energy, out_rates, slot)  # fmt: skip
+                if advance is None:
+                    advance = _advance(wk, backend, args, n_steps=n_steps, n_robots=N, progress=progress)
+                advance(*args)
                 bar.update(k0 + n)
     finally:
         bar.close()
