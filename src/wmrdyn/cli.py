@@ -251,30 +251,6 @@ class _Probe(Exception):
     pass
 
 
-def _every(traj, save_every: int):
-    """The samples at t = 0, every ``save_every``-th step and the last (until wmrdyn.simulate takes save_every)."""
-    import numpy as np
-
-    from .trajectory import Trajectory
-
-    n = len(traj) - 1
-    index = np.arange(0, n + 1, save_every)
-    if index[-1] != n:
-        index = np.append(index, n)
-    return Trajectory(
-        t=traj.t[index], pose=traj.pose[index], velocity=traj.velocity[index], tau=traj.tau[index],
-        kinetic_energy=traj.kinetic_energy[index], extra={k: np.asarray(v)[index] for k, v in traj.extra.items()},
-    )
-
-
-def _takes_save_every() -> bool:
-    import inspect
-
-    from .simulate import simulate
-
-    return "save_every" in inspect.signature(simulate).parameters
-
-
 _DIVERGED_HINT = "a smaller [simulation] dt may help, or smaller values in [initial] velocity and [input]"
 
 
@@ -283,18 +259,8 @@ def _simulate(scenario, save_every: int):
     from .simulate import simulate
 
     options = scenario.simulation_options()
-    options.pop("save_every", None)
-    subsample = save_every > 1 and not _takes_save_every()
-    if save_every > 1 and not subsample:
-        options["save_every"] = save_every
+    options["save_every"] = save_every
     where = _prefix(scenario)
-    if subsample and (scenario.n_steps + 1) * _csv_columns(scenario.robot) * 8 > MAX_CSV_BYTES:
-        # this wmrdyn.simulate keeps every step: thinning comes after the run, in memory
-        raise UsageError(
-            f"{where}[simulation] dt: a run of {scenario.n_steps} steps would hold every step in memory "
-            f"(about {_size((scenario.n_steps + 1) * _csv_columns(scenario.robot) * 8)}) before keeping every "
-            f"{save_every}th; use a larger dt or a shorter duration"
-        )
     try:
         with _numerics():
             traj = simulate(scenario.robot, **options)
@@ -315,23 +281,7 @@ def _simulate(scenario, save_every: int):
             raise RunError(f"{where}[simulation] duration, dt: a run of {scenario.n_steps} steps is too large to hold; "
                            "use a larger dt or a shorter duration") from None  # fmt: skip
         raise UsageError(f"{where}{_api_message(exc) or _one_line(exc)}") from None
-    if subsample:
-        traj = _every(traj, save_every)
-    _check_finite(traj, where)
     return traj
-
-
-def _check_finite(traj, where: str) -> None:
-    """A trajectory whose every saved value is finite, or a RunError naming the first column that is not."""
-    import numpy as np
-
-    columns = [("pose", traj.pose), ("velocity", traj.velocity), ("tau", traj.tau), ("kinetic_energy", traj.kinetic_energy)]
-    for name, values in columns + list(traj.extra.items()):
-        values = np.asarray(values, dtype=float).reshape(len(traj), -1)
-        bad = ~np.all(np.isfinite(values), axis=1)
-        if np.any(bad):
-            k = int(np.argmax(bad))
-            raise RunError(f"{where}the simulation diverged: non-finite {name} at t={traj.t[k]:g}; {_DIVERGED_HINT}")
 
 
 def _write(traj, scenario, folder: _OutputFolder, plot: bool) -> list[Path]:

@@ -375,6 +375,13 @@ def _run_constrained(robot, N, eta0, xi0, s0, inputs, method_id, K, *, n_steps, 
     names = ["wheel_torques", "tau"] + (["steering_rates"] if k else [])
 
     def f(y, w, tau, s_dot):
+        # a robot whose state is no longer finite keeps a NaN rate (its divergence is reported after
+        # the run) and is computed on zeros, so that the wheels' angle checks do not stop the others
+        bad = ~np.all(np.isfinite(y), axis=1)
+        if np.any(bad):
+            out = f(np.where(bad[:, None], 0.0, y), w, tau, s_dot)
+            out[bad] = np.nan
+            return out
         xi, s = y[:, i_xi], y[:, i_s]
         xi_dot, _ = robot._accelerations(xi, w, s, s_dot, tau)
         c, sn = np.cos(y[:, 2]), np.sin(y[:, 2])

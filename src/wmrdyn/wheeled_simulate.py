@@ -116,6 +116,8 @@ def simulate_wheeled(
     i_xi, i_s, i_c = slice(3, 6), slice(6, 6 + k), slice(6 + k, 6 + k + nc)
 
     def f(time, y):
+        if not np.all(np.isfinite(y)):  # diverged: the run is reported after it, in one message
+            return np.full_like(y, np.nan)
         # the callables get copies of eta and xi (wmrdyn.inputs)
         eta, xi, s = y[:3], y[i_xi], y[i_s]
         s_dot = rate(time, eta, xi)
