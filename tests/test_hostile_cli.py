@@ -388,7 +388,7 @@ def test_an_inadmissible_velocity_names_the_file_and_the_key(tmp_path, capsys):
     assert main(["simulate", str(scenario), "--out", str(tmp_path / "o")]) == 2
     line = one_line(capsys.readouterr().err)
     assert line.startswith(f"wmrdyn simulate: error: {scenario}: [initial] velocity: ")
-    assert "no-slip" in line and "[0.0, 0.5, 0.0]" in line and "wheel 0 (fixed)" in line
+    assert "no-slip" in line and "(0, 0.5, 0)" in line and "wheel 0 (left)" in line and "wheel 1 (right)" in line
 
 
 def test_huge_lists_are_never_echoed_whole(tmp_path, capsys):

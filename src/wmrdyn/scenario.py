@@ -40,6 +40,7 @@ from .drives import CarLike, DifferentialDrive, Mecanum, Omni3
 from .inputs import Constant, InputTable
 from .integrators import INTEGRATORS
 from .robot import WheeledRobot
+from .robot import _check_admissible as check_admissible
 from .wheels import WHEEL_KINDS
 
 __all__ = [
@@ -453,33 +454,19 @@ def _input(data: dict, robot) -> dict:
 
 # -- checks of the whole: admissible initial velocity, support polygon --------------------------------
 
-_ADMISSIBLE_TOL = 1e-9  # as wmrdyn.wheeled_simulate: |A xi| <= tol * max(1, |xi|)
-
-
 def _vector(values) -> str:
     return short([float(f"{v:.6g}") + 0.0 for v in np.asarray(values, dtype=float).ravel()])
 
 
 def _check_admissible(robot: WheeledRobot, velocity: np.ndarray, steering) -> None:
-    """``[initial] velocity`` must satisfy the no-slip constraints A xi = 0 at the initial steering."""
-    A = robot.constraint_matrix(steering)
-    if not A.shape[-2]:
-        return
-    residual = A @ velocity
-    tol = _ADMISSIBLE_TOL * max(1.0, float(np.max(np.abs(velocity))))
-    broken = np.flatnonzero(np.abs(residual) > tol)
-    if not broken.size:
-        return
-    S = robot.mobility_matrix(steering)
-    nearest = S @ (S.T @ velocity)
-    wheels = [robot.constrained_wheels[j] for j in broken]
-    names = ", ".join(f"wheel {i} ({robot.wheels[i].kind})" for i in wheels[:4]) + (", ..." if len(wheels) > 4 else "")
-    at = " at the initial steering" if robot.steering_size else ""
-    raise ScenarioError(
-        f"[initial] velocity: expected a velocity the wheels can roll with (no-slip constraints A xi = 0{at}), "
-        f"got {_vector(velocity)}, which makes {names} slip sideways (A xi = {_vector(residual)}); "
-        f"the nearest admissible velocity is {_vector(nearest)}"
-    )
+    """``[initial] velocity`` must satisfy the no-slip constraints A xi = 0 at the initial steering.
+
+    The robot's own check (the one :func:`wmrdyn.simulate` runs), in the scenario's words.
+    """
+    try:
+        check_admissible(robot, velocity, robot._steering(steering))
+    except ValueError as exc:
+        raise ScenarioError(f"[initial] {exc}") from None
 
 
 def _outside(polygon: np.ndarray, point: np.ndarray, tol: float) -> bool:
