@@ -19,6 +19,7 @@ import math
 import os
 import signal
 import sys
+import tempfile
 import threading
 import warnings
 from pathlib import Path
@@ -218,17 +219,13 @@ class _OutputFolder:
             raise
 
     def _check(self, label: str, names, need_bytes: int) -> None:
-        from ._files import atomic_path
-
         for name in names:
             target = self.path / name
             if target.is_dir():
                 raise UsageError(f"{label}: {target} is a folder, so the file {name} cannot be written")
-        try:  # a probe: can a file be created here (and removed)? atomic_path removes it again
-            with atomic_path(self.path / ".wmrdyn-probe") as probe:
-                raise _Probe(probe)
-        except _Probe:
-            pass
+        try:  # can a file be created here? (a temporary one, gone when closed)
+            with tempfile.TemporaryFile(dir=self.path):
+                pass
         except OSError as exc:
             raise UsageError(f"{label}: cannot create files in this folder ({exc.strerror or exc})") from None
         try:
@@ -245,10 +242,6 @@ class _OutputFolder:
             with contextlib.suppress(OSError):
                 folder.rmdir()
         self.created = []
-
-
-class _Probe(Exception):
-    pass
 
 
 _DIVERGED_HINT = "a smaller [simulation] dt may help, or smaller values in [initial] velocity and [input]"
