@@ -693,3 +693,44 @@ def test_in_a_batch_the_message_names_the_first_robot_that_breaks_them():
     text = one_line(err)
     assert text.startswith("velocity: robot 1's initial velocity (0.5, 0.1, 0.2) breaks the no-slip constraints of wheel 0 (left), wheel 1 (right)")
     assert text.endswith("the nearest admissible velocity is [0.5, 0.0, 0.2] (2 of the 3 robots break it: [1, 2])")
+
+
+# -- found by an audit after the first round --------------------------------------------------------
+
+
+def test_a_stiff_rk45_run_stops_with_one_line_instead_of_running_for_hours():
+    body = wmrdyn.RigidBody(1e-12, 1e-12, (0.15, -0.08))
+    with pytest.raises(RuntimeError, match=r"rk45 stopped at t = .* evaluations .*too stiff.*use rk4") as exc:
+        wmrdyn.simulate(body, duration=10.0, dt=1e-3, velocity=(0.8, -0.3, 2.0), tau=(1e12, 0.0, 1e12), method="rk45")
+    assert "\n" not in str(exc.value)
+
+
+def test_rk45_on_an_ordinary_run_keeps_well_inside_its_budget():
+    traj = wmrdyn.simulate(wmrdyn.RigidBody(12.0, 0.7, (0.15, -0.08)), duration=10.0, dt=1e-3,
+                           velocity=(0.8, -0.3, 2.0), tau=(1.0, 0.0, 0.2), method="rk45")  # fmt: skip
+    assert len(traj) == 10001 and np.all(np.isfinite(traj.pose))
+
+
+def test_an_object_array_of_python_ints_is_numbers_and_of_anything_else_a_type_error():
+    body = wmrdyn.RigidBody(mass=np.array([1, 2], dtype=object), inertia=1.0)
+    np.testing.assert_array_equal(body.mass, [1.0, 2.0])
+    xi_dot = wmrdyn.RigidBody(12.0, 0.7).forward_dynamics(np.array([1, 2, 3], dtype=object), [1, 0, 0])
+    assert xi_dot.shape == (3,)
+    with pytest.raises(TypeError, match="^mass: expected a number"):
+        wmrdyn.RigidBody(mass=np.array([None, 2], dtype=object), inertia=1.0)
+
+
+def test_a_final_state_only_divergence_says_it_does_not_know_when():
+    bodies = wmrdyn.RigidBody([5e-324, 12.0], [5e-324, 1.0])
+    with pytest.raises(FloatingPointError, match=r"not finite by t = 1 s \(only the final state was kept: save_every > 0 shows when\) for robots \[0\]"):
+        wmrdyn.simulate_batch(bodies, duration=1.0, dt=1e-2, tau=(1.0, 0.0, 0.0), save_every=0)
+    with pytest.raises(FloatingPointError, match=r"at t = 0.01 s \(finite at t = 0 s\)"):
+        wmrdyn.simulate_batch(bodies, duration=1.0, dt=1e-2, tau=(1.0, 0.0, 0.0), save_every=1)
+
+
+def test_writing_into_a_missing_folder_names_the_file_not_its_temporary(tmp_path):
+    traj = wmrdyn.simulate(wmrdyn.RigidBody(12.0, 0.7), duration=0.01, dt=1e-3)
+    target = tmp_path / "missing" / "a.csv"
+    with pytest.raises(FileNotFoundError) as exc:
+        traj.to_csv(target)
+    assert exc.value.filename == str(target)

@@ -564,7 +564,7 @@ def test_save_every_must_be_a_positive_integer(tmp_path, capsys):
     for value in ("0", "2.5", "true", '"10"'):
         scenario = short_scenario(tmp_path, replace=[('method = "rk4"', f'method = "rk4"\nsave_every = {value}')])
         assert main(["simulate", str(scenario), "--out", str(tmp_path / "o")]) == 2
-        assert "[simulation] save_every: expected an integer >= 1" in one_line(capsys.readouterr().err)
+        assert "[simulation] save_every: expected an integer from 1 to 2**53" in one_line(capsys.readouterr().err)
     for value in ("0", "-3", "x"):
         with pytest.raises(SystemExit) as exc:
             main(["simulate", "--save-every", value])
@@ -624,3 +624,35 @@ def test_quick_start_outputs_are_git_ignored():
     if proc.returncode == 128:
         pytest.skip("not a git checkout")
     assert proc.stdout.split() == ["trajectory.csv", "trajectory.png"]
+
+
+# -- found by an audit after the first round --------------------------------------------------------
+
+
+def test_a_save_every_out_of_range_names_the_option_or_the_key_it_came_from(tmp_path, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["simulate", "--out", str(tmp_path / "o"), "--save-every", str(10**20)])
+    assert stop.value.code == 2
+    assert "argument --save-every: expected an integer from 1 to 2**53" in capsys.readouterr().err
+    scenario = short_scenario(tmp_path, replace=[('method = "rk4"', f'method = "rk4"\nsave_every = {10**20}')])
+    assert main(["simulate", str(scenario), "--out", str(tmp_path / "o")]) == 2
+    assert "[simulation] save_every: expected an integer from 1 to 2**53" in one_line(capsys.readouterr().err)
+
+
+def test_a_divergence_gives_its_advice_once_in_the_scenarios_words(tmp_path, capsys):
+    scenario = short_scenario(tmp_path, "differential-drive", duration="1000.0", replace=[
+        ("velocity = [0.0, 0.0, 0.0]", "velocity = [0.0, 0.0, 1e6]"), ('method = "rk4"', 'method = "euler"'),
+        ("dt = 0.005", "dt = 0.1")])  # fmt: skip
+    assert main(["simulate", str(scenario), "--out", str(tmp_path / "o"), "--no-plot"]) == 1
+    line = one_line(capsys.readouterr().err)
+    assert "diverged" in line and "try a smaller dt" not in line and line.count("[simulation] dt") == 1
+    assert not (tmp_path / "o" / "trajectory.csv").exists()
+
+
+def test_a_stiff_rk45_scenario_fails_in_seconds_with_one_line(tmp_path):
+    scenario = short_scenario(tmp_path, duration="10.0", replace=[
+        ("mass = 12.0", "mass = 1e-12"), ("inertia = 0.7", "inertia = 1e-12"),
+        ("tau = [1.0, 0.0, 0.2]", "tau = [1e12, 0.0, 1e12]"), ('method = "rk4"', 'method = "rk45"')])  # fmt: skip
+    proc = run_cli("simulate", scenario, "--out", tmp_path / "o", timeout=60)
+    assert proc.returncode == 1
+    assert "too stiff" in one_line(proc.stderr)

@@ -63,6 +63,8 @@ def _create_temp(path: Path, suffix: str) -> Path:
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), _MODE)
         except FileExistsError:
             continue
+        except OSError as exc:  # name the file the user asked for, not the temporary one
+            raise type(exc)(exc.errno, exc.strerror, str(path)) from None
         os.close(fd)
         return tmp
     raise FileExistsError(f"{path}: cannot create a temporary file beside it ({_ATTEMPTS} names taken)")

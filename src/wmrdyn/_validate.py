@@ -145,9 +145,13 @@ def as_float_array(name: str, value) -> np.ndarray:
     kind = arr.dtype.kind
     if kind == "O":
         big = _big_integers(arr)
-        if big is not None:
-            digits = int(big.bit_length() * math.log10(2)) + 1
-            raise ValueError(f"{name}: expected a float64 number (at most about 1.8e308), got an integer of about {digits} digits")
+        if big is not None:  # Python ints: numbers, as long as float64 holds them
+            try:
+                float(big)
+            except OverflowError:
+                digits = int(big.bit_length() * math.log10(2)) + 1
+                raise ValueError(f"{name}: expected a float64 number (at most about 1.8e308), got an integer of about {digits} digits") from None
+            return arr.astype(np.float64)
         raise ArgumentTypeError(f"{name}: expected a number or an array of numbers, got {_show(value)} ({type(value).__name__})")
     if kind not in "iuf":
         raise ArgumentTypeError(f"{name}: expected a number or an array of numbers, got {_KIND_NAMES.get(kind, arr.dtype.name)} {_show(value)}")
@@ -415,6 +419,8 @@ def check_saved(t: np.ndarray, fields: Mapping[str, np.ndarray], *, batch: bool,
     elif float(t[0]) == 0.0:
         when += " (the initial state)"
         hint = "check the parameters and the initial state"
+    elif t.size == 1:  # only the final state was kept: when it went wrong is not known
+        when = f"by t = {_short_number(float(t[0]))} s (only the final state was kept: save_every > 0 shows when)"
     who = ""
     if robots is not None:
         who = f" for robots {robots[:10].tolist()}" + (f" and {robots.size - 10} more" if robots.size > 10 else "")

@@ -87,8 +87,8 @@ def _save_every_option(text: str) -> int:
         value = int(text)
     except ValueError:
         value = 0
-    if value < 1 or str(value) != text.strip():
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text[:40]!r}")
+    if not 1 <= value <= 2**53 or str(value) != text.strip():
+        raise argparse.ArgumentTypeError(f"expected an integer from 1 to 2**53, got {text[:40]!r}")
     return value
 
 
@@ -268,6 +268,8 @@ def _simulate(scenario, save_every: int):
         text = _one_line(exc)
         if "diverged" not in text:
             text = f"the simulation overflowed ({text})"
+        else:  # the API's own advice speaks of arguments: give the scenario's instead
+            text = text.rsplit("; ", 1)[0]
         raise RunError(f"{where}{text}; {_DIVERGED_HINT}") from None
     except (ValueError, TypeError) as exc:
         if "Maximum allowed size exceeded" in str(exc):  # NumPy: an array too large to describe

@@ -110,12 +110,21 @@ class RK45(Integrator):
     ----------
     rtol, atol : float
         Relative and absolute tolerances of the local error.
+
+    Notes
+    -----
+    A run that needs more than 1000 evaluations of f per output interval it has reached (after a
+    start-up allowance of 10^4) stops with a ``RuntimeError`` that says where: the problem is then too
+    stiff for an explicit method, which would otherwise run for hours.
     """
 
     rtol: float = 1e-9
     atol: float = 1e-12
     name: ClassVar[str] = "rk45"
     order: ClassVar[int] = 5
+    # the most evaluations of f per output interval reached (plus a start-up allowance): past that the
+    # problem is too stiff for an explicit method (it would run for hours) and the run stops
+    max_evaluations_per_sample: ClassVar[int] = 1000
 
     def integrate(self, f, t, y0, on_step=None):
         from scipy.integrate import solve_ivp
@@ -124,18 +133,33 @@ class RK45(Integrator):
         t_end = t[-1]
         reached = [float(t[0])]  # the latest time the solver evaluated f at
         blew_up = []  # the first time f was not finite
+        calls = [0]
+        allowance = self.max_evaluations_per_sample
+
+        def budget() -> int:  # evaluations allowed so far, by the output intervals reached
+            return allowance * (int(np.searchsorted(t, reached[0])) + 10)
 
         def rhs(tt, yy):
             if on_step is not None:
                 on_step(int(np.searchsorted(t, tt)))
             reached[0] = max(reached[0], float(tt))
+            calls[0] += 1
+            if calls[0] % 1000 == 0 and calls[0] > budget():
+                raise _TooStiff(reached[0], calls[0])
             out = np.ravel(f(tt, yy.reshape(shape)))
             if not blew_up and not np.all(np.isfinite(out)):
                 blew_up.append(float(tt))
             return out
 
         with np.errstate(all="ignore"):  # a failure is reported below, in one message
-            sol = solve_ivp(rhs, (t[0], t_end), np.ravel(y0), method="RK45", t_eval=t, rtol=self.rtol, atol=self.atol)
+            try:
+                sol = solve_ivp(rhs, (t[0], t_end), np.ravel(y0), method="RK45", t_eval=t, rtol=self.rtol, atol=self.atol)
+            except _TooStiff as stop:
+                raise RuntimeError(
+                    f"rk45 stopped at t = {stop.args[0]:.6g} s of {float(t_end):.6g} s after {stop.args[1]} evaluations "
+                    f"(more than {allowance} per output interval): the problem is too stiff for an explicit adaptive "
+                    "method at these tolerances; use rk4 with a small dt, or looser rtol and atol"
+                ) from None
         if not sol.success or np.size(sol.t) != len(t):
             if blew_up:
                 raise FloatingPointError(
@@ -144,6 +168,10 @@ class RK45(Integrator):
                 )
             raise RuntimeError(f"rk45 failed at t = {reached[0]:.6g} s: {sol.message}")
         return sol.y.T.reshape((len(t),) + shape)
+
+
+class _TooStiff(Exception):
+    """Raised inside SciPy's loop when RK45 has used its budget of evaluations."""
 
 
 INTEGRATORS: dict[str, type[Integrator]] = {cls.name: cls for cls in (Euler, RK4, RK45)}

@@ -288,9 +288,10 @@ def _string(table: str, key: str, value, choices) -> str:
     return value
 
 
-def _integer(table: str, key: str, value, *, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ScenarioError(f"{_where(table, key)}: expected an integer >= {minimum}, got {short(value)}")
+def _integer(table: str, key: str, value, *, minimum: int, maximum: int = 2**53) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not minimum <= value <= maximum:
+        top = "2**53" if maximum == 2**53 else maximum
+        raise ScenarioError(f"{_where(table, key)}: expected an integer from {minimum} to {top}, got {short(value)}")
     return value
 
 
