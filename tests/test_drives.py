@@ -10,6 +10,7 @@
 """
 
 import numpy as np
+import sympy
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -140,7 +141,17 @@ def test_car_like_reduces_to_its_one_degree_of_freedom_model(m_c, I_c, x_c, y_c,
     M = m - 2 * m_c * y_c * k + I_B * k**2 + (I_w / R**2) * (4 * (1 + t**2 * k**2) + 2 * Lb**2 * k**2)
     dM = (-2 * m_c * y_c + 2 * I_B * k + (I_w / R**2) * (8 * t**2 * k + 4 * Lb**2 * k)) * dk
     force = (tau_L * (1 - t * k) + tau_R * (1 + t * k)) / R  # power / u of the rear wheel torques
-    u_dot = (force - 0.5 * dM * delta_dot * u) / M
+    # The front wheels also yaw at beta_dot_i about their steering axes: T gains
+    # sum_i I_yaw (r beta_dot_i + 1/2 beta_dot_i^2), and the steering actuators' torques
+    # I_yaw (r_dot + beta_ddot_i) do work at beta_dot_i. The power balance dT/dt = F u + sum_i tau_i beta_dot_i
+    # then leaves M u_dot = F - 1/2 dM/dt u - sum_i I_yaw k beta_ddot_i, with beta_i(delta) the
+    # Ackermann angles and beta_ddot_i = beta_i''(delta) delta_dot^2 (delta_ddot = 0).
+    d = sympy.Symbol("delta")
+    beta_ddot = 0.0
+    for side in (1, -1):
+        beta = sympy.atan2(Lb * sympy.sin(d), Lb * sympy.cos(d) - side * t * sympy.sin(d))
+        beta_ddot += float(sympy.diff(beta, d, 2).subs(d, delta)) * delta_dot**2
+    u_dot = (force - 0.5 * dM * delta_dot * u - I_yaw * k * beta_ddot) / M
     xi_dot = robot.forward_dynamics([u, 0.0, k * u], [tau_L, tau_R], steering=[delta], steering_rates=[delta_dot])
     np.testing.assert_allclose(xi_dot, [u_dot, 0.0, k * u_dot + dk * delta_dot * u], rtol=1e-9, atol=1e-9)
 

@@ -243,7 +243,10 @@ def test_10_4_and_10_5_constrained_dynamics_and_power():
     beta_dot = robot.linkage.jacobian(s) @ s_dot
     H_dot = (robot.wheel_rate_matrix(s + h * s_dot) - robot.wheel_rate_matrix(s - h * s_dot)) / (2 * h)
     D_w = robot.body.inertia_matrix() + H.T @ Iw @ H
-    n_w = robot.body.nonlinear_forces(xi) + H.T @ Iw @ H_dot @ xi
+    # the steering reaction: beta_ddot = (d^2 beta / ds^2)[s_dot, s_dot] at s_ddot = 0, by differences
+    beta_ddot = (robot.linkage.jacobian(s + h * s_dot) - robot.linkage.jacobian(s - h * s_dot)) @ s_dot / (2 * h)
+    I_yaw = np.array([wh.yaw_inertia for wh in robot.wheels if wh.kind == "steerable"])
+    n_w = robot.body.nonlinear_forces(xi) + H.T @ Iw @ H_dot @ xi + np.array([0.0, 0.0, I_yaw @ beta_ddot])
     np.testing.assert_allclose(robot.inertia_matrix(s), D_w)
     np.testing.assert_allclose(robot.nonlinear_forces(xi, s, s_dot), n_w, atol=1e-9)
     A, A_dot = robot.constraint_matrix(s), robot.constraint_matrix_rate(s, s_dot)
@@ -256,12 +259,16 @@ def test_10_4_and_10_5_constrained_dynamics_and_power():
     np.testing.assert_allclose(got, xi_dot, atol=1e-8)
     np.testing.assert_allclose(robot.constraint_forces(xi, w, steering=s, steering_rates=s_dot, tau=tau), lam, atol=1e-7)
     np.testing.assert_allclose(A @ got + A_dot @ xi, 0.0, atol=1e-12)
-    # dT/dt = xi^T D_w xi_dot + xi^T H^T I_w H_dot xi = w . phi_dot_d + xi . tau
-    dT = xi @ D_w @ got + xi @ H.T @ Iw @ H_dot @ xi
+    # dT/dt = xi^T D_w xi_dot + xi^T H^T I_w H_dot xi + sum_i I_yaw (r_dot beta_dot + r beta_ddot + beta_dot beta_ddot)
+    #       = w . phi_dot_d + xi . tau + sum_i tau_steer,i beta_dot_i,  tau_steer,i = I_yaw (r_dot + beta_ddot_i)
+    r, r_dot = xi[2], got[2]
+    dT = xi @ D_w @ got + xi @ H.T @ Iw @ H_dot @ xi + I_yaw @ (r_dot * beta_dot + r * beta_ddot + beta_dot * beta_ddot)
     phi_d = robot.wheel_rates(xi, s)[list(robot.driven_wheels)]
-    np.testing.assert_allclose(dT, w @ phi_d + xi @ tau, rtol=1e-8)
-    np.testing.assert_allclose(robot.kinetic_energy(xi, s), 0.5 * xi @ robot.body.inertia_matrix() @ xi
-                               + 0.5 * np.sum(np.diag(Iw) * (H @ xi) ** 2))
+    steering_power = (I_yaw * (r_dot + beta_ddot)) @ beta_dot
+    np.testing.assert_allclose(dT, w @ phi_d + xi @ tau + steering_power, rtol=1e-7)
+    T0 = 0.5 * xi @ robot.body.inertia_matrix() @ xi + 0.5 * np.sum(np.diag(Iw) * (H @ xi) ** 2)
+    np.testing.assert_allclose(robot.kinetic_energy(xi, s), T0)
+    np.testing.assert_allclose(robot.kinetic_energy(xi, s, s_dot), T0 + I_yaw @ (r * beta_dot + 0.5 * beta_dot**2))
 
 
 @pytest.mark.parametrize("preset", ["differential-drive", "mecanum"])

@@ -249,6 +249,10 @@ def test_energy_change_equals_the_work_of_the_wheel_torques(kind):
         run = wmrdyn.simulate_batch(robot, duration=1.0, dt=dt, velocity=xi0, tau=tau, wheel_torques=w, **kw)
         driven_rates = run.extra["wheel_rates"][..., list(robot.driven_wheels)]
         power = np.sum(run.extra["wheel_torques"] * driven_rates, axis=-1) + run.velocity @ tau
+        if robot.steering_size:  # and the steering actuators' power, tau_steer . beta_dot
+            J = robot.linkage.jacobian(run.extra["steering"])
+            beta_dot = np.einsum("...ij,...j->...i", J, run.extra["steering_rates"])
+            power = power + np.sum(run.extra["steering_torques"] * beta_dot, axis=-1)
         work = np.sum(0.5 * (power[:, 1:] + power[:, :-1]) * np.diff(run.t), axis=-1)
         dT = run.kinetic_energy[:, -1] - run.kinetic_energy[:, 0]
         assert np.all(np.abs(dT) > 1e-2)

@@ -35,6 +35,45 @@ def _run(kind, **kw):
     return robot, wmrdyn.simulate(robot, **options)
 
 
+def _steering_power(robot, traj):
+    """The steering actuators' power tau_steer . beta_dot [W] at the samples (0 without steering)."""
+    if "steering_torques" not in traj.extra:
+        return np.zeros(len(traj))
+    J = robot.linkage.jacobian(traj.extra["steering"])
+    beta_dot = np.einsum("...ij,...j->...i", J, traj.extra["steering_rates"])
+    return np.sum(traj.extra["steering_torques"] * beta_dot, axis=-1)
+
+
+def _left_out_power(robot, traj):
+    """The power of the reaction part I_yaw beta'(s) s_ddot that a callable steering rate leaves out [W].
+
+    The simulator cannot differentiate a callable (wmrdyn.wheeled_simulate: s_ddot = 0 for it), so
+    along _run's s_dot = 0.5 cos(2 t + i), whose s_ddot = -sin(2 t + i) is known here, the energy
+    changes by sum_i I_yaw,i (r + beta_dot_i) (beta'(s) s_ddot)_i more than the recorded power says.
+    """
+    if "steering_torques" not in traj.extra:
+        return np.zeros(len(traj))
+    k = robot.steering_size
+    s_ddot = -np.sin(2.0 * traj.t[:, None] + np.arange(k))
+    J = robot.linkage.jacobian(traj.extra["steering"])
+    beta_dot = np.einsum("...ij,...j->...i", J, traj.extra["steering_rates"])
+    beta_ddot = np.einsum("...ij,...j->...i", J, s_ddot)
+    return np.sum(robot._yaw * (traj.velocity[:, 2:3] + beta_dot) * beta_ddot, axis=-1)
+
+
+@pytest.mark.parametrize("kind", ALL)
+def test_a_constant_steering_rate_balances_the_energy_with_no_correction(kind):
+    # a constant s_dot has s_ddot = 0 exactly: dT = the work of the wheel torques and the steering actuators
+    k = _robot(kind).steering_size
+    if not k:
+        pytest.skip("no steering")
+    robot, traj = _run(kind, steering_rates=np.array([0.4, -0.3])[:k])
+    work = np.concatenate([[0.0], cumulative_simpson(traj.power + _steering_power(robot, traj), x=traj.t)])
+    dT = traj.kinetic_energy - traj.kinetic_energy[0]
+    assert np.abs(_steering_power(robot, traj)).max() > 1e-4  # the steering actuators did work
+    np.testing.assert_allclose(dT, work, atol=1e-7 * np.abs(dT).max())
+
+
 @pytest.mark.parametrize("kind", ALL)
 def test_kinetic_energy_changes_by_the_work_of_the_wheel_torques(kind):
     robot, traj = _run(kind)
@@ -42,12 +81,14 @@ def test_kinetic_energy_changes_by_the_work_of_the_wheel_torques(kind):
     # the recorded power is the power of the wheel torques: w . phi_dot of the driven wheels
     phi_dot = traj.extra["wheel_rates"][:, list(robot.driven_wheels)]
     np.testing.assert_allclose(traj.power, np.sum(traj.extra["wheel_torques"] * phi_dot, axis=1), rtol=1e-10, atol=1e-12)
-    work = np.concatenate([[0.0], cumulative_simpson(traj.power, x=traj.t)])
+    # and the steering actuators deliver tau_steer . beta_dot besides (steered wheels' yaw inertia)
+    # (and, for _run's callable steering rate, the reaction part the simulator leaves out)
+    work = np.concatenate([[0.0], cumulative_simpson(traj.power + _steering_power(robot, traj) + _left_out_power(robot, traj), x=traj.t)])
     dT = traj.kinetic_energy - traj.kinetic_energy[0]
     assert np.abs(dT).max() > 0.1  # the torques did something
     np.testing.assert_allclose(dT, work, atol=1e-7 * np.abs(dT).max())
-    # the recorded energy includes the wheel spins
-    np.testing.assert_allclose(traj.kinetic_energy, robot.kinetic_energy(traj.velocity, s), rtol=1e-14)
+    # the recorded energy includes the wheel spins and the steered wheels' yaw
+    np.testing.assert_allclose(traj.kinetic_energy, robot.kinetic_energy(traj.velocity, s, traj.extra.get("steering_rates")), rtol=1e-14)
     if OPTS["wheel_spin_inertia"]:
         assert np.all(traj.kinetic_energy[1:] > robot.body.kinetic_energy(traj.velocity[1:]))
 
@@ -118,7 +159,7 @@ def test_rk45_and_tables_work_for_a_wheeled_robot():
     table = wmrdyn.InputTable([0.0, 1.0, 2.0], [[0.5, 0.5], [0.0, 0.2], [0.0, 0.0]], name="wheel_torques")
     traj = wmrdyn.simulate(robot, duration=2.0, dt=0.01, wheel_torques=table, steering_rates=([0.0, 2.0], [[0.3], [-0.3]]), method="rk45")
     np.testing.assert_allclose(traj.extra["wheel_torques"][100], [0.0, 0.2])
-    work = np.concatenate([[0.0], cumulative_simpson(traj.power, x=traj.t)])
+    work = np.concatenate([[0.0], cumulative_simpson(traj.power + _steering_power(robot, traj), x=traj.t)])
     dT = traj.kinetic_energy - traj.kinetic_energy[0]
     # the tables have kinks at t = 1 s: Simpson's rule is less exact there, hence the looser bound
     np.testing.assert_allclose(dT, work, atol=1e-5 * np.abs(dT).max())

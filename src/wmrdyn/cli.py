@@ -149,7 +149,7 @@ def _csv_columns(robot) -> int:
         k = robot.steering_size
         columns += robot.n_inputs + robot.n_wheels + robot.n_constraints + robot.n_castors
         if k:
-            columns += 2 * k + len(robot.steering_angles(None))
+            columns += 2 * k + 2 * len(robot.steering_angles(None))  # angles and steering torques
     return columns
 
 

@@ -45,9 +45,27 @@ The pseudo-inverse gives the least-norm lambda where the rows are dependent (the
 of a differential drive share one row: their lateral forces are statically indeterminate, and each
 gets half).
 
-Approximations, stated: castor wheels are massless; a steerable wheel's yaw inertia yaws with the
-body at r (the steering actuator's reaction yaw_inertia * beta_ddot is not modelled: exact while
-each beta_dot is constant); steering is kinematic (the steering rates are imposed, whatever torque it takes).
+Steering reaction. A steerable wheel's yaw inertia I_yaw,i (about its vertical steering axis through
+its centre) turns in I at r + beta_dot_i, so its yaw momentum I_yaw,i (r + beta_dot_i) changes at
+I_yaw,i (r_dot + beta_ddot_i). D_w counts I_yaw,i r_dot (the composite body's yaw inertia holds every
+wheel's I_yaw); the rest is the steering actuator's reaction on the chassis, -I_yaw,i beta_ddot_i
+about z, a term of n_w on the r equation:
+
+    n_w += (0, 0, sum_i I_yaw,i beta_ddot_i),    beta_ddot = (dbeta/ds) s_ddot + (d2beta/ds2)[s_dot, s_dot]
+
+(the second part is nonzero for an Ackermann linkage even at constant s_dot). The steering actuator of
+wheel i takes the torque tau_steer,i = I_yaw,i (r_dot + beta_ddot_i) [N m] (the wheel's yaw equation;
+the contact of a standard steerable wheel is on its steering axis, so the ground forces have no moment
+about it). The kinetic energy then holds 1/2 I_yaw,i (r + beta_dot_i)^2 for each steerable wheel, and
+
+    dT/dt = w . phi_dot_d + xi . tau + sum_i tau_steer,i beta_dot_i.
+
+The spin inertia's axle yaws with beta: its spin momentum I_i phi_dot_i along the axle then turns
+about z, which needs a torque about a horizontal axis only (gyroscopic, carried by the ground's normal
+forces) and has no planar part: the planar model leaves it out, exactly.
+
+Approximations, stated: castor wheels are massless; steering is kinematic (the steering states
+follow the imposed steering rates, whatever torque it takes: the torques are reported, not limited).
 """
 
 from __future__ import annotations
@@ -165,6 +183,7 @@ class WheeledRobot:
         set_(self, "_driven", tuple(i for i, w in enumerate(wheels) if w.driven))
         set_(self, "_driven_rows", np.array([inertial.index(i) for i in self._driven], dtype=int))
         set_(self, "_spin", np.array([wheels[i].spin_inertia for i in inertial]))
+        set_(self, "_yaw", np.array([wheels[i].yaw_inertia for i in steerable], dtype=float).reshape(len(steerable)))
         # which steering angle (column of beta) or castor angle turns each wheel: theta = alpha + E beta + C c
         E_all = np.zeros((len(wheels), len(steerable)))
         C_all = np.zeros((len(wheels), len(self._castors)))
@@ -370,6 +389,22 @@ class WheeledRobot:
         # beta_dot = (dbeta/ds) s_dot
         return _mv(self.linkage.jacobian(s), s_dot)
 
+    def _beta_accels(self, s, s_dot, s_ddot=None):
+        # beta_ddot = (dbeta/ds) s_ddot + (d2beta/ds2)[s_dot, s_dot]
+        hessian = getattr(self.linkage, "hessian", None)
+        if hessian is not None:
+            out = np.einsum("...ijl,...j,...l->...i", hessian(s), s_dot, s_dot)
+        else:  # a linkage of the user's without second derivatives: a central difference along s_dot
+            e = 1e-5
+            out = _mv(self.linkage.jacobian(s + e * s_dot) - self.linkage.jacobian(s - e * s_dot), s_dot) / (2 * e)
+        if s_ddot is not None:
+            out = out + _mv(self.linkage.jacobian(s), s_ddot)
+        return out
+
+    def _steering_torques(self, xi_dot, s, s_dot, s_ddot=None):
+        # tau_steer,i = I_yaw,i (r_dot + beta_ddot_i)
+        return self._yaw * (xi_dot[..., 2:3] + self._beta_accels(s, s_dot, s_ddot))
+
     def constraint_matrix(self, steering=None) -> np.ndarray:
         """A(beta), shape (..., n_constraints, 3): the no-slip rows, A xi = 0 for every admissible xi.
 
@@ -502,7 +537,10 @@ class WheeledRobot:
 
     @check.finite_result("xi", "steering", "steering_rates")
     def nonlinear_forces(self, xi, steering=None, steering_rates=None) -> np.ndarray:
-        """n_w = n(xi) + H^T I_w H_dot xi, shape (..., 3) [N, N, N m]; H_dot = 0 without steering.
+        """n_w = n(xi) + H^T I_w H_dot xi + the steering reaction, shape (..., 3) [N, N, N m].
+
+        H_dot = 0 without steering. The steering reaction (0, 0, sum_i I_yaw,i beta_ddot_i) here holds
+        the velocity part beta''(s)[s_dot, s_dot] only (s_ddot = 0; :meth:`forward_dynamics` takes s_ddot).
 
         Parameters
         ----------
@@ -518,19 +556,23 @@ class WheeledRobot:
         s_dot = self._steering(steering_rates, "steering_rates")
         return self._n_w(xi, s, s_dot, self._terms(s))
 
-    def _n_w(self, xi, s, s_dot, T: _Terms):
+    def _n_w(self, xi, s, s_dot, T: _Terms, s_ddot=None):
         n = self.body._n(xi)
         if self.steering_size and np.any(self._spin):
             # H_dot = (dH/dbeta) beta_dot, row by row
             Hdot = T.dH * (self._beta_rates(s, s_dot) @ self._E_H.T)[..., None]
             n = n + _mtv(T.H, self._spin * _mv(Hdot, xi))
+        if self.steering_size and np.any(self._yaw):
+            # the steering reaction: n_w,r += sum_i I_yaw,i beta_ddot_i
+            react = np.sum(self._yaw * self._beta_accels(s, s_dot, s_ddot), axis=-1)
+            n = n + np.stack([np.zeros_like(react), np.zeros_like(react), react], axis=-1)
         return n
 
-    def _accelerations(self, xi, w, s, s_dot, tau=None):
+    def _accelerations(self, xi, w, s, s_dot, tau=None, s_ddot=None):
         """(xi_dot, lambda) without validation; the core of forward_dynamics and constraint_forces."""
         T = self._terms(s)
         # f = B w + tau - n_w
-        f = _mtv(T.H[..., self._driven_rows, :], w) - self._n_w(xi, s, s_dot, T)
+        f = _mtv(T.H[..., self._driven_rows, :], w) - self._n_w(xi, s, s_dot, T, s_ddot)
         if tau is not None:
             f = f + tau
         a = _mv(T.Dinv, f)
@@ -544,16 +586,17 @@ class WheeledRobot:
         lam = _mv(T.W, b)
         return a + _mv(T.Dinv, _mtv(T.A, lam)), lam
 
-    def _check_state(self, xi, wheel_torques, steering, steering_rates, tau):
+    def _check_state(self, xi, wheel_torques, steering, steering_rates, tau, steering_accelerations=None):
         xi = check.vector("xi", xi, 3)
         w = self._torques(wheel_torques)
         s = self._steering(steering)
         s_dot = self._steering(steering_rates, "steering_rates")
         tau = None if tau is None else check.vector("tau", tau, 3)
-        return xi, w, s, s_dot, tau
+        s_ddot = None if steering_accelerations is None else self._steering(steering_accelerations, "steering_accelerations")
+        return xi, w, s, s_dot, tau, s_ddot
 
-    @check.finite_result("xi", "wheel_torques", "steering", "steering_rates", "tau")
-    def forward_dynamics(self, xi, wheel_torques=None, *, steering=None, steering_rates=None, tau=None) -> np.ndarray:
+    @check.finite_result("xi", "wheel_torques", "steering", "steering_rates", "tau", "steering_accelerations")
+    def forward_dynamics(self, xi, wheel_torques=None, *, steering=None, steering_rates=None, tau=None, steering_accelerations=None) -> np.ndarray:
         """xi_dot [m/s^2, m/s^2, rad/s^2], shape (...,3): the admissible acceleration under the wheel torques.
 
         Solves D_w xi_dot + n_w(xi) = B w + tau + A^T lambda with A xi_dot + A_dot xi = 0. ``xi`` should
@@ -571,11 +614,14 @@ class WheeledRobot:
             s_dot [rad/s] (default 0).
         tau : array_like, shape (..., 3), optional
             A further force on the body: F_x, F_y [N] along B, M_z [N m] about B (default 0).
+        steering_accelerations : array_like, shape (..., k), optional
+            s_ddot [rad/s^2], the rate of the steering input (default 0); with ``steering_rates`` it
+            sets the steerable wheels' beta_ddot and so the steering reaction.
         """
-        return self._accelerations(*self._check_state(xi, wheel_torques, steering, steering_rates, tau))[0]
+        return self._accelerations(*self._check_state(xi, wheel_torques, steering, steering_rates, tau, steering_accelerations))[0]
 
-    @check.finite_result("xi", "wheel_torques", "steering", "steering_rates", "tau")
-    def constraint_forces(self, xi, wheel_torques=None, *, steering=None, steering_rates=None, tau=None) -> np.ndarray:
+    @check.finite_result("xi", "wheel_torques", "steering", "steering_rates", "tau", "steering_accelerations")
+    def constraint_forces(self, xi, wheel_torques=None, *, steering=None, steering_rates=None, tau=None, steering_accelerations=None) -> np.ndarray:
         """lambda [N], shape (..., n_constraints): the lateral ground forces that hold A xi = 0.
 
         lambda_j acts on wheel ``constrained_wheels[j]`` along its axle n (to the wheel's left). Their
@@ -594,11 +640,14 @@ class WheeledRobot:
             s_dot [rad/s] (default 0).
         tau : array_like, shape (..., 3), optional
             A further force on the body (F_x, F_y [N], M_z [N m]) in B (default 0).
+        steering_accelerations : array_like, shape (..., k), optional
+            s_ddot [rad/s^2], the rate of the steering input (default 0); with ``steering_rates`` it
+            sets the steerable wheels' beta_ddot and so the steering reaction.
         """
-        return self._accelerations(*self._check_state(xi, wheel_torques, steering, steering_rates, tau))[1]
+        return self._accelerations(*self._check_state(xi, wheel_torques, steering, steering_rates, tau, steering_accelerations))[1]
 
-    @check.finite_result("xi", "xi_dot", "steering", "steering_rates", "tau")
-    def inverse_dynamics(self, xi, xi_dot, *, steering=None, steering_rates=None, tau=None) -> np.ndarray:
+    @check.finite_result("xi", "xi_dot", "steering", "steering_rates", "tau", "steering_accelerations")
+    def inverse_dynamics(self, xi, xi_dot, *, steering=None, steering_rates=None, tau=None, steering_accelerations=None) -> np.ndarray:
         """The wheel torques w [N m], shape (..., n_inputs), that produce an admissible acceleration xi_dot.
 
         Projects D_w xi_dot + n_w - tau = B w + A^T lambda onto the admissible directions Sigma:
@@ -619,11 +668,14 @@ class WheeledRobot:
             s_dot [rad/s] (default 0).
         tau : array_like, shape (..., 3), optional
             A further force on the body (F_x, F_y [N], M_z [N m]) in B (default 0).
+        steering_accelerations : array_like, shape (..., k), optional
+            s_ddot [rad/s^2], the rate of the steering input (default 0); with ``steering_rates`` it
+            sets the steerable wheels' beta_ddot and so the steering reaction.
         """
-        xi, _, s, s_dot, tau = self._check_state(xi, None, steering, steering_rates, tau)
+        xi, _, s, s_dot, tau, s_ddot = self._check_state(xi, None, steering, steering_rates, tau, steering_accelerations)
         xi_dot = check.vector("xi_dot", xi_dot, 3)
         T = self._terms(s)
-        g = _mv(T.D, xi_dot) + self._n_w(xi, s, s_dot, T)
+        g = _mv(T.D, xi_dot) + self._n_w(xi, s, s_dot, T, s_ddot)
         if tau is not None:
             g = g - tau
         S = self._mobility(T.A)
@@ -631,9 +683,12 @@ class WheeledRobot:
         SB = St @ np.swapaxes(T.H[..., self._driven_rows, :], -1, -2)
         return _mv(np.linalg.pinv(SB, rtol=_RANK_TOL), _mv(St, g))
 
-    @check.finite_result("xi", "steering")
-    def kinetic_energy(self, xi, steering=None) -> np.ndarray:
-        """T = 1/2 xi^T D_w xi [J], shape (...): the body's and the wheel spins' kinetic energy.
+    @check.finite_result("xi", "steering", "steering_rates")
+    def kinetic_energy(self, xi, steering=None, steering_rates=None) -> np.ndarray:
+        """T [J], shape (...): the body's, the wheel spins' and the steered wheels' yaw kinetic energy.
+
+        T = 1/2 xi^T D_w xi + sum_i I_yaw,i (r beta_dot_i + 1/2 beta_dot_i^2): each steerable wheel's
+        yaw inertia turns at r + beta_dot_i in I (D_w counts its 1/2 I_yaw,i r^2).
 
         Parameters
         ----------
@@ -641,14 +696,22 @@ class WheeledRobot:
             Body velocity (u [m/s], v [m/s], r [rad/s]) in B.
         steering : array_like, shape (..., k), optional
             Steering states s [rad] (default 0).
+        steering_rates : array_like, shape (..., k), optional
+            s_dot [rad/s] (default 0).
         """
         xi = check.vector("xi", xi, 3)
-        return self._energy(xi, steering)
+        s_dot = None if steering_rates is None else self._steering(steering_rates, "steering_rates")
+        return self._energy(xi, steering, s_dot)
 
-    def _energy(self, xi, steering=None) -> np.ndarray:
-        # T = 1/2 xi^T D_w xi
-        D = self._terms(self._steering(steering)).D
-        return 0.5 * np.sum(xi * _mv(D, xi), axis=-1)
+    def _energy(self, xi, steering=None, s_dot=None) -> np.ndarray:
+        # T = 1/2 xi^T D_w xi + sum_i I_yaw,i (r beta_dot_i + 1/2 beta_dot_i^2)
+        s = self._steering(steering)
+        D = self._terms(s).D
+        T = 0.5 * np.sum(xi * _mv(D, xi), axis=-1)
+        if s_dot is not None and self.steering_size and np.any(self._yaw):
+            b = self._beta_rates(s, s_dot)
+            T = T + np.sum(self._yaw * (xi[..., 2:3] * b + 0.5 * b * b), axis=-1)
+        return T
 
     # -- drawing -------------------------------------------------------------------------------------
 

@@ -62,6 +62,17 @@ class IndependentSteering:
         s = check.as_float_array("s", s)
         return np.broadcast_to(np.eye(self.n_wheels), s.shape[:-1] + (self.n_wheels, self.n_wheels))
 
+    def hessian(self, s) -> np.ndarray:
+        """d2beta/ds2 = 0, shape (..., n, n, n).
+
+        Parameters
+        ----------
+        s : array_like, shape (..., n)
+            Steering states [rad].
+        """
+        s = check.as_float_array("s", s)
+        return np.zeros(s.shape[:-1] + (self.n_wheels,) * 3)
+
 
 @dataclass(frozen=True, init=False)
 class AckermannSteering:
@@ -74,7 +85,11 @@ class AckermannSteering:
 
         beta_left  = atan2(L sin delta, L cos delta - t sin delta)
         beta_right = atan2(L sin delta, L cos delta + t sin delta)
-        dbeta/ddelta = L^2 / ((L cos delta -+ t sin delta)^2 + (L sin delta)^2)
+        dbeta/ddelta = L^2 / Q,   Q = (L cos delta -+ t sin delta)^2 + (L sin delta)^2
+        d2beta/ddelta2 = -L^2 (-+ 2 L t cos 2 delta + t^2 sin 2 delta) / Q^2
+
+    The second derivative makes beta_ddot = beta'(delta) delta_ddot + beta''(delta) delta_dot^2 nonzero
+    even at a constant steering rate (see the steering reaction in :mod:`wmrdyn.robot`).
 
     Parameters
     ----------
@@ -125,3 +140,18 @@ class AckermannSteering:
         """
         Y, X = self._terms(s)
         return (self.wheelbase**2 / (X**2 + Y**2))[..., None]
+
+    def hessian(self, s) -> np.ndarray:
+        """d2beta/ddelta2, shape (..., 2, 1, 1) [rad/rad^2].
+
+        Parameters
+        ----------
+        s : array_like, shape (..., 1)
+            The steering state delta [rad].
+        """
+        Y, X = self._terms(s)
+        delta = check.as_float_array("s", s)[..., 0:1]
+        L, t = self.wheelbase, self.half_track
+        sign = np.array([-1.0, 1.0])
+        dQ = sign * 2 * L * t * np.cos(2 * delta) + t**2 * np.sin(2 * delta)
+        return (-(L**2) * dQ / (X**2 + Y**2) ** 2)[..., None, None]

@@ -214,7 +214,7 @@ def simulate_wheeled_batch(
 
     fixed = uses_reduced_kernel(robot)
     n_c = robot.n_constraints if constraint_forces else 0
-    values = 10 + robot.n_inputs + robot.n_wheels + n_c + 2 * k + len(robot._steerable) + robot.n_castors
+    values = 10 + robot.n_inputs + robot.n_wheels + n_c + 2 * k + 2 * len(robot._steerable) + robot.n_castors
     if not fixed:  # the state samples, of which pose and velocity are copies
         values += 6 + k + robot.n_castors
     K = _saved_count(n_steps, save_every)
@@ -232,6 +232,8 @@ def simulate_wheeled_batch(
         if not fixed:  # before the KKT solves of the samples see them
             check.check_saved(t, states, batch=True)
         at = {name: _sampled(entry, index, t) for name, entry in inputs.items()}  # (Nt, K or 1, size)
+        if k:
+            at["steering_accelerations"] = _input_slope(inputs["steering_rates"], index, n_steps, float(dt), float(duration))
         try:
             if fixed:
                 tau_saved, kinetic_energy, extra = _fixed_samples(robot, N, out, at, constraint_forces)
@@ -331,6 +333,17 @@ def _sampled(entry, index, t):
     return np.swapaxes(entry.at(index, t), 0, 1)
 
 
+def _input_slope(entry, index, n_steps, dt, duration):
+    """The slope of an input over the step that starts at each saved step (the last: the step that
+    ends there), shape (Nt, K or 1, size): s_ddot of the steering input at the samples."""
+    if entry.constant:
+        return np.zeros_like(np.swapaxes(entry.values, 0, 1))
+    a = np.minimum(index, n_steps - 1)
+    ta, tb = _step_times(a, dt, n_steps, duration), _step_times(a + 1, dt, n_steps, duration)
+    slope = (entry.at(a + 1, tb) - entry.at(a, ta)) / (tb - ta)[:, None, None]
+    return np.swapaxes(slope, 0, 1)
+
+
 def _mids(nodes, mids):
     """The input at the half steps: the given values, or the mean of the neighbouring nodes."""
     if mids is not None:
@@ -374,16 +387,16 @@ def _run_constrained(robot, N, eta0, xi0, s0, inputs, method_id, K, *, n_steps, 
     i_xi, i_s, i_c = slice(3, 6), slice(6, 6 + k), slice(6 + k, 6 + k + nc)
     names = ["wheel_torques", "tau"] + (["steering_rates"] if k else [])
 
-    def f(y, w, tau, s_dot):
+    def f(y, w, tau, s_dot, s_ddot=None):
         # a robot whose state is no longer finite keeps a NaN rate (its divergence is reported after
         # the run) and is computed on zeros, so that the wheels' angle checks do not stop the others
         bad = ~np.all(np.isfinite(y), axis=1)
         if np.any(bad):
-            out = f(np.where(bad[:, None], 0.0, y), w, tau, s_dot)
+            out = f(np.where(bad[:, None], 0.0, y), w, tau, s_dot, s_ddot)
             out[bad] = np.nan
             return out
         xi, s = y[:, i_xi], y[:, i_s]
-        xi_dot, _ = robot._accelerations(xi, w, s, s_dot, tau)
+        xi_dot, _ = robot._accelerations(xi, w, s, s_dot, tau, s_ddot)
         c, sn = np.cos(y[:, 2]), np.sin(y[:, 2])
         out = np.empty_like(y)
         # eta_dot = J(psi) xi
@@ -424,6 +437,9 @@ def _run_constrained(robot, N, eta0, xi0, s0, inputs, method_id, K, *, n_steps, 
                 for step in range(k0, k0 + n):
                     hk = h_last if step == n_steps - 1 else h
                     F1, F2, F4 = stage_inputs(chunk, step - k0)
+                    if k:  # s_ddot over the step: the slope of the steering input, (s_dot(t + h) - s_dot(t)) / h
+                        s_ddot = (F4[2] - F1[2]) / hk
+                        F1, F2, F4 = F1 + [s_ddot], F2 + [s_ddot], F4 + [s_ddot]
                     if method_id == kernels.EULER:
                         # y+ = y + h f(t, y)
                         y = y + hk * f(y, *F1)
@@ -451,6 +467,7 @@ def _steered_samples(robot, N, out, at, constraint_forces):
     w = np.broadcast_to(at["wheel_torques"], (N, K, robot.n_inputs))
     f = np.broadcast_to(at["tau"], (N, K, 3))
     s_dot = np.broadcast_to(at["steering_rates"], (N, K, k)) if k else np.zeros((N, K, 0))
+    s_ddot = np.broadcast_to(at["steering_accelerations"], (N, K, k)) if k else None
     applied = np.empty((N, K, 3))
     energy = np.empty((N, K))
     extra = {"wheel_torques": w, "wheel_rates": np.empty((N, K, robot.n_wheels))}
@@ -460,6 +477,7 @@ def _steered_samples(robot, N, out, at, constraint_forces):
         extra["steering"] = np.ascontiguousarray(states[:, :, 6 : 6 + k])
         extra["steering_rates"] = s_dot
         extra["steering_angles"] = robot.steering_angles(extra["steering"])
+        extra["steering_torques"] = np.empty((N, K, len(robot._steerable)))
     if nc:
         extra["castor_angles"] = np.ascontiguousarray(states[:, :, 6 + k :])
     # in blocks of samples, each laid out samples first and robots second (the chassis' batch axis last)
@@ -472,10 +490,15 @@ def _steered_samples(robot, N, out, at, constraint_forces):
         T = robot._terms(s)
         # tau = B w + tau_ext;  T = 1/2 xi^T D_w xi
         applied[:, part] = np.swapaxes(_mtv(T.H[..., robot._driven_rows, :], wp) + fp, 0, 1)
-        energy[:, part] = np.swapaxes(0.5 * np.sum(xi * _mv(T.D, xi), axis=-1), 0, 1)
+        energy[:, part] = np.swapaxes(robot._energy(xi, s if k else None, sdp if k else None), 0, 1)
         extra["wheel_rates"][:, part] = np.swapaxes(robot._rates(xi, s if k else None, c if nc else None), 0, 1)
-        if "constraint_forces" in extra:
-            extra["constraint_forces"][:, part] = np.swapaxes(robot._accelerations(xi, wp, s, sdp, fp)[1], 0, 1)
+        if "constraint_forces" in extra or k:
+            sddp = np.swapaxes(s_ddot[:, part], 0, 1) if k else None
+            xi_dot, lam = robot._accelerations(xi, wp, s, sdp, fp, sddp)
+            if "constraint_forces" in extra:
+                extra["constraint_forces"][:, part] = np.swapaxes(lam, 0, 1)
+            if k:
+                extra["steering_torques"][:, part] = np.swapaxes(robot._steering_torques(xi_dot, s, sdp, sddp), 0, 1)
     return applied, energy, extra
 
 

@@ -8,6 +8,11 @@ and castor angles c. Its rates:
     s_dot   = the steering-rate input
     c_dot   = each castor's own rate, c(beta) . xi
 
+The steering reaction needs s_ddot, the rate of the steering input (``_steering_input_rate``):
+0 for a constant, the slope of the segment that starts at t for a table (piecewise linear; 0 outside
+its range), and 0 for a callable (its derivative is not known: the reaction's part I_yaw beta'(s)
+s_ddot is then left out, the part I_yaw beta''(s) s_dot^2 is kept; give a table for the exact reaction).
+
 :func:`wmrdyn.simulate` calls :func:`simulate_wheeled` for a :class:`~wmrdyn.WheeledRobot`.
 """
 
@@ -16,12 +21,38 @@ from __future__ import annotations
 import numpy as np
 
 from . import _validate as check
-from .inputs import as_input
+from .inputs import Constant, InputTable, as_input
 from .integrators import get_integrator
 from .robot import WheeledRobot, _check_admissible
 from .trajectory import Trajectory
 
 __all__ = ["simulate_wheeled"]
+
+
+def _steering_input_rate(signal, t) -> np.ndarray:
+    """s_ddot [rad/s^2], shape (k,): the rate of the steering input ``signal`` at time ``t`` [s].
+
+    Parameters
+    ----------
+    signal : Constant, InputTable or callable
+        The steering-rate input (from :func:`wmrdyn.inputs.as_input`).
+    t : float
+        Time [s].
+
+    Returns
+    -------
+    ndarray, shape (k,)
+        0 for a constant or a callable; for a table the slope of its segment that starts at or
+        before ``t`` (the right-hand derivative), 0 before its first and from its last time on.
+    """
+    if isinstance(signal, InputTable) and signal.times.size > 1:
+        times = signal.times
+        if t < times[0] or t >= times[-1]:
+            return np.zeros(signal.values.shape[-1])
+        j = int(np.searchsorted(times, t, side="right") - 1)
+        return (signal.values[j + 1] - signal.values[j]) / (times[j + 1] - times[j])
+    size = signal.value.shape[-1] if isinstance(signal, Constant) else signal.size
+    return np.zeros(size)
 
 
 def simulate_wheeled(
@@ -109,7 +140,7 @@ def simulate_wheeled(
     save_every = _save_every(save_every, least=1)
     n_steps, dt, duration = _step_plan(duration, dt)
     n_c = robot.n_constraints
-    values = 10 + robot.n_inputs + robot.n_wheels + n_c + 2 * k + len(robot._steerable) + nc + (6 + k + nc)
+    values = 10 + robot.n_inputs + robot.n_wheels + n_c + 2 * k + 2 * len(robot._steerable) + nc + (6 + k + nc)
     check.check_run_size(_saved_count(n_steps, save_every), 1, values, duration=duration, dt=dt, save_every=save_every)
     index = _saved_steps(n_steps, save_every)
     t = _step_times(index, dt, n_steps, duration)
@@ -121,7 +152,8 @@ def simulate_wheeled(
         # the callables get copies of eta and xi (wmrdyn.inputs)
         eta, xi, s = y[:3], y[i_xi], y[i_s]
         s_dot = rate(time, eta, xi)
-        xi_dot, _ = robot._accelerations(xi, torque(time, eta, xi), s, s_dot, force(time, eta, xi))
+        s_ddot = _steering_input_rate(rate, time) if k else None
+        xi_dot, _ = robot._accelerations(xi, torque(time, eta, xi), s, s_dot, force(time, eta, xi), s_ddot)
         c, sn = np.cos(y[2]), np.sin(y[2])
         out = np.empty_like(y)
         # eta_dot = J(psi) xi
@@ -152,7 +184,8 @@ def _trajectory(robot: WheeledRobot, t, Y, torque, rate, force) -> Trajectory:
     w = np.array([torque(tk, pk, vk) for tk, pk, vk in zip(t, pose, xi)]).reshape(len(t), robot.n_inputs)
     s_dot = np.array([rate(tk, pk, vk) for tk, pk, vk in zip(t, pose, xi)]).reshape(len(t), k)
     tau = np.array([force(tk, pk, vk) for tk, pk, vk in zip(t, pose, xi)]).reshape(len(t), 3)
-    _, lam = robot._accelerations(xi, w, s, s_dot, tau)
+    s_ddot = np.array([_steering_input_rate(rate, tk) for tk in t]).reshape(len(t), k) if k else None
+    xi_dot, lam = robot._accelerations(xi, w, s, s_dot, tau, s_ddot)
     B = robot.input_matrix(s if k else None)
     applied = (B @ w[..., None])[..., 0] + tau  # tau = B w + tau_ext, so Trajectory.work is their work
     extra = {"wheel_torques": w, "wheel_rates": robot._rates(xi, s if k else None, c if nc else None)}
@@ -162,7 +195,8 @@ def _trajectory(robot: WheeledRobot, t, Y, torque, rate, force) -> Trajectory:
         extra["steering"] = s
         extra["steering_rates"] = s_dot
         extra["steering_angles"] = robot.steering_angles(s)
+        extra["steering_torques"] = robot._steering_torques(xi_dot, s, s_dot, s_ddot)
     if nc:
         extra["castor_angles"] = c
-    T = robot._energy(xi, s if k else None)
+    T = robot._energy(xi, s if k else None, s_dot if k else None)
     return Trajectory(t=t, pose=pose, velocity=xi, tau=applied, kinetic_energy=T, extra=extra)
