@@ -212,7 +212,7 @@ def test_a_batch_names_the_robots_that_diverged(backend):
     body = wmrdyn.RigidBody([12.0, 1e-300, 12.0, 1e-300], [0.7, 1e-300, 0.7, 1e-300])
     with pytest.raises(FloatingPointError, match=r"at t = 0\.01 s .* for robots \[1, 3\]"):
         wmrdyn.simulate_batch(body, duration=1, dt=0.01, velocity=XI0, tau=TAU0, backend=backend)
-    with pytest.raises(FloatingPointError, match=r"at t = 1 s for robots \[1, 3\]"):  # only the final state is saved
+    with pytest.raises(FloatingPointError, match=r"by t = 1 s \(only the final state was kept.*\) for robots \[1, 3\]"):
         wmrdyn.simulate_batch(body, duration=1, dt=0.01, velocity=XI0, tau=TAU0, backend=backend, save_every=0)
 
 
