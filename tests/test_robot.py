@@ -191,9 +191,14 @@ def test_power_balance_dT_dt_equals_the_power_of_the_wheel_torques(data):
     # dT/dt along the motion (xi, s) by central differences, T including the wheel spins
     h = 1e-5
     step = (lambda sign: None) if s is None else (lambda sign: s + sign * h * s_dot)
-    dT = (robot.kinetic_energy(xi + h * xi_dot, step(1)) - robot.kinetic_energy(xi - h * xi_dot, step(-1))) / (2 * h)
+    # T also holds the steered wheels' yaw, sum_i I_yaw,i (r beta_dot_i + 1/2 beta_dot_i^2) (at s_ddot = 0)
+    rates = None if s is None else s_dot
+    dT = (robot.kinetic_energy(xi + h * xi_dot, step(1), rates) - robot.kinetic_energy(xi - h * xi_dot, step(-1), rates)) / (2 * h)
     phi_dot = robot.wheel_rates(xi, s)[list(robot.driven_wheels)]
     power = w @ phi_dot + tau @ xi
+    if s is not None:  # and the steering actuators deliver tau_steer,i beta_dot_i, tau_steer,i = I_yaw,i (r_dot + beta_ddot_i)
+        beta_dot = robot.linkage.jacobian(s) @ s_dot
+        power += (_yaw_inertias(robot) * (xi_dot[2] + _beta_ddot(robot, s, s_dot))) @ beta_dot
     assert dT == pytest.approx(power, rel=1e-6, abs=1e-6 * (1 + abs(power)))
 
 
@@ -277,18 +282,37 @@ def test_draw_footprint_draws_the_outline_and_every_wheel():
 
 
 @settings(max_examples=30, deadline=None)
+
+def _beta_ddot(robot, s, s_dot, h=1e-6):
+    """The steered wheels' beta_ddot = (d^2 beta/ds^2)[s_dot, s_dot] at s_ddot = 0, by differences."""
+    return (robot.linkage.jacobian(s + h * s_dot) - robot.linkage.jacobian(s - h * s_dot)) @ s_dot / (2 * h)
+
+
+def _yaw_inertias(robot):
+    return np.array([w.yaw_inertia for w in robot.wheels if w.kind == "steerable"])
+
+
+def _steering_reaction(robot, s, s_dot):
+    """(0, 0, sum_i I_yaw,i beta_ddot_i): the steering actuators' reaction on the chassis."""
+    if s is None:
+        return np.zeros(3)
+    return np.array([0.0, 0.0, _yaw_inertias(robot) @ _beta_ddot(robot, s, s_dot)])
+
+
 @given(data=st.data())
 def test_spin_inertias_add_no_velocity_terms_on_admissible_motions(data):
     # n_w = n + H^T I_w H_dot xi; H_dot = 0 for fixed wheels, and for steered ones H_dot xi is
     # (beta_dot / R) times the no-slip row times xi, which vanishes when A xi = 0.
     robot = data.draw(robots())
     xi, _, s, s_dot, _ = data.draw(states(robot))
-    n = robot.body.nonlinear_forces(xi)
-    np.testing.assert_allclose(robot.nonlinear_forces(xi, s, s_dot), n, atol=1e-9 * (1 + np.abs(n).max()))
+    # (besides the steered wheels' yaw: the steering actuators' reaction, sum_i I_yaw,i beta_ddot_i on r)
+    n = robot.body.nonlinear_forces(xi) + _steering_reaction(robot, s, s_dot)
+    np.testing.assert_allclose(robot.nonlinear_forces(xi, s, s_dot), n, atol=1e-7 * (1 + np.abs(n).max()))
     if s is not None:  # the term itself is computed: off the admissible set it does not vanish
         h = 1e-6
         H_dot = (robot.wheel_rate_matrix(s + h * s_dot) - robot.wheel_rate_matrix(s - h * s_dot)) / (2 * h)
         I_w = np.array([w.spin_inertia for w in robot.wheels])
         off = xi + np.array([0.0, 0.3, 0.0])
-        expected = robot.body.nonlinear_forces(off) + robot.wheel_rate_matrix(s).T @ (I_w * (H_dot @ off))
+        expected = (robot.body.nonlinear_forces(off) + robot.wheel_rate_matrix(s).T @ (I_w * (H_dot @ off))
+                    + _steering_reaction(robot, s, s_dot))
         np.testing.assert_allclose(robot.nonlinear_forces(off, s, s_dot), expected, rtol=1e-6, atol=1e-6)
