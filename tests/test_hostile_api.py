@@ -734,3 +734,10 @@ def test_writing_into_a_missing_folder_names_the_file_not_its_temporary(tmp_path
     with pytest.raises(FileNotFoundError) as exc:
         traj.to_csv(target)
     assert exc.value.filename == str(target)
+
+
+def test_a_chassis_whose_own_mass_matrix_overflows_is_refused_at_construction():
+    # found by the full-range hypothesis test: D of the chassis alone overflows (m x_bc^2 + I near 1.8e308)
+    with pytest.raises(ValueError, match=r"^chassis, wheels: the robot's mass matrix D_w .* overflows float64"):
+        wmrdyn.DifferentialDrive(wmrdyn.RigidBody(4.152591894820322e307, 1.7935405429674955e308, (0.1, 0.0)), 1.0, 1.0,
+                                 wheel_mass=0.5, wheel_spin_inertia=0.0)  # fmt: skip

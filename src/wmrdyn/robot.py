@@ -242,7 +242,7 @@ class WheeledRobot:
             try:
                 T = self._compute_terms(s)
                 ok = all(np.all(np.isfinite(a)) for a in (T.D, T.Dinv, T.W))
-            except np.linalg.LinAlgError:
+            except (np.linalg.LinAlgError, FloatingPointError):  # the chassis' own D overflows too
                 ok = False
         if not ok:
             raise ValueError(
