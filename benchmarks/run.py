@@ -27,14 +27,17 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))  # benchmark the checkout this script lives in
+sys.path.insert(0, str(ROOT / "tests"))  # the MuJoCo and Pinocchio reference models (tests/peers.py)
 
 import numpy as np  # noqa: E402
 
 import wmrdyn  # noqa: E402
-from wmrdyn import _compile, kernels, peers  # noqa: E402
-from wmrdyn._files import atomic_path  # noqa: E402
-from wmrdyn.closed_form import constant_force_motion, torque_free_motion  # noqa: E402
-from wmrdyn.wheeled_simulate import simulate_wheeled  # noqa: E402
+import peers
+from wmrdyn.engine import _compile
+from wmrdyn.engine import kernels  # noqa: E402
+from wmrdyn.io._files import atomic_path  # noqa: E402
+from wmrdyn.model.closed_form import constant_force_motion, torque_free_motion  # noqa: E402
+from wmrdyn.engine.wheeled_simulate import simulate_wheeled  # noqa: E402
 
 BODY = wmrdyn.RigidBody(12.0, 0.7, (0.15, -0.08))
 XI0 = np.array([0.8, -0.3, 2.0])
@@ -342,7 +345,7 @@ def first_run(size):
         compile_s = float("nan")
         if size["first_runs"] and kernels.HAVE_NUMBA:
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-c", _compile._COMMAND, "wmrdyn.kernels"], env=env, check=True,
+            subprocess.run([sys.executable, "-c", _compile._COMMAND, "wmrdyn.engine.kernels"], env=env, check=True,
                            stdout=subprocess.DEVNULL)  # fmt: skip
             compile_s = time.perf_counter() - t0
         else:
@@ -357,7 +360,7 @@ def first_run_report(cold, warm, compile_s):
         "",
         "`wmrdyn simulate` on the built-in scenario (one robot, 10^4 RK4 steps, CSV and PNG written), wall",
         "time of the whole command in a fresh process. Cold: Numba's cache empty, so the job runs on the",
-        "kernels' NumPy twin (the same numbers) instead of waiting for the compile (`wmrdyn._compile`); warm:",
+        "kernels' NumPy twin (the same numbers) instead of waiting for the compile (`wmrdyn.engine._compile`); warm:",
         "the kernel loaded from the cache. Target: cold at most twice warm.",
         "",
         "| run | seconds | vs warm |",
@@ -412,8 +415,8 @@ def wheeled_report(size, rows, gaps):
         "",
         "A differential drive and a mecanum platform (wheel mass 0.5 kg, spin inertia 2e-3 kg m^2, per-robot chassis",
         "mass, yaw inertia and centroid, constant random wheel torques per robot, RK4 at dt = 1e-3 s).",
-        "`simulate_batch` runs them in the fused kernels in mobility coordinates (`wmrdyn.wheeled_kernels`);",
-        "the reference is `wmrdyn.wheeled_simulate.simulate_wheeled`, the single-robot Python path (KKT solve",
+        "`simulate_batch` runs them in the fused kernels in mobility coordinates (`wmrdyn.engine.wheeled_kernels`);",
+        "the reference is `wmrdyn.engine.wheeled_simulate.simulate_wheeled`, the single-robot Python path (KKT solve",
         "per RK4 stage; `wmrdyn.simulate` itself now takes the kernels for fixed layouts), run on",
         f"{size['wheeled_python_robots']} of the robots and scaled. Both record poses, velocities, B w, kinetic energy and wheel rates.",
         "",
@@ -486,7 +489,7 @@ def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all,
         "## Accuracy",
         "",
         "Position error of B after 10 s [m], torque-free case against the closed form, forced case",
-        f"(tau = {tuple(TAU.tolist())} in B) against `wmrdyn.closed_form.constant_force_motion` (yaw exact,",
+        f"(tau = {tuple(TAU.tolist())} in B) against `wmrdyn.model.closed_form.constant_force_motion` (yaw exact,",
         "centroid by Gauss-Legendre quadrature; it agrees with an RK45 run at rtol = 1e-13 to "
         f"{ref_gap:.1e} m, the RK45 run's own error). Initial xi0 = (0.8, -0.3, 2.0).",
         "",

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import wmrdyn
-from wmrdyn import batch as batch_module
-from wmrdyn import kernels as K
-from wmrdyn.closed_form import torque_free_motion
+from wmrdyn.engine import batch as batch_module
+from wmrdyn.engine import kernels as K
+from wmrdyn.model.closed_form import torque_free_motion
 
 needs_numba = pytest.mark.skipif(not K.HAVE_NUMBA, reason="Numba is not installed or is disabled")
 BACKENDS = ["numpy"] + (["numba"] if K.HAVE_NUMBA else [])
@@ -254,7 +254,7 @@ def test_progress_false_draws_nothing(capsys):
 
 def test_numba_can_be_disabled_by_the_environment():
     code = (
-        "import wmrdyn, wmrdyn.kernels as K, sys, numpy as np;"
+        "import wmrdyn, wmrdyn.engine.kernels as K, sys, numpy as np;"
         "r = wmrdyn.simulate_batch(wmrdyn.RigidBody(12, 0.7, (0.15, -0.08)), duration=1, dt=1e-2, velocity=(0.8, -0.3, 2));"
         "print(K.HAVE_NUMBA, 'numba' in sys.modules, r.pose.shape)"
     )

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import wmrdyn
-from wmrdyn.cli import main
-from wmrdyn.scenario import DEFAULT_SCENARIO_TOML
+from wmrdyn.io.cli import main
+from wmrdyn.io.scenario import DEFAULT_SCENARIO_TOML
 
 
 def run_cli(*args, cwd=None):
@@ -24,7 +24,7 @@ def test_default_scenario_runs_and_writes_both_files(tmp_path):
     traj = wmrdyn.Trajectory.from_csv(csv)
     assert len(traj) == 10001 and traj.t[-1] == 10.0
     # the file holds the same numbers as the library computes
-    from wmrdyn.scenario import default_scenario
+    from wmrdyn.io.scenario import default_scenario
 
     s = default_scenario()
     ref = wmrdyn.simulate(s.robot, **s.simulation_options())
@@ -82,12 +82,12 @@ def test_missing_file_and_bad_out(tmp_path):
 
 
 def test_failed_plot_leaves_no_csv(tmp_path, monkeypatch):
-    import wmrdyn.plots
+    import wmrdyn.io.plots
 
     def boom(*a, **k):
         raise OSError("no space left on device")
 
-    monkeypatch.setattr(wmrdyn.plots, "save_trajectory_plot", boom)
+    monkeypatch.setattr(wmrdyn.io.plots, "save_trajectory_plot", boom)
     scenario = tmp_path / "short.toml"
     scenario.write_text(DEFAULT_SCENARIO_TOML.replace("duration = 10.0", "duration = 0.1"))
     assert main(["simulate", str(scenario), "--out", str(tmp_path / "o"), "-q"]) == 1

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from wmrdyn import RigidBody
-from wmrdyn.cli import main
+from wmrdyn.io.cli import main
 
 
 def run(capsys, *argv):
@@ -100,6 +100,6 @@ def test_as_a_subprocess_and_import_wmrdyn_stays_free_of_sympy():
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert "agree" in res.stdout.splitlines()[-1]
-    probe = "import sys, wmrdyn, wmrdyn.cli; print('sympy' in sys.modules)"
+    probe = "import sys, wmrdyn, wmrdyn.io.cli; print('sympy' in sys.modules)"
     res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
     assert res.stdout.strip() == "False", res.stderr

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import wmrdyn
-from wmrdyn.closed_form import constant_force_motion, torque_free_motion
+from wmrdyn.model.closed_form import constant_force_motion, torque_free_motion
 
 BODY = wmrdyn.RigidBody(12.0, 0.7, (0.15, -0.08))
 XI0 = np.array([0.8, -0.3, 2.0])

@@ -160,7 +160,7 @@ def relative_residual(scenario, dt):
 
 
 def test_the_quoted_energy_residuals_are_the_measured_ones():
-    from wmrdyn.scenario import default_scenario, parse_scenario, template, tomllib
+    from wmrdyn.io.scenario import default_scenario, parse_scenario, template, tomllib
 
     equations, readme = prose((DOCS / "equations.md").read_text(encoding="utf-8")), prose(README)
     rigid = relative_residual(default_scenario(), 1e-3)

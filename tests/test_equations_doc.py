@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import wmrdyn
-from wmrdyn import kernels
-from wmrdyn.wheeled_batch import reduced_dynamics
+from wmrdyn.engine import kernels
+from wmrdyn.engine.wheeled_batch import reduced_dynamics
 
 RNG = np.random.default_rng(20240611)
 CASES = [(RNG.uniform(2, 20), RNG.uniform(0.1, 2), RNG.uniform(-0.3, 0.3, 2), RNG.uniform(-2, 2, 3), RNG.uniform(-3, 3, 3),

@@ -16,16 +16,16 @@ from pathlib import Path
 
 import pytest
 
-from wmrdyn import kernels
+from wmrdyn.engine import kernels
 
 ROOT = Path(__file__).resolve().parents[1]
 
 pytestmark = pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="Numba is not installed or disabled")
 
-# what a job chose: every decision of wmrdyn._compile.pick_backend, printed as JSON at exit
+# what a job chose: every decision of wmrdyn.engine._compile.pick_backend, printed as JSON at exit
 _SPY = """
 import atexit, json, sys
-import wmrdyn._compile as c
+import wmrdyn.engine._compile as c
 chosen = []
 _pick = c.pick_backend
 def spy(kernels, args, **kw):
@@ -58,7 +58,7 @@ def _cached_kernels(cache: Path) -> list[str]:
 
 SMALL = """
 import numpy as np, wmrdyn
-from wmrdyn.scenario import default_scenario
+from wmrdyn.io.scenario import default_scenario
 s = default_scenario()
 traj = wmrdyn.simulate(s.robot, **s.simulation_options())
 np.save("small.npy", np.hstack([traj.pose, traj.velocity, traj.kinetic_energy[:, None]]))
@@ -75,18 +75,18 @@ def test_small_jobs_take_the_numpy_twin_until_a_large_job_compiles(tmp_path):
     cache = tmp_path / "cache"
     env = _env(cache)
     chosen, _, err = _python(SMALL, env, tmp_path)
-    assert chosen == [["wmrdyn.kernels", "numpy"]]
+    assert chosen == [["wmrdyn.engine.kernels", "numpy"]]
     assert err == ""  # nothing to say: the job did not wait
     assert _cached_kernels(cache) == []  # and nothing was compiled
     first = (tmp_path / "small.npy").read_bytes()
 
     chosen, _, err = _python(LARGE, env, tmp_path)
-    assert chosen == [["wmrdyn.kernels", "numba"]]
+    assert chosen == [["wmrdyn.engine.kernels", "numba"]]
     assert err.count("compiling the kernels, once per machine, about") == 1
     assert len(_cached_kernels(cache)) == 1
 
     chosen, _, err = _python(SMALL, env, tmp_path)
-    assert chosen == [["wmrdyn.kernels", "numba"]]  # now loaded from the cache
+    assert chosen == [["wmrdyn.engine.kernels", "numba"]]  # now loaded from the cache
     assert err == ""
     assert (tmp_path / "small.npy").read_bytes() == first  # the same numbers to the bit on both paths
 
@@ -95,21 +95,21 @@ def test_a_small_job_compiles_the_kernel_in_the_background(tmp_path):
     cache = tmp_path / "cache"
     env = _env(cache, background=True)
     chosen, _, _ = _python(SMALL, env, tmp_path)
-    assert chosen == [["wmrdyn.kernels", "numpy"]]
+    assert chosen == [["wmrdyn.engine.kernels", "numpy"]]
     deadline = time.monotonic() + 240
     while not _cached_kernels(cache) and time.monotonic() < deadline:
         time.sleep(0.5)
     assert _cached_kernels(cache), "the background compile wrote nothing"
     time.sleep(1.0)  # let the detached process finish writing and remove its lock
     chosen, _, _ = _python(SMALL, env, tmp_path)
-    assert chosen == [["wmrdyn.kernels", "numba"]]
+    assert chosen == [["wmrdyn.engine.kernels", "numba"]]
 
 
 def test_warm_up_compiles_the_signature_the_simulators_use(tmp_path):
     """Both kernels: after ``_compile._main`` (what the background process runs), jobs find them compiled."""
     cache = tmp_path / "cache"
     env = _env(cache)
-    from wmrdyn._compile import _COMMAND
+    from wmrdyn.engine._compile import _COMMAND
 
     done = subprocess.run([sys.executable, "-c", _COMMAND], env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
@@ -121,12 +121,12 @@ wmrdyn.simulate(robot, duration=1.0, dt=1e-3, velocity=(0.3, 0.0, 0.1), wheel_to
 wmrdyn.simulate_batch(robot, duration=0.1, dt=1e-3, wheel_torques=np.array([[[0.3, 0.25]]] * 101), save_every=10)
 """
     chosen, _, err = _python(code, env, tmp_path)
-    assert chosen == [["wmrdyn.kernels", "numba"], ["wmrdyn.wheeled_kernels", "numba"], ["wmrdyn.wheeled_kernels", "numba"]]
+    assert chosen == [["wmrdyn.engine.kernels", "numba"], ["wmrdyn.engine.wheeled_kernels", "numba"], ["wmrdyn.engine.wheeled_kernels", "numba"]]
     assert len(_cached_kernels(cache)) == 2 and err == ""
 
 
 def test_is_compiled_answers_true_where_numbas_cache_cannot_be_read():
-    from wmrdyn._compile import is_compiled
+    from wmrdyn.engine._compile import is_compiled
 
     class Opaque:
         def typeof_pyval(self, value):

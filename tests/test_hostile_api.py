@@ -12,11 +12,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wmrdyn
-from wmrdyn import _validate, batch, kernels, wheeled_batch
+from wmrdyn import _validate
+from wmrdyn.engine import batch
+from wmrdyn.engine import kernels
+from wmrdyn.engine import wheeled_batch
 from wmrdyn._validate import ArgumentTypeError
-from wmrdyn.inputs import InputTable
-from wmrdyn.simulate import _saved_steps, time_grid
-from wmrdyn.wheeled_simulate import simulate_wheeled
+from wmrdyn.engine.inputs import InputTable
+from wmrdyn.engine.simulate import _saved_steps, time_grid
+from wmrdyn.engine.wheeled_simulate import simulate_wheeled
 
 BODY = wmrdyn.RigidBody(12, 0.7, (0.15, -0.08))
 XI0, TAU0 = (0.8, -0.3, 2.0), (1.0, 0.0, 0.2)  # the default scenario's velocity and tau

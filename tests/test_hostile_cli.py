@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import wmrdyn
-from wmrdyn.cli import MAX_CSV_BYTES, main
-from wmrdyn.scenario import TEMPLATES, template
+from wmrdyn.io.cli import MAX_CSV_BYTES, main
+from wmrdyn.io.scenario import TEMPLATES, template
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
@@ -184,7 +184,7 @@ def test_csv_that_is_a_folder_fails_the_run_and_writes_no_png(tmp_path, capsys):
     assert "trajectory.csv" in one_line(capsys.readouterr().err)
     assert sorted(p.name for p in out.iterdir()) == ["trajectory.csv"]
     # and a folder that appears after the check: still neither file, no temporary one left
-    from wmrdyn._files import atomic_paths
+    from wmrdyn.io._files import atomic_paths
 
     csv, png = tmp_path / "late.csv", tmp_path / "late.png"
     with pytest.raises(IsADirectoryError):
@@ -212,7 +212,7 @@ def test_writers_do_not_nest_temporary_files(tmp_path, monkeypatch):
 
 
 def test_a_failed_commit_puts_the_old_files_back(tmp_path, monkeypatch):
-    from wmrdyn._files import atomic_paths
+    from wmrdyn.io._files import atomic_paths
 
     a, b = tmp_path / "a.csv", tmp_path / "b.png"
     a.write_text("old a")
@@ -249,7 +249,7 @@ def test_cli_files_honour_the_umask(tmp_path, mask, mode):
 
 @pytest.mark.parametrize("mask, mode", [(0o022, 0o644), (0o077, 0o600)])
 def test_api_files_honour_the_umask(tmp_path, mask, mode):
-    from wmrdyn.plots import save_trajectory_plot
+    from wmrdyn.io.plots import save_trajectory_plot
 
     body = wmrdyn.RigidBody(2.0, 0.1, (0.1, 0.0))
     traj = wmrdyn.simulate(body, duration=0.1, dt=0.01, velocity=(1.0, 0.0, 0.5))
@@ -347,8 +347,8 @@ def test_a_csv_over_the_limit_is_refused_before_simulating(tmp_path, capsys, no_
 
 
 def test_the_csv_estimate_matches_the_files(tmp_path):
-    from wmrdyn.cli import _csv_columns
-    from wmrdyn.scenario import load_scenario
+    from wmrdyn.io.cli import _csv_columns
+    from wmrdyn.io.scenario import load_scenario
 
     for name in TEMPLATES:
         path = short_scenario(tmp_path, name, file=f"{name}.toml")
@@ -453,12 +453,12 @@ def test_numpy_warnings_never_reach_stderr(tmp_path, name, old, new):
 
 
 def test_an_unexpected_error_is_one_line_asking_for_a_report(tmp_path, capsys, monkeypatch):
-    import wmrdyn.cli
+    import wmrdyn.io.cli
 
     def broken(*args, **kwargs):
         raise KeyError("surprise")
 
-    monkeypatch.setattr(wmrdyn.cli, "_print_summary", broken)
+    monkeypatch.setattr(wmrdyn.io.cli, "_print_summary", broken)
     assert main(["simulate", str(short_scenario(tmp_path)), "--out", str(tmp_path / "o")]) == 1
     line = one_line(capsys.readouterr().err)
     assert line.startswith("wmrdyn simulate: internal error: KeyError") and line.endswith("(please report)")

@@ -1,5 +1,5 @@
 """The fused kernels: the compiled path against its NumPy twin, the coordinate maps, the stage rotations,
-and the body-frame kernel against the textbook RK4 of wmrdyn.integrators."""
+and the body-frame kernel against the textbook RK4 of wmrdyn.engine.integrators."""
 
 import math
 
@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wmrdyn
-from wmrdyn import kernels as K
-from wmrdyn.integrators import RK4, Euler
+from wmrdyn.engine import kernels as K
+from wmrdyn.engine.integrators import RK4, Euler
 
 needs_numba = pytest.mark.skipif(not K.HAVE_NUMBA, reason="Numba is not installed or is disabled")
 
@@ -108,7 +108,7 @@ def test_fast_spin_takes_the_exact_step_in_both_paths(coords):
 @pytest.mark.parametrize("coords", ["body", "centroidal"])
 @pytest.mark.parametrize("spin", [2.0, 150.0])
 def test_kernel_rk4_equals_the_textbook_rk4(coords, spin):
-    # wmrdyn.integrators.RK4 steps y + h/6 (k1 + 2 k2 + 2 k3 + k4) with cos and sin of every stage's
+    # wmrdyn.engine.integrators.RK4 steps y + h/6 (k1 + 2 k2 + 2 k3 + k4) with cos and sin of every stage's
     # psi and no compensation; the kernel (series-turned stages, Kahan sums) must give the same
     # numbers to rounding, in both coordinates, at a slow and at a fast (exact-step) spin
     xi0 = np.array([0.8, -0.3, spin])

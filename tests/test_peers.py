@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import wmrdyn
-from wmrdyn import peers
-from wmrdyn.closed_form import constant_force_motion, torque_free_motion
+import peers
+from wmrdyn.model.closed_form import constant_force_motion, torque_free_motion
 
 BODY = wmrdyn.RigidBody(12.0, 0.7, (0.15, -0.08))
 XI0 = np.array([0.8, -0.3, 2.0])

@@ -5,7 +5,7 @@ import re
 import numpy as np
 
 import wmrdyn
-from wmrdyn.plots import plot_trajectory, save_trajectory_plot
+from wmrdyn.io.plots import plot_trajectory, save_trajectory_plot
 
 
 def short_traj(**extra):

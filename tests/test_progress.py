@@ -2,7 +2,7 @@
 
 import io
 
-from wmrdyn._progress import Progress
+from wmrdyn.engine._progress import Progress
 
 
 class Terminal(io.StringIO):

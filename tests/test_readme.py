@@ -27,7 +27,7 @@ def test_python_examples_run(capsys):
 
 
 def test_shell_examples_name_real_commands():
-    from wmrdyn.cli import build_parser
+    from wmrdyn.io.cli import build_parser
 
     parser = build_parser()
     for block in blocks("sh"):
@@ -39,7 +39,7 @@ def test_shell_examples_name_real_commands():
 
 
 def test_scenario_example_is_valid():
-    from wmrdyn.scenario import parse_scenario, tomllib
+    from wmrdyn.io.scenario import parse_scenario, tomllib
 
     (toml,) = blocks("toml")
     parse_scenario(tomllib.loads(toml))

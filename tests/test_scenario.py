@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import wmrdyn
-from wmrdyn.scenario import DEFAULT_SCENARIO_TOML, ScenarioError, default_scenario, load_scenario, parse_scenario
+from wmrdyn.io.scenario import DEFAULT_SCENARIO_TOML, ScenarioError, default_scenario, load_scenario, parse_scenario
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -130,14 +130,14 @@ def test_template_is_the_default():
 
 @pytest.mark.parametrize("duration, dt", [(10.0, 0.001), (1.0, 0.3), (0.5, 0.5), (6.0, 0.005), (1.0, 1e-3 / 3), (7.3, 0.1)])
 def test_n_steps_is_the_time_grid_without_building_it(duration, dt):
-    from wmrdyn.scenario import n_steps
-    from wmrdyn.simulate import time_grid
+    from wmrdyn.io.scenario import n_steps
+    from wmrdyn.engine.simulate import time_grid
 
     assert n_steps(duration, dt) == len(time_grid(duration, dt)) - 1
 
 
 def test_short_values_in_messages():
-    from wmrdyn.scenario import short
+    from wmrdyn.io.scenario import short
 
     assert short(list(range(10**6))) == "[0, 1, 2, ..., 999999] (1000000 entries)"
     assert short("x" * 10**6).endswith("... (1000000 characters)") and len(short("x" * 10**6)) < 80

@@ -6,7 +6,7 @@ wheel spins; the chassis and the wheel masses as point masses and yaw inertias (
 inertia turns at psi_dot + beta_dot_i, beta_i(delta) imposed through the Ackermann linkage, written
 out with SymPy), the spin inertias on phi_i; the no-slip and rolling rows of every wheel as the
 constraints G(q) v = 0, with their G_dot v terms, and Gauss's principle (the KKT system) for v_dot.
-It shares no code with :mod:`wmrdyn.robot`.
+It shares no code with :mod:`wmrdyn.wheeled.robot`.
 """
 
 import numpy as np
@@ -15,7 +15,7 @@ import sympy as sp
 
 import wmrdyn
 from wmrdyn import RigidBody
-from wmrdyn.drives import CarLike
+from wmrdyn.wheeled.drives import CarLike
 
 L_, T_, R_ = 1.3, 0.45, 0.2
 M_W, I_SPIN, I_YAW = 3.0, 0.06, 0.09

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import wmrdyn
-from wmrdyn.trajectory import BASE_COLUMNS
+from wmrdyn.engine.trajectory import BASE_COLUMNS
 
 
 @pytest.fixture(scope="module")

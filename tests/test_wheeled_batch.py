@@ -16,13 +16,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wmrdyn
-from wmrdyn.wheeled_simulate import simulate_wheeled  # the single-robot Python path, the reference
+from wmrdyn.engine.wheeled_simulate import simulate_wheeled  # the single-robot Python path, the reference
 from wmrdyn import FixedWheel, InputTable, SwedishWheel, WheeledRobot
-from wmrdyn import kernels as K
-from wmrdyn import wheeled_batch, wheeled_kernels
-from wmrdyn.simulate import time_grid
-from wmrdyn.wheeled_batch import reduced_dynamics, uses_reduced_kernel
-from wmrdyn.wheeled_kernels import reduced_rate
+from wmrdyn.engine import kernels as K
+from wmrdyn.engine import wheeled_batch
+from wmrdyn.engine import wheeled_kernels
+from wmrdyn.engine.simulate import time_grid
+from wmrdyn.engine.wheeled_batch import reduced_dynamics, uses_reduced_kernel
+from wmrdyn.engine.wheeled_kernels import reduced_rate
 
 from wheeled_cases import make, robots, states
 

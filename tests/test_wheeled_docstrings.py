@@ -4,7 +4,15 @@ import inspect
 
 import pytest
 
-from wmrdyn import drives, robot, steering, wheeled_simulate, wheels
+from wmrdyn.wheeled import drives
+
+from wmrdyn.wheeled import robot
+
+from wmrdyn.wheeled import steering
+
+from wmrdyn.engine import wheeled_simulate
+
+from wmrdyn.wheeled import wheels
 
 MODULES = (wheels, steering, robot, drives, wheeled_simulate)
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import wmrdyn
-from wmrdyn.cli import main
-from wmrdyn.scenario import ScenarioError, load_scenario, parse_scenario
+from wmrdyn.io.cli import main
+from wmrdyn.io.scenario import ScenarioError, load_scenario, parse_scenario
 
 try:
     import tomllib

@@ -11,7 +11,7 @@ from scipy.integrate import cumulative_simpson
 
 import wmrdyn
 from wheeled_cases import ALL, make, point_velocity, unit
-from wmrdyn.wheeled_simulate import simulate_wheeled
+from wmrdyn.engine.wheeled_simulate import simulate_wheeled
 
 OPTS = dict(wheel_mass=0.5, wheel_spin_inertia=0.004, wheel_yaw_inertia=0.002)
 
@@ -47,7 +47,7 @@ def _steering_power(robot, traj):
 def _left_out_power(robot, traj):
     """The power of the reaction part I_yaw beta'(s) s_ddot that a callable steering rate leaves out [W].
 
-    The simulator cannot differentiate a callable (wmrdyn.wheeled_simulate: s_ddot = 0 for it), so
+    The simulator cannot differentiate a callable (wmrdyn.engine.wheeled_simulate: s_ddot = 0 for it), so
     along _run's s_dot = 0.5 cos(2 t + i), whose s_ddot = -sin(2 t + i) is known here, the energy
     changes by sum_i I_yaw,i (r + beta_dot_i) (beta'(s) s_ddot)_i more than the recorded power says.
     """

@@ -5,19 +5,19 @@ sits at P = (x_bc, y_bc) in its body frame B. See ``docs/equations.md``.
 The symbolic derivations live in ``wmrdyn.symbolic`` (import it explicitly; it loads SymPy).
 """
 
-from .batch import BatchTrajectory, simulate_batch
-from .body import CentroidAcceleration, RigidBody
-from .closed_form import constant_force_motion, torque_free_motion
-from .drives import CarLike, DifferentialDrive, Mecanum, Omni3
-from .inputs import InputTable
-from .integrators import RK4, RK45, Euler
-from .kinematics import body_to_world, body_to_world_rate, pose_rate, world_to_body_velocity
-from .robot import WheeledRobot
-from .simulate import simulate
-from .spatial import SpatialRigidBody
-from .steering import AckermannSteering, IndependentSteering
-from .trajectory import Trajectory
-from .wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
+from .engine.batch import BatchTrajectory, simulate_batch
+from .model.body import CentroidAcceleration, RigidBody
+from .model.closed_form import constant_force_motion, torque_free_motion
+from .wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3
+from .engine.inputs import InputTable
+from .engine.integrators import RK4, RK45, Euler
+from .model.kinematics import body_to_world, body_to_world_rate, pose_rate, world_to_body_velocity
+from .wheeled.robot import WheeledRobot
+from .engine.simulate import simulate
+from .model.spatial import SpatialRigidBody
+from .wheeled.steering import AckermannSteering, IndependentSteering
+from .engine.trajectory import Trajectory
+from .wheeled.wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
 
 __version__ = "0.1.0"
 

@@ -1,3 +1,3 @@
-from .cli import main
+from .io.cli import main
 import sys
 sys.exit(main())

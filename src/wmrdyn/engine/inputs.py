@@ -11,7 +11,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import _validate as check
+from .. import _validate as check
 
 __all__ = ["Constant", "InputTable", "as_input"]
 

@@ -1,12 +1,12 @@
 """Fused time-stepping kernels for N wheeled robots of fixed geometry, in mobility coordinates.
 
 The robots share one wheel layout without steering (differential drive, mecanum, omni, any layout of
-fixed standard and Swedish wheels); their chassis may differ. Same style as :mod:`wmrdyn.kernels`:
+fixed standard and Swedish wheels); their chassis may differ. Same style as :mod:`wmrdyn.engine.kernels`:
 the arithmetic is a few plain functions that Numba compiles into the parallel driver
 :func:`advance_numba` and that :func:`advance_numpy` calls on arrays of all N robots, so both paths
 agree to rounding.
 
-The reduction (lecture notation; see :mod:`wmrdyn.robot` for the constrained dynamics). With fixed
+The reduction (lecture notation; see :mod:`wmrdyn.wheeled.robot` for the constrained dynamics). With fixed
 geometry the constraint matrix A, the wheel-rate matrix H and the input matrix B = H_d^T are constant,
 and so is the mobility matrix S (3 x k, orthonormal columns spanning the null space of A, S^T A^T = 0,
 k = degree of mobility). Every admissible velocity is
@@ -42,9 +42,9 @@ At every save the kernels also write the wheel rates phi_dot = H xi = (H S) z (`
 
 Per-robot parameters ``params`` (N, 15): the composite body's m [kg], x_bc, y_bc [m] (which give n(xi)),
 the upper triangle of M_r^-1 (00, 01, 02, 11, 12, 22) and that of M_r; ``S`` (9,) is S row by row,
-shared by all robots. The step's tricks are those of :mod:`wmrdyn.kernels`: cos psi and sin psi once per
+shared by all robots. The step's tricks are those of :mod:`wmrdyn.engine.kernels`: cos psi and sin psi once per
 step and stage angles turned by series (a robot turning more than 1/4 rad within a step takes it again
-with cos and sin of every stage), Kahan-compensated updates, blocks of :data:`~wmrdyn.kernels.BLOCK`
+with cos and sin of every stage), Kahan-compensated updates, blocks of :data:`~wmrdyn.engine.kernels.BLOCK`
 robots per task.
 """
 
@@ -201,7 +201,7 @@ def advance_numpy(params, S, rate_rows, state, comp, q_nodes, q_mids, method, n_
     q_mids : ndarray (n_steps, Nt, 3) or (0, Nt, 3)
         q at the half steps (RK4), or empty for the mean of the neighbouring nodes.
     method : int
-        :data:`~wmrdyn.kernels.EULER` or :data:`~wmrdyn.kernels.RK4`.
+        :data:`~wmrdyn.engine.kernels.EULER` or :data:`~wmrdyn.engine.kernels.RK4`.
     n_steps : int
         Steps to take (>= 1).
     h, h_last : float
@@ -267,7 +267,7 @@ def _write(out_pose, out_vel, out_energy, out_rates, rate_rows, slot, y, values)
 
 # -- the Numba path: blocks of robots, each stage a call-free loop over the block -------------------
 
-# The rows up to _P are laid out as in wmrdyn.kernels (state, Kahan corrections, increments, turn,
+# The rows up to _P are laid out as in wmrdyn.engine.kernels (state, Kahan corrections, increments, turn,
 # cos/sin, the input at the step's start, half step and end), so its block helpers serve here too.
 from .kernels import _C, _CS, _D, _F, _TURN, _Y  # noqa: E402
 
@@ -422,7 +422,7 @@ else:
     advance_numba = None
 
 
-# -- the first run on a machine (see wmrdyn._compile) -----------------------------------------------
+# -- the first run on a machine (see wmrdyn.engine._compile) -----------------------------------------------
 
 from ._compile import KernelCost  # noqa: E402
 

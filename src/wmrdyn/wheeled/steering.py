@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _validate as check
+from .. import _validate as check
 
 __all__ = ["IndependentSteering", "AckermannSteering"]
 
@@ -89,7 +89,7 @@ class AckermannSteering:
         d2beta/ddelta2 = -L^2 (-+ 2 L t cos 2 delta + t^2 sin 2 delta) / Q^2
 
     The second derivative makes beta_ddot = beta'(delta) delta_ddot + beta''(delta) delta_dot^2 nonzero
-    even at a constant steering rate (see the steering reaction in :mod:`wmrdyn.robot`).
+    even at a constant steering rate (see the steering reaction in :mod:`wmrdyn.wheeled.robot`).
 
     Parameters
     ----------

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _validate as check
+from .. import _validate as check
 from ._progress import Progress
-from .body import RigidBody
+from ..model.body import RigidBody
 from .inputs import Constant, InputTable, as_input
 from .integrators import FixedStep, Integrator, get_integrator
 from .trajectory import Trajectory
@@ -141,7 +141,7 @@ def simulate(
         The state the method integrates: ``"centroidal"`` (default), the centroid's position and
         velocity in I with psi and r, in which torque-free motion is exact; or ``"body"``, the
         lecture's eta and xi, eta_dot = J(psi) xi and xi_dot = D^-1 (tau - n(xi)), where Euler and RK4
-        show their textbook orders of convergence. See :mod:`wmrdyn.kernels`.
+        show their textbook orders of convergence. See :mod:`wmrdyn.engine.kernels`.
     backend : {"auto", "numba", "numpy"}
         Where ``euler`` and ``rk4`` run for a constant or tabulated tau: the compiled kernels
         (``"numba"``), their NumPy twin (``"numpy"``) or the first available (``"auto"``, default;
@@ -151,15 +151,15 @@ def simulate(
         ``coordinates`` applies to a RigidBody; a WheeledRobot runs its own constrained dynamics in
         (eta, xi): in the compiled mobility-coordinate kernels (``backend`` as above) for a fixed
         layout (no steering, no castors) under a constant or tabulated input with ``euler`` or
-        ``rk4``, else through :func:`wmrdyn.wheeled_simulate.simulate_wheeled`.
+        ``rk4``, else through :func:`wmrdyn.engine.wheeled_simulate.simulate_wheeled`.
     wheel_torques, steering, steering_rates : optional
         For a :class:`~wmrdyn.WheeledRobot` only: the driven wheels' torques [N m] (constant, table
         or callable, as for tau), the initial steering states [rad] and the steering-rate input
-        [rad/s]; see :func:`wmrdyn.wheeled_simulate.simulate_wheeled`, which runs such a model.
+        [rad/s]; see :func:`wmrdyn.engine.wheeled_simulate.simulate_wheeled`, which runs such a model.
     save_every : int
         Output decimation, >= 1 (default 1): keep the samples of every ``save_every``-th step, at
         t = 0, s dt, 2 s dt, ..., and always the final state at ``duration``, as
-        :func:`~wmrdyn.batch.simulate_batch` does. The integration itself still steps every ``dt``.
+        :func:`~wmrdyn.engine.batch.simulate_batch` does. The integration itself still steps every ``dt``.
 
     Returns
     -------
@@ -177,7 +177,7 @@ def simulate(
     FloatingPointError
         When a saved quantity is not finite: the message names it and the first sample time.
     """
-    from .robot import WheeledRobot
+    from ..wheeled.robot import WheeledRobot
 
     save_every = _save_every(save_every, least=1)
     if isinstance(model, WheeledRobot):
@@ -238,9 +238,9 @@ def simulate(
     m, I, xb, yb = float(model.mass), float(model.inertia), float(model.x_bc), float(model.y_bc)
 
     def f(time, y):
-        # body: eta_dot = J(psi) xi, xi_dot = D^-1 (tau - n(xi));  centroidal: see wmrdyn.kernels
+        # body: eta_dot = J(psi) xi, xi_dot = D^-1 (tau - n(xi));  centroidal: see wmrdyn.engine.kernels
         x = kernels.body_state(xb, yb, *y) if coords == kernels.CENTROIDAL else y
-        tau_t = signal(time, x[:3], x[3:])  # a callable gets copies (wmrdyn.inputs)
+        tau_t = signal(time, x[:3], x[3:])  # a callable gets copies (wmrdyn.engine.inputs)
         return np.array(kernels.state_rate(coords, m, I, xb, yb, *y, *tau_t))
 
     y0 = np.concatenate([eta0, xi0])

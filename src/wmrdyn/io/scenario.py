@@ -35,13 +35,13 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from .body import RigidBody
-from .drives import CarLike, DifferentialDrive, Mecanum, Omni3
-from .inputs import Constant, InputTable
-from .integrators import INTEGRATORS
-from .robot import WheeledRobot
-from .robot import _check_admissible as check_admissible
-from .wheels import WHEEL_KINDS
+from ..model.body import RigidBody
+from ..wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3
+from ..engine.inputs import Constant, InputTable
+from ..engine.integrators import INTEGRATORS
+from ..wheeled.robot import WheeledRobot
+from ..wheeled.robot import _check_admissible as check_admissible
+from ..wheeled.wheels import WHEEL_KINDS
 
 __all__ = [
     "Scenario", "ScenarioError", "load_scenario", "parse_scenario", "default_scenario", "DEFAULT_SCENARIO_TOML",
@@ -176,7 +176,7 @@ class Scenario:
 def n_steps(duration: float, dt: float) -> int:
     """The number of steps of ``dt`` from 0 to ``duration``, counted without building the time grid.
 
-    The same count as :func:`wmrdyn.simulate.time_grid`: steps at 0, dt, 2 dt, ... and a last, shorter
+    The same count as :func:`wmrdyn.engine.simulate.time_grid`: steps at 0, dt, 2 dt, ... and a last, shorter
     one where ``duration`` is not a multiple of ``dt``.
 
     Parameters
@@ -568,7 +568,7 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     save_every = _integer("simulation", "save_every", sim["save_every"], minimum=1) if "save_every" in sim else None
     coordinates = None
     if "coordinates" in sim:
-        from .kernels import COORDINATES
+        from ..engine.kernels import COORDINATES
 
         coordinates = _string("simulation", "coordinates", sim["coordinates"], tuple(COORDINATES))
         if not isinstance(robot, RigidBody):

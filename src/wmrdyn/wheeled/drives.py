@@ -1,6 +1,6 @@
 """Drive presets: wheeled robots built from the parameters people know.
 
-Each preset is a :class:`~wmrdyn.robot.WheeledRobot` whose wheels it lays out. Each takes the chassis
+Each preset is a :class:`~wmrdyn.wheeled.robot.WheeledRobot` whose wheels it lays out. Each takes the chassis
 ``RigidBody`` (its own mass [kg], yaw inertia about its own centroid [kg m^2] and centroid [m] in B)
 and the wheel parameters ``wheel_mass`` [kg] (at each wheel centre), ``wheel_spin_inertia`` [kg m^2]
 (about the axle) and ``wheel_yaw_inertia`` [kg m^2] (about the vertical diameter), all defaulting to 0.
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .body import RigidBody
+from ..model.body import RigidBody
 from .robot import WheeledRobot
 from .steering import AckermannSteering
 from .wheels import FixedWheel, SteerableWheel, SwedishWheel, _nonnegative, _positive
@@ -152,7 +152,7 @@ class CarLike(_Preset):
     Wheels ordered [rear_left, rear_right, front_left, front_right]: the rear ones fixed and driven at
     (0, +-half_track), the front ones steerable, not driven, at (wheelbase, +-half_track). Wheel torques
     ordered [rear_left, rear_right], positive forward. One steering state, delta [rad], the angle of a
-    virtual front wheel on the centre line (:class:`~wmrdyn.steering.AckermannSteering`), with its rate
+    virtual front wheel on the centre line (:class:`~wmrdyn.wheeled.steering.AckermannSteering`), with its rate
     as the steering input. The admissible motions are xi = u (1, 0, tan(delta) / wheelbase).
 
     Parameters

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _validate as check
-from .body import RigidBody
+from wmrdyn import _validate as check
+from wmrdyn import RigidBody
 
 __all__ = ["mujoco_xml", "mujoco_model", "mujoco_state", "mujoco_rollout", "pinocchio_model", "pinocchio_rk4"]
 

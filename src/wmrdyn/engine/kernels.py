@@ -533,7 +533,7 @@ def max_threads() -> int:
     return int(numba.config.NUMBA_NUM_THREADS) if HAVE_NUMBA else 1
 
 
-# -- the first run on a machine (see wmrdyn._compile) -----------------------------------------------
+# -- the first run on a machine (see wmrdyn.engine._compile) -----------------------------------------------
 
 from ._compile import KernelCost  # noqa: E402
 

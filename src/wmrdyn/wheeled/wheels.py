@@ -38,7 +38,7 @@ from typing import ClassVar, Union
 
 import numpy as np
 
-from . import _validate as check
+from .. import _validate as check
 
 __all__ = ["FixedWheel", "SteerableWheel", "CastorWheel", "SwedishWheel", "Wheel", "WHEEL_KINDS"]
 

@@ -24,7 +24,7 @@ import threading
 import warnings
 from pathlib import Path
 
-from . import __version__
+from .. import __version__
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
 
@@ -141,8 +141,8 @@ def _prefix(scenario) -> str:
 
 def _csv_columns(robot) -> int:
     """The number of trajectory.csv columns a run of ``robot`` writes."""
-    from .robot import WheeledRobot
-    from .trajectory import BASE_COLUMNS
+    from ..wheeled.robot import WheeledRobot
+    from ..engine.trajectory import BASE_COLUMNS
 
     columns = len(BASE_COLUMNS)
     if isinstance(robot, WheeledRobot):
@@ -249,7 +249,7 @@ _DIVERGED_HINT = "a smaller [simulation] dt may help, or smaller values in [init
 
 def _simulate(scenario, save_every: int):
     """Run the scenario: its errors in the scenario's words (UsageError, RunError)."""
-    from .simulate import simulate
+    from ..engine.simulate import simulate
 
     options = scenario.simulation_options()
     options["save_every"] = save_every
@@ -338,7 +338,7 @@ def _vector(values) -> str:
 
 
 def _signal_text(signal_, unit: str) -> str:
-    from .inputs import Constant, InputTable
+    from ..engine.inputs import Constant, InputTable
 
     if isinstance(signal_, Constant):
         return f"= {_vector(signal_.value)} {unit} (constant)"
@@ -350,7 +350,7 @@ def _signal_text(signal_, unit: str) -> str:
 
 def _input_text(scenario) -> str:
     """What the run applies, in plain words: the wheel torques, steering rates, the force tau."""
-    from .robot import WheeledRobot
+    from ..wheeled.robot import WheeledRobot
 
     robot, given = scenario.robot, set(scenario.inputs)
     if not isinstance(robot, WheeledRobot):
@@ -455,7 +455,7 @@ def _add_derive(sub) -> None:
 
 
 def _run_derive(args) -> int:
-    from . import symbolic  # SymPy is loaded only for this command
+    from .. import symbolic  # SymPy is loaded only for this command
 
     methods = {"newton-euler": symbolic.newton_euler, "lagrange-euler": symbolic.lagrange_euler}
     names = list(methods) if args.method == "both" else [args.method]

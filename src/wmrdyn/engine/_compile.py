@@ -11,7 +11,7 @@ waits for the compile and says so on stderr, once per process.
 background compile (small jobs then stay on the NumPy twin until a large job, or an explicit
 ``backend="numba"``, compiles the kernel).
 
-``python -c "import wmrdyn._compile as c; c.compile_now()"`` compiles every kernel into the cache
+``python -c "import wmrdyn.engine._compile as c; c.compile_now()"`` compiles every kernel into the cache
 and waits for it (what the background process runs, one kernel at a time).
 """
 
@@ -36,7 +36,7 @@ _LOCK_STALE_SECONDS = 600.0
 _announced: set[str] = set()
 _spawned: set[str] = set()
 
-KERNELS = ("wmrdyn.kernels", "wmrdyn.wheeled_kernels")
+KERNELS = ("wmrdyn.engine.kernels", "wmrdyn.engine.wheeled_kernels")
 """The modules whose ``advance_numba`` is a cached compiled kernel with a ``warm_up()`` function."""
 
 
@@ -160,7 +160,7 @@ def compile_now(modules=KERNELS) -> dict[str, float]:
     return times
 
 
-_COMMAND = "import sys; from wmrdyn._compile import _main; sys.exit(_main(sys.argv[1:]))"
+_COMMAND = "import sys; from wmrdyn.engine._compile import _main; sys.exit(_main(sys.argv[1:]))"
 
 
 def _main(argv: list[str]) -> int:

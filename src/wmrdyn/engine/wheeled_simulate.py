@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _validate as check
+from .. import _validate as check
 from .inputs import Constant, InputTable, as_input
 from .integrators import get_integrator
-from .robot import WheeledRobot, _check_admissible
+from ..wheeled.robot import WheeledRobot, _check_admissible
 from .trajectory import Trajectory
 
 __all__ = ["simulate_wheeled"]
@@ -35,7 +35,7 @@ def _steering_input_rate(signal, t) -> np.ndarray:
     Parameters
     ----------
     signal : Constant, InputTable or callable
-        The steering-rate input (from :func:`wmrdyn.inputs.as_input`).
+        The steering-rate input (from :func:`wmrdyn.engine.inputs.as_input`).
     t : float
         Time [s].
 
@@ -149,7 +149,7 @@ def simulate_wheeled(
     def f(time, y):
         if not np.all(np.isfinite(y)):  # diverged: the run is reported after it, in one message
             return np.full_like(y, np.nan)
-        # the callables get copies of eta and xi (wmrdyn.inputs)
+        # the callables get copies of eta and xi (wmrdyn.engine.inputs)
         eta, xi, s = y[:3], y[i_xi], y[i_s]
         s_dot = rate(time, eta, xi)
         s_ddot = _steering_input_rate(rate, time) if k else None

@@ -9,7 +9,7 @@ from typing import Mapping
 
 import numpy as np
 
-from ._files import atomic_path
+from ..io._files import atomic_path
 
 __all__ = ["Trajectory", "BASE_COLUMNS"]
 

@@ -1,12 +1,12 @@
 """A wheeled mobile robot: a chassis on wheels, the wheels' constraints, and the constrained dynamics.
 
 Symbols: xi = (u, v, r) is the body velocity of B in B axes [m/s, m/s, rad/s]; s the steering states
-[rad] and beta = beta(s) the steering angles of the steerable wheels (see :mod:`wmrdyn.steering`);
+[rad] and beta = beta(s) the steering angles of the steerable wheels (see :mod:`wmrdyn.wheeled.steering`);
 phi_dot the wheel spin rates [rad/s]; ``wheel_torques`` (the lecture's input u, called w below so that
 it is not confused with the surge u) the motor torques of the driven wheels about their axles [N m];
 tau an optional further force on the body (F_x, F_y [N] along B, M_z [N m] about B).
 
-Kinematics (rows from :mod:`wmrdyn.wheels`):
+Kinematics (rows from :mod:`wmrdyn.wheeled.wheels`):
 
     A(beta) xi = 0           no-slip rows of the fixed and steerable standard wheels
     phi_dot = H(beta) xi     rolling rows, one per wheel
@@ -74,8 +74,8 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from . import _validate as check
-from .body import RigidBody
+from .. import _validate as check
+from ..model.body import RigidBody
 from .steering import IndependentSteering
 from .wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel, _no_slip, _rolling
 
@@ -357,7 +357,7 @@ class WheeledRobot:
         """H (inertial wheels), dH/dbeta, A, dA/dbeta at steering states s (no validation).
 
         theta = alpha + beta per wheel; h = rolling(theta + offset) / scale, dh/dbeta = no_slip(theta) / R;
-        a = no_slip(theta), da/dbeta = -rolling(theta) (the row functions of :mod:`wmrdyn.wheels`).
+        a = no_slip(theta), da/dbeta = -rolling(theta) (the row functions of :mod:`wmrdyn.wheeled.wheels`).
         """
         beta = self.linkage.angles(s) if self.steering_size else np.zeros(np.shape(s)[:-1] + (0,))
         i_in, i_c = list(self._inertial), list(self._constrained)

@@ -1,8 +1,8 @@
-"""Batched simulation: N robots at once, in the fused kernels of :mod:`wmrdyn.kernels`.
+"""Batched simulation: N robots at once, in the fused kernels of :mod:`wmrdyn.engine.kernels`.
 
 ``simulate_batch`` chooses the simulator by the model's type (:data:`BATCH_MODELS`); a
-:class:`~wmrdyn.body.RigidBody` whose parameters are arrays of length N is N robots, and so is a
-:class:`~wmrdyn.robot.WheeledRobot` on such a chassis (:mod:`wmrdyn.wheeled_batch`). The result is a
+:class:`~wmrdyn.model.body.RigidBody` whose parameters are arrays of length N is N robots, and so is a
+:class:`~wmrdyn.wheeled.robot.WheeledRobot` on such a chassis (:mod:`wmrdyn.engine.wheeled_batch`). The result is a
 :class:`BatchTrajectory`: the samples of every robot, or only the final state (``save_every=0``).
 """
 
@@ -16,12 +16,12 @@ from typing import Callable, Mapping
 import numpy as np
 
 from . import _compile
-from . import _validate as check
-from ._files import atomic_path
+from .. import _validate as check
+from ..io._files import atomic_path
 from ._progress import Progress
-from .body import RigidBody
+from ..model.body import RigidBody
 from .inputs import Constant, InputTable, _Checked
-from .robot import WheeledRobot
+from ..wheeled.robot import WheeledRobot
 from .simulate import _save_every, _saved_count, _saved_steps, _step_times
 from .simulate import _step_plan as _plan
 from .trajectory import Trajectory, _fmt_extras, _fmt_samples, _fmt_vector
@@ -117,7 +117,7 @@ class BatchTrajectory:
         return np.sum(self.velocity * self.tau, axis=-1)
 
     def robot(self, i: int) -> Trajectory:
-        """The samples of robot ``i`` as a :class:`~wmrdyn.trajectory.Trajectory` (arrays copied)."""
+        """The samples of robot ``i`` as a :class:`~wmrdyn.engine.trajectory.Trajectory` (arrays copied)."""
         N = self.n_robots
         if not isinstance(i, (int, np.integer)) or not -N <= i < N:
             raise ValueError(f"i: expected a robot index in [-{N}, {N}), got {check._show(i)}")
@@ -185,12 +185,12 @@ def simulate_batch(
     model : RigidBody or WheeledRobot
         The robots: a RigidBody whose parameters are scalars (shared) or arrays of shape (N,) (one
         per robot); or a WheeledRobot whose chassis is such a RigidBody (N robots of one wheel
-        layout, see :mod:`wmrdyn.wheeled_batch`).
+        layout, see :mod:`wmrdyn.engine.wheeled_batch`).
     duration : float
         Simulated time [s], > 0.
     dt : float
         Step [s], > 0; the steps fall at 0, dt, 2 dt, ... and the last one ends exactly at
-        ``duration`` (it may be shorter), as :func:`~wmrdyn.simulate.time_grid` lays them out.
+        ``duration`` (it may be shorter), as :func:`~wmrdyn.engine.simulate.time_grid` lays them out.
     pose : array_like, shape (3,) or (N, 3)
         Initial eta = (x [m], y [m], psi [rad]) of B in I, shared or per robot.
     velocity : array_like, shape (3,) or (N, 3)
@@ -200,7 +200,7 @@ def simulate_batch(
         shape (3,) or (N, 3), constant in time; or a table of shape (T, N, 3) or (T, 1, 3) with
         T = number of steps + 1 (= ``len(time_grid(duration, dt))``), whose row k is tau at the step
         time t_k, piecewise linear in between (RK4's half-step stages take the mean of the two rows);
-        or an :class:`~wmrdyn.inputs.InputTable` (or ``(times, values)`` pair) shared by every robot.
+        or an :class:`~wmrdyn.engine.inputs.InputTable` (or ``(times, values)`` pair) shared by every robot.
         For a WheeledRobot: a further force on the body besides the wheels (default 0).
     wheel_torques : array_like or InputTable, optional
         WheeledRobot only: the driven wheels' torques w [N m] about their axles, in the robot's order
@@ -219,8 +219,8 @@ def simulate_batch(
         by None): the centroid's position and velocity in I with psi and r, in which torque-free
         motion is exact and forced motion is more accurate than MuJoCo's RK4 at the same dt.
         ``"body"``: the lecture's (eta, xi) with eta_dot = J(psi) xi, xi_dot = D^-1 (tau - n(xi)).
-        See :mod:`wmrdyn.kernels`. A WheeledRobot integrates eta and its admissible body velocity
-        (None or ``"body"``; see :mod:`wmrdyn.wheeled_batch`).
+        See :mod:`wmrdyn.engine.kernels`. A WheeledRobot integrates eta and its admissible body velocity
+        (None or ``"body"``; see :mod:`wmrdyn.engine.wheeled_batch`).
     save_every : int
         Save every ``save_every``-th step (1 to 2**53), from t = 0, and always the final state; or 0
         to keep only the final state (K = 1, ``t == [duration]``). Memory grows with K, not with the
@@ -237,7 +237,7 @@ def simulate_batch(
         ``"auto"`` (default): Numba where it is available, except that while a kernel is not yet
         compiled on this machine a small job (a few seconds on the NumPy path) runs there and the
         kernel is compiled in the background, and a large one says on stderr that it waits for the
-        compile (:mod:`wmrdyn._compile`). Wheeled layouts with steering or castors run in a batched
+        compile (:mod:`wmrdyn.engine._compile`). Wheeled layouts with steering or castors run in a batched
         NumPy path whatever the backend.
     constraint_forces : bool
         WheeledRobot only: also record the lateral ground forces lambda [N] at the samples, in
@@ -252,7 +252,7 @@ def simulate_batch(
         includes the wheel spins, and ``extra`` holds ``wheel_torques`` (N, K, n_inputs) [N m],
         ``wheel_rates`` (N, K, n_wheels) [rad/s] and, where the robot has them, ``steering`` and
         ``steering_rates`` (N, K, k), ``steering_angles`` (N, K, n_steerable) [rad], ``castor_angles``
-        (N, K, n_castors) [rad] (as :func:`~wmrdyn.wheeled_simulate.simulate_wheeled` records them).
+        (N, K, n_castors) [rad] (as :func:`~wmrdyn.engine.wheeled_simulate.simulate_wheeled` records them).
 
     Raises
     ------
@@ -418,7 +418,7 @@ def _kernel_calls(n_steps: int, save_every: int, chunk: int):
 
 
 def _only_robot(batch: BatchTrajectory) -> Trajectory:
-    """The one robot of a batch as a :class:`~wmrdyn.trajectory.Trajectory`, without copying its samples
+    """The one robot of a batch as a :class:`~wmrdyn.engine.trajectory.Trajectory`, without copying its samples
     (a broadcast tau or extra, read-only, is made an array of its own)."""
     if batch.n_robots != 1:
         return batch.robot(0)
@@ -469,7 +469,7 @@ def _advance(kernels, backend: str, args: tuple, *, n_steps: int, n_robots: int,
     """The kernel of module ``kernels`` that runs a job: ``advance_numba`` or ``advance_numpy``.
 
     ``backend`` is what :func:`_backend` returned; ``"auto"`` takes the compiled kernel where it is
-    already compiled, and otherwise lets :func:`wmrdyn._compile.pick_backend` choose by the job's size
+    already compiled, and otherwise lets :func:`wmrdyn.engine._compile.pick_backend` choose by the job's size
     (``args``: the first kernel call's arguments; only their types matter).
     """
     if backend == "auto":
@@ -501,7 +501,7 @@ def _numba_threads(threads, kernels):
 
 
 def _step_plan(duration, dt) -> tuple[int, float, float]:
-    """(number of steps, step [s], last step [s]) of :func:`~wmrdyn.simulate.time_grid`, without the grid."""
+    """(number of steps, step [s], last step [s]) of :func:`~wmrdyn.engine.simulate.time_grid`, without the grid."""
     n_steps, dt, duration = _plan(duration, dt)
     return n_steps, dt, duration - (n_steps - 1) * dt
 
@@ -517,7 +517,7 @@ class _Input:
     """An input of a batched run (tau, the wheel torques, the steering rates), served chunk by chunk.
 
     ``width`` is Nt, 1 (shared by every robot) or N; ``size`` the length of the input vector. An
-    :class:`~wmrdyn.inputs.InputTable` (``sampled``) is evaluated at the step times of each chunk
+    :class:`~wmrdyn.engine.inputs.InputTable` (``sampled``) is evaluated at the step times of each chunk
     only, so that a long run never holds its values over every step; a constant is one row; a
     user's table (T, Nt, size) is sliced.
     """

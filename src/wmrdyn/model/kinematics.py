@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import finite, vector
+from .._validate import finite, vector
 
 __all__ = ["body_to_world", "body_to_world_rate", "pose_rate", "world_to_body_velocity"]
 

@@ -12,7 +12,7 @@ and the moment about B [N m]. nu_dot is the time derivative of the body-frame co
 
 This is Pinocchio's free-flyer body with its frame at B (velocity (linear, angular) in the local
 frame): ``crba`` gives M and ``nonLinearEffects`` (gravity off) gives n. The planar model
-:class:`~wmrdyn.body.RigidBody` is its restriction to (u, v, r): see :meth:`SpatialRigidBody.planar`.
+:class:`~wmrdyn.model.body.RigidBody` is its restriction to (u, v, r): see :meth:`SpatialRigidBody.planar`.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _validate as check
+from .. import _validate as check
 from .body import RigidBody
 
 __all__ = ["SpatialRigidBody"]

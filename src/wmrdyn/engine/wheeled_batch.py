@@ -1,25 +1,25 @@
 """Batched simulation of wheeled robots: N robots of one wheel layout under their wheel torques.
 
-The N robots are one :class:`~wmrdyn.robot.WheeledRobot` whose chassis is a
-:class:`~wmrdyn.body.RigidBody` with parameters of shape (N,) (mass, yaw inertia, centroid per
+The N robots are one :class:`~wmrdyn.wheeled.robot.WheeledRobot` whose chassis is a
+:class:`~wmrdyn.model.body.RigidBody` with parameters of shape (N,) (mass, yaw inertia, centroid per
 robot); the wheels, and so the geometry and the wheel inertias, are shared. (A list of robots is not
 taken: stack their chassis parameters into one RigidBody instead.) :func:`wmrdyn.simulate_batch`
 calls :func:`simulate_wheeled_batch` for such a model.
 
-Two paths, both the constrained dynamics of :mod:`wmrdyn.robot`:
+Two paths, both the constrained dynamics of :mod:`wmrdyn.wheeled.robot`:
 
 - Fixed geometry (no steerable wheels and no castors: differential drive, mecanum, omni, any layout
   of fixed standard and Swedish wheels): the dynamics reduce exactly to the k = degree-of-mobility
   coordinates z of xi = S z, M_r z_dot + S^T n(S z) = S^T (B w + tau) with M_r = S^T D_w S (derived in
-  :mod:`wmrdyn.wheeled_kernels`), integrated in fused compiled kernels (or their NumPy twin).
+  :mod:`wmrdyn.engine.wheeled_kernels`), integrated in fused compiled kernels (or their NumPy twin).
   The constraints A xi = A S z = 0 hold at every sample to rounding.
 - Steering or castors (car-like, tricycles, castor drives): the state (eta, xi, s, c) is integrated
-  with the very arithmetic of :func:`~wmrdyn.wheeled_simulate.simulate_wheeled` (KKT solve of
+  with the very arithmetic of :func:`~wmrdyn.engine.wheeled_simulate.simulate_wheeled` (KKT solve of
   :meth:`~wmrdyn.WheeledRobot.forward_dynamics`, the same RK4 or Euler step), vectorized over the N
   robots in NumPy. (Castors are massless and leave the body dynamics alone, but their angles are
   states, which the reduced kernel does not carry.)
 
-Either way the result is what :func:`~wmrdyn.wheeled_simulate.simulate_wheeled` gives each robot,
+Either way the result is what :func:`~wmrdyn.engine.wheeled_simulate.simulate_wheeled` gives each robot,
 to rounding: tau holds B w + tau, kinetic_energy the body's and wheel spins' energy, ``extra`` the
 wheel torques, the wheel rates and the steering and castor states.
 """
@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _validate as check
+from .. import _validate as check
 from ._progress import Progress
 from .batch import (
     _CHUNK_ROBOT_STEPS,
@@ -51,7 +51,7 @@ from .batch import (
     _tau_input,
     _threads,
 )
-from .robot import WheeledRobot, _check_admissible, _mtv, _mv
+from ..wheeled.robot import WheeledRobot, _check_admissible, _mtv, _mv
 
 __all__ = ["simulate_wheeled_batch", "uses_reduced_kernel", "reduced_dynamics"]
 
@@ -444,7 +444,7 @@ def _run_constrained(robot, N, eta0, xi0, s0, inputs, method_id, K, *, n_steps, 
                         # y+ = y + h f(t, y)
                         y = y + hk * f(y, *F1)
                     else:
-                        # the classical RK4, as wmrdyn.integrators.RK4.step
+                        # the classical RK4, as wmrdyn.engine.integrators.RK4.step
                         k1 = f(y, *F1)
                         k2 = f(y + 0.5 * hk * k1, *F2)
                         k3 = f(y + 0.5 * hk * k2, *F2)

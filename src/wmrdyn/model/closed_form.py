@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _validate as check
+from .. import _validate as check
 from .body import RigidBody
 
 __all__ = ["torque_free_motion", "constant_force_motion"]

@@ -12,7 +12,7 @@ from typing import Callable, ClassVar
 
 import numpy as np
 
-from . import _validate as check
+from .. import _validate as check
 
 __all__ = ["Integrator", "FixedStep", "Euler", "RK4", "RK45", "INTEGRATORS", "get_integrator"]
 

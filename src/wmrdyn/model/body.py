@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import _validate as check
+from .. import _validate as check
 from .kinematics import body_to_world, body_to_world_rate
 
 __all__ = ["RigidBody", "CentroidAcceleration"]

@@ -1,0 +1,1 @@
+"""Input and output: scenario files, the command line, plots and files written whole."""
