@@ -1,0 +1,161 @@
+"""The model protocol: what a model tells the engine so that the engine can simulate it.
+
+A model (a :class:`~wmrdyn.RigidBody`, a :class:`~wmrdyn.WheeledRobot`, or any object of the user's)
+has one method, ``dynamics(coordinates, *, batch, **options) -> Dynamics``, and describes itself
+there once:
+
+- its **state** y: names, and a function ``start`` that builds y from the user's initial values
+  (``pose``, ``velocity`` and any others the model declares, such as ``steering``);
+- its **parameters** as one array, one row per robot (a single row is shared by every robot);
+- its **inputs**: names and sizes, in the order of the input vector u the rate function receives;
+- its **time derivative** ``rate``, plain scalar arithmetic written once: Numba compiles it into
+  the engine's kernels, and NumPy runs the very same function on arrays of all the robots;
+- what it **records**: ``saved`` values written at every sample, and ``finish``, which turns the
+  saved samples (and the inputs at the samples) into the trajectory's fields.
+
+The functions all take the model's ``layout`` Z first: a tuple of integers fixed for the model's
+structure (a number of wheels, a kind of linkage), which the compiled kernel sees as constants.
+
+    rate(Z, P, y, u, du, c, s)  -> tuple of the first ``n_core`` entries of y_dot
+    aux_rate(Z, P, y, u, du, c, s, i) -> y_dot[i] for i >= n_core (states of a length set by Z)
+    saved(Z, P, y, c, s)        -> tuple of the values saved at each sample
+    observe(Z, P, y, c, s)      -> (x, y, psi, u, v, r): the pose and body velocity a controller sees
+    project(Z, P, u_user)       -> tuple u: the rate's inputs from the user's (None: the same)
+
+P, y, u, du are tuples (of floats in the kernels, of arrays over the robots in NumPy); c and s are
+cos and sin of the state's heading y[heading] (the engine evaluates them once per step and turns them
+by each stage's small angle, see :mod:`wmrdyn.engine.kernel`); du is the rate of the inputs over the
+step (for a tabulated input the slope of its segment, 0 for a constant or a controller). No function
+may branch on the values of P, y or u (NumPy runs them on arrays): use ``np.where`` style arithmetic.
+
+``register_jitable`` marks such functions: under Numba they are compiled where the kernels call them,
+without Numba (or with ``WMRDYN_DISABLE_NUMBA=1``) they stay plain Python.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["Dynamics", "HAVE_NUMBA", "register_jitable", "numba"]
+
+_DISABLED = os.environ.get("WMRDYN_DISABLE_NUMBA", "").strip().lower() not in ("", "0", "false", "no")
+
+numba = None
+if not _DISABLED:
+    try:
+        import numba
+    except ImportError:  # the NumPy path serves
+        numba = None
+
+HAVE_NUMBA = numba is not None
+"""Whether Numba is installed and not disabled by ``WMRDYN_DISABLE_NUMBA=1``."""
+
+if HAVE_NUMBA:
+    from numba.extending import register_jitable as _register_jitable
+
+    def register_jitable(fn=None, *, inline="never"):
+        """Mark ``fn`` as plain arithmetic that Numba may compile into the kernels (see the module)."""
+        # a fresh options dict each time: Numba's decorator pops "inline" from the one it is given
+        if fn is None:
+            return lambda f: _register_jitable(inline=inline)(f)
+        return _register_jitable(inline=inline)(fn)
+
+else:
+
+    def register_jitable(fn=None, *, inline="never"):
+        """Mark ``fn`` as plain arithmetic that Numba may compile into the kernels (see the module)."""
+        return (lambda f: f) if fn is None else fn
+
+
+@dataclass(frozen=True, eq=False)
+class Dynamics:
+    """A model's description of itself for the engine (see the module).
+
+    Attributes
+    ----------
+    name : str
+        What the model is, for messages ("rigid body, centroidal coordinates").
+    state : tuple of str
+        The names of the state's entries, in order (their count is the state's size n).
+    heading : int
+        The index of the heading psi [rad] in the state, whose cos and sin the rate takes; -1 if none.
+    layout : tuple of int
+        Z, the model's structure: constants of the compiled kernel.
+    params : ndarray, shape (N or 1, p)
+        P, one row per robot (one row: shared by every robot).
+    inputs : tuple of (str, int)
+        The user's inputs (name, size), in the order of the user's input vector.
+    initial : tuple of (str, int)
+        The initial values the model takes besides ``pose`` and ``velocity`` (name, size).
+    start : callable
+        ``start(values) -> ndarray (N or 1, n)``: the initial state from a dict of the initial values
+        (``pose``, ``velocity`` and those of ``initial``, each shape (size,) or (N, size)); raises a
+        ValueError naming the value for an inadmissible one.
+    rate, aux_rate, saved, observe, project : callable
+        The arithmetic (see the module); ``aux_rate`` and ``project`` may be None.
+    n_core : int
+        How many entries of y_dot ``rate`` returns (the rest come from ``aux_rate``); default n.
+    saves_state : bool
+        Whether each sample also keeps the state y itself (before the ``saved`` values).
+    n_saved : int
+        How many values ``saved`` returns.
+    finish : callable
+        ``finish(t, samples, inputs, slopes) -> dict`` with ``pose``, ``velocity``, ``tau``,
+        ``kinetic_energy`` and ``extra`` (see :class:`~wmrdyn.BatchTrajectory`): ``samples`` is the
+        saved array (N, K, n_state_saved + n_saved); ``inputs`` maps each input name to its values at
+        the samples, shape (N or 1, K, size); ``slopes`` the same for the inputs' rates du.
+    values_per_sample : int
+        float64 values the finished trajectory keeps per robot and sample (for the memory check).
+    compiled : bool
+        Whether the arithmetic runs under Numba (False: the NumPy path only, e.g. a linkage of the
+        user's that is written in NumPy).
+    certified : tuple of str
+        The fields that the final state's being finite proves finite at every sample.
+    """
+
+    name: str
+    state: tuple
+    heading: int
+    layout: tuple
+    params: np.ndarray
+    inputs: tuple
+    start: Callable
+    rate: Callable
+    saved: Callable
+    observe: Callable
+    finish: Callable
+    n_saved: int
+    values_per_sample: int
+    initial: tuple = ()
+    aux_rate: Callable | None = None
+    project: Callable | None = None
+    n_core: int | None = None
+    saves_state: bool = False
+    compiled: bool = True
+    certified: tuple = ("pose", "velocity")
+    n_kernel_inputs: int | None = None
+    options: dict = field(default_factory=dict)
+
+    @property
+    def size(self) -> int:
+        """n, the number of state entries."""
+        return len(self.state)
+
+    @property
+    def input_size(self) -> int:
+        """The length of the user's input vector (all inputs, in order)."""
+        return sum(size for _, size in self.inputs)
+
+    @property
+    def kernel_input_size(self) -> int:
+        """The length of the rate's input vector u (after ``project``)."""
+        return self.input_size if self.n_kernel_inputs is None else self.n_kernel_inputs
+
+    @property
+    def core(self) -> int:
+        """How many entries of y_dot ``rate`` returns."""
+        return self.size if self.n_core is None else self.n_core
