@@ -1,0 +1,287 @@
+"""The time derivative of a steered (or castored) :class:`~wmrdyn.WheeledRobot` as plain scalar arithmetic.
+
+The same functions run under Numba (P, y, u, du tuples of float64 scalars) and under NumPy (tuples of
+arrays over the robots): see :mod:`wmrdyn.engine.protocol`. They compute what
+``WheeledRobot._accelerations`` computes with its batched KKT solve (see :mod:`wmrdyn.wheeled.robot`):
+
+    D_w xi_dot + n_w = B w + tau + A^T lambda,   A xi_dot + A_dot xi = 0
+    D_w = D + sum_j I_j h_j h_j^T                  (inertial wheels j, rows h_j = rolling(theta_j + gamma_j) / R_j)
+    n_w = n(xi) + sum_j h_j I_j beta_dot_j (dh_j . xi) + (0, 0, sum_i I_yaw,i beta_ddot_i)
+    dh_j = no_slip(theta_j) / R_j (steered wheels only),   A_dot row = -rolling(theta) beta_dot
+
+written out entry by entry: D_w^-1 by cofactors, and the KKT solve with the constraint rows that are
+independent at generic steering states (chosen once by :func:`layout`, at most two since the degree
+of mobility is >= 1): a 1x1 or 2x2 system instead of the pseudo-inverse (A D_w^-1 A^T)^+. The rows
+left out are, on admissible motions, combinations of the kept ones (the coaxial rear wheels of a car
+share one row; the Ackermann linkage makes the second front row follow from the others), so the
+acceleration is the same. At a singular steering state, where the kept rows themselves become
+dependent, the small system is singular (the pseudo-inverse is not): this path then returns inf/NaN.
+
+State y = (x, y, psi, u, v, r, s_0 .. s_{k-1}, c_0 .. c_{nc-1}) (steering states, then castor angles).
+Inputs u = (w_0 .. w_{n_in-1}, tau_x, tau_y, tau_z, sdot_0 .. sdot_{k-1}); du has u's layout, and its
+steering part is s_ddot (the rest is not read).
+
+Layout Z (Python ints), with n_h inertial wheels (every wheel but the castors) and n_r kept rows:
+
+    Z[0] n_in     driven wheels (wheel torques)        Z[4] n_r      constraint rows kept (0, 1 or 2)
+    Z[1] k        steering states                      Z[5] linkage  0 IndependentSteering, 1 AckermannSteering
+    Z[2] nc       castors                              Z[6] ns       steerable wheels (columns of beta)
+    Z[3] n_h      inertial wheels
+    Z[7 + j]               the steering column (into beta) turning inertial wheel j, or -1
+    Z[7 + n_h + j]         the wheel-torque index of inertial wheel j, or -1 (not driven)
+    Z[7 + 2 n_h + r]       the steering column turning kept row r, or -1
+    Z[7 + 2 n_h + n_r + r] the index of kept row r among the rows of A (``constrained_wheels``)
+
+Parameters P, one row per robot (``parameters``; geometry repeated on every row):
+
+    P[0] m, P[1] D_02 = -m y_bc, P[2] D_12 = m x_bc, P[3] D_22 = I_cz + m (x_bc^2 + y_bc^2)  (composite body)
+    P[4] L, P[5] t            the Ackermann wheelbase and half track (0, 0 for IndependentSteering)
+    P[6 + i]                  I_yaw of steerable wheel i (i < ns)
+    P[6 + ns + 8 j + 0..7]    inertial wheel j: X, Y, cos(alpha + gamma), sin(alpha + gamma), rate scale R_e,
+                              spin inertia, cos alpha, sin alpha  (gamma the rate offset: a Swedish wheel's
+                              roller angle, else 0)
+    then 4 per kept row:      X, Y, cos alpha, sin alpha of its wheel
+    then 4 per castor:        X, Y, alpha, offset d
+
+The steering angles enter as cos and sin (theta = alpha + beta by the angle-sum formulas); for the
+Ackermann linkage cos beta = X_v / sqrt(Q), sin beta = Y_v / sqrt(Q) from one sin and cos of delta.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..engine.protocol import register_jitable
+from .robot import _GENERIC_STEERING, _rank
+from .steering import AckermannSteering, IndependentSteering
+
+__all__ = ["layout", "parameters", "rate", "aux_rate", "kept_rows"]
+
+_LINKAGES = {IndependentSteering: 0, AckermannSteering: 1}
+
+
+def _linkage_kind(robot) -> int:
+    kind = _LINKAGES.get(type(robot.linkage))
+    if kind is None:
+        raise NotImplementedError(
+            f"linkage: the scalar rate knows IndependentSteering and AckermannSteering, got {type(robot.linkage).__name__}"
+        )
+    return kind
+
+
+def _samples(robot):
+    k = robot.steering_size
+    return [np.array([g + 0.37 * j for j in range(k)]) for g in _GENERIC_STEERING] if k else [np.zeros(0)]
+
+
+def kept_rows(robot) -> tuple[int, ...]:
+    """The rows of A (indices into ``constrained_wheels``) that the scalar KKT solve keeps.
+
+    Greedily, in row order, each row that raises the rank of the kept ones at every generic steering
+    state (those of ``WheeledRobot._degrees``); the kept rows reach the rank of A there.
+    """
+    rows_at = [robot._rows(s)[2] for s in _samples(robot)]
+    full = max(_rank(A) for A in rows_at)
+    keep: list[int] = []
+    for j in range(robot.n_constraints):
+        if all(_rank(A[keep + [j]]) > len(keep) for A in rows_at):
+            keep.append(j)
+    if len(keep) != full or full > 2:  # cannot happen for a robot that moves (rank A <= 2)
+        raise NotImplementedError(f"wheels: no set of {full} constraint rows is independent at the generic steering states")
+    return tuple(keep)
+
+
+def layout(robot) -> tuple[int, ...]:
+    """Z, the structure of ``robot`` as Python ints (see the module); NotImplementedError for another linkage."""
+    kind = _linkage_kind(robot)
+    inertial, steerable = robot._inertial, robot._steerable
+    driven = robot._driven
+    keep = kept_rows(robot)
+    col = [steerable.index(i) if i in steerable else -1 for i in inertial]
+    torque = [driven.index(i) if i in driven else -1 for i in inertial]
+    row_col = [steerable.index(robot._constrained[r]) if robot._constrained[r] in steerable else -1 for r in keep]
+    head = [robot.n_inputs, robot.steering_size, robot.n_castors, len(inertial), len(keep), kind, len(steerable)]
+    return tuple(int(z) for z in head + col + torque + row_col + list(keep))
+
+
+def parameters(robot) -> np.ndarray:
+    """P, shape (N or 1, p) float64: the composite body's D entries and the wheel and linkage constants."""
+    _linkage_kind(robot)
+    body = robot.body
+    m, xb, yb, I = (np.asarray(a, dtype=float) for a in np.broadcast_arrays(body.mass, body.x_bc, body.y_bc, body.inertia))
+    N = max(m.size, 1)
+    m, xb, yb, I = (a.reshape(-1) for a in (m, xb, yb, I))
+    cols = [m, -m * yb, m * xb, body.inertia_about_body.reshape(-1) + 0.0 * m]
+    link = robot.linkage
+    shared = [link.wheelbase, link.half_track] if isinstance(link, AckermannSteering) else [0.0, 0.0]
+    shared += [float(v) for v in robot._yaw]
+    for i in robot._inertial:
+        w = robot.wheels[i]
+        a, g = robot._alpha[i], robot._alpha[i] + robot._rate_offset[i]
+        shared += [robot._X[i], robot._Y[i], np.cos(g), np.sin(g), robot._rate_scale[i], w.spin_inertia, np.cos(a), np.sin(a)]
+    for r in kept_rows(robot):
+        i = robot._constrained[r]
+        a = robot._alpha[i]
+        shared += [robot._X[i], robot._Y[i], np.cos(a), np.sin(a)]
+    for i in robot._castors:
+        shared += [robot._X[i], robot._Y[i], robot._alpha[i], robot.wheels[i].offset]
+    P = np.empty((N, 4 + len(shared)))
+    for j, c in enumerate(cols):
+        P[:, j] = c
+    P[:, 4:] = np.asarray(shared, dtype=float)
+    return np.ascontiguousarray(P)
+
+
+@register_jitable
+def _beta(Z, P, y, u, du, col, sd, cd):
+    """(cos beta, sin beta, beta_dot, beta_ddot) of steering column ``col``; sd, cd = sin, cos of the
+    Ackermann state delta (unused for independent steering)."""
+    n_in = Z[0]
+    if Z[5] == 1:
+        # Ackermann: beta = atan2(L sin d, L cos d -+ t sin d), left (col 0) with -, right with +
+        sg = 2.0 * col - 1.0
+        L, t = P[4], P[5]
+        dd, ddd = u[n_in + 3], du[n_in + 3]
+        Yv = L * sd
+        Xv = L * cd + sg * t * sd
+        Q = Xv * Xv + Yv * Yv
+        rq = np.sqrt(Q)
+        J = L * L / Q
+        # d2beta/ddelta2 = -L^2 (-+ 2 L t cos 2d + t^2 sin 2d) / Q^2
+        Hs = -(L * L) * (sg * 2.0 * L * t * (cd * cd - sd * sd) + t * t * (2.0 * sd * cd)) / (Q * Q)
+        return Xv / rq, Yv / rq, J * dd, J * ddd + Hs * dd * dd
+    # independent: beta = s
+    b = y[6 + col]
+    return np.cos(b), np.sin(b), u[n_in + 3 + col], du[n_in + 3 + col]
+
+
+@register_jitable
+def _solve3(c00, c01, c02, c11, c12, c22, det, b0, b1, b2):
+    """D^-1 b with D^-1 = C / det, C the (symmetric) cofactor matrix."""
+    return (
+        (c00 * b0 + c01 * b1 + c02 * b2) / det,
+        (c01 * b0 + c11 * b1 + c12 * b2) / det,
+        (c02 * b0 + c12 * b1 + c22 * b2) / det,
+    )
+
+
+@register_jitable
+def _row(Z, P, y, u, du, r, sd, cd):
+    """Kept row r: its no-slip row a and e = -(A_dot xi)_r = (rolling . xi) beta_dot."""
+    n_h, ns = Z[3], Z[6]
+    base = 6 + ns + 8 * n_h + 4 * r
+    X, Y, ct, st = P[base], P[base + 1], P[base + 2], P[base + 3]
+    col = Z[7 + 2 * n_h + r]
+    e = 0.0 * y[0]
+    if col >= 0:
+        cb, sb, bd, bdd = _beta(Z, P, y, u, du, col, sd, cd)
+        ct, st = ct * cb - st * sb, st * cb + ct * sb
+        e = (ct * y[3] + st * y[4] + (X * st - Y * ct) * y[5]) * bd
+    return -st, ct, X * ct + Y * st, e
+
+
+@register_jitable
+def rate(Z, P, y, u, du, c, s):
+    """(x_dot, y_dot, psi_dot, u_dot, v_dot, r_dot): eta_dot = J(psi) xi and the constrained xi_dot."""
+    n_in, n_h, n_r, ns = Z[0], Z[3], Z[4], Z[6]
+    vu, vv, vr = y[3], y[4], y[5]
+    z = 0.0 * y[0]
+    sd, cd = z, z + 1.0
+    if Z[5] == 1:  # Ackermann: sin and cos of delta, once
+        sd, cd = np.sin(y[6]), np.cos(y[6])
+    m, d02, d12, d22 = P[0], P[1], P[2], P[3]
+    # D_w = D + sum_j I_j h_j h_j^T (upper triangle)
+    D00 = m + z
+    D11 = m + z
+    D01 = z
+    D02 = d02 + z
+    D12 = d12 + z
+    D22 = d22 + z
+    # f = B w + tau - n_w, n(xi) = r (-(m v + D12 r), m u + D02 r, D12 u - D02 v)
+    f0 = u[n_in] + vr * (m * vv + d12 * vr)
+    f1 = u[n_in + 1] - vr * (m * vu + d02 * vr)
+    f2 = u[n_in + 2] - vr * (d12 * vu - d02 * vv)
+    for j in range(n_h):
+        base = 6 + ns + 8 * j
+        X, Y, cp, sn = P[base], P[base + 1], P[base + 2], P[base + 3]
+        sc, Iw, ct, st = P[base + 4], P[base + 5], P[base + 6], P[base + 7]
+        col = Z[7 + j]
+        bd = z
+        if col >= 0:  # theta = alpha + beta: turn the rows by beta
+            cb, sb, bd, bdd = _beta(Z, P, y, u, du, col, sd, cd)
+            cp, sn = cp * cb - sn * sb, sn * cb + cp * sb
+            ct, st = ct * cb - st * sb, st * cb + ct * sb
+        # h = rolling(theta + gamma) / R_e
+        h0, h1, h2 = cp / sc, sn / sc, (X * sn - Y * cp) / sc
+        D00 = D00 + Iw * h0 * h0
+        D01 = D01 + Iw * h0 * h1
+        D02 = D02 + Iw * h0 * h2
+        D11 = D11 + Iw * h1 * h1
+        D12 = D12 + Iw * h1 * h2
+        D22 = D22 + Iw * h2 * h2
+        q = Z[7 + n_h + j]
+        if q >= 0:  # B w: the driven wheel's torque along its row
+            w = u[q]
+            f0 = f0 + h0 * w
+            f1 = f1 + h1 * w
+            f2 = f2 + h2 * w
+        if col >= 0:  # H^T I_w H_dot xi, H_dot row = no_slip(theta) / R_e * beta_dot
+            g = Iw * bd * (-st * vu + ct * vv + (X * ct + Y * st) * vr) / sc
+            f0 = f0 - h0 * g
+            f1 = f1 - h1 * g
+            f2 = f2 - h2 * g
+    for i in range(ns):  # the steering reaction: n_w,r += sum_i I_yaw,i beta_ddot_i
+        cb, sb, bd, bdd = _beta(Z, P, y, u, du, i, sd, cd)
+        f2 = f2 - P[6 + i] * bdd
+    # D_w^-1 = C / det
+    c00 = D11 * D22 - D12 * D12
+    c01 = D02 * D12 - D01 * D22
+    c02 = D01 * D12 - D02 * D11
+    c11 = D00 * D22 - D02 * D02
+    c12 = D01 * D02 - D00 * D12
+    c22 = D00 * D11 - D01 * D01
+    det = D00 * c00 + D01 * c01 + D02 * c02
+    a0, a1, a2 = _solve3(c00, c01, c02, c11, c12, c22, det, f0, f1, f2)
+    x_dot = c * vu - s * vv
+    y_dot = s * vu + c * vv
+    if n_r == 0:
+        return x_dot, y_dot, vr, a0, a1, a2
+    # lambda = (A D_w^-1 A^T)^-1 (-A_dot xi - A a);  xi_dot = a + D_w^-1 A^T lambda
+    p0, p1, p2, e0 = _row(Z, P, y, u, du, 0, sd, cd)
+    q00, q01, q02 = _solve3(c00, c01, c02, c11, c12, c22, det, p0, p1, p2)
+    b0 = e0 - (p0 * a0 + p1 * a1 + p2 * a2)
+    M00 = p0 * q00 + p1 * q01 + p2 * q02
+    if n_r == 1:
+        lam0 = b0 / M00
+        return x_dot, y_dot, vr, a0 + q00 * lam0, a1 + q01 * lam0, a2 + q02 * lam0
+    r0, r1, r2, e1 = _row(Z, P, y, u, du, 1, sd, cd)
+    q10, q11, q12 = _solve3(c00, c01, c02, c11, c12, c22, det, r0, r1, r2)
+    b1 = e1 - (r0 * a0 + r1 * a1 + r2 * a2)
+    M01 = p0 * q10 + p1 * q11 + p2 * q12
+    M11 = r0 * q10 + r1 * q11 + r2 * q12
+    dM = M00 * M11 - M01 * M01
+    lam0 = (M11 * b0 - M01 * b1) / dM
+    lam1 = (M00 * b1 - M01 * b0) / dM
+    return (
+        x_dot,
+        y_dot,
+        vr,
+        a0 + q00 * lam0 + q10 * lam1,
+        a1 + q01 * lam0 + q11 * lam1,
+        a2 + q02 * lam0 + q12 * lam1,
+    )
+
+
+@register_jitable
+def aux_rate(Z, P, y, u, du, c, s, i):
+    """y_dot[i], i >= 6: the steering rate s_dot for a steering state, the castor's own rate for a castor."""
+    n_in, k, n_h, n_r, ns = Z[0], Z[1], Z[3], Z[4], Z[6]
+    if i < 6 + k:
+        return u[n_in + 3 + (i - 6)] + 0.0 * y[0]
+    j = i - 6 - k
+    base = 6 + ns + 8 * n_h + 4 * n_r + 4 * j
+    X, Y, al, d = P[base], P[base + 1], P[base + 2], P[base + 3]
+    th = al + y[i]
+    ct, st = np.cos(th), np.sin(th)
+    # c . xi = no_slip(theta) . xi / d - r
+    return (-st * y[3] + ct * y[4] + (X * ct + Y * st) * y[5]) / d - y[5]

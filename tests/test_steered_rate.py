@@ -1,0 +1,219 @@
+"""The scalar rate of a steered / castored WheeledRobot (wmrdyn.wheeled.steered_dynamics) against the
+library's batched NumPy KKT solve ``WheeledRobot._accelerations`` (its pseudo-inverse over all rows).
+
+(a) NumPy mode: tuples of arrays over a batch of random admissible states;
+(b) Numba mode: the same functions compiled with numba.njit, state by state;
+(c) aux_rate: the steering states' rates are the steering inputs, the castors' are ``_castor_rates``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import wmrdyn
+from wmrdyn import CastorWheel, FixedWheel, RigidBody, SteerableWheel, WheeledRobot
+from wmrdyn.engine import protocol
+from wmrdyn.wheeled import steered_dynamics as sd
+
+TOL = 1e-12
+N_STATES = 7
+CHASSIS = RigidBody(mass=14.0, inertia=0.9, centroid=(0.12, -0.04))
+W = dict(mass=0.8, spin_inertia=0.012, yaw_inertia=0.007)
+
+
+def _robots() -> dict:
+    body5 = RigidBody(
+        mass=np.array([8.0, 12.0, 20.0, 30.0, 45.0]),
+        inertia=np.array([0.4, 0.7, 1.5, 2.5, 4.0]),
+        centroid=np.array([[0.3, 0.0], [0.25, 0.03], [0.4, -0.05], [0.1, 0.02], [0.55, 0.0]]),
+    )
+    car = dict(wheel_mass=1.5, wheel_spin_inertia=0.03, wheel_yaw_inertia=0.02)
+    return {
+        "car-like": wmrdyn.CarLike(CHASSIS, 0.15, 0.9, 0.35, **car),
+        "tricycle": WheeledRobot(CHASSIS, [
+            FixedWheel((0.0, 0.22), 0.0, 0.1, driven=False, **W),
+            FixedWheel((0.0, -0.22), 0.0, 0.1, driven=False, **W),
+            SteerableWheel((0.6, 0.0), 0.0, 0.12, **W),
+        ]),
+        "two-steer": WheeledRobot(CHASSIS, [
+            SteerableWheel((0.3, 0.05), 0.1, 0.08, **W),
+            SteerableWheel((-0.3, -0.05), -0.2, 0.09, **W),
+        ]),
+        "two-steer-castor": WheeledRobot(CHASSIS, [
+            SteerableWheel((0.3, 0.05), 0.1, 0.08, **W),
+            SteerableWheel((-0.3, -0.05), -0.2, 0.09, driven=False, **W),
+            CastorWheel((0.0, 0.25), 0.0, 0.03, 0.03),
+        ]),
+        "castor-drive": WheeledRobot(CHASSIS, [
+            FixedWheel((0.02, 0.2), 0.0, 0.07, **W),
+            FixedWheel((0.02, -0.2), 0.0, 0.07, **W),
+            CastorWheel((-0.25, 0.01), 0.3, 0.03, 0.04),
+        ]),
+        "car-like-batch": wmrdyn.CarLike(body5, 0.15, 0.9, 0.35, **car),
+    }
+
+
+ROBOTS = _robots()
+NAMES = tuple(ROBOTS)
+
+
+def _case(name: str, seed: int = 0):
+    """A robot, its Z and P, and a batch of random admissible states with the reference results."""
+    robot = ROBOTS[name]
+    rng = np.random.default_rng(seed + 17 * NAMES.index(name))
+    n = robot.body.mass.size if robot.body.mass.ndim else N_STATES
+    k, nc, ni = robot.steering_size, robot.n_castors, robot.n_inputs
+    s = rng.uniform(-0.9, 0.9, (n, k))
+    S = robot.mobility_matrix(s if k else None)  # xi = Sigma(s) z: admissible
+    xi = (S @ rng.normal(size=(n, S.shape[-1], 1)))[..., 0]
+    xi = xi * rng.uniform(0.5, 3.0, (n, 1))
+    eta = rng.normal(size=(n, 3)) * np.array([5.0, 5.0, 3.0])
+    cast = rng.uniform(-np.pi, np.pi, (n, nc))
+    w = rng.normal(size=(n, ni)) * 3.0
+    tau = rng.normal(size=(n, 3)) * 4.0
+    s_dot = rng.normal(size=(n, k)) * 1.5
+    s_ddot = rng.normal(size=(n, k)) * 4.0
+    xi_dot = robot._accelerations(xi, w, s, s_dot, tau, s_ddot)[0]
+    castor_rates = robot._castor_rates(xi, cast)
+    y = np.concatenate([eta, xi, s, cast], axis=1)
+    u = np.concatenate([w, tau, s_dot], axis=1)
+    du = np.concatenate([rng.normal(size=(n, ni + 3)), s_ddot], axis=1)  # only the steering part is read
+    c, sn = np.cos(eta[:, 2]), np.sin(eta[:, 2])
+    eta_dot = np.stack([c * xi[:, 0] - sn * xi[:, 1], sn * xi[:, 0] + c * xi[:, 1], xi[:, 2]], axis=-1)
+    return dict(robot=robot, Z=sd.layout(robot), P=sd.parameters(robot), y=y, u=u, du=du,
+                ref=np.concatenate([eta_dot, xi_dot], axis=1),
+                aux=np.concatenate([s_dot, castor_rates], axis=1))  # fmt: skip
+
+
+def _rel_err(got, ref):
+    """max |got - ref| relative to the size of each state's reference (eta_dot and xi_dot apart)."""
+    got, ref = np.atleast_2d(got), np.atleast_2d(ref)
+    err = 0.0
+    for part in (slice(0, 3), slice(3, 6)):
+        scale = np.maximum(np.max(np.abs(ref[:, part]), axis=1, keepdims=True), 1e-300)
+        err = max(err, float(np.max(np.abs(got[:, part] - ref[:, part]) / scale)))
+    return err
+
+
+# -- the layout ----------------------------------------------------------------------------------------
+
+
+def test_layout_and_parameters():
+    car = ROBOTS["car-like"]
+    Z = sd.layout(car)
+    assert Z[:7] == (2, 1, 0, 4, 2, 1, 2)  # n_in, k, nc, n_h, rows kept, Ackermann, steerable wheels
+    assert all(type(z) is int for z in Z)
+    # one rear row (the two are the same row) and one front row of the four
+    assert sd.kept_rows(car) == (0, 2)
+    assert sd.parameters(car).shape == (1, 4 + 2 + 2 + 8 * 4 + 4 * 2)
+    assert sd.parameters(ROBOTS["car-like-batch"]).shape == (5, 48)
+    assert sd.kept_rows(ROBOTS["tricycle"]) == (0, 2)
+    assert sd.kept_rows(ROBOTS["two-steer"]) == (0, 1)
+    assert sd.kept_rows(ROBOTS["castor-drive"]) == (0,)
+    for name, robot in ROBOTS.items():  # the kept rows have the rank of A
+        assert len(sd.kept_rows(robot)) == 3 - robot.degree_of_mobility, name
+
+
+def test_other_linkage_is_not_implemented():
+    class Twin:  # one state turning two wheels the same way, written in NumPy
+        size, n_wheels = 1, 2
+
+        def angles(self, s):
+            return np.repeat(np.asarray(s, float)[..., :1], 2, axis=-1)
+
+        def jacobian(self, s):
+            return np.ones(np.shape(s)[:-1] + (2, 1))
+
+    robot = WheeledRobot(CHASSIS, [SteerableWheel((0.4, 0.2), 0.0, 0.1), SteerableWheel((0.4, -0.2), 0.0, 0.1)], linkage=Twin())
+    with pytest.raises(NotImplementedError, match="linkage"):
+        sd.layout(robot)
+    with pytest.raises(NotImplementedError, match="linkage"):
+        sd.parameters(robot)
+
+
+# -- (a) NumPy mode --------------------------------------------------------------------------------------
+
+
+def _numpy_rate(case):
+    Z, P = case["Z"], tuple(case["P"].T)
+    y, u, du = tuple(case["y"].T), tuple(case["u"].T), tuple(case["du"].T)
+    c, s = np.cos(y[2]), np.sin(y[2])
+    core = np.stack(np.broadcast_arrays(*sd.rate(Z, P, y, u, du, c, s)), axis=-1)
+    aux = [np.broadcast_to(sd.aux_rate(Z, P, y, u, du, c, s, i), y[0].shape) for i in range(6, len(y))]
+    return core, np.stack(aux, axis=-1) if aux else np.zeros((y[0].size, 0))
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_numpy_mode_equals_kkt(name, seed):
+    case = _case(name, seed)
+    core, aux = _numpy_rate(case)
+    assert core.shape == case["ref"].shape
+    assert _rel_err(core, case["ref"]) < TOL
+    # (c) aux_rate: the steering inputs, then the castors' own rates
+    assert aux.shape == case["aux"].shape
+    assert np.allclose(aux, case["aux"], rtol=TOL, atol=TOL * max(1.0, np.max(np.abs(case["aux"]), initial=0.0)))
+
+
+def test_steering_reaction_and_hdot_are_in_the_rate():
+    """The car's rate moves with s_ddot and s_dot (the yaw reaction and the Ackermann Hessian)."""
+    case = _case("car-like")
+    base, _ = _numpy_rate(case)
+    column = case["robot"].n_inputs + 3  # s_dot (in u) and s_ddot (in du) of the one steering state
+    for key in ("u", "du"):
+        if True:
+            bumped = dict(case)
+            bumped[key] = case[key].copy()
+            bumped[key][:, column] += 1.0
+            other, _ = _numpy_rate(bumped)
+            assert np.max(np.abs(other[:, 3:] - base[:, 3:])) > 1e-6, key
+
+
+# -- (b) Numba mode ----------------------------------------------------------------------------------------
+
+_JITTED = {}
+
+
+def _jitted(Z, n_p, n_y, n_u):
+    """A numba.njit wrapper that builds the tuples of literal length from 1-D arrays."""
+    key = (Z, n_p, n_y, n_u)
+    if key not in _JITTED:
+        numba = pytest.importorskip("numba")
+        if not protocol.HAVE_NUMBA:
+            pytest.skip("Numba is disabled (WMRDYN_DISABLE_NUMBA)")
+        from numba.np.unsafe.ndarray import to_fixed_tuple
+
+        rate, aux_rate = sd.rate, sd.aux_rate
+
+        @numba.njit(cache=False)
+        def call(p, yv, uv, duv):
+            P = to_fixed_tuple(p, n_p)
+            y = to_fixed_tuple(yv, n_y)
+            u = to_fixed_tuple(uv, n_u)
+            du = to_fixed_tuple(duv, n_u)
+            c, s = np.cos(y[2]), np.sin(y[2])
+            core = rate(Z, P, y, u, du, c, s)
+            out = np.empty(n_y)
+            for i in range(6):
+                out[i] = core[i]
+            for i in range(6, n_y):
+                out[i] = aux_rate(Z, P, y, u, du, c, s, i)
+            return out
+
+        _JITTED[key] = call
+    return _JITTED[key]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_numba_mode_equals_kkt(name):
+    case = _case(name, seed=5)
+    P, y, u, du = case["P"], case["y"], case["u"], case["du"]
+    call = _jitted(case["Z"], P.shape[1], y.shape[1], u.shape[1])
+    numpy_core, numpy_aux = _numpy_rate(case)
+    for j in range(y.shape[0]):
+        out = call(np.ascontiguousarray(P[j if P.shape[0] > 1 else 0]), y[j].copy(), u[j].copy(), du[j].copy())
+        assert _rel_err(out[:6], case["ref"][j]) < TOL
+        assert _rel_err(out[:6], numpy_core[j]) < TOL
+        aux_ref = case["aux"][j]
+        assert np.allclose(out[6:], aux_ref, rtol=TOL, atol=TOL * max(1.0, np.max(np.abs(aux_ref), initial=0.0)))
