@@ -35,7 +35,7 @@ import wmrdyn  # noqa: E402
 import peers
 from wmrdyn.engine import _compile
 from wmrdyn.engine import kernels  # noqa: E402
-from wmrdyn.io._files import atomic_path  # noqa: E402
+from wmrdyn._files import atomic_path  # noqa: E402
 from wmrdyn.model.closed_form import constant_force_motion, torque_free_motion  # noqa: E402
 from wmrdyn.engine.wheeled_simulate import simulate_wheeled  # noqa: E402
 

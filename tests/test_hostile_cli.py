@@ -184,7 +184,7 @@ def test_csv_that_is_a_folder_fails_the_run_and_writes_no_png(tmp_path, capsys):
     assert "trajectory.csv" in one_line(capsys.readouterr().err)
     assert sorted(p.name for p in out.iterdir()) == ["trajectory.csv"]
     # and a folder that appears after the check: still neither file, no temporary one left
-    from wmrdyn.io._files import atomic_paths
+    from wmrdyn._files import atomic_paths
 
     csv, png = tmp_path / "late.csv", tmp_path / "late.png"
     with pytest.raises(IsADirectoryError):
@@ -212,7 +212,7 @@ def test_writers_do_not_nest_temporary_files(tmp_path, monkeypatch):
 
 
 def test_a_failed_commit_puts_the_old_files_back(tmp_path, monkeypatch):
-    from wmrdyn.io._files import atomic_paths
+    from wmrdyn._files import atomic_paths
 
     a, b = tmp_path / "a.csv", tmp_path / "b.png"
     a.write_text("old a")

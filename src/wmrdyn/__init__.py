@@ -5,7 +5,6 @@ sits at P = (x_bc, y_bc) in its body frame B. See ``docs/equations.md``.
 The symbolic derivations live in ``wmrdyn.symbolic`` (import it explicitly; it loads SymPy).
 """
 
-from .engine.batch import BatchTrajectory, simulate_batch
 from .model.body import CentroidAcceleration, RigidBody
 from .model.closed_form import constant_force_motion, torque_free_motion
 from .wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3
@@ -13,10 +12,10 @@ from .engine.inputs import InputTable
 from .engine.integrators import RK4, RK45, Euler
 from .model.kinematics import body_to_world, body_to_world_rate, pose_rate, world_to_body_velocity
 from .wheeled.robot import WheeledRobot
-from .engine.simulate import simulate
+from .engine.simulate import simulate, simulate_batch
 from .model.spatial import SpatialRigidBody
 from .wheeled.steering import AckermannSteering, IndependentSteering
-from .engine.trajectory import Trajectory
+from .engine.trajectory import BatchTrajectory, Trajectory
 from .wheeled.wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
 
 __version__ = "0.1.0"

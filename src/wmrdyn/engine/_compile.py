@@ -20,13 +20,15 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import pickle
 import subprocess
 import sys
 import tempfile
 import time
 from dataclasses import dataclass
-from importlib import import_module
 from pathlib import Path
+
+import numpy as np
 
 __all__ = ["KernelCost", "is_compiled", "pick_backend", "compile_in_background", "compile_now", "KERNELS"]
 
@@ -36,8 +38,6 @@ _LOCK_STALE_SECONDS = 600.0
 _announced: set[str] = set()
 _spawned: set[str] = set()
 
-KERNELS = ("wmrdyn.engine.kernels", "wmrdyn.engine.wheeled_kernels")
-"""The modules whose ``advance_numba`` is a cached compiled kernel with a ``warm_up()`` function."""
 
 
 @dataclass(frozen=True)
@@ -81,50 +81,62 @@ def is_compiled(dispatcher, args) -> bool:
         return True
 
 
-def pick_backend(kernels, args, *, n_steps: int, n_robots: int, progress) -> str:
-    """``"numba"`` or ``"numpy"`` for a job of backend ``"auto"`` on the module ``kernels``.
+DEFAULT_COST = KernelCost(compile_seconds=15.0, numpy_step_seconds=3e-4, numpy_robot_step_seconds=1e-6)
+"""What a model's kernel costs where the model does not say (``Dynamics.options["cost"]``)."""
+
+
+def pick_backend(dyn, kernel, args, *, n_steps: int, n_robots: int, progress) -> str:
+    """``"numba"`` or ``"numpy"`` for a job of backend ``"auto"`` of the model ``dyn``.
 
     Parameters
     ----------
-    kernels : module
-        A kernel module with ``advance_numba``, ``COST`` (a :class:`KernelCost`) and ``warm_up()``.
+    dyn : Dynamics
+        The model (its ``options["cost"]``, a :class:`KernelCost`, if it has one).
+    kernel : numba dispatcher
+        The model's compiled kernel (:func:`wmrdyn.engine.kernel.compiled`).
     args : tuple
-        The arguments the job will pass to ``advance_numba`` (only their types matter).
+        The arguments the job will pass to the kernel (only their types matter).
     n_steps, n_robots : int
         The job's size.
     progress : bool or None
         The job's progress setting; False also silences the compile notice.
     """
-    if not kernels.HAVE_NUMBA:
-        return "numpy"
-    if is_compiled(kernels.advance_numba, args):
+    if is_compiled(kernel, args):
         return "numba"
-    cost = kernels.COST
+    cost = dyn.options.get("cost", DEFAULT_COST)
     if cost.numpy_seconds(n_steps, n_robots) <= SMALL_JOB_SECONDS:
-        compile_in_background(kernels.__name__)
+        compile_in_background(kernel, args)
         return "numpy"
-    if progress is not False and kernels.__name__ not in _announced:
-        _announced.add(kernels.__name__)
-        print(f"wmrdyn: compiling the kernels, once per machine, about {cost.compile_seconds:.0f} s", file=sys.stderr, flush=True)
+    if progress is not False and kernel.__module__ not in _announced:
+        _announced.add(kernel.__module__)
+        print(f"wmrdyn: compiling the kernels of {dyn.name}, once per machine, about {cost.compile_seconds:.0f} s",
+              file=sys.stderr, flush=True)  # fmt: skip
     return "numba"
 
 
-def _lock_path(module: str) -> Path:
-    source = import_module(module).__file__
+def _lock_path(source: str) -> Path:
     stamp = f"{source}:{os.stat(source).st_mtime_ns}:{sys.version_info[:2]}"
     return Path(tempfile.gettempdir()) / f"wmrdyn-compile-{hashlib.sha256(stamp.encode()).hexdigest()[:16]}.lock"
 
 
-def compile_in_background(module: str) -> bool:
-    """Start a detached process that compiles ``module``'s kernel into Numba's cache.
+def _one_robot(args) -> tuple:
+    """The arguments of a one-step, one-robot call of the same types as ``args``."""
+    params, state, comp, nodes, mids, method, n, h, h_last, every, final, out, slot, k0, dt = args
+    return (params[:1].copy(), state[:1].copy(), comp[:1].copy(), nodes[:2, :1].copy(), mids[:1, :1].copy(), method, 1,
+            h, h, 2, 1, np.empty((1, 2, out.shape[2])), 0, 0, dt)  # fmt: skip
+
+
+def compile_in_background(kernel, args) -> bool:
+    """Start a detached process that compiles ``kernel`` (a generated kernel) into Numba's cache.
 
     At most one such process runs per kernel on the machine (a lock file in the temporary folder),
     and each process starts at most one per kernel. Returns whether one was started.
     """
-    if module in _spawned or os.environ.get("WMRDYN_BACKGROUND_COMPILE", "1").strip().lower() in ("0", "false", "no"):
+    source = sys.modules[kernel.__module__].__file__
+    if source in _spawned or os.environ.get("WMRDYN_BACKGROUND_COMPILE", "1").strip().lower() in ("0", "false", "no"):
         return False
-    _spawned.add(module)
-    lock = _lock_path(module)
+    _spawned.add(source)
+    lock = _lock_path(source)
     with contextlib.suppress(FileNotFoundError):
         if time.time() - lock.stat().st_mtime > _LOCK_STALE_SECONDS:
             lock.unlink()
@@ -133,10 +145,18 @@ def compile_in_background(module: str) -> bool:
     except OSError:  # another process is compiling it, or the folder is not writable
         return False
     os.close(fd)
-    env = dict(os.environ, WMRDYN_COMPILE_LOCK=str(lock))
+    warm = lock.with_suffix(".args")
+    try:
+        with open(warm, "wb") as f:
+            pickle.dump(_one_robot(args), f)
+    except OSError:
+        with contextlib.suppress(OSError):
+            lock.unlink()
+        return False
+    env = dict(os.environ, WMRDYN_COMPILE_LOCK=str(lock), PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
     try:
         subprocess.Popen(
-            [sys.executable, "-c", _COMMAND, module],
+            [sys.executable, "-c", _COMMAND, source, str(warm)],
             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
             start_new_session=True, env=env, close_fds=True,
         )  # fmt: skip
@@ -147,18 +167,55 @@ def compile_in_background(module: str) -> bool:
     return True
 
 
-def compile_now(modules=KERNELS) -> dict[str, float]:
-    """Compile the kernels of ``modules`` into Numba's cache (loading them if already there).
+def _compile_file(source: str, warm: str) -> float:
+    """Load the generated kernel ``source`` and call it on the pickled arguments ``warm``."""
+    import importlib.util
 
-    Returns the seconds each took.
-    """
+    start = time.perf_counter()
+    name = Path(source).stem
+    spec = importlib.util.spec_from_file_location(name, source)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    with open(warm, "rb") as f:
+        args = pickle.load(f)
+    module.advance(*args)
+    return time.perf_counter() - start
+
+
+def builtin_models() -> dict:
+    """The library's models whose kernels :func:`compile_now` compiles: name -> (model, its simulate_batch keywords)."""
+    from ..model.body import RigidBody
+    from ..wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3
+
+    body = RigidBody(1.0, 1.0, (0.1, 0.0))
+    return {
+        "rigid body (centroidal)": (RigidBody(1.0, 1.0, (0.1, 0.0)), {}),
+        "rigid body (body)": (RigidBody(1.0, 1.0, (0.1, 0.0)), {"coordinates": "body"}),
+        "differential drive": (DifferentialDrive(body, 0.07, 0.21), {}),
+        "mecanum": (Mecanum(body, 0.07, 0.23, 0.17), {}),
+        "omni3": (Omni3(body, 0.07, 0.19), {}),
+        "car-like": (CarLike(body, 0.07, 0.55, 0.2), {}),
+    }
+
+
+def compile_now(models=None) -> dict[str, float]:
+    """Compile the kernels of the built-in models (or of ``models``, names of :func:`builtin_models`) into
+    Numba's cache (loading them if already there). Returns the seconds each took."""
+    from .simulate import simulate_batch
+
+    known = builtin_models()
     times = {}
-    for module in modules:
+    for name in models or known:
+        model, keywords = known[name]
         start = time.perf_counter()
-        import_module(module).warm_up()
-        times[module] = time.perf_counter() - start
+        simulate_batch(model, duration=2e-3, dt=1e-3, backend="numba", progress=False, **keywords)
+        times[name] = time.perf_counter() - start
     return times
 
+
+KERNELS = tuple(("rigid body (centroidal)", "rigid body (body)", "differential drive", "mecanum", "omni3", "car-like"))
+"""The built-in models whose kernels ``compile_now()`` compiles."""
 
 _COMMAND = "import sys; from wmrdyn.engine._compile import _main; sys.exit(_main(sys.argv[1:]))"
 
@@ -166,11 +223,15 @@ _COMMAND = "import sys; from wmrdyn.engine._compile import _main; sys.exit(_main
 def _main(argv: list[str]) -> int:
     lock = os.environ.get("WMRDYN_COMPILE_LOCK")
     try:
-        for module, seconds in compile_now(argv or KERNELS).items():
-            if not lock:
-                print(f"{module}: {seconds:.1f} s")
+        if len(argv) == 2 and argv[0].endswith(".py"):
+            _compile_file(*argv)
+        else:
+            for name, seconds in compile_now(argv or None).items():
+                if not lock:
+                    print(f"{name}: {seconds:.1f} s")
     finally:
         if lock:
             with contextlib.suppress(OSError):
                 os.unlink(lock)
+                os.unlink(Path(lock).with_suffix(".args"))
     return 0

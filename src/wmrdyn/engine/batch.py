@@ -17,7 +17,7 @@ import numpy as np
 
 from . import _compile
 from .. import _validate as check
-from ..io._files import atomic_path
+from .._files import atomic_path
 from ._progress import Progress
 from ..model.body import RigidBody
 from .inputs import Constant, InputTable, _Checked

@@ -6,6 +6,7 @@ tau = (F_x [N], F_y [N], M_z [N m]) in B axes).
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 from typing import Callable
 
@@ -13,7 +14,7 @@ import numpy as np
 
 from .. import _validate as check
 
-__all__ = ["Constant", "InputTable", "as_input"]
+__all__ = ["Constant", "InputTable", "Compiled", "as_input", "is_compiled_function", "RunInput", "run_input"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,3 +128,188 @@ def as_input(spec, *, name: str = "tau", size: int = 3):
     if value.shape != (size,):
         raise ValueError(f"{name}: expected a constant of shape ({size},), a table or a callable, got shape {value.shape}")
     return Constant(check.frozen(value))
+
+
+def is_compiled_function(fn) -> bool:
+    """Whether ``fn`` is a Numba-compiled function (``numba.njit``), which the kernels can call."""
+    return hasattr(fn, "py_func") and hasattr(fn, "overloads") and callable(fn)
+
+
+class Compiled:
+    """A closed-loop input ``fn(t, pose, velocity)`` or ``fn(t, pose, velocity, i)`` compiled by Numba.
+
+    The kernels call it at every stage with the stage's time t [s], pose (x [m], y [m], psi [rad]) in
+    I and body velocity (u [m/s], v [m/s], r [rad/s]) in B, as arrays of 3 (reused between calls:
+    copy them to keep them), and with the robot's index i in the batch when it takes four arguments.
+    It returns the input's values, an array or tuple of its size. The NumPy path and the samples call
+    the same function.
+    """
+
+    def __init__(self, fn, name: str, size: int):
+        self.fn, self.name, self.size = fn, name, size
+        try:
+            n_args = len(inspect.signature(fn.py_func).parameters)
+        except (TypeError, ValueError):
+            n_args = 3
+        if n_args not in (3, 4):
+            raise ValueError(f"{name}: a compiled input takes (t, pose, velocity) or (t, pose, velocity, i), got {n_args} arguments")
+        self.indexed = n_args == 4
+
+    def __call__(self, t, pose=None, velocity=None, i=0) -> np.ndarray:
+        pose = np.array(pose, dtype=float)
+        velocity = np.array(velocity, dtype=float)
+        got = self.fn(t, pose, velocity, i) if self.indexed else self.fn(t, pose, velocity)
+        out = check.as_float_array(f"{self.name} (the value the compiled function returned at t={t})", got)
+        if out.shape != (self.size,):
+            raise ValueError(f"{self.name}: the compiled function returned shape {out.shape} at t={t}, expected ({self.size},)")
+        return out
+
+    def check(self, pose, velocity) -> None:
+        """Call it once at t = 0 for the first robot: a wrong shape or a non-finite value is a ValueError here."""
+        out = self(0.0, pose, velocity, 0)
+        if not np.all(np.isfinite(out)):
+            raise ValueError(f"{self.name}: the compiled function returned non-finite values {out.tolist()} at t=0")
+
+
+# -- an input as one run serves it to the engine, chunk by chunk ------------------------------------------
+
+
+class RunInput:
+    """An input of a run (tau, the wheel torques, the steering rates...), as the engine needs it.
+
+    Its ``path`` says where it can run: ``"kernel"`` (a constant or a table, which the compiled
+    kernels and their NumPy twin sample), ``"closed"`` (a compiled function, called inside the kernels)
+    or ``"python"`` (a plain Python callable: the NumPy path only, one robot). ``width`` is 1 (shared
+    by every robot) or N; ``size`` the length of the input vector. An :class:`InputTable` is evaluated
+    at the step times of each chunk only, so that a long run never holds its values over every step;
+    a constant is one row; a user's table (T, Nt, size) is sliced.
+    """
+
+    def __init__(self, name, size, *, values=None, signal=None, function=None, plan=None):
+        self.name, self.size = name, size
+        self.signal = signal  # an InputTable, or None
+        self.values = values  # (1, Nt, size) constant or (T, Nt, size) table
+        self.function = function  # a Compiled or _Checked callable
+        self.plan = plan  # (n_steps, dt, duration)
+        self.sampled = signal is not None
+        if function is not None:
+            self.path = "closed" if isinstance(function, Compiled) else "python"
+        else:
+            self.path = "kernel"
+        self.constant = function is None and not self.sampled and values.shape[0] == 1
+        self.width = values.shape[1] if values is not None else 1
+
+    def _times(self, k0: int, n: int) -> np.ndarray:
+        n_steps, dt, duration = self.plan
+        t = np.arange(k0, k0 + n + 1) * dt
+        t[np.arange(k0, k0 + n + 1) == n_steps] = duration
+        return t
+
+    def nodes(self, k0: int, n: int) -> np.ndarray:
+        """The input at the step times t_k0 .. t_(k0+n), shape (n + 1, Nt, size); (1, Nt, size) if constant
+        (zeros for a function, which the kernels evaluate themselves)."""
+        if self.function is not None:
+            return np.zeros((1, 1, self.size))
+        if self.sampled:
+            return kernel_array(self.signal.sample(self._times(k0, n))[:, None, :])
+        if self.constant:
+            return self.values
+        return kernel_array(self.values[k0 : k0 + n + 1])
+
+    def mids(self, k0: int, n: int):
+        """The input at the half steps of steps k0 .. k0+n-1, shape (n, Nt, size), or None where the
+        kernels take the mean of the two nodes (a constant, a user's table, a function)."""
+        if not self.sampled:
+            return None
+        t = self._times(k0, n)
+        return kernel_array(self.signal.sample(t[:-1] + 0.5 * np.diff(t))[:, None, :])
+
+    def at(self, index: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """The input at the saved steps ``index`` (times ``times`` [s]), shape (K, Nt, size) (not for functions)."""
+        if self.sampled:
+            return self.signal.sample(times)[:, None, :]
+        if self.constant:
+            return np.broadcast_to(self.values, (len(times),) + self.values.shape[1:])
+        return self.values[index]
+
+    def slope(self, index: np.ndarray, n_steps: int, dt: float, duration: float) -> np.ndarray:
+        """The input's rate over the step that starts at each saved step (the last: the step that ends
+        there), shape (K or 1, Nt, size): 0 for a constant or a function."""
+        if self.constant or self.function is not None:
+            return np.zeros((1, self.width, self.size))
+        a = np.minimum(index, n_steps - 1)
+        ta, tb = a * dt, (a + 1) * dt
+        tb = np.where(a + 1 == n_steps, duration, tb)
+        return (self.at(a + 1, tb) - self.at(a, ta)) / (tb - ta)[:, None, None]
+
+    def slope_at(self, t: float) -> np.ndarray:
+        """The input's rate at time ``t`` [s] (the Python path): a table's segment slope, else 0."""
+        if isinstance(self.signal, InputTable) and self.signal.times.size > 1:
+            times = self.signal.times
+            if t < times[0] or t >= times[-1]:
+                return np.zeros(self.size)
+            j = int(np.searchsorted(times, t, side="right") - 1)
+            return (self.signal.values[j + 1] - self.signal.values[j]) / (times[j + 1] - times[j])
+        if self.values is not None and self.values.shape[0] > 1:
+            n_steps, dt, duration = self.plan
+            k = min(int(t / dt), n_steps - 1)
+            tb = duration if k + 1 == n_steps else (k + 1) * dt
+            return (self.values[k + 1, 0] - self.values[k, 0]) / (tb - k * dt)
+        return np.zeros(self.size)
+
+    def value_at(self, t: float, pose, velocity) -> np.ndarray:
+        """The input of the first robot at time ``t`` [s] and state (pose, velocity): the Python path."""
+        if self.function is not None:
+            return self.function(t, pose, velocity)
+        if self.sampled:
+            return self.signal(t)
+        if self.constant:
+            return self.values[0, 0]
+        n_steps, dt, duration = self.plan
+        k = min(int(np.floor(t / dt + 1e-9)), n_steps - 1)
+        tb = duration if k + 1 == n_steps else (k + 1) * dt
+        w = min(max((t - k * dt) / (tb - k * dt), 0.0), 1.0)
+        return (1.0 - w) * self.values[k, 0] + w * self.values[k + 1, 0]
+
+
+def run_input(name: str, value, size: int, n_steps: int, dt: float, duration: float) -> RunInput:
+    """The input ``value`` of a run as a :class:`RunInput`, or a ``ValueError`` naming ``name``.
+
+    ``value``: shape (size,) or (N, size), constant in time; a table (T, N|1, size) at the T = steps + 1
+    step times; an :class:`InputTable` or ``(times, values)`` pair; a compiled function; a callable.
+    """
+    plan = (n_steps, float(dt), float(duration))
+    if isinstance(value, tuple) and len(value) == 2 and np.ndim(value[0]) == 1 and np.ndim(value[1]) == 2:
+        value = InputTable(value[0], value[1], name=name)
+    if isinstance(value, Constant):
+        value = value.value
+    if isinstance(value, InputTable):
+        if value.values.shape[-1] != size:
+            raise ValueError(f"{name} values: expected {size} values per sample, got {value.values.shape[-1]}")
+        return RunInput(name, size, signal=value, plan=plan)
+    if isinstance(value, (Compiled, _Checked)):
+        return RunInput(name, size, function=value, plan=plan)
+    if is_compiled_function(value):
+        return RunInput(name, size, function=Compiled(value, name, size), plan=plan)
+    if callable(value):
+        return RunInput(name, size, function=_Checked(value, name, size), plan=plan)
+    arr = check.vector(name, value, size)
+    if arr.ndim == 1:
+        arr = arr[None, None, :]
+    elif arr.ndim == 2:
+        arr = arr[None, :, :]
+    elif arr.ndim == 3:
+        if arr.shape[0] != n_steps + 1:
+            raise ValueError(
+                f"{name}: a table needs one row per step time, {n_steps + 1} for duration={float(duration)} and "
+                f"dt={float(dt)}, got shape {arr.shape}"
+            )
+    else:
+        raise ValueError(f"{name}: expected shape ({size},), (N, {size}) or (T, N, {size}), got {arr.shape}")
+    return RunInput(name, size, values=kernel_array(arr), plan=plan)
+
+
+def kernel_array(arr) -> np.ndarray:
+    """A writeable, C-contiguous float64 array: the one layout the compiled kernels are built for."""
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    return arr if arr.flags.writeable else arr.copy()

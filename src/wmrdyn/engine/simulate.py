@@ -1,19 +1,51 @@
-"""Simulation of one robot: integrate eta_dot = J(psi) xi and D xi_dot + n(xi) = tau in time."""
+"""The engine: simulate one robot or N robots of any model that describes itself (:mod:`~wmrdyn.engine.protocol`).
+
+:func:`simulate` and :func:`simulate_batch` ask the model for its :class:`~wmrdyn.engine.protocol.Dynamics`
+and run it, whatever the model: there is no branch on the model's class here. Where a run goes is
+settled by the method and by the inputs themselves (each input's ``path``, see
+:class:`~wmrdyn.engine.inputs.RunInput`):
+
+- ``euler`` or ``rk4`` with constants, tables and compiled functions: the model's compiled kernel
+  (:func:`wmrdyn.engine.kernel.compiled`) or its NumPy twin (:func:`wmrdyn.engine.kernel.advance_numpy`),
+  as ``backend`` says; a compiled function runs inside the kernel (a closed loop);
+- a plain Python callable input, or a model whose arithmetic is NumPy only: the NumPy twin, the same
+  steps;
+- ``rk45`` or an :class:`~wmrdyn.engine.integrators.Integrator` instance: the integrator on the
+  model's NumPy arithmetic.
+
+Every path saves the same samples (every ``save_every`` steps and the final state) and hands them to
+the model's ``finish``, which makes the trajectory's fields; every saved quantity is then checked
+finite (:func:`wmrdyn._validate.check_saved`).
+"""
 
 from __future__ import annotations
+
+import contextlib
 
 import numpy as np
 
 from .. import _validate as check
+from . import _compile
+from . import kernel as K
 from ._progress import Progress
-from ..model.body import RigidBody
-from .inputs import Constant, InputTable, as_input
+from .inputs import RunInput, kernel_array, run_input
 from .integrators import FixedStep, Integrator, get_integrator
-from .trajectory import Trajectory
+from .protocol import HAVE_NUMBA, Dynamics, numba
+from .trajectory import BatchTrajectory, Trajectory
 
-__all__ = ["simulate", "time_grid"]
+__all__ = ["simulate", "simulate_batch", "time_grid", "BACKENDS"]
 
-_PYTHON_CHUNK = 1 << 14  # steps per call of a fixed-step integrator on the Python path (bounds its memory)
+BACKENDS = ("auto", "numba", "numpy")
+# Robot-steps per kernel call: small enough for the progress bar to move, large enough that the
+# call overhead (tens of microseconds) does not show.
+_CHUNK_ROBOT_STEPS = 1 << 20
+# Steps per kernel call of a run under a table, which is sampled chunk by chunk: its values take a
+# couple of MB whatever the length of the run.
+_CHUNK_TABLE_STEPS = 1 << 16
+_PYTHON_CHUNK = 1 << 14  # steps per call of an Integrator on the Python path (bounds its memory)
+
+
+# -- the time grid ------------------------------------------------------------------------------------
 
 
 def _scalar(name: str, value) -> float:
@@ -93,31 +125,36 @@ def time_grid(duration, dt) -> np.ndarray:
     return _step_times(np.arange(n_steps + 1), dt, n_steps, duration)
 
 
+# -- the public entry points --------------------------------------------------------------------------
+
+
 def simulate(
-    model: RigidBody,
+    model,
     *,
     duration: float,
     dt: float,
     pose=(0.0, 0.0, 0.0),
     velocity=(0.0, 0.0, 0.0),
-    tau=(0.0, 0.0, 0.0),
+    tau=None,
     method="rk4",
     rtol: float | None = None,
     atol: float | None = None,
     progress: bool | None = None,
-    coordinates: str = "centroidal",
+    coordinates: str | None = None,
     backend: str = "auto",
     wheel_torques=None,
     steering=None,
     steering_rates=None,
     save_every: int = 1,
+    **values,
 ) -> Trajectory:
-    """Simulate one rigid body, or one wheeled robot, from an initial state under an applied force.
+    """Simulate one robot of any model (a RigidBody, a WheeledRobot, or a model of your own).
 
     Parameters
     ----------
-    model : RigidBody or WheeledRobot
-        The body (scalar parameters: one robot), or a robot on wheels.
+    model : RigidBody, WheeledRobot or a model
+        One robot: scalar parameters. Any object with a ``dynamics`` method (the model protocol,
+        :mod:`wmrdyn.engine.protocol`) is a model.
     duration : float
         Simulated time [s], > 0.
     dt : float
@@ -126,10 +163,12 @@ def simulate(
     pose : array_like, shape (3,)
         Initial eta = (x [m], y [m], psi [rad]) of B in I.
     velocity : array_like, shape (3,)
-        Initial xi = (u [m/s], v [m/s], r [rad/s]) in B axes.
-    tau : array_like (3,), InputTable, (times, values) or callable
-        Applied (F_x [N], F_y [N], M_z [N m]) in B: constant, piecewise linear through a table, or
-        ``tau(t, pose, velocity) -> (3,)``.
+        Initial xi = (u [m/s], v [m/s], r [rad/s]) in B axes (for a wheeled robot: admissible).
+    tau : array_like (3,), InputTable, (times, values), compiled function or callable, optional
+        Applied (F_x [N], F_y [N], M_z [N m]) in B (for a wheeled robot a further force besides the
+        wheels): constant, piecewise linear through a table, a ``numba.njit`` function
+        ``tau(t, pose, velocity)`` that runs inside the compiled kernels, or any callable
+        ``tau(t, pose, velocity) -> (3,)`` (the NumPy path). Default 0.
     method : {"rk4", "euler", "rk45"} or Integrator
         Fixed-step RK4 (default) or Euler, or adaptive RK45 sampled every ``dt``.
     rtol, atol : float, optional
@@ -137,34 +176,39 @@ def simulate(
     progress : bool or None
         Show a progress bar on stderr for runs longer than a couple of seconds; None (default)
         shows it only on a terminal.
-    coordinates : {"centroidal", "body"}
-        The state the method integrates: ``"centroidal"`` (default), the centroid's position and
-        velocity in I with psi and r, in which torque-free motion is exact; or ``"body"``, the
-        lecture's eta and xi, eta_dot = J(psi) xi and xi_dot = D^-1 (tau - n(xi)), where Euler and RK4
-        show their textbook orders of convergence. See :mod:`wmrdyn.engine.kernels`.
+    coordinates : str or None
+        The state the method integrates, where the model offers a choice: a RigidBody takes
+        ``"centroidal"`` (the default: the centroid's position and velocity in I with psi and r, in
+        which torque-free motion is exact) or ``"body"`` (the lecture's eta and xi, eta_dot = J(psi) xi,
+        xi_dot = D^-1 (tau - n(xi))); a WheeledRobot ``"body"`` (its pose and admissible velocity).
     backend : {"auto", "numba", "numpy"}
-        Where ``euler`` and ``rk4`` run for a constant or tabulated tau: the compiled kernels
-        (``"numba"``), their NumPy twin (``"numpy"``) or the first available (``"auto"``, default;
-        while the kernel is not yet compiled on this machine, a small job runs on the NumPy twin, see
-        :func:`wmrdyn.simulate_batch`).
-        A callable tau, ``rk45`` and Integrator instances always take the Python path.
-        ``coordinates`` applies to a RigidBody; a WheeledRobot runs its own constrained dynamics in
-        (eta, xi): in the compiled mobility-coordinate kernels (``backend`` as above) for a fixed
-        layout (no steering, no castors) under a constant or tabulated input with ``euler`` or
-        ``rk4``, else through :func:`wmrdyn.engine.wheeled_simulate.simulate_wheeled`.
+        Where ``euler`` and ``rk4`` run: the compiled kernels (``"numba"``), their NumPy twin
+        (``"numpy"``) or the first available (``"auto"``, default; while the kernel is not yet
+        compiled on this machine, a small job runs on the NumPy twin, see :func:`simulate_batch`).
+        A plain Python callable input, ``rk45`` and Integrator instances always take the NumPy path.
     wheel_torques, steering, steering_rates : optional
-        For a :class:`~wmrdyn.WheeledRobot` only: the driven wheels' torques [N m] (constant, table
-        or callable, as for tau), the initial steering states [rad] and the steering-rate input
-        [rad/s]; see :func:`wmrdyn.engine.wheeled_simulate.simulate_wheeled`, which runs such a model.
+        For a :class:`~wmrdyn.WheeledRobot`: the driven wheels' torques [N m] (like ``tau``: constant,
+        table, compiled function or callable), the initial steering states [rad] and the
+        steering-rate input [rad/s] (constant, table or callable; its rate s_ddot, which the steering
+        reaction needs, is a table's slope and 0 for a constant or a function).
     save_every : int
         Output decimation, >= 1 (default 1): keep the samples of every ``save_every``-th step, at
-        t = 0, s dt, 2 s dt, ..., and always the final state at ``duration``, as
-        :func:`~wmrdyn.engine.batch.simulate_batch` does. The integration itself still steps every ``dt``.
+        t = 0, s dt, 2 s dt, ..., and always the final state at ``duration``. The integration itself
+        still steps every ``dt``.
+    **values
+        The inputs and initial values of a model of your own, by the names its ``dynamics`` declares.
 
     Returns
     -------
     Trajectory
-        Samples at every ``save_every * dt`` from 0, and the last one at ``duration``.
+        Samples at every ``save_every * dt`` from 0, and the last one at ``duration``. For a
+        WheeledRobot ``tau`` holds B w + tau, the force of the wheel torques (and of ``tau``) on the
+        body, so that ``Trajectory.work`` is their work; ``kinetic_energy`` includes the wheel spins
+        (and the steered wheels' yaw); ``extra`` holds ``wheel_torques`` (T, n_inputs) [N m],
+        ``wheel_rates`` (T, n_wheels) [rad/s], ``constraint_forces`` (T, n_constraints) [N], and where
+        the robot has them ``steering`` and ``steering_rates`` (T, k), ``steering_angles``
+        (T, n_steerable) [rad], ``steering_torques`` (T, n_steerable) [N m], ``castor_angles``
+        (T, n_castors) [rad].
 
     Raises
     ------
@@ -173,134 +217,498 @@ def simulate(
         memory (:func:`wmrdyn._validate.check_run_size`: use a larger ``dt``, a shorter ``duration`` or
         a larger ``save_every``).
     TypeError
-        For a model that is not a RigidBody or WheeledRobot, or an argument that is not numbers.
+        For a model that does not describe itself, an input the model does not take, or an argument
+        that is not numbers.
     FloatingPointError
         When a saved quantity is not finite: the message names it and the first sample time.
     """
-    from ..wheeled.robot import WheeledRobot
-
-    save_every = _save_every(save_every, least=1)
-    if isinstance(model, WheeledRobot):
-        from .wheeled_batch import uses_reduced_kernel
-        from .wheeled_simulate import simulate_wheeled
-
-        if (
-            uses_reduced_kernel(model) and model.body.batch_shape == () and method in ("euler", "rk4")
-            and rtol is None and atol is None
-            and not any(callable(x) and not isinstance(x, (Constant, InputTable)) for x in (tau, wheel_torques))
-        ):
-            # fixed layouts: the fused mobility-coordinate kernels, the same numbers as simulate_batch
-            from .batch import _only_robot, simulate_batch
-
-            return _only_robot(simulate_batch(
-                model, duration=duration, dt=dt, pose=pose, velocity=velocity, tau=tau, wheel_torques=wheel_torques,
-                steering=steering, steering_rates=steering_rates, method=method, progress=progress, backend=backend,
-                constraint_forces=True, save_every=save_every,
-            ))  # fmt: skip
-        return simulate_wheeled(
-            model, duration=duration, dt=dt, pose=pose, velocity=velocity, tau=tau, wheel_torques=wheel_torques,
-            steering=steering, steering_rates=steering_rates, method=method, rtol=rtol, atol=atol, progress=progress,
-            save_every=save_every,
-        )
-    for name, value in (("wheel_torques", wheel_torques), ("steering", steering), ("steering_rates", steering_rates)):
-        if value is not None:
-            raise TypeError(f"{name}: only a WheeledRobot takes {name}, got a {type(model).__name__}")
-    if not isinstance(model, RigidBody):
-        raise TypeError(f"model: expected a RigidBody, got {type(model).__name__}")
-    if model.batch_shape != ():
-        raise ValueError(f"model: simulate takes one robot, got parameters of batch shape {model.batch_shape}")
-    eta0 = check.vector("pose", pose, 3)
-    xi0 = check.vector("velocity", velocity, 3)
-    if eta0.shape != (3,) or xi0.shape != (3,):
-        raise ValueError(f"pose, velocity: expected shape (3,), got {eta0.shape} and {xi0.shape}")
-    signal = as_input(tau, name="tau", size=3)
-    integrator = get_integrator(method, rtol=rtol, atol=atol)
-    from . import kernels
-
-    if coordinates not in kernels.COORDINATES:
-        raise ValueError(f"coordinates: expected one of {sorted(kernels.COORDINATES)}, got {check._show(coordinates)}")
-    if not isinstance(method, Integrator) and method in kernels.METHODS and isinstance(signal, (Constant, InputTable)):
-        # the fused kernels: the same numbers as simulate_batch for one robot
-        from .batch import _only_robot, simulate_batch
-
-        batch = simulate_batch(
-            model, duration=duration, dt=dt, pose=eta0, velocity=xi0, tau=signal, method=method,
-            coordinates=coordinates, progress=progress, backend=backend, save_every=save_every,
-        )  # fmt: skip
-        return _only_robot(batch)
-    if backend not in ("auto", "numba", "numpy"):
-        raise ValueError(f"backend: expected one of ['auto', 'numba', 'numpy'], got {check._show(backend)}")
-    n_steps, dt, duration = _step_plan(duration, dt)
-    check.check_run_size(_saved_count(n_steps, save_every), 1, 10, duration=duration, dt=dt, save_every=save_every)
-    index = _saved_steps(n_steps, save_every)
-    t = _step_times(index, dt, n_steps, duration)
-    coords = kernels.COORDINATES[coordinates]
-    m, I, xb, yb = float(model.mass), float(model.inertia), float(model.x_bc), float(model.y_bc)
-
-    def f(time, y):
-        # body: eta_dot = J(psi) xi, xi_dot = D^-1 (tau - n(xi));  centroidal: see wmrdyn.engine.kernels
-        x = kernels.body_state(xb, yb, *y) if coords == kernels.CENTROIDAL else y
-        tau_t = signal(time, x[:3], x[3:])  # a callable gets copies (wmrdyn.engine.inputs)
-        return np.array(kernels.state_rate(coords, m, I, xb, yb, *y, *tau_t))
-
-    y0 = np.concatenate([eta0, xi0])
-    with np.errstate(all="ignore"):  # a diverging run is reported below, in one message
-        if coords == kernels.CENTROIDAL:
-            y0 = np.array(kernels.centroidal_state(xb, yb, *y0))
-        Y = _integrate_saved(integrator, f, y0, index, dt, n_steps, duration, progress)
-        if coords == kernels.CENTROIDAL:
-            Y = np.stack(kernels.body_state(xb, yb, *Y.T), axis=-1)
-        pose_t, vel_t = Y[:, :3], Y[:, 3:]
-        energy = 0.5 * np.sum(vel_t * model._D_times(vel_t), axis=-1)  # T = 1/2 xi^T D xi
-        saved = {"pose": pose_t, "velocity": vel_t, "kinetic_energy": energy}
-        check.check_saved(t, saved, batch=False)  # before tau(t, pose, velocity) sees them
-        tau_t = np.array([signal(tk, pk, vk) for tk, pk, vk in zip(t, pose_t, vel_t)]).reshape(len(t), 3)
-    check.check_saved(t, {"tau": tau_t}, batch=False)
-    return Trajectory(t=t, pose=pose_t, velocity=vel_t, tau=tau_t, kinetic_energy=energy)
+    named = _named(tau=tau, wheel_torques=wheel_torques, steering=steering, steering_rates=steering_rates, **values)
+    batch = _run(
+        model, batch=False, duration=duration, dt=dt, pose=pose, velocity=velocity, method=method, rtol=rtol, atol=atol,
+        coordinates=coordinates, save_every=_save_every(save_every, least=1), threads=None, progress=progress,
+        backend=backend, values=named, options={},
+    )  # fmt: skip
+    return _only_robot(batch)
 
 
-def _integrate_saved(integrator: Integrator, f, y0, index, dt, n_steps, duration, progress=None) -> np.ndarray:
-    """Integrate y_dot = f(t, y) from y0 over ``n_steps`` steps and return y at the steps ``index``.
-
-    A fixed-step integrator steps every ``dt`` (the last step ends at ``duration``), a chunk of
-    steps per call so that only the saved states are kept; any other integrator (``rk45``) steps
-    freely and is sampled at the saved times alone.
+def simulate_batch(
+    model,
+    *,
+    duration: float,
+    dt: float,
+    pose=(0.0, 0.0, 0.0),
+    velocity=(0.0, 0.0, 0.0),
+    tau=None,
+    wheel_torques=None,
+    steering=None,
+    steering_rates=None,
+    method: str = "rk4",
+    coordinates: str | None = None,
+    save_every: int = 1,
+    threads: int | None = None,
+    progress: bool | None = None,
+    backend: str = "auto",
+    constraint_forces: bool = False,
+    **values,
+) -> BatchTrajectory:
+    """Simulate N robots of one model at once with fixed steps, in compiled kernels (Numba) or their NumPy twin.
 
     Parameters
     ----------
-    integrator : Integrator
-        The solver.
-    f : callable
-        ``f(t [s], y) -> y_dot``.
-    y0 : ndarray
-        The initial state.
-    index : ndarray of int, shape (K,)
-        The saved steps (:func:`_saved_steps`): increasing, from 0 to ``n_steps``.
-    dt, duration : float
-        The step and the end time [s].
-    n_steps : int
-        The number of steps.
+    model : RigidBody, WheeledRobot or a model
+        The robots: a RigidBody whose parameters are scalars (shared) or arrays of shape (N,) (one
+        per robot); a WheeledRobot whose chassis is such a RigidBody (N robots of one wheel layout);
+        or any model whose parameters have one row per robot (:mod:`wmrdyn.engine.protocol`).
+    duration : float
+        Simulated time [s], > 0.
+    dt : float
+        Step [s], > 0; the steps fall at 0, dt, 2 dt, ... and the last one ends exactly at
+        ``duration`` (it may be shorter), as :func:`time_grid` lays them out.
+    pose : array_like, shape (3,) or (N, 3)
+        Initial eta = (x [m], y [m], psi [rad]) of B in I, shared or per robot.
+    velocity : array_like, shape (3,) or (N, 3)
+        Initial xi = (u [m/s], v [m/s], r [rad/s]) in B axes, shared or per robot.
+    tau : array_like, InputTable or compiled function, optional
+        Applied (F_x [N], F_y [N]) along B's axes and M_z [N m] about B:
+        shape (3,) or (N, 3), constant in time; or a table of shape (T, N, 3) or (T, 1, 3) with
+        T = number of steps + 1 (= ``len(time_grid(duration, dt))``), whose row k is tau at the step
+        time t_k, piecewise linear in between (RK4's half-step stages take the mean of the two rows);
+        or an :class:`~wmrdyn.engine.inputs.InputTable` (or ``(times, values)`` pair) shared by every
+        robot; or a ``numba.njit`` function ``tau(t, pose, velocity)`` or ``tau(t, pose, velocity, i)``
+        (i: the robot's index, for per-robot gains), called at every stage inside the kernels.
+        For a WheeledRobot: a further force on the body besides the wheels. Default 0.
+    wheel_torques : array_like, InputTable or compiled function, optional
+        WheeledRobot only: the driven wheels' torques w [N m] about their axles, in the robot's order
+        (positive drives the wheel along its rolling direction), with tau's conventions. Default 0.
+    steering : array_like, shape (k,) or (N, k), optional
+        WheeledRobot with steerable wheels only: the initial steering states s [rad] (default 0).
+    steering_rates : array_like or InputTable, optional
+        WheeledRobot with steerable wheels only: the steering input s_dot [rad/s], with tau's
+        conventions (default 0).
+    method : {"rk4", "euler"}
+        The classical Runge-Kutta method (order 4) or explicit Euler (order 1).
+    coordinates : str or None
+        The state the method integrates where the model offers a choice (RigidBody: ``"centroidal"``,
+        the default, or ``"body"``; see :func:`simulate`).
+    save_every : int
+        Save every ``save_every``-th step (1 to 2**53), from t = 0, and always the final state; or 0
+        to keep only the final state (K = 1, ``t == [duration]``). Memory grows with K, not with the
+        number of steps (a tabulated input is evaluated a chunk of steps at a time).
+    threads : int, optional
+        The most threads the compiled path may use (1 to ``NUMBA_NUM_THREADS``); default all.
+        Restored afterwards. The NumPy path runs in one thread and ignores it.
     progress : bool or None
-        As for :func:`simulate`.
+        Show a progress bar on stderr for runs longer than a couple of seconds; None (default)
+        shows it only on a terminal; False never.
+    backend : {"auto", "numba", "numpy"}
+        ``"numba"``: the compiled kernels (an error where Numba is missing or disabled by
+        ``WMRDYN_DISABLE_NUMBA=1``); ``"numpy"``: the reference path, the same arithmetic on arrays;
+        ``"auto"`` (default): Numba where it is available, except that while a kernel is not yet
+        compiled on this machine a small job (a few seconds on the NumPy path) runs there and the
+        kernel is compiled in the background, and a large one says on stderr that it waits for the
+        compile (:mod:`wmrdyn.engine._compile`).
+    constraint_forces : bool
+        WheeledRobot only: also record the lateral ground forces lambda [N] at the samples, in
+        ``extra["constraint_forces"]`` (N, K, n_constraints) (default False).
+    **values
+        The inputs and initial values of a model of your own, by the names its ``dynamics`` declares.
 
     Returns
     -------
-    ndarray, shape (K,) + y0.shape
+    BatchTrajectory
+        t (K,), pose and velocity (N, K, 3), tau (N, K, 3), kinetic_energy (N, K) and the model's
+        ``extra`` signals (for a WheeledRobot those listed in :func:`simulate`, per robot).
+
+    Raises
+    ------
+    ValueError
+        For a bad argument, named first in the one-line message; for more than 2**53 steps (``dt``);
+        for a run whose K samples of N robots would not fit in memory (``duration, dt``: see
+        :func:`wmrdyn._validate.check_run_size`; a larger ``save_every`` shrinks it).
+    TypeError
+        For a model that does not describe itself, an input the model does not take, or an argument
+        that is not numbers (a string, a bool, a complex value...).
+    FloatingPointError
+        When a saved quantity is not finite: the message names it, the first sample time at which
+        it is not, and the robots.
     """
-    bar = Progress(n_steps, progress)
+    if not isinstance(constraint_forces, (bool, np.bool_)):
+        raise ValueError(f"constraint_forces: expected True or False, got {check._show(constraint_forces)}")
+    options = {"constraint_forces": True} if constraint_forces else {}
+    named = _named(tau=tau, wheel_torques=wheel_torques, steering=steering, steering_rates=steering_rates, **values)
+    if isinstance(method, Integrator) or method not in K.METHODS:
+        raise ValueError(f"method: expected one of {sorted(K.METHODS)}, got {check._show(method)}")
+    return _run(
+        model, batch=True, duration=duration, dt=dt, pose=pose, velocity=velocity, method=method, rtol=None, atol=None,
+        coordinates=coordinates, save_every=_save_every(save_every), threads=threads, progress=progress,
+        backend=backend, values=named, options=options,
+    )  # fmt: skip
+
+
+def _named(**values) -> dict:
+    return {name: value for name, value in values.items() if value is not None}
+
+
+# -- one run, any model --------------------------------------------------------------------------------
+
+
+def describe(model, coordinates=None, *, batch=True, **options) -> Dynamics:
+    """The model's :class:`~wmrdyn.engine.protocol.Dynamics`, or a TypeError for an object that is not a model."""
+    describe_ = getattr(model, "dynamics", None)
+    if not callable(describe_):
+        raise TypeError(
+            f"model: expected a model (a RigidBody, a WheeledRobot, or an object with a dynamics() method), "
+            f"got {type(model).__name__}"
+        )
+    dyn = describe_(coordinates, batch=batch, **options)
+    if not isinstance(dyn, Dynamics):
+        raise TypeError(f"model: {type(model).__name__}.dynamics() returned {type(dyn).__name__}, expected a Dynamics")
+    return dyn
+
+
+def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coordinates, save_every, threads,
+         progress, backend, values, options) -> BatchTrajectory:  # fmt: skip
+    dyn = describe(model, coordinates, batch=batch, **options)
+    integrator = None
+    if isinstance(method, Integrator) or method not in K.METHODS or rtol is not None or atol is not None:
+        integrator = get_integrator(method, rtol=rtol, atol=atol)
+        method_id = None
+    else:
+        method_id = K.METHODS[method]
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: expected one of {list(BACKENDS)}, got {check._show(backend)}")
+    if backend == "numba" and not HAVE_NUMBA:
+        raise ValueError("backend: 'numba' was asked for, but Numba is not installed or WMRDYN_DISABLE_NUMBA is set")
+    threads = _threads(threads)
+    n_steps, h, duration = _step_plan(duration, dt)
+    dt = h
+    h_last = duration - (n_steps - 1) * dt
+
+    input_sizes, initial_sizes = dict(dyn.inputs), dict(dyn.initial)
+    for name in values:
+        if name not in input_sizes and name not in initial_sizes:
+            raise _refusal(dyn, name, values[name])
+    initial = {"pose": _state_input("pose", pose, 3), "velocity": _state_input("velocity", velocity, 3)}
+    for name, size in dyn.initial:
+        if name in values:
+            initial[name] = _state_input(name, values[name], size)
+    inputs = [
+        run_input(name, values.get(name, np.zeros(size)), size, n_steps, dt, duration) for name, size in dyn.inputs
+    ]
+    python = [entry.name for entry in inputs if entry.path == "python"]
+    if batch and python:
+        raise ValueError(f"{python[0]}: simulate_batch takes a constant, a table or a numba.njit function; "
+                         "use wmrdyn.simulate for a Python callable")  # fmt: skip
+    N = _robot_count(dyn, initial, inputs)
+    if not batch and N != 1:
+        raise ValueError(f"model: simulate takes one robot, got {N} robots (use simulate_batch)")
+
+    state0 = np.ascontiguousarray(np.broadcast_to(dyn.start(initial), (N, dyn.size)), dtype=np.float64)
+    params = kernel_array(dyn.params)
+    n_out = (dyn.size if dyn.saves_state else 0) + dyn.n_saved
+    K_count = _saved_count(n_steps, save_every)
+    check.check_run_size(K_count, N, dyn.values_per_sample + n_out, duration=duration, dt=dt, save_every=save_every)
+    index = _saved_steps(n_steps, save_every)
+    t = _step_times(index, dt, n_steps, duration)
+    out = np.empty((N, index.size, n_out))
+    with np.errstate(all="ignore"):
+        P = tuple(params[:, j] for j in range(params.shape[1]))
+        first = np.stack(np.broadcast_arrays(*K.saved_values(dyn, P, tuple(state0.T), *_heading(dyn, state0)), np.empty(N))[:-1], -1)
+    check.check_saved(np.zeros(1), {"the initial state": first[:, None, :]}, batch=batch)
+    if save_every > 0:
+        out[:, 0] = first
+    for entry in inputs:
+        if entry.path == "closed":
+            entry.function.check(first[0, :3], first[0, 3:6])
+
+    if integrator is not None and not isinstance(integrator, FixedStep) or (integrator is not None and not isinstance(integrator, (type(get_integrator("rk4")), type(get_integrator("euler"))))):
+        state = _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out)
+    else:
+        if integrator is not None:  # RK4() or Euler() instances: the engine's own steps
+            method_id = K.METHODS[integrator.name]
+        state = _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_every, out, N, threads,
+                      progress, backend, python_only=bool(python) or not dyn.compiled)  # fmt: skip
+    return _finish(dyn, t, index, out, inputs, state, N, n_steps, dt, duration, batch)
+
+
+def _refusal(dyn: Dynamics, name, value) -> Exception:
+    explain = dyn.options.get("refuse")
+    if explain is not None:
+        return explain(name, value)
+    takes = [n for n, _ in dyn.inputs] + [n for n, _ in dyn.initial]
+    return TypeError(f"{name}: {dyn.name} takes no {name} (it takes {', '.join(takes) or 'no inputs'})")
+
+
+def _heading(dyn: Dynamics, state: np.ndarray):
+    if dyn.heading < 0:
+        return 0.0, 0.0
+    return np.cos(state[:, dyn.heading]), np.sin(state[:, dyn.heading])
+
+
+def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_every, out, N, threads, progress, backend,
+          *, python_only) -> np.ndarray:  # fmt: skip
+    """The fixed-step run, a chunk of steps per kernel call; returns the final state."""
+    state = state0.copy()
+    comp = np.zeros_like(state)
+    closed = tuple(_closed_columns(inputs))
+    project_ahead = not any(entry.function is not None for entry in inputs)  # open loop: the rate's inputs before the run
+    chunk = max(1, _CHUNK_ROBOT_STEPS // N)
+    if any(entry.sampled or (entry.values is not None and entry.values.shape[0] > 1) for entry in inputs):
+        chunk = min(chunk, _CHUNK_TABLE_STEPS)
+    width = max([entry.width for entry in inputs] + [1])
+    P = tuple(params[:, j] for j in range(params.shape[1]))
+
+    def chunk_inputs(k0, n):
+        nodes = [entry.nodes(k0, n) for entry in inputs]
+        S = max([x.shape[0] for x in nodes] + [1])
+        nodes = np.concatenate([np.broadcast_to(x, (S, width, x.shape[2])) for x in nodes] + [np.zeros((S, width, 0))], axis=2)
+        mids = [entry.mids(k0, n) for entry in inputs]
+        if any(x is not None for x in mids):
+            full = [x if x is not None else (0.5 * (nd[:-1] + nd[1:]) if nd.shape[0] > 1 else np.broadcast_to(nd, (n, nd.shape[1], nd.shape[2])))
+                    for x, nd in zip(mids, [entry.nodes(k0, n) for entry in inputs])]  # fmt: skip
+            mids = np.concatenate([np.broadcast_to(x, (n, width, x.shape[2])) for x in full] + [np.zeros((n, width, 0))], axis=2)
+        else:
+            mids = np.empty((0, width, nodes.shape[2]))
+        if project_ahead and dyn.project is not None:
+            nodes = _project_rows(dyn, P, nodes, N)
+            mids = _project_rows(dyn, P, mids, N) if mids.shape[0] else np.empty((0, nodes.shape[1], nodes.shape[2]))
+        return kernel_array(nodes), kernel_array(mids)
+
+    constant = all(entry.constant or entry.function is not None for entry in inputs)
+    if constant:
+        fixed = chunk_inputs(0, n_steps)
+    functions = tuple(entry.function.fn for entry in inputs if entry.path == "closed")
+    controllers = K.Controllers(_controller_groups(inputs))
+    advance = None
+    bar = Progress(n_steps, progress, label=_label(N))
     try:
-        if not isinstance(integrator, FixedStep):
-            t = _step_times(index, dt, n_steps, duration)
-            return integrator.integrate(f, t, y0, on_step=lambda j: bar.update(int(index[min(j, index.size - 1)])))
-        Y = np.empty((index.size,) + np.shape(y0))
-        Y[0] = y = y0
-        for c0 in range(0, n_steps, _PYTHON_CHUNK):
-            c1 = min(c0 + _PYTHON_CHUNK, n_steps)
-            grid = _step_times(np.arange(c0, c1 + 1), dt, n_steps, duration)
-            part = integrator.integrate(f, grid, y, on_step=lambda k, c0=c0: bar.update(c0 + k))
-            lo, hi = np.searchsorted(index, [c0 + 1, c1 + 1])
-            Y[lo:hi] = part[index[lo:hi] - c0]
-            y = part[-1]
-        return Y
+        with _numba_threads(threads if backend != "numpy" else None):
+            for k0, n, every, final, slot in _kernel_calls(n_steps, save_every, chunk):
+                last = k0 + n == n_steps
+                nodes, mids = fixed if constant else chunk_inputs(k0, n)
+                args = (params, state, comp, nodes, mids, method_id, n, h, h_last if last else h, every, final, out, slot, k0, dt)
+                if advance is None:
+                    advance = _kernel(dyn, closed, backend, args, functions, n_steps=n_steps, n_robots=N, progress=progress,
+                                      python_only=python_only, controllers=controllers)  # fmt: skip
+                advance(*args)
+                bar.update(k0 + n)
     finally:
         bar.close()
+    return state
+
+
+def _project_rows(dyn, P, rows, N):
+    """The rate's inputs from the user's, row by row: (S, Nt, m_user) -> (S, Nt', m).
+
+    A model whose ``project`` reads only parameters shared by every robot (``options["project_shared"]``)
+    keeps the input's width Nt; otherwise each robot's row is projected with its own parameters.
+    """
+    cols = tuple(rows[..., j] for j in range(rows.shape[2]))
+    if dyn.options.get("project_shared"):
+        P = tuple(x[:1] for x in P)
+    with np.errstate(all="ignore"):
+        out = dyn.project(dyn.layout, P, cols)
+    width = max([np.shape(x)[1] if np.ndim(x) == 2 else rows.shape[1] for x in out] + [rows.shape[1]])
+    return np.stack([np.broadcast_to(x, (rows.shape[0], width)) for x in out], axis=-1)
+
+
+def _closed_columns(inputs):
+    first = 0
+    for entry in inputs:
+        if entry.path == "closed":
+            yield (first, entry.size, entry.function.indexed)
+        first += entry.size
+
+
+def _controller_groups(inputs):
+    first = 0
+    groups = []
+    for entry in inputs:
+        if entry.function is not None:
+            fn = entry.function
+            indexed = getattr(fn, "indexed", False)
+            groups.append((first, entry.size, (fn.fn if indexed else fn), indexed))
+        first += entry.size
+    return groups
+
+
+def _kernel(dyn, closed, backend, args, functions, *, n_steps, n_robots, progress, python_only, controllers):
+    """The function that runs the chunks of a fixed-step run: the compiled kernel or the NumPy twin."""
+
+    def twin(*a):
+        K.advance_numpy(dyn, *a[:13], k0=a[13], dt=a[14], controllers=controllers)
+
+    if python_only or backend == "numpy" or not HAVE_NUMBA:
+        return twin
+    if closed:
+        kernel = K.compiled(dyn, closed)
+        return lambda *a: kernel(*a, *functions)
+    if backend == "auto":
+        kernel = K.compiled(dyn)
+        backend = _compile.pick_backend(dyn, kernel, args, n_steps=n_steps, n_robots=n_robots, progress=progress)
+        return kernel if backend == "numba" else twin
+    return K.compiled(dyn)
+
+
+def _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out) -> np.ndarray:
+    """An Integrator (rk45, or the user's) on the model's NumPy arithmetic, one robot; returns the final state."""
+    Z = dyn.layout
+    P = tuple(params[:, j] for j in range(params.shape[1]))
+    shape = state0.shape
+
+    def f(time, y):
+        if not np.all(np.isfinite(y)):  # diverged: the run is reported after it, in one message
+            return np.full_like(y, np.nan)
+        yy = tuple(y.reshape(shape).T)
+        c, s = (np.cos(yy[dyn.heading]), np.sin(yy[dyn.heading])) if dyn.heading >= 0 else (0.0, 0.0)
+        o = dyn.observe(Z, P, yy, c, s)
+        pose, vel = np.array([float(x[0]) for x in o[:3]]), np.array([float(x[0]) for x in o[3:6]])
+        u = np.concatenate([entry.value_at(time, pose, vel) for entry in inputs] + [np.zeros(0)])
+        du = np.concatenate([entry.slope_at(time) for entry in inputs] + [np.zeros(0)])
+        u, du = K._project(dyn, P, tuple(u[:, None])), K._project(dyn, P, tuple(du[:, None]))
+        k = K._derivative(dyn, P, yy, u, du, c, s)
+        return np.stack(np.broadcast_arrays(*k, np.empty(shape[0]))[:-1], axis=-1).reshape(-1)
+
+    t = _step_times(index, dt, n_steps, duration)
+    bar = Progress(n_steps, progress)
+    with np.errstate(all="ignore"):
+        try:
+            Y = integrator.integrate(f, t, state0.reshape(-1), on_step=lambda j: bar.update(int(index[min(j, index.size - 1)])))
+        finally:
+            bar.close()
+        Y = Y.reshape((len(t),) + shape)
+        P1 = P
+        for j in range(len(t)):
+            yy = tuple(Y[j].T)
+            for q, v in enumerate(K.saved_values(dyn, P1, yy, *_heading(dyn, Y[j]))):
+                out[:, j, q] = v
+    return Y[-1]
+
+
+def _finish(dyn, t, index, out, inputs, state, N, n_steps, dt, duration, batch) -> BatchTrajectory:
+    """The trajectory of a run from its samples: the model's ``finish``, then every field checked finite."""
+    certified = dyn.certified if np.all(np.isfinite(state)) else ()
+    with np.errstate(all="ignore"):
+        pose = np.ascontiguousarray(out[:, :, 0:3])
+        velocity = np.ascontiguousarray(out[:, :, 3:6])
+        check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=batch, certified=certified)
+        at, slopes = {}, {}
+        for entry in inputs:
+            if entry.function is not None:
+                values = np.empty((N, t.size, entry.size))
+                for r in range(N):
+                    for j in range(t.size):
+                        values[r, j] = entry.function(t[j], pose[r, j], velocity[r, j], r) if getattr(entry.function, "indexed", False) \
+                            else entry.function(t[j], pose[r, j], velocity[r, j])  # fmt: skip
+                at[entry.name] = values
+            else:
+                at[entry.name] = np.swapaxes(entry.values if entry.constant else entry.at(index, t), 0, 1)
+            slopes[entry.name] = np.swapaxes(entry.slope(index, n_steps, dt, duration), 0, 1)
+        try:
+            fields = dyn.finish(t, out, at, slopes)
+        except np.linalg.LinAlgError:  # a solve on a state of infinities
+            check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=batch)
+            raise
+    fields = {"pose": pose, "velocity": velocity, **fields}
+    extra = fields.pop("extra", {})
+    check.check_saved(t, {**fields, **extra}, batch=batch, certified=certified)
+    return BatchTrajectory(t=t, extra=extra, **fields)
+
+
+# -- helpers ---------------------------------------------------------------------------------------------
+
+
+def _label(N: int) -> str:
+    return f"simulating {N} robot" + ("s" if N != 1 else "")
+
+
+def _kernel_calls(n_steps: int, save_every: int, chunk: int):
+    """The kernel calls of a run: ``(k0, n, every, final, slot)`` for each, in order.
+
+    Each call takes the ``n`` steps from step ``k0``, saves after every ``every``-th of them to the
+    slots from ``slot`` on and, if ``final`` is 1 and ``n`` is not a multiple of ``every``, saves its
+    last state to the next slot (the kernels' ``save_every``, ``save_final`` and ``s0``). Calls take at
+    most ``chunk`` steps (at least one save period where it is shorter, so that the kernel's count of
+    steps since the last save never spans two calls); a period longer than ``chunk`` is cut into
+    calls that save nothing, but the last, which saves its final state.
+    """
+    if save_every == 0:  # the final state alone
+        for k0 in range(0, n_steps, chunk):
+            n = min(chunk, n_steps - k0)
+            yield k0, n, n + 1, int(k0 + n == n_steps), 0
+        return
+    if save_every <= chunk:
+        chunk -= chunk % save_every
+        for k0 in range(0, n_steps, chunk):
+            n = min(chunk, n_steps - k0)
+            yield k0, n, save_every, int(k0 + n == n_steps), k0 // save_every + 1
+        return
+    k0 = 0
+    while k0 < n_steps:
+        k1 = min(k0 + chunk, (k0 // save_every + 1) * save_every, n_steps)
+        on_period = k1 % save_every == 0
+        yield k0, k1 - k0, k1 - k0 + 1, int(on_period or k1 == n_steps), k1 // save_every + (0 if on_period else 1)
+        k0 = k1
+
+
+def _only_robot(batch: BatchTrajectory) -> Trajectory:
+    """The one robot of a batch as a :class:`~wmrdyn.engine.trajectory.Trajectory`, without copying its
+    samples (a broadcast tau or extra, read-only, is made an array of its own)."""
+    if batch.n_robots != 1:
+        return batch.robot(0)
+
+    def own(arr):
+        arr = arr[0]
+        return arr if arr.flags.writeable and arr.flags.c_contiguous else np.array(arr)
+
+    return Trajectory(
+        t=batch.t, pose=own(batch.pose), velocity=own(batch.velocity), tau=own(batch.tau),
+        kinetic_energy=own(batch.kinetic_energy), extra={name: own(arr) for name, arr in batch.extra.items()},
+    )  # fmt: skip
+
+
+def _threads(threads) -> int | None:
+    if threads is None:
+        return None
+    top = K.max_threads() if HAVE_NUMBA else None  # the NumPy path ignores it
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1 or (top and threads > top):
+        raise ValueError(f"threads: expected an integer from 1 to {top or 'any'}, got {check._show(threads)}")
+    return int(threads)
+
+
+@contextlib.contextmanager
+def _numba_threads(threads):
+    """Cap Numba's threads for the duration of the block, then restore the previous setting."""
+    if threads is None or not HAVE_NUMBA:
+        yield
+        return
+    previous = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(previous)
+
+
+def _state_input(name: str, value, size: int) -> np.ndarray:
+    arr = check.vector(name, value, size)
+    if arr.ndim > 2:
+        raise ValueError(f"{name}: expected shape ({size},) or (N, {size}), got {arr.shape}")
+    return arr
+
+
+def _robot_count(dyn: Dynamics, initial: dict, inputs: list[RunInput]) -> int:
+    shapes = {"model": dyn.params.shape[:1] if dyn.params.shape[0] > 1 else ()}
+    for name, arr in initial.items():
+        shapes[name] = arr.shape[:-1]
+    for entry in inputs:
+        if entry.width > 1:
+            shapes[entry.name] = (entry.width,)
+    try:
+        shape = np.broadcast_shapes(*shapes.values())
+    except ValueError:
+        shown = ", ".join(f"{k} {v}" for k, v in shapes.items())
+        raise ValueError(f"{', '.join(shapes)}: the numbers of robots do not agree ({shown})") from None
+    if shape == (0,):
+        raise ValueError(f"{', '.join(shapes)}: expected at least one robot, got batch shapes {shapes}")
+    return shape[0] if shape else 1

@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Mapping
+from pathlib import Path
 
 import numpy as np
 
-from ..io._files import atomic_path
+from .. import _validate as check
 
-__all__ = ["Trajectory", "BASE_COLUMNS"]
+from .._files import atomic_path
+
+__all__ = ["Trajectory", "BatchTrajectory", "BASE_COLUMNS"]
 
 BASE_COLUMNS = ("t", "x", "y", "psi", "u", "v", "r", "Fx", "Fy", "Mz", "kinetic_energy")
 _FIELDS = ("t", "pose", "velocity", "tau", "kinetic_energy")
@@ -190,3 +192,127 @@ class Trajectory:
             fields = {name: data[name] for name in _FIELDS}
             extra = {k[len("extra/"):]: data[k] for k in data.files if k.startswith("extra/")}
         return cls(**fields, extra=extra)
+
+
+_FIELDS = ("t", "pose", "velocity", "tau", "kinetic_energy")
+_EXTRA_PREFIX = "extra__"  # how the entries of BatchTrajectory.extra are named in an .npz file
+
+
+@dataclass(frozen=True, eq=False)
+class BatchTrajectory:
+    """Samples of N simulated robots at K common times.
+
+    Attributes
+    ----------
+    t : ndarray, shape (K,)
+        Sample times [s].
+    pose : ndarray, shape (N, K, 3)
+        eta = (x [m], y [m], psi [rad]) of each robot's B in I; psi is not wrapped.
+    velocity : ndarray, shape (N, K, 3)
+        xi = (u [m/s], v [m/s], r [rad/s]) of B in B axes.
+    tau : ndarray, shape (N, K, 3)
+        Applied (F_x [N], F_y [N]) along B's axes and M_z [N m] about B, at the sample times (a
+        read-only broadcast view when the input is the same for every robot or constant in time).
+    kinetic_energy : ndarray, shape (N, K)
+        T = 1/2 xi^T D xi = 1/2 m |v_C|^2 + 1/2 I_cz r^2 [J] (for wheeled robots 1/2 xi^T D_w xi,
+        wheel spins included).
+    extra : mapping of str to ndarray, shape (N, K) or (N, K, k)
+        Further recorded signals, per robot and sample (for wheeled robots: ``wheel_torques``,
+        ``wheel_rates`` and others, see :func:`simulate_batch`); empty for rigid bodies.
+    """
+
+    t: np.ndarray
+    pose: np.ndarray
+    velocity: np.ndarray
+    tau: np.ndarray
+    kinetic_energy: np.ndarray
+    extra: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self):
+        if np.ndim(self.t) != 1:
+            raise ValueError(f"t: expected shape (K,), got {np.shape(self.t)}")
+        K = np.shape(self.t)[0]
+        N = np.shape(self.pose)[0] if np.ndim(self.pose) == 3 else None
+        if N is None:
+            raise ValueError(f"pose: expected shape (N, {K}, 3), got {np.shape(self.pose)}")
+        for name, shape in (("pose", (N, K, 3)), ("velocity", (N, K, 3)), ("tau", (N, K, 3)), ("kinetic_energy", (N, K))):
+            if np.shape(getattr(self, name)) != shape:
+                raise ValueError(f"{name}: expected shape {shape}, got {np.shape(getattr(self, name))}")
+        for name, arr in self.extra.items():
+            if np.shape(arr)[:2] != (N, K) or np.ndim(arr) > 3:
+                raise ValueError(f"extra[{name!r}]: expected shape ({N}, {K}) or ({N}, {K}, k), got {np.shape(arr)}")
+
+    def __repr__(self) -> str:
+        N, K = self.pose.shape[:2]
+        robots = f"{N} robot" + ("s" if N != 1 else "")
+        if K == 0 or N == 0:
+            return f"BatchTrajectory({robots}, {_fmt_samples(self.t)}, {_fmt_extras(self.extra)})"
+        pose = self.final_pose
+        if N == 1:
+            final = f"final pose {_fmt_vector(pose[0])}, final velocity {_fmt_vector(self.final_velocity[0])}"
+        else:
+            lo, hi = np.min(pose, axis=0), np.max(pose, axis=0)
+            final = f"final pose of robot 0 {_fmt_vector(pose[0])}, final poses from {_fmt_vector(lo)} to {_fmt_vector(hi)}"
+        return f"BatchTrajectory({robots}, {_fmt_samples(self.t)}, {final}, {_fmt_extras(self.extra)})"
+
+    @property
+    def n_robots(self) -> int:
+        """N, the number of robots."""
+        return self.pose.shape[0]
+
+    @property
+    def final_pose(self) -> np.ndarray:
+        """eta at the last sample, shape (N, 3): (x [m], y [m], psi [rad]) in I."""
+        return self.pose[:, -1]
+
+    @property
+    def final_velocity(self) -> np.ndarray:
+        """xi at the last sample, shape (N, 3): (u [m/s], v [m/s], r [rad/s]) in B."""
+        return self.velocity[:, -1]
+
+    @property
+    def power(self) -> np.ndarray:
+        """xi^T tau [W], shape (N, K): the power of the applied forces at each sample."""
+        return np.sum(self.velocity * self.tau, axis=-1)
+
+    def robot(self, i: int) -> Trajectory:
+        """The samples of robot ``i`` as a :class:`~wmrdyn.engine.trajectory.Trajectory` (arrays copied)."""
+        N = self.n_robots
+        if not isinstance(i, (int, np.integer)) or not -N <= i < N:
+            raise ValueError(f"i: expected a robot index in [-{N}, {N}), got {check._show(i)}")
+        return Trajectory(
+            t=self.t.copy(),
+            pose=np.array(self.pose[i]),
+            velocity=np.array(self.velocity[i]),
+            tau=np.array(self.tau[i]),
+            kinetic_energy=np.array(self.kinetic_energy[i]),
+            extra={name: np.array(arr[i]) for name, arr in self.extra.items()},
+        )
+
+    def to_npz(self, path) -> Path:
+        """Write every array to a compressed NumPy ``.npz``; the file appears whole or not at all.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to write (replaced if it exists).
+        """
+        path = Path(path)
+        with atomic_path(path, suffix=".npz") as tmp:
+            arrays = {name: np.asarray(getattr(self, name)) for name in _FIELDS}
+            arrays.update({_EXTRA_PREFIX + name: np.asarray(arr) for name, arr in self.extra.items()})
+            np.savez_compressed(tmp, **arrays)
+        return path
+
+    @classmethod
+    def from_npz(cls, path) -> "BatchTrajectory":
+        """Read a file written by :meth:`to_npz`.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to read.
+        """
+        with np.load(path) as data:
+            extra = {key[len(_EXTRA_PREFIX):]: data[key] for key in data.files if key.startswith(_EXTRA_PREFIX)}
+            return cls(**{name: data[name] for name in _FIELDS}, extra=extra)

@@ -281,7 +281,7 @@ def _simulate(scenario, save_every: int):
 
 def _write(traj, scenario, folder: _OutputFolder, plot: bool) -> list[Path]:
     """trajectory.csv and trajectory.png, both or neither."""
-    from ._files import atomic_paths
+    from .._files import atomic_paths
 
     paths = [folder.path / "trajectory.csv"] + ([folder.path / "trajectory.png"] if plot else [])
     try:

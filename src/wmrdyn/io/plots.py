@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._files import atomic_path
+from .._files import atomic_path
 from ..engine.trajectory import Trajectory
 
 __all__ = ["plot_trajectory", "save_trajectory_plot", "time_panels"]

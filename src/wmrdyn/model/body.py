@@ -113,6 +113,20 @@ class RigidBody:
         """The broadcast shape of the parameters (``()`` for one robot)."""
         return np.broadcast_shapes(self.mass.shape, self.inertia.shape, self.centroid.shape[:-1])
 
+    def dynamics(self, coordinates=None, *, batch=True, **options):
+        """This body as a model of the engine (:mod:`wmrdyn.engine.protocol`): see :mod:`wmrdyn.model.body_dynamics`.
+
+        Parameters
+        ----------
+        coordinates : {"centroidal", "body"} or None
+            The state the engine integrates (None: ``"centroidal"``).
+        batch : bool
+            Whether the run is a batch (the rigid body records the same either way).
+        """
+        from .body_dynamics import rigid_body_dynamics
+
+        return rigid_body_dynamics(self, coordinates, batch=batch, **options)
+
     @property
     def inertia_about_body(self) -> np.ndarray:
         """I_bz = I_cz + m (x_bc^2 + y_bc^2) [kg m^2], yaw inertia about B (parallel-axis theorem)."""

@@ -221,6 +221,22 @@ class WheeledRobot:
     _wheel_names: tuple[str, ...] = ()  # e.g. ("left", "right")
     _field_names: dict = {}  # field -> argument name, "position" -> (name of |x|, name of |y|)
 
+    def dynamics(self, coordinates=None, *, batch=True, constraint_forces=False):
+        """This robot as a model of the engine (:mod:`wmrdyn.engine.protocol`): see :mod:`wmrdyn.wheeled.robot_dynamics`.
+
+        Parameters
+        ----------
+        coordinates : {"body"} or None
+            The robot integrates its pose and admissible body velocity (None: the same).
+        batch : bool
+            Whether the run is a batch; one robot (False) always records its constraint forces.
+        constraint_forces : bool
+            Record the constraint forces lambda [N] at the samples of a batch too.
+        """
+        from .robot_dynamics import robot_dynamics
+
+        return robot_dynamics(self, coordinates, batch=batch, constraint_forces=constraint_forces)
+
     def _wheel_label(self, i: int) -> str:
         name = self._wheel_names[i] if i < len(self._wheel_names) else self.wheels[i].kind
         return f"wheel {i} ({name})"

@@ -1,0 +1,609 @@
+"""The kernel builder: fused fixed-step time stepping of N robots of any model, compiled or in NumPy.
+
+A kernel advances N robots of one model (:class:`~wmrdyn.engine.protocol.Dynamics`) by a run of
+fixed steps and writes the saved values every ``save_every`` steps. There is one of each:
+
+- :func:`advance_numpy`, the reference path: the model's own functions called on arrays of all N
+  robots, the same operations in the same order as the compiled kernel;
+- :func:`compiled`, the Numba kernel of a model, generated from the model's description (its state
+  size, heading, layout constants and functions) as Python source with every state entry a scalar,
+  written to a file in the kernel cache folder (``WMRDYN_KERNEL_DIR``, default beside Numba's cache)
+  and compiled with Numba's on-disk cache, so that it is compiled once per machine.
+
+How a step is computed, and why (both paths):
+
+- cos and sin of the heading are evaluated once per step; RK4's later stages turn them by their own
+  small angle d (the stage's heading minus the step's) with the angle-sum formulas and the Taylor
+  series of cos d - 1 and sin d, exact to rounding for |d| <= 1/4. A robot whose stage angle is
+  larger (a yaw rate above 25 rad/s at dt = 1e-2) takes that step again with cos and sin of every
+  stage's heading.
+- Every update y <- y + dy is summed with Kahan compensation, so rounding does not build up over
+  millions of steps.
+- The compiled path works on blocks of :data:`BLOCK` robots, one block per task, each stage a loop
+  over the block, so that the compiler runs it in SIMD lanes.
+
+Inputs: ``nodes`` (S, Nt, m) holds the rate's inputs at the step times of the run (S = 1 for a
+constant, S = n_steps + 1 for a table; Nt = 1 shares them among all robots, Nt = N gives each its
+own); RK4's half-step stages take ``mids`` (n_steps, Nt, m) or, when that is empty, the mean of the
+two neighbouring nodes (a piecewise-linear input). du, the inputs' rate over a step, is the slope
+(node k+1 - node k) / h of a table and 0 for a constant.
+
+Closed loops: an input given as a compiled function ``f(t, pose, velocity)`` (or ``f(t, pose,
+velocity, i)`` with the robot's index i) is evaluated at every stage from the stage's state (its pose
+and body velocity by the model's ``observe``), inside the kernel; its columns of ``nodes`` are zeros
+and its du is 0. Such kernels are compiled per controller in the process (not cached on disk).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .protocol import HAVE_NUMBA, Dynamics, numba, register_jitable
+
+__all__ = ["EULER", "RK4", "METHODS", "BLOCK", "advance_numpy", "compiled", "kernel_source", "max_threads"]
+
+EULER, RK4 = 0, 1
+METHODS = {"euler": EULER, "rk4": RK4}
+BLOCK = 32  # robots per task of the compiled path: SIMD lanes times a few, for instruction-level parallelism
+_SMALL = 0.25  # the largest stage angle [rad] for which _series is exact to rounding
+_HELD = 128  # saves held per robot before they are written out
+
+
+@register_jitable
+def _series(d):
+    """(cos d - 1, sin d) by their Taylor series through d^14 and d^13: exact to rounding for |d| <= 1/4."""
+    z = d * d
+    cm1 = z * (-0.5 + z * (1.0 / 24.0 + z * (-1.0 / 720.0 + z * (1.0 / 40320.0 + z * (-1.0 / 3628800.0
+          + z * (1.0 / 479001600.0 + z * (-1.0 / 87178291200.0)))))))  # fmt: skip
+    sn = d * (1.0 + z * (-1.0 / 6.0 + z * (1.0 / 120.0 + z * (-1.0 / 5040.0 + z * (1.0 / 362880.0
+         + z * (-1.0 / 39916800.0 + z * (1.0 / 6227020800.0)))))))  # fmt: skip
+    return cm1, sn
+
+
+@register_jitable
+def _turned(c, s, d):
+    """(cos(psi + d), sin(psi + d)) from c = cos psi and s = sin psi, for |d| <= 1/4."""
+    cm1, sn = _series(d)
+    return c + (c * cm1 - s * sn), s + (s * cm1 + c * sn)
+
+
+@register_jitable
+def _kahan(y, c, d):
+    """y + d with Kahan compensation c: returns the new sum and the new correction."""
+    z = d - c
+    t = y + z
+    return t, (t - y) - z
+
+
+def max_threads() -> int:
+    """The most threads the compiled path may use (Numba's ``NUMBA_NUM_THREADS``; 1 without Numba)."""
+    return int(numba.config.NUMBA_NUM_THREADS) if HAVE_NUMBA else 1
+
+
+# -- the NumPy path: the model's functions on arrays of N robots --------------------------------------
+
+
+class Controllers:
+    """The closed-loop inputs of a run: for each of the user's input columns, the function that sets it.
+
+    ``groups`` lists (first column, size, function, takes_index) for each input given as a function
+    ``f(t, pose, velocity[, i])``; the other columns come from the nodes.
+    """
+
+    def __init__(self, groups=()):
+        self.groups = tuple(groups)
+
+    def __bool__(self) -> bool:
+        return bool(self.groups)
+
+    def values(self, t, i, pose, velocity, open_values):
+        """The user's input vector of robot(s) ``i`` at time ``t`` [s] with the closed columns filled in.
+
+        ``pose`` and ``velocity``: (N, 3) arrays (NumPy path: each robot's function call gets its own
+        rows); ``open_values``: a list of the m columns, each shape (N,) or (1,).
+        """
+        cols = list(open_values)
+        N = pose.shape[0]
+        for first, size, fn, indexed in self.groups:
+            out = np.empty((N, size))
+            for r in range(N):
+                p, v = pose[r].copy(), velocity[r].copy()
+                got = fn(t, p, v, i[r]) if indexed else fn(t, p, v)
+                out[r] = np.asarray(got, dtype=float).reshape(size)
+            for a in range(size):
+                cols[first + a] = out[:, a]
+        return cols
+
+
+def _project(dyn: Dynamics, P, u):
+    return u if dyn.project is None else tuple(dyn.project(dyn.layout, P, tuple(u)))
+
+
+def _derivative(dyn: Dynamics, P, y, u, du, c, s):
+    """The whole y_dot: ``rate`` and then ``aux_rate`` for the states after the core."""
+    Z = dyn.layout
+    k = tuple(dyn.rate(Z, P, y, u, du, c, s))
+    if dyn.core < dyn.size:
+        k = k + tuple(dyn.aux_rate(Z, P, y, u, du, c, s, i) for i in range(dyn.core, dyn.size))
+    return k
+
+
+def advance_numpy(dyn: Dynamics, params, state, comp, nodes, mids, method, n_steps, h, h_last,
+                  save_every, save_final, out, s0, *, k0=0, dt=0.0, controllers=Controllers()):  # fmt: skip
+    """Advance every robot by ``n_steps`` steps, in place; the reference path.
+
+    Parameters
+    ----------
+    dyn : Dynamics
+        The model.
+    params : ndarray (N or 1, p)
+        P per robot.
+    state, comp : ndarray (N, n)
+        The state and its Kahan corrections; updated in place.
+    nodes : ndarray (S, Nt, m)
+        The inputs at the step times of the run: S = 1 (constant) or n_steps + 1; Nt = 1 or N. With
+        controllers, the user's input columns (the closed ones zero); else the rate's inputs.
+    mids : ndarray (n_steps, Nt, m) or (0, Nt, m)
+        The inputs at the half steps (RK4), or empty for the mean of the neighbouring nodes.
+    method : int
+        :data:`EULER` or :data:`RK4`.
+    n_steps : int
+        Steps to take (>= 1).
+    h, h_last : float
+        Step [s]; the last step of the run takes ``h_last``.
+    save_every : int
+        Write the saved values after every ``save_every``-th step, to slots ``s0, s0 + 1, ...``.
+    save_final : int
+        If nonzero and n_steps is not a multiple of save_every, write the final state to the next slot.
+    out : ndarray (N, K, n_out)
+        The saved values (the state first if the model saves it, then its ``saved`` values).
+    s0 : int
+        The slot of the first save.
+    k0 : int
+        The index of the run's first step in the whole simulation (its time is k0 dt).
+    dt : float
+        The step of the whole simulation [s] (the time of step k is k dt).
+    controllers : Controllers
+        The closed-loop inputs, if any.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported by the caller
+        _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final,
+                       out, s0, k0, dt, controllers)  # fmt: skip
+
+
+def _stage_values(nodes, mids, k):
+    """The inputs of step k at its start, half step and end, each a list of m arrays over the robots."""
+    m = nodes.shape[2]
+    start = [nodes[k, :, j] for j in range(m)]
+    if nodes.shape[0] == 1:
+        return start, start, start
+    end = [nodes[k + 1, :, j] for j in range(m)]
+    if mids.shape[0] == 0:
+        return start, [0.5 * (start[j] + end[j]) for j in range(m)], end
+    return start, [mids[k, :, j] for j in range(m)], end
+
+
+def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final,
+                   out, s0, k0, dt, controllers):  # fmt: skip
+    n, H, Z = dyn.size, dyn.heading, dyn.layout
+    N = state.shape[0]
+    P = tuple(params[:, j] for j in range(params.shape[1]))
+    index = np.arange(N)
+    y = [state[:, j].copy() for j in range(n)]
+    cc = [comp[:, j].copy() for j in range(n)]
+    table = nodes.shape[0] > 1
+    U1, U2, U4 = _stage_values(nodes, mids, 0)
+    zero = [0.0 * x for x in U1]
+    slot = s0
+
+    def heading(yy):
+        return (np.cos(yy[H]), np.sin(yy[H])) if H >= 0 else (0.0, 0.0)
+
+    def inputs(t, yy, c, s, U):
+        if not controllers:  # open loop: the nodes hold the rate's inputs already
+            return U
+        o = dyn.observe(Z, P, tuple(yy), c, s)
+        pose = np.stack(np.broadcast_arrays(*o[:3], np.empty(N))[:3], axis=-1)
+        vel = np.stack(np.broadcast_arrays(*o[3:6], np.empty(N))[:3], axis=-1)
+        return _project(dyn, P, controllers.values(t, index, pose, vel, U))
+
+    def rates(values):
+        return _project(dyn, P, values) if controllers else values
+
+    def increment(cs, U1, U2, U4, du, hk, t, exact):
+        c1, s1 = heading(y) if exact else cs
+        k1 = _derivative(dyn, P, tuple(y), inputs(t, y, c1, s1, U1), du, c1, s1)
+        if method == EULER:
+            return [hk * k for k in k1], 0.0
+        hh = 0.5 * hk
+        turns = []
+
+        def stage(k, a, U, ts):
+            yy = [y[q] + a * k[q] for q in range(n)]
+            if H < 0:
+                c, s = 0.0, 0.0
+            elif exact:
+                c, s = np.cos(yy[H]), np.sin(yy[H])
+            else:
+                d = a * k[H]
+                yy[H] = y[H] + d
+                turns.append(np.abs(d))
+                c, s = _turned(c1, s1, d)
+            return _derivative(dyn, P, tuple(yy), inputs(ts, yy, c, s, U), du, c, s)
+
+        k2 = stage(k1, hh, U2, t + hh)
+        k3 = stage(k2, hh, U2, t + hh)
+        k4 = stage(k3, hk, U4, t + hk)
+        h6 = hk / 6.0
+        d = [h6 * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q]) for q in range(n)]
+        turn = np.maximum(np.maximum(turns[0], turns[1]), turns[2]) if turns else 0.0
+        return d, turn
+
+    cs = heading(y)
+    for k in range(n_steps):
+        hk = h_last if k == n_steps - 1 else h
+        if table:
+            U1, U2, U4 = _stage_values(nodes, mids, k)
+            du = rates([(b - a) / hk for a, b in zip(U1, U4)])
+        else:
+            du = rates(zero)
+        t = (k0 + k) * dt
+        d, turn = increment(cs, U1, U2, U4, du, hk, t, False)
+        if H >= 0 and method == RK4:
+            big = turn > _SMALL
+            if np.any(big):
+                exact, _ = increment(cs, U1, U2, U4, du, hk, t, True)
+                d = [np.where(big, e, f) for e, f in zip(exact, d)]
+        for j in range(n):
+            y[j], cc[j] = _kahan(y[j], cc[j], d[j])
+        cs = heading(y)
+        if (k + 1) % save_every == 0:
+            _write(dyn, out, slot, P, y, cs)
+            slot += 1
+    if save_final and n_steps % save_every != 0:
+        _write(dyn, out, slot, P, y, cs)
+    state[:] = np.stack(np.broadcast_arrays(*y), axis=-1)
+    comp[:] = np.stack(np.broadcast_arrays(*cc), axis=-1)
+
+
+def saved_values(dyn: Dynamics, P, y, c, s) -> tuple:
+    """The values a sample keeps: the state (if the model saves it), then the model's ``saved``."""
+    values = tuple(dyn.saved(dyn.layout, P, tuple(y), c, s)) if dyn.n_saved else ()
+    return (tuple(y) if dyn.saves_state else ()) + values
+
+
+def _write(dyn, out, slot, P, y, cs):
+    for j, v in enumerate(saved_values(dyn, P, y, *cs)):
+        out[:, slot, j] = v
+
+
+# -- the compiled path: generated per model ------------------------------------------------------------
+
+
+def _function_path(fn) -> tuple[str, str]:
+    """(module, qualified name) by which a generated kernel imports ``fn``."""
+    module, name = fn.__module__, fn.__qualname__
+    if "<" in name or module in (None, "__main__"):
+        raise ValueError(
+            f"{getattr(fn, '__name__', fn)!r}: a model's function must be defined at the top level of an "
+            "importable module to be compiled"
+        )
+    return module, name
+
+
+def _source_stamp(fn) -> str:
+    """A hash of the source file that defines ``fn`` (so that a changed model makes a new kernel)."""
+    try:
+        return hashlib.sha256(Path(inspect.getsourcefile(fn)).read_bytes()).hexdigest()[:16]
+    except (OSError, TypeError):
+        return "unknown"
+
+
+def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
+    """The Python source of the compiled kernel of ``dyn`` (see the module).
+
+    ``closed``: for each closed-loop input, (first column, size, takes_index) in the user's input vector.
+    """
+    n, H, p, core = dyn.size, dyn.heading, dyn.params.shape[1], dyn.core
+    m = dyn.input_size if closed else dyn.kernel_input_size  # the columns of the nodes
+    mk = dyn.kernel_input_size
+    n_out = (n if dyn.saves_state else 0) + dyn.n_saved
+    fns = {"rate": dyn.rate, "saved": dyn.saved, "observe": dyn.observe}
+    if dyn.aux_rate is not None:
+        fns["aux_rate"] = dyn.aux_rate
+    if dyn.project is not None:
+        fns["project"] = dyn.project
+    lines = [
+        f'"""Generated by wmrdyn.engine.kernel for {dyn.name}: do not edit."""',
+        "import numpy as np",
+        "import numba",
+        "from wmrdyn.engine.kernel import _kahan, _turned",
+    ]
+    stamps = []
+    for role, fn in fns.items():
+        module, name = _function_path(fn)
+        head, _, tail = name.partition(".")
+        lines.append(f"from {module} import {head} as _{role}_owner" if tail else f"from {module} import {name} as _m_{role}")
+        if tail:
+            lines.append(f"_m_{role} = _{role}_owner.{tail}")
+        stamps.append(f"# {role}: {module}.{name} {_source_stamp(fn)}")
+    lines += stamps
+    B, SMALL, HELD = BLOCK, _SMALL, _HELD
+    oY, oC, oD, oT, oCS, oF = 0, n, 2 * n, 3 * n, 3 * n + 1, 3 * n + 3
+    oDU = oF + 3 * m
+    oP = oDU + m
+    rows = oP + p
+    g = ", ".join
+    Z = repr(tuple(int(z) for z in dyn.layout))
+    lines += [f"Z = {Z}", f"B = {B}", ""]
+    ctrl = [f"g{a}" for a in range(len(closed))]
+    cargs = (", t, i, pb, vb, " + g(ctrl)) if closed else ""
+
+    # the whole derivative
+    lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", "def _f(P, y, u, du, c, s):", "    r = _m_rate(Z, P, y, u, du, c, s)"]
+    parts = [f"r[{q}]" for q in range(core)] + [f"_m_aux_rate(Z, P, y, u, du, c, s, {q})" for q in range(core, n)]
+    lines += [f"    return ({g(parts)},)", ""]
+
+    # the rate's inputs at a stage
+    lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def _u(P, y, c, s, U{cargs}):"]
+    if closed:
+        lines += ["    o = _m_observe(Z, P, y, c, s)", "    pb[0] = o[0]; pb[1] = o[1]; pb[2] = o[2]",
+                  "    vb[0] = o[3]; vb[1] = o[4]; vb[2] = o[5]"]  # fmt: skip
+        cols = [f"U[{q}]" for q in range(m)]
+        for a, (first, size, indexed) in enumerate(closed):
+            lines.append(f"    v{a} = g{a}(t, pb, vb, i)" if indexed else f"    v{a} = g{a}(t, pb, vb)")
+            for b in range(size):
+                cols[first + b] = f"v{a}[{b}]"
+        user = f"({g(cols)},)"
+    else:
+        user = "U"
+    lines.append(f"    return _m_project(Z, P, {user})" if dyn.project is not None and closed else f"    return {user}")
+    lines.append("")
+
+    # one step's increment, and the same with cos and sin of every stage's heading
+    def stage(knew, kold, a, Uname, ts, cvar, svar, exact):
+        ys = [f"y[{q}] + {a} * {kold}[{q}]" for q in range(n)]
+        out = []
+        if H >= 0 and not exact:
+            out.append(f"    d{knew} = {a} * {kold}[{H}]")
+            out.append(f"    {cvar}, {svar} = _turned(c1, s1, d{knew})")
+            ys[H] = f"y[{H}] + d{knew}"
+            out.append(f"    y{knew} = ({g(ys)},)")
+        else:
+            out.append(f"    y{knew} = ({g(ys)},)")
+            out.append(f"    {cvar}, {svar} = " + (f"np.cos(y{knew}[{H}]), np.sin(y{knew}[{H}])" if H >= 0 else "0.0, 0.0"))
+        targs = f", {ts}, i, pb, vb, {g(ctrl)}" if closed else ""
+        out.append(f"    k{knew} = _f(P, y{knew}, _u(P, y{knew}, {cvar}, {svar}, {Uname}{targs}), du, {cvar}, {svar})")
+        return out
+
+    for exact in (False, True):
+        name = "_exact" if exact else "_increment"
+        lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def {name}(method, P, c1, s1, y, U1, U2, U4, du, h{cargs}):"]
+        if exact:
+            lines.append(f"    c1, s1 = np.cos(y[{H}]), np.sin(y[{H}])" if H >= 0 else "    c1, s1 = 0.0, 0.0")
+        targs = f", t, i, pb, vb, {g(ctrl)}" if closed else ""
+        lines.append(f"    k1 = _f(P, y, _u(P, y, c1, s1, U1{targs}), du, c1, s1)")
+        lines.append("    if method == 0:")
+        lines.append(f"        return ({g(f'h * k1[{q}]' for q in range(n))}, 0.0 * h)")
+        lines.append("    hh = 0.5 * h")
+        lines += stage(2, "k1", "hh", "U2", "t + hh", "c2", "s2", exact)
+        lines += stage(3, "k2", "hh", "U2", "t + hh", "c3", "s3", exact)
+        lines += stage(4, "k3", "h", "U4", "t + h", "c4", "s4", exact)
+        lines.append("    h6 = h / 6.0")
+        turn = "max(max(abs(d2), abs(d3)), abs(d4))" if H >= 0 and not exact else "0.0 * h"
+        dys = [f"h6 * (k1[{q}] + 2.0 * k2[{q}] + 2.0 * k3[{q}] + k4[{q}])" for q in range(n)]
+        lines += [f"    return ({g(dys)}, {turn})", ""]
+
+    def tup(offset, count):
+        return "(" + g(f"W[{(offset + q) * B} + j]" for q in range(count)) + ("," if count == 1 else "") + ")" if count else "()"
+
+    # the driver and one block
+    sig = "params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final, out, s0, k0, dt"
+    csig = (", " + g(ctrl)) if closed else ""
+    lines += [
+        f"@numba.njit(parallel=True, cache={not closed}, fastmath=False, error_model='numpy')",
+        f"def advance({sig}{csig}):",
+        "    N = state.shape[0]",
+        f"    for b in numba.prange((N + {B - 1}) // {B}):",
+        f"        lo = np.int64(b) * {B}",
+        f"        _block(lo, min(N, lo + {B}), {sig}{csig})",
+        "",
+        "@numba.njit(fastmath=False, error_model='numpy')",
+        f"def _block(lo, hi, {sig}{csig}):",
+        "    L = hi - lo",
+        "    last = nodes.shape[1] - 1",
+        "    table = nodes.shape[0] > 1",
+        "    averaged = mids.shape[0] == 0",
+        "    prow = params.shape[0] - 1",
+        f"    W = np.zeros({rows * B})",
+        "    pb = np.empty(3)",
+        "    vb = np.empty(3)",
+        "    for j in range(L):",
+        "        i = lo + j",
+        f"        for q in range({n}):",
+        f"            W[q * {B} + j] = state[i, q]",
+        f"            W[({oC} + q) * {B} + j] = comp[i, q]",
+        f"        for q in range({p}):",
+        f"            W[({oP} + q) * {B} + j] = params[min(i, prow), q]",
+        "        _load(W, j, nodes, mids, 0, min(i, last), False, averaged, h)",
+        "    _cos_sin(W, L)",
+        "    until_save = save_every",
+        "    slot = s0",
+        f"    S = np.empty((L, {HELD}, {max(n_out, 1)}))",
+        "    held = 0",
+        "    for k in range(n_steps):",
+        "        hk = h_last if k == n_steps - 1 else h",
+        "        t = (k0 + k) * dt",
+        "        if table:",
+        "            for j in range(L):",
+        "                _load(W, j, nodes, mids, k, min(lo + j, last), True, averaged, hk)",
+        "        if method == 1:",
+        f"            _steps(W, L, 1, hk, t, lo, pb, vb{csig})",
+        "        else:",
+        f"            _steps(W, L, 0, hk, t, lo, pb, vb{csig})",
+    ]
+    if H >= 0:
+        lines += [
+            "        if method == 1:",
+            "            for j in range(L):",
+            f"                if W[{oT * B} + j] > {SMALL}:",
+            f"                    _exact_step(W, j, hk, t, lo, pb, vb{csig})",
+        ]
+    lines += [
+        f"        for q in range({n}):",
+        "            for j in range(L):",
+        f"                o = q * {B} + j",
+        f"                W[o], W[{oC * B} + o] = _kahan(W[o], W[{oC * B} + o], W[{oD * B} + o])",
+        "        _cos_sin(W, L)",
+        "        until_save -= 1",
+        "        if until_save == 0:",
+        "            until_save = save_every",
+        "            _save(W, L, S, held)",
+        "            held += 1",
+        f"            if held == {HELD}:",
+        "                _flush(S, lo, L, held, out, slot)",
+        "                slot += held",
+        "                held = 0",
+        "    if save_final != 0 and until_save != save_every:",
+        "        _save(W, L, S, held)",
+        "        held += 1",
+        "    _flush(S, lo, L, held, out, slot)",
+        "    for j in range(L):",
+        f"        for q in range({n}):",
+        f"            state[lo + j, q] = W[q * {B} + j]",
+        f"            comp[lo + j, q] = W[({oC} + q) * {B} + j]",
+        "",
+    ]
+    # the step of every lane: a loop over the block with the model's arithmetic inlined
+    targs = f", t, lo + j, pb, vb, {g(ctrl)}" if closed else ""
+    lane = [
+        f"        P = {tup(oP, p)}",
+        f"        y = {tup(oY, n)}",
+        f"        U1 = {tup(oF, m)}",
+        f"        U2 = {tup(oF + m, m)}",
+        f"        U4 = {tup(oF + 2 * m, m)}",
+        f"        du = {tup(oDU, m)}",
+    ]
+    if closed and dyn.project is not None:
+        lane.append("        du = _m_project(Z, P, du)")
+    lines += ["@numba.njit(fastmath=False, inline='always', error_model='numpy')", f"def _steps(W, L, method, hk, t, lo, pb, vb{csig}):", "    for j in range(L):"]
+    lines += lane
+    lines.append(f"        d = _increment(method, P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U2, U4, du, hk{targs})")
+    lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
+    lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
+    lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _exact_step(W, j, hk, t, lo, pb, vb{csig}):", "    if True:"]
+    lines += lane
+    lines.append(f"        d = _exact(1, P, 0.0, 0.0, y, U1, U2, U4, du, hk{targs})")
+    lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
+    lines.append("")
+    # inputs into the block: start, half step, end and the slope over the step
+    lines += [
+        "@numba.njit(fastmath=False, error_model='numpy')",
+        "def _load(W, j, nodes, mids, k, q, table, averaged, hk):",
+        f"    for a in range({m}):",
+        "        f1 = nodes[k, q, a]",
+        "        f4 = nodes[k + 1, q, a] if table else f1",
+        "        if not table:",
+        "            f2 = f1",
+        "        elif averaged:",
+        "            f2 = 0.5 * (f1 + f4)",
+        "        else:",
+        "            f2 = mids[k, q, a]",
+        f"        W[({oF} + a) * {B} + j] = f1",
+        f"        W[({oF + m} + a) * {B} + j] = f2",
+        f"        W[({oF + 2 * m} + a) * {B} + j] = f4",
+        f"        W[({oDU} + a) * {B} + j] = (f4 - f1) / hk if table else 0.0",
+        "",
+        "@numba.njit(fastmath=False, error_model='numpy')",
+        "def _cos_sin(W, L):",
+        "    for j in range(L):",
+    ]
+    if H >= 0:
+        lines += [f"        W[{oCS * B} + j] = np.cos(W[{H * B} + j])", f"        W[{(oCS + 1) * B} + j] = np.sin(W[{H * B} + j])"]
+    else:
+        lines += ["        pass"]
+    lines += [
+        "",
+        "@numba.njit(fastmath=False, error_model='numpy')",
+        "def _save(W, L, S, held):",
+        "    for j in range(L):",
+        f"        P = {tup(oP, p)}",
+        f"        y = {tup(oY, n)}",
+        f"        c, s = W[{oCS * B} + j], W[{(oCS + 1) * B} + j]",
+    ]
+    if dyn.saves_state:
+        lines += [f"        S[j, held, {q}] = y[{q}]" for q in range(n)]
+    if dyn.n_saved:
+        lines.append("        v = _m_saved(Z, P, y, c, s)")
+        base = n if dyn.saves_state else 0
+        lines += [f"        S[j, held, {base + q}] = v[{q}]" for q in range(dyn.n_saved)]
+    lines += [
+        "",
+        "@numba.njit(fastmath=False, error_model='numpy')",
+        "def _flush(S, lo, L, held, out, slot):",
+        "    for j in range(L):",
+        "        R = out[lo + j]",
+        "        for b in range(held):",
+        f"            for q in range({n_out}):",
+        "                R[slot + b, q] = S[j, b, q]",
+        "",
+    ]
+    del mk
+    return "\n".join(lines) + "\n"
+
+
+def kernel_folder() -> Path:
+    """Where the generated kernels are written: ``WMRDYN_KERNEL_DIR``, else a folder of the user's cache."""
+    folder = os.environ.get("WMRDYN_KERNEL_DIR")
+    if folder:
+        return Path(folder)
+    base = os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "wmrdyn-kernels"
+
+
+_LOADED: dict[str, object] = {}
+
+
+def kernel_module(dyn: Dynamics, closed: tuple = ()):
+    """The generated module of ``dyn``'s kernel (written and imported once per process)."""
+    source = kernel_source(dyn, closed)
+    key = hashlib.sha256(source.encode()).hexdigest()[:20]
+    if key in _LOADED:
+        return _LOADED[key]
+    name = f"wmrdyn_kernel_{key}"
+    folder = kernel_folder()
+    path = folder / f"{name}.py"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not path.exists() or path.read_text() != source:
+            fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+            with os.fdopen(fd, "w") as f:
+                f.write(source)
+            os.replace(tmp, path)
+    except OSError:  # no writable cache: a private folder for this process (compiled, not cached)
+        folder = Path(tempfile.mkdtemp(prefix="wmrdyn-kernels-"))
+        path = folder / f"{name}.py"
+        path.write_text(source)
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    _LOADED[key] = module
+    return module
+
+
+def compiled(dyn: Dynamics, closed: tuple = ()):
+    """The compiled kernel of ``dyn``: ``advance(params, state, comp, nodes, mids, method, n_steps, h,
+    h_last, save_every, save_final, out, s0, k0, dt[, controllers...])``, the arguments of
+    :func:`advance_numpy` (the closed-loop functions last, in the order of ``closed``)."""
+    if not HAVE_NUMBA:
+        raise RuntimeError("Numba is not available")
+    return kernel_module(dyn, closed).advance

@@ -1,0 +1,191 @@
+"""A wheeled robot as a model of the engine (:mod:`wmrdyn.engine.protocol`).
+
+Two descriptions, both the constrained dynamics of :mod:`wmrdyn.wheeled.robot`:
+
+- fixed geometry (no steerable wheels and no castors): the mobility coordinates of
+  :mod:`wmrdyn.wheeled.fixed_dynamics`, in which the constraints cannot drift;
+- steering or castors (car-like, tricycles, castor drives): the state y = (eta, xi, s, c) of pose,
+  body velocity, steering states and castor angles, whose rate is the KKT solution of
+  :meth:`~wmrdyn.WheeledRobot.forward_dynamics` written as scalar arithmetic in
+  :mod:`wmrdyn.wheeled.steered_dynamics` (compiled like every model); a steering linkage of the
+  user's, which is NumPy code, runs the same state through the robot's own NumPy solve.
+
+Either way the samples give what the robot records: tau holds B w + tau, kinetic_energy the body's,
+wheel spins' and steered wheels' yaw energy, ``extra`` the wheel torques, the wheel rates, the
+constraint forces (for one robot, or when asked for), the steering states, rates, angles and torques
+and the castor angles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import _validate as check
+from ..engine.protocol import Dynamics, register_jitable
+from .fixed_dynamics import fixed_dynamics
+
+__all__ = ["robot_dynamics"]
+
+_POST_ROBOT_SAMPLES = 1 << 16  # robot-samples per block of the after-the-fact quantities (bounds memory)
+
+
+def _no_steering(name, value):
+    return ValueError(f"{name}: this robot has no steerable wheels, got {check._show(value)}")
+
+
+def _refuse_other(name, value):
+    return TypeError(f"{name}: a WheeledRobot takes no {name}")
+
+
+def robot_dynamics(robot, coordinates=None, *, batch=True, constraint_forces=False) -> Dynamics:
+    """The :class:`~wmrdyn.engine.protocol.Dynamics` of ``robot`` (N robots of one layout for a chassis of shape (N,))."""
+    if coordinates not in (None, "body"):
+        raise ValueError(
+            "coordinates: a WheeledRobot integrates its pose and admissible body velocity; "
+            f"expected 'body' or None, got {check._show(coordinates)}"
+        )
+    if len(robot.body.batch_shape) > 1:
+        raise ValueError(f"model: expected chassis parameters of shape () or (N,), got batch shape {robot.body.batch_shape}")
+
+    def refuse(name, value):
+        if name in ("steering", "steering_rates"):
+            return _no_steering(name, value)
+        return _refuse_other(name, value)
+
+    if robot.steering_size == 0 and robot.n_castors == 0:
+        return fixed_dynamics(robot, batch=batch, constraint_forces=constraint_forces, refuse=refuse)
+    return _steered(robot, batch=batch, constraint_forces=constraint_forces, refuse=refuse)
+
+
+@register_jitable
+def _state_observe(Z, P, y, c, s):
+    """The pose of B in I and xi in B: the first six entries of the state."""
+    return y[0], y[1], y[2], y[3], y[4], y[5]
+
+
+@register_jitable
+def _nothing(Z, P, y, c, s):
+    return ()
+
+
+def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
+    from . import steered_dynamics as sd
+    from .robot import _check_admissible, _mtv
+
+    k, nc = robot.steering_size, robot.n_castors
+    N = int(np.prod(robot.body.batch_shape)) if robot.body.batch_shape else 1
+    try:
+        layout, params = sd.layout(robot), sd.parameters(robot)
+        rate, aux_rate, compiled = sd.rate, sd.aux_rate, True
+    except NotImplementedError:  # a linkage of the user's: the robot's own NumPy solve
+        layout, params, compiled = (), np.zeros((N, 0)), False
+        rate, aux_rate = _numpy_rate(robot), _numpy_aux_rate(robot)
+
+    def start(values):
+        eta, xi = values["pose"], values["velocity"]
+        s0 = values.get("steering", np.zeros(k))
+        per_robot = xi.ndim == 2 or (k > 0 and s0.ndim == 2)
+        Nr = max(x.shape[0] if x.ndim == 2 else 1 for x in (eta, xi, s0))
+        xi_b, s_b = np.broadcast_to(xi, (Nr, 3)), np.broadcast_to(s0, (Nr, k))
+        _check_admissible(robot, xi_b if Nr > 1 else xi_b[0], s_b if Nr > 1 else s_b[0], per_robot=per_robot and Nr > 1)
+        parts = [np.broadcast_to(x, (Nr, x.shape[-1])) for x in (eta, xi, s0)] + [np.zeros((Nr, nc))]
+        return np.concatenate(parts, axis=-1)
+
+    record_lambda = (constraint_forces or not batch) and robot.n_constraints > 0
+
+    def finish(t, samples, inputs, slopes):
+        N_, K = samples.shape[:2]
+        w = np.broadcast_to(inputs["wheel_torques"], (N_, K, robot.n_inputs))
+        f = np.broadcast_to(inputs["tau"], (N_, K, 3))
+        s_dot = np.broadcast_to(inputs["steering_rates"], (N_, K, k)) if k else np.zeros((N_, K, 0))
+        s_ddot = np.broadcast_to(slopes["steering_rates"], (N_, K, k)) if k else None
+        applied = np.empty((N_, K, 3))
+        energy = np.empty((N_, K))
+        extra = {"wheel_torques": w, "wheel_rates": np.empty((N_, K, robot.n_wheels))}
+        if record_lambda:
+            extra["constraint_forces"] = np.empty((N_, K, robot.n_constraints))
+        if k:
+            extra["steering"] = np.ascontiguousarray(samples[:, :, 6 : 6 + k])
+            extra["steering_rates"] = s_dot
+            extra["steering_angles"] = robot.steering_angles(extra["steering"])
+            extra["steering_torques"] = np.empty((N_, K, len(robot._steerable)))
+        if nc:
+            extra["castor_angles"] = np.ascontiguousarray(samples[:, :, 6 + k : 6 + k + nc])
+        # in blocks of samples, each laid out samples first and robots second (the chassis' batch axis last)
+        block = max(1, _POST_ROBOT_SAMPLES // N_)
+        for a in range(0, K, block):
+            part = slice(a, min(K, a + block))
+            Y = np.swapaxes(samples[:, part], 0, 1)
+            xi, s, c = Y[..., 3:6], Y[..., 6 : 6 + k], Y[..., 6 + k : 6 + k + nc]
+            wp, fp, sdp = (np.swapaxes(x[:, part], 0, 1) for x in (w, f, s_dot))
+            T = robot._terms(s)
+            # tau = B w + tau_ext;  T = 1/2 xi^T D_w xi (+ the steered wheels' yaw)
+            applied[:, part] = np.swapaxes(_mtv(T.H[..., robot._driven_rows, :], wp) + fp, 0, 1)
+            energy[:, part] = np.swapaxes(robot._energy(xi, s if k else None, sdp if k else None), 0, 1)
+            extra["wheel_rates"][:, part] = np.swapaxes(robot._rates(xi, s if k else None, c if nc else None), 0, 1)
+            if record_lambda or k:
+                sddp = np.swapaxes(s_ddot[:, part], 0, 1) if k else None
+                xi_dot, lam = robot._accelerations(xi, wp, s, sdp, fp, sddp)
+                if record_lambda:
+                    extra["constraint_forces"][:, part] = np.swapaxes(lam, 0, 1)
+                if k:
+                    extra["steering_torques"][:, part] = np.swapaxes(robot._steering_torques(xi_dot, s, sdp, sddp), 0, 1)
+        return {"tau": applied, "kinetic_energy": energy, "extra": extra}
+
+    n_s = len(robot._steerable)
+    values = 10 + robot.n_inputs + robot.n_wheels + (robot.n_constraints if record_lambda else 0) + 2 * k + 2 * n_s + nc
+    inputs = (("wheel_torques", robot.n_inputs), ("tau", 3)) + ((("steering_rates", k),) if k else ())
+    state = ("x", "y", "psi", "u", "v", "r") + tuple(f"s_{j}" for j in range(k)) + tuple(f"castor_{j}" for j in range(nc))
+    return Dynamics(
+        name="a wheeled robot with steering or castors",
+        state=state,
+        heading=2,
+        layout=layout,
+        params=params,
+        inputs=inputs,
+        initial=(("steering", k),) if k else (),
+        start=start,
+        rate=rate,
+        aux_rate=aux_rate,
+        n_core=6,
+        saved=_nothing,
+        observe=_state_observe,
+        finish=finish,
+        n_saved=0,
+        saves_state=True,
+        values_per_sample=values,
+        compiled=compiled,
+        certified=(),
+        options={"refuse": refuse},
+    )
+
+
+def _numpy_rate(robot):
+    """The rate of a robot with a linkage of the user's, through the robot's own NumPy KKT solve."""
+    k, n_in = robot.steering_size, robot.n_inputs
+
+    def rate(Z, P, y, u, du, c, s):
+        Y = np.stack(np.broadcast_arrays(*y), axis=-1)
+        U = np.stack(np.broadcast_arrays(*u, Y[..., 0]), axis=-1)[..., :-1]
+        dU = np.stack(np.broadcast_arrays(*du, Y[..., 0]), axis=-1)[..., :-1]
+        xi, st = Y[..., 3:6], Y[..., 6 : 6 + k]
+        w, tau, s_dot, s_ddot = U[..., :n_in], U[..., n_in : n_in + 3], U[..., n_in + 3 :], dU[..., n_in + 3 :]
+        bad = ~np.all(np.isfinite(Y), axis=-1)  # diverged robots: a NaN rate, reported after the run
+        xi_dot, _ = robot._accelerations(np.where(bad[..., None], 0.0, xi), w, np.where(bad[..., None], 0.0, st), s_dot, tau, s_ddot)
+        xi_dot = np.where(bad[..., None], np.nan, xi_dot)
+        return (c * y[3] - s * y[4], s * y[3] + c * y[4], y[5], xi_dot[..., 0], xi_dot[..., 1], xi_dot[..., 2])
+
+    return rate
+
+
+def _numpy_aux_rate(robot):
+    k, n_in = robot.steering_size, robot.n_inputs
+
+    def aux_rate(Z, P, y, u, du, c, s, i):
+        if i < 6 + k:
+            return u[n_in + 3 + (i - 6)]
+        xi = np.stack(np.broadcast_arrays(y[3], y[4], y[5]), axis=-1)
+        j = i - 6 - k
+        return np.sum(robot.wheels[robot._castors[j]].steering_rate_row(y[i]) * xi, axis=-1)
+
+    return aux_rate
