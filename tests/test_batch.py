@@ -9,12 +9,25 @@ import numpy as np
 import pytest
 
 import wmrdyn
-from wmrdyn.engine import batch as batch_module
-from wmrdyn.engine import kernels as K
+from wmrdyn.engine import kernel as K
+from wmrdyn.engine import simulate as batch_module  # the engine: simulate, simulate_batch, their chunking
+from wmrdyn.engine.protocol import HAVE_NUMBA
 from wmrdyn.model.closed_form import torque_free_motion
 
-needs_numba = pytest.mark.skipif(not K.HAVE_NUMBA, reason="Numba is not installed or is disabled")
-BACKENDS = ["numpy"] + (["numba"] if K.HAVE_NUMBA else [])
+needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="Numba is not installed or is disabled")
+BACKENDS = ["numpy"] + (["numba"] if HAVE_NUMBA else [])
+
+
+def _watch_kernels(monkeypatch, record):
+    """Make every kernel call of the engine, compiled or NumPy, call ``record(n_steps)`` first."""
+    compiled, numpy_twin = K.compiled, K.advance_numpy
+
+    def watched_compiled(*a, **kw):
+        kernel = compiled(*a, **kw)
+        return lambda *args: record(args[6]) or kernel(*args)
+
+    monkeypatch.setattr(K, "compiled", watched_compiled)
+    monkeypatch.setattr(K, "advance_numpy", lambda dyn, *args, **kw: record(args[6]) or numpy_twin(dyn, *args, **kw))
 
 BODY = wmrdyn.RigidBody(12.0, 0.7, (0.15, -0.08))
 XI0 = np.array([0.8, -0.3, 2.0])
@@ -197,9 +210,7 @@ def test_energy_is_constant_without_forces_in_centroidal_coordinates():
 
 def test_single_simulation_of_ten_thousand_steps_is_one_kernel_call(monkeypatch):
     calls = []
-    real = K.advance_numba if K.HAVE_NUMBA else K.advance_numpy
-    name = "advance_numba" if K.HAVE_NUMBA else "advance_numpy"
-    monkeypatch.setattr(K, name, lambda *a: calls.append(a[7]) or real(*a))
+    _watch_kernels(monkeypatch, calls.append)
     run = wmrdyn.simulate(BODY, duration=10.0, dt=1e-3, velocity=XI0, tau=(1.0, 0.0, 0.1))
     assert len(run) == 10_001 and calls == [10_000]
 
@@ -212,17 +223,16 @@ def test_threads_caps_numba_and_is_restored(monkeypatch):
     import numba
 
     seen = []
-    real = K.advance_numba
-    monkeypatch.setattr(K, "advance_numba", lambda *a: seen.append(numba.get_num_threads()) or real(*a))
+    _watch_kernels(monkeypatch, lambda n: seen.append(numba.get_num_threads()))
     before = numba.get_num_threads()
-    wmrdyn.simulate_batch(BODY, duration=0.05, dt=1e-2, velocity=XI0, tau=np.zeros((40, 3)), threads=1)
+    wmrdyn.simulate_batch(BODY, duration=0.05, dt=1e-2, velocity=XI0, tau=np.zeros((40, 3)), threads=1, backend="numba")
     assert seen == [1]
     assert numba.get_num_threads() == before
-    wmrdyn.simulate_batch(BODY, duration=0.05, dt=1e-2, velocity=XI0, threads=K.max_threads())
+    wmrdyn.simulate_batch(BODY, duration=0.05, dt=1e-2, velocity=XI0, threads=K.max_threads(), backend="numba")
     assert seen[-1] == K.max_threads()
 
 
-@pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2"] + ([10_000] if K.HAVE_NUMBA else []))
+@pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2"] + ([10_000] if HAVE_NUMBA else []))
 def test_bad_threads(threads):
     with pytest.raises(ValueError, match="threads"):
         wmrdyn.simulate_batch(BODY, duration=0.1, dt=1e-2, threads=threads)
@@ -254,7 +264,7 @@ def test_progress_false_draws_nothing(capsys):
 
 def test_numba_can_be_disabled_by_the_environment():
     code = (
-        "import wmrdyn, wmrdyn.engine.kernels as K, sys, numpy as np;"
+        "import wmrdyn, wmrdyn.engine.protocol as K, sys, numpy as np;"
         "r = wmrdyn.simulate_batch(wmrdyn.RigidBody(12, 0.7, (0.15, -0.08)), duration=1, dt=1e-2, velocity=(0.8, -0.3, 2));"
         "print(K.HAVE_NUMBA, 'numba' in sys.modules, r.pose.shape)"
     )

@@ -21,11 +21,27 @@ DOCS = ROOT / "docs"
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 BENCHMARKS = (DOCS / "benchmarks.md").read_text(encoding="utf-8")
 
-# the modules with a page of their own in docs/api/modules/; the engine's parts (kernels, the wheeled
-# simulators, peers, cli) are documented in their docstrings only
-API_MODULES = ["body", "spatial", "kinematics", "closed_form", "inputs", "integrators", "simulate", "batch",
-               "trajectory", "wheels", "steering", "robot", "drives", "scenario", "plots", "symbolic"]
-ENGINE_MODULES = {"kernels", "wheeled_kernels", "wheeled_batch", "wheeled_simulate", "peers", "cli"}
+SRC = ROOT / "src" / "wmrdyn"
+# the subpackages documented as a whole, on one page, by their __all__ (their modules are its parts)
+WHOLE_SUBPACKAGES = {"symbolic"}
+
+
+def public_modules():
+    """Every public module, as its page is named in docs/api/modules/: ``SUBPACKAGE.MODULE`` (a top-level
+    module by its own name, a subpackage of WHOLE_SUBPACKAGES by its name); a name starting with ``_`` is
+    private and has no page."""
+    found = {p.stem for p in SRC.glob("*.py") if not p.stem.startswith("_")}
+    for package in SRC.iterdir():
+        if package.name.startswith("_") or not (package / "__init__.py").is_file():
+            continue
+        if package.name in WHOLE_SUBPACKAGES:
+            found.add(package.name)
+        else:
+            found |= {f"{package.name}.{p.stem}" for p in package.glob("*.py") if not p.stem.startswith("_")}
+    return sorted(found)
+
+
+API_MODULES = public_modules()
 
 
 def prose(text):
@@ -77,11 +93,22 @@ def test_every_public_module_has_its_page(api_html, module):
 
 
 def test_the_reference_lists_every_public_module():
+    assert {"engine.protocol", "engine.kernel", "engine.simulate", "model.body", "model.body_dynamics",
+            "wheeled.robot_dynamics", "wheeled.fixed_dynamics", "wheeled.steered_dynamics", "symbolic"} <= set(API_MODULES)
     index = (DOCS / "api" / "index.rst").read_text(encoding="utf-8")
-    listed = set(re.findall(r"^\s+modules/(\w+)\s*$", index, flags=re.M))
-    assert listed == set(API_MODULES)
-    on_disk = {p.stem for p in (ROOT / "src" / "wmrdyn").glob("*.py") if not p.stem.startswith("_")} | {"symbolic"}
-    assert on_disk - ENGINE_MODULES == set(API_MODULES), "a new public module needs a page in docs/api/modules/"
+    listed = re.findall(r"^\s+modules/([\w.]+)\s*$", index, flags=re.M)
+    assert sorted(listed) == API_MODULES, "a new public module needs a page in docs/api/modules/, listed in index.rst"
+    pages = sorted(p.stem for p in (DOCS / "api" / "modules").glob("*.rst"))
+    assert pages == API_MODULES, "docs/api/modules/ should hold one page per public module, and no other"
+    # the index groups the pages by subpackage, one toctree each, captioned with the subpackage's name
+    grouped = []
+    for caption, body in re.findall(r"^\.\. toctree::\n(?:[ ]+:\w+:.*\n)*?[ ]+:caption: (.*)\n(?:[ ]+:\w+:.*\n)*((?:\n|[ ]+\S.*\n)*)",
+                                    index, flags=re.M):
+        for module in re.findall(r"^[ ]+modules/([\w.]+)[ ]*$", body, flags=re.M):
+            assert caption.startswith(f"wmrdyn.{module.split('.')[0]}:"), f"modules/{module} is listed under {caption!r}"
+            grouped.append(module)
+    assert sorted(grouped) == API_MODULES, "every module page belongs in its subpackage's toctree"
+
 
 
 # -- links and references -------------------------------------------------------------------------------

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import wmrdyn
-from wmrdyn.engine import kernels
-from wmrdyn.engine.wheeled_batch import reduced_dynamics
+from wmrdyn.model import body_dynamics
+from wmrdyn.wheeled.fixed_dynamics import reduced_dynamics
 
 RNG = np.random.default_rng(20240611)
 CASES = [(RNG.uniform(2, 20), RNG.uniform(0.1, 2), RNG.uniform(-0.3, 0.3, 2), RNG.uniform(-2, 2, 3), RNG.uniform(-3, 3, 3),
@@ -140,17 +140,19 @@ def test_8_centroidal_coordinates(case):
     body, m, I, xb, yb, xi, xi_dot, psi, (Fx, Fy, Mz) = case
     u, v, r = xi
     pB = np.array([0.7, -1.1])
-    y = kernels.centroidal_state(xb, yb, *pB, psi, u, v, r)
+    y = body_dynamics.centroidal_state(xb, yb, *pB, psi, u, v, r)
     R, P = rot(psi), np.array([xb, yb])
     np.testing.assert_allclose(y[:2], pB + R @ P)
     np.testing.assert_allclose(y[3:5], R @ [u - r * yb, v + r * xb])
-    back = kernels.body_state(xb, yb, *y)
+    back = body_dynamics.body_state(xb, yb, *y)
     np.testing.assert_allclose(back[:2], pB)
     np.testing.assert_allclose(back[3:5], R.T @ np.array(y[3:5]) + r * np.array([yb, -xb]))
-    rate = kernels.state_rate(kernels.CENTROIDAL, m, I, xb, yb, *y, Fx, Fy, Mz)
+    P_ = (m, 1.0 / m, 1.0 / I, xb, yb, I)
+    c, s = np.cos(y[2]), np.sin(y[2])
+    rate = body_dynamics.centroidal_rate((), P_, y, (Fx, Fy, Mz), (0.0, 0.0, 0.0), c, s)
     np.testing.assert_allclose(rate, [y[3], y[4], r, *(R @ [Fx, Fy] / m), (Mz - (xb * Fy - yb * Fx)) / I])
     # torque-free: the rate depends only on components that do not change
-    free = kernels.state_rate(kernels.CENTROIDAL, m, I, xb, yb, *y, 0.0, 0.0, 0.0)
+    free = body_dynamics.centroidal_rate((), P_, y, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), c, s)
     np.testing.assert_allclose(free, [y[3], y[4], r, 0, 0, 0])
 
 

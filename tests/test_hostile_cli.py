@@ -114,7 +114,7 @@ def test_an_integer_too_long_for_python_is_invalid_toml_naming_the_file(tmp_path
 @pytest.fixture
 def no_simulation(monkeypatch):
     """Fail the test if the run gets as far as simulating."""
-    module = sys.modules["wmrdyn.simulate"]
+    module = sys.modules["wmrdyn.engine.simulate"]
 
     def refuse(*args, **kwargs):
         raise AssertionError("simulated although the run should have been refused first")
@@ -373,7 +373,7 @@ def test_api_errors_in_the_scenarios_words(tmp_path, capsys, monkeypatch, error,
     def fail(*args, **kwargs):
         raise error
 
-    monkeypatch.setattr(sys.modules["wmrdyn.simulate"], "simulate", fail)
+    monkeypatch.setattr(sys.modules["wmrdyn.engine.simulate"], "simulate", fail)
     scenario = short_scenario(tmp_path)
     assert main(["simulate", str(scenario), "--out", str(tmp_path / "o")]) == status
     line = one_line(capsys.readouterr().err)

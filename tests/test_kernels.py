@@ -9,44 +9,56 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wmrdyn
-from wmrdyn.engine import kernels as K
+from wmrdyn.engine import kernel as K
 from wmrdyn.engine.integrators import RK4, Euler
+from wmrdyn.engine.protocol import HAVE_NUMBA
+from wmrdyn.model import body_dynamics as BD
 
-needs_numba = pytest.mark.skipif(not K.HAVE_NUMBA, reason="Numba is not installed or is disabled")
+needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="Numba is not installed or is disabled")
 
 BODY = wmrdyn.RigidBody(12.0, 0.7, (0.15, -0.08))
 XI0 = np.array([0.8, -0.3, 2.0])
 
 
 def _robots(N, seed=0):
+    """(rng, params, state): per-robot rigid-body parameters in the model's row layout
+    (m, 1/m, 1/I_cz, x_bc, y_bc, I_cz) and random states."""
     rng = np.random.default_rng(seed)
-    params = np.column_stack(
-        [rng.uniform(1, 20, N), rng.uniform(0.1, 2, N), rng.uniform(-0.3, 0.3, N), rng.uniform(-0.3, 0.3, N)]
-    )
+    m, I, xb, yb = rng.uniform(1, 20, N), rng.uniform(0.1, 2, N), rng.uniform(-0.3, 0.3, N), rng.uniform(-0.3, 0.3, N)
+    params = np.column_stack([m, 1.0 / m, 1.0 / I, xb, yb, I])
     state = np.column_stack([rng.normal(size=(N, 2)), rng.uniform(-3, 3, N), rng.normal(size=(N, 2)), rng.uniform(-3, 3, N)])
     return rng, params, state
 
 
-def _run(advance, params, state, tau_nodes, tau_mids, method, coords, n_steps, h, h_last, save_every, chunks=1):
-    """Run ``advance`` over n_steps in ``chunks`` pieces as batch.py does; returns (state, pose, vel)."""
+def _advance(backend, coords):
+    """The kernel of the rigid body in ``coords`` as ``advance(params, state, comp, nodes, mids, method,
+    n_steps, h, h_last, save_every, save_final, out, s0, k0, dt)``: compiled or its NumPy twin."""
+    dyn = BODY.dynamics(coords)
+    if backend == "numba":
+        return K.compiled(dyn)
+    return lambda *a: K.advance_numpy(dyn, *a[:13], k0=a[13], dt=a[14])
+
+
+def _run(backend, params, state, tau_nodes, tau_mids, method, coords, n_steps, h, h_last, save_every, chunks=1):
+    """Run the kernel over n_steps in ``chunks`` pieces as the engine does; returns (state, pose, vel)."""
+    advance = _advance(backend, coords)
     N = state.shape[0]
     K_slots = n_steps // save_every + (n_steps % save_every != 0)
     s, c = state.copy(), np.zeros_like(state)
-    out_pose, out_vel = np.full((N, K_slots, 3), np.nan), np.full((N, K_slots, 3), np.nan)
-    out_energy = np.full((N, K_slots), np.nan)
+    out = np.full((N, K_slots, 7), np.nan)  # x, y, psi, u, v, r, T
     bounds = np.linspace(0, n_steps, chunks + 1).astype(int)
     for k0, k1 in zip(bounds[:-1], bounds[1:]):
         n = k1 - k0
         last = k1 == n_steps
         nodes = tau_nodes if tau_nodes.shape[0] == 1 else np.ascontiguousarray(tau_nodes[k0 : k1 + 1])
         mids = tau_mids if tau_mids.shape[0] == 0 else np.ascontiguousarray(tau_mids[k0:k1])
-        advance(params, s, c, nodes, mids, method, coords, n, h, h_last if last else h,
-                save_every, 1 if last else 0, out_pose, out_vel, out_energy, k0 // save_every)  # fmt: skip
-    assert not np.isnan(out_energy).any()
-    return s, out_pose, out_vel
+        advance(params, s, c, nodes, mids, method, n, h, h_last if last else h,
+                save_every, 1 if last else 0, out, k0 // save_every, k0, h)  # fmt: skip
+    assert not np.isnan(out[:, :, 6]).any()
+    return s, out[:, :, 0:3], out[:, :, 3:6]
 
 
-CASES = [(method, coords) for method in (K.EULER, K.RK4) for coords in (K.BODY, K.CENTROIDAL)]
+CASES = [(method, coords) for method in (K.EULER, K.RK4) for coords in ("body", "centroidal")]
 
 
 @needs_numba
@@ -65,8 +77,8 @@ def test_compiled_path_equals_numpy_path(method, coords, tau_kind):
     else:
         nodes, mids = rng.normal(size=(n_steps + 1, N, 3)), rng.normal(size=(n_steps, N, 3))
     args = (params, state, nodes, mids, method, coords, n_steps, h, 0.4 * h, 7)
-    s1, p1, v1 = _run(K.advance_numba, *args)
-    s2, p2, v2 = _run(K.advance_numpy, *args)
+    s1, p1, v1 = _run("numba", *args)
+    s2, p2, v2 = _run("numpy", *args)
     assert not np.isnan(p1).any() and not np.isnan(v1).any()
     np.testing.assert_allclose(s1, s2, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(p1, p2, rtol=1e-12, atol=1e-12)
@@ -77,20 +89,19 @@ def test_compiled_path_equals_numpy_path(method, coords, tau_kind):
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_chunked_runs_equal_one_run(backend):
     # the Kahan corrections travel with the state, so cutting a run into pieces changes nothing
-    advance = K.advance_numba if backend == "numba" else K.advance_numpy
     N, n_steps, h = 40, 84, 1e-2
     rng, params, state = _robots(N, seed=3)
     nodes = rng.normal(size=(n_steps + 1, N, 3))
-    args = (params, state, nodes, np.empty((0, N, 3)), K.RK4, K.CENTROIDAL, n_steps, h, h, 4)
-    s1, p1, v1 = _run(advance, *args, chunks=1)
-    s3, p3, v3 = _run(advance, *args, chunks=3)
+    args = (params, state, nodes, np.empty((0, N, 3)), K.RK4, "centroidal", n_steps, h, h, 4)
+    s1, p1, v1 = _run(backend, *args, chunks=1)
+    s3, p3, v3 = _run(backend, *args, chunks=3)
     np.testing.assert_array_equal(s1, s3)
     np.testing.assert_array_equal(p1, p3)
     np.testing.assert_array_equal(v1, v3)
 
 
 @needs_numba
-@pytest.mark.parametrize("coords", [K.BODY, K.CENTROIDAL])
+@pytest.mark.parametrize("coords", ["body", "centroidal"])
 def test_fast_spin_takes_the_exact_step_in_both_paths(coords):
     # yaw rates of 40-200 rad/s at h = 1e-2 turn a stage by more than 1/4 rad: those robots take
     # the step with cos and sin of every stage's psi; robots that turn slowly keep the series
@@ -99,8 +110,8 @@ def test_fast_spin_takes_the_exact_step_in_both_paths(coords):
     state[::2, 5] = rng.uniform(40, 200, N // 2) * rng.choice([-1, 1], N // 2)
     nodes = rng.normal(size=(1, N, 3))
     args = (params, state, nodes, np.empty((0, N, 3)), K.RK4, coords, n_steps, h, h, 1)
-    s1, p1, v1 = _run(K.advance_numba, *args)
-    s2, p2, v2 = _run(K.advance_numpy, *args)
+    s1, p1, v1 = _run("numba", *args)
+    s2, p2, v2 = _run("numpy", *args)
     np.testing.assert_allclose(p1, p2, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(v1, v2, rtol=1e-12, atol=1e-12)
 
@@ -134,8 +145,8 @@ def test_kernel_euler_equals_the_textbook_euler(coords):
     st.lists(st.floats(-10, 10), min_size=6, max_size=6),
 )  # fmt: skip
 def test_centroidal_and_body_states_are_inverse(xb, yb, y):
-    there = K.centroidal_state(xb, yb, *y)
-    back = K.body_state(xb, yb, *there)
+    there = BD.centroidal_state(xb, yb, *y)
+    back = BD.body_state(xb, yb, *there)
     np.testing.assert_allclose(back, y, rtol=1e-13, atol=1e-12)
 
 
@@ -144,14 +155,14 @@ def test_centroidal_and_body_states_are_inverse(xb, yb, y):
 def test_centroidal_state_is_position_and_velocity_of_C(xb, yb, y):
     # P_C = P_B + R(psi) P, and v_C = d/dt P_C with eta_dot = J(psi) xi (forward difference of the map)
     x, yy, psi, u, v, r = y
-    X, Y, _, vx, vy, _ = K.centroidal_state(xb, yb, x, yy, psi, u, v, r)
+    X, Y, _, vx, vy, _ = BD.centroidal_state(xb, yb, x, yy, psi, u, v, r)
     c, s = math.cos(psi), math.sin(psi)
     assert X == pytest.approx(x + c * xb - s * yb, abs=1e-12)
     assert Y == pytest.approx(yy + s * xb + c * yb, abs=1e-12)
     eps = 1e-6
     eta_dot = wmrdyn.pose_rate([x, yy, psi], [u, v, r])
-    ahead = K.centroidal_state(xb, yb, *(np.array([x, yy, psi]) + eps * eta_dot), u, v, r)
-    behind = K.centroidal_state(xb, yb, *(np.array([x, yy, psi]) - eps * eta_dot), u, v, r)
+    ahead = BD.centroidal_state(xb, yb, *(np.array([x, yy, psi]) + eps * eta_dot), u, v, r)
+    behind = BD.centroidal_state(xb, yb, *(np.array([x, yy, psi]) - eps * eta_dot), u, v, r)
     assert (ahead[0] - behind[0]) / (2 * eps) == pytest.approx(vx, abs=1e-6)
     assert (ahead[1] - behind[1]) / (2 * eps) == pytest.approx(vy, abs=1e-6)
 
@@ -162,12 +173,15 @@ def test_centroidal_state_is_position_and_velocity_of_C(xb, yb, y):
 def test_centroidal_rate_is_the_body_rate_mapped(m, I, xb, yb, y, tau):
     # d/dt of the centroidal state, by the chain rule from the body-frame rate, equals the centroidal
     # rate: the two coordinates describe the same motion D xi_dot + n(xi) = tau
-    body_rate = np.array(K.state_rate(K.BODY, m, I, xb, yb, *y, *tau))
+    P = (m, 1.0 / m, 1.0 / I, xb, yb, I)
+    zero = (0.0, 0.0, 0.0)
+    body_rate = np.array(BD.body_rate((), P, tuple(y), tuple(tau), zero, math.cos(y[2]), math.sin(y[2])))
     eps = 1e-6
-    plus = np.array(K.centroidal_state(xb, yb, *(np.array(y) + eps * body_rate)))
-    minus = np.array(K.centroidal_state(xb, yb, *(np.array(y) - eps * body_rate)))
+    plus = np.array(BD.centroidal_state(xb, yb, *(np.array(y) + eps * body_rate)))
+    minus = np.array(BD.centroidal_state(xb, yb, *(np.array(y) - eps * body_rate)))
     expected = (plus - minus) / (2 * eps)
-    got = np.array(K.state_rate(K.CENTROIDAL, m, I, xb, yb, *K.centroidal_state(xb, yb, *y), *tau))
+    yc = BD.centroidal_state(xb, yb, *y)
+    got = np.array(BD.centroidal_rate((), P, yc, tuple(tau), zero, math.cos(yc[2]), math.sin(yc[2])))
     np.testing.assert_allclose(got, expected, rtol=1e-6, atol=1e-6)
 
 

@@ -2,8 +2,9 @@
 compiled and NumPy kernels agree, the constraints hold, energy balances the work of the wheel torques,
 and bad input names its field.
 
-References: :func:`wmrdyn.simulate` on one robot (the Python path of ``wheeled_simulate``, which
-integrates (eta, xi) with the KKT solve of ``WheeledRobot.forward_dynamics``), and the power balance
+References: ``simulate_wheeled`` of tests/test_wheeled_simulate.py on one robot (the former Python path
+of ``wheeled_simulate``, which integrates (eta, xi) with the KKT solve of ``WheeledRobot.forward_dynamics``),
+and the power balance
 dT/dt = w . phi_dot + xi . tau of the constrained dynamics.
 """
 
@@ -16,19 +17,22 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wmrdyn
-from wmrdyn.engine.wheeled_simulate import simulate_wheeled  # the single-robot Python path, the reference
 from wmrdyn import FixedWheel, InputTable, SwedishWheel, WheeledRobot
-from wmrdyn.engine import kernels as K
-from wmrdyn.engine import wheeled_batch
-from wmrdyn.engine import wheeled_kernels
+from wmrdyn.engine.protocol import HAVE_NUMBA
 from wmrdyn.engine.simulate import time_grid
-from wmrdyn.engine.wheeled_batch import reduced_dynamics, uses_reduced_kernel
-from wmrdyn.engine.wheeled_kernels import reduced_rate
+from wmrdyn.wheeled import fixed_dynamics, robot_dynamics, steered_dynamics
+from wmrdyn.wheeled.fixed_dynamics import reduced_dynamics, reduced_rate
 
+from test_wheeled_simulate import simulate_wheeled  # the single-robot KKT path, the reference
 from wheeled_cases import make, robots, states
 
-needs_numba = pytest.mark.skipif(not K.HAVE_NUMBA, reason="Numba is not installed or is disabled")
-BACKENDS = ["numpy"] + (["numba"] if K.HAVE_NUMBA else [])
+needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="Numba is not installed or is disabled")
+BACKENDS = ["numpy"] + (["numba"] if HAVE_NUMBA else [])
+
+
+def uses_reduced_kernel(robot) -> bool:
+    """Whether the engine runs ``robot`` on the mobility-coordinate model of fixed geometry."""
+    return robot.dynamics().rate is reduced_rate
 OPTS = dict(wheel_mass=0.4, wheel_spin_inertia=3e-3, wheel_yaw_inertia=1e-3)
 FIXED = ("differential-drive", "mecanum", "omni3", "fixed-swedish", "pivot")
 STEERED = ("car-like", "castor-drive")
@@ -201,17 +205,22 @@ def test_reduced_equations_are_the_constrained_dynamics(data):
     z_dot = np.linalg.solve(M, G @ w + S.T @ tau - S.T @ robot.body.nonlinear_forces(xi))
     expected = robot.forward_dynamics(xi, w, tau=tau)
     np.testing.assert_allclose(S @ z_dot, expected, rtol=1e-9, atol=1e-9)
-    # the kernels' rate function, with its padded matrices
+    # the kernels' rate function, with its padded matrices (the row layout of fixed_dynamics: m, x_bc,
+    # y_bc, the upper triangles of M_r^-1 and M_r, S row by row, G = S^T B)
     dm = S.shape[1]
     Sp = np.zeros((3, 3))
     Sp[:, :dm] = S
     Mi = np.zeros((3, 3))
     Mi[:dm, :dm] = np.linalg.inv(M)
+    Gp = np.zeros((3, robot.n_inputs))
+    Gp[:dm] = G
     b = robot.body
-    P = (float(b.mass), float(b.x_bc), float(b.y_bc), *Mi[[0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2]], *np.zeros(6))
+    P = (float(b.mass), float(b.x_bc), float(b.y_bc), *Mi[[0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2]], *np.zeros(6),
+         *Sp.reshape(9), *Gp.reshape(-1))  # fmt: skip
     q = np.zeros(3)
     q[:dm] = G @ w + S.T @ tau
-    rate = reduced_rate(P, tuple(Sp.reshape(9)), 0.7, *(Sp.T @ xi), *q)
+    y = (0.0, 0.0, 0.7, *(Sp.T @ xi))
+    rate = reduced_rate((robot.n_inputs,), P, y, tuple(q), (0.0, 0.0, 0.0), np.cos(0.7), np.sin(0.7))
     np.testing.assert_allclose(Sp @ np.array(rate[3:]), expected, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(rate[:3], wmrdyn.pose_rate((0.0, 0.0, 0.7), xi), atol=1e-12)
 
@@ -368,7 +377,12 @@ def test_bad_models_and_keywords():
 # -- documentation ----------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("module", [wheeled_batch, wheeled_kernels], ids=lambda m: m.__name__)
+# the arguments of a model's arithmetic, rate(Z, P, y, u, du, c, s) and the like, are documented once
+# by the model protocol (wmrdyn.engine.protocol), not by each model's function
+PROTOCOL_ARGUMENTS = {"Z", "P", "y", "u", "du", "c", "s", "i", "u_user"}
+
+
+@pytest.mark.parametrize("module", [fixed_dynamics, steered_dynamics, robot_dynamics], ids=lambda m: m.__name__)
 def test_public_functions_document_every_parameter(module):
     checked = 0
     for name in module.__all__:
@@ -377,7 +391,8 @@ def test_public_functions_document_every_parameter(module):
             continue
         doc = inspect.getdoc(obj)
         assert doc and len(doc) > 20, f"{name} has no docstring"
-        missing = [p for p in inspect.signature(obj).parameters if not re.search(rf"\b{re.escape(p)}\b", doc)]
+        params = [p for p in inspect.signature(obj).parameters if p not in PROTOCOL_ARGUMENTS]
+        missing = [p for p in params if not re.search(rf"\b{re.escape(p)}\b", doc)]
         assert not missing, f"{name} does not document {missing}"
         checked += 1
     assert checked >= 2

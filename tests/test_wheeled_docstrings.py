@@ -10,11 +10,11 @@ from wmrdyn.wheeled import robot
 
 from wmrdyn.wheeled import steering
 
-from wmrdyn.engine import wheeled_simulate
+from wmrdyn.engine import simulate as engine_simulate  # simulate / simulate_batch run every wheeled robot
 
 from wmrdyn.wheeled import wheels
 
-MODULES = (wheels, steering, robot, drives, wheeled_simulate)
+MODULES = (wheels, steering, robot, drives, engine_simulate)
 
 
 def _public():

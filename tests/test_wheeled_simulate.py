@@ -11,9 +11,88 @@ from scipy.integrate import cumulative_simpson
 
 import wmrdyn
 from wheeled_cases import ALL, make, point_velocity, unit
-from wmrdyn.engine.wheeled_simulate import simulate_wheeled
+from wmrdyn.engine.inputs import Constant, InputTable, as_input
+from wmrdyn.engine.integrators import get_integrator
+from wmrdyn.engine.simulate import time_grid
 
 OPTS = dict(wheel_mass=0.5, wheel_spin_inertia=0.004, wheel_yaw_inertia=0.002)
+
+
+# -- the reference: one robot's (eta, xi, s, c) integrated with the KKT solve -------------------------
+
+
+def _steering_input_rate(signal, t) -> np.ndarray:
+    """s_ddot [rad/s^2]: 0 for a constant or a callable; for a table the slope of its segment that
+    starts at or before ``t`` (the right-hand derivative), 0 before its first and from its last time on."""
+    if isinstance(signal, InputTable) and signal.times.size > 1:
+        times = signal.times
+        if t < times[0] or t >= times[-1]:
+            return np.zeros(signal.values.shape[-1])
+        j = int(np.searchsorted(times, t, side="right") - 1)
+        return (signal.values[j + 1] - signal.values[j]) / (times[j + 1] - times[j])
+    size = signal.value.shape[-1] if isinstance(signal, Constant) else signal.size
+    return np.zeros(size)
+
+
+def simulate_wheeled(robot, *, duration, dt, pose=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0), tau=(0.0, 0.0, 0.0),
+                     wheel_torques=None, steering=None, steering_rates=None, method="rk4", rtol=None, atol=None):  # fmt: skip
+    """The reference of the engine for one wheeled robot (what ``wmrdyn.engine.wheeled_simulate`` did
+    before the engine described every model by its ``dynamics``): the state y = (eta, xi, s, c) with
+
+        eta_dot = J(psi) xi,  xi_dot = the KKT solve of WheeledRobot._accelerations,
+        s_dot = the steering-rate input,  c_dot = each castor's own rate,
+
+    integrated by wmrdyn.engine.integrators on the time grid, and the trajectory's fields recomputed
+    from the samples with the robot's own methods. No validation: the inputs must be good.
+    """
+    k, nc = robot.steering_size, robot.n_castors
+    s0 = np.zeros(k) if steering is None else np.asarray(steering, dtype=float).reshape(k)
+    torque = as_input(np.zeros(robot.n_inputs) if wheel_torques is None else wheel_torques, name="wheel_torques", size=robot.n_inputs)
+    rate = as_input(np.zeros(k) if steering_rates is None else steering_rates, name="steering_rates", size=k)
+    force = as_input(tau, name="tau", size=3)
+    integrator = get_integrator(method, rtol=rtol, atol=atol)
+    t = time_grid(duration, dt)
+    i_xi, i_s, i_c = slice(3, 6), slice(6, 6 + k), slice(6 + k, 6 + k + nc)
+
+    def f(time, y):
+        eta, xi, s = y[:3], y[i_xi], y[i_s]
+        s_dot = rate(time, eta, xi)
+        s_ddot = _steering_input_rate(rate, time) if k else None
+        xi_dot, _ = robot._accelerations(xi, torque(time, eta, xi), s, s_dot, force(time, eta, xi), s_ddot)
+        c, sn = np.cos(y[2]), np.sin(y[2])
+        out = np.empty_like(y)
+        # eta_dot = J(psi) xi
+        out[0] = c * xi[0] - sn * xi[1]
+        out[1] = sn * xi[0] + c * xi[1]
+        out[2] = xi[2]
+        out[i_xi] = xi_dot
+        out[i_s] = s_dot
+        if nc:
+            out[i_c] = robot._castor_rates(xi, y[i_c])
+        return out
+
+    y0 = np.concatenate([np.asarray(pose, dtype=float), np.asarray(velocity, dtype=float), s0, np.zeros(nc)])
+    Y = integrator.integrate(f, t, y0)
+    pose, xi, s, c = Y[:, :3], Y[:, 3:6], Y[:, 6 : 6 + k], Y[:, 6 + k : 6 + k + nc]
+    w = np.array([torque(tk, pk, vk) for tk, pk, vk in zip(t, pose, xi)]).reshape(len(t), robot.n_inputs)
+    s_dot = np.array([rate(tk, pk, vk) for tk, pk, vk in zip(t, pose, xi)]).reshape(len(t), k)
+    f_ext = np.array([force(tk, pk, vk) for tk, pk, vk in zip(t, pose, xi)]).reshape(len(t), 3)
+    s_ddot = np.array([_steering_input_rate(rate, tk) for tk in t]).reshape(len(t), k) if k else None
+    xi_dot, lam = robot._accelerations(xi, w, s, s_dot, f_ext, s_ddot)
+    B = robot.input_matrix(s if k else None)
+    applied = (B @ w[..., None])[..., 0] + f_ext  # tau = B w + tau_ext, so Trajectory.work is their work
+    extra = {"wheel_torques": w, "wheel_rates": robot._rates(xi, s if k else None, c if nc else None)}
+    if robot.n_constraints:
+        extra["constraint_forces"] = lam
+    if k:
+        extra["steering"] = s
+        extra["steering_rates"] = s_dot
+        extra["steering_angles"] = robot.steering_angles(s)
+        extra["steering_torques"] = robot._steering_torques(xi_dot, s, s_dot, s_ddot)
+    if nc:
+        extra["castor_angles"] = c
+    T = robot._energy(xi, s if k else None, s_dot if k else None)
+    return wmrdyn.Trajectory(t=t, pose=pose, velocity=xi, tau=applied, kinetic_energy=T, extra=extra)
 
 
 def _robot(kind):
@@ -47,7 +126,7 @@ def _steering_power(robot, traj):
 def _left_out_power(robot, traj):
     """The power of the reaction part I_yaw beta'(s) s_ddot that a callable steering rate leaves out [W].
 
-    The simulator cannot differentiate a callable (wmrdyn.engine.wheeled_simulate: s_ddot = 0 for it), so
+    The simulator cannot differentiate a callable (wmrdyn.simulate: s_ddot = 0 for it), so
     along _run's s_dot = 0.5 cos(2 t + i), whose s_ddot = -sin(2 t + i) is known here, the energy
     changes by sum_i I_yaw,i (r + beta_dot_i) (beta'(s) s_ddot)_i more than the recorded power says.
     """
@@ -187,9 +266,12 @@ def test_simulate_dispatches_to_the_wheeled_simulation():
     assert sorted(a.extra) == sorted(b.extra)
     for key in a.extra:
         np.testing.assert_allclose(a.extra[key], b.extra[key], rtol=0, atol=1e-11, err_msg=key)
-    # ... a callable input takes the Python path itself
+    # ... a callable input takes the NumPy twin of those kernels, the same steps
     w = lambda t, pose, xi: np.array([0.1, 0.2, 0.3])
-    np.testing.assert_array_equal(wmrdyn.simulate(robot, duration=0.1, dt=0.01, wheel_torques=w).pose, b.pose)
+    d = wmrdyn.simulate(robot, duration=0.1, dt=0.01, wheel_torques=w)
+    np.testing.assert_array_equal(d.pose, wmrdyn.simulate(robot, duration=0.1, dt=0.01, wheel_torques=(0.1, 0.2, 0.3), backend="numpy").pose)
+    np.testing.assert_allclose(d.pose, b.pose, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(d.velocity, b.velocity, rtol=0, atol=1e-13)
     # an extra force tau on the body is allowed and counted in the power
     c = wmrdyn.simulate(robot, duration=0.1, dt=0.01, tau=(1.0, 0.0, 0.0))
     assert c.velocity[-1, 0] > 0 and c.work[-1] > 0

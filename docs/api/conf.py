@@ -3,7 +3,9 @@
 Build it with ``python -m sphinx -W --keep-going -b html docs/api <out>`` (``tests/test_docs.py`` does,
 warnings as errors, so that the reference cannot go stale). The pages of the top-level names are
 generated into ``generated/`` at build time (autosummary) from the lists in ``wmrdyn.rst``; the module
-pages in ``modules/`` take their members from each module's ``__all__``.
+pages in ``modules/``, one per public module named ``SUBPACKAGE.MODULE.rst`` (``engine.protocol.rst``
+documents ``wmrdyn.engine.protocol``; ``symbolic.rst`` the whole ``wmrdyn.symbolic``), take their
+members from each module's ``__all__``; ``index.rst`` lists them in one toctree per subpackage.
 """
 
 import importlib

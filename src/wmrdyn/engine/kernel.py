@@ -39,6 +39,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import inspect
+import math
 import os
 import sys
 import tempfile
@@ -195,17 +196,23 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
                    out, s0, k0, dt, controllers):  # fmt: skip
     n, H, Z = dyn.size, dyn.heading, dyn.layout
     N = state.shape[0]
-    P = tuple(params[:, j] for j in range(params.shape[1]))
+    # one robot: Python floats, which the model's scalar arithmetic runs several times faster than
+    # arrays of one entry (the same operations, so the same numbers)
+    one = N == 1 and params.shape[0] == 1 and nodes.shape[1] == 1
+    lane = float if one else (lambda x: x)
+    P = tuple(lane(params[0, j]) if one else params[:, j] for j in range(params.shape[1]))
     index = np.arange(N)
-    y = [state[:, j].copy() for j in range(n)]
-    cc = [comp[:, j].copy() for j in range(n)]
+    y = [lane(state[0, j]) if one else state[:, j].copy() for j in range(n)]
+    cc = [lane(comp[0, j]) if one else comp[:, j].copy() for j in range(n)]
     table = nodes.shape[0] > 1
-    U1, U2, U4 = _stage_values(nodes, mids, 0)
+    values = (lambda rows: [float(x[0]) for x in rows]) if one else (lambda rows: rows)
+    U1, U2, U4 = (values(x) for x in _stage_values(nodes, mids, 0))
     zero = [0.0 * x for x in U1]
     slot = s0
+    trig = (math.cos, math.sin) if one else (np.cos, np.sin)
 
     def heading(yy):
-        return (np.cos(yy[H]), np.sin(yy[H])) if H >= 0 else (0.0, 0.0)
+        return (trig[0](yy[H]), trig[1](yy[H])) if H >= 0 else (0.0, 0.0)
 
     def inputs(t, yy, c, s, U):
         if not controllers:  # open loop: the nodes hold the rate's inputs already
@@ -213,7 +220,8 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         o = dyn.observe(Z, P, tuple(yy), c, s)
         pose = np.stack(np.broadcast_arrays(*o[:3], np.empty(N))[:3], axis=-1)
         vel = np.stack(np.broadcast_arrays(*o[3:6], np.empty(N))[:3], axis=-1)
-        return _project(dyn, P, controllers.values(t, index, pose, vel, U))
+        got = controllers.values(t, index, pose, vel, U)
+        return _project(dyn, P, [float(np.asarray(x).reshape(-1)[0]) for x in got] if one else got)
 
     def rates(values):
         return _project(dyn, P, values) if controllers else values
@@ -231,11 +239,11 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
             if H < 0:
                 c, s = 0.0, 0.0
             elif exact:
-                c, s = np.cos(yy[H]), np.sin(yy[H])
+                c, s = trig[0](yy[H]), trig[1](yy[H])
             else:
                 d = a * k[H]
                 yy[H] = y[H] + d
-                turns.append(np.abs(d))
+                turns.append(abs(d) if one else np.abs(d))
                 c, s = _turned(c1, s1, d)
             return _derivative(dyn, P, tuple(yy), inputs(ts, yy, c, s, U), du, c, s)
 
@@ -244,14 +252,14 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         k4 = stage(k3, hk, U4, t + hk)
         h6 = hk / 6.0
         d = [h6 * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q]) for q in range(n)]
-        turn = np.maximum(np.maximum(turns[0], turns[1]), turns[2]) if turns else 0.0
+        turn = (max(turns) if one else np.maximum(np.maximum(turns[0], turns[1]), turns[2])) if turns else 0.0
         return d, turn
 
     cs = heading(y)
     for k in range(n_steps):
         hk = h_last if k == n_steps - 1 else h
         if table:
-            U1, U2, U4 = _stage_values(nodes, mids, k)
+            U1, U2, U4 = (values(x) for x in _stage_values(nodes, mids, k))
             du = rates([(b - a) / hk for a, b in zip(U1, U4)])
         else:
             du = rates(zero)
@@ -261,7 +269,7 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
             big = turn > _SMALL
             if np.any(big):
                 exact, _ = increment(cs, U1, U2, U4, du, hk, t, True)
-                d = [np.where(big, e, f) for e, f in zip(exact, d)]
+                d = exact if one else [np.where(big, e, f) for e, f in zip(exact, d)]
         for j in range(n):
             y[j], cc[j] = _kahan(y[j], cc[j], d[j])
         cs = heading(y)
@@ -270,8 +278,8 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
             slot += 1
     if save_final and n_steps % save_every != 0:
         _write(dyn, out, slot, P, y, cs)
-    state[:] = np.stack(np.broadcast_arrays(*y), axis=-1)
-    comp[:] = np.stack(np.broadcast_arrays(*cc), axis=-1)
+    state[:] = np.stack(np.broadcast_arrays(*y, np.empty(N))[:-1], axis=-1)
+    comp[:] = np.stack(np.broadcast_arrays(*cc, np.empty(N))[:-1], axis=-1)
 
 
 def saved_values(dyn: Dynamics, P, y, c, s) -> tuple:
@@ -299,10 +307,17 @@ def _function_path(fn) -> tuple[str, str]:
     return module, name
 
 
+_STAMPS: dict = {}
+
+
 def _source_stamp(fn) -> str:
     """A hash of the source file that defines ``fn`` (so that a changed model makes a new kernel)."""
     try:
-        return hashlib.sha256(Path(inspect.getsourcefile(fn)).read_bytes()).hexdigest()[:16]
+        path = inspect.getsourcefile(fn)
+        key = (path, os.stat(path).st_mtime_ns)
+        if key not in _STAMPS:
+            _STAMPS[key] = hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+        return _STAMPS[key]
     except (OSError, TypeError):
         return "unknown"
 
@@ -572,9 +587,17 @@ def kernel_folder() -> Path:
 _LOADED: dict[str, object] = {}
 
 
+_SOURCES: dict = {}
+
+
 def kernel_module(dyn: Dynamics, closed: tuple = ()):
     """The generated module of ``dyn``'s kernel (written and imported once per process)."""
-    source = kernel_source(dyn, closed)
+    fns = (dyn.rate, dyn.aux_rate, dyn.saved, dyn.observe, dyn.project)
+    shape = (fns, dyn.size, dyn.heading, tuple(dyn.layout), dyn.params.shape[1], dyn.core, dyn.input_size,
+             dyn.kernel_input_size, dyn.saves_state, dyn.n_saved, dyn.name, closed)  # fmt: skip
+    source = _SOURCES.get(shape)
+    if source is None:
+        source = _SOURCES[shape] = kernel_source(dyn, closed)
     key = hashlib.sha256(source.encode()).hexdigest()[:20]
     if key in _LOADED:
         return _LOADED[key]
@@ -598,6 +621,51 @@ def kernel_module(dyn: Dynamics, closed: tuple = ()):
     spec.loader.exec_module(module)
     _LOADED[key] = module
     return module
+
+
+if HAVE_NUMBA:
+
+    @numba.njit(error_model="numpy")
+    def _evaluate3(fn, t, pose, velocity, out):  # pragma: no cover - compiled
+        pb = np.empty(3)
+        vb = np.empty(3)
+        for r in range(out.shape[0]):
+            for j in range(out.shape[1]):
+                for a in range(3):
+                    pb[a] = pose[r, j, a]
+                    vb[a] = velocity[r, j, a]
+                v = fn(t[j], pb, vb)
+                for a in range(out.shape[2]):
+                    out[r, j, a] = v[a]
+
+    @numba.njit(error_model="numpy")
+    def _evaluate4(fn, t, pose, velocity, out):  # pragma: no cover - compiled
+        pb = np.empty(3)
+        vb = np.empty(3)
+        for r in range(out.shape[0]):
+            for j in range(out.shape[1]):
+                for a in range(3):
+                    pb[a] = pose[r, j, a]
+                    vb[a] = velocity[r, j, a]
+                v = fn(t[j], pb, vb, r)
+                for a in range(out.shape[2]):
+                    out[r, j, a] = v[a]
+
+
+def evaluate(function, t, pose, velocity) -> np.ndarray:
+    """A closed-loop input at every sample: shape (N, K, size), from the samples' t (K,), pose and
+    velocity (N, K, 3). A compiled function runs in one compiled loop; any other is called sample by sample."""
+    N, Kn = pose.shape[:2]
+    out = np.empty((N, Kn, function.size))
+    fn = getattr(function, "fn", None)
+    if HAVE_NUMBA and getattr(function, "indexed", None) is not None and fn is not None and hasattr(fn, "py_func"):
+        (_evaluate4 if function.indexed else _evaluate3)(fn, np.ascontiguousarray(t, dtype=float), pose, velocity, out)
+        return out
+    indexed = getattr(function, "indexed", False)
+    for r in range(N):
+        for j in range(Kn):
+            out[r, j] = function(t[j], pose[r, j], velocity[r, j], r) if indexed else function(t[j], pose[r, j], velocity[r, j])
+    return out
 
 
 def compiled(dyn: Dynamics, closed: tuple = ()):

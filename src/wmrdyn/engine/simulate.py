@@ -589,18 +589,13 @@ def _finish(dyn, t, index, out, inputs, state, N, n_steps, dt, duration, batch) 
     """The trajectory of a run from its samples: the model's ``finish``, then every field checked finite."""
     certified = dyn.certified if np.all(np.isfinite(state)) else ()
     with np.errstate(all="ignore"):
-        pose = np.ascontiguousarray(out[:, :, 0:3])
-        velocity = np.ascontiguousarray(out[:, :, 3:6])
+        pose = out[:, :, 0:3]  # views of the samples: no copy
+        velocity = out[:, :, 3:6]
         check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=batch, certified=certified)
         at, slopes = {}, {}
         for entry in inputs:
             if entry.function is not None:
-                values = np.empty((N, t.size, entry.size))
-                for r in range(N):
-                    for j in range(t.size):
-                        values[r, j] = entry.function(t[j], pose[r, j], velocity[r, j], r) if getattr(entry.function, "indexed", False) \
-                            else entry.function(t[j], pose[r, j], velocity[r, j])  # fmt: skip
-                at[entry.name] = values
+                at[entry.name] = K.evaluate(entry.function, t, pose, velocity)
             else:
                 at[entry.name] = np.swapaxes(entry.values if entry.constant else entry.at(index, t), 0, 1)
             slopes[entry.name] = np.swapaxes(entry.slope(index, n_steps, dt, duration), 0, 1)

@@ -568,7 +568,7 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     save_every = _integer("simulation", "save_every", sim["save_every"], minimum=1) if "save_every" in sim else None
     coordinates = None
     if "coordinates" in sim:
-        from ..engine.kernels import COORDINATES
+        from ..model.body_dynamics import COORDINATES
 
         coordinates = _string("simulation", "coordinates", sim["coordinates"], tuple(COORDINATES))
         if not isinstance(robot, RigidBody):
