@@ -13,17 +13,17 @@ from hypothesis import strategies as st
 
 import wmrdyn
 from wmrdyn import _validate
-from wmrdyn.engine import batch
-from wmrdyn.engine import kernels
-from wmrdyn.engine import wheeled_batch
+from wmrdyn.engine import kernel as kernels
+from wmrdyn.engine import simulate as batch  # the one engine of every model: its chunking and progress bar
 from wmrdyn._validate import ArgumentTypeError
-from wmrdyn.engine.inputs import InputTable
+from wmrdyn.engine.inputs import InputTable, RunInput
+from wmrdyn.engine.protocol import HAVE_NUMBA
 from wmrdyn.engine.simulate import _saved_steps, time_grid
-from wmrdyn.engine.wheeled_simulate import simulate_wheeled
+from wmrdyn.model import body_dynamics
 
 BODY = wmrdyn.RigidBody(12, 0.7, (0.15, -0.08))
 XI0, TAU0 = (0.8, -0.3, 2.0), (1.0, 0.0, 0.2)  # the default scenario's velocity and tau
-BACKENDS = ["numpy"] + (["numba"] if kernels.HAVE_NUMBA else [])
+BACKENDS = ["numpy"] + (["numba"] if HAVE_NUMBA else [])
 TABLE = InputTable([0, 5, 10], [[1, 0, 0.2], [0, 0.5, 0], [0, 0, 0]])
 
 
@@ -62,7 +62,7 @@ def small_memory(monkeypatch):
         lambda: wmrdyn.simulate(BODY, duration=1e6, dt=1e-3, tau=lambda t, p, v: np.zeros(3)),  # the Python path
         lambda: wmrdyn.simulate_batch(wmrdyn.RigidBody(np.full(100_000, 12.0), 0.7), duration=10, dt=1e-3),
         lambda: wmrdyn.simulate_batch(diff_drive(wmrdyn.RigidBody(np.full(100_000, 8.0), 0.25)), duration=10, dt=1e-3),
-        lambda: simulate_wheeled(car(), duration=1e6, dt=1e-3),
+        lambda: wmrdyn.simulate(car(), duration=1e6, dt=1e-3),  # a steered robot
         lambda: time_grid(10, 1e-9),
     ],
 )
@@ -83,10 +83,12 @@ def test_a_run_too_big_is_refused_before_allocating(small_memory, run):
 def test_the_suggested_save_every_fits(monkeypatch):
     monkeypatch.setenv("WMRDYN_MEMORY_LIMIT", "64M")
     with pytest.raises(ValueError, match=r"e\.g\. save_every = (\d+)\)$") as err:
-        wmrdyn.simulate_batch(BODY, duration=2e3, dt=1e-3, save_every=1)  # 2e6 samples, 168 MB
+        wmrdyn.simulate_batch(BODY, duration=2e3, dt=1e-3, save_every=1)  # 2e6 samples, 368 MB as the engine counts them
     every = int(re.search(r"save_every = (\d+)\)$", str(err.value)).group(1))
-    assert 2 <= every <= 10
-    if kernels.HAVE_NUMBA:
+    # the engine counts 23 float64 per sample (the kernel's 7 saved values and the trajectory's 16), so
+    # 368 MB against 64 MB: a save_every of about 6 to 16
+    assert 2 <= every <= 16
+    if HAVE_NUMBA:
         run = wmrdyn.simulate_batch(BODY, duration=2e3, dt=1e-3, save_every=every)
         assert run.t[-1] == 2e3
 
@@ -113,7 +115,7 @@ def test_a_step_count_beyond_2_53_names_dt(entry, duration, dt):
         "simulate": lambda: wmrdyn.simulate(BODY, duration=duration, dt=dt),
         "simulate_batch": lambda: wmrdyn.simulate_batch(BODY, duration=duration, dt=dt),
         "time_grid": lambda: time_grid(duration, dt),
-        "wheeled": lambda: simulate_wheeled(car(), duration=duration, dt=dt),
+        "wheeled": lambda: wmrdyn.simulate(car(), duration=duration, dt=dt),
     }[entry]
     with pytest.raises(ValueError, match=r"^dt: .*more than 2\*\*53.*larger dt or a shorter duration") as err:
         run()
@@ -231,7 +233,7 @@ WHEELED_BLOWUPS = [
     lambda r, be: wmrdyn.simulate_batch(r, duration=1, dt=0.01, wheel_torques=(1e4, 1e4), backend=be),
     lambda r, be: wmrdyn.simulate(r, duration=1, dt=0.01, wheel_torques=(1e4, 1e4), backend=be),
     lambda r, be: wmrdyn.simulate(r, duration=1, dt=0.01, wheel_torques=lambda t, p, v: np.array([1e4, 1e4])),
-    lambda r, be: simulate_wheeled(r, duration=1, dt=0.01, wheel_torques=(1e4, 1e4), save_every=3),
+    lambda r, be: wmrdyn.simulate(r, duration=1, dt=0.01, wheel_torques=(1e4, 1e4), save_every=3, backend=be),
 ]
 
 
@@ -297,6 +299,12 @@ NOT_NUMBERS = [
 ]
 
 
+def _none_is_default(call):
+    """Mark an entry point whose argument takes None as its default (simulate's tau=None)."""
+    call.none_is_default = True
+    return call
+
+
 def _entry_points():
     dd, tab = diff_drive(), TABLE
     yield "mass", lambda x: wmrdyn.RigidBody(mass=x, inertia=1.0)
@@ -306,7 +314,7 @@ def _entry_points():
     yield "xi", lambda x: BODY.kinetic_energy(x)
     yield "psi", lambda x: wmrdyn.body_to_world(x)
     yield "velocity", lambda x: wmrdyn.simulate(BODY, duration=1, dt=0.1, velocity=x)
-    yield "tau", lambda x: wmrdyn.simulate(BODY, duration=1, dt=0.1, tau=x)
+    yield "tau", _none_is_default(lambda x: wmrdyn.simulate(BODY, duration=1, dt=0.1, tau=x))
     yield "tau", lambda x: wmrdyn.simulate(BODY, duration=1, dt=0.1, tau=lambda t, p, v: x)  # what a callable returns
     yield "duration", lambda x: wmrdyn.simulate(BODY, duration=x, dt=0.1)
     yield "dt", lambda x: wmrdyn.simulate_batch(BODY, duration=1, dt=x)
@@ -330,7 +338,7 @@ ENTRY_POINTS = list(_entry_points())
 @pytest.mark.parametrize("value", NOT_NUMBERS, ids=[f"{type(v).__name__}:{str(v)[:12]}" for v in NOT_NUMBERS])
 def test_what_is_not_a_number_is_a_type_error_naming_the_argument(value):
     for name, call in ENTRY_POINTS:
-        if value is None and name in ("wheel_torques", "rtol"):  # None: the default
+        if value is None and (name in ("wheel_torques", "rtol") or getattr(call, "none_is_default", False)):  # None: the default
             continue
         with pytest.raises(TypeError, match=rf"^{name}\b") as err:
             call(value)
@@ -445,7 +453,7 @@ def _peak(run, duration) -> float:
         tracemalloc.stop()
 
 
-@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="2e6 steps take minutes on the NumPy path")
+@pytest.mark.skipif(not HAVE_NUMBA, reason="2e6 steps take minutes on the NumPy path")
 def test_a_long_run_under_a_table_keeps_its_memory_flat():
     # 2e6 steps: sampling the table over every step took 176 MB (rigid) and 208 MB (wheeled)
     rigid = _peak(lambda d: wmrdyn.simulate_batch(wmrdyn.RigidBody(12, 0.7), duration=d, dt=1e-3, tau=TABLE, save_every=0), 2e3)
@@ -456,8 +464,6 @@ def test_a_long_run_under_a_table_keeps_its_memory_flat():
 
 def test_the_memory_of_a_table_input_follows_the_chunk_not_the_run(monkeypatch):
     monkeypatch.setattr(batch, "_CHUNK_TABLE_STEPS", 64)
-    monkeypatch.setattr(wheeled_batch, "_CHUNK_TABLE_STEPS", 64)
-    monkeypatch.setattr(wheeled_batch, "_CONSTRAINED_CHUNK", 64)
     steer = InputTable([0, 10], [[0.1], [-0.1]], name="steering_rates")
     be = BACKENDS[-1]
     runs = [  # the tables of the whole run took 1.7 MB and 2.3 MB
@@ -466,27 +472,32 @@ def test_the_memory_of_a_table_input_follows_the_chunk_not_the_run(monkeypatch):
     ]
     for run, duration, most in runs:
         assert _peak(run, duration) < most
-    # the constrained NumPy path (steering) asks for its inputs 64 steps at a time too
+    # a steered robot (the constrained model) asks for its inputs 64 steps at a time too
     asked = []
-    nodes = batch._Input.nodes
-    monkeypatch.setattr(batch._Input, "nodes", lambda self, k0, n: asked.append(n) or nodes(self, k0, n))
+    nodes = RunInput.nodes
+    monkeypatch.setattr(RunInput, "nodes", lambda self, k0, n: asked.append(n) or nodes(self, k0, n))
     wmrdyn.simulate_batch(car(), duration=1, dt=1e-3, tau=TABLE, steering_rates=steer, save_every=0)
     assert max(asked) == 64 and sum(asked) == 3 * 1000
 
 
 def _old_rigid_run(body, duration, dt, table, method, coords, backend):
-    """The run as it was: the table sampled at every step time and half step, then the kernels."""
+    """The run as it was: the table sampled at every step time and half step, then one kernel call."""
     t = time_grid(duration, dt)
     nodes = np.ascontiguousarray(table.sample(t)[:, None, :])
     mids = np.ascontiguousarray(table.sample(t[:-1] + 0.5 * np.diff(t))[:, None, :])
-    params = np.array([[float(body.mass), float(body.inertia), float(body.x_bc), float(body.y_bc)]])
-    y = kernels.centroidal_state(body.x_bc, body.y_bc, 0.0, 0.0, 0.0, *XI0) if coords == kernels.CENTROIDAL else (0.0, 0.0, 0.0, *XI0)
+    m, I, xb, yb = float(body.mass), float(body.inertia), float(body.x_bc), float(body.y_bc)
+    params = np.array([[m, 1.0 / m, 1.0 / I, xb, yb, I]])  # the rigid body's row (wmrdyn.model.body_dynamics)
+    y = body_dynamics.centroidal_state(xb, yb, 0.0, 0.0, 0.0, *XI0) if coords == "centroidal" else (0.0, 0.0, 0.0, *XI0)
     state = np.array([y], dtype=float)
     n = len(t) - 1
-    pose, vel, energy = np.empty((1, n + 1, 3)), np.empty((1, n + 1, 3)), np.empty((1, n + 1))
-    advance = kernels.advance_numba if backend == "numba" else kernels.advance_numpy
-    advance(params, state, np.zeros_like(state), nodes, mids, method, coords, n, dt, duration - (n - 1) * dt, 1, 1, pose, vel, energy, 1)
-    return pose[0, 1:], vel[0, 1:], energy[0, 1:]
+    out = np.empty((1, n + 1, 7))  # x, y, psi, u, v, r, T
+    dyn = body.dynamics(coords)
+    args = (params, state, np.zeros_like(state), nodes, mids, method, n, dt, duration - (n - 1) * dt, 1, 1, out, 1)
+    if backend == "numba":
+        kernels.compiled(dyn)(*args, 0, dt)
+    else:
+        kernels.advance_numpy(dyn, *args, k0=0, dt=dt)
+    return out[0, 1:, 0:3], out[0, 1:, 3:6], out[0, 1:, 6]
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -494,7 +505,7 @@ def _old_rigid_run(body, duration, dt, table, method, coords, backend):
 def test_chunked_tables_give_the_numbers_of_the_whole_table_to_the_bit(monkeypatch, backend, method, coordinates):
     monkeypatch.setattr(batch, "_CHUNK_TABLE_STEPS", 37)
     run = wmrdyn.simulate_batch(BODY, duration=12.3, dt=1e-2, velocity=XI0, tau=TABLE, method=method, coordinates=coordinates, backend=backend)
-    old = _old_rigid_run(BODY, 12.3, 1e-2, TABLE, kernels.METHODS[method], kernels.COORDINATES[coordinates], backend)
+    old = _old_rigid_run(BODY, 12.3, 1e-2, TABLE, kernels.METHODS[method], coordinates, backend)
     for new, ref in zip((run.pose[0, 1:], run.velocity[0, 1:], run.kinetic_energy[0, 1:]), old):
         np.testing.assert_array_equal(new, ref)
     np.testing.assert_array_equal(run.tau[0], TABLE.sample(run.t))  # tau at the saved times
@@ -510,8 +521,8 @@ def test_chunk_sizes_do_not_change_wheeled_runs(monkeypatch, save_every):
         "car": lambda: wmrdyn.simulate_batch(car(), duration=3.05, dt=1e-2, wheel_torques=torques, steering_rates=steer, save_every=save_every),
     }  # fmt: skip
     whole = {k: run() for k, run in runs.items()}
-    for name, value in (("_CHUNK_TABLE_STEPS", 7), ("_CONSTRAINED_CHUNK", 3), ("_CHUNK_ROBOT_STEPS", 11)):
-        monkeypatch.setattr(wheeled_batch, name, value)
+    for name, value in (("_CHUNK_TABLE_STEPS", 7), ("_CHUNK_ROBOT_STEPS", 11)):
+        monkeypatch.setattr(batch, name, value)
     for k, run in runs.items():
         cut = run()
         for field in ("t", "pose", "velocity", "tau", "kinetic_energy"):
@@ -589,7 +600,7 @@ SAVE_CASES = {
     "python": lambda **kw: wmrdyn.simulate(BODY, velocity=XI0, tau=lambda t, p, v: np.array([np.sin(t), 0.0, 0.1]), **kw),
     "euler": lambda **kw: wmrdyn.simulate(BODY, velocity=XI0, tau=TAU0, method=wmrdyn.Euler(), **kw),
     "wheeled kernels": lambda **kw: wmrdyn.simulate(diff_drive(), velocity=(0.5, 0, 0.2), wheel_torques=(0.3, 0.1), **kw),
-    "wheeled python": lambda **kw: wmrdyn.simulate(car(), velocity=(0.5, 0, 0), wheel_torques=(0.3, 0.3), steering_rates=(0.2,), **kw),
+    "wheeled steered": lambda **kw: wmrdyn.simulate(car(), velocity=(0.5, 0, 0), wheel_torques=(0.3, 0.3), steering_rates=(0.2,), **kw),
 }
 
 
@@ -659,8 +670,7 @@ def test_the_progress_label_counts_robots_in_the_singular_too(monkeypatch):
         def close(self):
             pass
 
-    for module in (batch, wheeled_batch):
-        monkeypatch.setattr(module, "Progress", Recorder)
+    monkeypatch.setattr(batch, "Progress", Recorder)
     wmrdyn.simulate_batch(BODY, duration=0.1, dt=0.01)
     wmrdyn.simulate_batch(wmrdyn.RigidBody([1.0, 2.0], 1.0), duration=0.1, dt=0.01)
     wmrdyn.simulate_batch(diff_drive(), duration=0.1, dt=0.01)
@@ -671,7 +681,7 @@ def test_the_progress_label_counts_robots_in_the_singular_too(monkeypatch):
 # -- 13. the no-slip message of an inadmissible initial velocity --------------------------------------
 
 
-@pytest.mark.parametrize("run", [wmrdyn.simulate, wmrdyn.simulate_batch, simulate_wheeled])
+@pytest.mark.parametrize("run", [wmrdyn.simulate, wmrdyn.simulate_batch])
 def test_an_inadmissible_velocity_names_the_wheels_and_the_nearest_admissible_one(run):
     with pytest.raises(ValueError) as err:
         run(diff_drive(), duration=1.0, dt=0.1, velocity=(0.5, 0.1, 0.2))
