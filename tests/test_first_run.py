@@ -16,11 +16,11 @@ from pathlib import Path
 
 import pytest
 
-from wmrdyn.engine import kernels
+from wmrdyn.engine.protocol import HAVE_NUMBA
 
 ROOT = Path(__file__).resolve().parents[1]
 
-pytestmark = pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="Numba is not installed or disabled")
+pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="Numba is not installed or disabled")
 
 # what a job chose: every decision of wmrdyn.engine._compile.pick_backend, printed as JSON at exit
 _SPY = """
@@ -28,12 +28,16 @@ import atexit, json, sys
 import wmrdyn.engine._compile as c
 chosen = []
 _pick = c.pick_backend
-def spy(kernels, args, **kw):
-    chosen.append((kernels.__name__, _pick(kernels, args, **kw)))
+def spy(dyn, kernel, args, **kw):
+    chosen.append((dyn.name, _pick(dyn, kernel, args, **kw)))
     return chosen[-1][1]
 c.pick_backend = spy
 atexit.register(lambda: print("CHOSEN=" + json.dumps(chosen)))
 """
+
+
+RIGID = "a rigid body (centroidal coordinates)"
+FIXED = "a wheeled robot of fixed geometry (mobility coordinates)"
 
 
 def _env(cache: Path, background: bool = False) -> dict:
@@ -75,18 +79,18 @@ def test_small_jobs_take_the_numpy_twin_until_a_large_job_compiles(tmp_path):
     cache = tmp_path / "cache"
     env = _env(cache)
     chosen, _, err = _python(SMALL, env, tmp_path)
-    assert chosen == [["wmrdyn.engine.kernels", "numpy"]]
+    assert chosen == [[RIGID, "numpy"]]
     assert err == ""  # nothing to say: the job did not wait
     assert _cached_kernels(cache) == []  # and nothing was compiled
     first = (tmp_path / "small.npy").read_bytes()
 
     chosen, _, err = _python(LARGE, env, tmp_path)
-    assert chosen == [["wmrdyn.engine.kernels", "numba"]]
-    assert err.count("compiling the kernels, once per machine, about") == 1
+    assert chosen == [[RIGID, "numba"]]
+    assert err.count("compiling the kernels of a rigid body (centroidal coordinates), once per machine, about") == 1
     assert len(_cached_kernels(cache)) == 1
 
     chosen, _, err = _python(SMALL, env, tmp_path)
-    assert chosen == [["wmrdyn.engine.kernels", "numba"]]  # now loaded from the cache
+    assert chosen == [[RIGID, "numba"]]  # now loaded from the cache
     assert err == ""
     assert (tmp_path / "small.npy").read_bytes() == first  # the same numbers to the bit on both paths
 
@@ -95,23 +99,24 @@ def test_a_small_job_compiles_the_kernel_in_the_background(tmp_path):
     cache = tmp_path / "cache"
     env = _env(cache, background=True)
     chosen, _, _ = _python(SMALL, env, tmp_path)
-    assert chosen == [["wmrdyn.engine.kernels", "numpy"]]
+    assert chosen == [[RIGID, "numpy"]]
     deadline = time.monotonic() + 240
     while not _cached_kernels(cache) and time.monotonic() < deadline:
         time.sleep(0.5)
     assert _cached_kernels(cache), "the background compile wrote nothing"
     time.sleep(1.0)  # let the detached process finish writing and remove its lock
     chosen, _, _ = _python(SMALL, env, tmp_path)
-    assert chosen == [["wmrdyn.engine.kernels", "numba"]]
+    assert chosen == [[RIGID, "numba"]]
 
 
 def test_warm_up_compiles_the_signature_the_simulators_use(tmp_path):
-    """Both kernels: after ``_compile._main`` (what the background process runs), jobs find them compiled."""
+    """After ``_compile._main`` with the models' names (what ``compile_now`` runs), jobs find their kernels compiled."""
     cache = tmp_path / "cache"
     env = _env(cache)
     from wmrdyn.engine._compile import _COMMAND
 
-    done = subprocess.run([sys.executable, "-c", _COMMAND], env=env, capture_output=True, text=True, timeout=300)
+    names = ["rigid body (centroidal)", "differential drive"]
+    done = subprocess.run([sys.executable, "-c", _COMMAND, *names], env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert len(_cached_kernels(cache)) == 2
     code = SMALL + """
@@ -121,7 +126,7 @@ wmrdyn.simulate(robot, duration=1.0, dt=1e-3, velocity=(0.3, 0.0, 0.1), wheel_to
 wmrdyn.simulate_batch(robot, duration=0.1, dt=1e-3, wheel_torques=np.array([[[0.3, 0.25]]] * 101), save_every=10)
 """
     chosen, _, err = _python(code, env, tmp_path)
-    assert chosen == [["wmrdyn.engine.kernels", "numba"], ["wmrdyn.engine.wheeled_kernels", "numba"], ["wmrdyn.engine.wheeled_kernels", "numba"]]
+    assert chosen == [[RIGID, "numba"], [FIXED, "numba"], [FIXED, "numba"]]
     assert len(_cached_kernels(cache)) == 2 and err == ""
 
 

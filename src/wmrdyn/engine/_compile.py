@@ -52,14 +52,19 @@ class KernelCost:
         Time per step of the NumPy twin that does not depend on the number of robots [s].
     numpy_robot_step_seconds : float
         Further time per step and robot of the NumPy twin [s].
+    numpy_one_step_seconds : float
+        Time per step of the NumPy twin for one robot, which it runs in Python floats [s].
     """
 
     compile_seconds: float
     numpy_step_seconds: float
     numpy_robot_step_seconds: float
+    numpy_one_step_seconds: float
 
     def numpy_seconds(self, n_steps: int, n_robots: int) -> float:
         """Estimated wall time [s] of ``n_steps`` steps of ``n_robots`` robots on the NumPy twin."""
+        if n_robots == 1:
+            return n_steps * self.numpy_one_step_seconds
         return n_steps * (self.numpy_step_seconds + n_robots * self.numpy_robot_step_seconds)
 
 
@@ -81,7 +86,7 @@ def is_compiled(dispatcher, args) -> bool:
         return True
 
 
-DEFAULT_COST = KernelCost(compile_seconds=15.0, numpy_step_seconds=3e-4, numpy_robot_step_seconds=1e-6)
+DEFAULT_COST = KernelCost(compile_seconds=15.0, numpy_step_seconds=3e-4, numpy_robot_step_seconds=2e-6, numpy_one_step_seconds=1e-4)
 """What a model's kernel costs where the model does not say (``Dynamics.options["cost"]``)."""
 
 

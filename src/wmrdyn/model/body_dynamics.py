@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..engine._compile import KernelCost
 from ..engine.protocol import Dynamics, register_jitable
 
 __all__ = ["COORDINATES", "centroidal_state", "body_state", "body_rate", "centroidal_rate", "rigid_body_dynamics"]
@@ -113,6 +114,10 @@ def body_observe(Z, P, y, c, s):
     return y[0], y[1], y[2], y[3], y[4], y[5]
 
 
+COST = KernelCost(compile_seconds=8.0, numpy_step_seconds=1.4e-4, numpy_robot_step_seconds=5e-7, numpy_one_step_seconds=3e-5)
+"""Compile time and NumPy-twin speed of this model's kernel on a two-core machine (measured)."""
+
+
 def _refuse(name, value):
     return TypeError(f"{name}: only a WheeledRobot takes {name}, got a RigidBody")
 
@@ -159,5 +164,5 @@ def rigid_body_dynamics(body, coordinates=None, *, batch=True, **options) -> Dyn
         finish=finish,
         n_saved=7,
         values_per_sample=16,
-        options={"refuse": _refuse},
+        options={"cost": COST, "refuse": _refuse},
     )

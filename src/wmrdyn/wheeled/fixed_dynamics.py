@@ -39,12 +39,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..engine._compile import KernelCost
 from ..engine.protocol import Dynamics, register_jitable
 
 __all__ = ["reduced_dynamics", "fixed_dynamics", "reduced_rate"]
 
 _S = 15  # where S starts in P
 _G = 24  # where G = S^T B starts in P
+
+
+COST = KernelCost(compile_seconds=10.0, numpy_step_seconds=1.9e-4, numpy_robot_step_seconds=9e-7, numpy_one_step_seconds=3.5e-5)
+"""Compile time and NumPy-twin speed of this model's kernel on a two-core machine (measured)."""
 
 
 def reduced_dynamics(robot):
@@ -209,7 +214,7 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         finish=finish,
         n_saved=7,
         values_per_sample=values,
-        options={"refuse": refuse, "project_shared": True},
+        options={"cost": COST, "refuse": refuse, "project_shared": True},
     )
 
 

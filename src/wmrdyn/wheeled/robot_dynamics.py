@@ -21,12 +21,17 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _validate as check
+from ..engine._compile import KernelCost
 from ..engine.protocol import Dynamics, register_jitable
 from .fixed_dynamics import fixed_dynamics
 
 __all__ = ["robot_dynamics"]
 
 _POST_ROBOT_SAMPLES = 1 << 16  # robot-samples per block of the after-the-fact quantities (bounds memory)
+
+
+COST = KernelCost(compile_seconds=15.0, numpy_step_seconds=9e-4, numpy_robot_step_seconds=1.5e-5, numpy_one_step_seconds=1.7e-4)
+"""Compile time and NumPy-twin speed of this model's kernel on a two-core machine (measured)."""
 
 
 def _no_steering(name, value):
@@ -156,7 +161,7 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         values_per_sample=values,
         compiled=compiled,
         certified=(),
-        options={"refuse": refuse},
+        options={"cost": COST, "refuse": refuse},
     )
 
 
