@@ -3,14 +3,17 @@
 
     python benchmarks/run.py            # the full run (a minute or two); prints the tables and
                                         # writes docs/benchmarks.md
-    python benchmarks/run.py --smoke    # a tiny run (seconds): checks that the script works, that
-                                        # the compiled and NumPy paths agree and that the wheeled
+    python benchmarks/run.py --smoke    # a tiny run (about a minute): checks that the script works,
+                                        # that the compiled and NumPy paths agree and that the wheeled
                                         # batch agrees with the single-robot path; writes nothing
+    python benchmarks/run.py --baseline REV   # compare against REV instead of the engine before
+                                        # issue 9 (benchmarks/compare.py; "none": skip that section)
 
 Speed is the median of several timed repeats after an untimed warm-up (which also excludes Numba's
 compile time), in robot-steps per second: robots x steps / wall time of the call. Exit status 1 if
-the compiled and reference paths disagree beyond 1e-12, or the wheeled batch and the single-robot
-wheeled path beyond 1e-9.
+the compiled and reference paths disagree beyond 1e-12 (the compiled and NumPy paths, a compiled
+controller and the same controller as a Python callable), or the wheeled runs and the single-robot
+Python path beyond 1e-9.
 """
 
 from __future__ import annotations
@@ -31,26 +34,32 @@ sys.path.insert(0, str(ROOT / "tests"))  # the MuJoCo and Pinocchio reference mo
 
 import numpy as np  # noqa: E402
 
+import compare  # noqa: E402  (benchmarks/compare.py: the workloads, and the run against the engine before issue 9)
+import peers  # noqa: E402
 import wmrdyn  # noqa: E402
-import peers
-from wmrdyn.engine import _compile
-from wmrdyn.engine import kernels  # noqa: E402
 from wmrdyn._files import atomic_path  # noqa: E402
+from wmrdyn.engine import _compile  # noqa: E402
+from wmrdyn.engine.integrators import RK4  # noqa: E402
+from wmrdyn.engine.kernel import max_threads  # noqa: E402
+from wmrdyn.engine.protocol import HAVE_NUMBA, numba  # noqa: E402
+from wmrdyn.engine.simulate import time_grid  # noqa: E402
 from wmrdyn.model.closed_form import constant_force_motion, torque_free_motion  # noqa: E402
-from wmrdyn.engine.wheeled_simulate import simulate_wheeled  # noqa: E402
 
-BODY = wmrdyn.RigidBody(12.0, 0.7, (0.15, -0.08))
-XI0 = np.array([0.8, -0.3, 2.0])
+BODY = compare.body()  # m = 12 kg, I_cz = 0.7 kg m^2, centroid (0.15, -0.08) m
+XI0 = compare.XI0
 TAU = np.array([1.0, 0.5, 0.2])  # the forced accuracy case: constant, in B
-DT = 1e-3
+DT = compare.DT
+wheeled_fleet = compare.wheeled_fleet
 FULL = "wmrdyn simulate_batch, compiled, full trajectory"
 FINAL = "wmrdyn simulate_batch, compiled, final state only"
 
 SIZES = {
     "full": dict(robots=1000, steps=1000, single_steps=10_000, repeats=7, slow_repeats=3, pin_robots=10,
-                 drift_steps=1_000_000, drift_every=1000, wheeled_python_robots=3, first_runs=3),  # fmt: skip
+                 drift_steps=1_000_000, drift_every=1000, wheeled_python_robots=3, first_runs=3,
+                 legacy_steps=2000, compare_rounds=3),  # fmt: skip
     "smoke": dict(robots=70, steps=40, single_steps=300, repeats=1, slow_repeats=1, pin_robots=2,
-                  drift_steps=3000, drift_every=100, wheeled_python_robots=2, first_runs=0),  # fmt: skip
+                  drift_steps=3000, drift_every=100, wheeled_python_robots=2, first_runs=0,
+                  legacy_steps=300, compare_rounds=1),  # fmt: skip
 }
 
 
@@ -82,7 +91,7 @@ def timed(fn, repeats):
 def speed_batch(size, threads_all):
     """Rows for N robots x steps RK4 steps at DT, constant random body-frame tau per robot."""
     N, steps, R, R_slow = size["robots"], size["steps"], size["repeats"], size["slow_repeats"]
-    tau = np.random.default_rng(0).normal(size=(N, 3))
+    tau = compare.batch_tau(N)
     duration = steps * DT
     work = N * steps
     rows, results = [], {}
@@ -91,7 +100,7 @@ def speed_batch(size, threads_all):
         return lambda: wmrdyn.simulate_batch(BODY, duration=duration, dt=DT, velocity=XI0, tau=tau, save_every=save_every,
                                              threads=threads, progress=False, backend=backend)  # fmt: skip
 
-    if kernels.HAVE_NUMBA:
+    if HAVE_NUMBA:
         for threads in sorted({1, threads_all}):
             sec, out = timed(ours(threads, 1), R)
             rows.append((FULL, threads, work / sec))
@@ -146,14 +155,14 @@ def speed_batch(size, threads_all):
 def speed_single(size):
     """Rows for one robot x single_steps RK4 steps at DT."""
     steps, R, R_slow = size["single_steps"], size["repeats"], size["slow_repeats"]
-    tau = np.random.default_rng(1).normal(size=3)
+    tau = compare.single_tau()
     duration = steps * DT
     rows, results = [], {}
 
     def ours(backend):
         return lambda: wmrdyn.simulate(BODY, duration=duration, dt=DT, velocity=XI0, tau=tau, progress=False, backend=backend)
 
-    if kernels.HAVE_NUMBA:
+    if HAVE_NUMBA:
         sec, results["fast"] = timed(ours("numba"), R)
         rows.append(("wmrdyn.simulate, compiled (returns a Trajectory)", 1, steps / sec))
     sec, results["numpy"] = timed(ours("numpy"), R_slow)
@@ -188,18 +197,35 @@ def speed_single(size):
     return rows, results
 
 
-def wheeled_fleet(kind, N):
-    """(N robots of one preset with per-robot chassis, admissible xi0 (N, 3), wheel torques (N, n_inputs))."""
-    rng = np.random.default_rng(2)
-    chassis = wmrdyn.RigidBody(rng.uniform(8, 12, N), rng.uniform(0.4, 0.6, N), rng.uniform(-0.05, 0.05, (N, 2)))
-    opts = dict(wheel_mass=0.5, wheel_spin_inertia=2e-3, wheel_yaw_inertia=1e-3)
-    if kind == "differential drive":
-        robot = wmrdyn.DifferentialDrive(chassis, 0.06, 0.2, **opts)
-    else:
-        robot = wmrdyn.Mecanum(chassis, 0.05, 0.2, 0.15, **opts)
-    S = robot.mobility_matrix()
-    xi0 = np.broadcast_to(S @ (S.T @ XI0), (N, 3))  # XI0's admissible part
-    return robot, xi0, 0.2 * rng.normal(size=(N, robot.n_inputs))
+def legacy_python_path(robot, duration, dt, velocity, wheel_torques, steering_rates=None):
+    """The single-robot Python path of a wheeled robot before issue 9, y (T, 6 + k) on ``time_grid(duration, dt)``.
+
+    What ``wmrdyn.engine.wheeled_simulate.simulate_wheeled`` did (that module is gone): RK4 in Python
+    on y = (x, y, psi, u, v, r, s) from the pose 0 and no steering, eta_dot = J(psi) xi,
+    xi_dot = ``robot.forward_dynamics(xi, w, steering=s, steering_rates=s_dot)`` (the KKT solve, once
+    per RK4 stage), s_dot constant; constant wheel torques w.
+    """
+    k = robot.steering_size
+    w = np.asarray(wheel_torques, dtype=float)
+    s_dot = np.zeros(k) if steering_rates is None else np.asarray(steering_rates, dtype=float).reshape(k)
+
+    def f(t, y):
+        c, sn = np.cos(y[2]), np.sin(y[2])
+        xi = y[3:6]
+        y_dot = np.empty_like(y)
+        # eta_dot = J(psi) xi
+        y_dot[0] = c * xi[0] - sn * xi[1]
+        y_dot[1] = sn * xi[0] + c * xi[1]
+        y_dot[2] = xi[2]
+        if k:
+            y_dot[3:6] = robot.forward_dynamics(xi, w, steering=y[6:], steering_rates=s_dot)
+            y_dot[6:] = s_dot
+        else:
+            y_dot[3:6] = robot.forward_dynamics(xi, w)
+        return y_dot
+
+    y0 = np.concatenate([np.zeros(3), np.asarray(velocity, dtype=float), np.zeros(k)])
+    return RK4().integrate(f, time_grid(duration, dt), y0)
 
 
 def _one_robot(robot, i):
@@ -224,7 +250,7 @@ def speed_wheeled(size, threads_all):
             return lambda: wmrdyn.simulate_batch(robot, duration=duration, dt=DT, velocity=xi0, wheel_torques=torques, save_every=save_every,
                                                  threads=threads, progress=False, backend=backend)  # fmt: skip
 
-        if kernels.HAVE_NUMBA:
+        if HAVE_NUMBA:
             for threads in sorted({1, threads_all}):
                 sec, out = timed(ours(threads, 1), R)
                 rows.append((kind, f"wmrdyn simulate_batch, {kind}, compiled, full trajectory", threads, work / sec))
@@ -238,11 +264,10 @@ def speed_wheeled(size, threads_all):
         singles = [_one_robot(robot, i) for i in range(n_py)]
 
         def python_path():
-            return [simulate_wheeled(one, duration=duration, dt=DT, velocity=xi0[i], wheel_torques=torques[i], progress=False)
-                    for i, one in enumerate(singles)]  # fmt: skip
+            return [legacy_python_path(one, duration, DT, xi0[i], torques[i]) for i, one in enumerate(singles)]
 
         sec, out = timed(python_path, R_slow)
-        rows.append((kind, f"simulate_wheeled one robot at a time, {kind}, Python path ({n_py} of the robots)", 1, n_py * steps / sec))
+        rows.append((kind, f"single-robot Python path of before issue 9, one robot at a time, {kind} ({n_py} of the robots)", 1, n_py * steps / sec))
         results[kind, "python"] = out
     return rows, results
 
@@ -254,9 +279,203 @@ def wheeled_gaps(results):
         batch = results.get((kind, "fast"), results[kind, "numpy"])
         if (kind, "fast") in results:
             twin += [float(np.max(np.abs(getattr(batch, n) - getattr(results[kind, "numpy"], n)))) for n in ("pose", "velocity")]
-        for i, one in enumerate(results[kind, "python"]):
-            python += [float(np.max(np.abs(getattr(batch, n)[i] - getattr(one, n)))) for n in ("pose", "velocity")]
+        for i, Y in enumerate(results[kind, "python"]):
+            python += [float(np.max(np.abs(batch.pose[i] - Y[:, :3]))), float(np.max(np.abs(batch.velocity[i] - Y[:, 3:6])))]
     return (max(twin) if twin else None), max(python)
+
+
+# -- car-like robots (steered layout) -------------------------------------------------------------
+
+CAR_TORQUES = np.array([0.3, 0.2])  # [N m], rear left and right
+CAR_STEERING_RATE = 0.05  # [rad/s]: the steering reaches 0.5 rad in 10 s
+
+
+def car_like(chassis=BODY):
+    """The car-like robot of the rows: R = 0.06 m, wheelbase 0.5 m, half track 0.2 m, wheel mass 0.5 kg."""
+    return wmrdyn.CarLike(chassis, 0.06, 0.5, 0.2, wheel_mass=0.5, wheel_spin_inertia=2e-3, wheel_yaw_inertia=1e-3)
+
+
+def speed_carlike(size, threads_all):
+    """Rows for one car-like robot x single_steps and N car-like robots x steps (RK4, dt = DT, constant
+    wheel torques and steering rates): compiled against the single-robot Python path of before issue 9."""
+    steps, N, batch_steps = size["single_steps"], size["robots"], size["steps"]
+    R, R_slow, n_py = size["repeats"], size["slow_repeats"], size["wheeled_python_robots"]
+    n_legacy = min(steps, size["legacy_steps"])
+    robot = car_like()
+    S = robot.mobility_matrix()
+    xi0 = S @ (S.T @ XI0)  # XI0's admissible part at zero steering: (0.8, 0, 0)
+    rate = (CAR_STEERING_RATE,)
+    single, batch, results = [], [], {}
+
+    def one(n, backend):
+        return lambda: wmrdyn.simulate(robot, duration=n * DT, dt=DT, velocity=xi0, wheel_torques=CAR_TORQUES, steering_rates=rate,
+                                       progress=False, backend=backend)  # fmt: skip
+
+    if HAVE_NUMBA:
+        sec, _ = timed(one(steps, "numba"), R)
+        single.append(("wmrdyn.simulate, car-like, compiled", 1, steps / sec))
+    sec, _ = timed(one(steps, "numpy"), R_slow)
+    single.append(("wmrdyn.simulate, car-like, NumPy twin", 1, steps / sec))
+    sec, legacy = timed(lambda: legacy_python_path(robot, n_legacy * DT, DT, xi0, CAR_TORQUES, rate), R_slow)
+    single.append((f"single-robot Python path of before issue 9, car-like ({n_legacy} steps)", 1, n_legacy / sec))
+    check = one(n_legacy, "numba" if HAVE_NUMBA else "numpy")()
+    results["single gap"] = float(np.max(np.abs(check.pose[-1] - legacy[-1, :3])))
+
+    fleet, xi0s, torques = wheeled_fleet("car-like", N)
+    rates = np.random.default_rng(3).uniform(-0.3, 0.3, (N, 1))  # constant steering rates [rad/s] per robot
+
+    def ours(threads, save_every, backend="numba"):
+        return lambda: wmrdyn.simulate_batch(fleet, duration=batch_steps * DT, dt=DT, velocity=xi0s, wheel_torques=torques, steering_rates=rates,
+                                             save_every=save_every, threads=threads, progress=False, backend=backend)  # fmt: skip
+
+    work = N * batch_steps
+    runs = {}
+    if HAVE_NUMBA:
+        for save_every, label in ((1, "full trajectory"), (0, "final state only")):
+            for threads in sorted({1, threads_all}):
+                sec, runs[save_every] = timed(ours(threads, save_every), R)
+                batch.append((f"wmrdyn simulate_batch, car-like, compiled, {label}", threads, work / sec))
+    sec, runs["numpy"] = timed(ours(None, 1, "numpy"), R_slow)
+    batch.append(("wmrdyn simulate_batch, car-like, NumPy twin, full trajectory", 1, work / sec))
+    singles = [_one_robot(fleet, i) for i in range(n_py)]
+
+    def python_path():
+        return [legacy_python_path(r, batch_steps * DT, DT, xi0s[i], torques[i], rates[i]) for i, r in enumerate(singles)]
+
+    sec, out = timed(python_path, R_slow)
+    batch.append((f"single-robot Python path of before issue 9, one robot at a time, car-like ({n_py} of the robots)", 1, n_py * batch_steps / sec))
+    full = runs.get(1, runs["numpy"])
+    results["batch gap"] = max(max(float(np.max(np.abs(full.pose[i] - Y[:, :3]))), float(np.max(np.abs(full.velocity[i] - Y[:, 3:6]))))
+                               for i, Y in enumerate(out))  # fmt: skip
+    results["twin gap"] = (None if 1 not in runs else
+                           max(float(np.max(np.abs(getattr(runs[1], n) - getattr(runs["numpy"], n)))) for n in ("pose", "velocity")))  # fmt: skip
+    return single, batch, results
+
+
+def _times(x):
+    return f"{x:.0f}x" if x >= 100 else f"{x:.3g}x"
+
+
+def carlike_report(size, single, batch, results, mj_step):
+    """The markdown section of the car-like rows."""
+    legacy = next(r for name, _, r in single if "Python path" in name)
+    legacy_batch = next(r for name, _, r in batch if "Python path" in name)
+    L = [
+        f"## Car-like robots: one robot x {size['single_steps']} steps, {size['robots']} robots x {size['steps']} steps",
+        "",
+        "A car-like robot (`wmrdyn.CarLike`: rear-wheel drive, Ackermann steering, R = 0.06 m, wheelbase 0.5 m, half",
+        "track 0.2 m, wheel mass 0.5 kg, spin inertia 2e-3 kg m^2, yaw inertia 1e-3 kg m^2) with constant wheel torques",
+        f"and a constant steering rate, RK4 at dt = 1e-3 s: one robot on the lecture's rigid body as chassis (torques",
+        f"{tuple(CAR_TORQUES.tolist())} N m, steering rate {CAR_STEERING_RATE} rad/s), and a batch with per-robot chassis, torques and",
+        "steering rates. The compiled kernel integrates the steering and solves the constrained dynamics in",
+        "closed form in mobility coordinates; the single-robot Python path of before issue 9 (`legacy_python_path`,",
+        "see the wheeled section) solves the KKT system per RK4 stage. MuJoCo's row is the rigid body's step loop of",
+        "the one-robot table above (MuJoCo has no model of these wheels). Targets: one robot compiled >= 5x MuJoCo's",
+        "Python step loop; the compiled batch >= 100x the Python path one robot at a time.",
+        "",
+        "| contender | threads | robot-steps/s | vs MuJoCo mj_step loop | vs the Python path |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    rows = list(single)
+    if mj_step:
+        rows.append(("MuJoCo mj_step in a Python loop (the rigid body, from the one-robot table)", 1, mj_step))
+    for name, threads, rate in rows:
+        vs_mj = _times(rate / mj_step) if mj_step else "n/a"
+        L.append(f"| {name} | {threads} | {_fmt_rate(rate)} | {vs_mj} | {_times(rate / legacy)} |")
+    L += ["", "| contender | threads | robot-steps/s | vs the Python path one at a time |", "| --- | --- | --- | --- |"]
+    for name, threads, rate in batch:
+        L.append(f"| {name} | {threads} | {_fmt_rate(rate)} | {_times(rate / legacy_batch)} |")
+    compiled = next((r for name, _, r in single if name.endswith("compiled")), None)
+    best = max((r for name, _, r in batch if "compiled" in name), default=None)
+    this_run = []
+    if compiled and mj_step:
+        this_run.append(f"one robot {compiled / mj_step:.1f}x MuJoCo's step loop")
+    if best:
+        this_run.append(f"the batch up to {best / legacy_batch:.0f}x the Python path")
+    twin = results["twin gap"]
+    L += [
+        "",
+        ("This run: " + ", ".join(this_run) + ". " if this_run else "")
+        + f"Final pose of the one robot, |wmrdyn.simulate - Python path| after {min(size['single_steps'], size['legacy_steps'])} steps: "
+        f"{results['single gap']:.1e} (must be <= 1e-9); |batch - Python path| over the poses and velocities of the robots run"
+        f" both ways: {results['batch gap']:.1e}; |compiled - NumPy twin|: " + ("n/a (Numba missing)" if twin is None else f"{twin:.1e}") + ".",
+        "",
+    ]
+    return L
+
+
+# -- closed loops: a controller compiled into the kernel ------------------------------------------
+
+GAINS = 1.0 + np.arange(SIZES["full"]["robots"]) / SIZES["full"]["robots"]  # per-robot speed gains, 1 .. 2
+
+
+def pd_controller(t, pose, velocity):
+    """tau = (2 (1 - u), -v, 0.5 (0.3 - psi) - 0.2 r): drive at 1 m/s without side slip, heading 0.3 rad."""
+    return np.array([2.0 * (1.0 - velocity[0]), -velocity[1], 0.5 * (0.3 - pose[2]) - 0.2 * velocity[2]])
+
+
+def pd_controller_per_robot(t, pose, velocity, i):
+    """The PD law with robot i's own speed gain GAINS[i]."""
+    return np.array([GAINS[i] * (1.0 - velocity[0]), -velocity[1], 0.5 * (0.3 - pose[2]) - 0.2 * velocity[2]])
+
+
+def speed_closed_loop(size, threads_all):
+    """Rows for the PD controller on BODY: a Python callable (the NumPy path) against numba.njit (in the kernel)."""
+    steps, N, batch_steps, R, R_slow = size["single_steps"], size["robots"], size["steps"], size["repeats"], size["slow_repeats"]
+    rows, batch, results = [], [], {}
+
+    def one(tau, backend):
+        return lambda: wmrdyn.simulate(BODY, duration=steps * DT, dt=DT, velocity=XI0, tau=tau, progress=False, backend=backend)
+
+    sec, python = timed(one(pd_controller, "auto"), R_slow)
+    rows.append(("wmrdyn.simulate, tau a Python callable (the NumPy path)", 1, steps / sec))
+    results["gap"] = None
+    if not HAVE_NUMBA:
+        return rows, batch, results
+    sec, compiled = timed(one(numba.njit(pd_controller), "numba"), R)
+    rows.append(("wmrdyn.simulate, tau the same function under numba.njit (compiled into the kernel)", 1, steps / sec))
+    results["gap"] = max(float(np.max(np.abs(getattr(compiled, n) - getattr(python, n)))) for n in ("pose", "velocity", "tau"))
+    controller = numba.njit(pd_controller_per_robot)
+    work = N * batch_steps
+    for save_every, label in ((1, "full trajectory"), (0, "final state only")):
+        for threads in sorted({1, threads_all}):
+            sec, _ = timed(lambda: wmrdyn.simulate_batch(BODY, duration=batch_steps * DT, dt=DT, velocity=XI0, tau=controller, save_every=save_every,
+                                                         threads=threads, progress=False, backend="numba"), R)  # fmt: skip
+            batch.append((f"wmrdyn simulate_batch, {N} robots, tau numba.njit f(t, pose, velocity, i) with per-robot gains, {label}", threads, work / sec))
+    return rows, batch, results
+
+
+def closed_loop_report(size, rows, batch, results):
+    """The markdown section of the closed-loop rows."""
+    python = rows[0][2]
+    L = [
+        f"## Closed loops: one robot x {size['single_steps']} steps, {size['robots']} robots x {size['steps']} steps",
+        "",
+        "The rigid body under a PD controller, tau(t, pose, velocity) = (2 (1 - u), -v, 0.5 (0.3 - psi) - 0.2 r),",
+        "RK4 at dt = 1e-3 s: as a plain Python function through `wmrdyn.simulate` (which runs it on the NumPy path,",
+        "once per RK4 stage), and as the same function under `numba.njit` through `wmrdyn.simulate(...,",
+        "backend=\"numba\")`, where it is compiled into the kernel (a closed loop; the warm-up call excludes the",
+        "compile, which such kernels pay once per process). The batch rows run a per-robot-gain controller",
+        "f(t, pose, velocity, i) (robot i's speed gain 1 + i / 1000) through `simulate_batch`. Target: compiled >= 100x",
+        "the Python callable.",
+        "",
+        "| contender | threads | robot-steps/s | vs the Python callable |",
+        "| --- | --- | --- | --- |",
+    ]
+    for name, threads, rate in [*rows, *batch]:
+        L.append(f"| {name} | {threads} | {_fmt_rate(rate)} | {_times(rate / python)} |")
+    gap = results["gap"]
+    if gap is None:
+        L += ["", "Compiled controllers: n/a (Numba missing).", ""]
+        return L
+    best = max(r for _, _, r in batch)
+    L += [
+        "",
+        f"This run: one robot {rows[1][2] / python:.0f}x the Python callable, the batch up to {best / python:.0f}x. Largest",
+        f"|compiled - Python callable| over the poses, velocities and tau of the one-robot runs: {gap:.1e} (must be <= 1e-12).",
+        "",
+    ]
+    return L
 
 
 # -- accuracy and drift ---------------------------------------------------------------------------
@@ -343,9 +562,9 @@ def first_run(size):
         args = ["simulate", "--out", str(Path(tmp) / "out"), "-q"]
         cold = _cli_seconds(args, env, tmp)
         compile_s = float("nan")
-        if size["first_runs"] and kernels.HAVE_NUMBA:
+        if size["first_runs"] and HAVE_NUMBA:
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-c", _compile._COMMAND, "wmrdyn.engine.kernels"], env=env, check=True,
+            subprocess.run([sys.executable, "-c", _compile._COMMAND, "rigid body (centroidal)"], env=env, check=True,
                            stdout=subprocess.DEVNULL)  # fmt: skip
             compile_s = time.perf_counter() - t0
         else:
@@ -398,8 +617,8 @@ def machine():
     except OSError:
         pass
     versions = [f"Python {platform.python_version()}", f"NumPy {np.__version__}"]
-    if kernels.HAVE_NUMBA:
-        versions.append(f"Numba {kernels.numba.__version__}")
+    if HAVE_NUMBA:
+        versions.append(f"Numba {numba.__version__}")
     if mujoco is not None:
         versions.append(f"MuJoCo {mujoco.__version__}")
     if pinocchio is not None:
@@ -415,10 +634,12 @@ def wheeled_report(size, rows, gaps):
         "",
         "A differential drive and a mecanum platform (wheel mass 0.5 kg, spin inertia 2e-3 kg m^2, per-robot chassis",
         "mass, yaw inertia and centroid, constant random wheel torques per robot, RK4 at dt = 1e-3 s).",
-        "`simulate_batch` runs them in the fused kernels in mobility coordinates (`wmrdyn.engine.wheeled_kernels`);",
-        "the reference is `wmrdyn.engine.wheeled_simulate.simulate_wheeled`, the single-robot Python path (KKT solve",
-        "per RK4 stage; `wmrdyn.simulate` itself now takes the kernels for fixed layouts), run on",
-        f"{size['wheeled_python_robots']} of the robots and scaled. Both record poses, velocities, B w, kinetic energy and wheel rates.",
+        "`simulate_batch` runs them in the engine's compiled kernels, built from each model's description of itself",
+        "(`wmrdyn.engine.kernel`), or in their NumPy twin. The reference is the single-robot Python path of before",
+        "issue 9 (the old `wheeled_simulate.simulate_wheeled`, gone with the rewrite and reproduced as",
+        "`legacy_python_path` in benchmarks/run.py: RK4 in Python, `WheeledRobot.forward_dynamics`, a KKT solve,",
+        f"per stage), run on {size['wheeled_python_robots']} of the robots and scaled. `simulate_batch` records poses, velocities, B w,",
+        "kinetic energy and wheel rates; the reference only the state.",
         "",
         "| contender | threads | robot-steps/s | vs the Python path one at a time |",
         "| --- | --- | --- | --- |",
@@ -437,7 +658,7 @@ def wheeled_report(size, rows, gaps):
     return L
 
 
-def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, seconds, wheeled=(), first=()):
+def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, seconds, wheeled=(), first=(), sections=()):
     rollout = {t: r for name, t, r in batch_rows if name.startswith("mujoco.rollout (RK4)")}
     mj_step = next((r for name, _, r in single_rows if name.startswith("MuJoCo mj_step")), None)
     full = {t: r for name, t, r in batch_rows if name == FULL}
@@ -453,7 +674,7 @@ def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all,
         "robot-steps per second. Every contender runs the classical RK4 at dt = 1e-3 s on the lecture's",
         "rigid body (m = 12 kg, I_cz = 0.7 kg m^2, centroid (0.15, -0.08) m) with a constant body-frame tau.",
         "The MuJoCo model: slide x, slide y, hinge z at B, inertial at the centroid, three motors on a site at",
-        "B with body-frame gears, integrator RK4 (`wmrdyn.peers.mujoco_xml`). The wmrdyn calls are the public",
+        "B with body-frame gears, integrator RK4 (`mujoco_xml` in tests/peers.py). The wmrdyn calls are the public",
         "API end to end (input checks, allocation of the saved arrays, the kinetic energy); `mujoco.rollout`",
         "gets its initial states prepared, and records the full state at every step, like `save_every=1`.",
         "",
@@ -484,6 +705,8 @@ def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all,
             "",
         ]
     L += list(wheeled)
+    for section in sections:
+        L += list(section)
     L += list(first)
     L += [
         "## Accuracy",
@@ -529,22 +752,32 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--smoke", action="store_true", help="a tiny run that checks the script and path agreement")
     parser.add_argument("--out", type=Path, default=None, help="where to write the report (default docs/benchmarks.md; none for --smoke)")
+    parser.add_argument("--baseline", default=compare.BASELINE,
+                        help=f"the revision of the section against the engine before issue 9 (default {compare.BASELINE}; none: skip it)")
     args = parser.parse_args(argv)
     size = SIZES["smoke" if args.smoke else "full"]
-    threads_all = kernels.max_threads()
+    threads_all = max_threads()
     start = time.perf_counter()
     batch_rows, batch_results = speed_batch(size, threads_all)
     single_rows, single_results = speed_single(size)
     wheeled_rows, wheeled_results = speed_wheeled(size, threads_all)
     gaps = wheeled_gaps(wheeled_results)
+    mj_step = single_results.get("mj_step")
+    car_single, car_batch, car_results = speed_carlike(size, threads_all)
+    loop_rows, loop_batch, loop_results = speed_closed_loop(size, threads_all)
+    against = compare.section(size, threads_all, baseline=args.baseline, smoke=args.smoke, rounds=size["compare_rounds"],
+                              repeats=size["repeats"])  # fmt: skip
     acc, ref_gap = accuracy()
     drift = energy_drift(size)
     gap = agreement(batch_results, single_results)
     first = first_run_report(*first_run(size))
-    if gap is not None and gaps[0] is not None:
-        gap = max(gap, gaps[0])
+    for twin in (gaps[0], car_results["twin gap"]):
+        if gap is not None and twin is not None:
+            gap = max(gap, twin)
+    sections = (carlike_report(size, car_single, car_batch, car_results, mj_step), closed_loop_report(size, loop_rows, loop_batch, loop_results),
+                against)  # fmt: skip
     text = report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, time.perf_counter() - start,
-                  wheeled=wheeled_report(size, wheeled_rows, gaps), first=first)  # fmt: skip
+                  wheeled=wheeled_report(size, wheeled_rows, gaps), first=first, sections=sections)  # fmt: skip
     print(text)
     out = args.out if args.out is not None else (None if args.smoke else ROOT / "docs" / "benchmarks.md")
     if out is not None:
@@ -557,6 +790,15 @@ def main(argv=None):
         return 1
     if gaps[1] > 1e-9:
         print(f"error: the wheeled batch and the single-robot path differ by {gaps[1]:.2e} (> 1e-9)", file=sys.stderr)
+        return 1
+    print(f"car-like robot, final pose |wmrdyn.simulate - single-robot Python path of before issue 9|: {car_results['single gap']:.2e}",
+          file=sys.stderr)  # fmt: skip
+    if not car_results["single gap"] <= 1e-9 or not car_results["batch gap"] <= 1e-9:
+        print(f"error: the car-like runs and the single-robot Python path differ by {car_results['single gap']:.2e} (one robot) and "
+              f"{car_results['batch gap']:.2e} (the batch) (> 1e-9)", file=sys.stderr)  # fmt: skip
+        return 1
+    if loop_results["gap"] is not None and not loop_results["gap"] <= 1e-12:
+        print(f"error: the compiled controller and the Python callable differ by {loop_results['gap']:.2e} (> 1e-12)", file=sys.stderr)
         return 1
     return 0
 

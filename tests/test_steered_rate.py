@@ -102,12 +102,12 @@ def _rel_err(got, ref):
 def test_layout_and_parameters():
     car = ROBOTS["car-like"]
     Z = sd.layout(car)
-    assert Z[:7] == (2, 1, 0, 4, 2, 1, 2)  # n_in, k, nc, n_h, rows kept, Ackermann, steerable wheels
+    assert Z[:8] == (2, 1, 0, 4, 2, 1, 2, 4)  # n_in, k, nc, n_h, rows kept, Ackermann, steerable wheels, rows of A
     assert all(type(z) is int for z in Z)
     # one rear row (the two are the same row) and one front row of the four
     assert sd.kept_rows(car) == (0, 2)
-    assert sd.parameters(car).shape == (1, 4 + 2 + 2 + 8 * 4 + 4 * 2)
-    assert sd.parameters(ROBOTS["car-like-batch"]).shape == (5, 48)
+    assert sd.parameters(car).shape == (1, 4 + 2 + 2 + 8 * 4 + 4 * 4)
+    assert sd.parameters(ROBOTS["car-like-batch"]).shape == (5, 56)
     assert sd.kept_rows(ROBOTS["tricycle"]) == (0, 2)
     assert sd.kept_rows(ROBOTS["two-steer"]) == (0, 1)
     assert sd.kept_rows(ROBOTS["castor-drive"]) == (0,)
@@ -217,3 +217,46 @@ def test_numba_mode_equals_kkt(name):
         assert _rel_err(out[:6], numpy_core[j]) < TOL
         aux_ref = case["aux"][j]
         assert np.allclose(out[6:], aux_ref, rtol=TOL, atol=TOL * max(1.0, np.max(np.abs(aux_ref), initial=0.0)))
+
+
+def _rate_of(case, y):
+    P = tuple(case["P"][:, j] for j in range(case["P"].shape[1]))
+    out = sd.rate(case["Z"], P, tuple(y.T), tuple(case["u"].T), tuple(case["du"].T), np.cos(y[:, 2]), np.sin(y[:, 2]))
+    return np.stack(np.broadcast_arrays(*out), axis=-1)
+
+
+@pytest.mark.parametrize("name", ["car-like", "tricycle", "two-steer", "castor-drive"])
+@pytest.mark.parametrize("drift", [1e-8, 1e-4])
+def test_off_the_constraints_the_rate_is_still_the_pseudo_inverse(name, drift):
+    """A state that breaks A xi = 0 (as the constraint drift of an integration does) gets the
+    pseudo-inverse's least-norm answer, as the robot's own KKT solve gives it."""
+    case = _case(name, seed=3)
+    robot, y = case["robot"], case["y"].copy()
+    rng = np.random.default_rng(5)
+    y[:, 3:6] += drift * rng.normal(size=(y.shape[0], 3))
+    k, ni = robot.steering_size, robot.n_inputs
+    u, du = case["u"], case["du"]
+    xi_dot = robot._accelerations(y[:, 3:6], u[:, :ni], y[:, 6 : 6 + k], u[:, ni + 3 :], u[:, ni : ni + 3], du[:, ni + 3 :])[0]
+    assert _rel_err(_rate_of(case, y), np.concatenate([_rate_of(case, y)[:, :3], xi_dot], axis=1)) < 1e-11
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-150, 1e150])
+def test_a_tiny_or_huge_robot_gets_finite_accelerations(scale):
+    """D_w is inverted after scaling by 1 / D_00: a robot of 1e-300 kg still gets the KKT's answer."""
+    body = RigidBody(14.0 * scale, 0.9 * scale, (0.12, -0.04))
+    robot = wmrdyn.CarLike(body, 0.15, 0.9, 0.35, wheel_mass=1.5 * scale, wheel_spin_inertia=0.03 * scale, wheel_yaw_inertia=0.02 * scale)
+    ROBOTS["scaled"] = robot
+    try:
+        case = _case("car-like", seed=1) | dict(robot=robot, Z=sd.layout(robot), P=sd.parameters(robot))
+        got = _rate_of(case, case["y"])
+        assert np.all(np.isfinite(got))
+        ni = robot.n_inputs
+        y, du = case["y"], case["du"]
+        u = case["u"].copy()
+        u[:, : ni + 3] *= scale  # the forces scale with the robot, the steering rates do not
+        case["u"] = u
+        got = _rate_of(case, y)
+        ref = robot._accelerations(y[:, 3:6], u[:, :ni], y[:, 6:7], u[:, ni + 3 :], u[:, ni : ni + 3], du[:, ni + 3 :])[0]
+        assert np.all(np.isfinite(got)) and _rel_err(got, np.concatenate([got[:, :3], ref], axis=1)) < 1e-11
+    finally:
+        del ROBOTS["scaled"]

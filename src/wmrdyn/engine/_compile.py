@@ -11,8 +11,8 @@ waits for the compile and says so on stderr, once per process.
 background compile (small jobs then stay on the NumPy twin until a large job, or an explicit
 ``backend="numba"``, compiles the kernel).
 
-``python -c "import wmrdyn.engine._compile as c; c.compile_now()"`` compiles every kernel into the cache
-and waits for it (what the background process runs, one kernel at a time).
+``python -c "import wmrdyn._precompile as p; p.main([])"`` compiles every built-in model's kernel into the cache
+and waits for it (:mod:`wmrdyn._precompile`, which also runs the background compile).
 """
 
 from __future__ import annotations
@@ -25,12 +25,13 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["KernelCost", "is_compiled", "pick_backend", "compile_in_background", "compile_now", "KERNELS"]
+from .protocol import KernelCost
+
+__all__ = ["KernelCost", "is_compiled", "pick_backend", "compile_in_background"]
 
 # a job whose NumPy twin would take at most this long runs there while its kernel is not compiled
 SMALL_JOB_SECONDS = 3.0
@@ -38,34 +39,6 @@ _LOCK_STALE_SECONDS = 600.0
 _announced: set[str] = set()
 _spawned: set[str] = set()
 
-
-
-@dataclass(frozen=True)
-class KernelCost:
-    """What a kernel costs on a two-core machine, for choosing where a job runs.
-
-    Attributes
-    ----------
-    compile_seconds : float
-        Numba's compile time of the kernel [s] (once per machine).
-    numpy_step_seconds : float
-        Time per step of the NumPy twin that does not depend on the number of robots [s].
-    numpy_robot_step_seconds : float
-        Further time per step and robot of the NumPy twin [s].
-    numpy_one_step_seconds : float
-        Time per step of the NumPy twin for one robot, which it runs in Python floats [s].
-    """
-
-    compile_seconds: float
-    numpy_step_seconds: float
-    numpy_robot_step_seconds: float
-    numpy_one_step_seconds: float
-
-    def numpy_seconds(self, n_steps: int, n_robots: int) -> float:
-        """Estimated wall time [s] of ``n_steps`` steps of ``n_robots`` robots on the NumPy twin."""
-        if n_robots == 1:
-            return n_steps * self.numpy_one_step_seconds
-        return n_steps * (self.numpy_step_seconds + n_robots * self.numpy_robot_step_seconds)
 
 
 def is_compiled(dispatcher, args) -> bool:
@@ -188,55 +161,7 @@ def _compile_file(source: str, warm: str) -> float:
     return time.perf_counter() - start
 
 
-def builtin_models() -> dict:
-    """The library's models whose kernels :func:`compile_now` compiles: name -> (model, its simulate_batch keywords)."""
-    from ..model.body import RigidBody
-    from ..wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3
-
-    body = RigidBody(1.0, 1.0, (0.1, 0.0))
-    return {
-        "rigid body (centroidal)": (RigidBody(1.0, 1.0, (0.1, 0.0)), {}),
-        "rigid body (body)": (RigidBody(1.0, 1.0, (0.1, 0.0)), {"coordinates": "body"}),
-        "differential drive": (DifferentialDrive(body, 0.07, 0.21), {}),
-        "mecanum": (Mecanum(body, 0.07, 0.23, 0.17), {}),
-        "omni3": (Omni3(body, 0.07, 0.19), {}),
-        "car-like": (CarLike(body, 0.07, 0.55, 0.2), {}),
-    }
+_COMMAND = "import sys; from wmrdyn._precompile import main; sys.exit(main(sys.argv[1:]))"
+"""What the background compile runs: ``python -c _COMMAND KERNEL_FILE ARGS_FILE`` (see :mod:`wmrdyn._precompile`)."""
 
 
-def compile_now(models=None) -> dict[str, float]:
-    """Compile the kernels of the built-in models (or of ``models``, names of :func:`builtin_models`) into
-    Numba's cache (loading them if already there). Returns the seconds each took."""
-    from .simulate import simulate_batch
-
-    known = builtin_models()
-    times = {}
-    for name in models or known:
-        model, keywords = known[name]
-        start = time.perf_counter()
-        simulate_batch(model, duration=2e-3, dt=1e-3, backend="numba", progress=False, **keywords)
-        times[name] = time.perf_counter() - start
-    return times
-
-
-KERNELS = tuple(("rigid body (centroidal)", "rigid body (body)", "differential drive", "mecanum", "omni3", "car-like"))
-"""The built-in models whose kernels ``compile_now()`` compiles."""
-
-_COMMAND = "import sys; from wmrdyn.engine._compile import _main; sys.exit(_main(sys.argv[1:]))"
-
-
-def _main(argv: list[str]) -> int:
-    lock = os.environ.get("WMRDYN_COMPILE_LOCK")
-    try:
-        if len(argv) == 2 and argv[0].endswith(".py"):
-            _compile_file(*argv)
-        else:
-            for name, seconds in compile_now(argv or None).items():
-                if not lock:
-                    print(f"{name}: {seconds:.1f} s")
-    finally:
-        if lock:
-            with contextlib.suppress(OSError):
-                os.unlink(lock)
-                os.unlink(Path(lock).with_suffix(".args"))
-    return 0

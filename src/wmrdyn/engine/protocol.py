@@ -40,7 +40,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Dynamics", "HAVE_NUMBA", "register_jitable", "numba"]
+__all__ = ["Dynamics", "KernelCost", "HAVE_NUMBA", "register_jitable", "numba"]
 
 _DISABLED = os.environ.get("WMRDYN_DISABLE_NUMBA", "").strip().lower() not in ("", "0", "false", "no")
 
@@ -115,6 +115,10 @@ class Dynamics:
         user's that is written in NumPy).
     certified : tuple of str
         The fields that the final state's being finite proves finite at every sample.
+    extras : tuple of (str, int)
+        The signals ``finish`` records in ``extra`` (name, values per sample), in order.
+    saved_names : tuple of str
+        What each of ``saved``'s values is, for messages (default: ``saved_0``, ``saved_1``, ...).
     """
 
     name: str
@@ -138,6 +142,8 @@ class Dynamics:
     compiled: bool = True
     certified: tuple = ("pose", "velocity")
     n_kernel_inputs: int | None = None
+    extras: tuple = ()
+    saved_names: tuple = ()
     options: dict = field(default_factory=dict)
 
     @property
@@ -156,6 +162,40 @@ class Dynamics:
         return self.input_size if self.n_kernel_inputs is None else self.n_kernel_inputs
 
     @property
+    def sample_names(self) -> tuple:
+        """What each value of a sample is: the state's names (if it is saved), then the saved values'."""
+        saved = self.saved_names or tuple(f"saved_{j}" for j in range(self.n_saved))
+        return (self.state if self.saves_state else ()) + saved
+
+    @property
     def core(self) -> int:
         """How many entries of y_dot ``rate`` returns."""
         return self.size if self.n_core is None else self.n_core
+
+
+@dataclass(frozen=True)
+class KernelCost:
+    """What a kernel costs on a two-core machine, for choosing where a job runs.
+
+    Attributes
+    ----------
+    compile_seconds : float
+        Numba's compile time of the kernel [s] (once per machine).
+    numpy_step_seconds : float
+        Time per step of the NumPy twin that does not depend on the number of robots [s].
+    numpy_robot_step_seconds : float
+        Further time per step and robot of the NumPy twin [s].
+    numpy_one_step_seconds : float
+        Time per step of the NumPy twin for one robot, which it runs in Python floats [s].
+    """
+
+    compile_seconds: float
+    numpy_step_seconds: float
+    numpy_robot_step_seconds: float
+    numpy_one_step_seconds: float
+
+    def numpy_seconds(self, n_steps: int, n_robots: int) -> float:
+        """Estimated wall time [s] of ``n_steps`` steps of ``n_robots`` robots on the NumPy twin."""
+        if n_robots == 1:
+            return n_steps * self.numpy_one_step_seconds
+        return n_steps * (self.numpy_step_seconds + n_robots * self.numpy_robot_step_seconds)

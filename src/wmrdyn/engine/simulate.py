@@ -29,7 +29,9 @@ from . import _compile
 from . import kernel as K
 from ._progress import Progress
 from .inputs import RunInput, kernel_array, run_input
-from .integrators import FixedStep, Integrator, get_integrator
+from .integrators import RK4 as _RK4
+from .integrators import Euler as _Euler
+from .integrators import Integrator, get_integrator
 from .protocol import HAVE_NUMBA, Dynamics, numba
 from .trajectory import BatchTrajectory, Trajectory
 
@@ -403,29 +405,32 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
     if not batch and N != 1:
         raise ValueError(f"model: simulate takes one robot, got {N} robots (use simulate_batch)")
 
-    state0 = np.ascontiguousarray(np.broadcast_to(dyn.start(initial), (N, dyn.size)), dtype=np.float64)
-    params = kernel_array(dyn.params)
     n_out = (dyn.size if dyn.saves_state else 0) + dyn.n_saved
     K_count = _saved_count(n_steps, save_every)
     check.check_run_size(K_count, N, dyn.values_per_sample + n_out, duration=duration, dt=dt, save_every=save_every)
+    state0 = np.ascontiguousarray(np.broadcast_to(dyn.start(initial), (N, dyn.size)), dtype=np.float64)
+    params = kernel_array(dyn.params)
     index = _saved_steps(n_steps, save_every)
     t = _step_times(index, dt, n_steps, duration)
     out = np.empty((N, index.size, n_out))
     with np.errstate(all="ignore"):
         P = tuple(params[:, j] for j in range(params.shape[1]))
         first = np.stack(np.broadcast_arrays(*K.saved_values(dyn, P, tuple(state0.T), *_heading(dyn, state0)), np.empty(N))[:-1], -1)
-    check.check_saved(np.zeros(1), {"the initial state": first[:, None, :]}, batch=batch)
+    names = dyn.sample_names
+    initial_values = {"pose": first[:, None, 0:3], "velocity": first[:, None, 3:6]}
+    initial_values.update({names[j]: first[:, None, j] for j in range(6, first.shape[1])})
+    check.check_saved(np.zeros(1), initial_values, batch=True)
     if save_every > 0:
         out[:, 0] = first
     for entry in inputs:
         if entry.path == "closed":
             entry.function.check(first[0, :3], first[0, 3:6])
 
-    if integrator is not None and not isinstance(integrator, FixedStep) or (integrator is not None and not isinstance(integrator, (type(get_integrator("rk4")), type(get_integrator("euler"))))):
+    if integrator is not None and type(integrator) in (_RK4, _Euler):  # RK4() or Euler(): the engine's own steps
+        integrator, method_id = None, K.METHODS[integrator.name]
+    if integrator is not None:  # rk45, or an Integrator of the user's
         state = _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out)
     else:
-        if integrator is not None:  # RK4() or Euler() instances: the engine's own steps
-            method_id = K.METHODS[integrator.name]
         state = _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_every, out, N, threads,
                       progress, backend, python_only=bool(python) or not dyn.compiled)  # fmt: skip
     return _finish(dyn, t, index, out, inputs, state, N, n_steps, dt, duration, batch)
@@ -459,13 +464,14 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     P = tuple(params[:, j] for j in range(params.shape[1]))
 
     def chunk_inputs(k0, n):
-        nodes = [entry.nodes(k0, n) for entry in inputs]
-        S = max([x.shape[0] for x in nodes] + [1])
-        nodes = np.concatenate([np.broadcast_to(x, (S, width, x.shape[2])) for x in nodes] + [np.zeros((S, width, 0))], axis=2)
+        raw = [entry.nodes(k0, n) for entry in inputs]
+        S = max([x.shape[0] for x in raw] + [1])
+        nodes = np.concatenate([np.broadcast_to(x, (S, width, x.shape[2])) for x in raw] + [np.zeros((S, width, 0))], axis=2)
         mids = [entry.mids(k0, n) for entry in inputs]
         if any(x is not None for x in mids):
-            full = [x if x is not None else (0.5 * (nd[:-1] + nd[1:]) if nd.shape[0] > 1 else np.broadcast_to(nd, (n, nd.shape[1], nd.shape[2])))
-                    for x, nd in zip(mids, [entry.nodes(k0, n) for entry in inputs])]  # fmt: skip
+            # the given half-step values, else the mean of the two nodes (a constant is its own mean)
+            full = [x if x is not None else (0.5 * (nd[:-1] + nd[1:]) if nd.shape[0] > 1 else np.broadcast_to(nd, (n,) + nd.shape[1:]))
+                    for x, nd in zip(mids, raw)]  # fmt: skip
             mids = np.concatenate([np.broadcast_to(x, (n, width, x.shape[2])) for x in full] + [np.zeros((n, width, 0))], axis=2)
         else:
             mids = np.empty((0, width, nodes.shape[2]))
@@ -591,7 +597,7 @@ def _finish(dyn, t, index, out, inputs, state, N, n_steps, dt, duration, batch) 
     with np.errstate(all="ignore"):
         pose = out[:, :, 0:3]  # views of the samples: no copy
         velocity = out[:, :, 3:6]
-        check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=batch, certified=certified)
+        check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=True, certified=certified)
         at, slopes = {}, {}
         for entry in inputs:
             if entry.function is not None:
@@ -602,11 +608,14 @@ def _finish(dyn, t, index, out, inputs, state, N, n_steps, dt, duration, batch) 
         try:
             fields = dyn.finish(t, out, at, slopes)
         except np.linalg.LinAlgError:  # a solve on a state of infinities
-            check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=batch)
+            check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=True)
             raise
     fields = {"pose": pose, "velocity": velocity, **fields}
     extra = fields.pop("extra", {})
-    check.check_saved(t, {**fields, **extra}, batch=batch, certified=certified)
+    declared = {name: size for name, size in dyn.extras}
+    if dyn.extras and {name: (np.shape(a)[2] if np.ndim(a) == 3 else 1) for name, a in extra.items()} != declared:
+        raise RuntimeError(f"model: {dyn.name} declares the extras {declared} but recorded {sorted(extra)}")
+    check.check_saved(t, {**fields, **extra}, batch=True, certified=certified)
     return BatchTrajectory(t=t, extra=extra, **fields)
 
 

@@ -139,18 +139,13 @@ def _prefix(scenario) -> str:
     return "" if scenario.source == "<default>" else f"{scenario.source}: "
 
 
-def _csv_columns(robot) -> int:
-    """The number of trajectory.csv columns a run of ``robot`` writes."""
-    from ..wheeled.robot import WheeledRobot
+def _csv_columns(robot, coordinates=None) -> int:
+    """The number of trajectory.csv columns a run of ``robot`` writes: the base columns and the
+    signals its model declares it records (:attr:`wmrdyn.engine.protocol.Dynamics.extras`)."""
+    from ..engine.simulate import describe
     from ..engine.trajectory import BASE_COLUMNS
 
-    columns = len(BASE_COLUMNS)
-    if isinstance(robot, WheeledRobot):
-        k = robot.steering_size
-        columns += robot.n_inputs + robot.n_wheels + robot.n_constraints + robot.n_castors
-        if k:
-            columns += 2 * k + 2 * len(robot.steering_angles(None))  # angles and steering torques
-    return columns
+    return len(BASE_COLUMNS) + sum(size for _, size in describe(robot, coordinates, batch=False).extras)
 
 
 def _saved_samples(n_steps: int, save_every: int) -> int:
@@ -348,16 +343,24 @@ def _signal_text(signal_, unit: str) -> str:
     return f"[{unit}] (a function)"
 
 
-def _input_text(scenario) -> str:
-    """What the run applies, in plain words: the wheel torques, steering rates, the force tau."""
-    from ..wheeled.robot import WheeledRobot
+_INPUT_WORDS = {"wheel_torques": ("wheel torques", "N m", ""), "steering_rates": ("steering rates", "rad/s", " (steering held)")}
 
-    robot, given = scenario.robot, set(scenario.inputs)
-    if not isinstance(robot, WheeledRobot):
+
+def _input_text(scenario) -> str:
+    """What the run applies, in plain words: each input the model takes (wheel torques, steering rates,
+    the force tau), by the model's own list of inputs."""
+    from ..engine.simulate import describe
+
+    given = set(scenario.inputs)
+    names = [name for name, _ in describe(scenario.robot, batch=False).inputs]
+    if names == ["tau"]:
         return f"tau {_signal_text(scenario.tau, 'N, N, N m')}" if "tau" in given else "no force (tau = 0)"
-    parts = [f"wheel torques {_signal_text(scenario.wheel_torques, 'N m')}" if "wheel_torques" in given else "no wheel torques"]
-    if robot.steering_size:
-        parts.append(f"steering rates {_signal_text(scenario.steering_rates, 'rad/s')}" if "steering_rates" in given else "no steering rates (steering held)")
+    parts = []
+    for name in names:
+        if name == "tau":
+            continue
+        words, unit, held = _INPUT_WORDS.get(name, (name, "", ""))
+        parts.append(f"{words} {_signal_text(getattr(scenario, name), unit)}" if name in given else f"no {words}{held}")
     if "tau" in given:
         parts.append(f"external force tau {_signal_text(scenario.tau, 'N, N, N m')}")
     return "; ".join(parts)

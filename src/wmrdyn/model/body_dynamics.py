@@ -20,8 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..engine._compile import KernelCost
-from ..engine.protocol import Dynamics, register_jitable
+from ..engine.protocol import Dynamics, KernelCost, register_jitable
 
 __all__ = ["COORDINATES", "centroidal_state", "body_state", "body_rate", "centroidal_rate", "rigid_body_dynamics"]
 
@@ -135,7 +134,8 @@ def rigid_body_dynamics(body, coordinates=None, *, batch=True, **options) -> Dyn
     if len(body.batch_shape) > 1:
         raise ValueError(f"model: expected parameters of shape () or (N,), got batch shape {body.batch_shape}")
     m, I, xb, yb = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float)) for a in (body.mass, body.inertia, body.x_bc, body.y_bc)))
-    params = np.stack([m, 1.0 / m, 1.0 / I, xb, yb, I], axis=-1)
+    with np.errstate(all="ignore"):  # a body too light for 1/m to be finite diverges, and is reported so
+        params = np.stack([m, 1.0 / m, 1.0 / I, xb, yb, I], axis=-1)
     centroidal = coordinates == "centroidal"
 
     def start(values):
@@ -163,6 +163,7 @@ def rigid_body_dynamics(body, coordinates=None, *, batch=True, **options) -> Dyn
         observe=centroidal_observe if centroidal else body_observe,
         finish=finish,
         n_saved=7,
+        saved_names=("x", "y", "psi", "u", "v", "r", "kinetic_energy"),
         values_per_sample=16,
         options={"cost": COST, "refuse": _refuse},
     )

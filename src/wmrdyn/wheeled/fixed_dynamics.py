@@ -39,8 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..engine._compile import KernelCost
-from ..engine.protocol import Dynamics, register_jitable
+from ..engine.protocol import Dynamics, KernelCost, register_jitable
 
 __all__ = ["reduced_dynamics", "fixed_dynamics", "reduced_rate"]
 
@@ -154,8 +153,6 @@ def reduced_observe(Z, P, y, c, s):
 
 def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dynamics:
     """The :class:`~wmrdyn.engine.protocol.Dynamics` of a :class:`~wmrdyn.WheeledRobot` of fixed geometry."""
-    from .robot import _check_admissible
-
     S, M, G = reduced_dynamics(robot)
     dm = S.shape[1]
     body = robot.body
@@ -179,7 +176,7 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
 
     def start(values):
         eta, xi = values["pose"], values["velocity"]
-        _check_admissible(robot, xi, np.zeros(xi.shape[:-1] + (0,)), per_robot=xi.ndim == 2 and xi.shape[0] > 1)
+        robot._check_admissible(xi, np.zeros(xi.shape[:-1] + (0,)), per_robot=xi.ndim == 2 and xi.shape[0] > 1)
         return np.concatenate(np.broadcast_arrays(eta, xi @ Sp), axis=-1)
 
     record_lambda = (constraint_forces or not batch) and robot.n_constraints > 0
@@ -213,7 +210,10 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         n_kernel_inputs=3,
         finish=finish,
         n_saved=7,
+        saved_names=("x", "y", "psi", "u", "v", "r", "kinetic_energy"),
         values_per_sample=values,
+        extras=(("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels))
+        + ((("constraint_forces", robot.n_constraints),) if record_lambda else ()),
         options={"cost": COST, "refuse": refuse, "project_shared": True},
     )
 

@@ -76,14 +76,13 @@ import numpy as np
 
 from .. import _validate as check
 from ..model.body import RigidBody
+from ._algebra import _GENERIC_STEERING, _RANK_TOL, _mtv, _mv, _rank
 from .steering import IndependentSteering
 from .wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel, _no_slip, _rolling
 
 __all__ = ["WheeledRobot"]
 
 _WHEEL_TYPES = (FixedWheel, SteerableWheel, CastorWheel, SwedishWheel)
-_RANK_TOL = 1e-9  # relative singular-value cut-off: rows equal up to round-off count once
-_GENERIC_STEERING = (0.4129, -0.7311, 0.2557)  # steering states far from any special configuration
 
 
 class _Terms(NamedTuple):
@@ -96,23 +95,6 @@ class _Terms(NamedTuple):
     D: np.ndarray  # (..., 3, 3) D_w = D + H^T I_w H
     Dinv: np.ndarray  # (..., 3, 3)
     W: np.ndarray  # (..., n_c, n_c) (A D_w^-1 A^T)^+
-
-
-def _mv(M, x):
-    # M x, batched
-    return (M @ x[..., None])[..., 0]
-
-
-def _mtv(M, x):
-    # M^T x, batched
-    return (x[..., None, :] @ M)[..., 0, :]
-
-
-def _rank(M: np.ndarray) -> int:
-    if M.shape[-2] == 0:
-        return 0
-    s = np.linalg.svd(M, compute_uv=False)
-    return int(np.sum(s > _RANK_TOL * max(s[0], 1e-300)))
 
 
 class WheeledRobot:
@@ -236,6 +218,11 @@ class WheeledRobot:
         from .robot_dynamics import robot_dynamics
 
         return robot_dynamics(self, coordinates, batch=batch, constraint_forces=constraint_forces)
+
+    def _check_admissible(self, xi, s, *, per_robot: bool = False) -> None:
+        """A ValueError naming ``velocity`` (and the robots) if xi is not admissible at steering s (see
+        :func:`_check_admissible`)."""
+        _check_admissible(self, xi, s, per_robot=per_robot)
 
     def _wheel_label(self, i: int) -> str:
         name = self._wheel_names[i] if i < len(self._wheel_names) else self.wheels[i].kind

@@ -21,8 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _validate as check
-from ..engine._compile import KernelCost
-from ..engine.protocol import Dynamics, register_jitable
+from ..engine.protocol import Dynamics, KernelCost, register_jitable
+from ._algebra import _mtv
 from .fixed_dynamics import fixed_dynamics
 
 __all__ = ["robot_dynamics"]
@@ -75,7 +75,6 @@ def _nothing(Z, P, y, c, s):
 
 def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
     from . import steered_dynamics as sd
-    from .robot import _check_admissible, _mtv
 
     k, nc = robot.steering_size, robot.n_castors
     N = int(np.prod(robot.body.batch_shape)) if robot.body.batch_shape else 1
@@ -92,7 +91,7 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         per_robot = xi.ndim == 2 or (k > 0 and s0.ndim == 2)
         Nr = max(x.shape[0] if x.ndim == 2 else 1 for x in (eta, xi, s0))
         xi_b, s_b = np.broadcast_to(xi, (Nr, 3)), np.broadcast_to(s0, (Nr, k))
-        _check_admissible(robot, xi_b if Nr > 1 else xi_b[0], s_b if Nr > 1 else s_b[0], per_robot=per_robot and Nr > 1)
+        robot._check_admissible(xi_b if Nr > 1 else xi_b[0], s_b if Nr > 1 else s_b[0], per_robot=per_robot and Nr > 1)
         parts = [np.broadcast_to(x, (Nr, x.shape[-1])) for x in (eta, xi, s0)] + [np.zeros((Nr, nc))]
         return np.concatenate(parts, axis=-1)
 
@@ -159,6 +158,10 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         n_saved=0,
         saves_state=True,
         values_per_sample=values,
+        extras=(("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels))
+        + ((("constraint_forces", robot.n_constraints),) if record_lambda else ())
+        + ((("steering", k), ("steering_rates", k), ("steering_angles", n_s), ("steering_torques", n_s)) if k else ())
+        + ((("castor_angles", nc),) if nc else ()),
         compiled=compiled,
         certified=(),
         options={"cost": COST, "refuse": refuse},

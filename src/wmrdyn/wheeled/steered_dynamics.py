@@ -9,12 +9,16 @@ arrays over the robots): see :mod:`wmrdyn.engine.protocol`. They compute what
     n_w = n(xi) + sum_j h_j I_j beta_dot_j (dh_j . xi) + (0, 0, sum_i I_yaw,i beta_ddot_i)
     dh_j = no_slip(theta_j) / R_j (steered wheels only),   A_dot row = -rolling(theta) beta_dot
 
-written out entry by entry: D_w^-1 by cofactors, and the KKT solve with the constraint rows that are
-independent at generic steering states (chosen once by :func:`layout`, at most two since the degree
-of mobility is >= 1): a 1x1 or 2x2 system instead of the pseudo-inverse (A D_w^-1 A^T)^+. The rows
-left out are, on admissible motions, combinations of the kept ones (the coaxial rear wheels of a car
-share one row; the Ackermann linkage makes the second front row follow from the others), so the
-acceleration is the same. At a singular steering state, where the kept rows themselves become
+written out entry by entry: D_w^-1 by cofactors (of D_w scaled by 1 / D_00, so that nothing over- or
+underflows for a robot of 1e-300 kg), and the pseudo-inverse (A D_w^-1 A^T)^+ of the KKT solve
+through the constraint rows that are independent at generic steering states (chosen once by
+:func:`layout`; at most two, since the degree of mobility is >= 1), which span the row space of A:
+with q_k = D_w^-1 a_k for those rows and G = A [q_k] over all the rows,
+
+    D_w^-1 A^T lambda = sum_k q_k mu_k,   mu = (G^T G)^-1 G^T b,   b = -A_dot xi - A D_w^-1 f
+
+a 1x1 or 2x2 system that gives the pseudo-inverse's least-norm answer, also off the constraints
+(where b leaves the range of G). At a singular steering state, where the kept rows themselves become
 dependent, the small system is singular (the pseudo-inverse is not): this path then returns inf/NaN.
 
 State y = (x, y, psi, u, v, r, s_0 .. s_{k-1}, c_0 .. c_{nc-1}) (steering states, then castor angles).
@@ -26,11 +30,11 @@ Layout Z (Python ints), with n_h inertial wheels (every wheel but the castors) a
     Z[0] n_in     driven wheels (wheel torques)        Z[4] n_r      constraint rows kept (0, 1 or 2)
     Z[1] k        steering states                      Z[5] linkage  0 IndependentSteering, 1 AckermannSteering
     Z[2] nc       castors                              Z[6] ns       steerable wheels (columns of beta)
-    Z[3] n_h      inertial wheels
-    Z[7 + j]               the steering column (into beta) turning inertial wheel j, or -1
-    Z[7 + n_h + j]         the wheel-torque index of inertial wheel j, or -1 (not driven)
-    Z[7 + 2 n_h + r]       the steering column turning kept row r, or -1
-    Z[7 + 2 n_h + n_r + r] the index of kept row r among the rows of A (``constrained_wheels``)
+    Z[3] n_h      inertial wheels                      Z[7] n_c      rows of A (``constrained_wheels``)
+    Z[8 + j]                the steering column (into beta) turning inertial wheel j, or -1
+    Z[8 + n_h + j]          the wheel-torque index of inertial wheel j, or -1 (not driven)
+    Z[8 + 2 n_h + r]        the steering column turning row r of A, or -1
+    Z[8 + 2 n_h + n_c + k]  the index of kept row k among the rows of A
 
 Parameters P, one row per robot (``parameters``; geometry repeated on every row):
 
@@ -40,7 +44,7 @@ Parameters P, one row per robot (``parameters``; geometry repeated on every row)
     P[6 + ns + 8 j + 0..7]    inertial wheel j: X, Y, cos(alpha + gamma), sin(alpha + gamma), rate scale R_e,
                               spin inertia, cos alpha, sin alpha  (gamma the rate offset: a Swedish wheel's
                               roller angle, else 0)
-    then 4 per kept row:      X, Y, cos alpha, sin alpha of its wheel
+    then 4 per row of A:      X, Y, cos alpha, sin alpha of its wheel
     then 4 per castor:        X, Y, alpha, offset d
 
 The steering angles enter as cos and sin (theta = alpha + beta by the angle-sum formulas); for the
@@ -52,7 +56,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..engine.protocol import register_jitable
-from .robot import _GENERIC_STEERING, _rank
+from ._algebra import _GENERIC_STEERING, _rank
 from .steering import AckermannSteering, IndependentSteering
 
 __all__ = ["layout", "parameters", "rate", "aux_rate", "kept_rows"]
@@ -99,8 +103,8 @@ def layout(robot) -> tuple[int, ...]:
     keep = kept_rows(robot)
     col = [steerable.index(i) if i in steerable else -1 for i in inertial]
     torque = [driven.index(i) if i in driven else -1 for i in inertial]
-    row_col = [steerable.index(robot._constrained[r]) if robot._constrained[r] in steerable else -1 for r in keep]
-    head = [robot.n_inputs, robot.steering_size, robot.n_castors, len(inertial), len(keep), kind, len(steerable)]
+    row_col = [steerable.index(i) if i in steerable else -1 for i in robot._constrained]
+    head = [robot.n_inputs, robot.steering_size, robot.n_castors, len(inertial), len(keep), kind, len(steerable), robot.n_constraints]
     return tuple(int(z) for z in head + col + torque + row_col + list(keep))
 
 
@@ -119,8 +123,7 @@ def parameters(robot) -> np.ndarray:
         w = robot.wheels[i]
         a, g = robot._alpha[i], robot._alpha[i] + robot._rate_offset[i]
         shared += [robot._X[i], robot._Y[i], np.cos(g), np.sin(g), robot._rate_scale[i], w.spin_inertia, np.cos(a), np.sin(a)]
-    for r in kept_rows(robot):
-        i = robot._constrained[r]
+    for i in robot._constrained:
         a = robot._alpha[i]
         shared += [robot._X[i], robot._Y[i], np.cos(a), np.sin(a)]
     for i in robot._castors:
@@ -167,11 +170,11 @@ def _solve3(c00, c01, c02, c11, c12, c22, det, b0, b1, b2):
 
 @register_jitable
 def _row(Z, P, y, u, du, r, sd, cd):
-    """Kept row r: its no-slip row a and e = -(A_dot xi)_r = (rolling . xi) beta_dot."""
+    """Row r of A: its no-slip row a and e = -(A_dot xi)_r = (rolling . xi) beta_dot."""
     n_h, ns = Z[3], Z[6]
     base = 6 + ns + 8 * n_h + 4 * r
     X, Y, ct, st = P[base], P[base + 1], P[base + 2], P[base + 3]
-    col = Z[7 + 2 * n_h + r]
+    col = Z[8 + 2 * n_h + r]
     e = 0.0 * y[0]
     if col >= 0:
         cb, sb, bd, bdd = _beta(Z, P, y, u, du, col, sd, cd)
@@ -205,7 +208,7 @@ def rate(Z, P, y, u, du, c, s):
         base = 6 + ns + 8 * j
         X, Y, cp, sn = P[base], P[base + 1], P[base + 2], P[base + 3]
         sc, Iw, ct, st = P[base + 4], P[base + 5], P[base + 6], P[base + 7]
-        col = Z[7 + j]
+        col = Z[8 + j]
         bd = z
         if col >= 0:  # theta = alpha + beta: turn the rows by beta
             cb, sb, bd, bdd = _beta(Z, P, y, u, du, col, sd, cd)
@@ -219,7 +222,7 @@ def rate(Z, P, y, u, du, c, s):
         D11 = D11 + Iw * h1 * h1
         D12 = D12 + Iw * h1 * h2
         D22 = D22 + Iw * h2 * h2
-        q = Z[7 + n_h + j]
+        q = Z[8 + n_h + j]
         if q >= 0:  # B w: the driven wheel's torque along its row
             w = u[q]
             f0 = f0 + h0 * w
@@ -233,7 +236,10 @@ def rate(Z, P, y, u, du, c, s):
     for i in range(ns):  # the steering reaction: n_w,r += sum_i I_yaw,i beta_ddot_i
         cb, sb, bd, bdd = _beta(Z, P, y, u, du, i, sd, cd)
         f2 = f2 - P[6 + i] * bdd
-    # D_w^-1 = C / det
+    # D_w^-1 = C / det, of D_w scaled by 1 / D_00 (so that neither det nor the sums below over- or
+    # underflow for a tiny or huge robot): D_w^-1 x = Ds^-1 (x / D_00)
+    k_ = 1.0 / D00
+    D00, D01, D02, D11, D12, D22 = D00 * k_, D01 * k_, D02 * k_, D11 * k_, D12 * k_, D22 * k_
     c00 = D11 * D22 - D12 * D12
     c01 = D02 * D12 - D01 * D22
     c02 = D01 * D12 - D02 * D11
@@ -241,45 +247,58 @@ def rate(Z, P, y, u, du, c, s):
     c12 = D01 * D02 - D00 * D12
     c22 = D00 * D11 - D01 * D01
     det = D00 * c00 + D01 * c01 + D02 * c02
-    a0, a1, a2 = _solve3(c00, c01, c02, c11, c12, c22, det, f0, f1, f2)
+    a0, a1, a2 = _solve3(c00, c01, c02, c11, c12, c22, det, f0 * k_, f1 * k_, f2 * k_)
     x_dot = c * vu - s * vv
     y_dot = s * vu + c * vv
     if n_r == 0:
         return x_dot, y_dot, vr, a0, a1, a2
-    # lambda = (A D_w^-1 A^T)^-1 (-A_dot xi - A a);  xi_dot = a + D_w^-1 A^T lambda
-    p0, p1, p2, e0 = _row(Z, P, y, u, du, 0, sd, cd)
+    # xi_dot = a + D_w^-1 A^T lambda with lambda = (A D_w^-1 A^T)^+ b, b = -A_dot xi - A a: the
+    # least-norm multipliers of all the rows, written on the kept rows K that span A's row space:
+    # D_w^-1 A^T lambda = sum_k q_k mu_k, q_k = D_w^-1 a_k, mu = (G^T G)^-1 G^T b, G = A [q_k]
+    # (equal to the pseudo-inverse's answer also off the constraints, where b leaves G's range)
+    n_c = Z[7]
+    first = 8 + 2 * n_h + n_c
+    p0, p1, p2, _ = _row(Z, P, y, u, du, Z[first], sd, cd)
     q00, q01, q02 = _solve3(c00, c01, c02, c11, c12, c22, det, p0, p1, p2)
-    b0 = e0 - (p0 * a0 + p1 * a1 + p2 * a2)
-    M00 = p0 * q00 + p1 * q01 + p2 * q02
+    q10, q11, q12 = z, z, z
+    if n_r == 2:
+        r0, r1, r2, _ = _row(Z, P, y, u, du, Z[first + 1], sd, cd)
+        q10, q11, q12 = _solve3(c00, c01, c02, c11, c12, c22, det, r0, r1, r2)
+    g00, g01, g11, h0, h1 = z, z, z, z, z
+    for rr in range(n_c):
+        e0_, e1_, e2_, e = _row(Z, P, y, u, du, rr, sd, cd)
+        b = e - (e0_ * a0 + e1_ * a1 + e2_ * a2)
+        G0 = e0_ * q00 + e1_ * q01 + e2_ * q02
+        G1 = e0_ * q10 + e1_ * q11 + e2_ * q12
+        g00 = g00 + G0 * G0
+        g01 = g01 + G0 * G1
+        g11 = g11 + G1 * G1
+        h0 = h0 + G0 * b
+        h1 = h1 + G1 * b
     if n_r == 1:
-        lam0 = b0 / M00
-        return x_dot, y_dot, vr, a0 + q00 * lam0, a1 + q01 * lam0, a2 + q02 * lam0
-    r0, r1, r2, e1 = _row(Z, P, y, u, du, 1, sd, cd)
-    q10, q11, q12 = _solve3(c00, c01, c02, c11, c12, c22, det, r0, r1, r2)
-    b1 = e1 - (r0 * a0 + r1 * a1 + r2 * a2)
-    M01 = p0 * q10 + p1 * q11 + p2 * q12
-    M11 = r0 * q10 + r1 * q11 + r2 * q12
-    dM = M00 * M11 - M01 * M01
-    lam0 = (M11 * b0 - M01 * b1) / dM
-    lam1 = (M00 * b1 - M01 * b0) / dM
+        mu0 = h0 / g00
+        return x_dot, y_dot, vr, a0 + q00 * mu0, a1 + q01 * mu0, a2 + q02 * mu0
+    dG = g00 * g11 - g01 * g01
+    mu0 = (g11 * h0 - g01 * h1) / dG
+    mu1 = (g00 * h1 - g01 * h0) / dG
     return (
         x_dot,
         y_dot,
         vr,
-        a0 + q00 * lam0 + q10 * lam1,
-        a1 + q01 * lam0 + q11 * lam1,
-        a2 + q02 * lam0 + q12 * lam1,
+        a0 + q00 * mu0 + q10 * mu1,
+        a1 + q01 * mu0 + q11 * mu1,
+        a2 + q02 * mu0 + q12 * mu1,
     )
 
 
 @register_jitable
 def aux_rate(Z, P, y, u, du, c, s, i):
     """y_dot[i], i >= 6: the steering rate s_dot for a steering state, the castor's own rate for a castor."""
-    n_in, k, n_h, n_r, ns = Z[0], Z[1], Z[3], Z[4], Z[6]
+    n_in, k, n_h, ns, n_c = Z[0], Z[1], Z[3], Z[6], Z[7]
     if i < 6 + k:
         return u[n_in + 3 + (i - 6)] + 0.0 * y[0]
     j = i - 6 - k
-    base = 6 + ns + 8 * n_h + 4 * n_r + 4 * j
+    base = 6 + ns + 8 * n_h + 4 * n_c + 4 * j
     X, Y, al, d = P[base], P[base + 1], P[base + 2], P[base + 3]
     th = al + y[i]
     ct, st = np.cos(th), np.sin(th)

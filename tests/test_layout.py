@@ -1,0 +1,110 @@
+"""The layout shows the architecture: no import circle anywhere in the package (imports inside functions
+included), the subpackages import one way, and the engine names no model class."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+PACKAGE = SRC / "wmrdyn"
+MODEL_CLASSES = {"RigidBody", "SpatialRigidBody", "WheeledRobot", "DifferentialDrive", "Mecanum", "Omni3", "CarLike",
+                 "FixedWheel", "SteerableWheel", "CastorWheel", "SwedishWheel"}  # fmt: skip
+# which subpackage may import which: io on top, then wheeled, model, and the engine at the bottom
+ALLOWED = {
+    "io": {"io", "engine", "wheeled", "model", "symbolic", ""},
+    "wheeled": {"wheeled", "model", "engine.protocol", ""},
+    "model": {"model", "engine.protocol", ""},
+    "engine": {"engine", ""},
+    "symbolic": {"symbolic"},
+}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for path in PACKAGE.rglob("*.py"):
+        parts = path.relative_to(SRC).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        out[name] = path
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(name: str, path: Path) -> set[str]:
+    """The package's modules that module ``name`` imports, anywhere in its body."""
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            found.add(target)
+            found |= {f"{target}.{a.name}" for a in node.names}  # `from . import kernel` imports a module
+    return {m for m in found if m in MODULES and m != name}
+
+
+GRAPH = {name: _imports(name, path) for name, path in MODULES.items()}
+
+
+def test_there_is_no_import_circle():
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = "open"
+        stack.append(node)
+        for nxt in sorted(GRAPH[node]):
+            if nxt == "wmrdyn":  # the package's __init__ gathers the public names; nothing below imports it back
+                continue
+            if state.get(nxt) == "open":
+                raise AssertionError("import circle: " + " -> ".join(stack[stack.index(nxt):] + [nxt]))
+            if nxt not in state:
+                visit(nxt)
+        stack.pop()
+        state[node] = "done"
+
+    for node in sorted(GRAPH):
+        if node not in state:
+            visit(node)
+
+
+def test_only_the_cli_imports_the_package_root_and_the_root_imports_no_cli():
+    importers = sorted(name for name, deps in GRAPH.items() if "wmrdyn" in deps)
+    assert importers == ["wmrdyn.io.cli"]  # for __version__
+    assert "wmrdyn.io.cli" not in GRAPH["wmrdyn"]
+
+
+def _layer(name: str) -> str:
+    parts = name.split(".")
+    if len(parts) < 3 and not (len(parts) == 2 and parts[1] in ALLOWED):
+        return ""  # the package root and its private top-level modules
+    return parts[1]
+
+
+@pytest.mark.parametrize("name", sorted(n for n in MODULES if _layer(n)))
+def test_subpackages_import_one_way(name):
+    layer = _layer(name)
+    for dep in GRAPH[name]:
+        target = _layer(dep)
+        allowed = ALLOWED[layer]
+        ok = target in allowed or ".".join(dep.split(".")[1:3]) in allowed
+        assert ok, f"{name} imports {dep}: the {layer} layer may import only {sorted(allowed)}"
+
+
+@pytest.mark.parametrize("name", sorted(n for n in MODULES if n.startswith("wmrdyn.engine")))
+def test_the_engine_names_no_model_class(name):
+    tree = ast.parse(MODULES[name].read_text())
+    named = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)} | {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
+    assert not named & MODEL_CLASSES, f"{name} names {sorted(named & MODEL_CLASSES)}"
+
+
+def test_the_reference_models_are_not_installed():
+    assert not (PACKAGE / "peers.py").exists()
+    assert (Path(__file__).parent / "peers.py").exists()
