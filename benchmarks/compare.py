@@ -244,10 +244,15 @@ def report(result, *, baseline, smoke, rounds, repeats):
     return L
 
 
-def section(size, threads_all, *, baseline=BASELINE, smoke=False, rounds=3, repeats=7):
-    """The report's section; in a smoke run the NumPy twin at one round with every row in one subprocess."""
+def section(size, threads_all, *, baseline=BASELINE, smoke=False, rounds=3, repeats=7, compiled=True):
+    """The report's section; in a smoke run the NumPy twin at one round with every row in one subprocess.
+
+    ``compiled``: whether Numba is there (without it only the smoke run's NumPy comparison runs).
+    """
     if not baseline or baseline.lower() == "none":
         return report("`--baseline none`", baseline=baseline, smoke=smoke, rounds=rounds, repeats=repeats)
+    if not (compiled or smoke):
+        return report("Numba is missing or disabled", baseline=baseline, smoke=smoke, rounds=rounds, repeats=repeats)
     if smoke:
         rounds, repeats, threads_all = 1, 1, 1
     try:

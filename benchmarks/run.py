@@ -74,9 +74,13 @@ mujoco = _optional("mujoco")
 pinocchio = _optional("pinocchio")
 
 
-def timed(fn, repeats):
-    """(median seconds, result of the last call) over ``repeats`` calls after one warm-up call."""
+def timed(fn, repeats, slow=None):
+    """(median seconds, result of the last call) over ``repeats`` calls after one warm-up call
+    (``slow`` calls instead where ``slow`` is given and the warm-up call took over a second)."""
+    t0 = time.perf_counter()
     fn()
+    if slow is not None and time.perf_counter() - t0 > 1.0:
+        repeats = slow
     times, out = [], None
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -307,13 +311,15 @@ def speed_carlike(size, threads_all):
     rate = (CAR_STEERING_RATE,)
     single, batch, results = [], [], {}
 
-    def one(n, backend):
+    def one(n, backend, save_every=1):
         return lambda: wmrdyn.simulate(robot, duration=n * DT, dt=DT, velocity=xi0, wheel_torques=CAR_TORQUES, steering_rates=rate,
-                                       progress=False, backend=backend)  # fmt: skip
+                                       save_every=save_every, progress=False, backend=backend)  # fmt: skip
 
     if HAVE_NUMBA:
         sec, _ = timed(one(steps, "numba"), R)
         single.append(("wmrdyn.simulate, car-like, compiled", 1, steps / sec))
+        sec, _ = timed(one(steps, "numba", 100), R)
+        single.append(("wmrdyn.simulate, car-like, compiled, every 100th step saved", 1, steps / sec))
     sec, _ = timed(one(steps, "numpy"), R_slow)
     single.append(("wmrdyn.simulate, car-like, NumPy twin", 1, steps / sec))
     sec, legacy = timed(lambda: legacy_python_path(robot, n_legacy * DT, DT, xi0, CAR_TORQUES, rate), R_slow)
@@ -333,7 +339,7 @@ def speed_carlike(size, threads_all):
     if HAVE_NUMBA:
         for save_every, label in ((1, "full trajectory"), (0, "final state only")):
             for threads in sorted({1, threads_all}):
-                sec, runs[save_every] = timed(ours(threads, save_every), R)
+                sec, runs[save_every] = timed(ours(threads, save_every), R, slow=R_slow)
                 batch.append((f"wmrdyn simulate_batch, car-like, compiled, {label}", threads, work / sec))
     sec, runs["numpy"] = timed(ours(None, 1, "numpy"), R_slow)
     batch.append(("wmrdyn simulate_batch, car-like, NumPy twin, full trajectory", 1, work / sec))
@@ -371,7 +377,9 @@ def carlike_report(size, single, batch, results, mj_step):
         "closed form in mobility coordinates; the single-robot Python path of before issue 9 (`legacy_python_path`,",
         "see the wheeled section) solves the KKT system per RK4 stage. MuJoCo's row is the rigid body's step loop of",
         "the one-robot table above (MuJoCo has no model of these wheels). Targets: one robot compiled >= 5x MuJoCo's",
-        "Python step loop; the compiled batch >= 100x the Python path one robot at a time.",
+        "Python step loop; the compiled batch >= 100x the Python path one robot at a time. The row saving every 100th",
+        "step shows what the recorded fields cost (constraint forces, steering torques and kinetic energy, computed",
+        "from the saved samples after the run).",
         "",
         "| contender | threads | robot-steps/s | vs MuJoCo mj_step loop | vs the Python path |",
         "| --- | --- | --- | --- | --- |",
@@ -386,10 +394,11 @@ def carlike_report(size, single, batch, results, mj_step):
     for name, threads, rate in batch:
         L.append(f"| {name} | {threads} | {_fmt_rate(rate)} | {_times(rate / legacy_batch)} |")
     compiled = next((r for name, _, r in single if name.endswith("compiled")), None)
+    sparse = next((r for name, _, r in single if name.endswith("saved")), None)
     best = max((r for name, _, r in batch if "compiled" in name), default=None)
     this_run = []
     if compiled and mj_step:
-        this_run.append(f"one robot {compiled / mj_step:.1f}x MuJoCo's step loop")
+        this_run.append(f"one robot {compiled / mj_step:.1f}x MuJoCo's step loop ({sparse / mj_step:.1f}x saving every 100th step)")
     if best:
         this_run.append(f"the batch up to {best / legacy_batch:.0f}x the Python path")
     twin = results["twin gap"]
@@ -766,7 +775,7 @@ def main(argv=None):
     car_single, car_batch, car_results = speed_carlike(size, threads_all)
     loop_rows, loop_batch, loop_results = speed_closed_loop(size, threads_all)
     against = compare.section(size, threads_all, baseline=args.baseline, smoke=args.smoke, rounds=size["compare_rounds"],
-                              repeats=size["repeats"])  # fmt: skip
+                              repeats=size["repeats"], compiled=HAVE_NUMBA)  # fmt: skip
     acc, ref_gap = accuracy()
     drift = energy_drift(size)
     gap = agreement(batch_results, single_results)

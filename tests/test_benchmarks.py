@@ -1,5 +1,6 @@
-"""The benchmark script runs (tiny sizes) and finds the compiled and NumPy paths in agreement.
-No timing is asserted: speed is measured by benchmarks/run.py, not tested."""
+"""The benchmark script runs (tiny sizes) and finds the compiled and NumPy paths in agreement, a compiled
+controller in agreement with the same Python callable, and the car-like runs with the single-robot
+Python path of before issue 9. No timing is asserted: speed is measured by benchmarks/run.py, not tested."""
 
 import os
 import re
@@ -19,8 +20,19 @@ def test_benchmark_smoke_run(tmp_path):
     text = out.read_text(encoding="utf-8")
     assert text.strip() == run.stdout.strip()
     for heading in ("## 70 robots x 40 steps", "## One robot x 300 steps", "## Wheeled robots: 70 robots x 40 steps",
-                    "## First run", "## Accuracy", "## Energy drift"):
+                    "## Car-like robots: one robot x 300 steps, 70 robots x 40 steps",
+                    "## Closed loops: one robot x 300 steps, 70 robots x 40 steps",
+                    "## Against the engine before issue 9", "## First run", "## Accuracy", "## Energy drift"):
         assert heading in text
+    # the comparison ran (on the NumPy twin, in a worktree removed afterwards), or says why not
+    against = text.split("## Against the engine before issue 9", 1)[1].split("\n## ", 1)[0]
+    assert "| row | before [robot-steps/s] | now [robot-steps/s] | now/before |" in against or "Not run: " in against
+    car = re.search(r"\|wmrdyn.simulate - Python path\| after \d+ steps: (\S+) \(", text)
+    assert car is not None and float(car.group(1)) <= 1e-9
+    loop = re.search(r"\|compiled - Python callable\| over the poses, velocities and tau of the one-robot runs: (\S+) \(", text)
+    assert loop is not None or "Compiled controllers: n/a" in text
+    if loop is not None:
+        assert float(loop.group(1)) <= 1e-12
     gap = re.search(r"Largest \|compiled - NumPy\| over the poses and velocities of the runs above: ([^.]+\.\de[+-]\d+|n/a[^.]*)", text)
     assert gap is not None
     if not gap.group(1).startswith("n/a"):

@@ -494,7 +494,7 @@ def _old_rigid_run(body, duration, dt, table, method, coords, backend):
     dyn = body.dynamics(coords)
     args = (params, state, np.zeros_like(state), nodes, mids, method, n, dt, duration - (n - 1) * dt, 1, 1, out, 1)
     if backend == "numba":
-        kernels.compiled(dyn)(*args, 0, dt)
+        kernels.compiled(dyn)(*args, 0, dt, np.zeros(args[1].shape[0]))
     else:
         kernels.advance_numpy(dyn, *args, k0=0, dt=dt)
     return out[0, 1:, 0:3], out[0, 1:, 3:6], out[0, 1:, 6]

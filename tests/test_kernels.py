@@ -32,10 +32,12 @@ def _robots(N, seed=0):
 
 def _advance(backend, coords):
     """The kernel of the rigid body in ``coords`` as ``advance(params, state, comp, nodes, mids, method,
-    n_steps, h, h_last, save_every, save_final, out, s0, k0, dt)``: compiled or its NumPy twin."""
+    n_steps, h, h_last, save_every, save_final, out, s0, k0, dt)``: compiled or its NumPy twin (each
+    robot's sum of its saved values, the kernels' last argument, is kept aside)."""
     dyn = BODY.dynamics(coords)
     if backend == "numba":
-        return K.compiled(dyn)
+        kernel = K.compiled(dyn)
+        return lambda *a: kernel(*a, np.zeros(a[1].shape[0]))
     return lambda *a: K.advance_numpy(dyn, *a[:13], k0=a[13], dt=a[14])
 
 

@@ -46,8 +46,10 @@ def _imports(name: str, path: Path) -> set[str]:
                 target = ".".join(base + ([node.module] if node.module else []))
             else:
                 target = node.module or ""
-            found.add(target)
-            found |= {f"{target}.{a.name}" for a in node.names}  # `from . import kernel` imports a module
+            submodules = {f"{target}.{a.name}" for a in node.names} & set(MODULES)  # `from . import kernel`
+            found |= submodules
+            if len(submodules) < len(node.names):  # names defined in the module (or package) itself
+                found.add(target)
     return {m for m in found if m in MODULES and m != name}
 
 

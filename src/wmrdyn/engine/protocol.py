@@ -114,9 +114,16 @@ class Dynamics:
         Whether the arithmetic runs under Numba (False: the NumPy path only, e.g. a linkage of the
         user's that is written in NumPy).
     certified : tuple of str
-        The fields that the final state's being finite proves finite at every sample.
+        The fields of ``finish`` made of the samples' values alone: the kernels keep a sum of every
+        saved value per robot, and when that sum is finite these fields are not read again to be
+        checked (the others, computed after the run, always are).
     extras : tuple of (str, int)
         The signals ``finish`` records in ``extra`` (name, values per sample), in order.
+    aux_saved : callable or None
+        ``aux_saved(Z, P, y, c, s, i)``: saved value i for i >= ``n_saved_core`` (values whose number Z
+        sets, such as one wheel rate per wheel), one at a time.
+    n_saved_core : int or None
+        How many values ``saved`` returns (the rest come from ``aux_saved``); default ``n_saved``.
     saved_names : tuple of str
         What each of ``saved``'s values is, for messages (default: ``saved_0``, ``saved_1``, ...).
     """
@@ -143,6 +150,8 @@ class Dynamics:
     certified: tuple = ("pose", "velocity")
     n_kernel_inputs: int | None = None
     extras: tuple = ()
+    aux_saved: Callable | None = None
+    n_saved_core: int | None = None
     saved_names: tuple = ()
     options: dict = field(default_factory=dict)
 
@@ -166,6 +175,11 @@ class Dynamics:
         """What each value of a sample is: the state's names (if it is saved), then the saved values'."""
         saved = self.saved_names or tuple(f"saved_{j}" for j in range(self.n_saved))
         return (self.state if self.saves_state else ()) + saved
+
+    @property
+    def saved_core(self) -> int:
+        """How many values ``saved`` returns."""
+        return self.n_saved if self.n_saved_core is None else self.n_saved_core
 
     @property
     def core(self) -> int:

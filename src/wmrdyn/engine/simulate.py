@@ -429,11 +429,13 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
     if integrator is not None and type(integrator) in (_RK4, _Euler):  # RK4() or Euler(): the engine's own steps
         integrator, method_id = None, K.METHODS[integrator.name]
     if integrator is not None:  # rk45, or an Integrator of the user's
-        state = _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out)
+        _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out)
+        with np.errstate(all="ignore"):
+            sums = np.sum(out, axis=(1, 2))
     else:
-        state = _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_every, out, N, threads,
+        sums = _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_every, out, N, threads,
                       progress, backend, python_only=bool(python) or not dyn.compiled)  # fmt: skip
-    return _finish(dyn, t, index, out, inputs, state, N, n_steps, dt, duration, batch)
+    return _finish(dyn, t, index, out, inputs, sums, N, n_steps, dt, duration, batch)
 
 
 def _refusal(dyn: Dynamics, name, value) -> Exception:
@@ -455,6 +457,7 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     """The fixed-step run, a chunk of steps per kernel call; returns the final state."""
     state = state0.copy()
     comp = np.zeros_like(state)
+    sums = np.zeros(N)  # each robot's sum of its saved values: finite if they all are
     closed = tuple(_closed_columns(inputs))
     project_ahead = not any(entry.function is not None for entry in inputs)  # open loop: the rate's inputs before the run
     chunk = max(1, _CHUNK_ROBOT_STEPS // N)
@@ -492,7 +495,7 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
             for k0, n, every, final, slot in _kernel_calls(n_steps, save_every, chunk):
                 last = k0 + n == n_steps
                 nodes, mids = fixed if constant else chunk_inputs(k0, n)
-                args = (params, state, comp, nodes, mids, method_id, n, h, h_last if last else h, every, final, out, slot, k0, dt)
+                args = (params, state, comp, nodes, mids, method_id, n, h, h_last if last else h, every, final, out, slot, k0, dt, sums)
                 if advance is None:
                     advance = _kernel(dyn, closed, backend, args, functions, n_steps=n_steps, n_robots=N, progress=progress,
                                       python_only=python_only, controllers=controllers)  # fmt: skip
@@ -500,7 +503,7 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
                 bar.update(k0 + n)
     finally:
         bar.close()
-    return state
+    return sums
 
 
 def _project_rows(dyn, P, rows, N):
@@ -542,7 +545,7 @@ def _kernel(dyn, closed, backend, args, functions, *, n_steps, n_robots, progres
     """The function that runs the chunks of a fixed-step run: the compiled kernel or the NumPy twin."""
 
     def twin(*a):
-        K.advance_numpy(dyn, *a[:13], k0=a[13], dt=a[14], controllers=controllers)
+        K.advance_numpy(dyn, *a[:13], k0=a[13], dt=a[14], sums=a[15], controllers=controllers)
 
     if python_only or backend == "numpy" or not HAVE_NUMBA:
         return twin
@@ -591,9 +594,10 @@ def _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, dura
     return Y[-1]
 
 
-def _finish(dyn, t, index, out, inputs, state, N, n_steps, dt, duration, batch) -> BatchTrajectory:
-    """The trajectory of a run from its samples: the model's ``finish``, then every field checked finite."""
-    certified = dyn.certified if np.all(np.isfinite(state)) else ()
+def _finish(dyn, t, index, out, inputs, sums, N, n_steps, dt, duration, batch) -> BatchTrajectory:
+    """The trajectory of a run from its samples: the model's ``finish``, then every field checked finite
+    (but those the model certifies, made of the samples alone, when the samples' sums are finite)."""
+    certified = dyn.certified if np.all(np.isfinite(sums)) else ()
     with np.errstate(all="ignore"):
         pose = out[:, :, 0:3]  # views of the samples: no copy
         velocity = out[:, :, 3:6]

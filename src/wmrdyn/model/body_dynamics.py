@@ -165,5 +165,6 @@ def rigid_body_dynamics(body, coordinates=None, *, batch=True, **options) -> Dyn
         n_saved=7,
         saved_names=("x", "y", "psi", "u", "v", "r", "kinetic_energy"),
         values_per_sample=16,
+        certified=("pose", "velocity", "kinetic_energy"),
         options={"cost": COST, "refuse": _refuse},
     )

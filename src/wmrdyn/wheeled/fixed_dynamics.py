@@ -31,8 +31,9 @@ zero columns and M_r^-1 zero rows and columns beyond k, so the padded z_j stay e
 in w and tau (``project``), so an open-loop input is projected before the run.
 
 Per-robot parameters P: the composite body's m [kg], x_bc, y_bc [m] (which give n(xi)), the upper
-triangles of M_r^-1 (00, 01, 02, 11, 12, 22) and of M_r, S row by row (9) and G = S^T B (3 rows of
-n_inputs). The layout Z = (n_inputs,).
+triangles of M_r^-1 (00, 01, 02, 11, 12, 22) and of M_r, S row by row (9), G = S^T B (3 rows of
+n_inputs) and H S (one row of 3 per wheel), which gives the wheel rates saved at each sample. The layout
+Z = (n_inputs, n_wheels).
 """
 
 from __future__ import annotations
@@ -140,6 +141,13 @@ def reduced_saved(Z, P, y, c, s):
 
 
 @register_jitable
+def reduced_wheel_rate(Z, P, y, c, s, i):
+    """Saved value i >= 7: the wheel rate phi_dot_(i - 7) = (H S)_(i - 7) . z [rad/s]."""
+    base = _G + 3 * Z[0] + 3 * (i - 7)
+    return P[base] * y[3] + P[base + 1] * y[4] + P[base + 2] * y[5]
+
+
+@register_jitable
 def reduced_observe(Z, P, y, c, s):
     """The pose of B in I and xi = S z in B."""
     z0, z1, z2 = y[3], y[4], y[5]
@@ -169,9 +177,9 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
     Mi = 0.5 * (Mi + np.swapaxes(Mi, -1, -2))  # the rate reads its upper triangle
     upper = ([0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2])
     chassis = np.stack(np.broadcast_arrays(body.mass, body.x_bc, body.y_bc, np.empty(N))[:3], axis=-1).reshape(N, 3)
-    shared = np.concatenate([Sp.reshape(9), Gp.reshape(-1)])
+    H = robot.wheel_rate_matrix()  # (n_wheels, 3): phi_dot = H xi = (H S) z
+    shared = np.concatenate([Sp.reshape(9), Gp.reshape(-1), (H @ Sp).reshape(-1)])
     params = np.concatenate([chassis, Mi[:, upper[0], upper[1]], Mp[:, upper[0], upper[1]], np.broadcast_to(shared, (N, shared.size))], axis=-1)
-    H = robot.wheel_rate_matrix()  # (n_wheels, 3): phi_dot = H xi
     B = robot.input_matrix()
 
     def start(values):
@@ -186,7 +194,7 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         w, f = inputs["wheel_torques"], inputs["tau"]
         xi = samples[:, :, 3:6]
         applied = np.broadcast_to(_matvec(w, B.T) + f, (N_, K, 3))  # tau = B w + tau_ext
-        extra = {"wheel_torques": np.broadcast_to(w, (N_, K, robot.n_inputs)), "wheel_rates": _matvec(xi, H.T)}
+        extra = {"wheel_torques": np.broadcast_to(w, (N_, K, robot.n_inputs)), "wheel_rates": samples[:, :, 7:]}
         if record_lambda:
             # lambda after the fact, with the robot's own KKT solve (samples first, robots second)
             wb, fb = (np.swapaxes(np.broadcast_to(x, (N_, K, x.shape[2])), 0, 1) for x in (w, f))
@@ -199,7 +207,7 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         name="a wheeled robot of fixed geometry (mobility coordinates)",
         state=("x", "y", "psi", "z_0", "z_1", "z_2"),
         heading=2,
-        layout=(robot.n_inputs,),
+        layout=(robot.n_inputs, robot.n_wheels),
         params=params,
         inputs=(("wheel_torques", robot.n_inputs), ("tau", 3)),
         start=start,
@@ -209,8 +217,11 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         project=reduced_project,
         n_kernel_inputs=3,
         finish=finish,
-        n_saved=7,
-        saved_names=("x", "y", "psi", "u", "v", "r", "kinetic_energy"),
+        n_saved=7 + robot.n_wheels,
+        n_saved_core=7,
+        aux_saved=reduced_wheel_rate,
+        saved_names=("x", "y", "psi", "u", "v", "r", "kinetic_energy") + tuple(f"wheel_rates[{j}]" for j in range(robot.n_wheels)),
+        certified=("pose", "velocity", "kinetic_energy", "wheel_rates"),
         values_per_sample=values,
         extras=(("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels))
         + ((("constraint_forces", robot.n_constraints),) if record_lambda else ()),

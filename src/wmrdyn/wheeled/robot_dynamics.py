@@ -163,8 +163,8 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         + ((("steering", k), ("steering_rates", k), ("steering_angles", n_s), ("steering_torques", n_s)) if k else ())
         + ((("castor_angles", nc),) if nc else ()),
         compiled=compiled,
-        certified=(),
-        options={"cost": COST, "refuse": refuse},
+        certified=("pose", "velocity") + (("steering",) if k else ()) + (("castor_angles",) if nc else ()),
+        options={"cost": COST, "refuse": refuse, "array_params": True},
     )
 
 

@@ -169,7 +169,16 @@ def _solve3(c00, c01, c02, c11, c12, c22, det, b0, b1, b2):
 
 
 @register_jitable
-def _row(Z, P, y, u, du, r, sd, cd):
+def _pick(Z, P, y, u, du, col, sd, cd, B):
+    """(cos beta, sin beta, beta_dot, beta_ddot) of steering column ``col``: from ``B``, those of the
+    first four columns computed once per rate, else computed here."""
+    if col < 4:
+        return B[col]
+    return _beta(Z, P, y, u, du, col, sd, cd)
+
+
+@register_jitable
+def _row(Z, P, y, u, du, r, sd, cd, B):
     """Row r of A: its no-slip row a and e = -(A_dot xi)_r = (rolling . xi) beta_dot."""
     n_h, ns = Z[3], Z[6]
     base = 6 + ns + 8 * n_h + 4 * r
@@ -177,7 +186,7 @@ def _row(Z, P, y, u, du, r, sd, cd):
     col = Z[8 + 2 * n_h + r]
     e = 0.0 * y[0]
     if col >= 0:
-        cb, sb, bd, bdd = _beta(Z, P, y, u, du, col, sd, cd)
+        cb, sb, bd, bdd = _pick(Z, P, y, u, du, col, sd, cd, B)
         ct, st = ct * cb - st * sb, st * cb + ct * sb
         e = (ct * y[3] + st * y[4] + (X * st - Y * ct) * y[5]) * bd
     return -st, ct, X * ct + Y * st, e
@@ -192,6 +201,14 @@ def rate(Z, P, y, u, du, c, s):
     sd, cd = z, z + 1.0
     if Z[5] == 1:  # Ackermann: sin and cos of delta, once
         sd, cd = np.sin(y[6]), np.cos(y[6])
+    # the steering angles' cos, sin and rates of the first four columns, once
+    one = (z + 1.0, z, z, z)
+    B = (
+        _beta(Z, P, y, u, du, 0, sd, cd) if ns > 0 else one,
+        _beta(Z, P, y, u, du, 1, sd, cd) if ns > 1 else one,
+        _beta(Z, P, y, u, du, 2, sd, cd) if ns > 2 else one,
+        _beta(Z, P, y, u, du, 3, sd, cd) if ns > 3 else one,
+    )
     m, d02, d12, d22 = P[0], P[1], P[2], P[3]
     # D_w = D + sum_j I_j h_j h_j^T (upper triangle)
     D00 = m + z
@@ -211,7 +228,7 @@ def rate(Z, P, y, u, du, c, s):
         col = Z[8 + j]
         bd = z
         if col >= 0:  # theta = alpha + beta: turn the rows by beta
-            cb, sb, bd, bdd = _beta(Z, P, y, u, du, col, sd, cd)
+            cb, sb, bd, bdd = _pick(Z, P, y, u, du, col, sd, cd, B)
             cp, sn = cp * cb - sn * sb, sn * cb + cp * sb
             ct, st = ct * cb - st * sb, st * cb + ct * sb
         # h = rolling(theta + gamma) / R_e
@@ -234,7 +251,7 @@ def rate(Z, P, y, u, du, c, s):
             f1 = f1 - h1 * g
             f2 = f2 - h2 * g
     for i in range(ns):  # the steering reaction: n_w,r += sum_i I_yaw,i beta_ddot_i
-        cb, sb, bd, bdd = _beta(Z, P, y, u, du, i, sd, cd)
+        cb, sb, bd, bdd = _pick(Z, P, y, u, du, i, sd, cd, B)
         f2 = f2 - P[6 + i] * bdd
     # D_w^-1 = C / det, of D_w scaled by 1 / D_00 (so that neither det nor the sums below over- or
     # underflow for a tiny or huge robot): D_w^-1 x = Ds^-1 (x / D_00)
@@ -258,15 +275,15 @@ def rate(Z, P, y, u, du, c, s):
     # (equal to the pseudo-inverse's answer also off the constraints, where b leaves G's range)
     n_c = Z[7]
     first = 8 + 2 * n_h + n_c
-    p0, p1, p2, _ = _row(Z, P, y, u, du, Z[first], sd, cd)
+    p0, p1, p2, _ = _row(Z, P, y, u, du, Z[first], sd, cd, B)
     q00, q01, q02 = _solve3(c00, c01, c02, c11, c12, c22, det, p0, p1, p2)
     q10, q11, q12 = z, z, z
     if n_r == 2:
-        r0, r1, r2, _ = _row(Z, P, y, u, du, Z[first + 1], sd, cd)
+        r0, r1, r2, _ = _row(Z, P, y, u, du, Z[first + 1], sd, cd, B)
         q10, q11, q12 = _solve3(c00, c01, c02, c11, c12, c22, det, r0, r1, r2)
     g00, g01, g11, h0, h1 = z, z, z, z, z
     for rr in range(n_c):
-        e0_, e1_, e2_, e = _row(Z, P, y, u, du, rr, sd, cd)
+        e0_, e1_, e2_, e = _row(Z, P, y, u, du, rr, sd, cd, B)
         b = e - (e0_ * a0 + e1_ * a1 + e2_ * a2)
         G0 = e0_ * q00 + e1_ * q01 + e2_ * q02
         G1 = e0_ * q10 + e1_ * q11 + e2_ * q12
