@@ -317,14 +317,16 @@ def test_a_signal_while_writing_leaves_no_temporary_file(tmp_path, signals, stat
 
 
 def test_a_signal_while_simulating_exits_cleanly(tmp_path):
-    scenario = short_scenario(tmp_path, "custom", duration="3000.0")  # the Python path: minutes
+    scenario = short_scenario(tmp_path, "custom", duration="3000.0")  # a castor layout, 6e5 steps: seconds at least
     out = tmp_path / "o"
     proc = _start(tmp_path, scenario, "--out", out)
     _wait_for(out.is_dir, proc)  # made after the handlers are in place, just before the run
     time.sleep(0.5)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143 and one_line(err) == "wmrdyn simulate: interrupted (SIGTERM)"
+    # on a machine where the layout's kernel is not compiled yet, the run first says it compiles it
+    said = [line for line in err.splitlines() if not line.startswith("wmrdyn: compiling the kernels")]
+    assert proc.returncode == 143 and said == ["wmrdyn simulate: interrupted (SIGTERM)"]
     assert list(out.iterdir()) == []
 
 

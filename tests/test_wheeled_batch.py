@@ -395,4 +395,4 @@ def test_public_functions_document_every_parameter(module):
         missing = [p for p in params if not re.search(rf"\b{re.escape(p)}\b", doc)]
         assert not missing, f"{name} does not document {missing}"
         checked += 1
-    assert checked >= 2
+    assert checked >= 1

@@ -334,7 +334,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
 
     ``closed``: for each closed-loop input, (first column, size, takes_index) in the user's input vector.
     """
-    n, H, p, core = dyn.size, dyn.heading, dyn.params.shape[1], dyn.core
+    n, H, p, core = dyn.size, dyn.heading, dyn.parameter_shape[1], dyn.core
     m = dyn.input_size if closed else dyn.kernel_input_size  # the columns of the nodes
     mk = dyn.kernel_input_size
     n_out = (n if dyn.saves_state else 0) + dyn.n_saved
@@ -610,7 +610,7 @@ _SOURCES: dict = {}
 def kernel_module(dyn: Dynamics, closed: tuple = ()):
     """The generated module of ``dyn``'s kernel (written and imported once per process)."""
     fns = (dyn.rate, dyn.aux_rate, dyn.saved, dyn.aux_saved, dyn.observe, dyn.project)
-    shape = (fns, dyn.size, dyn.heading, tuple(dyn.layout), dyn.params.shape[1], dyn.core, dyn.input_size,
+    shape = (fns, dyn.size, dyn.heading, tuple(dyn.layout), dyn.parameter_shape[1], dyn.core, dyn.input_size,
              dyn.kernel_input_size, dyn.saves_state, dyn.n_saved, dyn.saved_core, dyn.name, closed, dyn.options.get("array_params"))  # fmt: skip
     source = _SOURCES.get(shape)
     if source is None:

@@ -85,8 +85,10 @@ class Dynamics:
         The index of the heading psi [rad] in the state, whose cos and sin the rate takes; -1 if none.
     layout : tuple of int
         Z, the model's structure: constants of the compiled kernel.
-    params : ndarray, shape (N or 1, p)
-        P, one row per robot (one row: shared by every robot).
+    params : ndarray, shape (N or 1, p), or a function returning it
+        P, one row per robot (one row: shared by every robot). A function is called only once the
+        run's size has been checked against the memory (for models whose parameters take memory in
+        proportion to N); ``params_shape`` then gives (N or 1, p).
     inputs : tuple of (str, int)
         The user's inputs (name, size), in the order of the user's input vector.
     initial : tuple of (str, int)
@@ -149,11 +151,29 @@ class Dynamics:
     compiled: bool = True
     certified: tuple = ("pose", "velocity")
     n_kernel_inputs: int | None = None
+    params_shape: tuple | None = None
     extras: tuple = ()
     aux_saved: Callable | None = None
     n_saved_core: int | None = None
     saved_names: tuple = ()
     options: dict = field(default_factory=dict)
+
+    @property
+    def parameter_shape(self) -> tuple:
+        """(rows, p) of P: rows is N or 1."""
+        return tuple(self.params_shape) if callable(self.params) else self.params.shape
+
+    def parameters(self) -> np.ndarray:
+        """P as an array (the function's result, computed once, for deferred parameters)."""
+        if not callable(self.params):
+            return self.params
+        cached = self.__dict__.get("_parameters")
+        if cached is None:
+            cached = np.asarray(self.params(), dtype=np.float64)
+            if cached.shape != self.parameter_shape:
+                raise ValueError(f"model: its parameters have shape {cached.shape}, it declared {self.parameter_shape}")
+            object.__setattr__(self, "_parameters", cached)
+        return cached
 
     @property
     def size(self) -> int:

@@ -408,8 +408,8 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
     n_out = (dyn.size if dyn.saves_state else 0) + dyn.n_saved
     K_count = _saved_count(n_steps, save_every)
     check.check_run_size(K_count, N, dyn.values_per_sample + n_out, duration=duration, dt=dt, save_every=save_every)
+    params = kernel_array(dyn.parameters())
     state0 = np.ascontiguousarray(np.broadcast_to(dyn.start(initial), (N, dyn.size)), dtype=np.float64)
-    params = kernel_array(dyn.params)
     index = _saved_steps(n_steps, save_every)
     t = _step_times(index, dt, n_steps, duration)
     out = np.empty((N, index.size, n_out))
@@ -706,7 +706,8 @@ def _state_input(name: str, value, size: int) -> np.ndarray:
 
 
 def _robot_count(dyn: Dynamics, initial: dict, inputs: list[RunInput]) -> int:
-    shapes = {"model": dyn.params.shape[:1] if dyn.params.shape[0] > 1 else ()}
+    rows = dyn.parameter_shape[0]
+    shapes = {"model": (rows,) if rows > 1 else ()}
     for name, arr in initial.items():
         shapes[name] = arr.shape[:-1]
     for entry in inputs:

@@ -160,27 +160,46 @@ def reduced_observe(Z, P, y, c, s):
 
 
 def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dynamics:
-    """The :class:`~wmrdyn.engine.protocol.Dynamics` of a :class:`~wmrdyn.WheeledRobot` of fixed geometry."""
-    S, M, G = reduced_dynamics(robot)
+    """The :class:`~wmrdyn.engine.protocol.Dynamics` of a :class:`~wmrdyn.WheeledRobot` of fixed geometry.
+
+    Parameters
+    ----------
+    robot : WheeledRobot
+        N robots of one layout without steering or castors (chassis parameters of shape () or (N,)).
+    batch : bool
+        Whether the run is a batch; one robot (False) records its constraint forces.
+    constraint_forces : bool
+        Record the constraint forces lambda [N] at the samples of a batch too.
+    refuse : callable or None
+        ``refuse(name, value) -> Exception`` for a keyword the robot does not take.
+    """
+    S = robot.mobility_matrix()
     dm = S.shape[1]
     body = robot.body
     N = int(np.prod(body.batch_shape)) if body.batch_shape else 1
     # pad to three mobility coordinates: zero columns of S, zero rows and columns of M_r^-1
     Sp = np.zeros((3, 3))
     Sp[:, :dm] = S
-    Gp = np.zeros((3, robot.n_inputs))
-    Gp[:dm] = G
-    Mp = np.zeros((N, 3, 3))
-    Mi = np.zeros((N, 3, 3))
-    Mp[:, :dm, :dm] = M
-    Mi[:, :dm, :dm] = np.linalg.inv(np.broadcast_to(M, (N, dm, dm)))
-    Mi = 0.5 * (Mi + np.swapaxes(Mi, -1, -2))  # the rate reads its upper triangle
-    upper = ([0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2])
-    chassis = np.stack(np.broadcast_arrays(body.mass, body.x_bc, body.y_bc, np.empty(N))[:3], axis=-1).reshape(N, 3)
     H = robot.wheel_rate_matrix()  # (n_wheels, 3): phi_dot = H xi = (H S) z
-    shared = np.concatenate([Sp.reshape(9), Gp.reshape(-1), (H @ Sp).reshape(-1)])
-    params = np.concatenate([chassis, Mi[:, upper[0], upper[1]], Mp[:, upper[0], upper[1]], np.broadcast_to(shared, (N, shared.size))], axis=-1)
     B = robot.input_matrix()
+    Gp = np.zeros((3, robot.n_inputs))
+    Gp[:dm] = S.T @ B
+    shared = np.concatenate([Sp.reshape(9), Gp.reshape(-1), (H @ Sp).reshape(-1)])
+
+    def params():  # N rows: built once the run's size is known to fit
+        M = S.T @ robot._fixed_terms.D @ S  # M_r = S^T D_w S, (N, k, k)
+        Mp = np.zeros((N, 3, 3))
+        Mi = np.zeros((N, 3, 3))
+        Mp[:, :dm, :dm] = M
+        Mi[:, :dm, :dm] = np.linalg.inv(np.broadcast_to(M, (N, dm, dm)))
+        Mi = 0.5 * (Mi + np.swapaxes(Mi, -1, -2))  # the rate reads its upper triangle
+        upper = ([0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2])
+        P = np.empty((N, 15 + shared.size))
+        P[:, 0:3] = np.stack(np.broadcast_arrays(body.mass, body.x_bc, body.y_bc, np.empty(N))[:3], axis=-1).reshape(N, 3)
+        P[:, 3:9] = Mi[:, upper[0], upper[1]]
+        P[:, 9:15] = Mp[:, upper[0], upper[1]]
+        P[:, 15:] = shared
+        return P
 
     def start(values):
         eta, xi = values["pose"], values["velocity"]
@@ -209,6 +228,7 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         heading=2,
         layout=(robot.n_inputs, robot.n_wheels),
         params=params,
+        params_shape=(N, 15 + shared.size),
         inputs=(("wheel_torques", robot.n_inputs), ("tau", 3)),
         start=start,
         rate=reduced_rate,

@@ -43,7 +43,19 @@ def _refuse_other(name, value):
 
 
 def robot_dynamics(robot, coordinates=None, *, batch=True, constraint_forces=False) -> Dynamics:
-    """The :class:`~wmrdyn.engine.protocol.Dynamics` of ``robot`` (N robots of one layout for a chassis of shape (N,))."""
+    """The :class:`~wmrdyn.engine.protocol.Dynamics` of ``robot`` (N robots of one layout for a chassis of shape (N,)).
+
+    Parameters
+    ----------
+    robot : WheeledRobot
+        The robot(s).
+    coordinates : {"body"} or None
+        The robot integrates its pose and admissible body velocity (None: the same).
+    batch : bool
+        Whether the run is a batch; one robot (False) always records its constraint forces.
+    constraint_forces : bool
+        Record the constraint forces lambda [N] at the samples of a batch too.
+    """
     if coordinates not in (None, "body"):
         raise ValueError(
             "coordinates: a WheeledRobot integrates its pose and admissible body velocity; "

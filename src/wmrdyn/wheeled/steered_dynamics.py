@@ -79,7 +79,7 @@ def _samples(robot):
 
 
 def kept_rows(robot) -> tuple[int, ...]:
-    """The rows of A (indices into ``constrained_wheels``) that the scalar KKT solve keeps.
+    """The rows of A (indices into ``constrained_wheels``) that the scalar KKT solve keeps, for ``robot``.
 
     Greedily, in row order, each row that raises the rank of the kept ones at every generic steering
     state (those of ``WheeledRobot._degrees``); the kept rows reach the rank of A there.
@@ -96,7 +96,13 @@ def kept_rows(robot) -> tuple[int, ...]:
 
 
 def layout(robot) -> tuple[int, ...]:
-    """Z, the structure of ``robot`` as Python ints (see the module); NotImplementedError for another linkage."""
+    """Z, the structure of ``robot`` as Python ints (see the module); NotImplementedError for another linkage.
+
+    Parameters
+    ----------
+    robot : WheeledRobot
+        A robot with steering or castors.
+    """
     kind = _linkage_kind(robot)
     inertial, steerable = robot._inertial, robot._steerable
     driven = robot._driven
@@ -109,7 +115,13 @@ def layout(robot) -> tuple[int, ...]:
 
 
 def parameters(robot) -> np.ndarray:
-    """P, shape (N or 1, p) float64: the composite body's D entries and the wheel and linkage constants."""
+    """P, shape (N or 1, p) float64: the composite body's D entries and the wheel and linkage constants.
+
+    Parameters
+    ----------
+    robot : WheeledRobot
+        A robot with steering or castors (chassis parameters of shape () or (N,)).
+    """
     _linkage_kind(robot)
     body = robot.body
     m, xb, yb, I = (np.asarray(a, dtype=float) for a in np.broadcast_arrays(body.mass, body.x_bc, body.y_bc, body.inertia))
