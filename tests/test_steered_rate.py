@@ -260,3 +260,16 @@ def test_a_tiny_or_huge_robot_gets_finite_accelerations(scale):
         assert np.all(np.isfinite(got)) and _rel_err(got, np.concatenate([got[:, :3], ref], axis=1)) < 1e-11
     finally:
         del ROBOTS["scaled"]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_rate_specialized_to_a_layout_gives_the_same_numbers(name):
+    """``specialized(Z).rate``, the generic rate written out for one layout (what the kernels run), does the
+    same operations in the same order: the same numbers to the bit, on and off the constraints."""
+    case = _case(name, seed=2)
+    fast = sd.specialized(case["Z"]).rate
+    P = tuple(case["P"][:, j] for j in range(case["P"].shape[1]))
+    y = case["y"] + np.concatenate([np.zeros((case["y"].shape[0], 3)), 1e-3 * np.ones((case["y"].shape[0], 3)), np.zeros((case["y"].shape[0], case["y"].shape[1] - 6))], axis=1)
+    args = (tuple(y.T), tuple(case["u"].T), tuple(case["du"].T), np.cos(y[:, 2]), np.sin(y[:, 2]))
+    for a, b in zip(sd.rate(case["Z"], P, *args), fast(case["Z"], P, *args)):
+        np.testing.assert_array_equal(a, b)

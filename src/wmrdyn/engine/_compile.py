@@ -150,6 +150,8 @@ def _compile_file(source: str, warm: str) -> float:
     import importlib.util
 
     start = time.perf_counter()
+    if str(Path(source).parent) not in sys.path:  # where the kernel's generated model code lives too
+        sys.path.append(str(Path(source).parent))
     name = Path(source).stem
     spec = importlib.util.spec_from_file_location(name, source)
     module = importlib.util.module_from_spec(spec)

@@ -37,17 +37,14 @@ and its du is 0. Such kernels are compiled per controller in the process (not ca
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import inspect
 import math
 import os
-import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from .protocol import HAVE_NUMBA, Dynamics, numba, register_jitable
+from .protocol import HAVE_NUMBA, Dynamics, generated_module, numba, register_jitable
 
 __all__ = ["EULER", "RK4", "METHODS", "BLOCK", "advance_numpy", "compiled", "kernel_source", "max_threads"]
 
@@ -592,18 +589,6 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     return "\n".join(lines) + "\n"
 
 
-def kernel_folder() -> Path:
-    """Where the generated kernels are written: ``WMRDYN_KERNEL_DIR``, else a folder of the user's cache."""
-    folder = os.environ.get("WMRDYN_KERNEL_DIR")
-    if folder:
-        return Path(folder)
-    base = os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "wmrdyn-kernels"
-
-
-_LOADED: dict[str, object] = {}
-
-
 _SOURCES: dict = {}
 
 
@@ -615,29 +600,7 @@ def kernel_module(dyn: Dynamics, closed: tuple = ()):
     source = _SOURCES.get(shape)
     if source is None:
         source = _SOURCES[shape] = kernel_source(dyn, closed)
-    key = hashlib.sha256(source.encode()).hexdigest()[:20]
-    if key in _LOADED:
-        return _LOADED[key]
-    name = f"wmrdyn_kernel_{key}"
-    folder = kernel_folder()
-    path = folder / f"{name}.py"
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        if not path.exists() or path.read_text() != source:
-            fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-            with os.fdopen(fd, "w") as f:
-                f.write(source)
-            os.replace(tmp, path)
-    except OSError:  # no writable cache: a private folder for this process (compiled, not cached)
-        folder = Path(tempfile.mkdtemp(prefix="wmrdyn-kernels-"))
-        path = folder / f"{name}.py"
-        path.write_text(source)
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    _LOADED[key] = module
-    return module
+    return generated_module("wmrdyn_kernel", source)
 
 
 if HAVE_NUMBA:

@@ -34,13 +34,18 @@ without Numba (or with ``WMRDYN_DISABLE_NUMBA=1``) they stay plain Python.
 
 from __future__ import annotations
 
+import hashlib
+import importlib
 import os
+import sys
+import tempfile
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-__all__ = ["Dynamics", "KernelCost", "HAVE_NUMBA", "register_jitable", "numba"]
+__all__ = ["Dynamics", "KernelCost", "HAVE_NUMBA", "register_jitable", "numba", "generated_module", "kernel_folder"]
 
 _DISABLED = os.environ.get("WMRDYN_DISABLE_NUMBA", "").strip().lower() not in ("", "0", "false", "no")
 
@@ -233,3 +238,49 @@ class KernelCost:
         if n_robots == 1:
             return n_steps * self.numpy_one_step_seconds
         return n_steps * (self.numpy_step_seconds + n_robots * self.numpy_robot_step_seconds)
+
+
+def kernel_folder() -> Path:
+    """Where generated code is written: ``WMRDYN_KERNEL_DIR``, else ``wmrdyn-kernels`` in Numba's cache
+    folder (``NUMBA_CACHE_DIR``) or the user's cache (``XDG_CACHE_HOME``, ``~/.cache``)."""
+    folder = os.environ.get("WMRDYN_KERNEL_DIR")
+    if folder:
+        return Path(folder)
+    base = os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "wmrdyn-kernels"
+
+
+_GENERATED: dict[str, object] = {}
+
+
+def generated_module(prefix: str, source: str):
+    """The module of Python ``source`` (generated code: a kernel, or a model's arithmetic specialized to
+    its layout), written once to the kernel folder as ``PREFIX_HASH.py`` and imported by that name.
+
+    The folder is put on ``sys.path``, so that one generated module can import another by name, in this
+    process and in the ones that load the compiled code from Numba's cache. Where the folder cannot be
+    written, a private temporary folder serves (compiled, but not cached for the next process).
+    """
+    name = f"{prefix}_{hashlib.sha256(source.encode()).hexdigest()[:20]}"
+    module = _GENERATED.get(name) or sys.modules.get(name)
+    if module is not None:
+        return module
+    folder = kernel_folder()
+    path = folder / f"{name}.py"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not path.exists() or path.read_text() != source:
+            fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+            with os.fdopen(fd, "w") as f:
+                f.write(source)
+            os.replace(tmp, path)
+    except OSError:
+        folder = Path(tempfile.mkdtemp(prefix="wmrdyn-kernels-"))
+        path = folder / f"{name}.py"
+        path.write_text(source)
+    if str(folder) not in sys.path:
+        sys.path.append(str(folder))
+    importlib.invalidate_caches()
+    module = importlib.import_module(name)
+    _GENERATED[name] = module
+    return module

@@ -571,9 +571,10 @@ class WheeledRobot:
             n = n + np.stack([np.zeros_like(react), np.zeros_like(react), react], axis=-1)
         return n
 
-    def _accelerations(self, xi, w, s, s_dot, tau=None, s_ddot=None):
-        """(xi_dot, lambda) without validation; the core of forward_dynamics and constraint_forces."""
-        T = self._terms(s)
+    def _accelerations(self, xi, w, s, s_dot, tau=None, s_ddot=None, terms=None):
+        """(xi_dot, lambda) without validation; the core of forward_dynamics and constraint_forces
+        (``terms``: those of ``_terms(s)``, where the caller has them already)."""
+        T = self._terms(s) if terms is None else terms
         # f = B w + tau - n_w
         f = _mtv(T.H[..., self._driven_rows, :], w) - self._n_w(xi, s, s_dot, T, s_ddot)
         if tau is not None:
@@ -706,10 +707,10 @@ class WheeledRobot:
         s_dot = None if steering_rates is None else self._steering(steering_rates, "steering_rates")
         return self._energy(xi, steering, s_dot)
 
-    def _energy(self, xi, steering=None, s_dot=None) -> np.ndarray:
+    def _energy(self, xi, steering=None, s_dot=None, terms=None) -> np.ndarray:
         # T = 1/2 xi^T D_w xi + sum_i I_yaw,i (r beta_dot_i + 1/2 beta_dot_i^2)
         s = self._steering(steering)
-        D = self._terms(s).D
+        D = (self._terms(s) if terms is None else terms).D
         T = 0.5 * np.sum(xi * _mv(D, xi), axis=-1)
         if s_dot is not None and self.steering_size and np.any(self._yaw):
             b = self._beta_rates(s, s_dot)

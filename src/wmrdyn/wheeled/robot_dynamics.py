@@ -92,7 +92,8 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
     N = int(np.prod(robot.body.batch_shape)) if robot.body.batch_shape else 1
     try:
         layout, params = sd.layout(robot), sd.parameters(robot)
-        rate, aux_rate, compiled = sd.rate, sd.aux_rate, True
+        # the rate written out for this layout: the same numbers as sd.rate, several times faster compiled
+        rate, aux_rate, compiled = sd.specialized(layout).rate, sd.aux_rate, True
     except NotImplementedError:  # a linkage of the user's: the robot's own NumPy solve
         layout, params, compiled = (), np.zeros((N, 0)), False
         rate, aux_rate = _numpy_rate(robot), _numpy_aux_rate(robot)
@@ -137,11 +138,11 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
             T = robot._terms(s)
             # tau = B w + tau_ext;  T = 1/2 xi^T D_w xi (+ the steered wheels' yaw)
             applied[:, part] = np.swapaxes(_mtv(T.H[..., robot._driven_rows, :], wp) + fp, 0, 1)
-            energy[:, part] = np.swapaxes(robot._energy(xi, s if k else None, sdp if k else None), 0, 1)
+            energy[:, part] = np.swapaxes(robot._energy(xi, s if k else None, sdp if k else None, terms=T), 0, 1)
             extra["wheel_rates"][:, part] = np.swapaxes(robot._rates(xi, s if k else None, c if nc else None), 0, 1)
             if record_lambda or k:
                 sddp = np.swapaxes(s_ddot[:, part], 0, 1) if k else None
-                xi_dot, lam = robot._accelerations(xi, wp, s, sdp, fp, sddp)
+                xi_dot, lam = robot._accelerations(xi, wp, s, sdp, fp, sddp, terms=T)
                 if record_lambda:
                     extra["constraint_forces"][:, part] = np.swapaxes(lam, 0, 1)
                 if k:
@@ -176,7 +177,7 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         + ((("castor_angles", nc),) if nc else ()),
         compiled=compiled,
         certified=("pose", "velocity") + (("steering",) if k else ()) + (("castor_angles",) if nc else ()),
-        options={"cost": COST, "refuse": refuse, "array_params": True},
+        options={"cost": COST, "refuse": refuse},
     )
 
 

@@ -41,7 +41,7 @@ Parameters P, one row per robot (``parameters``; geometry repeated on every row)
     P[0] m, P[1] D_02 = -m y_bc, P[2] D_12 = m x_bc, P[3] D_22 = I_cz + m (x_bc^2 + y_bc^2)  (composite body)
     P[4] L, P[5] t            the Ackermann wheelbase and half track (0, 0 for IndependentSteering)
     P[6 + i]                  I_yaw of steerable wheel i (i < ns)
-    P[6 + ns + 8 j + 0..7]    inertial wheel j: X, Y, cos(alpha + gamma), sin(alpha + gamma), rate scale R_e,
+    P[6 + ns + 8 j + 0..7]    inertial wheel j: X, Y, cos(alpha + gamma), sin(alpha + gamma), 1 / R_e (R_e its rate scale),
                               spin inertia, cos alpha, sin alpha  (gamma the rate offset: a Swedish wheel's
                               roller angle, else 0)
     then 4 per row of A:      X, Y, cos alpha, sin alpha of its wheel
@@ -59,7 +59,7 @@ from ..engine.protocol import register_jitable
 from ._algebra import _GENERIC_STEERING, _rank
 from .steering import AckermannSteering, IndependentSteering
 
-__all__ = ["layout", "parameters", "rate", "aux_rate", "kept_rows"]
+__all__ = ["layout", "parameters", "rate", "aux_rate", "kept_rows", "specialized", "specialized_source"]
 
 _LINKAGES = {IndependentSteering: 0, AckermannSteering: 1}
 
@@ -134,7 +134,7 @@ def parameters(robot) -> np.ndarray:
     for i in robot._inertial:
         w = robot.wheels[i]
         a, g = robot._alpha[i], robot._alpha[i] + robot._rate_offset[i]
-        shared += [robot._X[i], robot._Y[i], np.cos(g), np.sin(g), robot._rate_scale[i], w.spin_inertia, np.cos(a), np.sin(a)]
+        shared += [robot._X[i], robot._Y[i], np.cos(g), np.sin(g), 1.0 / robot._rate_scale[i], w.spin_inertia, np.cos(a), np.sin(a)]
     for i in robot._constrained:
         a = robot._alpha[i]
         shared += [robot._X[i], robot._Y[i], np.cos(a), np.sin(a)]
@@ -159,24 +159,24 @@ def _beta(Z, P, y, u, du, col, sd, cd):
         dd, ddd = u[n_in + 3], du[n_in + 3]
         Yv = L * sd
         Xv = L * cd + sg * t * sd
-        Q = Xv * Xv + Yv * Yv
-        rq = np.sqrt(Q)
-        J = L * L / Q
+        iQ = 1.0 / (Xv * Xv + Yv * Yv)
+        irq = np.sqrt(iQ)
+        J = L * L * iQ
         # d2beta/ddelta2 = -L^2 (-+ 2 L t cos 2d + t^2 sin 2d) / Q^2
-        Hs = -(L * L) * (sg * 2.0 * L * t * (cd * cd - sd * sd) + t * t * (2.0 * sd * cd)) / (Q * Q)
-        return Xv / rq, Yv / rq, J * dd, J * ddd + Hs * dd * dd
+        Hs = -(L * L) * (sg * 2.0 * L * t * (cd * cd - sd * sd) + t * t * (2.0 * sd * cd)) * (iQ * iQ)
+        return Xv * irq, Yv * irq, J * dd, J * ddd + Hs * dd * dd
     # independent: beta = s
     b = y[6 + col]
     return np.cos(b), np.sin(b), u[n_in + 3 + col], du[n_in + 3 + col]
 
 
 @register_jitable
-def _solve3(c00, c01, c02, c11, c12, c22, det, b0, b1, b2):
-    """D^-1 b with D^-1 = C / det, C the (symmetric) cofactor matrix."""
+def _solve3(c00, c01, c02, c11, c12, c22, idet, b0, b1, b2):
+    """D^-1 b with D^-1 = C idet, C the (symmetric) cofactor matrix and idet = 1 / det D."""
     return (
-        (c00 * b0 + c01 * b1 + c02 * b2) / det,
-        (c01 * b0 + c11 * b1 + c12 * b2) / det,
-        (c02 * b0 + c12 * b1 + c22 * b2) / det,
+        (c00 * b0 + c01 * b1 + c02 * b2) * idet,
+        (c01 * b0 + c11 * b1 + c12 * b2) * idet,
+        (c02 * b0 + c12 * b1 + c22 * b2) * idet,
     )
 
 
@@ -244,7 +244,7 @@ def rate(Z, P, y, u, du, c, s):
             cp, sn = cp * cb - sn * sb, sn * cb + cp * sb
             ct, st = ct * cb - st * sb, st * cb + ct * sb
         # h = rolling(theta + gamma) / R_e
-        h0, h1, h2 = cp / sc, sn / sc, (X * sn - Y * cp) / sc
+        h0, h1, h2 = cp * sc, sn * sc, (X * sn - Y * cp) * sc
         D00 = D00 + Iw * h0 * h0
         D01 = D01 + Iw * h0 * h1
         D02 = D02 + Iw * h0 * h2
@@ -258,7 +258,7 @@ def rate(Z, P, y, u, du, c, s):
             f1 = f1 + h1 * w
             f2 = f2 + h2 * w
         if col >= 0:  # H^T I_w H_dot xi, H_dot row = no_slip(theta) / R_e * beta_dot
-            g = Iw * bd * (-st * vu + ct * vv + (X * ct + Y * st) * vr) / sc
+            g = Iw * bd * (-st * vu + ct * vv + (X * ct + Y * st) * vr) * sc
             f0 = f0 - h0 * g
             f1 = f1 - h1 * g
             f2 = f2 - h2 * g
@@ -275,7 +275,7 @@ def rate(Z, P, y, u, du, c, s):
     c11 = D00 * D22 - D02 * D02
     c12 = D01 * D02 - D00 * D12
     c22 = D00 * D11 - D01 * D01
-    det = D00 * c00 + D01 * c01 + D02 * c02
+    det = 1.0 / (D00 * c00 + D01 * c01 + D02 * c02)  # its reciprocal, by which the solves multiply
     a0, a1, a2 = _solve3(c00, c01, c02, c11, c12, c22, det, f0 * k_, f1 * k_, f2 * k_)
     x_dot = c * vu - s * vv
     y_dot = s * vu + c * vv
@@ -333,3 +333,116 @@ def aux_rate(Z, P, y, u, du, c, s, i):
     ct, st = np.cos(th), np.sin(th)
     # c . xi = no_slip(theta) . xi / d - r
     return (-st * y[3] + ct * y[4] + (X * ct + Y * st) * y[5]) / d - y[5]
+
+
+# -- the same rate, specialized to one layout ----------------------------------------------------------
+
+
+def specialized(Z: tuple):
+    """A module whose ``rate`` is :func:`rate` written out for the layout ``Z``: every loop over the
+    wheels and rows unrolled, every index a constant, the same operations in the same order (so the
+    same numbers), and none of the generic version's branches on Z or tuple lookups by a variable
+    index, which cost the compiled kernel most of its time. Generated once per layout
+    (:func:`wmrdyn.engine.protocol.generated_module`)."""
+    from ..engine.protocol import generated_module
+
+    return generated_module("wmrdyn_steered", specialized_source(tuple(int(z) for z in Z)))
+
+
+def specialized_source(Z: tuple) -> str:
+    """The Python source of :func:`specialized`'s module for the layout ``Z``."""
+    n_in, k, nc, n_h, n_r, kind, ns, n_c = Z[:8]
+    col = Z[8 : 8 + n_h]
+    torque = Z[8 + n_h : 8 + 2 * n_h]
+    row_col = Z[8 + 2 * n_h : 8 + 2 * n_h + n_c]
+    kept = Z[8 + 2 * n_h + n_c : 8 + 2 * n_h + n_c + n_r]
+    L = [
+        f'"""Generated by wmrdyn.wheeled.steered_dynamics.specialized for the layout {Z}: do not edit."""',
+        "import numpy as np",
+        "from wmrdyn.engine.protocol import register_jitable",
+        "from wmrdyn.wheeled.steered_dynamics import _beta, _solve3",
+        "",
+        "",
+        "@register_jitable",
+        "def rate(Z, P, y, u, du, c, s):",
+        "    vu, vv, vr = y[3], y[4], y[5]",
+        "    z = 0.0 * y[0]",
+        "    sd, cd = np.sin(y[6]), np.cos(y[6])" if kind == 1 else "    sd, cd = z, z + 1.0",
+    ]
+    for b in range(ns):
+        L.append(f"    cb{b}, sb{b}, bd{b}, bdd{b} = _beta(Z, P, y, u, du, {b}, sd, cd)")
+    L += [
+        "    m, d02, d12, d22 = P[0], P[1], P[2], P[3]",
+        "    D00 = m + z", "    D11 = m + z", "    D01 = z", "    D02 = d02 + z", "    D12 = d12 + z", "    D22 = d22 + z",
+        f"    f0 = u[{n_in}] + vr * (m * vv + d12 * vr)",
+        f"    f1 = u[{n_in + 1}] - vr * (m * vu + d02 * vr)",
+        f"    f2 = u[{n_in + 2}] - vr * (d12 * vu - d02 * vv)",
+    ]  # fmt: skip
+    for j in range(n_h):
+        base = 6 + ns + 8 * j
+        L.append(f"    X, Y, cp, sn = P[{base}], P[{base + 1}], P[{base + 2}], P[{base + 3}]")
+        L.append(f"    sc, Iw, ct, st = P[{base + 4}], P[{base + 5}], P[{base + 6}], P[{base + 7}]")
+        b = col[j]
+        if b >= 0:
+            L.append(f"    cp, sn = cp * cb{b} - sn * sb{b}, sn * cb{b} + cp * sb{b}")
+            L.append(f"    ct, st = ct * cb{b} - st * sb{b}, st * cb{b} + ct * sb{b}")
+        L += [
+            "    h0, h1, h2 = cp * sc, sn * sc, (X * sn - Y * cp) * sc",
+            "    D00 = D00 + Iw * h0 * h0", "    D01 = D01 + Iw * h0 * h1", "    D02 = D02 + Iw * h0 * h2",
+            "    D11 = D11 + Iw * h1 * h1", "    D12 = D12 + Iw * h1 * h2", "    D22 = D22 + Iw * h2 * h2",
+        ]  # fmt: skip
+        if torque[j] >= 0:
+            L += [f"    w = u[{torque[j]}]", "    f0 = f0 + h0 * w", "    f1 = f1 + h1 * w", "    f2 = f2 + h2 * w"]
+        if b >= 0:
+            L += [f"    g = Iw * bd{b} * (-st * vu + ct * vv + (X * ct + Y * st) * vr) * sc",
+                  "    f0 = f0 - h0 * g", "    f1 = f1 - h1 * g", "    f2 = f2 - h2 * g"]  # fmt: skip
+    for i in range(ns):
+        L.append(f"    f2 = f2 - P[{6 + i}] * bdd{i}")
+    L += [
+        "    k_ = 1.0 / D00",
+        "    D00, D01, D02, D11, D12, D22 = D00 * k_, D01 * k_, D02 * k_, D11 * k_, D12 * k_, D22 * k_",
+        "    c00 = D11 * D22 - D12 * D12", "    c01 = D02 * D12 - D01 * D22", "    c02 = D01 * D12 - D02 * D11",
+        "    c11 = D00 * D22 - D02 * D02", "    c12 = D01 * D02 - D00 * D12", "    c22 = D00 * D11 - D01 * D01",
+        "    det = 1.0 / (D00 * c00 + D01 * c01 + D02 * c02)",
+        "    a0, a1, a2 = _solve3(c00, c01, c02, c11, c12, c22, det, f0 * k_, f1 * k_, f2 * k_)",
+        "    x_dot = c * vu - s * vv",
+        "    y_dot = s * vu + c * vv",
+    ]  # fmt: skip
+    if n_r == 0:
+        L.append("    return x_dot, y_dot, vr, a0, a1, a2")
+        return "\n".join(L) + "\n"
+    for r in range(n_c):  # the rows of A: a_r and e_r = -(A_dot xi)_r
+        base = 6 + ns + 8 * n_h + 4 * r
+        L.append(f"    X, Y, ct, st = P[{base}], P[{base + 1}], P[{base + 2}], P[{base + 3}]")
+        L.append(f"    e_{r} = 0.0 * y[0]")
+        b = row_col[r]
+        if b >= 0:
+            L.append(f"    ct, st = ct * cb{b} - st * sb{b}, st * cb{b} + ct * sb{b}")
+            L.append(f"    e_{r} = (ct * vu + st * vv + (X * st - Y * ct) * vr) * bd{b}")
+        L.append(f"    a0_{r}, a1_{r}, a2_{r} = -st, ct, X * ct + Y * st")
+    K0 = kept[0]
+    L.append(f"    q00, q01, q02 = _solve3(c00, c01, c02, c11, c12, c22, det, a0_{K0}, a1_{K0}, a2_{K0})")
+    if n_r == 2:
+        K1 = kept[1]
+        L.append(f"    q10, q11, q12 = _solve3(c00, c01, c02, c11, c12, c22, det, a0_{K1}, a1_{K1}, a2_{K1})")
+    else:
+        L.append("    q10, q11, q12 = z, z, z")
+    L.append("    g00, g01, g11, h0, h1 = z, z, z, z, z")
+    for r in range(n_c):
+        L += [
+            f"    b = e_{r} - (a0_{r} * a0 + a1_{r} * a1 + a2_{r} * a2)",
+            f"    G0 = a0_{r} * q00 + a1_{r} * q01 + a2_{r} * q02",
+            f"    G1 = a0_{r} * q10 + a1_{r} * q11 + a2_{r} * q12",
+            "    g00 = g00 + G0 * G0", "    g01 = g01 + G0 * G1", "    g11 = g11 + G1 * G1",
+            "    h0 = h0 + G0 * b", "    h1 = h1 + G1 * b",
+        ]  # fmt: skip
+    if n_r == 1:
+        L += ["    mu0 = h0 / g00", "    return x_dot, y_dot, vr, a0 + q00 * mu0, a1 + q01 * mu0, a2 + q02 * mu0"]
+    else:
+        L += [
+            "    dG = g00 * g11 - g01 * g01",
+            "    mu0 = (g11 * h0 - g01 * h1) / dG",
+            "    mu1 = (g00 * h1 - g01 * h0) / dG",
+            "    return (x_dot, y_dot, vr, a0 + q00 * mu0 + q10 * mu1, a1 + q01 * mu0 + q11 * mu1, a2 + q02 * mu0 + q12 * mu1)",
+        ]
+    return "\n".join(L) + "\n"
