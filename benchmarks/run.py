@@ -320,6 +320,10 @@ def speed_carlike(size, threads_all):
         single.append(("wmrdyn.simulate, car-like, compiled", 1, steps / sec))
         sec, _ = timed(one(steps, "numba", 100), R)
         single.append(("wmrdyn.simulate, car-like, compiled, every 100th step saved", 1, steps / sec))
+        final = lambda: wmrdyn.simulate_batch(robot, duration=steps * DT, dt=DT, velocity=xi0, wheel_torques=CAR_TORQUES,  # noqa: E731
+                                              steering_rates=rate, save_every=0, progress=False, backend="numba")  # fmt: skip
+        sec, _ = timed(final, R)
+        single.append(("wmrdyn.simulate_batch, one car-like robot, compiled, final state only", 1, steps / sec))
     sec, _ = timed(one(steps, "numpy"), R_slow)
     single.append(("wmrdyn.simulate, car-like, NumPy twin", 1, steps / sec))
     sec, legacy = timed(lambda: legacy_python_path(robot, n_legacy * DT, DT, xi0, CAR_TORQUES, rate), R_slow)
@@ -377,9 +381,10 @@ def carlike_report(size, single, batch, results, mj_step):
         "closed form in mobility coordinates; the single-robot Python path of before issue 9 (`legacy_python_path`,",
         "see the wheeled section) solves the KKT system per RK4 stage. MuJoCo's row is the rigid body's step loop of",
         "the one-robot table above (MuJoCo has no model of these wheels). Targets: one robot compiled >= 5x MuJoCo's",
-        "Python step loop; the compiled batch >= 100x the Python path one robot at a time. The row saving every 100th",
-        "step shows what the recorded fields cost (constraint forces, steering torques and kinetic energy, computed",
-        "from the saved samples after the run).",
+        "Python step loop; the compiled batch >= 100x the Python path one robot at a time. The rows saving every 100th",
+        "step and keeping the final state show what the recorded fields cost (constraint forces, steering torques,",
+        "wheel rates and kinetic energy, computed from the saved samples after the run, in NumPy); MuJoCo's loop",
+        "records nothing.",
         "",
         "| contender | threads | robot-steps/s | vs MuJoCo mj_step loop | vs the Python path |",
         "| --- | --- | --- | --- | --- |",
@@ -395,10 +400,12 @@ def carlike_report(size, single, batch, results, mj_step):
         L.append(f"| {name} | {threads} | {_fmt_rate(rate)} | {_times(rate / legacy_batch)} |")
     compiled = next((r for name, _, r in single if name.endswith("compiled")), None)
     sparse = next((r for name, _, r in single if name.endswith("saved")), None)
+    final = next((r for name, _, r in single if name.endswith("final state only")), None)
     best = max((r for name, _, r in batch if "compiled" in name), default=None)
     this_run = []
     if compiled and mj_step:
-        this_run.append(f"one robot {compiled / mj_step:.1f}x MuJoCo's step loop ({sparse / mj_step:.1f}x saving every 100th step)")
+        this_run.append(f"one robot {compiled / mj_step:.1f}x MuJoCo's step loop with every sample and its recorded fields, "
+                        f"{sparse / mj_step:.1f}x saving every 100th step, {final / mj_step:.1f}x keeping the final state")
     if best:
         this_run.append(f"the batch up to {best / legacy_batch:.0f}x the Python path")
     twin = results["twin gap"]

@@ -70,31 +70,19 @@ follow the imposed steering rates, whatever torque it takes: the torques are rep
 
 from __future__ import annotations
 
-from typing import NamedTuple, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from .. import _validate as check
 from ..model.body import RigidBody
-from ._algebra import _GENERIC_STEERING, _RANK_TOL, _mtv, _mv, _rank
+from ._algebra import _GENERIC_STEERING, _RANK_TOL, _mtv, _mv, _rank, _Terms
 from .steering import IndependentSteering
 from .wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel, _no_slip, _rolling
 
 __all__ = ["WheeledRobot"]
 
 _WHEEL_TYPES = (FixedWheel, SteerableWheel, CastorWheel, SwedishWheel)
-
-
-class _Terms(NamedTuple):
-    """What the dynamics need at one steering state (batched)."""
-
-    H: np.ndarray  # (..., n_inertial, 3) wheel-rate rows of the wheels with spin inertia
-    dH: np.ndarray  # (..., n_inertial, 3) dh/dbeta (zero rows for fixed wheels)
-    A: np.ndarray  # (..., n_c, 3) no-slip rows
-    dA: np.ndarray  # (..., n_c, 3) da/dbeta
-    D: np.ndarray  # (..., 3, 3) D_w = D + H^T I_w H
-    Dinv: np.ndarray  # (..., 3, 3)
-    W: np.ndarray  # (..., n_c, n_c) (A D_w^-1 A^T)^+
 
 
 class WheeledRobot:

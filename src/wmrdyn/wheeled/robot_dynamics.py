@@ -22,7 +22,7 @@ import numpy as np
 
 from .. import _validate as check
 from ..engine.protocol import Dynamics, KernelCost, register_jitable
-from ._algebra import _mtv, _mv
+from ._algebra import _mtv, _mv, _Terms
 from .fixed_dynamics import fixed_dynamics
 
 __all__ = ["robot_dynamics"]
@@ -189,8 +189,6 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
 def _sample_terms(robot, s):
     """The robot's terms at steering states s without the pseudo-inverse W (``_sample_accelerations``
     does not need it): the rows, D_w and D_w^-1."""
-    from .robot import _Terms
-
     H, dH, A, dA = robot._rows(s)
     D = robot.body.inertia_matrix() + np.einsum("...ki,k,...kj->...ij", H, robot._spin, H)
     return _Terms(H, dH, A, dA, D, np.linalg.inv(D), None)
