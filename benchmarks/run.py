@@ -452,10 +452,11 @@ def speed_closed_loop(size, threads_all):
     rows.append(("wmrdyn.simulate, tau the same function under numba.njit (compiled into the kernel)", 1, steps / sec))
     results["gap"] = max(float(np.max(np.abs(getattr(compiled, n) - getattr(python, n)))) for n in ("pose", "velocity", "tau"))
     controller = numba.njit(pd_controller_per_robot)
+    fleet = wmrdyn.RigidBody(np.full(N, float(BODY.mass)), float(BODY.inertia), BODY.centroid)  # N robots, one per gain
     work = N * batch_steps
     for save_every, label in ((1, "full trajectory"), (0, "final state only")):
         for threads in sorted({1, threads_all}):
-            sec, _ = timed(lambda: wmrdyn.simulate_batch(BODY, duration=batch_steps * DT, dt=DT, velocity=XI0, tau=controller, save_every=save_every,
+            sec, _ = timed(lambda: wmrdyn.simulate_batch(fleet, duration=batch_steps * DT, dt=DT, velocity=XI0, tau=controller, save_every=save_every,
                                                          threads=threads, progress=False, backend="numba"), R)  # fmt: skip
             batch.append((f"wmrdyn simulate_batch, {N} robots, tau numba.njit f(t, pose, velocity, i) with per-robot gains, {label}", threads, work / sec))
     return rows, batch, results

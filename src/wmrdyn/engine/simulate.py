@@ -665,9 +665,9 @@ def _only_robot(batch: BatchTrajectory) -> Trajectory:
     if batch.n_robots != 1:
         return batch.robot(0)
 
-    def own(arr):
+    def own(arr):  # a view of the samples stays one (no copy); a broadcast, read-only input is copied
         arr = arr[0]
-        return arr if arr.flags.writeable and arr.flags.c_contiguous else np.array(arr)
+        return arr if arr.flags.writeable else np.array(arr)
 
     return Trajectory(
         t=batch.t, pose=own(batch.pose), velocity=own(batch.velocity), tau=own(batch.tau),
