@@ -21,6 +21,7 @@ finite (:func:`wmrdyn._validate.check_saved`).
 from __future__ import annotations
 
 import contextlib
+import weakref
 
 import numpy as np
 
@@ -354,8 +355,24 @@ def _named(**values) -> dict:
 # -- one run, any model --------------------------------------------------------------------------------
 
 
+_DESCRIBED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
 def describe(model, coordinates=None, *, batch=True, **options) -> Dynamics:
-    """The model's :class:`~wmrdyn.engine.protocol.Dynamics`, or a TypeError for an object that is not a model."""
+    """The model's :class:`~wmrdyn.engine.protocol.Dynamics`, or a TypeError for an object that is not a model.
+
+    The library's models are immutable, so their descriptions are kept (per model object, coordinates
+    and options) for the next run of the same model; a model of the user's is asked every time.
+    """
+    immutable = getattr(type(model), "__module__", "").startswith("wmrdyn.")
+    key = (coordinates, bool(batch), tuple(sorted(options.items())))
+    if immutable:
+        try:
+            dyn = _DESCRIBED.get(model, {}).get(key)
+        except TypeError:  # not weakly referable
+            dyn, immutable = None, False
+        if dyn is not None:
+            return dyn
     describe_ = getattr(model, "dynamics", None)
     if not callable(describe_):
         raise TypeError(
@@ -365,6 +382,8 @@ def describe(model, coordinates=None, *, batch=True, **options) -> Dynamics:
     dyn = describe_(coordinates, batch=batch, **options)
     if not isinstance(dyn, Dynamics):
         raise TypeError(f"model: {type(model).__name__}.dynamics() returned {type(dyn).__name__}, expected a Dynamics")
+    if immutable:
+        _DESCRIBED.setdefault(model, {})[key] = dyn
     return dyn
 
 
