@@ -173,7 +173,7 @@ def _run_worker(src: Path, job: dict, timeout: float) -> dict:
     return out["rates"]
 
 
-def compare(size, threads_all, *, baseline=BASELINE, rounds=3, repeats=7, backend="numba", grouped=True,
+def compare(size, threads_all, *, baseline=BASELINE, rounds=5, repeats=7, backend="numba", grouped=True,
             timeout=1800.0) -> tuple[str, dict, dict]:  # fmt: skip
     """(baseline's commit, rates before, rates now) of :func:`workloads`, rates in robot-steps/s.
 
@@ -244,7 +244,7 @@ def report(result, *, baseline, smoke, rounds, repeats):
     return L
 
 
-def section(size, threads_all, *, baseline=BASELINE, smoke=False, rounds=3, repeats=7, compiled=True):
+def section(size, threads_all, *, baseline=BASELINE, smoke=False, rounds=5, repeats=7, compiled=True):
     """The report's section; in a smoke run the NumPy twin at one round with every row in one subprocess.
 
     ``compiled``: whether Numba is there (without it only the smoke run's NumPy comparison runs).

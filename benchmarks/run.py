@@ -56,7 +56,7 @@ FINAL = "wmrdyn simulate_batch, compiled, final state only"
 SIZES = {
     "full": dict(robots=1000, steps=1000, single_steps=10_000, repeats=7, slow_repeats=3, pin_robots=10,
                  drift_steps=1_000_000, drift_every=1000, wheeled_python_robots=3, first_runs=3,
-                 legacy_steps=2000, compare_rounds=3),  # fmt: skip
+                 legacy_steps=2000, compare_rounds=5),  # fmt: skip
     "smoke": dict(robots=70, steps=40, single_steps=300, repeats=1, slow_repeats=1, pin_robots=2,
                   drift_steps=3000, drift_every=100, wheeled_python_robots=2, first_runs=0,
                   legacy_steps=300, compare_rounds=1),  # fmt: skip
