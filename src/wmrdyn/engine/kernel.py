@@ -333,7 +333,6 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     """
     n, H, p, core = dyn.size, dyn.heading, dyn.parameter_shape[1], dyn.core
     m = dyn.input_size if closed else dyn.kernel_input_size  # the columns of the nodes
-    mk = dyn.kernel_input_size
     n_out = (n if dyn.saves_state else 0) + dyn.n_saved
     fns = {"rate": dyn.rate, "saved": dyn.saved, "observe": dyn.observe}
     if dyn.aux_rate is not None:
@@ -585,7 +584,6 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         "        sums[lo + j] += acc",
         "",
     ]
-    del mk
     return "\n".join(lines) + "\n"
 
 
