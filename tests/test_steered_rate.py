@@ -245,21 +245,18 @@ def test_a_tiny_or_huge_robot_gets_finite_accelerations(scale):
     """D_w is inverted after scaling by 1 / D_00: a robot of 1e-300 kg still gets the KKT's answer."""
     body = RigidBody(14.0 * scale, 0.9 * scale, (0.12, -0.04))
     robot = wmrdyn.CarLike(body, 0.15, 0.9, 0.35, wheel_mass=1.5 * scale, wheel_spin_inertia=0.03 * scale, wheel_yaw_inertia=0.02 * scale)
-    ROBOTS["scaled"] = robot
-    try:
-        case = _case("car-like", seed=1) | dict(robot=robot, Z=sd.layout(robot), P=sd.parameters(robot))
-        got = _rate_of(case, case["y"])
-        assert np.all(np.isfinite(got))
-        ni = robot.n_inputs
-        y, du = case["y"], case["du"]
-        u = case["u"].copy()
-        u[:, : ni + 3] *= scale  # the forces scale with the robot, the steering rates do not
-        case["u"] = u
-        got = _rate_of(case, y)
-        ref = robot._accelerations(y[:, 3:6], u[:, :ni], y[:, 6:7], u[:, ni + 3 :], u[:, ni : ni + 3], du[:, ni + 3 :])[0]
-        assert np.all(np.isfinite(got)) and _rel_err(got, np.concatenate([got[:, :3], ref], axis=1)) < 1e-11
-    finally:
-        del ROBOTS["scaled"]
+    # the car-like case's states: the scaled robot has the same geometry, so they are admissible
+    case = _case("car-like", seed=1) | dict(robot=robot, Z=sd.layout(robot), P=sd.parameters(robot))
+    got = _rate_of(case, case["y"])
+    assert np.all(np.isfinite(got))
+    ni = robot.n_inputs
+    y, du = case["y"], case["du"]
+    u = case["u"].copy()
+    u[:, : ni + 3] *= scale  # the forces scale with the robot, the steering rates do not
+    case["u"] = u
+    got = _rate_of(case, y)
+    ref = robot._accelerations(y[:, 3:6], u[:, :ni], y[:, 6:7], u[:, ni + 3 :], u[:, ni : ni + 3], du[:, ni + 3 :])[0]
+    assert np.all(np.isfinite(got)) and _rel_err(got, np.concatenate([got[:, :3], ref], axis=1)) < 1e-11
 
 
 @pytest.mark.parametrize("name", NAMES)

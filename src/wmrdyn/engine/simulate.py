@@ -477,8 +477,10 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     state = state0.copy()
     comp = np.zeros_like(state)
     sums = np.zeros(N)  # each robot's sum of its saved values: finite if they all are
-    closed = tuple(_closed_columns(inputs))
-    project_ahead = not any(entry.function is not None for entry in inputs)  # open loop: the rate's inputs before the run
+    functions_at = list(_function_inputs(inputs))
+    # the compiled functions, called inside the kernel: (first column, size, takes the robot's index)
+    closed = tuple((first, e.size, e.function.indexed) for first, e in functions_at if e.path == "closed")
+    project_ahead = not functions_at  # open loop: the rate's inputs before the run
     chunk = max(1, _CHUNK_ROBOT_STEPS // N)
     if any(entry.sampled or (entry.values is not None and entry.values.shape[0] > 1) for entry in inputs):
         chunk = min(chunk, _CHUNK_TABLE_STEPS)
@@ -498,15 +500,20 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
         else:
             mids = np.empty((0, width, nodes.shape[2]))
         if project_ahead and dyn.project is not None:
-            nodes = _project_rows(dyn, P, nodes, N)
-            mids = _project_rows(dyn, P, mids, N) if mids.shape[0] else np.empty((0, nodes.shape[1], nodes.shape[2]))
+            nodes = _project_rows(dyn, P, nodes)
+            mids = _project_rows(dyn, P, mids) if mids.shape[0] else np.empty((0, nodes.shape[1], nodes.shape[2]))
         return kernel_array(nodes), kernel_array(mids)
 
     constant = all(entry.constant or entry.function is not None for entry in inputs)
     if constant:
         fixed = chunk_inputs(0, n_steps)
-    functions = tuple(entry.function.fn for entry in inputs if entry.path == "closed")
-    controllers = K.Controllers(_controller_groups(inputs))
+    functions = tuple(e.function.fn for _, e in functions_at if e.path == "closed")
+    # every function for the NumPy twin: a compiled one by its own function (it takes the index), a
+    # Python callable through its checks
+    controllers = K.Controllers(
+        (first, e.size, e.function.fn if getattr(e.function, "indexed", False) else e.function, getattr(e.function, "indexed", False))
+        for first, e in functions_at
+    )
     advance = None
     bar = Progress(n_steps, progress, label=_label(N))
     try:
@@ -525,7 +532,7 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     return sums
 
 
-def _project_rows(dyn, P, rows, N):
+def _project_rows(dyn, P, rows):
     """The rate's inputs from the user's, row by row: (S, Nt, m_user) -> (S, Nt', m).
 
     A model whose ``project`` reads only parameters shared by every robot (``options["project_shared"]``)
@@ -540,24 +547,13 @@ def _project_rows(dyn, P, rows, N):
     return np.stack([np.broadcast_to(x, (rows.shape[0], width)) for x in out], axis=-1)
 
 
-def _closed_columns(inputs):
+def _function_inputs(inputs):
+    """(first column in the user's input vector, the input) of each input given as a function."""
     first = 0
-    for entry in inputs:
-        if entry.path == "closed":
-            yield (first, entry.size, entry.function.indexed)
-        first += entry.size
-
-
-def _controller_groups(inputs):
-    first = 0
-    groups = []
     for entry in inputs:
         if entry.function is not None:
-            fn = entry.function
-            indexed = getattr(fn, "indexed", False)
-            groups.append((first, entry.size, (fn.fn if indexed else fn), indexed))
+            yield first, entry
         first += entry.size
-    return groups
 
 
 def _kernel(dyn, closed, backend, args, functions, *, n_steps, n_robots, progress, python_only, controllers):
