@@ -270,3 +270,31 @@ def test_the_rate_specialized_to_a_layout_gives_the_same_numbers(name):
     args = (tuple(y.T), tuple(case["u"].T), tuple(case["du"].T), np.cos(y[:, 2]), np.sin(y[:, 2]))
     for a, b in zip(sd.rate(case["Z"], P, *args), fast(case["Z"], P, *args)):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_records_of_a_layout_match_the_numpy_kkt_solve(name):
+    """``specialized(Z).records`` (what a steered robot's samples record, from the rate's own solve)
+    against the robot's batched NumPy solve: B w + tau, the kinetic energy (``_energy``, steered
+    wheels' yaw included), the least-norm multipliers of every row (``_accelerations``' pseudo-inverse)
+    and the steering torques I_yaw (r_dot + beta_ddot); on the constraints and 1e-3 off them."""
+    case = _case(name, seed=3)
+    robot, Z = case["robot"], case["Z"]
+    k, ni = robot.steering_size, robot.n_inputs
+    P = tuple(case["P"][:, j] for j in range(case["P"].shape[1]))
+    for off in (0.0, 1e-3):
+        y = case["y"].copy()
+        y[:, 3:6] += off
+        u, du = case["u"], case["du"]
+        xi, s, w, tau, s_dot, s_ddot = y[:, 3:6], y[:, 6 : 6 + k], u[:, :ni], u[:, ni : ni + 3], u[:, ni + 3 :], du[:, ni + 3 :]
+        got = sd.specialized(Z).records(Z, P, tuple(y.T), tuple(u.T), tuple(du.T))
+        got = np.stack(np.broadcast_arrays(*got), axis=-1)
+        T = robot._terms(s)
+        applied = np.einsum("...ki,...k->...i", T.H[..., robot._driven_rows, :], w) + tau
+        energy = robot._energy(xi, s if k else None, s_dot if k else None)
+        xi_dot, lam = robot._accelerations(xi, w, s, s_dot, tau, s_ddot)
+        torques = robot._steering_torques(xi_dot, s, s_dot, s_ddot) if k else np.zeros((len(y), 0))
+        ref = np.concatenate([applied, energy[:, None], lam if len(sd.kept_rows(robot)) else lam[:, :0], torques], axis=1)
+        assert got.shape == ref.shape
+        scale = np.maximum(np.abs(ref), np.max(np.abs(ref), axis=1, keepdims=True) * 1e-3)
+        assert np.max(np.abs(got - ref) / scale) < 1e-10, (name, off)

@@ -396,3 +396,27 @@ def test_public_functions_document_every_parameter(module):
         assert not missing, f"{name} does not document {missing}"
         checked += 1
     assert checked >= 1
+
+
+@needs_numba
+@pytest.mark.parametrize("save_every", [1, 0])
+def test_steered_records_compiled_equal_numpy(save_every):
+    """A steered layout's recorded fields (B w + tau, kinetic energy, constraint forces, steering
+    torques: the model's ``records``) computed compiled after a compiled run and on NumPy arrays after
+    the twin's run agree to rounding, with a table of steering rates (so beta_ddot is not zero)."""
+    N = 37
+    rng = np.random.default_rng(5)
+    chassis = wmrdyn.RigidBody(rng.uniform(8, 12, N), rng.uniform(0.4, 0.6, N), rng.uniform(-0.05, 0.05, (N, 2)))
+    robot = wmrdyn.CarLike(chassis, 0.06, 0.5, 0.2, wheel_mass=0.5, wheel_spin_inertia=2e-3, wheel_yaw_inertia=1e-3)
+    S = robot.mobility_matrix()
+    xi0 = np.broadcast_to(S @ (S.T @ np.array([0.8, -0.3, 2.0])), (N, 3))
+    kw = dict(duration=0.5, dt=0.01, velocity=xi0, wheel_torques=rng.normal(size=(N, 2)), save_every=save_every,
+              steering_rates=0.3 * np.sin(np.linspace(0, 3, 51))[:, None, None] * np.ones((1, N, 1)), constraint_forces=True)  # fmt: skip
+    fast = wmrdyn.simulate_batch(robot, backend="numba", **kw)
+    ref = wmrdyn.simulate_batch(robot, backend="numpy", **kw)
+    for name in ("tau", "kinetic_energy"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=1e-12, atol=1e-12, err_msg=name)
+    for name in ("constraint_forces", "steering_torques", "wheel_rates"):
+        scale = np.max(np.abs(ref.extra[name]))
+        assert scale > 0, name
+        np.testing.assert_allclose(fast.extra[name], ref.extra[name], rtol=1e-11, atol=1e-11 * scale, err_msg=name)

@@ -230,6 +230,11 @@ def frozen(arr: np.ndarray) -> np.ndarray:
 _FALLBACK_BYTES = 16 * 2**30  # where the machine does not say how much memory it has
 
 
+_ALWAYS_FITS = 32 * 2**20
+"""Runs that save at most this many bytes [B] skip the system's memory query (unless
+``WMRDYN_MEMORY_LIMIT`` is set): any machine that runs Python has 32 MiB to spare."""
+
+
 def memory_limit() -> int:
     """The most bytes a run may save [B]: the memory available now, as the system reports it.
 
@@ -284,6 +289,8 @@ def check_run_size(n_samples: int, n_robots: int, values_per_sample: int, *, dur
         Its decimation (0: the final state only), for the message.
     """
     nbytes = 8.0 * n_samples * (n_robots * values_per_sample + 1)
+    if nbytes <= _ALWAYS_FITS and not os.environ.get("WMRDYN_MEMORY_LIMIT", "").strip():
+        return  # a small run fits anywhere: no need to ask the system
     limit = memory_limit()
     if nbytes <= limit:
         return

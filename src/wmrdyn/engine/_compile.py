@@ -160,6 +160,8 @@ def _compile_file(source: str, warm: str) -> float:
     with open(warm, "rb") as f:
         args = pickle.load(f)
     module.advance(*args)
+    if hasattr(module, "warm_records"):  # the model's records, which a compiled run evaluates after it
+        module.warm_records()
     return time.perf_counter() - start
 
 

@@ -10,8 +10,10 @@ there once:
 - its **inputs**: names and sizes, in the order of the input vector u the rate function receives;
 - its **time derivative** ``rate``, plain scalar arithmetic written once: Numba compiles it into
   the engine's kernels, and NumPy runs the very same function on arrays of all the robots;
-- what it **records**: ``saved`` values written at every sample, and ``finish``, which turns the
-  saved samples (and the inputs at the samples) into the trajectory's fields.
+- what it **records**: ``saved`` values written at every sample, optionally ``records``, values
+  that need the inputs too and are evaluated at the samples after the run (compiled or on NumPy
+  arrays, as the run was), and ``finish``, which turns the saved samples (and the inputs at the
+  samples) into the trajectory's fields.
 
 The functions all take the model's ``layout`` Z first: a tuple of integers fixed for the model's
 structure (a number of wheels, a kind of linkage), which the compiled kernel sees as constants.
@@ -21,6 +23,8 @@ structure (a number of wheels, a kind of linkage), which the compiled kernel see
     saved(Z, P, y, c, s)        -> tuple of the values saved at each sample
     observe(Z, P, y, c, s)      -> (x, y, psi, u, v, r): the pose and body velocity a controller sees
     project(Z, P, u_user)       -> tuple u: the rate's inputs from the user's (None: the same)
+    records(Z, P, v, u, du)     -> tuple of ``n_records`` values at a sample (None: none), from the
+                                   sample's saved values v and the user's inputs u and their rates du
 
 P, y, u, du are tuples (of floats in the kernels, of arrays over the robots in NumPy); c and s are
 cos and sin of the state's heading y[heading] (the engine evaluates them once per step and turns them
@@ -114,7 +118,9 @@ class Dynamics:
         ``finish(t, samples, inputs, slopes) -> dict`` with ``pose``, ``velocity``, ``tau``,
         ``kinetic_energy`` and ``extra`` (see :class:`~wmrdyn.BatchTrajectory`): ``samples`` is the
         saved array (N, K, n_state_saved + n_saved); ``inputs`` maps each input name to its values at
-        the samples, shape (N or 1, K, size); ``slopes`` the same for the inputs' rates du.
+        the samples, shape (N or 1, K, size); ``slopes`` the same for the inputs' rates du. A model
+        with ``records`` gets them too: ``finish(t, samples, inputs, slopes, records)``, records of
+        shape (N, K, n_records).
     values_per_sample : int
         float64 values the finished trajectory keeps per robot and sample (for the memory check).
     compiled : bool
@@ -133,6 +139,12 @@ class Dynamics:
         How many values ``saved`` returns (the rest come from ``aux_saved``); default ``n_saved``.
     saved_names : tuple of str
         What each of ``saved``'s values is, for messages (default: ``saved_0``, ``saved_1``, ...).
+    records : callable or None
+        ``records(Z, P, v, u, du)``: the values a sample records that need its inputs (see the
+        module); v is the sample's row of ``samples``, u the user's input vector at the sample and du
+        its rate (the slope of the input's segment after the sample, 0 for a constant or a controller).
+    n_records : int
+        How many values ``records`` returns.
     """
 
     name: str
@@ -161,6 +173,8 @@ class Dynamics:
     aux_saved: Callable | None = None
     n_saved_core: int | None = None
     saved_names: tuple = ()
+    records: Callable | None = None
+    n_records: int = 0
     options: dict = field(default_factory=dict)
 
     @property

@@ -21,6 +21,7 @@ finite (:func:`wmrdyn._validate.check_saved`).
 from __future__ import annotations
 
 import contextlib
+import math
 import weakref
 
 import numpy as np
@@ -52,6 +53,8 @@ _PYTHON_CHUNK = 1 << 14  # steps per call of an Integrator on the Python path (b
 
 
 def _scalar(name: str, value) -> float:
+    if type(value) in (float, int) and 0 < value < math.inf:  # the common case, without an array
+        return float(value)
     arr = check.positive(name, value)
     if arr.ndim != 0:
         raise ValueError(f"{name}: expected one number, got shape {arr.shape}")
@@ -432,13 +435,12 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
     index = _saved_steps(n_steps, save_every)
     t = _step_times(index, dt, n_steps, duration)
     out = np.empty((N, index.size, n_out))
-    with np.errstate(all="ignore"):
-        P = tuple(params[:, j] for j in range(params.shape[1]))
-        first = np.stack(np.broadcast_arrays(*K.saved_values(dyn, P, tuple(state0.T), *_heading(dyn, state0)), np.empty(N))[:-1], -1)
-    names = dyn.sample_names
-    initial_values = {"pose": first[:, None, 0:3], "velocity": first[:, None, 3:6]}
-    initial_values.update({names[j]: first[:, None, j] for j in range(6, first.shape[1])})
-    check.check_saved(np.zeros(1), initial_values, batch=True)
+    first = _first_sample(dyn, params, state0)
+    if not np.isfinite(np.sum(first)):
+        names = dyn.sample_names
+        initial_values = {"pose": first[:, None, 0:3], "velocity": first[:, None, 3:6]}
+        initial_values.update({names[j]: first[:, None, j] for j in range(6, first.shape[1])})
+        check.check_saved(np.zeros(1), initial_values, batch=True)
     if save_every > 0:
         out[:, 0] = first
     for entry in inputs:
@@ -451,10 +453,11 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
         _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out)
         with np.errstate(all="ignore"):
             sums = np.sum(out, axis=(1, 2))
+        ran_compiled = False
     else:
-        sums = _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_every, out, N, threads,
-                      progress, backend, python_only=bool(python) or not dyn.compiled)  # fmt: skip
-    return _finish(dyn, t, index, out, inputs, sums, N, n_steps, dt, duration, batch)
+        sums, ran_compiled = _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_every, out, N,
+                                   threads, progress, backend, python_only=bool(python) or not dyn.compiled)  # fmt: skip
+    return _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled)
 
 
 def _refusal(dyn: Dynamics, name, value) -> Exception:
@@ -465,6 +468,20 @@ def _refusal(dyn: Dynamics, name, value) -> Exception:
     return TypeError(f"{name}: {dyn.name} takes no {name} (it takes {', '.join(takes) or 'no inputs'})")
 
 
+def _first_sample(dyn: Dynamics, params: np.ndarray, state0: np.ndarray) -> np.ndarray:
+    """The saved values of the initial states, shape (N, n_out); one robot in Python floats (the same
+    operations as on arrays of one entry, so the same numbers, several times faster)."""
+    N = state0.shape[0]
+    with np.errstate(all="ignore"):
+        if N == 1 and params.shape[0] == 1:
+            P = tuple(float(x) for x in params[0])
+            y = tuple(float(x) for x in state0[0])
+            cs = (np.cos(y[dyn.heading]), np.sin(y[dyn.heading])) if dyn.heading >= 0 else (0.0, 0.0)
+            return np.array([K.saved_values(dyn, P, y, *cs)], dtype=np.float64).reshape(1, -1)
+        P = tuple(params[:, j] for j in range(params.shape[1]))
+        return np.stack(np.broadcast_arrays(*K.saved_values(dyn, P, tuple(state0.T), *_heading(dyn, state0)), np.empty(N))[:-1], -1)
+
+
 def _heading(dyn: Dynamics, state: np.ndarray):
     if dyn.heading < 0:
         return 0.0, 0.0
@@ -473,7 +490,8 @@ def _heading(dyn: Dynamics, state: np.ndarray):
 
 def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_every, out, N, threads, progress, backend,
           *, python_only) -> np.ndarray:  # fmt: skip
-    """The fixed-step run, a chunk of steps per kernel call; returns the final state."""
+    """The fixed-step run, a chunk of steps per kernel call; returns (each robot's sum of its saved
+    values, whether the compiled kernel ran)."""
     state = state0.copy()
     comp = np.zeros_like(state)
     sums = np.zeros(N)  # each robot's sum of its saved values: finite if they all are
@@ -514,7 +532,7 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
         (first, e.size, e.function.fn if getattr(e.function, "indexed", False) else e.function, getattr(e.function, "indexed", False))
         for first, e in functions_at
     )
-    advance = None
+    advance, ran_compiled = None, False
     bar = Progress(n_steps, progress, label=_label(N))
     try:
         with _numba_threads(threads if backend != "numpy" else None):
@@ -523,13 +541,13 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
                 nodes, mids = fixed if constant else chunk_inputs(k0, n)
                 args = (params, state, comp, nodes, mids, method_id, n, h, h_last if last else h, every, final, out, slot, k0, dt, sums)
                 if advance is None:
-                    advance = _kernel(dyn, closed, backend, args, functions, n_steps=n_steps, n_robots=N, progress=progress,
+                    advance, ran_compiled = _kernel(dyn, closed, backend, args, functions, n_steps=n_steps, n_robots=N, progress=progress,
                                       python_only=python_only, controllers=controllers)  # fmt: skip
                 advance(*args)
                 bar.update(k0 + n)
     finally:
         bar.close()
-    return sums
+    return sums, ran_compiled
 
 
 def _project_rows(dyn, P, rows):
@@ -557,21 +575,22 @@ def _function_inputs(inputs):
 
 
 def _kernel(dyn, closed, backend, args, functions, *, n_steps, n_robots, progress, python_only, controllers):
-    """The function that runs the chunks of a fixed-step run: the compiled kernel or the NumPy twin."""
+    """(the function that runs the chunks of a fixed-step run, whether it is the compiled kernel): the
+    compiled kernel or the NumPy twin."""
 
     def twin(*a):
         K.advance_numpy(dyn, *a[:13], k0=a[13], dt=a[14], sums=a[15], controllers=controllers)
 
     if python_only or backend == "numpy" or not HAVE_NUMBA:
-        return twin
+        return twin, False
     if closed:
         kernel = K.compiled(dyn, closed)
-        return lambda *a: kernel(*a, *functions)
+        return (lambda *a: kernel(*a, *functions)), True
     if backend == "auto":
         kernel = K.compiled(dyn)
         backend = _compile.pick_backend(dyn, kernel, args, n_steps=n_steps, n_robots=n_robots, progress=progress)
-        return kernel if backend == "numba" else twin
-    return K.compiled(dyn)
+        return (kernel, True) if backend == "numba" else (twin, False)
+    return K.compiled(dyn), True
 
 
 def _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out) -> np.ndarray:
@@ -609,9 +628,10 @@ def _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, dura
     return Y[-1]
 
 
-def _finish(dyn, t, index, out, inputs, sums, N, n_steps, dt, duration, batch) -> BatchTrajectory:
-    """The trajectory of a run from its samples: the model's ``finish``, then every field checked finite
-    (but those the model certifies, made of the samples alone, when the samples' sums are finite)."""
+def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled) -> BatchTrajectory:
+    """The trajectory of a run from its samples: the model's ``records`` (compiled where the run was)
+    and ``finish``, then every field checked finite (but those the model certifies, made of the
+    samples alone, when the samples' sums are finite)."""
     certified = dyn.certified if np.all(np.isfinite(sums)) else ()
     with np.errstate(all="ignore"):
         pose = out[:, :, 0:3]  # views of the samples: no copy
@@ -625,7 +645,11 @@ def _finish(dyn, t, index, out, inputs, sums, N, n_steps, dt, duration, batch) -
                 at[entry.name] = np.swapaxes(entry.values if entry.constant else entry.at(index, t), 0, 1)
             slopes[entry.name] = np.swapaxes(entry.slope(index, n_steps, dt, duration), 0, 1)
         try:
-            fields = dyn.finish(t, out, at, slopes)
+            if dyn.records is None:
+                fields = dyn.finish(t, out, at, slopes)
+            else:
+                U, dU = (_input_rows([d[entry.name] for entry in inputs], N, len(t)) for d in (at, slopes))
+                fields = dyn.finish(t, out, at, slopes, K.records(dyn, params, out, U, dU, compiled=ran_compiled))
         except np.linalg.LinAlgError:  # a solve on a state of infinities
             check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=True)
             raise
@@ -639,6 +663,12 @@ def _finish(dyn, t, index, out, inputs, sums, N, n_steps, dt, duration, batch) -
 
 
 # -- helpers ---------------------------------------------------------------------------------------------
+
+
+def _input_rows(arrays, N: int, Kn: int) -> np.ndarray:
+    """The user's input vector at the samples, (N or 1, K, m), from each input's (N or 1, K, size)."""
+    rows = max([a.shape[0] for a in arrays] + [1])
+    return np.concatenate([np.broadcast_to(a, (rows, Kn, a.shape[2])) for a in arrays] + [np.zeros((rows, Kn, 0))], axis=2)
 
 
 def _label(N: int) -> str:

@@ -143,6 +143,8 @@ def rigid_body_dynamics(body, coordinates=None, *, batch=True, **options) -> Dyn
         if not centroidal:
             return np.concatenate(np.broadcast_arrays(eta, xi), axis=-1)
         with np.errstate(all="ignore"):  # a diverging run is reported by the engine
+            if eta.ndim == xi.ndim == 1 and params.shape[0] == 1:  # one robot: floats, the same operations
+                return np.array(centroidal_state(float(params[0, 3]), float(params[0, 4]), *eta.tolist(), *xi.tolist()))
             y = centroidal_state(params[:, 3], params[:, 4], *np.moveaxis(eta, -1, 0), *np.moveaxis(xi, -1, 0))
         return np.stack(np.broadcast_arrays(*y), axis=-1)
 

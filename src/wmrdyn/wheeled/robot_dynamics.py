@@ -22,7 +22,7 @@ import numpy as np
 
 from .. import _validate as check
 from ..engine.protocol import Dynamics, KernelCost, register_jitable
-from ._algebra import _mtv, _mv, _Terms
+from ._algebra import _mtv
 from .fixed_dynamics import fixed_dynamics
 
 __all__ = ["robot_dynamics"]
@@ -90,15 +90,16 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
 
     k, nc = robot.steering_size, robot.n_castors
     N = int(np.prod(robot.body.batch_shape)) if robot.body.batch_shape else 1
-    kept = None
     try:
         layout, params = sd.layout(robot), sd.parameters(robot)
-        kept = list(sd.kept_rows(robot))
-        # the rate written out for this layout: the same numbers as sd.rate, several times faster compiled
+        # the rate written out for this layout: the same numbers as sd.rate, several times faster compiled;
+        # and the same solve for what the samples record
         rate, aux_rate, compiled = sd.specialized(layout).rate, sd.aux_rate, True
+        records, n_records = sd.specialized(layout).records, 4 + robot.n_constraints + len(robot._steerable)
     except NotImplementedError:  # a linkage of the user's: the robot's own NumPy solve
         layout, params, compiled = (), np.zeros((N, 0)), False
         rate, aux_rate = _numpy_rate(robot), _numpy_aux_rate(robot)
+        records, n_records = None, 0
 
     def start(values):
         eta, xi = values["pose"], values["velocity"]
@@ -112,22 +113,27 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
 
     record_lambda = (constraint_forces or not batch) and robot.n_constraints > 0
 
-    def finish(t, samples, inputs, slopes):
+    def finish(t, samples, inputs, slopes, records=None):
         N_, K = samples.shape[:2]
         w = np.broadcast_to(inputs["wheel_torques"], (N_, K, robot.n_inputs))
         f = np.broadcast_to(inputs["tau"], (N_, K, 3))
         s_dot = np.broadcast_to(inputs["steering_rates"], (N_, K, k)) if k else np.zeros((N_, K, 0))
         s_ddot = np.broadcast_to(slopes["steering_rates"], (N_, K, k)) if k else None
-        applied = np.empty((N_, K, 3))
-        energy = np.empty((N_, K))
         extra = {"wheel_torques": w, "wheel_rates": np.empty((N_, K, robot.n_wheels))}
-        if record_lambda:
-            extra["constraint_forces"] = np.empty((N_, K, robot.n_constraints))
+        if records is not None:  # the layout's own records (sd.specialized): tau, T, lambda, steering torques
+            applied, energy = records[:, :, 0:3], records[:, :, 3]
+            if record_lambda:
+                extra["constraint_forces"] = records[:, :, 4 : 4 + robot.n_constraints]
+        else:
+            applied, energy = np.empty((N_, K, 3)), np.empty((N_, K))
+            if record_lambda:
+                extra["constraint_forces"] = np.empty((N_, K, robot.n_constraints))
         if k:
             extra["steering"] = np.ascontiguousarray(samples[:, :, 6 : 6 + k])
             extra["steering_rates"] = s_dot
             extra["steering_angles"] = robot.steering_angles(extra["steering"])
-            extra["steering_torques"] = np.empty((N_, K, len(robot._steerable)))
+            extra["steering_torques"] = (records[:, :, 4 + robot.n_constraints :] if records is not None
+                                         else np.empty((N_, K, len(robot._steerable))))  # fmt: skip
         if nc:
             extra["castor_angles"] = np.ascontiguousarray(samples[:, :, 6 + k : 6 + k + nc])
         # in blocks of samples, each laid out samples first and robots second (the chassis' batch axis last)
@@ -136,18 +142,17 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
             part = slice(a, min(K, a + block))
             Y = np.swapaxes(samples[:, part], 0, 1)
             xi, s, c = Y[..., 3:6], Y[..., 6 : 6 + k], Y[..., 6 + k : 6 + k + nc]
+            extra["wheel_rates"][:, part] = np.swapaxes(robot._rates(xi, s if k else None, c if nc else None), 0, 1)
+            if records is not None:
+                continue
             wp, fp, sdp = (np.swapaxes(x[:, part], 0, 1) for x in (w, f, s_dot))
-            T = robot._terms(s) if kept is None else _sample_terms(robot, s)
+            T = robot._terms(s)
             # tau = B w + tau_ext;  T = 1/2 xi^T D_w xi (+ the steered wheels' yaw)
             applied[:, part] = np.swapaxes(_mtv(T.H[..., robot._driven_rows, :], wp) + fp, 0, 1)
             energy[:, part] = np.swapaxes(robot._energy(xi, s if k else None, sdp if k else None, terms=T), 0, 1)
-            extra["wheel_rates"][:, part] = np.swapaxes(robot._rates(xi, s if k else None, c if nc else None), 0, 1)
             if record_lambda or k:
                 sddp = np.swapaxes(s_ddot[:, part], 0, 1) if k else None
-                if kept is None:
-                    xi_dot, lam = robot._accelerations(xi, wp, s, sdp, fp, sddp, terms=T)
-                else:
-                    xi_dot, lam = _sample_accelerations(robot, T, kept, xi, wp, s, sdp, fp, sddp)
+                xi_dot, lam = robot._accelerations(xi, wp, s, sdp, fp, sddp, terms=T)
                 if record_lambda:
                     extra["constraint_forces"][:, part] = np.swapaxes(lam, 0, 1)
                 if k:
@@ -155,7 +160,7 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         return {"tau": applied, "kinetic_energy": energy, "extra": extra}
 
     n_s = len(robot._steerable)
-    values = 10 + robot.n_inputs + robot.n_wheels + (robot.n_constraints if record_lambda else 0) + 2 * k + 2 * n_s + nc
+    values = 10 + robot.n_inputs + robot.n_wheels + robot.n_constraints + 2 * k + 2 * n_s + nc
     inputs = (("wheel_torques", robot.n_inputs), ("tau", 3)) + ((("steering_rates", k),) if k else ())
     state = ("x", "y", "psi", "u", "v", "r") + tuple(f"s_{j}" for j in range(k)) + tuple(f"castor_{j}" for j in range(nc))
     return Dynamics(
@@ -181,40 +186,11 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         + ((("steering", k), ("steering_rates", k), ("steering_angles", n_s), ("steering_torques", n_s)) if k else ())
         + ((("castor_angles", nc),) if nc else ()),
         compiled=compiled,
+        records=records,
+        n_records=n_records,
         certified=("pose", "velocity") + (("steering",) if k else ()) + (("castor_angles",) if nc else ()),
         options={"cost": COST, "refuse": refuse},
     )
-
-
-def _sample_terms(robot, s):
-    """The robot's terms at steering states s without the pseudo-inverse W (``_sample_accelerations``
-    does not need it): the rows, D_w and D_w^-1."""
-    H, dH, A, dA = robot._rows(s)
-    D = robot.body.inertia_matrix() + np.einsum("...ki,k,...kj->...ij", H, robot._spin, H)
-    return _Terms(H, dH, A, dA, D, np.linalg.inv(D), None)
-
-
-def _sample_accelerations(robot, T, kept, xi, w, s, s_dot, tau, s_ddot):
-    """(xi_dot, lambda) at the samples, as ``WheeledRobot._accelerations`` gives them, without its
-    pseudo-inverse: with R the kept rows of A (which span its rows) and A = C R,
-
-        M = A D_w^-1 A^T = C M_K C^T,   M_K = R D_w^-1 R^T,   M^+ = C (C^T C)^-1 M_K^-1 (C^T C)^-1 C^T
-
-    (C has full column rank and M_K is invertible), small r x r inverses, r <= 2."""
-    f = _mtv(T.H[..., robot._driven_rows, :], w) - robot._n_w(xi, s, s_dot, T, s_ddot) + tau
-    a = _mv(T.Dinv, f)
-    if not robot.n_constraints:
-        return a, np.zeros(a.shape[:-1] + (0,))
-    Adot = T.dA * (robot._beta_rates(s, s_dot) @ robot._E_A.T)[..., None]
-    b = -_mv(T.A, a) - _mv(Adot, xi)
-    R = T.A[..., kept, :]
-    Rt = np.swapaxes(R, -1, -2)
-    C = T.A @ Rt @ np.linalg.inv(R @ Rt)
-    Ct = np.swapaxes(C, -1, -2)
-    Gi = np.linalg.inv(Ct @ C)
-    MKi = np.linalg.inv(R @ T.Dinv @ Rt)
-    lam = _mv(C @ Gi @ MKi @ Gi, _mv(Ct, b))
-    return a + _mv(T.Dinv, _mtv(T.A, lam)), lam
 
 
 def _numpy_rate(robot):
