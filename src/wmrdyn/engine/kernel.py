@@ -577,15 +577,15 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         "def _flush(S, lo, L, held, out, slot, sums):",
         "    for j in range(L):",
         "        R = out[lo + j]",
-        "        acc = 0.0",
-        "        for b in range(held):",
-        f"            for q in range({n_out}):",
-        "                x = S[j, b, q]",
-        "                R[slot + b, q] = x",
-        "                acc += x",
-        "        sums[lo + j] += acc",
-        "",
     ]
+    # one running sum per column: independent additions, not one chain through every value
+    lines += [f"        a{q} = 0.0" for q in range(n_out)]
+    lines += ["        for b in range(held):"]
+    for q in range(n_out):
+        lines += [f"            x = S[j, b, {q}]", f"            R[slot + b, {q}] = x", f"            a{q} += x"]
+    if not n_out:
+        lines += ["            pass"]
+    lines += [f"        sums[lo + j] += {' + '.join(f'a{q}' for q in range(n_out)) or '0.0'}", ""]
     if dyn.records is not None:
         lines += _records_source(dyn, n_out, p)
     return "\n".join(lines) + "\n"
