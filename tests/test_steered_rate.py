@@ -276,8 +276,9 @@ def test_the_rate_specialized_to_a_layout_gives_the_same_numbers(name):
 def test_the_records_of_a_layout_match_the_numpy_kkt_solve(name):
     """``specialized(Z).records`` (what a steered robot's samples record, from the rate's own solve)
     against the robot's batched NumPy solve: B w + tau, the kinetic energy (``_energy``, steered
-    wheels' yaw included), the least-norm multipliers of every row (``_accelerations``' pseudo-inverse)
-    and the steering torques I_yaw (r_dot + beta_ddot); on the constraints and 1e-3 off them."""
+    wheels' yaw included), the least-norm multipliers of every row (``_accelerations``' pseudo-inverse),
+    the steering torques I_yaw (r_dot + beta_ddot) and the wheel rates (``_rates``) but the castors';
+    on the constraints and 1e-3 off them."""
     case = _case(name, seed=3)
     robot, Z = case["robot"], case["Z"]
     k, ni = robot.steering_size, robot.n_inputs
@@ -294,7 +295,9 @@ def test_the_records_of_a_layout_match_the_numpy_kkt_solve(name):
         energy = robot._energy(xi, s if k else None, s_dot if k else None)
         xi_dot, lam = robot._accelerations(xi, w, s, s_dot, tau, s_ddot)
         torques = robot._steering_torques(xi_dot, s, s_dot, s_ddot) if k else np.zeros((len(y), 0))
-        ref = np.concatenate([applied, energy[:, None], lam if len(sd.kept_rows(robot)) else lam[:, :0], torques], axis=1)
+        cast = y[:, 6 + k :]
+        rates = robot._rates(xi, s if k else None, cast if cast.shape[1] else None)[:, list(robot._inertial)]
+        ref = np.concatenate([applied, energy[:, None], lam if len(sd.kept_rows(robot)) else lam[:, :0], torques, rates], axis=1)
         assert got.shape == ref.shape
         scale = np.maximum(np.abs(ref), np.max(np.abs(ref), axis=1, keepdims=True) * 1e-3)
         assert np.max(np.abs(got - ref) / scale) < 1e-10, (name, off)

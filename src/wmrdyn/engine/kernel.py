@@ -597,8 +597,8 @@ def _records_source(dyn: Dynamics, n_out: int, p: int) -> list[str]:
     g = ", ".join
     m, R = dyn.input_size, dyn.n_records
 
-    def tup(arr, row, count):
-        return "(" + g(f"{arr}[{row}, j, {q}]" for q in range(count)) + ("," if count == 1 else "") + ")" if count else "()"
+    def tup(arr, row, count, col="j"):
+        return "(" + g(f"{arr}[{row}, {col}, {q}]" for q in range(count)) + ("," if count == 1 else "") + ")" if count else "()"
 
     prow = "params[pr]" if dyn.options.get("array_params") else (
         "(" + g(f"params[pr, {q}]" for q in range(p)) + ("," if p == 1 else "") + ")" if p else "()")  # fmt: skip
@@ -606,15 +606,18 @@ def _records_source(dyn: Dynamics, n_out: int, p: int) -> list[str]:
         "@numba.njit(parallel=True, cache=True, fastmath=False, error_model='numpy')",
         "def record_all(params, samples, U, dU, out):",
         "    prow = params.shape[0] - 1",
-        "    urow = U.shape[0] - 1",
-        "    for b in numba.prange(samples.shape[0]):",
-        "        r = np.int64(b)",
-        "        ur = min(r, urow)",
+        "    urow, ucol = U.shape[0] - 1, U.shape[1] - 1",
+        "    drow, dcol = dU.shape[0] - 1, dU.shape[1] - 1",
+        "    K = samples.shape[1]",
+        "    for b in numba.prange(samples.shape[0] * K):  # every robot-sample: one robot's samples in parallel too",
+        "        r = np.int64(b) // K",
+        "        j = np.int64(b) - r * K",
+        "        ur, dr = min(r, urow), min(r, drow)",
         "        pr = min(r, prow)",
+        "        uj, dj = min(j, ucol), min(j, dcol)",
         f"        P = {prow}",
-        "        for j in range(samples.shape[1]):",
-        f"            x = _m_records(Z, P, {tup('samples', 'r', n_out)}, {tup('U', 'ur', m)}, {tup('dU', 'ur', m)})",
-    ] + [f"            out[r, j, {q}] = x[{q}]" for q in range(R)] + [
+        f"        x = _m_records(Z, P, {tup('samples', 'r', n_out)}, {tup('U', 'ur', m, 'uj')}, {tup('dU', 'dr', m, 'dj')})",
+    ] + [f"        out[r, j, {q}] = x[{q}]" for q in range(R)] + [
         "",
         "def warm_records():",
         f"    record_all(np.ones((1, {max(p, 1)})), np.ones((1, 1, {n_out})), np.zeros((1, 1, {m})), np.zeros((1, 1, {m})), np.empty((1, 1, {R})))",
@@ -626,7 +629,7 @@ def records(dyn: Dynamics, params, samples, U, dU, *, compiled: bool) -> np.ndar
     """The model's ``records`` at every sample, shape (N, K, n_records).
 
     ``params`` (N or 1, p); ``samples`` (N, K, n_out), the run's saved values; ``U``, ``dU`` (N or 1,
-    K, m): the user's inputs and their rates at the samples. ``compiled``: in the kernel module's
+    K or 1, m): the user's inputs and their rates at the samples (one sample: constant over the run). ``compiled``: in the kernel module's
     ``record_all`` (the run's kernel ran compiled), else on NumPy arrays over blocks of samples.
     """
     N, Kn = samples.shape[:2]
@@ -641,8 +644,9 @@ def records(dyn: Dynamics, params, samples, U, dU, *, compiled: bool) -> np.ndar
         for a in range(0, Kn, block):
             part = slice(a, min(Kn, a + block))
             v = tuple(samples[:, part, j] for j in range(samples.shape[2]))
-            u = tuple(U[:, part, j] for j in range(U.shape[2]))
-            du = tuple(dU[:, part, j] for j in range(dU.shape[2]))
+            pu, pd = (part if X.shape[1] > 1 else slice(None) for X in (U, dU))  # one sample: constant
+            u = tuple(U[:, pu, j] for j in range(U.shape[2]))
+            du = tuple(dU[:, pd, j] for j in range(dU.shape[2]))
             for q, x in enumerate(dyn.records(dyn.layout, P, v, u, du)):
                 out[:, part, q] = x
     return out

@@ -457,7 +457,8 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
     else:
         sums, ran_compiled = _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_every, out, N,
                                    threads, progress, backend, python_only=bool(python) or not dyn.compiled)  # fmt: skip
-    return _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled)
+    with _numba_threads(threads if ran_compiled else None):  # the compiled records take the run's threads
+        return _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled)
 
 
 def _refusal(dyn: Dynamics, name, value) -> Exception:
@@ -666,9 +667,11 @@ def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, 
 
 
 def _input_rows(arrays, N: int, Kn: int) -> np.ndarray:
-    """The user's input vector at the samples, (N or 1, K, m), from each input's (N or 1, K, size)."""
+    """The user's input vector at the samples, (N or 1, K or 1, m), from each input's (N or 1, K or 1,
+    size): one sample where every input is constant."""
     rows = max([a.shape[0] for a in arrays] + [1])
-    return np.concatenate([np.broadcast_to(a, (rows, Kn, a.shape[2])) for a in arrays] + [np.zeros((rows, Kn, 0))], axis=2)
+    cols = max([a.shape[1] for a in arrays] + [1])
+    return np.concatenate([np.broadcast_to(a, (rows, cols, a.shape[2])) for a in arrays] + [np.zeros((rows, cols, 0))], axis=2)
 
 
 def _label(N: int) -> str:

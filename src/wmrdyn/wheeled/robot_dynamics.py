@@ -23,6 +23,7 @@ import numpy as np
 from .. import _validate as check
 from ..engine.protocol import Dynamics, KernelCost, register_jitable
 from ._algebra import _mtv
+from .wheels import _rolling
 from .fixed_dynamics import fixed_dynamics
 
 __all__ = ["robot_dynamics"]
@@ -95,7 +96,8 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         # the rate written out for this layout: the same numbers as sd.rate, several times faster compiled;
         # and the same solve for what the samples record
         rate, aux_rate, compiled = sd.specialized(layout).rate, sd.aux_rate, True
-        records, n_records = sd.specialized(layout).records, 4 + robot.n_constraints + len(robot._steerable)
+        records = sd.specialized(layout).records
+        n_records = 4 + robot.n_constraints + len(robot._steerable) + len(robot._inertial)
     except NotImplementedError:  # a linkage of the user's: the robot's own NumPy solve
         layout, params, compiled = (), np.zeros((N, 0)), False
         rate, aux_rate = _numpy_rate(robot), _numpy_aux_rate(robot)
@@ -132,19 +134,24 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
             extra["steering"] = np.ascontiguousarray(samples[:, :, 6 : 6 + k])
             extra["steering_rates"] = s_dot
             extra["steering_angles"] = robot.steering_angles(extra["steering"])
-            extra["steering_torques"] = (records[:, :, 4 + robot.n_constraints :] if records is not None
+            at = 4 + robot.n_constraints
+            extra["steering_torques"] = (records[:, :, at : at + len(robot._steerable)] if records is not None
                                          else np.empty((N_, K, len(robot._steerable))))  # fmt: skip
+        if records is not None:  # the wheels' rates from the records, the castors' from their angles
+            extra["wheel_rates"][:, :, list(robot._inertial)] = records[:, :, 4 + robot.n_constraints + len(robot._steerable) :]
+            for j, i in enumerate(robot._castors):
+                theta = robot._alpha[i] + robot._rate_offset[i] + samples[:, :, 6 + k + j]
+                xi = samples[:, :, 3:6]
+                extra["wheel_rates"][:, :, i] = np.sum(_rolling(robot._X[i], robot._Y[i], theta) * xi, axis=-1) / robot._rate_scale[i]
         if nc:
             extra["castor_angles"] = np.ascontiguousarray(samples[:, :, 6 + k : 6 + k + nc])
         # in blocks of samples, each laid out samples first and robots second (the chassis' batch axis last)
         block = max(1, _POST_ROBOT_SAMPLES // N_)
-        for a in range(0, K, block):
+        for a in range(0, K, block) if records is None else ():  # a linkage of the user's: its NumPy solve
             part = slice(a, min(K, a + block))
             Y = np.swapaxes(samples[:, part], 0, 1)
             xi, s, c = Y[..., 3:6], Y[..., 6 : 6 + k], Y[..., 6 + k : 6 + k + nc]
             extra["wheel_rates"][:, part] = np.swapaxes(robot._rates(xi, s if k else None, c if nc else None), 0, 1)
-            if records is not None:
-                continue
             wp, fp, sdp = (np.swapaxes(x[:, part], 0, 1) for x in (w, f, s_dot))
             T = robot._terms(s)
             # tau = B w + tau_ext;  T = 1/2 xi^T D_w xi (+ the steered wheels' yaw)

@@ -348,8 +348,8 @@ def specialized(Z: tuple):
     Its ``records(Z, P, y, u, du)``, the same solve, returns what a sample records instead of the
     rate (the model's ``records``, :mod:`wmrdyn.engine.protocol`): (tau_x, tau_y, M_z) = B w + tau
     [N, N, N m] in B, the kinetic energy T [J], the multiplier lambda [N] of every row of A
-    (``constrained_wheels`` order) and the steering torque I_yaw,i (r_dot + beta_ddot_i) [N m] of
-    each steerable wheel."""
+    (``constrained_wheels`` order), the steering torque I_yaw,i (r_dot + beta_ddot_i) [N m] of each
+    steerable wheel and the rate phi_dot = h . xi [rad/s] of each wheel but the castors."""
     from ..engine.protocol import generated_module
 
     return generated_module("wmrdyn_steered", specialized_source(tuple(int(z) for z in Z)))
@@ -411,6 +411,8 @@ def _solve_lines(Z: tuple, *, records: bool) -> list[str]:
             "    D00 = D00 + Iw * h0 * h0", "    D01 = D01 + Iw * h0 * h1", "    D02 = D02 + Iw * h0 * h2",
             "    D11 = D11 + Iw * h1 * h1", "    D12 = D12 + Iw * h1 * h2", "    D22 = D22 + Iw * h2 * h2",
         ]  # fmt: skip
+        if records:  # the wheel's rate phi_dot = h . xi
+            L.append(f"    phi{j} = h0 * vu + h1 * vv + h2 * vr")
         if torque[j] >= 0:
             L += [f"    w = u[{torque[j]}]", "    f0 = f0 + h0 * w", "    f1 = f1 + h1 * w", "    f2 = f2 + h2 * w"]
             if records:
@@ -438,7 +440,7 @@ def _solve_lines(Z: tuple, *, records: bool) -> list[str]:
         L += ["    x_dot = c * vu - s * vv", "    y_dot = s * vu + c * vv"]
     if n_r == 0:
         if records:
-            return L + _record_tail(ns, n_c, n_r, "a2")
+            return L + _record_tail(ns, n_c, n_r, n_h, "a2")
         return L + ["    return x_dot, y_dot, vr, a0, a1, a2"]
     for r in range(n_c):  # the rows of A: a_r and e_r = -(A_dot xi)_r
         base = 6 + ns + 8 * n_h + 4 * r
@@ -469,7 +471,7 @@ def _solve_lines(Z: tuple, *, records: bool) -> list[str]:
         L += ["    mu0 = h0 / g00"]
         if not records:
             return L + ["    return x_dot, y_dot, vr, a0 + q00 * mu0, a1 + q01 * mu0, a2 + q02 * mu0"]
-        return L + _multiplier_lines(n_c, kept) + _record_tail(ns, n_c, n_r, "a2 + q02 * mu0")
+        return L + _multiplier_lines(n_c, kept) + _record_tail(ns, n_c, n_r, n_h, "a2 + q02 * mu0")
     L += [
         "    dG = g00 * g11 - g01 * g01",
         "    mu0 = (g11 * h0 - g01 * h1) / dG",
@@ -477,7 +479,7 @@ def _solve_lines(Z: tuple, *, records: bool) -> list[str]:
     ]
     if not records:
         return L + ["    return (x_dot, y_dot, vr, a0 + q00 * mu0 + q10 * mu1, a1 + q01 * mu0 + q11 * mu1, a2 + q02 * mu0 + q12 * mu1)"]
-    return L + _multiplier_lines(n_c, kept) + _record_tail(ns, n_c, n_r, "a2 + q02 * mu0 + q12 * mu1")
+    return L + _multiplier_lines(n_c, kept) + _record_tail(ns, n_c, n_r, n_h, "a2 + q02 * mu0 + q12 * mu1")
 
 
 def _multiplier_lines(n_c: int, kept: tuple) -> list[str]:
@@ -515,10 +517,11 @@ def _multiplier_lines(n_c: int, kept: tuple) -> list[str]:
     return L
 
 
-def _record_tail(ns: int, n_c: int, n_r: int, r_dot: str) -> list[str]:
-    """The return of ``records``: (tau_0..2, T, lambda_0..n_c-1, steering torque_0..ns-1), the steering
-    torque I_yaw,i (r_dot + beta_ddot_i)."""
+def _record_tail(ns: int, n_c: int, n_r: int, n_h: int, r_dot: str) -> list[str]:
+    """The return of ``records``: (tau_0..2, T, lambda_0..n_c-1, steering torque_0..ns-1, wheel rate of
+    each inertial wheel), the steering torque I_yaw,i (r_dot + beta_ddot_i)."""
     L = [f"    rd = {r_dot}"]
     lam = [f"lam{r}" for r in range(n_c)] if n_r else []
     torques = [f"P[{6 + i}] * (rd + bdd{i})" for i in range(ns)]
-    return L + ["    return (" + ", ".join(["t0", "t1", "t2", "T"] + lam + torques) + ",)"]
+    rates = [f"phi{j}" for j in range(n_h)]
+    return L + ["    return (" + ", ".join(["t0", "t1", "t2", "T"] + lam + torques + rates) + ",)"]
