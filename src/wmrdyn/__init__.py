@@ -16,6 +16,7 @@ from .engine.simulate import simulate, simulate_batch
 from .model.spatial import SpatialRigidBody
 from .wheeled.steering import AckermannSteering, IndependentSteering
 from .engine.trajectory import BatchTrajectory, Trajectory
+from .wheeled.tyres import Coulomb, LinearTyre, MagicFormula
 from .wheeled.wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
 
 __version__ = "0.1.0"
@@ -49,4 +50,7 @@ __all__ = [
     "Mecanum",
     "Omni3",
     "CarLike",
+    "LinearTyre",
+    "MagicFormula",
+    "Coulomb",
 ]

@@ -394,7 +394,25 @@ def _print_summary(scenario, traj, written, save_every: int = 1) -> None:
     print(f"simulated:    {run}")
     print(f"final pose:   x = {x:.6f} m, y = {y:.6f} m, {heading}")
     print(f"final xi:     u = {traj.velocity[-1, 0]:.6f} m/s, v = {traj.velocity[-1, 1]:.6f} m/s, r = {traj.velocity[-1, 2]:.6f} rad/s")
+    if "tyre_dissipation" in traj.extra:  # wheels that slip: the power put in less what the tyres dissipate
+        lost = _integral(traj.t, traj.extra["tyre_dissipation"].sum(axis=-1))
+        work = _integral(traj.t, traj.extra["input_power"])
+        print(f"energy:       T(end) - T(0) = {dT:.9g} J, work of the wheel torques and tau = {work:.9g} J, "
+              f"dissipated by the tyres = {lost:.9g} J (difference {dT - work + lost:.3g} J){basis}")  # fmt: skip
+        return _print_written(written)
     print(f"energy:       T(end) - T(0) = {dT:.9g} J, work of tau = {work:.9g} J (difference {dT - work:.3g} J){basis}")
+    _print_written(written)
+
+
+def _integral(t, values) -> float:
+    """The trapezoid rule's integral of ``values`` over the sample times ``t``."""
+    import numpy as np
+
+    values = np.asarray(values, dtype=float)
+    return float(np.sum(0.5 * (values[1:] + values[:-1]) * np.diff(t)))
+
+
+def _print_written(written) -> None:
     for path in written:
         print(f"wrote:        {path}")
 

@@ -26,7 +26,9 @@ def time_panels(traj: Trajectory) -> list[tuple[str, str, list[tuple[str, np.nda
     ----------
     traj : Trajectory
         The samples; its ``extra`` entries ``wheel_torques``, ``wheel_rates``, ``steering_angles``
-        and ``castor_angles`` (a wheeled robot's) get panels of their own.
+        and ``castor_angles`` (a wheeled robot's) get panels of their own, as do the slip ratios,
+        slip angles and tyre forces of a robot on a tyre law (whose energy panel shows the work put in
+        less what the tyres dissipate).
 
     Returns
     -------
@@ -43,7 +45,13 @@ def time_panels(traj: Trajectory) -> list[tuple[str, str, list[tuple[str, np.nda
         ("Body velocity in B: u, v", "u, v [m/s]", [("u", traj.velocity[:, 0]), ("v", traj.velocity[:, 1])]),
         ("Yaw rate", "r [rad/s]", [("r", traj.velocity[:, 2])]),
     ]
-    energy = [("Energy: power balance", "energy [J]", [("T(t) - T(0)", traj.kinetic_energy - traj.kinetic_energy[0]), ("work of tau", traj.work)])]
+    dT = traj.kinetic_energy - traj.kinetic_energy[0]
+    if "input_power" in traj.extra:  # wheels that slip: the work put in less what the tyres dissipate
+        net = np.asarray(traj.extra["input_power"], dtype=float) - np.sum(traj.extra["tyre_dissipation"], axis=-1)
+        work = np.concatenate([[0.0], np.cumsum(0.5 * (net[1:] + net[:-1]) * np.diff(traj.t))])
+        energy = [("Energy: power balance", "energy [J]", [("T(t) - T(0)", dT), ("work in - tyre dissipation", work)])]
+    else:
+        energy = [("Energy: power balance", "energy [J]", [("T(t) - T(0)", dT), ("work of tau", traj.work)])]
     wheeled = "wheel_torques" in traj.extra or "wheel_rates" in traj.extra
     on = "Force of the wheels (and tau) on the body" if wheeled else "Applied force tau in B"
     force = [
@@ -57,6 +65,11 @@ def time_panels(traj: Trajectory) -> list[tuple[str, str, list[tuple[str, np.nda
         wheels.append(("Wheel torques (the input)", "torque [N m]", columns("wheel_torques")))
     if "wheel_rates" in traj.extra:
         wheels.append(("Wheel rates", "phi_dot [rad/s]", columns("wheel_rates")))
+    if "slip_ratios" in traj.extra:  # wheels that slip
+        wheels.append(("Slip ratios", "kappa [-]", columns("slip_ratios")))
+        wheels.append(("Slip angles", "alpha [rad]", columns("slip_angles")))
+        wheels.append(("Tyre forces along each wheel", "F_x [N]", columns("longitudinal_forces")))
+        wheels.append(("Tyre forces across each wheel", "F_y [N]", columns("lateral_forces")))
     angles = [line for name in ("steering_angles", "castor_angles") if name in traj.extra for line in columns(name)]
     if angles:
         wheels.append(("Steering and castor angles", "angle [rad]", angles))
@@ -123,7 +136,7 @@ def plot_trajectory(traj: Trajectory, *, heading_marks: int = 20, draw_robot=Non
         first = first or ax
         for label, values in lines:
             keep = _envelope(len(traj), np.asarray(values))
-            ax.plot(traj.t[keep], values[keep], lw=1.1, ls="--" if label == "work of tau" else "-", label=label)
+            ax.plot(traj.t[keep], values[keep], lw=1.1, ls="--" if label.startswith("work") else "-", label=label)
         if max(float(np.max(np.abs(values), initial=0.0)) for _, values in lines) < 1e-10:
             ax.set_ylim(-1.0, 1.0)  # zero but for rounding: no axis zoomed in on 1e-17 noise
         ax.set(ylabel=ylabel, title=title, xlabel="t [s]")

@@ -11,8 +11,10 @@ Limits, so that a scenario's arithmetic stays finite and its reading bounded:
   lengths) are at least :data:`SMALLEST` (1e-12);
 - a run has at most :data:`MAX_STEPS` (1e12) steps of ``dt``.
 
-A wheeled robot's initial velocity must satisfy its wheels' no-slip constraints (``[initial]
-velocity``). A centre of mass outside the wheels' support polygon is accepted with a warning
+A ``[ground]`` table puts a wheeled robot on a tyre law (``model = "ideal" | "linear" |
+"magic-formula" | "coulomb"`` and the law's parameters, :mod:`wmrdyn.wheeled.tyres`). On ideal rolling
+(the default) a wheeled robot's initial velocity must satisfy its wheels' no-slip constraints
+(``[initial] velocity``). A centre of mass outside the wheels' support polygon is accepted with a warning
 (:attr:`Scenario.warnings`). The commented templates that ``wmrdyn scenario --robot NAME`` prints,
 one per robot type, are the package's example scenarios (:data:`TEMPLATES`, :func:`template`).
 """
@@ -41,6 +43,7 @@ from ..engine.inputs import Constant, InputTable
 from ..engine.integrators import INTEGRATORS
 from ..wheeled.robot import WheeledRobot
 from ..wheeled.robot import _check_admissible as check_admissible
+from ..wheeled.tyres import Coulomb, LinearTyre, MagicFormula
 from ..wheeled.wheels import WHEEL_KINDS
 
 __all__ = [
@@ -333,15 +336,15 @@ def _chassis(robot: dict) -> RigidBody:
     )
 
 
-def _rigid_body(robot: dict, wheels: list | None = None):
-    """A rigid body; with a [[wheels]] list, that body (the chassis) on those wheels."""
+def _rigid_body(robot: dict, wheels: list | None = None, ground=None):
+    """A rigid body; with a [[wheels]] list, that body (the chassis) on those wheels (on ``ground``)."""
     _keys("robot", robot, _CHASSIS, {"type"})
     chassis = _chassis(robot)
     if wheels is None:
         return chassis
     parsed = [_wheel(i, entry) for i, entry in enumerate(wheels)]
     try:
-        return WheeledRobot(chassis, parsed)
+        return WheeledRobot(chassis, parsed, ground=ground)
     except ValueError as exc:
         raise ScenarioError(f"[[wheels]] {exc}") from None
 
@@ -379,13 +382,13 @@ def _wheel(index: int, entry):
 
 
 def _preset(cls, geometry: tuple[str, ...]):
-    def parse(robot: dict, wheels: list | None = None):
+    def parse(robot: dict, wheels: list | None = None, ground=None):
         if wheels is not None:
             raise ScenarioError(f"[[wheels]]: a wheel list goes with [robot] type = \"rigid-body\", not {short(robot['type'])}")
         _keys("robot", robot, _CHASSIS | {"type", "wheel_radius"} | set(geometry), _WHEEL_PARAMETERS)
         sizes = [_number("robot", key, robot[key], size=True) for key in ("wheel_radius",) + geometry]
         options = {key: _number("robot", key, robot[key]) for key in sorted(_WHEEL_PARAMETERS) if key in robot}
-        return cls(_chassis(robot), *sizes, **options)
+        return cls(_chassis(robot), *sizes, **options, ground=ground)
 
     parse.__doc__ = f"[robot] type = {cls.__name__}: chassis, wheel_radius, {', '.join(geometry)}."
     return parse
@@ -400,6 +403,34 @@ ROBOT_TYPES: dict[str, Callable[..., Any]] = {
 }
 
 
+_GROUND_KEYS = {
+    "ideal": (set(), set()),
+    "linear": ({"longitudinal_stiffness", "cornering_stiffness"}, {"friction", "min_speed"}),
+    "magic-formula": ({"B", "C", "D", "E"}, {"lateral", "min_speed"}),
+    "coulomb": ({"friction"}, {"slip_speed"}),
+}
+
+
+def _ground(data: dict):
+    """The [ground] table: None (ideal rolling, also without the table) or a tyre law."""
+    table = _table(data, "ground", required=False)
+    if not table:
+        return None
+    model = _string("ground", "model", table.get("model"), tuple(_GROUND_KEYS))
+    required, optional = _GROUND_KEYS[model]
+    _keys("ground", table, required | {"model"}, optional)
+    if model == "ideal":
+        return None
+    args = {key: _number("ground", key, table[key]) for key in sorted(required | optional) if key in table and key != "lateral"}
+    if "lateral" in table:
+        args["lateral"] = tuple(_numbers("ground", "lateral", table["lateral"], 4).tolist())
+    law = {"linear": LinearTyre, "magic-formula": MagicFormula, "coulomb": Coulomb}[model]
+    try:
+        return law(**args)
+    except ValueError as exc:
+        raise ScenarioError(f"[ground] {exc}") from None
+
+
 def _robot_type(data: dict) -> str:
     return data["robot"].get("type", "rigid-body")
 
@@ -410,7 +441,10 @@ def _robot(data: dict):
     wheels = data.get("wheels")
     if wheels is not None and (not isinstance(wheels, list) or not wheels):
         raise ScenarioError(f"[[wheels]]: expected a list of wheel tables ([[wheels]] ...), got {short(wheels)}")
-    return ROBOT_TYPES[kind](robot, wheels)
+    ground = _ground(data)
+    if ground is not None and kind == "rigid-body" and wheels is None:
+        raise ScenarioError("[ground] model: a tyre law needs wheels (a preset [robot] type, or [[wheels]] under a rigid body)")
+    return ROBOT_TYPES[kind](robot, wheels, ground)
 
 
 def _input(data: dict, robot) -> dict:
@@ -523,9 +557,9 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     """
     if not isinstance(data, dict):
         raise ScenarioError(f"expected the tables of a scenario, got {short(data)}")
-    unknown = sorted(set(data) - {"robot", "wheels", "initial", "input", "simulation"})
+    unknown = sorted(set(data) - {"robot", "wheels", "ground", "initial", "input", "simulation"})
     if unknown:
-        raise ScenarioError(f"[{_key(unknown[0])}]: unknown table (expected robot, wheels, initial, input, simulation)")
+        raise ScenarioError(f"[{_key(unknown[0])}]: unknown table (expected robot, wheels, ground, initial, input, simulation)")
     try:
         robot = _robot(data)
     except ScenarioError:
@@ -547,7 +581,7 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     pose = _numbers("initial", "pose", initial.get("pose", [0.0, 0.0, 0.0]), 3)
     velocity = _numbers("initial", "velocity", initial.get("velocity", [0.0, 0.0, 0.0]), 3)
     steering = _numbers("initial", "steering", initial["steering"], n_steer) if "steering" in initial else None
-    if isinstance(robot, WheeledRobot):
+    if isinstance(robot, WheeledRobot) and robot.ground is None:  # on a tyre law every velocity is admissible
         _check_admissible(robot, velocity, steering)
 
     sim = _table(data, "simulation")

@@ -77,6 +77,7 @@ import numpy as np
 from .. import _validate as check
 from ..model.body import RigidBody
 from ._algebra import _GENERIC_STEERING, _RANK_TOL, _mtv, _mv, _rank, _Terms
+from .slip_dynamics import GRAVITY, check_ground
 from .steering import IndependentSteering
 from .wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel, _no_slip, _rolling
 
@@ -100,6 +101,15 @@ class WheeledRobot:
         wheel torques.
     linkage : IndependentSteering, AckermannSteering or None
         How the steering states set the steerable wheels' angles (default: one state per wheel).
+    ground : tyre law, sequence of tyre laws or None
+        None (the default): ideal rolling, every wheel obeys its rolling and no-slip constraints. A
+        tyre law of :mod:`wmrdyn.wheeled.tyres` (``LinearTyre``, ``MagicFormula``, ``Coulomb``), or
+        one per wheel but the castors in wheel order: the wheels slip, their spin rates are states,
+        and the law's forces act at their contacts (:mod:`wmrdyn.wheeled.slip_dynamics`). Every
+        wheel but the castors then needs a spin inertia > 0; castors carry load as frictionless
+        supports. The methods of this class (``forward_dynamics``, ...) stay those of ideal rolling.
+    gravity : float
+        g [m/s^2] > 0 for the normal loads on a tyre law (default 9.81).
 
     Attributes
     ----------
@@ -109,6 +119,10 @@ class WheeledRobot:
         As given.
     linkage : IndependentSteering or AckermannSteering
         The steering linkage in use.
+    ground : tyre law, tuple of tyre laws or None
+        As given (a sequence becomes a tuple).
+    gravity : float
+        As given [m/s^2].
     body : RigidBody
         The composite body: chassis plus the wheel masses at their centres (total mass, centroid,
         yaw inertia by the parallel-axis theorem, plus the wheels' yaw inertias); its D and n(xi).
@@ -124,7 +138,7 @@ class WheeledRobot:
         For a layout that cannot move: degree of mobility 0.
     """
 
-    def __init__(self, chassis: RigidBody, wheels: Sequence, *, linkage=None):
+    def __init__(self, chassis: RigidBody, wheels: Sequence, *, linkage=None, ground=None, gravity=GRAVITY):
         if not isinstance(chassis, RigidBody):
             raise TypeError(f"chassis: expected a RigidBody, got {type(chassis).__name__}")
         wheels = tuple(wheels)
@@ -183,6 +197,11 @@ class WheeledRobot:
         set_(self, "degree_of_mobility", dm)
         set_(self, "degree_of_steerability", ds)
         set_(self, "_fixed_terms", self._checked_terms() if linkage.size == 0 else None)
+        g = check.positive("gravity", gravity)
+        if g.ndim:
+            raise ValueError(f"gravity: expected one number [m/s^2], got shape {g.shape}")
+        set_(self, "gravity", float(g))
+        set_(self, "ground", check_ground(self, ground))
 
     def __setattr__(self, name, value):
         raise AttributeError(f"{type(self).__name__} is immutable: cannot set {name!r}")

@@ -21,10 +21,12 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _validate as check
-from ..engine.protocol import Dynamics, KernelCost, register_jitable
+from ..engine.protocol import Dynamics, KernelCost
 from ._algebra import _mtv
 from .wheels import _rolling
 from .fixed_dynamics import fixed_dynamics
+from .slip_dynamics import slip_dynamics
+from .steered_dynamics import nothing_saved, state_observe
 
 __all__ = ["robot_dynamics"]
 
@@ -70,20 +72,13 @@ def robot_dynamics(robot, coordinates=None, *, batch=True, constraint_forces=Fal
             return _no_steering(name, value)
         return _refuse_other(name, value)
 
+    if robot.ground is not None:
+        if constraint_forces:
+            raise ValueError("constraint_forces: a robot on a tyre law has no constraints (its tyre forces are recorded instead)")
+        return slip_dynamics(robot, batch=batch, refuse=refuse)
     if robot.steering_size == 0 and robot.n_castors == 0:
         return fixed_dynamics(robot, batch=batch, constraint_forces=constraint_forces, refuse=refuse)
     return _steered(robot, batch=batch, constraint_forces=constraint_forces, refuse=refuse)
-
-
-@register_jitable
-def _state_observe(Z, P, y, c, s):
-    """The pose of B in I and xi in B: the first six entries of the state."""
-    return y[0], y[1], y[2], y[3], y[4], y[5]
-
-
-@register_jitable
-def _nothing(Z, P, y, c, s):
-    return ()
 
 
 def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
@@ -182,8 +177,8 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         rate=rate,
         aux_rate=aux_rate,
         n_core=6,
-        saved=_nothing,
-        observe=_state_observe,
+        saved=nothing_saved,
+        observe=state_observe,
         finish=finish,
         n_saved=0,
         saves_state=True,

@@ -1,0 +1,383 @@
+"""A wheeled robot on a tyre law as a model of the engine: wheels that slip (``WheeledRobot(..., ground=law)``).
+
+With a tyre law there are no rolling or no-slip constraints: each wheel's spin rate is a state, and the
+ground pushes on each wheel at its contact with the force of the law (:mod:`wmrdyn.wheeled.tyres`):
+
+    D xi_dot + n(xi) = tau + sum_j G_j^T F_j - (0, 0, sum_i I_yaw,i beta_ddot_i)
+    I_j omega_dot_j = w_j - R_e,j F_x,j                    (w_j the wheel's motor torque, 0 if undriven)
+    eta_dot = J(psi) xi,   s_dot = the steering rates
+
+D and n(xi) are the composite body's (chassis plus wheel masses, :attr:`WheeledRobot.body`). Wheel j
+sits at (x_j, y_j) in B; its traction direction rho_j has angle theta_j = alpha_j + beta_j (+ gamma_j,
+the roller angle of a Swedish wheel, whose rollers leave the direction across rho free: no lateral
+force); R_e,j = R_j cos gamma_j is its tread's radius along rho. F_j = (F_x, F_y) in the wheel's axes
+turns into B as (c F_x - s F_y, s F_x + c F_y) with c, s of theta_j, and G_j^T F_j adds its moment
+x_j F_by - y_j F_bx about B. The slip (kappa_j, alpha_j) comes from the contact velocity and the tread
+speed R_e,j omega_j (:func:`~wmrdyn.wheeled.tyres.slip`, with the law's blend speed), and the normal
+loads F_z,j are static (:func:`normal_loads`). Castor wheels count as frictionless supports: they carry
+load and no horizontal force, and their swivel is not modelled.
+
+Kinetic energy T = 1/2 xi^T D xi + 1/2 sum_j I_j omega_j^2 + sum_i I_yaw,i (r beta_dot_i + 1/2 beta_dot_i^2),
+and dT/dt = w . omega_d + xi . tau + sum_i tau_steer,i beta_dot_i - sum_j P_j, with P_j >= 0 the power
+tyre j dissipates (:func:`~wmrdyn.wheeled.tyres.dissipated_power`).
+
+State y = (x, y, psi, u, v, r, s_0 .. s_{k-1}, omega_0 .. omega_{n_g-1}) (pose of B in I, xi in B, the
+steering states, the spin rates [rad/s] of the ground wheels: every wheel but the castors, in wheel
+order). Inputs u = (w_0 .. w_{n_in-1}, tau_x, tau_y, tau_z, sdot_0 .. sdot_{k-1}), as for ideal rolling.
+
+Layout Z: Z[0] n_in, Z[1] k, Z[2] n_g, Z[5] linkage (0 independent, 1 Ackermann), Z[6] ns steerable
+wheels (Z[3], Z[4], Z[7] are 0), then four per ground wheel j: Z[8 + 4 j] its steering column (or -1),
+Z[9 + 4 j] its wheel-torque index (or -1), Z[10 + 4 j] its law's kind, Z[11 + 4 j] 1 for a Swedish wheel.
+
+Parameters P, one row per robot: P[0..3] m, D_02, D_12, D_22 of the composite body; P[4], P[5] the
+Ackermann wheelbase and half track (0 otherwise); P[6 + i] I_yaw of steerable wheel i; then
+:data:`WHEEL_PARAMETERS` per ground wheel from P[6 + ns + 16 j]: x, y, cos and sin of alpha + gamma,
+R_e, I_j, the law's nine parameters, F_z [N].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import _validate as check
+from ..engine.protocol import Dynamics, KernelCost, register_jitable
+from .steered_dynamics import _beta, _solve3, generated_source, nothing_saved, state_observe
+from .steering import AckermannSteering, IndependentSteering
+from .tyres import N_TYRE_PARAMETERS, TyreLaw, contact_velocity, slip, tyre_forces
+
+__all__ = ["layout", "parameters", "normal_loads", "specialized", "WHEEL_PARAMETERS"]
+
+WHEEL_PARAMETERS = 7 + N_TYRE_PARAMETERS
+"""Entries of P per ground wheel."""
+
+GRAVITY = 9.81
+"""g [m/s^2], the default of ``WheeledRobot(..., gravity=)``."""
+
+
+def _ground_wheels(robot) -> tuple[int, ...]:
+    return tuple(i for i, w in enumerate(robot.wheels) if not w.is_castor)
+
+
+def _linkage_kind(robot) -> int:
+    kind = {IndependentSteering: 0, AckermannSteering: 1}.get(type(robot.linkage))
+    if kind is None:
+        raise NotImplementedError(f"a steering linkage of the user's ({type(robot.linkage).__name__}) on a tyre law")
+    return kind
+
+
+def _law(robot, j: int) -> TyreLaw:
+    """The tyre law of ground wheel j."""
+    return robot.ground[j] if isinstance(robot.ground, tuple) else robot.ground
+
+
+def layout(robot) -> tuple[int, ...]:
+    """Z of ``robot`` on its tyre law (see the module)."""
+    ground = _ground_wheels(robot)
+    Z = [robot.n_inputs, robot.steering_size, len(ground), 0, 0, _linkage_kind(robot), len(robot._steerable), 0]
+    for j, i in enumerate(ground):
+        col = robot._steerable.index(i) if i in robot._steerable else -1
+        torque = robot._driven.index(i) if i in robot._driven else -1
+        Z += [col, torque, int(_law(robot, j).kind), int(robot.wheels[i].kind == "swedish")]
+    return tuple(int(z) for z in Z)
+
+
+def normal_loads(robot) -> np.ndarray:
+    """The static normal loads F_z [N] of the ground wheels, shape (N or 1, n_g).
+
+    The supports (the ground wheels and the castors) carry m g with no moment about the centroid:
+    sum F_z = m g, sum F_z x = m g x_bc, sum F_z y = m g y_bc (m, x_bc, y_bc of the composite body).
+    Three supports not on a line give the loads exactly; more take the least-norm loads (equal vertical
+    compliance); supports on a line carry the centroid only when it lies on that line. A centroid
+    that the supports cannot carry, or that puts a negative load on a wheel (outside the support
+    polygon), is refused with a ValueError.
+    """
+    body, g = robot.body, robot.gravity
+    supports = [i for i, w in enumerate(robot.wheels)]
+    X, Y = robot._X[supports], robot._Y[supports]
+    A = np.stack([np.ones_like(X), X, Y])
+    m = np.atleast_1d(np.asarray(body.mass, dtype=float))
+    xb, yb = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (body.x_bc, body.y_bc))
+    m, xb, yb = np.broadcast_arrays(m, xb, yb)
+    W = m * g
+    b = np.stack([W, W * xb, W * yb], axis=-1)  # (N, 3)
+    Ap = np.linalg.pinv(A)
+    F = b @ Ap.T  # least-norm solutions, (N, n_supports)
+    residual = np.abs(F @ A.T - b).max(axis=-1)
+    if np.any(residual > 1e-9 * np.maximum(W, 1e-300) * (1.0 + np.abs(X).max() + np.abs(Y).max())):
+        raise ValueError(
+            "ground: the wheels cannot carry the centroid (they stand on a line that the centroid is off, "
+            f"centroid {np.round(np.stack([xb, yb], -1)[np.argmax(residual)], 6).tolist()} m); add a CastorWheel "
+            "(on a tyre law it carries load as a frictionless support) or move the centroid onto the wheels' line"
+        )
+    if np.any(F < -1e-12 * W[:, None]):
+        r, j = np.unravel_index(np.argmin(F / W[:, None]), F.shape)
+        raise ValueError(
+            f"ground: the centroid lies outside the support polygon; {robot._wheel_label(supports[j])} "
+            f"would carry {F[r, j]:.6g} N (it would lift off)"
+        )
+    ground = _ground_wheels(robot)
+    return np.maximum(F[:, [supports.index(i) for i in ground]], 0.0)
+
+
+def parameters(robot) -> np.ndarray:
+    """P, shape (N or 1, p) float64 (see the module)."""
+    body = robot.body
+    m, xb, yb = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (body.mass, body.x_bc, body.y_bc))
+    IB = np.atleast_1d(np.asarray(body.inertia_about_body, dtype=float))
+    m, xb, yb, IB = np.broadcast_arrays(m, xb, yb, IB)
+    Fz = normal_loads(robot)
+    ground = _ground_wheels(robot)
+    laws = [_law(robot, j).parameters().reshape(-1, N_TYRE_PARAMETERS) for j in range(len(ground))]  # (1 or N, 9) each
+    N = max([m.size, Fz.shape[0]] + [law.shape[0] for law in laws])
+    ns = len(robot._steerable)
+    P = np.zeros((N, 6 + ns + WHEEL_PARAMETERS * len(ground)))
+    P[:, 0], P[:, 1], P[:, 2], P[:, 3] = m, -m * yb, m * xb, IB
+    link = robot.linkage
+    if isinstance(link, AckermannSteering):
+        P[:, 4], P[:, 5] = link.wheelbase, link.half_track
+    P[:, 6 : 6 + ns] = robot._yaw
+    for j, i in enumerate(ground):
+        w = robot.wheels[i]
+        base = 6 + ns + WHEEL_PARAMETERS * j
+        g = robot._alpha[i] + robot._rate_offset[i]
+        P[:, base : base + 6] = [robot._X[i], robot._Y[i], np.cos(g), np.sin(g), robot._rate_scale[i], w.spin_inertia]
+        P[:, base + 6 : base + 6 + N_TYRE_PARAMETERS] = laws[j]
+        P[:, base + 6 + N_TYRE_PARAMETERS] = Fz[:, j]
+    return np.ascontiguousarray(P)
+
+
+# -- the arithmetic (NumPy and Numba) ---------------------------------------------------------------
+
+
+@register_jitable
+def contact(Z, P, y, u, du, j, sd, cd):
+    """Ground wheel j: (c, s of its traction direction in B, v_x, v_y [m/s], tread speed [m/s], kappa,
+    alpha [rad], F_x, F_y [N] in its axes, F_z [N])."""
+    k, ns = Z[1], Z[6]
+    base = 6 + ns + WHEEL_PARAMETERS * j
+    X, Y, ct, st = P[base], P[base + 1], P[base + 2], P[base + 3]
+    col = Z[8 + 4 * j]
+    if col >= 0:  # theta = alpha + beta: turn the direction by beta
+        cb, sb, bd, bdd = _beta(Z, P, y, u, du, col, sd, cd)
+        ct, st = ct * cb - st * sb, st * cb + ct * sb
+    vx, vy = contact_velocity(X, Y, ct, st, y[3], y[4], y[5])
+    tread = P[base + 4] * y[6 + k + j]
+    kappa, alpha, vref = slip(vx, vy, tread, P[base + 6 + N_TYRE_PARAMETERS - 1])
+    if Z[11 + 4 * j] == 1:  # a Swedish wheel: the rollers leave the lateral direction free
+        alpha = 0.0 * alpha
+    Fz = P[base + 6 + N_TYRE_PARAMETERS]
+    Fx, Fy = tyre_forces(Z[10 + 4 * j], P, base + 6, kappa, alpha, Fz, vref)
+    return ct, st, vx, vy, tread, kappa, alpha, Fx, Fy, Fz
+
+
+@register_jitable
+def body_solve(P, f0, f1, f2):
+    """xi_dot = D^-1 f, D of the composite body (m, D_02, D_12, D_22 in P[0..3]), by cofactors of D / m."""
+    k_ = 1.0 / P[0]
+    D02, D12, D22 = P[1] * k_, P[2] * k_, P[3] * k_
+    # D / m = [[1, 0, D02], [0, 1, D12], [D02, D12, D22]]
+    c00 = D22 - D12 * D12
+    c01 = D02 * D12
+    c02 = -D02
+    c11 = D22 - D02 * D02
+    c12 = -D12
+    c22 = 1.0 + 0.0 * D22
+    det = 1.0 / (c00 + D02 * c02)
+    return _solve3(c00, c01, c02, c11, c12, c22, det, f0 * k_, f1 * k_, f2 * k_)
+
+
+# -- written out per layout -------------------------------------------------------------------------
+
+
+def specialized(Z: tuple):
+    """The module of ``rate(Z, P, y, u, du, c, s)`` (all of y_dot) and ``records(Z, P, v, u, du)`` for the
+    layout Z, every loop over the wheels written out (generated once per layout,
+    :func:`wmrdyn.engine.protocol.generated_module`).
+
+    ``records`` returns (tau_x, tau_y, M_z) [N, N, N m] (tau plus the tyres' forces on the body, in
+    B), T [J], then per ground wheel (kappa, alpha [rad], F_x, F_y, F_z [N], P [W] dissipated), then
+    the steering torque I_yaw,i (r_dot + beta_ddot_i) [N m] of each steerable wheel, then the power put
+    in, w . omega + tau . xi + sum_i tau_steer,i beta_dot_i [W].
+    """
+    from ..engine.protocol import generated_module
+
+    return generated_module("wmrdyn_slip", specialized_source(tuple(int(z) for z in Z)))
+
+
+def specialized_source(Z: tuple) -> str:
+    """The Python source of :func:`specialized`'s module."""
+    imports = "from wmrdyn.wheeled.slip_dynamics import body_solve, contact\nfrom wmrdyn.wheeled.steered_dynamics import _beta"
+    return generated_source("wmrdyn.wheeled.slip_dynamics.specialized", Z, imports, _lines)
+
+
+def _lines(Z: tuple, *, records: bool) -> list[str]:
+    n_in, k, n_g, kind, ns = Z[0], Z[1], Z[2], Z[5], Z[6]
+    L = [
+        "    vu, vv, vr = y[3], y[4], y[5]",
+        "    z = 0.0 * y[0]",
+        "    sd, cd = np.sin(y[6]), np.cos(y[6])" if kind == 1 else "    sd, cd = z, z + 1.0",
+        "    m, d02, d12 = P[0], P[1], P[2]",
+        # f = tau - n(xi), n(xi) = r (-(m v + D12 r), m u + D02 r, D12 u - D02 v)
+        f"    t0, t1, t2 = u[{n_in}] + z, u[{n_in + 1}] + z, u[{n_in + 2}] + z",
+    ]
+    for j in range(n_g):
+        base = 6 + ns + WHEEL_PARAMETERS * j
+        L += [
+            f"    ct, st, vx, vy, tr, ka, al, Fx{j}, Fy, Fz = contact(Z, P, y, u, du, {j}, sd, cd)",
+            "    bx, by = ct * Fx{0} - st * Fy, st * Fx{0} + ct * Fy".format(j),
+            f"    t0, t1, t2 = t0 + bx, t1 + by, t2 + (P[{base}] * by - P[{base + 1}] * bx)",
+        ]
+        if records:
+            L += [f"    w{j} = (ka, al, Fx{j}, Fy, Fz, -(Fx{j} * (vx - tr) + Fy * vy))"]
+    L += [
+        "    f0 = t0 + vr * (m * vv + d12 * vr)",
+        "    f1 = t1 - vr * (m * vu + d02 * vr)",
+        "    f2 = t2 - vr * (d12 * vu - d02 * vv)",
+    ]
+    for i in range(ns):  # the steering reaction: -sum_i I_yaw,i beta_ddot_i about z
+        L += [f"    cb{i}, sb{i}, bd{i}, bdd{i} = _beta(Z, P, y, u, du, {i}, sd, cd)", f"    f2 = f2 - P[{6 + i}] * bdd{i}"]
+    L.append("    a0, a1, a2 = body_solve(P, f0, f1, f2)")
+    if not records:
+        spins = []
+        for j in range(n_g):
+            base = 6 + ns + WHEEL_PARAMETERS * j
+            torque = Z[9 + 4 * j]
+            w = f"u[{torque}]" if torque >= 0 else "0.0"
+            spins.append(f"({w} - P[{base + 4}] * Fx{j}) / P[{base + 5}]")
+        steer = [f"u[{n_in + 3 + q}] + z" for q in range(k)]
+        out = ["c * vu - s * vv", "s * vu + c * vv", "vr", "a0", "a1", "a2"] + steer + spins
+        return L + ["    return (" + ", ".join(out) + ",)"]
+    # T = 1/2 xi^T D xi + 1/2 sum I_j omega_j^2 + sum_i I_yaw,i (r beta_dot_i + 1/2 beta_dot_i^2)
+    L.append("    T = 0.5 * (m * (vu * vu + vv * vv) + 2.0 * vr * (d02 * vu + d12 * vv) + P[3] * vr * vr)")
+    for j in range(n_g):
+        base = 6 + ns + WHEEL_PARAMETERS * j
+        L.append(f"    T = T + 0.5 * P[{base + 5}] * y[{6 + k + j}] * y[{6 + k + j}]")
+    for i in range(ns):
+        L.append(f"    T = T + P[{6 + i}] * (vr * bd{i} + 0.5 * bd{i} * bd{i})")
+    # the power put in: w . omega + tau . xi + sum_i tau_steer,i beta_dot_i
+    L.append(f"    Pin = u[{n_in}] * vu + u[{n_in + 1}] * vv + u[{n_in + 2}] * vr")
+    for j in range(n_g):
+        torque = Z[9 + 4 * j]
+        if torque >= 0:
+            L.append(f"    Pin = Pin + u[{torque}] * y[{6 + k + j}]")
+    for i in range(ns):
+        L.append(f"    ts{i} = P[{6 + i}] * (a2 + bdd{i})")
+        L.append(f"    Pin = Pin + ts{i} * bd{i}")
+    out = ["t0", "t1", "t2", "T"] + [f"w{j}[{q}]" for j in range(n_g) for q in range(6)]
+    out += [f"ts{i}" for i in range(ns)] + ["Pin"]
+    return L + ["    return (" + ", ".join(out) + ",)"]
+
+
+def check_ground(robot, ground) -> TyreLaw | None:
+    """``ground`` as the robot's tyre law (None: ideal rolling), or a ValueError / TypeError naming it."""
+    if ground is None:
+        return None
+    n_g = len(_ground_wheels(robot))
+    if isinstance(ground, (list, tuple)):
+        if len(ground) != n_g:
+            raise ValueError(f"ground: expected one tyre law per wheel but the castors ({n_g}), got {len(ground)}")
+        for j, law in enumerate(ground):
+            if not isinstance(law, TyreLaw):
+                raise TypeError(f"ground[{j}]: expected a tyre law (LinearTyre, MagicFormula, Coulomb), got {check._show(law)}")
+        laws = ground = tuple(ground)
+    elif isinstance(ground, TyreLaw):
+        laws = (ground,)
+    else:
+        raise TypeError(f"ground: expected None (ideal rolling), a tyre law (LinearTyre, MagicFormula, Coulomb) or one per wheel, got {check._show(ground)}")
+    for i, w in enumerate(robot.wheels):
+        if not w.is_castor and not w.spin_inertia > 0:
+            raise ValueError(
+                f"ground: on a tyre law each wheel's spin is a state and needs a spin inertia > 0; "
+                f"{robot._wheel_label(i)} has spin_inertia = {w.spin_inertia}"
+            )
+    for law in laws:
+        shape = law.batch_shape
+        if shape and shape != tuple(robot.body.batch_shape):
+            raise ValueError(f"ground: a batch of tyre laws must match the chassis' batch shape {robot.body.batch_shape}, got {shape}")
+    return ground
+
+
+# -- the model ----------------------------------------------------------------------------------------
+
+
+def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
+    """The :class:`~wmrdyn.engine.protocol.Dynamics` of ``robot`` on its tyre law (see the module).
+
+    Initial values: ``pose``, ``velocity`` (any xi: nothing constrains it), ``steering`` and
+    ``wheel_rates`` [rad/s] of the ground wheels (default: free rolling at the initial velocity, each
+    tread speed equal to its contact's speed along its traction direction).
+    """
+    Z, params = layout(robot), parameters(robot)
+    module = specialized(Z)
+    k, n_in = robot.steering_size, robot.n_inputs
+    ground = _ground_wheels(robot)
+    n_g, ns = len(ground), len(robot._steerable)
+
+    def start(values):
+        eta, xi = values["pose"], values["velocity"]
+        s0 = values.get("steering", np.zeros(k))
+        Nr = max(x.shape[0] if x.ndim == 2 else 1 for x in (eta, xi, s0) + ((values["wheel_rates"],) if "wheel_rates" in values else ()))
+        eta, xi, s0 = (np.broadcast_to(x, (Nr, x.shape[-1])) for x in (eta, xi, s0))
+        if "wheel_rates" in values:
+            omega = np.broadcast_to(values["wheel_rates"], (Nr, n_g))
+        else:  # free rolling: R_e omega = the contact's speed along rho
+            beta = robot.steering_angles(s0) if k else np.zeros((Nr, 0))
+            omega = np.empty((Nr, n_g))
+            for j, i in enumerate(ground):
+                theta = robot._alpha[i] + robot._rate_offset[i] + (beta[:, robot._steerable.index(i)] if i in robot._steerable else 0.0)
+                c, s = np.cos(theta), np.sin(theta)
+                vx, _ = contact_velocity(robot._X[i], robot._Y[i], c, s, xi[:, 0], xi[:, 1], xi[:, 2])
+                omega[:, j] = vx / robot._rate_scale[i]
+        return np.concatenate([eta, xi, s0, omega], axis=-1)
+
+    def finish(t, samples, inputs, slopes, records):
+        N_, K = samples.shape[:2]
+        w = np.broadcast_to(inputs["wheel_torques"], (N_, K, n_in))
+        per_wheel = records[:, :, 4 : 4 + 6 * n_g].reshape(N_, K, n_g, 6)
+        extra = {
+            "wheel_torques": w,
+            "wheel_rates": samples[:, :, 6 + k : 6 + k + n_g],
+            "slip_ratios": per_wheel[..., 0],
+            "slip_angles": per_wheel[..., 1],
+            "longitudinal_forces": per_wheel[..., 2],
+            "lateral_forces": per_wheel[..., 3],
+            "normal_loads": per_wheel[..., 4],
+            "tyre_dissipation": per_wheel[..., 5],
+            "input_power": records[:, :, -1],
+        }
+        if k:
+            extra["steering"] = np.ascontiguousarray(samples[:, :, 6 : 6 + k])
+            extra["steering_rates"] = np.broadcast_to(inputs["steering_rates"], (N_, K, k))
+            extra["steering_angles"] = robot.steering_angles(extra["steering"])
+            extra["steering_torques"] = records[:, :, 4 + 6 * n_g : 4 + 6 * n_g + ns]
+        return {"tau": records[:, :, 0:3], "kinetic_energy": records[:, :, 3], "extra": extra}
+
+    wheel_fields = ("wheel_rates", "slip_ratios", "slip_angles", "longitudinal_forces", "lateral_forces", "normal_loads", "tyre_dissipation")
+    extras = (("wheel_torques", n_in),) + tuple((name, n_g) for name in wheel_fields) + (("input_power", 1),)
+    if k:
+        extras += (("steering", k), ("steering_rates", k), ("steering_angles", ns), ("steering_torques", ns))
+    inputs = (("wheel_torques", n_in), ("tau", 3)) + ((("steering_rates", k),) if k else ())
+    names = ("x", "y", "psi", "u", "v", "r") + tuple(f"s_{j}" for j in range(k)) + tuple(f"omega_{j}" for j in range(n_g))
+    return Dynamics(
+        name="a wheeled robot on a tyre law",
+        state=names,
+        heading=2,
+        layout=Z,
+        params=params,
+        inputs=inputs,
+        initial=((("steering", k),) if k else ()) + (("wheel_rates", n_g),),
+        start=start,
+        rate=module.rate,
+        saved=nothing_saved,
+        observe=state_observe,
+        finish=finish,
+        n_saved=0,
+        saves_state=True,
+        values_per_sample=11 + n_in + 7 * n_g + 2 * k + 2 * ns,
+        extras=extras,
+        records=module.records,
+        n_records=5 + 6 * n_g + ns,
+        certified=("pose", "velocity", "wheel_rates") + (("steering",) if k else ()),
+        options={"cost": KernelCost(compile_seconds=20.0, numpy_step_seconds=1.5e-3, numpy_robot_step_seconds=2e-5, numpy_one_step_seconds=4e-4),
+                 "refuse": refuse},
+    )  # fmt: skip

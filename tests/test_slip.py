@@ -1,0 +1,290 @@
+"""Wheels that slip (``ground=`` a tyre law; wmrdyn.wheeled.slip_dynamics) against what does not come
+from the code:
+
+- the rate against a direct NumPy evaluation (each wheel's contact velocity from the wheels' rolling
+  and no-slip rows, the law's forces, and the composite body's own forward dynamics);
+- the limit: as the tyres stiffen, the trajectory converges to ideal rolling's, the error falling at
+  least as 1/stiffness (differential drive, mecanum, car-like);
+- the linear single-track model's steady-state yaw-rate gain and understeer gradient (closed form);
+- the power balance dT/dt = w . omega + tau . xi - sum P_j with every P_j >= 0;
+- starting from rest, braking and reversing stay finite under every law;
+- the static normal loads (closed form for three supports) and the refusals.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import fsolve
+
+import wmrdyn
+from wmrdyn import Coulomb, FixedWheel, LinearTyre, MagicFormula, RigidBody, SteerableWheel, WheeledRobot
+from wmrdyn.engine.protocol import HAVE_NUMBA
+from wmrdyn.wheeled import slip_dynamics as sl
+from wmrdyn.wheeled import tyres
+from wmrdyn.wheeled.wheels import _no_slip, _rolling
+
+OPTS = dict(wheel_mass=0.5, wheel_spin_inertia=2e-3, wheel_yaw_inertia=1e-3)
+CHASSIS = RigidBody(10.0, 0.5, (0.0, 0.0))
+BACKEND = "numba" if HAVE_NUMBA else "numpy"
+
+
+def _robots(ground):
+    body = RigidBody(10.0, 0.5, (0.05, 0.02))
+    return {
+        "differential drive": wmrdyn.DifferentialDrive(CHASSIS, 0.06, 0.2, ground=ground, **OPTS),
+        "mecanum": wmrdyn.Mecanum(body, 0.05, 0.2, 0.15, ground=ground, **OPTS),
+        "car-like": wmrdyn.CarLike(body, 0.06, 0.5, 0.2, ground=ground, **OPTS),
+    }
+
+
+def _reference_rate(robot, y, u):
+    """y_dot of one state by hand: contact velocities from the wheel rows, forces from the law's public
+    ``forces``, xi_dot from the composite body's ``forward_dynamics``."""
+    k, n_in = robot.steering_size, robot.n_inputs
+    xi, s = y[3:6], y[6 : 6 + k]
+    omega = y[6 + k :]
+    w, tau, s_dot = u[:n_in], u[n_in : n_in + 3], u[n_in + 3 :]
+    beta = robot.steering_angles(s) if k else np.zeros(0)
+    ground = [i for i, wh in enumerate(robot.wheels) if not wh.is_castor]
+    Fz = sl.normal_loads(robot)[0]
+    total = tau.astype(float).copy()
+    spins = []
+    for j, i in enumerate(ground):
+        wheel = robot.wheels[i]
+        theta = robot._alpha[i] + (beta[robot._steerable.index(i)] if i in robot._steerable else 0.0) + robot._rate_offset[i]
+        vx = _rolling(wheel.x, wheel.y, theta) @ xi
+        vy = _no_slip(wheel.x, wheel.y, theta) @ xi
+        tread = robot._rate_scale[i] * omega[j]
+        law = robot.ground[j] if isinstance(robot.ground, tuple) else robot.ground
+        kappa, alpha, vref = tyres.slip(vx, vy, tread, float(law.parameters()[-1]))
+        if wheel.kind == "swedish":
+            alpha = 0.0
+        Fx, Fy = law.forces(kappa, alpha, Fz[j], vref)
+        c, sn = np.cos(theta), np.sin(theta)
+        bx, by = c * Fx - sn * Fy, sn * Fx + c * Fy
+        total += [bx, by, wheel.x * by - wheel.y * bx]
+        torque = w[robot._driven.index(i)] if i in robot._driven else 0.0
+        spins.append((torque - robot._rate_scale[i] * Fx) / wheel.spin_inertia)
+    if k:
+        total[2] -= robot._yaw @ robot._beta_accels(s, s_dot, np.zeros(k))
+    xi_dot = robot.body.forward_dynamics(xi, total)
+    psi = y[2]
+    eta_dot = [np.cos(psi) * xi[0] - np.sin(psi) * xi[1], np.sin(psi) * xi[0] + np.cos(psi) * xi[1], xi[2]]
+    return np.concatenate([eta_dot, xi_dot, s_dot, spins])
+
+
+@pytest.mark.parametrize("name", ["differential drive", "mecanum", "car-like"])
+@pytest.mark.parametrize("law", [LinearTyre(12.0, 9.0, friction=0.9), MagicFormula(10, 1.9, 1.0, 0.97, lateral=(8, 1.3, 0.9, -0.5)), Coulomb(0.8)])
+def test_the_rate_is_the_forces_on_the_body_and_the_wheels(name, law):
+    robot = _robots(law)[name]
+    Z, P = sl.layout(robot), sl.parameters(robot)
+    module = sl.specialized(Z)
+    rng = np.random.default_rng(0)
+    k, n_g = robot.steering_size, len(robot.wheels)
+    for _ in range(5):
+        y = np.concatenate([rng.normal(size=3), rng.normal(size=3) * [1.0, 0.5, 1.0], rng.uniform(-0.4, 0.4, k), rng.normal(size=n_g) * 15])
+        u = np.concatenate([rng.normal(size=robot.n_inputs), rng.normal(size=3), rng.normal(size=k)])
+        du = np.zeros_like(u)
+        got = np.array(module.rate(Z, tuple(P[0]), tuple(y), tuple(u), tuple(du), np.cos(y[2]), np.sin(y[2])), dtype=float)
+        ref = _reference_rate(robot, y, u)
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
+
+
+@pytest.mark.parametrize("name", ["differential drive", "mecanum", "car-like"])
+def test_stiffening_tyres_converge_to_ideal_rolling(name):
+    """The same robot, torques and start under LinearTyre of stiffness 10, 100, 1000 (per unit load):
+    the pose after 0.5 s approaches ideal rolling's, the error falling at least as 1/stiffness."""
+    stiff = np.array([10.0, 100.0, 1000.0])
+    ideal = _robots(None)[name]
+    robot = _robots(None)[name]
+    chassis = RigidBody(np.full(3, robot.chassis.mass), np.full(3, robot.chassis.inertia), np.broadcast_to(robot.chassis.centroid, (3, 2)))
+    slipping = type(robot)(chassis, *[getattr(robot, p) for p in robot._params[:-3]], ground=LinearTyre(stiff, stiff, min_speed=0.01), **OPTS)
+    S = ideal.mobility_matrix()
+    xi0 = S @ (S.T @ np.array([0.6, 0.1, 0.5]))
+    w = 0.05 * np.arange(1, ideal.n_inputs + 1)
+    kw = dict(duration=0.5, dt=1e-5, velocity=xi0, wheel_torques=w, save_every=0)
+    if ideal.steering_size:
+        kw["steering_rates"] = [0.2]
+    ref = wmrdyn.simulate_batch(ideal, backend=BACKEND, progress=False, **kw)
+    got = wmrdyn.simulate_batch(slipping, backend=BACKEND, progress=False, **kw)
+    err = np.linalg.norm(got.pose[:, -1, :2] - ref.pose[0, -1, :2], axis=-1)
+    assert np.all(np.isfinite(err)) and err[0] > 1e-4, err
+    assert err[1] <= 0.2 * err[0] and err[2] <= 0.2 * err[1], err
+
+
+def test_single_track_steady_state_yaw_gain_and_understeer_gradient():
+    """A rear FixedWheel and a front SteerableWheel on the centreline, LinearTyre front and rear with
+    different cornering stiffness: the model's steady state (rate = 0 at a held speed u, the drag taken
+    by a force tau_x) against r / delta = u / (L + K_us u^2), K_us = (m / L) (l_r / C_f - l_f / C_r)."""
+    m, lf, lr = 20.0, 0.3, 0.5
+    L = lf + lr
+    wheel = dict(mass=0.0, spin_inertia=1e-3)
+    robot = WheeledRobot(RigidBody(m, 1.5), [FixedWheel((-lr, 0.0), 0.0, 0.1, **wheel), SteerableWheel((lf, 0.0), 0.0, 0.1, driven=False, **wheel)],
+                         ground=[LinearTyre(20.0, 9.0), LinearTyre(20.0, 6.0)])  # fmt: skip  (rear, front: understeer)
+    g = robot.gravity
+    Fzr, Fzf = m * g * lf / L, m * g * lr / L
+    np.testing.assert_allclose(sl.normal_loads(robot)[0], [Fzr, Fzf], rtol=1e-12)
+    Cr, Cf = 9.0 * Fzr, 6.0 * Fzf  # [N/rad]
+    K_us = (m / L) * (lr / Cf - lf / Cr)
+    Z, P = sl.layout(robot), tuple(sl.parameters(robot)[0])
+    module = sl.specialized(Z)
+    delta = 0.005
+    gains = []
+    for speed in (1.0, 3.0):
+        def residual(x):
+            v, r, wr, wf, fx = x
+            y = (0.0, 0.0, 0.0, speed, v, r, delta, wr, wf)
+            u = (0.0, fx, 0.0, 0.0, 0.0)
+            d = module.rate(Z, P, y, u, (0.0,) * 5, 1.0, 0.0)
+            return [d[3], d[4], d[5], d[7], d[8]]
+
+        v, r, *_ = fsolve(residual, [0.0, speed * delta / L, speed / 0.1, speed / 0.1, 0.0], xtol=1e-14)
+        assert np.max(np.abs(residual([v, r, *_]))) < 1e-9
+        gains.append(r / delta)
+        assert r / delta == pytest.approx(speed / (L + K_us * speed**2), rel=1e-3)
+    # the understeer gradient from the two speeds: L + K u^2 = u / gain
+    u1, u2 = 1.0, 3.0
+    K_fit = (u2 / gains[1] - u1 / gains[0]) / (u2**2 - u1**2)
+    assert K_fit == pytest.approx(K_us, rel=1e-3) and K_us > 0
+
+
+@pytest.mark.parametrize("law", [LinearTyre(15.0, 12.0, friction=0.8), MagicFormula(10, 1.9, 0.9, 0.97), Coulomb(0.7)], ids=["linear", "mf", "coulomb"])
+def test_power_balance_and_dissipation_never_negative(law):
+    robot = _robots(law)["car-like"]
+    res = wmrdyn.simulate(robot, duration=1.0, dt=2e-5, velocity=(0.5, 0.0, 0.0), wheel_torques=(0.4, 0.3), steering_rates=[0.3],
+                          save_every=5, backend=BACKEND, progress=False)  # fmt: skip
+    P = res.extra["tyre_dissipation"]
+    assert np.all(P >= -1e-12)
+    omega = res.extra["wheel_rates"]
+    ground_driven = [robot._driven.index(i) for i in robot._driven]
+    power = np.sum(res.extra["wheel_torques"] * omega[:, [i for i in robot._driven]], axis=-1) - P.sum(axis=-1)
+    beta_dot = robot._beta_rates(res.extra["steering"], res.extra["steering_rates"])
+    power = power + np.sum(res.extra["steering_torques"] * beta_dot, axis=-1)
+    work = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(res.t))])
+    dT = res.kinetic_energy - res.kinetic_energy[0]
+    assert ground_driven == list(range(robot.n_inputs))
+    assert np.max(np.abs(dT - work)) <= 1e-6 * max(np.max(np.abs(work)), 1e-9)
+
+
+@pytest.mark.parametrize("law", [LinearTyre(15.0, 12.0), MagicFormula(10, 1.9, 0.9, 0.97), Coulomb(0.7)], ids=["linear", "mf", "coulomb"])
+def test_start_brake_and_reverse_stay_finite(law):
+    robot = _robots(law)["differential drive"]
+    t = [0.0, 1.0, 1.02, 2.0, 2.02, 3.0]  # drive, brake and reverse, then let go
+    table = wmrdyn.InputTable(t, [[0.3, 0.3], [0.3, 0.3], [-0.5, -0.5], [-0.5, -0.5], [0.0, 0.0], [0.0, 0.0]], name="wheel_torques")
+    res = wmrdyn.simulate(robot, duration=3.0, dt=2e-5, wheel_torques=table, save_every=50, backend=BACKEND, progress=False)
+    assert np.all(np.isfinite(res.velocity)) and np.all(np.isfinite(res.extra["wheel_rates"]))
+    u = res.velocity[:, 0]
+    assert u.max() > 0.05 and u.min() < -0.05  # it went forward, then backward
+
+
+def test_normal_loads_and_refusals():
+    wheel = dict(spin_inertia=1e-3)
+    # three supports: the loads by the moment balance alone
+    tri = WheeledRobot(RigidBody(12.0, 1.0, (0.1, 0.05)), [FixedWheel((0.0, 0.25), 0.0, 0.1, **wheel), FixedWheel((0.0, -0.25), 0.0, 0.1, **wheel),
+                                                          SteerableWheel((0.5, 0.0), 0.0, 0.1, **wheel)], ground=LinearTyre(10, 10))  # fmt: skip
+    F = sl.normal_loads(tri)[0]
+    W = 12.0 * tri.gravity
+    A = np.array([[1, 1, 1], [0, 0, 0.5], [0.25, -0.25, 0]])
+    np.testing.assert_allclose(F, np.linalg.solve(A, [W, W * 0.1, W * 0.05]), rtol=1e-12)
+    with pytest.raises(ValueError, match="cannot carry the centroid.*CastorWheel"):
+        wmrdyn.DifferentialDrive(RigidBody(10.0, 0.5, (0.1, 0.0)), 0.06, 0.2, ground=LinearTyre(10, 10), **OPTS).dynamics()
+    with pytest.raises(ValueError, match="outside the support polygon"):
+        WheeledRobot(RigidBody(12.0, 1.0, (0.9, 0.0)), tri.wheels, ground=LinearTyre(10, 10)).dynamics()
+    with pytest.raises(ValueError, match="spin inertia > 0"):
+        wmrdyn.DifferentialDrive(CHASSIS, 0.06, 0.2, ground=LinearTyre(10, 10))
+    with pytest.raises(TypeError, match="ground"):
+        wmrdyn.DifferentialDrive(CHASSIS, 0.06, 0.2, ground="ice", **OPTS)
+    with pytest.raises(ValueError, match="ground: expected one tyre law per wheel"):
+        wmrdyn.DifferentialDrive(CHASSIS, 0.06, 0.2, ground=[LinearTyre(10, 10)], **OPTS)
+
+
+# -- scenario files and the command line --------------------------------------------------------------
+
+SLIP_SCENARIO = """
+[robot]
+type = "differential-drive"
+mass = 10.0
+inertia = 0.5
+centroid = [0.0, 0.0]
+wheel_radius = 0.06
+half_track = 0.2
+wheel_spin_inertia = 0.002
+
+[ground]
+{ground}
+
+[input]
+wheel_torques = [0.3, 0.2]
+
+[simulation]
+duration = 0.2
+dt = 1e-5
+save_every = 100
+"""
+
+
+@pytest.mark.parametrize(
+    "ground, law",
+    [
+        ('model = "linear"\nlongitudinal_stiffness = 12.0\ncornering_stiffness = 9.0\nfriction = 0.8', LinearTyre),
+        ('model = "magic-formula"\nB = 10.0\nC = 1.9\nD = 1.0\nE = 0.97\nlateral = [8.0, 1.3, 0.9, -0.5]', MagicFormula),
+        ('model = "coulomb"\nfriction = 0.7', Coulomb),
+        ('model = "ideal"', type(None)),
+    ],
+)
+def test_a_ground_table_puts_the_robot_on_a_tyre_law(ground, law):
+    from wmrdyn.io.scenario import parse_scenario
+
+    import tomllib
+
+    scenario = parse_scenario(tomllib.loads(SLIP_SCENARIO.format(ground=ground)))
+    assert isinstance(scenario.robot.ground, law)
+
+
+@pytest.mark.parametrize(
+    "ground, message",
+    [
+        ('model = "ice"', r"\[ground\] model: expected one of"),
+        ('model = "linear"\nlongitudinal_stiffness = 12.0', r"\[ground\] cornering_stiffness: missing"),
+        ('model = "linear"\nlongitudinal_stiffness = 12.0\ncornering_stiffness = 9.0\ngrip = 1', r"\[ground\] grip"),
+        ('model = "magic-formula"\nB = 10.0\nC = 2.5\nD = 1.0\nE = 0.97', r"\[ground\] C: expected a shape factor"),
+        ('model = "coulomb"\nfriction = -1', r"\[ground\] friction"),
+    ],
+)
+def test_a_bad_ground_table_names_the_key(ground, message):
+    from wmrdyn.io.scenario import ScenarioError, parse_scenario
+
+    import tomllib
+
+    with pytest.raises(ScenarioError, match=message):
+        parse_scenario(tomllib.loads(SLIP_SCENARIO.format(ground=ground)))
+
+
+def test_the_command_line_runs_a_robot_on_a_tyre_law_and_closes_its_energy_balance(tmp_path):
+    import subprocess
+    import sys
+
+    path = tmp_path / "slip.toml"
+    path.write_text(SLIP_SCENARIO.format(ground='model = "linear"\nlongitudinal_stiffness = 12.0\ncornering_stiffness = 9.0'))
+    proc = subprocess.run([sys.executable, "-m", "wmrdyn", "simulate", str(path), "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    line = next(x for x in proc.stdout.splitlines() if x.startswith("energy:"))
+    assert "dissipated by the tyres" in line
+    got = dict(zip(("dT", "work", "lost"), (float(x.split("=")[1].split()[0]) for x in line.split(",")[:3])))
+    assert got["lost"] > 0 and abs(got["dT"] - got["work"] + got["lost"]) < 1e-5 * got["work"]
+    header = (tmp_path / "out" / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert {"slip_ratios_0", "lateral_forces_1", "normal_loads_0", "tyre_dissipation_1", "input_power"} <= set(header)
+
+
+def test_initial_wheel_rates_and_a_batch_of_laws():
+    laws = LinearTyre(np.array([10.0, 20.0]), 9.0)
+    chassis = RigidBody(np.array([10.0, 12.0]), 0.5, (0.0, 0.0))
+    robot = wmrdyn.DifferentialDrive(chassis, 0.06, 0.2, ground=laws, **OPTS)
+    res = wmrdyn.simulate_batch(robot, duration=1e-3, dt=1e-4, wheel_rates=[[5.0, 5.0], [0.0, 1.0]], backend="numpy", progress=False)
+    np.testing.assert_array_equal(res.extra["wheel_rates"][:, 0], [[5.0, 5.0], [0.0, 1.0]])
+    # spinning at rest: the tyres push the robot forward, harder on the stiffer ground
+    assert res.extra["longitudinal_forces"][0, 1, 0] > 0
+    one = wmrdyn.simulate(robot.__class__(RigidBody(10.0, 0.5), 0.06, 0.2, ground=LinearTyre(10.0, 9.0), **OPTS),
+                          duration=1e-3, dt=1e-4, wheel_rates=[5.0, 5.0], backend="numpy", progress=False)  # fmt: skip
+    np.testing.assert_allclose(one.pose, res.pose[0], rtol=1e-13, atol=1e-15)
