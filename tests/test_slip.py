@@ -288,3 +288,52 @@ def test_initial_wheel_rates_and_a_batch_of_laws():
     one = wmrdyn.simulate(robot.__class__(RigidBody(10.0, 0.5), 0.06, 0.2, ground=LinearTyre(10.0, 9.0), **OPTS),
                           duration=1e-3, dt=1e-4, wheel_rates=[5.0, 5.0], backend="numpy", progress=False)  # fmt: skip
     np.testing.assert_allclose(one.pose, res.pose[0], rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["mecanum", "car-like"])
+def test_load_transfer_balances_the_inertial_force_at_the_centroid(name):
+    """With cg_height h, at every sample: sum F_z = m g, sum F_z x = m g x_bc - h m a_x and
+    sum F_z y = m g y_bc - h m a_y, where m a is the centroid's acceleration found by differencing the
+    trajectory (independent of the recorded forces); with h = 0 the loads are the static ones."""
+    h = 0.3
+    base = _robots(LinearTyre(12.0, 9.0, friction=0.9))[name]
+    robot = type(base)(base.chassis, *[getattr(base, p) for p in base._params[:-3]], ground=base.ground, cg_height=h, **OPTS)
+    kw = dict(duration=1.0, dt=1e-5, velocity=(0.3, 0.0, 0.0), wheel_torques=0.3 * np.arange(1, robot.n_inputs + 1) / robot.n_inputs,
+              save_every=20, backend=BACKEND, progress=False)  # fmt: skip
+    if robot.steering_size:
+        kw["steering_rates"] = [0.4]
+    res = wmrdyn.simulate(robot, **kw)
+    body = robot.body
+    m, xc, yc = float(body.mass), float(body.x_bc), float(body.y_bc)
+    Fz = res.extra["normal_loads"]
+    X, Y = robot._X, robot._Y  # no castors: the ground wheels are all the wheels
+    # m a from the trajectory: the centroid's velocity in I, differenced, turned into B
+    psi, (u, v, r) = res.pose[:, 2], res.velocity.T
+    c, s = np.cos(psi), np.sin(psi)
+    a_, b_ = u - r * yc, v + r * xc
+    VX, VY = c * a_ - s * b_, s * a_ + c * b_
+    dt = np.diff(res.t)[0]
+    AX, AY = np.gradient(VX, dt, edge_order=2), np.gradient(VY, dt, edge_order=2)
+    max_ = m * np.stack([c * AX + s * AY, -s * AX + c * AY], axis=-1)
+    g = robot.gravity
+    inner = (res.t > 0.05) & (res.t < res.t[-1] - 5 * dt)  # past the wheels' spin-up (~1e-4 s), which differencing cannot follow
+    np.testing.assert_allclose(Fz.sum(axis=-1), m * g, rtol=1e-12)
+    scale = m * g * 0.3
+    assert np.max(np.abs((Fz @ X - (m * g * xc - h * max_[:, 0]))[inner])) < 1e-5 * scale
+    assert np.max(np.abs((Fz @ Y - (m * g * yc - h * max_[:, 1]))[inner])) < 1e-5 * scale
+    assert np.max(np.abs(h * max_[inner])) > 1e-3 * scale  # the transfer is there to be seen
+    # the same robot with h = 0: the static loads at every sample
+    flat = wmrdyn.simulate(base, **kw)
+    np.testing.assert_allclose(flat.extra["normal_loads"], np.broadcast_to(sl.normal_loads(base)[0], Fz.shape), rtol=1e-14)
+
+
+def test_a_scenario_sets_the_centroid_height():
+    from wmrdyn.io.scenario import ScenarioError, parse_scenario
+
+    import tomllib
+
+    text = SLIP_SCENARIO.format(ground='model = "linear"\nlongitudinal_stiffness = 12.0\ncornering_stiffness = 9.0')
+    scenario = parse_scenario(tomllib.loads(text.replace("half_track = 0.2", "half_track = 0.2\ncg_height = 0.25")))
+    assert scenario.robot.cg_height == 0.25
+    with pytest.raises(ScenarioError, match=r"\[robot\] cg_height: expected a height >= 0"):
+        parse_scenario(tomllib.loads(text.replace("half_track = 0.2", "half_track = 0.2\ncg_height = -1.0")))

@@ -12,7 +12,8 @@ Limits, so that a scenario's arithmetic stays finite and its reading bounded:
 - a run has at most :data:`MAX_STEPS` (1e12) steps of ``dt``.
 
 A ``[ground]`` table puts a wheeled robot on a tyre law (``model = "ideal" | "linear" |
-"magic-formula" | "coulomb"`` and the law's parameters, :mod:`wmrdyn.wheeled.tyres`). On ideal rolling
+"magic-formula" | "coulomb"`` and the law's parameters, :mod:`wmrdyn.wheeled.tyres`), and ``[robot]
+cg_height`` [m] gives the centroid's height for its load transfer. On ideal rolling
 (the default) a wheeled robot's initial velocity must satisfy its wheels' no-slip constraints
 (``[initial] velocity``). A centre of mass outside the wheels' support polygon is accepted with a warning
 (:attr:`Scenario.warnings`). The commented templates that ``wmrdyn scenario --robot NAME`` prints,
@@ -338,13 +339,13 @@ def _chassis(robot: dict) -> RigidBody:
 
 def _rigid_body(robot: dict, wheels: list | None = None, ground=None):
     """A rigid body; with a [[wheels]] list, that body (the chassis) on those wheels (on ``ground``)."""
-    _keys("robot", robot, _CHASSIS, {"type"})
+    _keys("robot", robot, _CHASSIS, {"type", "cg_height"} if wheels is not None else {"type"})
     chassis = _chassis(robot)
     if wheels is None:
         return chassis
     parsed = [_wheel(i, entry) for i, entry in enumerate(wheels)]
     try:
-        return WheeledRobot(chassis, parsed, ground=ground)
+        return WheeledRobot(chassis, parsed, ground=ground, cg_height=_cg_height(robot))
     except ValueError as exc:
         raise ScenarioError(f"[[wheels]] {exc}") from None
 
@@ -381,14 +382,24 @@ def _wheel(index: int, entry):
         raise ScenarioError(f"[{table}] {exc}") from None
 
 
+def _cg_height(robot: dict) -> float:
+    """[robot] cg_height [m] (default 0): the centroid's height, for the load transfer on a tyre law."""
+    if "cg_height" not in robot:
+        return 0.0
+    h = _number("robot", "cg_height", robot["cg_height"])
+    if h < 0:
+        raise ScenarioError(f"[robot] cg_height: expected a height >= 0 m, got {short(h)}")
+    return h
+
+
 def _preset(cls, geometry: tuple[str, ...]):
     def parse(robot: dict, wheels: list | None = None, ground=None):
         if wheels is not None:
             raise ScenarioError(f"[[wheels]]: a wheel list goes with [robot] type = \"rigid-body\", not {short(robot['type'])}")
-        _keys("robot", robot, _CHASSIS | {"type", "wheel_radius"} | set(geometry), _WHEEL_PARAMETERS)
+        _keys("robot", robot, _CHASSIS | {"type", "wheel_radius"} | set(geometry), _WHEEL_PARAMETERS | {"cg_height"})
         sizes = [_number("robot", key, robot[key], size=True) for key in ("wheel_radius",) + geometry]
         options = {key: _number("robot", key, robot[key]) for key in sorted(_WHEEL_PARAMETERS) if key in robot}
-        return cls(_chassis(robot), *sizes, **options, ground=ground)
+        return cls(_chassis(robot), *sizes, **options, ground=ground, cg_height=_cg_height(robot))
 
     parse.__doc__ = f"[robot] type = {cls.__name__}: chassis, wheel_radius, {', '.join(geometry)}."
     return parse

@@ -62,19 +62,22 @@ class DifferentialDrive(_Preset):
     ground : tyre law, sequence of tyre laws or None
         None: ideal rolling (the default); a law of :mod:`wmrdyn.wheeled.tyres`: wheels that slip
         (see :class:`~wmrdyn.WheeledRobot`; needs ``wheel_spin_inertia > 0``).
+    cg_height : float
+        h [m] >= 0, the centroid's height above the ground, for the load transfer on a tyre law
+        (default 0: static loads).
     """
 
     _params = ("wheel_radius", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
     _wheel_names = ("left", "right")
     _field_names = {**_WHEEL_FIELDS, "position": (None, "half_track")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None):
+    def __init__(self, chassis: RigidBody, wheel_radius, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0):
         R = _positive("wheel_radius", wheel_radius)
         L = _positive("half_track", half_track)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
         self._keep(wheel_radius=R, half_track=L, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
         wheels = [FixedWheel((0.0, L), 0.0, R, **opts), FixedWheel((0.0, -L), 0.0, R, **opts)]
-        super().__init__(chassis, wheels, ground=ground)
+        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height)
 
 
 class Mecanum(_Preset):
@@ -100,13 +103,16 @@ class Mecanum(_Preset):
     ground : tyre law, sequence of tyre laws or None
         None: ideal rolling (the default); a law of :mod:`wmrdyn.wheeled.tyres`: wheels that slip
         (see :class:`~wmrdyn.WheeledRobot`; needs ``wheel_spin_inertia > 0``).
+    cg_height : float
+        h [m] >= 0, the centroid's height above the ground, for the load transfer on a tyre law
+        (default 0: static loads).
     """
 
     _params = ("wheel_radius", "half_length", "half_width", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
     _wheel_names = ("front_left", "front_right", "rear_left", "rear_right")
     _field_names = {**_WHEEL_FIELDS, "position": ("half_length", "half_width")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, half_length, half_width, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None):
+    def __init__(self, chassis: RigidBody, wheel_radius, half_length, half_width, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0):
         R = _positive("wheel_radius", wheel_radius)
         a = _positive("half_length", half_length)
         b = _positive("half_width", half_width)
@@ -115,7 +121,7 @@ class Mecanum(_Preset):
         q = np.pi / 4
         layout = [((a, b), -q), ((a, -b), q), ((-a, b), q), ((-a, -b), -q)]
         wheels = [SwedishWheel(p, 0.0, R, gamma, **opts) for p, gamma in layout]
-        super().__init__(chassis, wheels, ground=ground)
+        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height)
 
 
 class Omni3(_Preset):
@@ -138,12 +144,15 @@ class Omni3(_Preset):
     ground : tyre law, sequence of tyre laws or None
         None: ideal rolling (the default); a law of :mod:`wmrdyn.wheeled.tyres`: wheels that slip
         (see :class:`~wmrdyn.WheeledRobot`; needs ``wheel_spin_inertia > 0``).
+    cg_height : float
+        h [m] >= 0, the centroid's height above the ground, for the load transfer on a tyre law
+        (default 0: static loads).
     """
 
     _params = ("wheel_radius", "radius", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
     _field_names = {**_WHEEL_FIELDS, "position": ("radius", "radius")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, radius, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None):
+    def __init__(self, chassis: RigidBody, wheel_radius, radius, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0):
         R = _positive("wheel_radius", wheel_radius)
         rho = _positive("radius", radius)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
@@ -152,7 +161,7 @@ class Omni3(_Preset):
         for i in range(3):
             theta = 2 * np.pi * i / 3
             wheels.append(SwedishWheel((rho * np.cos(theta), rho * np.sin(theta)), theta + np.pi / 2, R, 0.0, **opts))
-        super().__init__(chassis, wheels, ground=ground)
+        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height)
 
 
 class CarLike(_Preset):
@@ -179,13 +188,16 @@ class CarLike(_Preset):
     ground : tyre law, sequence of tyre laws or None
         None: ideal rolling (the default); a law of :mod:`wmrdyn.wheeled.tyres`: wheels that slip
         (see :class:`~wmrdyn.WheeledRobot`; needs ``wheel_spin_inertia > 0``).
+    cg_height : float
+        h [m] >= 0, the centroid's height above the ground, for the load transfer on a tyre law
+        (default 0: static loads).
     """
 
     _params = ("wheel_radius", "wheelbase", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
     _wheel_names = ("rear_left", "rear_right", "front_left", "front_right")
     _field_names = {**_WHEEL_FIELDS, "position": ("wheelbase", "half_track")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, wheelbase, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None):
+    def __init__(self, chassis: RigidBody, wheel_radius, wheelbase, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0):
         R = _positive("wheel_radius", wheel_radius)
         L = _positive("wheelbase", wheelbase)
         t = _positive("half_track", half_track)
@@ -197,4 +209,4 @@ class CarLike(_Preset):
             SteerableWheel((L, t), 0.0, R, driven=False, **opts),
             SteerableWheel((L, -t), 0.0, R, driven=False, **opts),
         ]
-        super().__init__(chassis, wheels, linkage=AckermannSteering(L, t), ground=ground)
+        super().__init__(chassis, wheels, linkage=AckermannSteering(L, t), ground=ground, cg_height=cg_height)

@@ -110,6 +110,9 @@ class WheeledRobot:
         supports. The methods of this class (``forward_dynamics``, ...) stay those of ideal rolling.
     gravity : float
         g [m/s^2] > 0 for the normal loads on a tyre law (default 9.81).
+    cg_height : float
+        h [m] >= 0: the composite centroid's height above the ground, for the longitudinal and lateral
+        load transfer on a tyre law (default 0: static loads).
 
     Attributes
     ----------
@@ -123,6 +126,8 @@ class WheeledRobot:
         As given (a sequence becomes a tuple).
     gravity : float
         As given [m/s^2].
+    cg_height : float
+        As given [m].
     body : RigidBody
         The composite body: chassis plus the wheel masses at their centres (total mass, centroid,
         yaw inertia by the parallel-axis theorem, plus the wheels' yaw inertias); its D and n(xi).
@@ -138,7 +143,7 @@ class WheeledRobot:
         For a layout that cannot move: degree of mobility 0.
     """
 
-    def __init__(self, chassis: RigidBody, wheels: Sequence, *, linkage=None, ground=None, gravity=GRAVITY):
+    def __init__(self, chassis: RigidBody, wheels: Sequence, *, linkage=None, ground=None, gravity=GRAVITY, cg_height=0.0):
         if not isinstance(chassis, RigidBody):
             raise TypeError(f"chassis: expected a RigidBody, got {type(chassis).__name__}")
         wheels = tuple(wheels)
@@ -201,6 +206,10 @@ class WheeledRobot:
         if g.ndim:
             raise ValueError(f"gravity: expected one number [m/s^2], got shape {g.shape}")
         set_(self, "gravity", float(g))
+        h = check.finite("cg_height", cg_height)
+        if h.ndim or h < 0:
+            raise ValueError(f"cg_height: expected one number >= 0 [m], got {check._show(h)}")
+        set_(self, "cg_height", float(h))
         set_(self, "ground", check_ground(self, ground))
 
     def __setattr__(self, name, value):

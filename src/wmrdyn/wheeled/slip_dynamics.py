@@ -13,9 +13,22 @@ the roller angle of a Swedish wheel, whose rollers leave the direction across rh
 force); R_e,j = R_j cos gamma_j is its tread's radius along rho. F_j = (F_x, F_y) in the wheel's axes
 turns into B as (c F_x - s F_y, s F_x + c F_y) with c, s of theta_j, and G_j^T F_j adds its moment
 x_j F_by - y_j F_bx about B. The slip (kappa_j, alpha_j) comes from the contact velocity and the tread
-speed R_e,j omega_j (:func:`~wmrdyn.wheeled.tyres.slip`, with the law's blend speed), and the normal
-loads F_z,j are static (:func:`normal_loads`). Castor wheels count as frictionless supports: they carry
-load and no horizontal force, and their swivel is not modelled.
+speed R_e,j omega_j (:func:`~wmrdyn.wheeled.tyres.slip`, with the law's blend speed). Castor wheels
+count as frictionless supports: they carry load and no horizontal force, and their swivel is not
+modelled.
+
+Normal loads: the static loads F0 (:func:`normal_loads`) plus the load transfer of a centroid at height
+h = ``cg_height`` [m] above the ground. The inertial force -m a at the centroid (a its acceleration, in
+B axes; m a the sum of the horizontal forces on the body) enters the moment balance:
+sum F_z x = m g x_bc - h m a_x and sum F_z y = m g y_bc - h m a_y, so F_z,j = F0_j - h c_j . (m a) with
+c_j the wheel's row of the same least-norm solution. Every law's force is F_z times a function of the
+slip, phi_j, so m a = tau_xy + sum_j F_z,j b_j (b_j = phi_j turned into B) is linear in m a:
+
+    [I + h sum_j b_j c_j^T] (m a) = tau_xy + sum_j F0_j b_j
+
+a 2 x 2 solve at every evaluation of the rate: the transfer is exact, without a lag or an iteration.
+A wheel whose load would go negative carries none (its lift-off and the robot's tipping are not
+modelled further).
 
 Kinetic energy T = 1/2 xi^T D xi + 1/2 sum_j I_j omega_j^2 + sum_i I_yaw,i (r beta_dot_i + 1/2 beta_dot_i^2),
 and dT/dt = w . omega_d + xi . tau + sum_i tau_steer,i beta_dot_i - sum_j P_j, with P_j >= 0 the power
@@ -25,14 +38,14 @@ State y = (x, y, psi, u, v, r, s_0 .. s_{k-1}, omega_0 .. omega_{n_g-1}) (pose o
 steering states, the spin rates [rad/s] of the ground wheels: every wheel but the castors, in wheel
 order). Inputs u = (w_0 .. w_{n_in-1}, tau_x, tau_y, tau_z, sdot_0 .. sdot_{k-1}), as for ideal rolling.
 
-Layout Z: Z[0] n_in, Z[1] k, Z[2] n_g, Z[5] linkage (0 independent, 1 Ackermann), Z[6] ns steerable
-wheels (Z[3], Z[4], Z[7] are 0), then four per ground wheel j: Z[8 + 4 j] its steering column (or -1),
+Layout Z: Z[0] n_in, Z[1] k, Z[2] n_g, Z[3] 1 with load transfer (h > 0), Z[5] linkage (0 independent,
+1 Ackermann), Z[6] ns steerable wheels (Z[4], Z[7] are 0), then four per ground wheel j: Z[8 + 4 j] its steering column (or -1),
 Z[9 + 4 j] its wheel-torque index (or -1), Z[10 + 4 j] its law's kind, Z[11 + 4 j] 1 for a Swedish wheel.
 
 Parameters P, one row per robot: P[0..3] m, D_02, D_12, D_22 of the composite body; P[4], P[5] the
 Ackermann wheelbase and half track (0 otherwise); P[6 + i] I_yaw of steerable wheel i; then
-:data:`WHEEL_PARAMETERS` per ground wheel from P[6 + ns + 16 j]: x, y, cos and sin of alpha + gamma,
-R_e, I_j, the law's nine parameters, F_z [N].
+:data:`WHEEL_PARAMETERS` per ground wheel from P[6 + ns + 18 j]: x, y, cos and sin of alpha + gamma,
+R_e, I_j, the law's nine parameters, the static load F0 [N], h c_j (2).
 """
 
 from __future__ import annotations
@@ -47,7 +60,7 @@ from .tyres import N_TYRE_PARAMETERS, TyreLaw, contact_velocity, slip, tyre_forc
 
 __all__ = ["layout", "parameters", "normal_loads", "specialized", "WHEEL_PARAMETERS"]
 
-WHEEL_PARAMETERS = 7 + N_TYRE_PARAMETERS
+WHEEL_PARAMETERS = 9 + N_TYRE_PARAMETERS
 """Entries of P per ground wheel."""
 
 GRAVITY = 9.81
@@ -73,7 +86,7 @@ def _law(robot, j: int) -> TyreLaw:
 def layout(robot) -> tuple[int, ...]:
     """Z of ``robot`` on its tyre law (see the module)."""
     ground = _ground_wheels(robot)
-    Z = [robot.n_inputs, robot.steering_size, len(ground), 0, 0, _linkage_kind(robot), len(robot._steerable), 0]
+    Z = [robot.n_inputs, robot.steering_size, len(ground), int(robot.cg_height > 0), 0, _linkage_kind(robot), len(robot._steerable), 0]
     for j, i in enumerate(ground):
         col = robot._steerable.index(i) if i in robot._steerable else -1
         torque = robot._driven.index(i) if i in robot._driven else -1
@@ -119,6 +132,14 @@ def normal_loads(robot) -> np.ndarray:
     return np.maximum(F[:, [supports.index(i) for i in ground]], 0.0)
 
 
+def _transfer(robot) -> np.ndarray:
+    """c_j, shape (n_g, 2): F_z,j = static_j - h c_j . (m a), the ground wheels' rows of the least-norm
+    solution of the balance with the inertial force -m a at the centroid's height h (see the module)."""
+    A = np.stack([np.ones(len(robot.wheels)), robot._X, robot._Y])
+    Ap = np.linalg.pinv(A)  # (n_supports, 3): F_z = Ap @ (m g, m g x_bc - h m a_x, m g y_bc - h m a_y)
+    return Ap[list(_ground_wheels(robot)), 1:3]
+
+
 def parameters(robot) -> np.ndarray:
     """P, shape (N or 1, p) float64 (see the module)."""
     body = robot.body
@@ -127,6 +148,7 @@ def parameters(robot) -> np.ndarray:
     m, xb, yb, IB = np.broadcast_arrays(m, xb, yb, IB)
     Fz = normal_loads(robot)
     ground = _ground_wheels(robot)
+    transfer = _transfer(robot)
     laws = [_law(robot, j).parameters().reshape(-1, N_TYRE_PARAMETERS) for j in range(len(ground))]  # (1 or N, 9) each
     N = max([m.size, Fz.shape[0]] + [law.shape[0] for law in laws])
     ns = len(robot._steerable)
@@ -143,6 +165,7 @@ def parameters(robot) -> np.ndarray:
         P[:, base : base + 6] = [robot._X[i], robot._Y[i], np.cos(g), np.sin(g), robot._rate_scale[i], w.spin_inertia]
         P[:, base + 6 : base + 6 + N_TYRE_PARAMETERS] = laws[j]
         P[:, base + 6 + N_TYRE_PARAMETERS] = Fz[:, j]
+        P[:, base + 7 + N_TYRE_PARAMETERS : base + 9 + N_TYRE_PARAMETERS] = robot.cg_height * transfer[j]
     return np.ascontiguousarray(P)
 
 
@@ -152,7 +175,7 @@ def parameters(robot) -> np.ndarray:
 @register_jitable
 def contact(Z, P, y, u, du, j, sd, cd):
     """Ground wheel j: (c, s of its traction direction in B, v_x, v_y [m/s], tread speed [m/s], kappa,
-    alpha [rad], F_x, F_y [N] in its axes, F_z [N])."""
+    alpha [rad], F_x / F_z, F_y / F_z in its axes). Every law's force is proportional to the normal load."""
     k, ns = Z[1], Z[6]
     base = 6 + ns + WHEEL_PARAMETERS * j
     X, Y, ct, st = P[base], P[base + 1], P[base + 2], P[base + 3]
@@ -165,9 +188,8 @@ def contact(Z, P, y, u, du, j, sd, cd):
     kappa, alpha, vref = slip(vx, vy, tread, P[base + 6 + N_TYRE_PARAMETERS - 1])
     if Z[11 + 4 * j] == 1:  # a Swedish wheel: the rollers leave the lateral direction free
         alpha = 0.0 * alpha
-    Fz = P[base + 6 + N_TYRE_PARAMETERS]
-    Fx, Fy = tyre_forces(Z[10 + 4 * j], P, base + 6, kappa, alpha, Fz, vref)
-    return ct, st, vx, vy, tread, kappa, alpha, Fx, Fy, Fz
+    fx, fy = tyre_forces(Z[10 + 4 * j], P, base + 6, kappa, alpha, 1.0 + 0.0 * vx, vref)
+    return ct, st, vx, vy, tread, kappa, alpha, fx, fy
 
 
 @register_jitable
@@ -220,15 +242,36 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
         # f = tau - n(xi), n(xi) = r (-(m v + D12 r), m u + D02 r, D12 u - D02 v)
         f"    t0, t1, t2 = u[{n_in}] + z, u[{n_in + 1}] + z, u[{n_in + 2}] + z",
     ]
+    F0 = 6 + N_TYRE_PARAMETERS  # a wheel's static load, then h c_j, in its block
+    for j in range(n_g):
+        L += [
+            f"    ct{j}, st{j}, vx{j}, vy{j}, tr{j}, ka{j}, al{j}, px{j}, py{j} = contact(Z, P, y, u, du, {j}, sd, cd)",
+            f"    bx{j}, by{j} = ct{j} * px{j} - st{j} * py{j}, st{j} * px{j} + ct{j} * py{j}",  # per unit load, in B
+        ]
+    if Z[3] == 1:  # load transfer: [I + h sum_j b_j c_j^T] (m a) = tau_xy + sum_j F0_j b_j, then F_z,j = F0_j - h c_j . (m a)
+        blocks = [6 + ns + WHEEL_PARAMETERS * j for j in range(n_g)]
+        L += [
+            "    m00 = 1.0 + " + " + ".join(f"bx{j} * P[{b + F0 + 1}]" for j, b in enumerate(blocks)),
+            "    m01 = " + " + ".join(f"bx{j} * P[{b + F0 + 2}]" for j, b in enumerate(blocks)),
+            "    m10 = " + " + ".join(f"by{j} * P[{b + F0 + 1}]" for j, b in enumerate(blocks)),
+            "    m11 = 1.0 + " + " + ".join(f"by{j} * P[{b + F0 + 2}]" for j, b in enumerate(blocks)),
+            "    r0 = t0 + " + " + ".join(f"P[{b + F0}] * bx{j}" for j, b in enumerate(blocks)),
+            "    r1 = t1 + " + " + ".join(f"P[{b + F0}] * by{j}" for j, b in enumerate(blocks)),
+            "    iM = 1.0 / (m00 * m11 - m01 * m10)",
+            "    q0, q1 = (m11 * r0 - m01 * r1) * iM, (m00 * r1 - m10 * r0) * iM",
+        ]
+        L += [f"    Fz{j} = np.maximum(P[{b + F0}] - (P[{b + F0 + 1}] * q0 + P[{b + F0 + 2}] * q1), 0.0)" for j, b in enumerate(blocks)]
+    else:
+        L += [f"    Fz{j} = P[{6 + ns + WHEEL_PARAMETERS * j + F0}] + z" for j in range(n_g)]
     for j in range(n_g):
         base = 6 + ns + WHEEL_PARAMETERS * j
         L += [
-            f"    ct, st, vx, vy, tr, ka, al, Fx{j}, Fy, Fz = contact(Z, P, y, u, du, {j}, sd, cd)",
-            "    bx, by = ct * Fx{0} - st * Fy, st * Fx{0} + ct * Fy".format(j),
+            f"    Fx{j}, Fy = Fz{j} * px{j}, Fz{j} * py{j}",
+            f"    bx, by = Fz{j} * bx{j}, Fz{j} * by{j}",
             f"    t0, t1, t2 = t0 + bx, t1 + by, t2 + (P[{base}] * by - P[{base + 1}] * bx)",
         ]
         if records:
-            L += [f"    w{j} = (ka, al, Fx{j}, Fy, Fz, -(Fx{j} * (vx - tr) + Fy * vy))"]
+            L += [f"    w{j} = (ka{j}, al{j}, Fx{j}, Fy, Fz{j}, -(Fx{j} * (vx{j} - tr{j}) + Fy * vy{j}))"]
     L += [
         "    f0 = t0 + vr * (m * vv + d12 * vr)",
         "    f1 = t1 - vr * (m * vu + d02 * vr)",
