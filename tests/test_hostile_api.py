@@ -713,7 +713,7 @@ def test_in_a_batch_the_message_names_the_first_robot_that_breaks_them():
 
 def test_a_stiff_rk45_run_stops_with_one_line_instead_of_running_for_hours():
     body = wmrdyn.RigidBody(1e-12, 1e-12, (0.15, -0.08))
-    with pytest.raises(RuntimeError, match=r"rk45 stopped at t = .* evaluations .*too stiff.*use rk4") as exc:
+    with pytest.raises(RuntimeError, match=r"rk45 stopped at t = .* evaluations .*too stiff.*radau.*rk4") as exc:
         wmrdyn.simulate(body, duration=10.0, dt=1e-3, velocity=(0.8, -0.3, 2.0), tau=(1e12, 0.0, 1e12), method="rk45")
     assert "\n" not in str(exc.value)
 

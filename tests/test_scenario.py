@@ -94,7 +94,7 @@ BAD = [
     ("duration = 10.0\n", "", "[simulation] duration: missing key"),
     ("dt = 0.001", "dt = 20.0", "[simulation] dt: expected a step no longer than duration"),
     ('method = "rk4"', 'method = "verlet"', "[simulation] method: expected one of"),
-    ('method = "rk4"', 'method = "rk4"\nrtol = 1e-6', "[simulation] rtol: only method = \"rk45\" takes tolerances"),
+    ('method = "rk4"', 'method = "rk4"\nrtol = 1e-6', "[simulation] rtol: only method = \"rk45\" or \"radau\" takes tolerances"),
     ("[simulation]", "[extras]\nx = 1\n[simulation]", "[extras]: unknown table"),
 ]
 

@@ -91,6 +91,7 @@ def test_the_rate_is_the_forces_on_the_body_and_the_wheels(name, law):
         np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
 
 
+@pytest.mark.filterwarnings("ignore:dt.*stable step:RuntimeWarning")  # the estimate is at rest; these robots move
 @pytest.mark.parametrize("name", ["differential drive", "mecanum", "car-like"])
 def test_stiffening_tyres_converge_to_ideal_rolling(name):
     """The same robot, torques and start under LinearTyre of stiffness 10, 100, 1000 (per unit load):
@@ -281,12 +282,12 @@ def test_initial_wheel_rates_and_a_batch_of_laws():
     laws = LinearTyre(np.array([10.0, 20.0]), 9.0)
     chassis = RigidBody(np.array([10.0, 12.0]), 0.5, (0.0, 0.0))
     robot = wmrdyn.DifferentialDrive(chassis, 0.06, 0.2, ground=laws, **OPTS)
-    res = wmrdyn.simulate_batch(robot, duration=1e-3, dt=1e-4, wheel_rates=[[5.0, 5.0], [0.0, 1.0]], backend="numpy", progress=False)
+    res = wmrdyn.simulate_batch(robot, duration=1e-3, dt=2e-5, wheel_rates=[[5.0, 5.0], [0.0, 1.0]], backend="numpy", progress=False)
     np.testing.assert_array_equal(res.extra["wheel_rates"][:, 0], [[5.0, 5.0], [0.0, 1.0]])
     # spinning at rest: the tyres push the robot forward, harder on the stiffer ground
     assert res.extra["longitudinal_forces"][0, 1, 0] > 0
     one = wmrdyn.simulate(robot.__class__(RigidBody(10.0, 0.5), 0.06, 0.2, ground=LinearTyre(10.0, 9.0), **OPTS),
-                          duration=1e-3, dt=1e-4, wheel_rates=[5.0, 5.0], backend="numpy", progress=False)  # fmt: skip
+                          duration=1e-3, dt=2e-5, wheel_rates=[5.0, 5.0], backend="numpy", progress=False)  # fmt: skip
     np.testing.assert_allclose(one.pose, res.pose[0], rtol=1e-13, atol=1e-15)
 
 
@@ -337,3 +338,21 @@ def test_a_scenario_sets_the_centroid_height():
     assert scenario.robot.cg_height == 0.25
     with pytest.raises(ScenarioError, match=r"\[robot\] cg_height: expected a height >= 0"):
         parse_scenario(tomllib.loads(text.replace("half_track = 0.2", "half_track = 0.2\ncg_height = -1.0")))
+
+
+def test_radau_runs_stiff_tyres_at_a_coarse_output_step():
+    """Stiff tyres at low speed (the spin's time constant ~1e-5 s): RK4 at dt = 1e-3 s is warned about
+    and wrong (its slips stay bounded, so it does not diverge: it settles on a wrong slip), Radau sampled
+    every 1e-3 s agrees with RK4 at dt = 5e-6 s."""
+    robot = wmrdyn.DifferentialDrive(CHASSIS, 0.06, 0.2, ground=LinearTyre(100.0, 80.0), **OPTS)
+    kw = dict(duration=0.3, wheel_torques=(0.3, 0.1), progress=False)
+    ref = wmrdyn.simulate(robot, dt=5e-6, save_every=200, backend=BACKEND, **kw)
+    assert sl.stable_step(robot, sl.parameters(robot)) < 1e-4
+    with pytest.warns(RuntimeWarning, match="stable step"):
+        coarse = wmrdyn.simulate(robot, dt=1e-3, backend=BACKEND, **kw)
+    assert np.max(np.abs(coarse.pose - ref.pose)) > 1e-3
+    got = wmrdyn.simulate(robot, dt=1e-3, method="radau", **kw)
+    assert len(got) == len(ref) == 301
+    np.testing.assert_allclose(got.pose, ref.pose, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(got.velocity, ref.velocity, rtol=0, atol=1e-6)
+    assert np.all(got.extra["tyre_dissipation"] >= -1e-12)

@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import _validate as check
 
-__all__ = ["Integrator", "FixedStep", "Euler", "RK4", "RK45", "INTEGRATORS", "get_integrator"]
+__all__ = ["Integrator", "FixedStep", "Euler", "RK4", "RK45", "Radau", "INTEGRATORS", "get_integrator"]
 
 VectorField = Callable[[float, np.ndarray], np.ndarray]
 
@@ -125,6 +125,7 @@ class RK45(Integrator):
     # the most evaluations of f per output interval reached (plus a start-up allowance): past that the
     # problem is too stiff for an explicit method (it would run for hours) and the run stops
     max_evaluations_per_sample: ClassVar[int] = 1000
+    scipy_method: ClassVar[str] = "RK45"
 
     def integrate(self, f, t, y0, on_step=None):
         from scipy.integrate import solve_ivp
@@ -153,35 +154,59 @@ class RK45(Integrator):
 
         with np.errstate(all="ignore"):  # a failure is reported below, in one message
             try:
-                sol = solve_ivp(rhs, (t[0], t_end), np.ravel(y0), method="RK45", t_eval=t, rtol=self.rtol, atol=self.atol)
+                sol = solve_ivp(rhs, (t[0], t_end), np.ravel(y0), method=self.scipy_method, t_eval=t, rtol=self.rtol, atol=self.atol)
             except _TooStiff as stop:
                 raise RuntimeError(
-                    f"rk45 stopped at t = {stop.args[0]:.6g} s of {float(t_end):.6g} s after {stop.args[1]} evaluations "
+                    f"{self.name} stopped at t = {stop.args[0]:.6g} s of {float(t_end):.6g} s after {stop.args[1]} evaluations "
                     f"(more than {allowance} per output interval): the problem is too stiff for an explicit adaptive "
-                    "method at these tolerances; use rk4 with a small dt, or looser rtol and atol"
+                    "method at these tolerances; use method = 'radau', rk4 with a small dt, or looser rtol and atol"
                 ) from None
         if not sol.success or np.size(sol.t) != len(t):
             if blew_up:
                 raise FloatingPointError(
-                    f"the simulation diverged: rk45 met a non-finite state rate at t = {blew_up[0]:.6g} s "
+                    f"the simulation diverged: {self.name} met a non-finite state rate at t = {blew_up[0]:.6g} s "
                     f"and stopped ({sol.message})"
                 )
-            raise RuntimeError(f"rk45 failed at t = {reached[0]:.6g} s: {sol.message}")
+            raise RuntimeError(f"{self.name} failed at t = {reached[0]:.6g} s: {sol.message}")
         return sol.y.T.reshape((len(t),) + shape)
+
+
+@dataclass(frozen=True)
+class Radau(RK45):
+    """Implicit Radau IIA of order 5 through SciPy's ``solve_ivp`` (its Jacobian by finite differences),
+    sampled on the grid by its dense output: for stiff models, such as wheels on stiff tyres
+    (:mod:`wmrdyn.wheeled.slip_dynamics`), whose fastest time constants are far below the output step.
+
+    Parameters
+    ----------
+    rtol, atol : float
+        Relative and absolute tolerances of the local error.
+
+    Notes
+    -----
+    It runs on the model's NumPy arithmetic, one robot (``wmrdyn.simulate``). A run that needs more
+    than 1000 evaluations of f per output interval stops with a ``RuntimeError``, as for ``rk45``.
+    """
+
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    name: ClassVar[str] = "radau"
+    order: ClassVar[int] = 5
+    scipy_method: ClassVar[str] = "Radau"
 
 
 class _TooStiff(Exception):
     """Raised inside SciPy's loop when RK45 has used its budget of evaluations."""
 
 
-INTEGRATORS: dict[str, type[Integrator]] = {cls.name: cls for cls in (Euler, RK4, RK45)}
+INTEGRATORS: dict[str, type[Integrator]] = {cls.name: cls for cls in (Euler, RK4, RK45, Radau)}
 
 
 def get_integrator(method: str | Integrator, **options) -> Integrator:
-    """The integrator called ``method`` (``"euler"``, ``"rk4"``, ``"rk45"``), built with ``options``.
+    """The integrator called ``method`` (``"euler"``, ``"rk4"``, ``"rk45"``, ``"radau"``), built with ``options``.
 
-    An :class:`Integrator` instance is returned as it is. Only ``rk45`` takes options (rtol, atol);
-    ``None`` values are ignored.
+    An :class:`Integrator` instance is returned as it is. Only ``rk45`` and ``radau`` take options
+    (rtol, atol); ``None`` values are ignored.
     """
     if isinstance(method, Integrator):
         return method
@@ -190,7 +215,7 @@ def get_integrator(method: str | Integrator, **options) -> Integrator:
     except (KeyError, TypeError):
         raise ValueError(f"method: expected one of {sorted(INTEGRATORS)}, got {check._show(method)}") from None
     options = {k: v for k, v in options.items() if v is not None}
-    if cls is not RK45 and options:
+    if not issubclass(cls, RK45) and options:
         raise ValueError(f"method {method!r} takes no options, got {sorted(options)}")
     for key, value in options.items():
         arr = check.positive(key, value)

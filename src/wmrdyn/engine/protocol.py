@@ -145,6 +145,12 @@ class Dynamics:
         its rate (the slope of the input's segment after the sample, 0 for a constant or a controller).
     n_records : int
         How many values ``records`` returns.
+    options : dict
+        Optional hints: ``"cost"`` (a :class:`KernelCost`, for the first run), ``"refuse"`` (a function
+        of (name, value) giving the exception for an input the model does not take),
+        ``"array_params"`` (the kernel passes P as an array row), ``"project_shared"`` (``project``
+        reads shared parameters only), ``"stable_step"`` (the longest step [s] at which the explicit
+        methods follow the model's fastest mode: a longer ``dt`` gets a ``RuntimeWarning``).
     """
 
     name: str

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import warnings
 import weakref
 
 import numpy as np
@@ -175,10 +176,11 @@ def simulate(
         wheels): constant, piecewise linear through a table, a ``numba.njit`` function
         ``tau(t, pose, velocity)`` that runs inside the compiled kernels, or any callable
         ``tau(t, pose, velocity) -> (3,)`` (the NumPy path). Default 0.
-    method : {"rk4", "euler", "rk45"} or Integrator
-        Fixed-step RK4 (default) or Euler, or adaptive RK45 sampled every ``dt``.
+    method : {"rk4", "euler", "rk45", "radau"} or Integrator
+        Fixed-step RK4 (default) or Euler, or adaptive RK45 or (for stiff models, such as wheels on
+        stiff tyres) implicit Radau, both sampled every ``dt``.
     rtol, atol : float, optional
-        Tolerances of ``rk45`` (defaults 1e-9 and 1e-12).
+        Tolerances of ``rk45`` (defaults 1e-9 and 1e-12) and ``radau`` (1e-8 and 1e-10).
     progress : bool or None
         Show a progress bar on stderr for runs longer than a couple of seconds; None (default)
         shows it only on a terminal.
@@ -449,6 +451,13 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
 
     if integrator is not None and type(integrator) in (_RK4, _Euler):  # RK4() or Euler(): the engine's own steps
         integrator, method_id = None, K.METHODS[integrator.name]
+    stable = dyn.options.get("stable_step")
+    if integrator is None and stable is not None and h > stable:
+        warnings.warn(
+            f"dt: a step of {h:.3g} s is longer than {stable:.3g} s, the stable step of an explicit method on the "
+            f"fastest mode of {dyn.name}; the run may give wrong (if finite) results: use a smaller dt or method='radau'",
+            RuntimeWarning, stacklevel=3,
+        )  # fmt: skip
     if integrator is not None:  # rk45, or an Integrator of the user's
         _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out)
         with np.errstate(all="ignore"):

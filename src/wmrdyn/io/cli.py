@@ -377,10 +377,10 @@ def _print_summary(scenario, traj, written, save_every: int = 1) -> None:
     dT = traj.kinetic_energy[-1] - traj.kinetic_energy[0]
     work = traj.work[-1]
     samples = len(traj)
-    if scenario.method == "rk45":
+    if scenario.method in ("rk45", "radau"):
         tolerances = "".join(f", {k} = {v:g}" for k, v in (("rtol", scenario.rtol), ("atol", scenario.atol)) if v is not None)
         kept = f", every {save_every}th kept" if save_every > 1 else ""
-        run = f"{traj.t[-1]:g} s, {samples} output samples every {scenario.dt:g} s{kept} (rk45, adaptive steps{tolerances})"
+        run = f"{traj.t[-1]:g} s, {samples} output samples every {scenario.dt:g} s{kept} ({scenario.method}, adaptive steps{tolerances})"
     else:
         run = f"{traj.t[-1]:g} s in {scenario.n_steps} steps of {scenario.dt:g} s ({scenario.method})"
         if save_every > 1:

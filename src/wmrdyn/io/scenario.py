@@ -608,8 +608,8 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
         )
     method = _string("simulation", "method", sim.get("method", "rk4"), tuple(INTEGRATORS))
     tol = {k: _number("simulation", k, sim[k], positive=True) for k in ("rtol", "atol") if k in sim}
-    if tol and method != "rk45":
-        raise ScenarioError(f"[simulation] {next(iter(tol))}: only method = \"rk45\" takes tolerances, got method = {short(method)}")
+    if tol and method not in ("rk45", "radau"):
+        raise ScenarioError(f"[simulation] {next(iter(tol))}: only method = \"rk45\" or \"radau\" takes tolerances, got method = {short(method)}")
     save_every = _integer("simulation", "save_every", sim["save_every"], minimum=1) if "save_every" in sim else None
     coordinates = None
     if "coordinates" in sim:

@@ -58,7 +58,7 @@ from .steered_dynamics import _beta, _solve3, generated_source, nothing_saved, s
 from .steering import AckermannSteering, IndependentSteering
 from .tyres import N_TYRE_PARAMETERS, TyreLaw, contact_velocity, slip, tyre_forces
 
-__all__ = ["layout", "parameters", "normal_loads", "specialized", "WHEEL_PARAMETERS"]
+__all__ = ["layout", "parameters", "normal_loads", "stable_step", "specialized", "slip_dynamics", "WHEEL_PARAMETERS"]
 
 WHEEL_PARAMETERS = 9 + N_TYRE_PARAMETERS
 """Entries of P per ground wheel."""
@@ -138,6 +138,33 @@ def _transfer(robot) -> np.ndarray:
     A = np.stack([np.ones(len(robot.wheels)), robot._X, robot._Y])
     Ap = np.linalg.pinv(A)  # (n_supports, 3): F_z = Ap @ (m g, m g x_bc - h m a_x, m g y_bc - h m a_y)
     return Ap[list(_ground_wheels(robot)), 1:3]
+
+
+def stable_step(robot, P: np.ndarray) -> float:
+    """The longest step [s] at which RK4 follows the fastest mode of ``robot`` on its tyres, estimated at
+    the slowest slip (v_ref = v_min), the static loads doubled for the transfer: 2.78 / lambda with
+    lambda the largest of each wheel's spin mode R_e^2 k F_z / (I v_min) and the chassis' sliding modes
+    k sum F_z / (m v_min), k the law's force per unit load and unit slip at zero slip (C_k and C_a;
+    B C D; mu v_min / v_eps)."""
+    ground, ns = _ground_wheels(robot), len(robot._steerable)
+    lam = np.zeros(P.shape[0])
+    total = np.zeros(P.shape[0])
+    k_max = np.zeros(P.shape[0])
+    for j in range(len(ground)):
+        base = 6 + ns + WHEEL_PARAMETERS * j
+        T = P[:, base + 6 : base + 6 + N_TYRE_PARAMETERS]
+        v_min, Fz = T[:, -1], 2.0 * P[:, base + 6 + N_TYRE_PARAMETERS]
+        kind = _law(robot, j).kind
+        if kind == 0:
+            k = np.maximum(T[:, 0], T[:, 1])
+        elif kind == 1:
+            k = np.maximum(T[:, 0] * T[:, 1] * T[:, 2], T[:, 4] * T[:, 5] * T[:, 6])
+        else:
+            k = T[:, 0] * v_min / T[:, 1]
+        lam = np.maximum(lam, P[:, base + 4] ** 2 * k * Fz / (P[:, base + 5] * v_min))
+        total, k_max = total + Fz, np.maximum(k_max, k / v_min)
+    lam = np.maximum(lam, k_max * total / P[:, 0])
+    return float(2.78 / np.max(lam)) if np.max(lam) > 0 else float("inf")
 
 
 def parameters(robot) -> np.ndarray:
@@ -422,5 +449,5 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         n_records=5 + 6 * n_g + ns,
         certified=("pose", "velocity", "wheel_rates") + (("steering",) if k else ()),
         options={"cost": KernelCost(compile_seconds=20.0, numpy_step_seconds=1.5e-3, numpy_robot_step_seconds=2e-5, numpy_one_step_seconds=4e-4),
-                 "refuse": refuse},
+                 "refuse": refuse, "stable_step": stable_step(robot, params)},
     )  # fmt: skip
