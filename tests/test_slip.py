@@ -356,3 +356,64 @@ def test_radau_runs_stiff_tyres_at_a_coarse_output_step():
     np.testing.assert_allclose(got.pose, ref.pose, rtol=0, atol=1e-7)
     np.testing.assert_allclose(got.velocity, ref.velocity, rtol=0, atol=1e-6)
     assert np.all(got.extra["tyre_dissipation"] >= -1e-12)
+
+
+# -- the skid-steer ---------------------------------------------------------------------------------
+
+SKID = dict(wheel_radius=0.1, half_length=0.25, half_track=0.3)
+
+
+def _skid(ground, **kw):
+    return wmrdyn.SkidSteer(RigidBody(20.0, 1.0, (0.0, 0.0)), *SKID.values(), wheel_spin_inertia=0.01, ground=ground, **kw)
+
+
+def test_a_skid_steer_needs_a_tyre_law():
+    with pytest.raises(ValueError, match="ground: a skid-steer turns only by slipping"):
+        wmrdyn.SkidSteer(CHASSIS, 0.1, 0.25, 0.3, wheel_spin_inertia=0.01)
+    robot = _skid(Coulomb(0.6))
+    assert robot.n_inputs == 2 and robot.coupled == ((0, 2), (1, 3))
+    assert sl.spin_groups(robot) == [[0, 2], [1, 3]]
+    with pytest.raises(ValueError, match="coupled: wheels geared together are modelled on a tyre law only"):
+        WheeledRobot(CHASSIS, robot.wheels, coupled=[(0, 2), (1, 3)])
+
+
+def test_turning_in_place_takes_the_torque_of_coulomb_friction():
+    """Kozlowski and Pazderski's turning in place, on Coulomb friction: each wheel slides at the same
+    speed, its force mu F_z against its slip; the yaw balance b |F_x| = a |F_y| then fixes the tread's
+    slip, and each side's motor takes T = R mu m g a / (2 sqrt(a^2 + b^2)) [N m] at any yaw rate (to the
+    regularization's (v_eps / v)^2). The model's steady state, found by a root-finder, against it."""
+    mu, m, g = 0.6, 20.0, 9.81
+    R, a, b = SKID.values()
+    robot = _skid(Coulomb(mu, slip_speed=1e-3))
+    assert robot.gravity == g
+    Z, P = sl.layout(robot), tuple(sl.parameters(robot)[0])
+    module = sl.specialized(Z)
+    for r in (0.5, 2.0):
+        def residual(x):
+            T, wL = x
+            d = module.rate(Z, P, (0.0, 0.0, 0.0, 0.0, 0.0, r, wL, -wL), (-T, T, 0.0, 0.0, 0.0), (0.0,) * 5, 1.0, 0.0)
+            return [d[5], d[6]]
+
+        T, wL = fsolve(residual, [3.0, -r * b / R], xtol=1e-13)
+        d = module.rate(Z, P, (0.0, 0.0, 0.0, 0.0, 0.0, r, wL, -wL), (-T, T, 0.0, 0.0, 0.0), (0.0,) * 5, 1.0, 0.0)
+        assert max(abs(x) for x in d[3:]) < 1e-8  # u, v, r and both spins steady
+        assert T == pytest.approx(R * mu * m * g * a / (2 * np.hypot(a, b)), rel=1e-4)
+        # the tread slips by r a^2 / b beyond the wheel's own motion: -r b - R omega_L = r a^2 / b
+        assert -r * b - R * wL == pytest.approx(r * a * a / b, rel=1e-4)
+
+
+def test_a_turning_skid_steer_keeps_its_centre_of_rotation_within_the_wheelbase():
+    """Driven harder on the right, it turns left; its instantaneous centre of rotation x_ICR = -v / r
+    (Kozlowski and Pazderski) stays between the axles, and each side's tread runs faster than the
+    ground under it on the driven side (the side ICRs lie outside the wheels)."""
+    robot = _skid(MagicFormula(10.0, 1.9, 0.8, 0.97, lateral=(8.0, 1.3, 0.8, -0.5)), cg_height=0.1)
+    res = wmrdyn.simulate(robot, duration=3.0, dt=2e-5, wheel_torques=(1.0, 2.5), save_every=500, backend=BACKEND, progress=False)
+    u, v, r = res.velocity[-1]
+    assert r > 0.1 and u > 0.05
+    x_icr = -v / r
+    assert -SKID["half_length"] < x_icr < SKID["half_length"]
+    R, b = SKID["wheel_radius"], SKID["half_track"]
+    wL, wR = res.extra["wheel_rates"][-1, 0], res.extra["wheel_rates"][-1, 1]
+    y_left, y_right = (u - R * wL) / r, (u - R * wR) / r  # where the body moves at each tread's speed
+    assert y_right < -b and y_left > -b  # the right tread's ICR outside the right wheels
+    assert np.all(res.extra["tyre_dissipation"] >= -1e-12)

@@ -22,6 +22,7 @@ EXPECTED = {
     "mecanum.toml": wmrdyn.Mecanum,
     "omni3.toml": wmrdyn.Omni3,
     "car-like.toml": wmrdyn.CarLike,
+    "skid-steer.toml": wmrdyn.SkidSteer,
     "custom.toml": wmrdyn.WheeledRobot,
 }
 
@@ -50,7 +51,7 @@ def _dd(robot="", rest=""):
 
 
 def test_there_is_one_example_per_preset():
-    assert sorted(p.name for p in EXAMPLES.glob("*.toml")) == sorted(EXPECTED) + ["rigid-body.toml"]
+    assert sorted(p.name for p in EXAMPLES.glob("*.toml")) == sorted([*EXPECTED, "rigid-body.toml"])
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
@@ -66,9 +67,15 @@ def test_each_example_runs_through_the_cli(name, tmp_path, capsys):
     assert traj.extra["wheel_torques"].shape == (len(traj), robot.n_inputs)
     if robot.steering_size:
         assert traj.extra["steering"].shape == (len(traj), robot.steering_size)
-    # the file's energy balance: T(end) - T(0) equals the work of the wheel torques
+    # the file's energy balance: T(end) - T(0) equals the work of the wheel torques (on a tyre law, the
+    # work put in less what the tyres dissipate)
     dT = traj.kinetic_energy[-1] - traj.kinetic_energy[0]
-    assert abs(dT - traj.work[-1]) < 1e-4 * max(1.0, abs(dT))
+    if robot.ground is None:
+        assert abs(dT - traj.work[-1]) < 1e-4 * max(1.0, abs(dT))
+    else:
+        net = traj.extra["input_power"].reshape(len(traj)) - traj.extra["tyre_dissipation"].sum(axis=-1)
+        work = np.sum(0.5 * (net[1:] + net[:-1]) * np.diff(traj.t))
+        assert abs(dT - work) < 1e-4 * max(1.0, abs(dT))
 
 
 def test_an_example_runs_as_a_subprocess(tmp_path):

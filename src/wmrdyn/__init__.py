@@ -7,7 +7,7 @@ The symbolic derivations live in ``wmrdyn.symbolic`` (import it explicitly; it l
 
 from .model.body import CentroidAcceleration, RigidBody
 from .model.closed_form import constant_force_motion, torque_free_motion
-from .wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3
+from .wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3, SkidSteer
 from .engine.inputs import InputTable
 from .engine.integrators import RK4, RK45, Euler
 from .model.kinematics import body_to_world, body_to_world_rate, pose_rate, world_to_body_velocity
@@ -50,6 +50,7 @@ __all__ = [
     "Mecanum",
     "Omni3",
     "CarLike",
+    "SkidSteer",
     "LinearTyre",
     "MagicFormula",
     "Coulomb",

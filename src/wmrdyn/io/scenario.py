@@ -39,7 +39,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from ..model.body import RigidBody
-from ..wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3
+from ..wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3, SkidSteer
 from ..engine.inputs import Constant, InputTable
 from ..engine.integrators import INTEGRATORS
 from ..wheeled.robot import WheeledRobot
@@ -67,6 +67,7 @@ TEMPLATES: dict[str, str] = {
     "mecanum": "four mecanum wheels: driving sideways while turning",
     "omni3": "three omni wheels 120 deg apart",
     "car-like": "rear-wheel drive with Ackermann steering",
+    "skid-steer": "four wheels, each side's two geared together, turning by slipping (on Coulomb friction)",
     "custom": "a [[wheels]] list: two driven wheels and a castor",
 }
 """The commented scenario templates, one per robot type: name -> what it shows.
@@ -411,6 +412,7 @@ ROBOT_TYPES: dict[str, Callable[..., Any]] = {
     "mecanum": _preset(Mecanum, ("half_length", "half_width")),
     "omni3": _preset(Omni3, ("radius",)),
     "car-like": _preset(CarLike, ("wheelbase", "half_track")),
+    "skid-steer": _preset(SkidSteer, ("half_length", "half_track")),
 }
 
 

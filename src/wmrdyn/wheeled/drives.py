@@ -16,7 +16,7 @@ from .robot import WheeledRobot
 from .steering import AckermannSteering
 from .wheels import FixedWheel, SteerableWheel, SwedishWheel, _nonnegative, _positive
 
-__all__ = ["DifferentialDrive", "Mecanum", "Omni3", "CarLike"]
+__all__ = ["DifferentialDrive", "Mecanum", "Omni3", "CarLike", "SkidSteer"]
 
 
 def _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia) -> dict:
@@ -210,3 +210,51 @@ class CarLike(_Preset):
             SteerableWheel((L, -t), 0.0, R, driven=False, **opts),
         ]
         super().__init__(chassis, wheels, linkage=AckermannSteering(L, t), ground=ground, cg_height=cg_height)
+
+
+class SkidSteer(_Preset):
+    """Four wheels at (+-half_length, +-half_track) around B, all rolling along x_B, each side's two geared
+    together; it turns by slipping, so it needs a tyre law.
+
+    Wheels ordered [front_left, front_right, rear_left, rear_right]; the two on each side spin at one
+    rate (``coupled`` [(0, 2), (1, 3)]), driven by one motor: ``wheel_torques = [left, right]``
+    [N m]. With ideal rolling the four fixed wheels would allow straight motion alone (their no-slip
+    rows v + r x = 0 at x = +-half_length leave v = r = 0), so ``ground=None`` is refused. The model
+    of Kozlowski and Pazderski (2004): each wheel's lateral slip is what lets it turn.
+
+    Parameters
+    ----------
+    chassis : RigidBody
+        The chassis alone (mass [kg], yaw inertia about its centroid [kg m^2], centroid [m] in B).
+    wheel_radius : float
+        R [m], > 0.
+    half_length : float
+        a [m], > 0: from B forward to the front axle (and back to the rear one).
+    half_track : float
+        b [m], > 0: from B to the left (and right) wheels.
+    wheel_mass, wheel_spin_inertia, wheel_yaw_inertia : float
+        Per wheel [kg, kg m^2, kg m^2]: mass and yaw inertia >= 0 (default 0), spin inertia > 0.
+    ground : tyre law or sequence of tyre laws
+        The law of every wheel, or one per wheel (:mod:`wmrdyn.wheeled.tyres`); required.
+    cg_height : float
+        h [m] >= 0, the centroid's height above the ground, for the load transfer (default 0).
+    """
+
+    _params = ("wheel_radius", "half_length", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
+    _wheel_names = ("front_left", "front_right", "rear_left", "rear_right")
+    _field_names = {**_WHEEL_FIELDS, "position": ("half_length", "half_track")}
+
+    def __init__(self, chassis: RigidBody, wheel_radius, half_length, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0):
+        if ground is None:
+            raise ValueError(
+                "ground: a skid-steer turns only by slipping (with ideal rolling its fixed wheels at +-half_length allow "
+                "straight motion alone); give it a tyre law, e.g. ground=wmrdyn.Coulomb(0.6) or wmrdyn.LinearTyre(10, 8)"
+            )
+        R = _positive("wheel_radius", wheel_radius)
+        a = _positive("half_length", half_length)
+        b = _positive("half_track", half_track)
+        opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
+        self._keep(wheel_radius=R, half_length=a, half_track=b, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
+        wheels = [FixedWheel((a, b), 0.0, R, **opts), FixedWheel((a, -b), 0.0, R, **opts),
+                  FixedWheel((-a, b), 0.0, R, driven=False, **opts), FixedWheel((-a, -b), 0.0, R, driven=False, **opts)]  # fmt: skip
+        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height, coupled=[(0, 2), (1, 3)])

@@ -113,6 +113,10 @@ class WheeledRobot:
     cg_height : float
         h [m] >= 0: the composite centroid's height above the ground, for the longitudinal and lateral
         load transfer on a tyre law (default 0: static loads).
+    coupled : sequence of sequences of int
+        Groups of wheels (indices) geared together, spinning at one rate (a skid-steer's sides), on a
+        tyre law only: each group is one spin state, driven by the motor of its one driven wheel (the
+        others in it are not driven). Default: none.
 
     Attributes
     ----------
@@ -128,6 +132,8 @@ class WheeledRobot:
         As given [m/s^2].
     cg_height : float
         As given [m].
+    coupled : tuple of tuples of int
+        As given.
     body : RigidBody
         The composite body: chassis plus the wheel masses at their centres (total mass, centroid,
         yaw inertia by the parallel-axis theorem, plus the wheels' yaw inertias); its D and n(xi).
@@ -143,7 +149,7 @@ class WheeledRobot:
         For a layout that cannot move: degree of mobility 0.
     """
 
-    def __init__(self, chassis: RigidBody, wheels: Sequence, *, linkage=None, ground=None, gravity=GRAVITY, cg_height=0.0):
+    def __init__(self, chassis: RigidBody, wheels: Sequence, *, linkage=None, ground=None, gravity=GRAVITY, cg_height=0.0, coupled=()):
         if not isinstance(chassis, RigidBody):
             raise TypeError(f"chassis: expected a RigidBody, got {type(chassis).__name__}")
         wheels = tuple(wheels)
@@ -211,6 +217,7 @@ class WheeledRobot:
             raise ValueError(f"cg_height: expected one number >= 0 [m], got {check._show(h)}")
         set_(self, "cg_height", float(h))
         set_(self, "ground", check_ground(self, ground))
+        set_(self, "coupled", _coupled(self, coupled))
 
     def __setattr__(self, name, value):
         raise AttributeError(f"{type(self).__name__} is immutable: cannot set {name!r}")
@@ -943,6 +950,29 @@ def _check_admissible(robot: WheeledRobot, xi, s, *, per_robot: bool = False) ->
 
 def _fmt(x) -> str:
     return "(" + ", ".join(f"{float(v):.6g}" for v in x) + ")"
+
+
+def _coupled(robot, coupled) -> tuple:
+    """``coupled`` as a tuple of tuples of wheel indices, or a ValueError naming it (see the class)."""
+    try:
+        groups = tuple(tuple(int(i) for i in group) for group in coupled)
+    except (TypeError, ValueError):
+        raise ValueError(f"coupled: expected groups of wheel indices such as [(0, 2), (1, 3)], got {check._show(coupled)}") from None
+    if groups and robot.ground is None:
+        raise ValueError("coupled: wheels geared together are modelled on a tyre law only (give ground=...)")
+    seen = set()
+    for group in groups:
+        if len(group) < 2 or len(set(group)) != len(group):
+            raise ValueError(f"coupled: each group needs two or more different wheels, got {group}")
+        for i in group:
+            if not 0 <= i < len(robot.wheels) or robot.wheels[i].is_castor:
+                raise ValueError(f"coupled: {i} is not the index of a wheel that touches the ground (not a castor)")
+            if i in seen:
+                raise ValueError(f"coupled: wheel {i} is in two groups")
+            seen.add(i)
+        if sum(1 for i in group if robot.wheels[i].driven) > 1:
+            raise ValueError(f"coupled: the group {group} has more than one driven wheel; one motor drives a group (set driven=False on the others)")
+    return groups
 
 
 def _composite_body(chassis: RigidBody, wheels) -> RigidBody | None:

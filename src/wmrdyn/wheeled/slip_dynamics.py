@@ -34,13 +34,15 @@ Kinetic energy T = 1/2 xi^T D xi + 1/2 sum_j I_j omega_j^2 + sum_i I_yaw,i (r be
 and dT/dt = w . omega_d + xi . tau + sum_i tau_steer,i beta_dot_i - sum_j P_j, with P_j >= 0 the power
 tyre j dissipates (:func:`~wmrdyn.wheeled.tyres.dissipated_power`).
 
-State y = (x, y, psi, u, v, r, s_0 .. s_{k-1}, omega_0 .. omega_{n_g-1}) (pose of B in I, xi in B, the
-steering states, the spin rates [rad/s] of the ground wheels: every wheel but the castors, in wheel
-order). Inputs u = (w_0 .. w_{n_in-1}, tau_x, tau_y, tau_z, sdot_0 .. sdot_{k-1}), as for ideal rolling.
+State y = (x, y, psi, u, v, r, s_0 .. s_{k-1}, omega_0 .. omega_{n_s-1}) (pose of B in I, xi in B, the
+steering states, the spin rates [rad/s]: one per ground wheel (every wheel but the castors, in wheel
+order), or one per group of wheels geared together (``coupled=``: a skid-steer's side), whose spin obeys
+(sum I_j) omega_dot = w - sum_j R_e,j F_x,j over its wheels). Inputs u = (w_0 .. w_{n_in-1}, tau_x, tau_y, tau_z, sdot_0 .. sdot_{k-1}), as for ideal rolling.
 
-Layout Z: Z[0] n_in, Z[1] k, Z[2] n_g, Z[3] 1 with load transfer (h > 0), Z[5] linkage (0 independent,
-1 Ackermann), Z[6] ns steerable wheels (Z[4], Z[7] are 0), then four per ground wheel j: Z[8 + 4 j] its steering column (or -1),
-Z[9 + 4 j] its wheel-torque index (or -1), Z[10 + 4 j] its law's kind, Z[11 + 4 j] 1 for a Swedish wheel.
+Layout Z: Z[0] n_in, Z[1] k, Z[2] n_g, Z[3] 1 with load transfer (h > 0), Z[4] the spin states, Z[5]
+linkage (0 independent, 1 Ackermann), Z[6] ns steerable wheels (Z[7] is 0), then five per ground wheel
+j: Z[8 + 5 j] its steering column (or -1), Z[9 + 5 j] its spin's wheel-torque index (or -1), Z[10 + 5 j]
+its law's kind, Z[11 + 5 j] 1 for a Swedish wheel, Z[12 + 5 j] its spin state.
 
 Parameters P, one row per robot: P[0..3] m, D_02, D_12, D_22 of the composite body; P[4], P[5] the
 Ackermann wheelbase and half track (0 otherwise); P[6 + i] I_yaw of steerable wheel i; then
@@ -78,6 +80,21 @@ def _linkage_kind(robot) -> int:
     return kind
 
 
+def spin_groups(robot) -> list[list[int]]:
+    """The spin states of ``robot`` on its tyre law: for each, the ground wheels (indices among the
+    ground wheels) that it turns: one wheel each, or the wheels geared together (``coupled=``)."""
+    ground = _ground_wheels(robot)
+    groups, seen = [], set()
+    for j, i in enumerate(ground):
+        if j in seen:
+            continue
+        partners = next((g for g in robot.coupled if i in g), (i,))
+        members = [ground.index(q) for q in partners]
+        seen.update(members)
+        groups.append(members)
+    return groups
+
+
 def _law(robot, j: int) -> TyreLaw:
     """The tyre law of ground wheel j."""
     return robot.ground[j] if isinstance(robot.ground, tuple) else robot.ground
@@ -86,11 +103,14 @@ def _law(robot, j: int) -> TyreLaw:
 def layout(robot) -> tuple[int, ...]:
     """Z of ``robot`` on its tyre law (see the module)."""
     ground = _ground_wheels(robot)
-    Z = [robot.n_inputs, robot.steering_size, len(ground), int(robot.cg_height > 0), 0, _linkage_kind(robot), len(robot._steerable), 0]
+    groups = spin_groups(robot)
+    spin = {j: g for g, members in enumerate(groups) for j in members}
+    Z = [robot.n_inputs, robot.steering_size, len(ground), int(robot.cg_height > 0), len(groups), _linkage_kind(robot), len(robot._steerable), 0]
     for j, i in enumerate(ground):
         col = robot._steerable.index(i) if i in robot._steerable else -1
-        torque = robot._driven.index(i) if i in robot._driven else -1
-        Z += [col, torque, int(_law(robot, j).kind), int(robot.wheels[i].kind == "swedish")]
+        driven = [ground[q] for q in groups[spin[j]] if ground[q] in robot._driven]  # the group's motor
+        torque = robot._driven.index(driven[0]) if driven else -1
+        Z += [col, torque, int(_law(robot, j).kind), int(robot.wheels[i].kind == "swedish"), spin[j]]
     return tuple(int(z) for z in Z)
 
 
@@ -206,16 +226,16 @@ def contact(Z, P, y, u, du, j, sd, cd):
     k, ns = Z[1], Z[6]
     base = 6 + ns + WHEEL_PARAMETERS * j
     X, Y, ct, st = P[base], P[base + 1], P[base + 2], P[base + 3]
-    col = Z[8 + 4 * j]
+    col = Z[8 + 5 * j]
     if col >= 0:  # theta = alpha + beta: turn the direction by beta
         cb, sb, bd, bdd = _beta(Z, P, y, u, du, col, sd, cd)
         ct, st = ct * cb - st * sb, st * cb + ct * sb
     vx, vy = contact_velocity(X, Y, ct, st, y[3], y[4], y[5])
-    tread = P[base + 4] * y[6 + k + j]
+    tread = P[base + 4] * y[6 + k + Z[12 + 5 * j]]
     kappa, alpha, vref = slip(vx, vy, tread, P[base + 6 + N_TYRE_PARAMETERS - 1])
-    if Z[11 + 4 * j] == 1:  # a Swedish wheel: the rollers leave the lateral direction free
+    if Z[11 + 5 * j] == 1:  # a Swedish wheel: the rollers leave the lateral direction free
         alpha = 0.0 * alpha
-    fx, fy = tyre_forces(Z[10 + 4 * j], P, base + 6, kappa, alpha, 1.0 + 0.0 * vx, vref)
+    fx, fy = tyre_forces(Z[10 + 5 * j], P, base + 6, kappa, alpha, 1.0 + 0.0 * vx, vref)
     return ct, st, vx, vy, tread, kappa, alpha, fx, fy
 
 
@@ -309,33 +329,43 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
     L.append("    a0, a1, a2 = body_solve(P, f0, f1, f2)")
     if not records:
         spins = []
-        for j in range(n_g):
-            base = 6 + ns + WHEEL_PARAMETERS * j
-            torque = Z[9 + 4 * j]
+        for members in _members(Z):  # I_g omega_dot_g = w_g - sum_j R_e,j F_x,j over the wheels it turns
+            torque = Z[9 + 5 * members[0]]
             w = f"u[{torque}]" if torque >= 0 else "0.0"
-            spins.append(f"({w} - P[{base + 4}] * Fx{j}) / P[{base + 5}]")
+            blocks = [6 + ns + WHEEL_PARAMETERS * j for j in members]
+            drag = " + ".join(f"P[{b + 4}] * Fx{j}" for j, b in zip(members, blocks))
+            inertia = " + ".join(f"P[{b + 5}]" for b in blocks)
+            spins.append(f"({w} - ({drag})) / ({inertia})")
         steer = [f"u[{n_in + 3 + q}] + z" for q in range(k)]
         out = ["c * vu - s * vv", "s * vu + c * vv", "vr", "a0", "a1", "a2"] + steer + spins
         return L + ["    return (" + ", ".join(out) + ",)"]
     # T = 1/2 xi^T D xi + 1/2 sum I_j omega_j^2 + sum_i I_yaw,i (r beta_dot_i + 1/2 beta_dot_i^2)
     L.append("    T = 0.5 * (m * (vu * vu + vv * vv) + 2.0 * vr * (d02 * vu + d12 * vv) + P[3] * vr * vr)")
     for j in range(n_g):
-        base = 6 + ns + WHEEL_PARAMETERS * j
-        L.append(f"    T = T + 0.5 * P[{base + 5}] * y[{6 + k + j}] * y[{6 + k + j}]")
+        base, g = 6 + ns + WHEEL_PARAMETERS * j, 6 + k + Z[12 + 5 * j]
+        L.append(f"    T = T + 0.5 * P[{base + 5}] * y[{g}] * y[{g}]")
     for i in range(ns):
         L.append(f"    T = T + P[{6 + i}] * (vr * bd{i} + 0.5 * bd{i} * bd{i})")
     # the power put in: w . omega + tau . xi + sum_i tau_steer,i beta_dot_i
     L.append(f"    Pin = u[{n_in}] * vu + u[{n_in + 1}] * vv + u[{n_in + 2}] * vr")
-    for j in range(n_g):
-        torque = Z[9 + 4 * j]
+    for g, members in enumerate(_members(Z)):
+        torque = Z[9 + 5 * members[0]]
         if torque >= 0:
-            L.append(f"    Pin = Pin + u[{torque}] * y[{6 + k + j}]")
+            L.append(f"    Pin = Pin + u[{torque}] * y[{6 + k + g}]")
     for i in range(ns):
         L.append(f"    ts{i} = P[{6 + i}] * (a2 + bdd{i})")
         L.append(f"    Pin = Pin + ts{i} * bd{i}")
     out = ["t0", "t1", "t2", "T"] + [f"w{j}[{q}]" for j in range(n_g) for q in range(6)]
     out += [f"ts{i}" for i in range(ns)] + ["Pin"]
     return L + ["    return (" + ", ".join(out) + ",)"]
+
+
+def _members(Z: tuple) -> list[list[int]]:
+    """The ground wheels of each spin state, from the layout."""
+    groups = [[] for _ in range(Z[4])]
+    for j in range(Z[2]):
+        groups[Z[12 + 5 * j]].append(j)
+    return groups
 
 
 def check_ground(robot, ground) -> TyreLaw | None:
@@ -382,6 +412,9 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
     k, n_in = robot.steering_size, robot.n_inputs
     ground = _ground_wheels(robot)
     n_g, ns = len(ground), len(robot._steerable)
+    groups = spin_groups(robot)
+    n_s = len(groups)
+    of_wheel = [next(g for g, members in enumerate(groups) if j in members) for j in range(n_g)]
 
     def start(values):
         eta, xi = values["pose"], values["velocity"]
@@ -389,15 +422,17 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         Nr = max(x.shape[0] if x.ndim == 2 else 1 for x in (eta, xi, s0) + ((values["wheel_rates"],) if "wheel_rates" in values else ()))
         eta, xi, s0 = (np.broadcast_to(x, (Nr, x.shape[-1])) for x in (eta, xi, s0))
         if "wheel_rates" in values:
-            omega = np.broadcast_to(values["wheel_rates"], (Nr, n_g))
-        else:  # free rolling: R_e omega = the contact's speed along rho
+            omega = np.broadcast_to(values["wheel_rates"], (Nr, n_s))
+        else:  # free rolling: R_e omega = the contact's speed along rho (of a group's first wheel)
             beta = robot.steering_angles(s0) if k else np.zeros((Nr, 0))
-            omega = np.empty((Nr, n_g))
-            for j, i in enumerate(ground):
+            omega = np.empty((Nr, n_s))
+            for g, members in enumerate(groups):
+                j = members[0]
+                i = ground[j]
                 theta = robot._alpha[i] + robot._rate_offset[i] + (beta[:, robot._steerable.index(i)] if i in robot._steerable else 0.0)
                 c, s = np.cos(theta), np.sin(theta)
                 vx, _ = contact_velocity(robot._X[i], robot._Y[i], c, s, xi[:, 0], xi[:, 1], xi[:, 2])
-                omega[:, j] = vx / robot._rate_scale[i]
+                omega[:, g] = vx / robot._rate_scale[i]
         return np.concatenate([eta, xi, s0, omega], axis=-1)
 
     def finish(t, samples, inputs, slopes, records):
@@ -406,7 +441,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         per_wheel = records[:, :, 4 : 4 + 6 * n_g].reshape(N_, K, n_g, 6)
         extra = {
             "wheel_torques": w,
-            "wheel_rates": samples[:, :, 6 + k : 6 + k + n_g],
+            "wheel_rates": samples[:, :, [6 + k + g for g in of_wheel]],
             "slip_ratios": per_wheel[..., 0],
             "slip_angles": per_wheel[..., 1],
             "longitudinal_forces": per_wheel[..., 2],
@@ -427,7 +462,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
     if k:
         extras += (("steering", k), ("steering_rates", k), ("steering_angles", ns), ("steering_torques", ns))
     inputs = (("wheel_torques", n_in), ("tau", 3)) + ((("steering_rates", k),) if k else ())
-    names = ("x", "y", "psi", "u", "v", "r") + tuple(f"s_{j}" for j in range(k)) + tuple(f"omega_{j}" for j in range(n_g))
+    names = ("x", "y", "psi", "u", "v", "r") + tuple(f"s_{j}" for j in range(k)) + tuple(f"omega_{g}" for g in range(n_s))
     return Dynamics(
         name="a wheeled robot on a tyre law",
         state=names,
@@ -435,7 +470,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         layout=Z,
         params=params,
         inputs=inputs,
-        initial=((("steering", k),) if k else ()) + (("wheel_rates", n_g),),
+        initial=((("steering", k),) if k else ()) + (("wheel_rates", n_s),),
         start=start,
         rate=module.rate,
         saved=nothing_saved,
