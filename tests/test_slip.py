@@ -157,14 +157,12 @@ def test_power_balance_and_dissipation_never_negative(law):
                           save_every=5, backend=BACKEND, progress=False)  # fmt: skip
     P = res.extra["tyre_dissipation"]
     assert np.all(P >= -1e-12)
-    omega = res.extra["wheel_rates"]
-    ground_driven = [robot._driven.index(i) for i in robot._driven]
-    power = np.sum(res.extra["wheel_torques"] * omega[:, [i for i in robot._driven]], axis=-1) - P.sum(axis=-1)
+    omega = res.extra["wheel_rates"]  # one per wheel (no castors): the driven wheels' columns take the torques
+    power = np.sum(res.extra["wheel_torques"] * omega[:, list(robot._driven)], axis=-1) - P.sum(axis=-1)
     beta_dot = robot._beta_rates(res.extra["steering"], res.extra["steering_rates"])
     power = power + np.sum(res.extra["steering_torques"] * beta_dot, axis=-1)
     work = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(res.t))])
     dT = res.kinetic_energy - res.kinetic_energy[0]
-    assert ground_driven == list(range(robot.n_inputs))
     assert np.max(np.abs(dT - work)) <= 1e-6 * max(np.max(np.abs(work)), 1e-9)
 
 
