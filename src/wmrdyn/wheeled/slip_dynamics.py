@@ -125,8 +125,7 @@ def normal_loads(robot) -> np.ndarray:
     polygon), is refused with a ValueError.
     """
     body, g = robot.body, robot.gravity
-    supports = [i for i, w in enumerate(robot.wheels)]
-    X, Y = robot._X[supports], robot._Y[supports]
+    X, Y = robot._X, robot._Y  # every wheel is a support, castors included
     A = np.stack([np.ones_like(X), X, Y])
     m = np.atleast_1d(np.asarray(body.mass, dtype=float))
     xb, yb = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (body.x_bc, body.y_bc))
@@ -145,11 +144,11 @@ def normal_loads(robot) -> np.ndarray:
     if np.any(F < -1e-12 * W[:, None]):
         r, j = np.unravel_index(np.argmin(F / W[:, None]), F.shape)
         raise ValueError(
-            f"ground: the centroid lies outside the support polygon; {robot._wheel_label(supports[j])} "
+            f"ground: the centroid lies outside the support polygon; {robot._wheel_label(j)} "
             f"would carry {F[r, j]:.6g} N (it would lift off)"
         )
     ground = _ground_wheels(robot)
-    return np.maximum(F[:, [supports.index(i) for i in ground]], 0.0)
+    return np.maximum(F[:, list(ground)], 0.0)
 
 
 def _transfer(robot) -> np.ndarray:
