@@ -8,8 +8,8 @@ The platform: chassis 20 kg, yaw inertia 1 kg m^2, centroid at B; wheels R = 0.1
 MuJoCo: a joint equality between them), friction mu = 0.6 (wmrdyn: ``Coulomb(0.6, slip_speed=0.01)``;
 MuJoCo: elliptic friction cones, sliding friction only). Torques [left, right] = [3, 3] N m for 0.2 s,
 then [-2, 6] N m: forward, then a left turn. Each runs at the step it needs: wmrdyn RK4 at 4e-4 s
-(under the model's stable-step estimate, 4.3e-4 s), MuJoCo ``implicitfast`` at its usual 1e-3 s. Speed is
-compared as simulated robot-seconds per wall-clock second.
+(under the model's stable-step estimate, 4.3e-4 s) or the linearly implicit ROS2 at 1e-3 s, MuJoCo
+``implicitfast`` at its usual 1e-3 s. Speed is compared as simulated robot-seconds per wall-clock second.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 M, I, R, A, B, W_M, W_I, MU = 20.0, 1.0, 0.1, 0.25, 0.3, 0.5, 0.01, 0.6
-DT_OURS, DT_MUJOCO = 4e-4, 1e-3
+DT_OURS, DT_ROS2, DT_MUJOCO = 4e-4, 1e-3, 1e-3
 SIZES = {"full": dict(duration=1.0, robots=1000, mujoco_robots=100, repeats=3), "smoke": dict(duration=0.02, robots=4, mujoco_robots=2, repeats=1)}
 
 
@@ -64,12 +64,13 @@ def ours_robot(n: int = 1):
     return wmrdyn.SkidSteer(chassis, R, A, B, wheel_mass=W_M, wheel_spin_inertia=W_I, ground=wmrdyn.Coulomb(MU, slip_speed=0.01))
 
 
-def ours(duration: float, n: int, save_every: int = 0, threads=None, backend="numba"):
+def ours(duration: float, n: int, save_every: int = 0, threads=None, backend="numba", method="rk4"):
     import wmrdyn
 
     table = wmrdyn.InputTable([0.0, 0.2 - 1e-9, 0.2, max(duration, 0.2 + 1e-9)], [[3.0, 3.0], [3.0, 3.0], [-2.0, 6.0], [-2.0, 6.0]], name="wheel_torques")
-    return wmrdyn.simulate_batch(ours_robot(n), duration=duration, dt=DT_OURS, wheel_torques=table, save_every=save_every,
-                                 threads=threads, backend=backend, progress=False)  # fmt: skip
+    dt = DT_ROS2 if method == "ros2" else DT_OURS
+    return wmrdyn.simulate_batch(ours_robot(n), duration=duration, dt=dt, wheel_torques=table, save_every=save_every,
+                                 threads=threads, backend=backend, method=method, progress=False)  # fmt: skip
 
 
 def mujoco_run(duration: float, n: int, threads: int = 1):
@@ -114,8 +115,11 @@ def section(smoke: bool = False, threads_all: int = 1) -> list[str]:
     ours(duration, 1, backend=backend)  # warm-up: the compile or the cache load
     rows = []
     for threads in sorted({1, threads_all}):
-        wall = min(_timed(lambda: ours(duration, N, threads=threads if backend == "numba" else None, backend=backend)) for _ in range(size["repeats"]))
+        th = threads if backend == "numba" else None
+        wall = min(_timed(lambda: ours(duration, N, threads=th, backend=backend)) for _ in range(size["repeats"]))
         rows.append((f"wmrdyn simulate_batch, {N} skid-steers, Coulomb tyres, RK4 dt = {DT_OURS:g} s, final state only", threads, N * duration / wall))
+        wall = min(_timed(lambda: ours(duration, N, threads=th, backend=backend, method="ros2")) for _ in range(size["repeats"]))
+        rows.append((f"wmrdyn simulate_batch, {N} skid-steers, Coulomb tyres, ROS2 dt = {DT_ROS2:g} s, final state only", threads, N * duration / wall))
         wall_m = min(mujoco_run(duration, Nm, threads)[0] for _ in range(size["repeats"]))
         rows.append((f"mujoco.rollout, {Nm} skid-steers, cylinder wheels, implicitfast dt = {DT_MUJOCO:g} s", threads, Nm * duration / wall_m))
     L += ["| contender | threads | simulated robot-seconds per second | vs mujoco.rollout, same threads |", "| --- | --- | --- | --- |"]
@@ -127,8 +131,10 @@ def section(smoke: bool = False, threads_all: int = 1) -> list[str]:
     _, states = mujoco_run(duration, 1)
     mj = _mujoco_pose(states[0])
     end_ours, end_mj = one.pose[0, -1], mj[-1]
+    implicit = ours(duration, 1, backend=backend, method="ros2").final_pose[0]
     L += [
         "",
+        f"ROS2 at {DT_ROS2:g} s ends {np.max(np.abs(implicit - end_ours)):.2g} (m or rad) from RK4 at {DT_OURS:g} s.",
         f"One robot after {duration:g} s: wmrdyn (x, y, psi) = ({end_ours[0]:.3f} m, {end_ours[1]:.3f} m, {end_ours[2]:.3f} rad), "
         f"MuJoCo ({end_mj[0]:.3f} m, {end_mj[1]:.3f} m, {end_mj[2]:.3f} rad).",
         "",

@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import _validate as check
 
-__all__ = ["Integrator", "FixedStep", "Euler", "RK4", "RK45", "Radau", "INTEGRATORS", "get_integrator"]
+__all__ = ["Integrator", "FixedStep", "Euler", "RK4", "ROS2", "RK45", "Radau", "INTEGRATORS", "get_integrator"]
 
 VectorField = Callable[[float, np.ndarray], np.ndarray]
 
@@ -100,6 +100,55 @@ class RK4(FixedStep):
         k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
         k4 = f(t + h, y + h * k3)
         return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+ROS2_GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
+"""gamma of ROS2: 1 + 1/sqrt(2), which makes the method L-stable."""
+
+ROS2_EPS = 1.4901161193847656e-08
+"""The relative increment of the Jacobian's forward differences: sqrt of the float64 epsilon."""
+
+
+@dataclass(frozen=True)
+class ROS2(FixedStep):
+    """The linearly implicit Rosenbrock method ROS2 (Verwer, Spee, Blom and Hundsdorfer 1999), order 2,
+    two stages, one Jacobian and one LU factorization per step, L-stable: for stiff models (wheels on
+    stiff tyres) at a step far longer than an explicit method's stable step.
+
+        (I - gamma h W) k1 = f(t, y) + gamma h f_t
+        (I - gamma h W) k2 = f(t + h, y + h k1) - 2 k1 - gamma h f_t
+        y+ = y + h (3/2 k1 + 1/2 k2),   gamma = 1 + 1/sqrt(2)
+
+    (the autonomous form on (y, t), whose Jacobian has the column f_t = df/dt). ROS2 is a W-method: it
+    is of order 2 whatever the matrix W, and stable when W holds the stiff part of the Jacobian df/dy;
+    f_t keeps the order of a stiff component driven by a time-dependent force (without it, the
+    Prothero-Robinson equation loses an order). Here W = df/dy and f_t by forward differences
+    (increments sqrt(eps) max(1, |y_q|) and sqrt(eps) max(1, |t|)).
+    The engine's fused step (``method="ros2"``) forms W only on the states a model marks stiff
+    (``Dynamics.options["stiff"]``, every state by default) and solves with its own pivoted LU.
+    """
+
+    name: ClassVar[str] = "ros2"
+    order: ClassVar[int] = 2
+
+    def step(self, f, t, y, h):
+        k1 = f(t, y)
+        n = y.size
+        W = np.empty((n, n))
+        flat = y.reshape(-1)
+        for q in range(n):
+            yq = flat.copy()
+            e = ROS2_EPS * max(1.0, abs(flat[q]))
+            yq[q] += e
+            e = yq[q] - flat[q]
+            W[:, q] = (f(t, yq.reshape(y.shape)).reshape(-1) - k1.reshape(-1)) / e
+        e = ROS2_EPS * max(1.0, abs(t))
+        e = (t + e) - t
+        ft = ROS2_GAMMA * h * (f(t + e, y).reshape(-1) - k1.reshape(-1)) / e  # gamma h df/dt
+        M = np.eye(n) - ROS2_GAMMA * h * W
+        a = np.linalg.solve(M, k1.reshape(-1) + ft)
+        b = np.linalg.solve(M, f(t + h, y + h * a.reshape(y.shape)).reshape(-1) - 2.0 * a - ft)
+        return y + h * (1.5 * a + 0.5 * b).reshape(y.shape)
 
 
 @dataclass(frozen=True)
@@ -199,11 +248,11 @@ class _TooStiff(Exception):
     """Raised inside SciPy's loop when RK45 has used its budget of evaluations."""
 
 
-INTEGRATORS: dict[str, type[Integrator]] = {cls.name: cls for cls in (Euler, RK4, RK45, Radau)}
+INTEGRATORS: dict[str, type[Integrator]] = {cls.name: cls for cls in (Euler, RK4, ROS2, RK45, Radau)}
 
 
 def get_integrator(method: str | Integrator, **options) -> Integrator:
-    """The integrator called ``method`` (``"euler"``, ``"rk4"``, ``"rk45"``, ``"radau"``), built with ``options``.
+    """The integrator called ``method`` (``"euler"``, ``"rk4"``, ``"ros2"``, ``"rk45"``, ``"radau"``), built with ``options``.
 
     An :class:`Integrator` instance is returned as it is. Only ``rk45`` and ``radau`` take options
     (rtol, atol); ``None`` values are ignored.

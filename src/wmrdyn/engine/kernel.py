@@ -44,12 +44,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .integrators import ROS2_EPS, ROS2_GAMMA
 from .protocol import HAVE_NUMBA, Dynamics, generated_module, numba, register_jitable
 
-__all__ = ["EULER", "RK4", "METHODS", "BLOCK", "advance_numpy", "compiled", "kernel_source", "max_threads"]
+__all__ = ["EULER", "RK4", "ROS2", "METHODS", "BLOCK", "advance_numpy", "compiled", "kernel_source", "max_threads", "stiff_states"]
 
-EULER, RK4 = 0, 1
-METHODS = {"euler": EULER, "rk4": RK4}
+EULER, RK4, ROS2 = 0, 1, 2
+METHODS = {"euler": EULER, "rk4": RK4, "ros2": ROS2}
 BLOCK = 32  # robots per task of the compiled path: SIMD lanes times a few, for instruction-level parallelism
 _SMALL = 0.25  # the largest stage angle [rad] for which _series is exact to rounding
 _HELD = 128  # saves held per robot before they are written out
@@ -79,6 +80,104 @@ def _kahan(y, c, d):
     z = d - c
     t = y + z
     return t, (t - y) - z
+
+
+@register_jitable
+def _lu(M, ms):
+    """Factor the leading ms x ms block of M in place, P M = L U with partial pivoting (L unit lower,
+    below the diagonal; U on and above it); row k's pivot row goes to M[k, ms + 1]."""
+    for k in range(ms):
+        p = k
+        best = abs(M[k, k])
+        for i in range(k + 1, ms):
+            a = abs(M[i, k])
+            if a > best:
+                best = a
+                p = i
+        M[k, ms + 1] = p
+        if p != k:
+            for j in range(ms):
+                M[k, j], M[p, j] = M[p, j], M[k, j]
+        inv = 1.0 / M[k, k]
+        for i in range(k + 1, ms):
+            lk = M[i, k] * inv
+            M[i, k] = lk
+            for j in range(k + 1, ms):
+                M[i, j] = M[i, j] - lk * M[k, j]
+
+
+@register_jitable
+def _lu_solve(M, ms):
+    """Solve with the factors of :func:`_lu`: the right-hand side in column ms, overwritten by x."""
+    for k in range(ms):
+        p = int(M[k, ms + 1])
+        if p != k:
+            M[k, ms], M[p, ms] = M[p, ms], M[k, ms]
+    for i in range(ms):
+        acc = M[i, ms]
+        for j in range(i):
+            acc = acc - M[i, j] * M[j, ms]
+        M[i, ms] = acc
+    for i in range(ms - 1, -1, -1):
+        acc = M[i, ms]
+        for j in range(i + 1, ms):
+            acc = acc - M[i, j] * M[j, ms]
+        M[i, ms] = acc / M[i, i]
+
+
+def _lu_numpy(M):
+    """:func:`_lu` on a stack M (N, ms, ms): the same operations, robot by robot in lanes; returns the pivots (N, ms)."""
+    N, ms = M.shape[0], M.shape[1]
+    rows = np.arange(N)
+    piv = np.empty((N, ms), dtype=np.int64)
+    for k in range(ms):
+        p = np.full(N, k)
+        best = np.abs(M[:, k, k])
+        for i in range(k + 1, ms):
+            a = np.abs(M[:, i, k])
+            more = a > best
+            best = np.where(more, a, best)
+            p = np.where(more, i, p)
+        piv[:, k] = p
+        top, other = M[rows, k, :].copy(), M[rows, p, :].copy()
+        M[rows, p, :] = top
+        M[rows, k, :] = other
+        inv = 1.0 / M[:, k, k]
+        for i in range(k + 1, ms):
+            lk = M[:, i, k] * inv
+            M[:, i, k] = lk
+            for j in range(k + 1, ms):
+                M[:, i, j] = M[:, i, j] - lk * M[:, k, j]
+    return piv
+
+
+def _lu_solve_numpy(M, piv, b):
+    """:func:`_lu_solve` on a stack: b (N, ms) -> x (N, ms)."""
+    N, ms = b.shape
+    rows = np.arange(N)
+    x = b.copy()
+    for k in range(ms):
+        p = piv[:, k]
+        top, other = x[rows, k].copy(), x[rows, p].copy()
+        x[rows, p] = top
+        x[rows, k] = other
+    for i in range(ms):
+        acc = x[:, i]
+        for j in range(i):
+            acc = acc - M[:, i, j] * x[:, j]
+        x[:, i] = acc
+    for i in range(ms - 1, -1, -1):
+        acc = x[:, i]
+        for j in range(i + 1, ms):
+            acc = acc - M[:, i, j] * x[:, j]
+        x[:, i] = acc / M[:, i, i]
+    return x
+
+
+def stiff_states(dyn: Dynamics) -> tuple[int, ...]:
+    """The states whose block of the Jacobian ROS2 forms: the model's ``options["stiff"]``, else all."""
+    stiff = dyn.options.get("stiff")
+    return tuple(range(dyn.size)) if stiff is None else tuple(int(q) for q in stiff)
 
 
 def max_threads() -> int:
@@ -225,7 +324,55 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
     def rates(values):
         return _project(dyn, P, values) if controllers else values
 
+    stiff = stiff_states(dyn)
+    out_lane = (lambda a: float(a[0])) if one else (lambda a: a)
+
+    def ros2(cs, U1, U4, du, hk, t):
+        # (I - gamma h W) k1 = f(y); (I - gamma h W) k2 = f(y + h k1) - 2 k1; dy = h (3/2 k1 + 1/2 k2)
+        c1, s1 = cs
+        u1 = inputs(t, y, c1, s1, U1)
+        k1 = _derivative(dyn, P, tuple(y), u1, du, c1, s1)
+        gh = ROS2_GAMMA * hk
+        ms = len(stiff)
+        M = np.empty((N, ms, ms))
+        for a, q in enumerate(stiff):  # W by forward differences on the stiff states (a controller's loop included)
+            e = ROS2_EPS * np.maximum(1.0, np.abs(y[q]))
+            yq = list(y)
+            yq[q] = y[q] + e
+            e = yq[q] - y[q]
+            cq, sq = _turned(c1, s1, e) if q == H else (c1, s1)
+            fq = _derivative(dyn, P, tuple(yq), inputs(t, yq, cq, sq, U1) if controllers else u1, du, cq, sq)
+            w = gh / e
+            for b, r in enumerate(stiff):
+                M[:, b, a] = 1.0 - w * (fq[r] - k1[r]) if a == b else -(w * (fq[r] - k1[r]))
+        piv = _lu_numpy(M)
+        # gamma h f_t: the inputs' time dependence (a table's slope, a controller's t), by a forward difference
+        e = ROS2_EPS * max(1.0, abs(t))
+        e = (t + e) - t
+        if controllers:
+            ft = _derivative(dyn, P, tuple(y), inputs(t + e, y, c1, s1, [a + e * ((b - a) / hk) for a, b in zip(U1, U4)]), du, c1, s1)
+        else:
+            ft = _derivative(dyn, P, tuple(y), [a + e * b for a, b in zip(u1, du)], du, c1, s1)
+        w = gh / e
+        ft = [w * (a - b) for a, b in zip(ft, k1)]
+
+        def solve(rhs):
+            x = _lu_solve_numpy(M, piv, np.stack([np.broadcast_to(rhs[r], (N,)) for r in stiff], axis=-1))
+            full = list(rhs)
+            for b, r in enumerate(stiff):
+                full[r] = out_lane(x[:, b])
+            return full
+
+        K1 = solve([k1[q] + ft[q] for q in range(n)])
+        y2 = [y[q] + hk * K1[q] for q in range(n)]
+        c2, s2 = heading(y2)
+        k2 = _derivative(dyn, P, tuple(y2), inputs(t + hk, y2, c2, s2, U4), du, c2, s2)
+        K2 = solve([k2[q] - 2.0 * K1[q] - ft[q] for q in range(n)])
+        return [hk * (1.5 * K1[q] + 0.5 * K2[q]) for q in range(n)]
+
     def increment(cs, U1, U2, U4, du, hk, t, exact):
+        if method == ROS2:
+            return ros2(cs, U1, U4, du, hk, t), 0.0
         c1, s1 = heading(y) if exact else cs
         k1 = _derivative(dyn, P, tuple(y), inputs(t, y, c1, s1, U1), du, c1, s1)
         if method == EULER:
@@ -347,7 +494,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         f'"""Generated by wmrdyn.engine.kernel for {dyn.name}: do not edit."""',
         "import numpy as np",
         "import numba",
-        "from wmrdyn.engine.kernel import _kahan, _turned",
+        "from wmrdyn.engine.kernel import _kahan, _lu, _lu_solve, _turned",
     ]
     stamps = []
     for role, fn in fns.items():
@@ -424,6 +571,50 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         dys = [f"h6 * (k1[{q}] + 2.0 * k2[{q}] + 2.0 * k3[{q}] + k4[{q}])" for q in range(n)]
         lines += [f"    return ({g(dys)}, {turn})", ""]
 
+    # ROS2: one Jacobian block by forward differences, one pivoted LU, two stages (see the module)
+    stiff = stiff_states(dyn)
+    ms = len(stiff)
+    lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def _ros2(P, c1, s1, y, U1, U4, du, h, M, tn{cargs}):"]
+    targs = f", t, i, pb, vb, {g(ctrl)}" if closed else ""
+    lines += [f"    u1 = _u(P, y, c1, s1, U1{targs})", "    k1 = _f(P, y, u1, du, c1, s1)", f"    gh = {ROS2_GAMMA!r} * h"]
+    for a, q in enumerate(stiff):
+        ys = [f"y[{r}]" for r in range(n)]
+        ys[q] = "yqq"
+        lines += [f"    e = {ROS2_EPS!r} * max(1.0, abs(y[{q}]))", f"    yqq = y[{q}] + e", f"    e = yqq - y[{q}]"]
+        if q == H:
+            lines.append("    cq, sq = _turned(c1, s1, e)")
+        cq = "cq, sq" if q == H else "c1, s1"
+        lines.append(f"    yq = ({g(ys)},)")
+        uq = f"_u(P, yq, {cq}, U1{targs})" if closed else "u1"  # a controller's loop is in W too
+        lines += [f"    fq = _f(P, yq, {uq}, du, {cq})", "    w = gh / e"]
+        for b, r in enumerate(stiff):
+            lines.append(f"    M[{b}, {a}] = 1.0 - w * (fq[{r}] - k1[{r}])" if a == b else f"    M[{b}, {a}] = -(w * (fq[{r}] - k1[{r}]))")
+    lines.append(f"    _lu(M, {ms})")
+    # gamma h f_t: the inputs' time dependence (a table's slope, a controller's t), by a forward difference
+    lines += [f"    e = {ROS2_EPS!r} * max(1.0, abs(tn))", "    e = (tn + e) - tn"]
+    if closed:
+        lines.append(f"    Ue = ({g(f'U1[{q}] + e * ((U4[{q}] - U1[{q}]) / h)' for q in range(m))}{',' if m == 1 else ''})")
+        lines.append(f"    fe = _f(P, y, _u(P, y, c1, s1, Ue, t + e, i, pb, vb, {g(ctrl)}), du, c1, s1)")
+    else:
+        mu = dyn.kernel_input_size
+        lines.append(f"    fe = _f(P, y, ({g(f'u1[{q}] + e * du[{q}]' for q in range(mu))}{',' if mu == 1 else ''}), du, c1, s1)")
+    lines += ["    w = gh / e", f"    ft = ({g(f'w * (fe[{q}] - k1[{q}])' for q in range(n))},)"]
+    lines += [f"    M[{b}, {ms}] = k1[{r}] + ft[{r}]" for b, r in enumerate(stiff)] + [f"    _lu_solve(M, {ms})"]
+    K1 = [f"k1[{q}] + ft[{q}]" for q in range(n)]
+    for b, r in enumerate(stiff):
+        K1[r] = f"M[{b}, {ms}]"
+    lines.append(f"    K1 = ({g(K1)},)")
+    lines.append(f"    y2 = ({g(f'y[{q}] + h * K1[{q}]' for q in range(n))},)")
+    lines.append(f"    c2, s2 = np.cos(y2[{H}]), np.sin(y2[{H}])" if H >= 0 else "    c2, s2 = 0.0, 0.0")
+    targs2 = f", t + h, i, pb, vb, {g(ctrl)}" if closed else ""
+    lines.append(f"    k2 = _f(P, y2, _u(P, y2, c2, s2, U4{targs2}), du, c2, s2)")
+    lines += [f"    M[{b}, {ms}] = k2[{r}] - 2.0 * K1[{r}] - ft[{r}]" for b, r in enumerate(stiff)] + [f"    _lu_solve(M, {ms})"]
+    K2 = [f"k2[{q}] - 2.0 * K1[{q}] - ft[{q}]" for q in range(n)]
+    for b, r in enumerate(stiff):
+        K2[r] = f"M[{b}, {ms}]"
+    lines.append(f"    K2 = ({g(K2)},)")
+    lines += [f"    return ({g(f'h * (1.5 * K1[{q}] + 0.5 * K2[{q}])' for q in range(n))}, 0.0 * h)", ""]
+
     def tup(offset, count):
         return "(" + g(f"W[{(offset + q) * B} + j]" for q in range(count)) + ("," if count == 1 else "") + ")" if count else "()"
 
@@ -449,6 +640,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         "    pb = np.empty(3)",
         "    vb = np.empty(3)",
         f"    PA = np.empty((L, {max(p, 1)}))",
+        f"    M = np.empty(({max(ms, 1)}, {ms + 2}))",
         "    for j in range(L):",
         "        i = lo + j",
         f"        for q in range({n}):",
@@ -470,9 +662,11 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         "            for j in range(L):",
         "                _load(W, j, nodes, mids, k, min(lo + j, last), True, averaged, hk)",
         "        if method == 1:",
-        f"            _steps(W, L, 1, hk, t, lo, pb, vb, PA{csig})",
+        f"            _steps(W, L, 1, hk, t, lo, pb, vb, PA, M{csig})",
+        "        elif method == 2:",
+        f"            _steps(W, L, 2, hk, t, lo, pb, vb, PA, M{csig})",
         "        else:",
-        f"            _steps(W, L, 0, hk, t, lo, pb, vb, PA{csig})",
+        f"            _steps(W, L, 0, hk, t, lo, pb, vb, PA, M{csig})",
     ]
     if H >= 0:
         lines += [
@@ -519,9 +713,12 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     ]
     if closed and dyn.project is not None:
         lane.append("        du = _m_project(Z, P, du)")
-    lines += ["@numba.njit(fastmath=False, inline='always', error_model='numpy')", f"def _steps(W, L, method, hk, t, lo, pb, vb, PA{csig}):", "    for j in range(L):"]
+    lines += ["@numba.njit(fastmath=False, inline='always', error_model='numpy')", f"def _steps(W, L, method, hk, t, lo, pb, vb, PA, M{csig}):", "    for j in range(L):"]
     lines += lane
-    lines.append(f"        d = _increment(method, P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U2, U4, du, hk{targs})")
+    lines += ["        if method == 2:",
+              f"            d = _ros2(P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U4, du, hk, M, t{targs})",
+              "        else:",
+              f"            d = _increment(method, P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U2, U4, du, hk{targs})"]  # fmt: skip
     lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
     lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
     lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _exact_step(W, j, hk, t, lo, pb, vb, PA{csig}):", "    if True:"]

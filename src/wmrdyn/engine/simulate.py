@@ -33,6 +33,7 @@ from . import kernel as K
 from ._progress import Progress
 from .inputs import RunInput, kernel_array, run_input
 from .integrators import RK4 as _RK4
+from .integrators import ROS2 as _ROS2
 from .integrators import Euler as _Euler
 from .integrators import Integrator, get_integrator
 from .protocol import HAVE_NUMBA, Dynamics, numba
@@ -176,9 +177,11 @@ def simulate(
         wheels): constant, piecewise linear through a table, a ``numba.njit`` function
         ``tau(t, pose, velocity)`` that runs inside the compiled kernels, or any callable
         ``tau(t, pose, velocity) -> (3,)`` (the NumPy path). Default 0.
-    method : {"rk4", "euler", "rk45", "radau"} or Integrator
-        Fixed-step RK4 (default) or Euler, or adaptive RK45 or (for stiff models, such as wheels on
-        stiff tyres) implicit Radau, both sampled every ``dt``.
+    method : {"rk4", "euler", "ros2", "rk45", "radau"} or Integrator
+        Fixed-step RK4 (default) or Euler; for stiff models (wheels on stiff tyres) the fixed-step
+        linearly implicit ROS2 (order 2, L-stable, in the kernels like RK4, see
+        :class:`~wmrdyn.engine.integrators.ROS2`); or adaptive RK45 or implicit Radau (the NumPy path),
+        both sampled every ``dt``.
     rtol, atol : float, optional
         Tolerances of ``rk45`` (defaults 1e-9 and 1e-12) and ``radau`` (1e-8 and 1e-10).
     progress : bool or None
@@ -190,7 +193,7 @@ def simulate(
         which torque-free motion is exact) or ``"body"`` (the lecture's eta and xi, eta_dot = J(psi) xi,
         xi_dot = D^-1 (tau - n(xi))); a WheeledRobot ``"body"`` (its pose and admissible velocity).
     backend : {"auto", "numba", "numpy"}
-        Where ``euler`` and ``rk4`` run: the compiled kernels (``"numba"``), their NumPy twin
+        Where ``euler``, ``rk4`` and ``ros2`` run: the compiled kernels (``"numba"``), their NumPy twin
         (``"numpy"``) or the first available (``"auto"``, default; while the kernel is not yet
         compiled on this machine, a small job runs on the NumPy twin, see :func:`simulate_batch`).
         A plain Python callable input, ``rk45`` and Integrator instances always take the NumPy path.
@@ -293,8 +296,9 @@ def simulate_batch(
     steering_rates : array_like or InputTable, optional
         WheeledRobot with steerable wheels only: the steering input s_dot [rad/s], with tau's
         conventions (default 0).
-    method : {"rk4", "euler"}
-        The classical Runge-Kutta method (order 4) or explicit Euler (order 1).
+    method : {"rk4", "euler", "ros2"}
+        The classical Runge-Kutta method (order 4), explicit Euler (order 1) or, for stiff models
+        (wheels on stiff tyres), the linearly implicit Rosenbrock method ROS2 (order 2, L-stable).
     coordinates : str or None
         The state the method integrates where the model offers a choice (RigidBody: ``"centroidal"``,
         the default, or ``"body"``; see :func:`simulate`).
@@ -449,13 +453,13 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
         if entry.path == "closed":
             entry.function.check(first[0, :3], first[0, 3:6])
 
-    if integrator is not None and type(integrator) in (_RK4, _Euler):  # RK4() or Euler(): the engine's own steps
+    if integrator is not None and type(integrator) in (_RK4, _Euler, _ROS2):  # RK4(), Euler(), ROS2(): the engine's own steps
         integrator, method_id = None, K.METHODS[integrator.name]
     stable = dyn.options.get("stable_step")
-    if integrator is None and stable is not None and h > stable:
+    if integrator is None and method_id != K.ROS2 and stable is not None and h > stable:
         warnings.warn(
             f"dt: a step of {h:.3g} s is longer than {stable:.3g} s, the stable step of an explicit method on the "
-            f"fastest mode of {dyn.name}; the run may give wrong (if finite) results: use a smaller dt or method='radau'",
+            f"fastest mode of {dyn.name}; the run may give wrong (if finite) results: use a smaller dt, method='ros2' or method='radau'",
             RuntimeWarning, stacklevel=3,
         )  # fmt: skip
     if integrator is not None:  # rk45, or an Integrator of the user's

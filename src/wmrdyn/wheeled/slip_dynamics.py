@@ -483,5 +483,8 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         n_records=5 + 6 * n_g + ns,
         certified=("pose", "velocity", "wheel_rates") + (("steering",) if k else ()),
         options={"cost": KernelCost(compile_seconds=20.0, numpy_step_seconds=1.5e-3, numpy_robot_step_seconds=2e-5, numpy_one_step_seconds=4e-4),
-                 "refuse": refuse, "stable_step": stable_step(robot, params)},
+                 "refuse": refuse, "stable_step": stable_step(robot, params),
+                 # the fast modes live in xi and the spins (the tyres' forces depend on the contact
+                 # velocities only): ROS2's Jacobian block
+                 "stiff": (3, 4, 5) + tuple(6 + k + g for g in range(n_s))},
     )  # fmt: skip
