@@ -276,7 +276,8 @@ def run_input(name: str, value, size: int, n_steps: int, dt: float, duration: fl
     """The input ``value`` of a run as a :class:`RunInput`, or a ``ValueError`` naming ``name``.
 
     ``value``: shape (size,) or (N, size), constant in time; a table (T, N|1, size) at the T = steps + 1
-    step times; an :class:`InputTable` or ``(times, values)`` pair; a compiled function; a callable.
+    step times; an :class:`InputTable` or ``(times, values)`` pair; a compiled function; an object with
+    ``as_compiled()`` returning one (a controller of :mod:`wmrdyn.control`); a callable.
     """
     plan = (n_steps, float(dt), float(duration))
     if isinstance(value, tuple) and len(value) == 2 and np.ndim(value[0]) == 1 and np.ndim(value[1]) == 2:
@@ -289,6 +290,8 @@ def run_input(name: str, value, size: int, n_steps: int, dt: float, duration: fl
         return RunInput(name, size, signal=value, plan=plan)
     if isinstance(value, (Compiled, _Checked)):
         return RunInput(name, size, function=value, plan=plan)
+    if hasattr(value, "as_compiled"):  # a controller object: its compiled law
+        return RunInput(name, size, function=Compiled(value.as_compiled(), name, size), plan=plan)
     if is_compiled_function(value):
         return RunInput(name, size, function=Compiled(value, name, size), plan=plan)
     if callable(value):

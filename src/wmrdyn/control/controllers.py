@@ -1,0 +1,282 @@
+"""Controllers that close the loop inside the compiled kernels: computed torque and trajectory tracking.
+
+A controller is a small immutable object built from a *model* of the robot (which may differ from the
+plant it drives: a nominal mass, a guessed centroid) and a reference (:mod:`wmrdyn.control.references`).
+It is given to ``simulate``/``simulate_batch`` as the input it computes (``tau`` for a RigidBody,
+``wheel_torques`` for a WheeledRobot): the engine takes its compiled function
+(``controller.as_compiled()``, a ``numba.njit`` function of (t, pose, velocity)) and calls it at every
+stage inside the kernel, for every robot of a batch. Calling the object, ``controller(t, pose,
+velocity)``, runs the same arithmetic in Python.
+
+Both laws rest on the model's D_w (its inertia matrix, body plus wheel spins) and n(xi) (its velocity
+terms, a quadratic form in xi for fixed wheels), from which a desired body acceleration xi_dot_d is
+turned into the input that produces it:
+
+    f = D_w xi_dot_d + n(xi),   input = K f
+
+with K = I for a RigidBody (tau = f) and K = (S^T B)^+ S^T for a WheeledRobot (S its mobility matrix,
+B its input matrix): the wheel torques whose generalized force matches f along the admissible motions.
+On the exact model this is feedback linearization: xi_dot = xi_dot_d along the admissible motions.
+
+- :class:`ComputedTorque`: the pose follows the reference with the linear error dynamics
+  e'' + K_d e' + K_p e = 0 (e = eta_r - eta in I, the heading error wrapped to (-pi, pi]), for a body
+  whose every velocity is admissible (a RigidBody, a mecanum or omni platform).
+- :class:`Tracking`: a differential drive (admissible xi = (u, 0, r)) tracks the reference point with
+  Kanayama et al.'s kinematic law (1990) and a velocity loop on the dynamics through the law's exact
+  derivative (backstepping, after Fierro and Lewis 1997).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import _validate as check
+from ..engine.protocol import register_jitable
+from .references import Reference
+
+__all__ = ["ComputedTorque", "Tracking", "model_terms"]
+
+
+def model_terms(model) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """(D_w (3, 3), Q (3, 3, 3), K (n_out, 3), input name) of one robot ``model``: its inertia matrix, the
+    quadratic form of its velocity terms n_i(xi) = xi^T Q_i xi, and the map from a generalized force f in
+    B to the input (see the module)."""
+    D = np.asarray(model.inertia_matrix(), dtype=float)
+    if D.shape != (3, 3):
+        raise ValueError(f"model: a controller takes the model of one robot, got an inertia matrix of shape {D.shape}")
+    E = np.eye(3)
+
+    def n(xi):
+        return np.asarray(model.nonlinear_forces(xi), dtype=float)
+
+    Q = np.empty((3, 3, 3))
+    for j in range(3):
+        Q[:, j, j] = n(E[j])
+        for k in range(j + 1, 3):
+            Q[:, j, k] = Q[:, k, j] = 0.5 * (n(E[j] + E[k]) - n(E[j]) - n(E[k]))
+    probe = np.array([0.3, -0.7, 1.1])
+    if not np.allclose(np.einsum("j,ijk,k->i", probe, Q, probe), n(probe), rtol=1e-12, atol=1e-12):
+        raise ValueError("model: its velocity terms n(xi) are not a quadratic form in xi (steered wheels?); a controller takes fixed wheels")
+    if hasattr(model, "input_matrix"):  # a wheeled robot: its wheel torques
+        S = np.asarray(model.mobility_matrix(), dtype=float)
+        B = np.asarray(model.input_matrix(), dtype=float)
+        K = np.linalg.pinv(S.T @ B) @ S.T
+        return D, Q, K, "wheel_torques"
+    return D, Q, np.eye(3), "tau"
+
+
+@register_jitable
+def _force(D, Q, a0, a1, a2, u, v, r):
+    """f = D_w a + n(xi) [N, N, N m], n_i(xi) = xi^T Q_i xi, xi = (u, v, r): the generalized force giving xi_dot = a."""
+    return (D[0, 0] * a0 + D[0, 1] * a1 + D[0, 2] * a2 + _quadratic(Q, 0, u, v, r),
+            D[1, 0] * a0 + D[1, 1] * a1 + D[1, 2] * a2 + _quadratic(Q, 1, u, v, r),
+            D[2, 0] * a0 + D[2, 1] * a1 + D[2, 2] * a2 + _quadratic(Q, 2, u, v, r))  # fmt: skip
+
+
+@register_jitable
+def _quadratic(Q, i, u, v, r):
+    return (Q[i, 0, 0] * u * u + Q[i, 1, 1] * v * v + Q[i, 2, 2] * r * r
+            + 2.0 * (Q[i, 0, 1] * u * v + Q[i, 0, 2] * u * r + Q[i, 1, 2] * v * r))  # fmt: skip
+
+
+@register_jitable
+def _two(K, f):
+    """K f for two inputs (a differential drive's wheel torques), as a tuple: no allocation in the kernel."""
+    return (K[0, 0] * f[0] + K[0, 1] * f[1] + K[0, 2] * f[2], K[1, 0] * f[0] + K[1, 1] * f[1] + K[1, 2] * f[2])
+
+
+@register_jitable
+def _three(K, f):
+    return (K[0, 0] * f[0] + K[0, 1] * f[1] + K[0, 2] * f[2], K[1, 0] * f[0] + K[1, 1] * f[1] + K[1, 2] * f[2],
+            K[2, 0] * f[0] + K[2, 1] * f[1] + K[2, 2] * f[2])  # fmt: skip
+
+
+@register_jitable
+def _four(K, f):
+    return (K[0, 0] * f[0] + K[0, 1] * f[1] + K[0, 2] * f[2], K[1, 0] * f[0] + K[1, 1] * f[1] + K[1, 2] * f[2],
+            K[2, 0] * f[0] + K[2, 1] * f[1] + K[2, 2] * f[2], K[3, 0] * f[0] + K[3, 1] * f[1] + K[3, 2] * f[2])  # fmt: skip
+
+
+def _emit(n_out: int):
+    """The compiled K f for n_out inputs (2, 3 or 4), returning a tuple."""
+    from ..engine.protocol import numba
+
+    try:
+        return numba.njit({2: _two, 3: _three, 4: _four}[n_out])
+    except KeyError:
+        raise ValueError(f"model: a controller drives 2, 3 or 4 inputs, the model has {n_out}") from None
+
+
+def _gains(name: str, value, size: int) -> np.ndarray:
+    g = np.broadcast_to(check.positive(name, value), (size,)) if np.ndim(value) == 0 else check.positive(name, value)
+    if g.shape != (size,):
+        raise ValueError(f"{name}: expected one gain > 0 or {size}, got shape {g.shape}")
+    return np.array(g, dtype=float)
+
+
+@dataclass(frozen=True, eq=False)
+class _Controller:
+    """What both laws share: the model's terms, the input name and size, the compiled function."""
+
+    input_name: str = field(init=False)
+    size: int = field(init=False)
+
+    def as_compiled(self):
+        """The ``numba.njit`` function ``f(t, pose, velocity) -> (size,)`` that the kernels call (built once)."""
+        cached = self.__dict__.get("_compiled")
+        if cached is None:
+            cached = self._build()
+            object.__setattr__(self, "_compiled", cached)
+        return cached
+
+    def __call__(self, t, pose, velocity) -> np.ndarray:
+        """The law in Python: the input [N m or N, N, N m] at time t [s], pose (x, y, psi) in I and xi in B."""
+        return np.asarray(self.as_compiled().py_func(float(t), np.asarray(pose, dtype=float), np.asarray(velocity, dtype=float)))
+
+    def _terms(self, model):
+        D, Q, K, name = model_terms(model)
+        object.__setattr__(self, "input_name", name)
+        object.__setattr__(self, "size", K.shape[0])
+        return D, Q, K
+
+
+@dataclass(frozen=True, eq=False)
+class ComputedTorque(_Controller):
+    """Computed torque on the pose: xi_dot_d = J(psi)^T (eta_r'' + K_d e' + K_p e - J_dot xi), input = K (D_w xi_dot_d + n(xi)).
+
+    Parameters
+    ----------
+    model : RigidBody or WheeledRobot
+        The controller's model of one robot (it may differ from the plant's): a RigidBody (the output is
+        tau [N, N, N m] in B) or a wheeled robot whose every velocity is admissible (mecanum, omni: the
+        output is its wheel torques [N m]).
+    reference : Reference
+        The path of B's origin in I; the heading follows its tangent.
+    kp, kd : float or array_like (3,)
+        Gains of the error dynamics e'' + K_d e' + K_p e = 0 on (x, y, psi) [1/s^2, 1/s] (> 0).
+    """
+
+    model: object = None
+    reference: Reference = None
+    kp: object = 4.0
+    kd: object = 4.0
+
+    def __post_init__(self):
+        if not isinstance(self.reference, Reference):
+            raise TypeError(f"reference: expected a Line, Circle, FigureEight or TableReference, got {check._show(self.reference)}")
+        object.__setattr__(self, "kp", _gains("kp", self.kp, 3))
+        object.__setattr__(self, "kd", _gains("kd", self.kd, 3))
+        D, Q, K = self._terms(self.model)
+        if hasattr(self.model, "mobility_matrix") and np.asarray(self.model.mobility_matrix()).shape[-1] != 3:
+            raise ValueError("model: computed torque on the pose needs every velocity admissible (mecanum, omni, a RigidBody); "
+                             "for a differential drive use wmrdyn.control.Tracking")  # fmt: skip
+        object.__setattr__(self, "_constants", (D, Q, K))
+
+    def _build(self):
+        from ..engine.protocol import numba
+
+        D, Q, K = self._constants
+        kp, kd = self.kp, self.kd
+        ref, emit = self.reference.function(), _emit(self.size)
+
+        @numba.njit
+        def law(t, pose, velocity):
+            x, y, dx, dy, ddx, ddy, _, _, psi, dpsi, ddpsi = ref(t)
+            c, s = math.cos(pose[2]), math.sin(pose[2])
+            u, v, r = velocity[0], velocity[1], velocity[2]
+            # eta_dot = J(psi) xi; the errors in I, the heading's wrapped
+            ex, ey = x - pose[0], y - pose[1]
+            ep = math.atan2(math.sin(psi - pose[2]), math.cos(psi - pose[2]))
+            ax = ddx + kd[0] * (dx - (c * u - s * v)) + kp[0] * ex
+            ay = ddy + kd[1] * (dy - (s * u + c * v)) + kp[1] * ey
+            ap = ddpsi + kd[2] * (dpsi - r) + kp[2] * ep
+            # xi_dot_d = J^T eta_ddot_d - J^T J_dot xi, J^T J_dot xi = r (-v, u, 0)
+            f = _force(D, Q, c * ax + s * ay + r * v, -s * ax + c * ay - r * u, ap, u, v, r)
+            return emit(K, f)
+
+        return law
+
+
+@dataclass(frozen=True, eq=False)
+class Tracking(_Controller):
+    """Trajectory tracking for a differential drive with an offset centroid (Kanayama et al. 1990, with the
+    velocity loop on the dynamics of Fierro and Lewis 1997).
+
+    With the errors in B, e = (e_1, e_2) = R(psi)^T (p_r - p) and e_3 = psi_r - psi (wrapped), the
+    kinematic law gives the velocities to follow,
+
+        v_c = v_r cos e_3 + k_1 e_1,   omega_c = omega_r + v_r (k_2 e_2 + k_3 sin e_3)
+
+    (v_r, omega_r the reference's speed and turn rate), and the dynamics are asked for
+    xi_dot_d = (v_c' + k_v (v_c - u), 0, omega_c' + k_v (omega_c - r)), with v_c' and omega_c' the law's
+    exact time derivatives along the robot's motion (e_1' = r e_2 - u + v_r cos e_3,
+    e_2' = -r e_1 + v_r sin e_3, e_3' = omega_r - r): w = K (D_w xi_dot_d + n(xi)). On the exact model
+    the velocity error decays as exp(-k_v t) and Kanayama's Lyapunov function makes the tracking error
+    converge for any reference whose speed stays away from 0.
+
+    Parameters
+    ----------
+    model : WheeledRobot
+        The controller's model of the robot: fixed wheels whose admissible velocities are xi = (u, 0, r)
+        (a differential drive, B on the axle), possibly with its centroid off the axle.
+    reference : Reference
+        The path of B's origin in I.
+    k : array_like (3,)
+        (k_1 [1/s], k_2 [1/m^2], k_3 [1/m]) of the kinematic law (> 0).
+    kv : float
+        The velocity loop's rate [1/s] (> 0).
+    """
+
+    model: object = None
+    reference: Reference = None
+    k: object = (2.0, 8.0, 4.0)
+    kv: float = 10.0
+
+    def __post_init__(self):
+        if not isinstance(self.reference, Reference):
+            raise TypeError(f"reference: expected a Line, Circle, FigureEight or TableReference, got {check._show(self.reference)}")
+        if not hasattr(self.model, "mobility_matrix"):
+            raise TypeError(f"model: tracking takes a differential drive (a WheeledRobot), got {check._show(self.model)}")
+        object.__setattr__(self, "k", _gains("k", self.k, 3))
+        object.__setattr__(self, "kv", float(_gains("kv", self.kv, 1)[0]))
+        S = np.asarray(self.model.mobility_matrix(), dtype=float)
+        if S.shape != (3, 2) or np.max(np.abs(S[1])) > 1e-12:
+            raise ValueError("model: tracking needs the admissible velocities xi = (u, 0, r) of a differential drive "
+                             f"(B on the axle), got a mobility matrix of shape {S.shape} with rows {np.round(S, 6).tolist()}")  # fmt: skip
+        D, Q, K = self._terms(self.model)
+        object.__setattr__(self, "_constants", (D, Q, K))
+
+    def _build(self):
+        from ..engine.protocol import numba
+
+        D, Q, K = self._constants
+        k1, k2, k3 = self.k
+        kv = self.kv
+        ref, emit = self.reference.function(), _emit(self.size)
+
+        @numba.njit
+        def law(t, pose, velocity):
+            x, y, dx, dy, ddx, ddy, _, _, psi, dpsi, ddpsi = ref(t)
+            c, s = math.cos(pose[2]), math.sin(pose[2])
+            u, v, r = velocity[0], velocity[1], velocity[2]
+            e1 = c * (x - pose[0]) + s * (y - pose[1])
+            e2 = -s * (x - pose[0]) + c * (y - pose[1])
+            e3 = math.atan2(math.sin(psi - pose[2]), math.cos(psi - pose[2]))
+            vr = math.sqrt(dx * dx + dy * dy)
+            dvr = (dx * ddx + dy * ddy) / vr
+            wr, dwr = dpsi, ddpsi
+            s3, c3 = math.sin(e3), math.cos(e3)
+            vc = vr * c3 + k1 * e1
+            wc = wr + vr * (k2 * e2 + k3 * s3)
+            de1 = r * e2 - u + vr * c3
+            de2 = -r * e1 + vr * s3
+            de3 = wr - r
+            dvc = dvr * c3 - vr * s3 * de3 + k1 * de1
+            dwc = dwr + dvr * (k2 * e2 + k3 * s3) + vr * (k2 * de2 + k3 * c3 * de3)
+            f = _force(D, Q, dvc + kv * (vc - u), 0.0, dwc + kv * (wc - r), u, v, r)
+            return emit(K, f)
+
+        return law
