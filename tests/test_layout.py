@@ -10,9 +10,11 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = SRC / "wmrdyn"
 MODEL_CLASSES = {"RigidBody", "SpatialRigidBody", "WheeledRobot", "DifferentialDrive", "Mecanum", "Omni3", "CarLike",
                  "FixedWheel", "SteerableWheel", "CastorWheel", "SwedishWheel"}  # fmt: skip
-# which subpackage may import which: io on top, then wheeled, model, and the engine at the bottom
+# which subpackage may import which: io on top, then identification, wheeled, model, and the engine at
+# the bottom (a top-level module named here is a layer of its own)
 ALLOWED = {
-    "io": {"io", "engine", "wheeled", "model", "symbolic", ""},
+    "io": {"io", "identification", "engine", "wheeled", "model", "symbolic", ""},
+    "identification": {"identification", "engine", "wheeled", "model", ""},
     "wheeled": {"wheeled", "model", "engine.protocol", ""},
     "model": {"model", "engine.protocol", ""},
     "engine": {"engine", ""},

@@ -1,6 +1,6 @@
-"""The ``wmrdyn`` command line: ``wmrdyn simulate``, ``wmrdyn scenario``, ``wmrdyn derive``.
+"""The ``wmrdyn`` command line: ``wmrdyn simulate``, ``wmrdyn scenario``, ``wmrdyn derive``, ``wmrdyn identify``.
 
-Exit status: 0 on success; 2 on bad input (a bad scenario, option or output folder: one line on
+Exit status: 0 on success; 2 on bad input (a bad scenario, log, option or output folder: one line on
 stderr, no traceback, no files written); 1 when the computation itself fails (e.g. a diverging
 simulation, or a file that cannot be written after the run); 128 + the signal's number when
 SIGINT (130), SIGTERM (143) or SIGHUP (129) stops it, with no temporary file left behind.
@@ -507,9 +507,124 @@ def _run_derive(args) -> int:
     return EXIT_OK
 
 
+# -- wmrdyn identify ----------------------------------------------------------------------------------
+
+_PLOT_FORMATS = (".png", ".pdf", ".svg")
+
+
+def _positive_option(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text[:40]!r}")
+    return value
+
+
+def _polyorder_option(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 2 <= value <= 10 or str(value) != text.strip():
+        raise argparse.ArgumentTypeError(f"expected an integer from 2 to 10, got {text[:40]!r}")
+    return value
+
+
+def _add_identify(sub) -> None:
+    p = sub.add_parser(
+        "identify",
+        help="estimate the mass, centroid and yaw inertia from a log, with their standard errors",
+        description="Estimate a robot's inertial parameters (m, the centroid x_bc, y_bc, the yaw inertia about C and "
+        "about B; for a wheeled robot the wheel spin inertia) from a log by least squares on D xi_dot + n(xi) = tau, "
+        "with Savitzky-Golay derivatives, and print each as value +- standard error with the regressor's condition "
+        "number. The log is a CSV with a header naming t, u, v, r and Fx, Fy, Mz (as wmrdyn simulate writes it).",
+    )
+    p.add_argument("log", type=Path, help="the log (CSV)")
+    p.add_argument("--plot", type=Path, metavar="FIT.png", help="write the fit (logged and fitted forces, residuals) to this PNG, PDF or SVG")
+    p.add_argument("--window", type=_positive_option, metavar="SECONDS",
+                   help="the Savitzky-Golay window [s] (default 0.25 s, at least 2 polyorder + 1 samples)")  # fmt: skip
+    p.add_argument("--polyorder", type=_polyorder_option, default=5, metavar="N", help="the Savitzky-Golay polynomial order (default 5)")
+    p.add_argument("--mass", type=_positive_option, metavar="KG", help="the mass where it is known (weighed): fixed, not estimated")
+    p.add_argument("--scenario", type=Path, metavar="FILE.toml",
+                   help="for a wheeled robot's log: the scenario file of the robot (its wheel geometry is used, not its masses)")  # fmt: skip
+    p.set_defaults(run=_run_identify, parser=p)
+
+
+def _check_plot_path(path: Path) -> None:
+    label = f"--plot {path}"
+    if path.suffix.lower() not in _PLOT_FORMATS:
+        raise UsageError(f"{label}: expected a file ending in {', '.join(_PLOT_FORMATS)}")
+    if path.is_dir():
+        raise UsageError(f"{label}: is a folder")
+    folder = path.parent
+    if not folder.is_dir():
+        raise UsageError(f"{label}: the folder {folder} does not exist")
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise UsageError(f"{label}: cannot create files in {folder} ({exc.strerror or exc})") from None
+
+
+def _run_identify(args) -> int:
+    from ..identification import IdentificationWarning, identify
+
+    if args.plot is not None:
+        _check_plot_path(args.plot)
+    if not args.log.is_file():
+        raise UsageError(f"{args.log}: no such file" if not args.log.exists() else f"{args.log}: not a file")
+    robot = None
+    if args.scenario is not None:
+        from .scenario import ScenarioError, load_scenario
+
+        try:
+            with _numerics():
+                robot = load_scenario(args.scenario).robot
+        except ScenarioError as exc:
+            raise UsageError(_one_line(exc, 400)) from None
+        from ..model.body import RigidBody
+
+        robot = None if isinstance(robot, RigidBody) else robot
+    import numpy as np
+
+    try:
+        with _numerics(), warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", IdentificationWarning)
+            result = identify(args.log, window=args.window, polyorder=args.polyorder, robot=robot, mass=args.mass)
+    except np.linalg.LinAlgError as exc:  # (a ValueError, but not the user's)
+        raise RunError(f"{args.log}: the least-squares solve failed ({_one_line(exc)})") from None
+    except (ValueError, TypeError) as exc:  # the API names its argument: give the option instead
+        text = _one_line(exc)
+        for name, option in (("window", "--window"), ("mass", "--mass"), ("polyorder", "--polyorder")):
+            if text.startswith(f"{name}: "):
+                text = f"{option} {text[len(name) + 2:]}"
+        if text.startswith("robot: "):
+            text = f"--scenario {args.scenario}: {text}"
+        raise UsageError(text) from None
+    except (ArithmeticError, RuntimeWarning) as exc:
+        raise RunError(f"{args.log}: the least-squares solve failed ({_one_line(exc)})") from None
+    for w in caught:
+        if issubclass(w.category, IdentificationWarning):
+            print(f"wmrdyn identify: warning: {_one_line(w.message)}", file=sys.stderr)
+    print(result.summary())
+    if args.plot is not None:
+        from .plots import save_identification_plot
+
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                save_identification_plot(result, args.plot)
+        except OSError as exc:
+            raise RunError(f"--plot {args.plot}: cannot write the plot ({exc.strerror or _one_line(exc)}); nothing was written") from None
+        print(f"wrote: {args.plot}")
+    return EXIT_OK
+
+
 # -- entry point -------------------------------------------------------------------------------------
 
-COMMANDS = [_add_simulate, _add_scenario, _add_derive]
+COMMANDS = [_add_simulate, _add_scenario, _add_derive, _add_identify]
 _SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 

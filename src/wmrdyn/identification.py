@@ -1,0 +1,854 @@
+"""Identification: a robot's inertial parameters from a log, by least squares on D xi_dot + n(xi) = tau.
+
+The equations of motion of the rigid body (:class:`~wmrdyn.model.body.RigidBody`) are linear in the
+inertial parameters theta = (m, m x_bc, m y_bc, I_B), with I_B = I_cz + m (x_bc^2 + y_bc^2) the yaw
+inertia about B (Atkeson, An and Hollerbach 1986 for the idea on manipulators):
+
+    tau = Y(xi, xi_dot) theta
+
+    F_x = m (u_dot - r v) - (m x_bc) r^2      - (m y_bc) r_dot
+    F_y = m (v_dot + r u) + (m x_bc) r_dot    - (m y_bc) r^2
+    M_z = I_B r_dot + (m x_bc)(v_dot + r u)   - (m y_bc)(u_dot - r v)
+
+(:func:`regressor`; the same numbers as :meth:`RigidBody.inverse_dynamics`). A log gives xi at
+evenly spaced times and tau; :func:`identify` smooths xi and differentiates it with Savitzky-Golay
+filters (Savitzky and Golay 1964), stacks Y over the samples and solves for theta. For a wheeled robot
+on ideal rolling with a fixed wheel layout the equations are the admissible projections Sigma^T of
+D_w xi_dot + n_w = B w + tau, linear in (theta, I_s) with I_s the wheels' spin inertia.
+
+**The noise model and the estimator.** Each velocity channel c carries white noise of variance
+sigma_c^2, and each force row white noise of variance sigma_tau^2 (zero for a commanded input); both
+are estimated from the log, from the median absolute fourth difference of each channel, which a
+smooth signal sampled well above its bandwidth hardly changes and which isolated jumps (a step input)
+do not disturb. The smoothed velocity and its derivative are then xi_s = c0 * xi and xi_dot_s = c1 * xi
+(the filters' central coefficients), and the noise enters the regressor itself: least squares on
+Y(xi_s, xi_dot_s) is biased towards zero (errors in variables), by E[dY^T dY] theta, which for the
+derivative noise (variance sigma^2 |c1|^2, large for short windows) amounts to several standard errors.
+:func:`identify` removes that bias in closed form (corrected least squares):
+
+    (Y^T Y - E[dY^T dY] - sum_k (Y_k^T E[dY_k] + E[dY_k]^T Y_k)) theta = Y^T tau - sum_k E[dY_k]^T tau_k
+
+with the expectations from the filters' coefficients and the estimated sigma_c^2. Its covariance
+follows the noise through the whole chain instead of treating the residuals as independent (they are
+not: the smoothing correlates them over a window, and their own noise is in the regressor): to first
+order, theta_hat - theta = -H^-1 sum_m G_m e_m with e_m the raw velocity noise at sample m and G_m its
+weight through both filters and the regressor,
+
+    Cov(theta_hat) = H^-1 (sum_m G_m S G_m^T + sum_k Y_k^T S_tau Y_k + M_2) H^-1,
+
+where S = diag(sigma_c^2), H the corrected Y^T Y, and M_2 the variance of the leading second-order term
+(the derivative noise times itself, 2 L tr(P_a S P_b S), L the sum of the squared autocorrelations of
+c1). The naive sigma^2 (Y^T Y)^-1 is wrong here in both directions: the residuals' variance is that of
+the derivative noise, but Y^T projects most of it away (the derivative filter's noise is at high
+frequencies, the regressor at low ones), so it overstates the spread 1.5 to 17 times, while ignoring
+the bias would leave intervals centred several standard errors off. A Newey-West (1987) estimate with
+a Bartlett kernel over the window also overstates it (1.5 to 2.7 times), and a truncated kernel
+scatters by 40 % from log to log. ``docs/identification.md`` has the measurements and the coverage
+test (95 % intervals over 100 noisy logs).
+
+What the standard errors leave out: the Savitzky-Golay filters' own error on the noise-free signal
+(their polynomial does not follow a signal that changes too fast within the window), which shrinks
+as the window does; model error (friction, a tyre that slips); noise that is not white. Choose the
+window short enough for the signal and long enough for the noise: :attr:`Identification.second_order`
+says how much of the variance the leading second-order term makes (above 0.5 the expansion is not to
+be trusted, and :func:`identify` warns).
+
+**Physical consistency.** A body needs m > 0 and I_cz = I_B - ((m x_bc)^2 + (m y_bc)^2) / m > 0
+(D positive definite), and a wheel I_s >= 0. When the unconstrained estimate meets these, it is also
+the constrained least-squares estimate (the constraint is not active); when it does not, the
+constrained optimum lies on the boundary, where no body exists (m = 0 or I_cz = 0), so
+:func:`identify` refuses the log with a ``ValueError`` that shows the estimate, rather than
+returning a degenerate body with meaningless standard errors.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from . import _validate as check
+from .engine.trajectory import Trajectory
+from .model.body import RigidBody
+
+__all__ = [
+    "identify",
+    "Identification",
+    "IdentificationWarning",
+    "regressor",
+    "inertial_parameters",
+    "THETA",
+    "DEFAULT_WINDOW",
+    "DEFAULT_POLYORDER",
+    "POOR_EXCITATION",
+]
+
+THETA = ("m", "m_x_bc", "m_y_bc", "I_B")
+"""The names of the linear parameters theta = (m [kg], m x_bc [kg m], m y_bc [kg m], I_B [kg m^2])."""
+
+DEFAULT_WINDOW = 0.25
+"""The Savitzky-Golay window [s] when none is given (at least 2 polyorder + 1 samples)."""
+
+DEFAULT_POLYORDER = 5
+"""The Savitzky-Golay polynomial order when none is given."""
+
+POOR_EXCITATION = 1e3
+"""The condition number of the column-scaled regressor above which :func:`identify` warns."""
+
+_RANK_DEFICIENT = 1e8  # condition number above which theta is not determined at all: refused
+_SECOND_ORDER_WARN = 0.5  # share of the variance from the second-order term above which it warns
+_UNEVEN = 1e-3  # relative spread of the time steps above which a log is refused
+_FORCE_COLUMNS = ("Fx", "Fy", "Mz")
+_VELOCITY_COLUMNS = ("u", "v", "r")
+_ROW_NAMES = ("F_x", "F_y", "M_z")
+_ROW_UNITS = ("N", "N", "N m")
+_Z4 = 70.0  # var of the fourth difference of white noise = 70 sigma^2 (binomial coefficients of order 8)
+_MAD = 1.482602218505602  # sigma of a normal distribution = 1.4826 x its median absolute deviation
+
+
+class IdentificationWarning(UserWarning):
+    """The log determines the parameters poorly (weak excitation, or a window too short for its noise)."""
+
+
+# -- the regressor --------------------------------------------------------------------------------------
+
+
+def inertial_parameters(body: RigidBody) -> np.ndarray:
+    """theta = (m [kg], m x_bc [kg m], m y_bc [kg m], I_B [kg m^2]) of ``body``, shape ``batch_shape + (4,)``.
+
+    I_B = I_cz + m (x_bc^2 + y_bc^2) is the yaw inertia about B (:attr:`RigidBody.inertia_about_body`).
+
+    Parameters
+    ----------
+    body : RigidBody
+        The body (batched parameters give one theta per robot).
+    """
+    m, xb, yb, IB = np.broadcast_arrays(body.mass, body.x_bc, body.y_bc, body.inertia_about_body)
+    return np.stack([m, m * xb, m * yb, IB], axis=-1)
+
+
+def regressor(xi, xi_dot) -> np.ndarray:
+    """Y(xi, xi_dot), shape ``(..., 3, 4)``, with tau = Y theta for theta = (m, m x_bc, m y_bc, I_B).
+
+    Rows (F_x [N], F_y [N], M_z [N m]) in B, columns the entries of :data:`THETA`:
+
+        Y = [[u_dot - r v,   -r^2,            -r_dot,            0    ],
+             [v_dot + r u,    r_dot,          -r^2,              0    ],
+             [0,              v_dot + r u,    -(u_dot - r v),    r_dot]]
+
+    so that ``regressor(xi, xi_dot) @ inertial_parameters(body)`` equals
+    ``body.inverse_dynamics(xi, xi_dot)``: D xi_dot + n(xi).
+
+    Parameters
+    ----------
+    xi : array_like, shape (..., 3)
+        Body velocity (u [m/s], v [m/s], r [rad/s]) in B.
+    xi_dot : array_like, shape (..., 3)
+        Its time derivative (u_dot, v_dot [m/s^2], r_dot [rad/s^2]), B-frame components.
+    """
+    xi = check.vector("xi", xi, 3)
+    xi_dot = check.vector("xi_dot", xi_dot, 3)
+    xi, xi_dot = np.broadcast_arrays(xi, xi_dot)
+    return _body_regressor(xi, xi_dot)
+
+
+def _body_regressor(xi: np.ndarray, xi_dot: np.ndarray) -> np.ndarray:
+    u, v, r = xi[..., 0], xi[..., 1], xi[..., 2]
+    ud, vd, rd = xi_dot[..., 0], xi_dot[..., 1], xi_dot[..., 2]
+    ax = ud - r * v  # the centroid's acceleration in B, without the terms of the offset P
+    ay = vd + r * u
+    Y = np.zeros(xi.shape[:-1] + (3, 4))
+    # F_x = m (u_dot - r v) - (m x_bc) r^2 - (m y_bc) r_dot
+    Y[..., 0, 0], Y[..., 0, 1], Y[..., 0, 2] = ax, -(r**2), -rd
+    # F_y = m (v_dot + r u) + (m x_bc) r_dot - (m y_bc) r^2
+    Y[..., 1, 0], Y[..., 1, 1], Y[..., 1, 2] = ay, rd, -(r**2)
+    # M_z = I_B r_dot + (m x_bc)(v_dot + r u) - (m y_bc)(u_dot - r v)
+    Y[..., 2, 1], Y[..., 2, 2], Y[..., 2, 3] = ay, -ax, rd
+    return Y
+
+
+def _body_jacobians(xi: np.ndarray) -> np.ndarray:
+    """dY/d xi_c, shape (K, 3 channels, 3 rows, 4): Y is quadratic in xi, so these are linear in xi."""
+    u, v, r = xi[:, 0], xi[:, 1], xi[:, 2]
+    J = np.zeros((xi.shape[0], 3, 3, 4))
+    J[:, 0, 1, 0] = J[:, 0, 2, 1] = r  # d/du: (v_dot + r u) -> r
+    J[:, 1, 0, 0] = -r  # d/dv: (u_dot - r v) -> -r
+    J[:, 1, 2, 2] = r
+    J[:, 2, 0, 0], J[:, 2, 0, 1] = -v, -2 * r  # d/dr
+    J[:, 2, 1, 0], J[:, 2, 1, 2] = u, -2 * r
+    J[:, 2, 2, 1], J[:, 2, 2, 2] = u, v
+    return J
+
+
+def _body_rate_jacobians() -> np.ndarray:
+    """dY/d xi_dot_c, shape (3 channels, 3 rows, 4): constant, Y is linear in xi_dot."""
+    J = np.zeros((3, 3, 4))
+    J[0, 0, 0], J[0, 2, 2] = 1.0, -1.0  # u_dot
+    J[1, 1, 0], J[1, 2, 1] = 1.0, 1.0  # v_dot
+    J[2, 0, 2], J[2, 1, 1], J[2, 2, 3] = -1.0, 1.0, 1.0  # r_dot
+    return J
+
+
+def _body_curvatures() -> np.ndarray:
+    """d^2 Y / d xi_c^2, shape (3 channels, 3 rows, 4): only -r^2 has one (the mixed terms r v, r u
+    pair two independent channels, whose noise products average to zero)."""
+    C = np.zeros((3, 3, 4))
+    C[2, 0, 1] = C[2, 1, 2] = -2.0
+    return C
+
+
+@dataclass(frozen=True)
+class _Equations:
+    """The equations a log is fitted to: rows P^T (Y(xi, xi_dot) theta_body [+ H^T H xi_dot I_s]) = P^T tau.
+
+    ``project`` (3, R) selects the rows (the identity for a rigid body, the mobility basis Sigma of a
+    wheeled robot), ``spin`` (3, 3) is H^T H (None without wheels).
+    """
+
+    project: np.ndarray
+    rows: tuple[str, ...]
+    units: tuple[str, ...]
+    spin: np.ndarray | None = None
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return THETA + (("I_s",) if self.spin is not None else ())
+
+    def regressor(self, xi, xi_dot) -> np.ndarray:
+        Y = _body_regressor(xi, xi_dot)
+        if self.spin is not None:  # D_w = D + I_s H^T H: the column of I_s is H^T H xi_dot
+            Y = np.concatenate([Y, (xi_dot @ self.spin.T)[..., :, None]], axis=-1)
+        return np.einsum("ir,...ip->...rp", self.project, Y)
+
+    def jacobians(self, xi) -> np.ndarray:
+        J = _body_jacobians(xi)
+        if self.spin is not None:
+            J = np.concatenate([J, np.zeros(J.shape[:-1] + (1,))], axis=-1)
+        return np.einsum("ir,kcip->kcrp", self.project, J)
+
+    def rate_jacobians(self) -> np.ndarray:
+        J = _body_rate_jacobians()
+        if self.spin is not None:
+            J = np.concatenate([J, self.spin.T[:, :, None]], axis=-1)  # d(H^T H xi_dot)_i / d xi_dot_c
+        return np.einsum("ir,cip->crp", self.project, J)
+
+    def curvatures(self) -> np.ndarray:
+        C = _body_curvatures()
+        if self.spin is not None:
+            C = np.concatenate([C, np.zeros(C.shape[:-1] + (1,))], axis=-1)
+        return np.einsum("ir,cip->crp", self.project, C)
+
+
+_RIGID = _Equations(project=np.eye(3), rows=_ROW_NAMES, units=_ROW_UNITS)
+
+
+def _wheeled_equations(robot) -> _Equations:
+    """The admissible rows of a fixed-layout robot on ideal rolling, and its H^T H."""
+    from .wheeled.robot import WheeledRobot
+
+    if not isinstance(robot, WheeledRobot):
+        raise TypeError(f"robot: expected a WheeledRobot (e.g. a DifferentialDrive) or None, got {check._show(robot)}")
+    if robot.ground is not None or robot.steering_size or robot.n_castors:
+        raise ValueError(
+            "robot: identification takes a robot on ideal rolling (ground=None) with fixed wheels or Swedish "
+            f"wheels only, got {robot!r}"
+        )
+    if robot.chassis.batch_shape:
+        raise ValueError(f"robot: expected one robot, got a batch of shape {robot.chassis.batch_shape}")
+    H = np.asarray(robot.wheel_rate_matrix(), dtype=float)
+    S = np.asarray(robot.mobility_matrix(), dtype=float)
+    # where the admissible directions are axes of B (a differential drive: u and r), keep the rows'
+    # own names and units; otherwise the rows are the components of Sigma^T tau
+    axes = np.abs(S) > 1 - 1e-12
+    if np.all(np.sum(axes, axis=0) == 1) and np.allclose(np.abs(S)[~axes], 0.0, atol=1e-12):
+        index = [int(np.argmax(axes[:, j])) for j in range(S.shape[1])]
+        order = np.argsort(index)
+        S = np.abs(S[:, order])
+        rows = tuple(_ROW_NAMES[index[j]] for j in order)
+        units = tuple(_ROW_UNITS[index[j]] for j in order)
+    else:
+        rows = tuple(f"(Sigma^T tau)_{j}" for j in range(S.shape[1]))
+        units = ("-",) * S.shape[1]
+    return _Equations(project=S, rows=rows, units=units, spin=H.T @ H)
+
+
+# -- the log ------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Log:
+    t: np.ndarray
+    xi: np.ndarray  # (T, 3)
+    tau: np.ndarray  # (T, 3): F_x, F_y, M_z in B (a wheeled robot's B w + tau)
+    source: str
+
+
+def _read_log(log, robot) -> _Log:
+    if isinstance(log, Trajectory):
+        if robot is None and "wheel_torques" in log.extra:
+            raise ValueError("log: it records wheel_torques, a wheeled robot's log: give robot= (its lateral "
+                             "constraint forces are not in tau, so the rigid body's equations do not hold)")
+        return _checked_log(log.t, log.velocity, log.tau, "log")
+    if isinstance(log, (str, Path)):
+        return _read_csv(Path(log), robot)
+    raise TypeError(f"log: expected a Trajectory or the path of a CSV file, got {check._show(log)} ({type(log).__name__})")
+
+
+def _read_csv(path: Path, robot) -> _Log:
+    try:
+        with open(path, encoding="utf-8") as fh:
+            header = [name.strip() for name in fh.readline().strip().split(",")]
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read the log ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text file (expected a CSV log)") from None
+    where = {name: j for j, name in enumerate(header)}
+    torques = sorted((n for n in header if n.startswith("wheel_torques_")), key=lambda n: int(n.rsplit("_", 1)[1]) if n.rsplit("_", 1)[1].isdigit() else -1)
+    if robot is None and torques:
+        raise ValueError(f"{path}: it has wheel_torques columns, a wheeled robot's log: give robot= (its lateral "
+                         "constraint forces are not in Fx, Fy, Mz, so the rigid body's equations do not hold)")
+    needed = ["t", "u", "r"] + (["v"] if robot is None else [])
+    if robot is None or not torques:
+        needed += list(_FORCE_COLUMNS)
+    missing = [name for name in needed if name not in where]
+    if missing:
+        what = "t, u, v, r, Fx, Fy, Mz" + ("" if robot is None else " (or t, u, r and wheel_torques_0, ... for a wheeled robot)")
+        raise ValueError(f"{path}: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)} (the log needs {what}); "
+                         f"its header is {','.join(header)[:200]}")  # fmt: skip
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as exc:
+        raise ValueError(f"{path}: not a table of numbers ({check._clip(str(exc))})") from None
+    if table.shape[1] != len(header):
+        raise ValueError(f"{path}: {len(header)} columns in the header but {table.shape[1]} in the rows")
+
+    def col(name):
+        return table[:, where[name]] if name in where else np.zeros(table.shape[0])
+
+    xi = np.stack([col(n) for n in _VELOCITY_COLUMNS], axis=-1)
+    if all(n in where for n in _FORCE_COLUMNS):
+        tau = np.stack([col(n) for n in _FORCE_COLUMNS], axis=-1)
+    else:  # a wheeled robot's log of wheel torques: tau = B w
+        w = np.stack([col(n) for n in torques], axis=-1)
+        B = np.asarray(robot.input_matrix(), dtype=float)
+        if w.shape[1] != B.shape[1]:
+            raise ValueError(f"{path}: {w.shape[1]} wheel_torques columns, but the robot has {B.shape[1]} driven wheels")
+        _check_columns(path, {f"wheel_torques_{j}": w[:, j] for j in range(w.shape[1])}, col("t"))
+        tau = w @ B.T
+    return _checked_log(col("t"), xi, tau, str(path), csv=True)
+
+
+def _check_columns(where, columns: Mapping[str, np.ndarray], t) -> None:
+    for name, values in columns.items():
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            k = int(bad[0])
+            at = f" (t = {t[k]:.6g} s)" if np.isfinite(t[k]) else ""
+            raise ValueError(f"{where}: column {name}: non-finite value {values[k]!r} in row {k + 1}{at}, {bad.size} such in all")
+
+
+def _checked_log(t, xi, tau, source: str, csv: bool = False) -> _Log:
+    t = np.asarray(t, dtype=float)
+    xi = np.asarray(xi, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    if csv:
+        names = {"t": t, **{n: xi[:, j] for j, n in enumerate(_VELOCITY_COLUMNS)}, **{n: tau[:, j] for j, n in enumerate(_FORCE_COLUMNS)}}
+    else:
+        names = {"t": t, **{f"velocity[:, {j}] ({n})": xi[:, j] for j, n in enumerate(_VELOCITY_COLUMNS)},
+                 **{f"tau[:, {j}] ({n})": tau[:, j] for j, n in enumerate(_FORCE_COLUMNS)}}  # fmt: skip
+    label = "column " if csv else ""
+    if csv:
+        _check_columns(source, names, t)
+    else:
+        _check_fields(source, names, t)
+    if t.size >= 2:
+        dt = np.diff(t)
+        if np.any(dt <= 0):
+            k = int(np.flatnonzero(dt <= 0)[0])
+            raise ValueError(f"{source}: {label}t: expected increasing times, got t = {t[k]:.9g} then {t[k + 1]:.9g} s in rows {k + 1}, {k + 2}")
+        step = float(np.median(dt))
+        if np.max(np.abs(dt - step)) > _UNEVEN * step:
+            raise ValueError(
+                f"{source}: {label}t: the samples are not evenly spaced (steps from {dt.min():.6g} to {dt.max():.6g} s); "
+                "the Savitzky-Golay filters need a uniform grid: resample the log"
+            )
+    return _Log(t=t, xi=xi, tau=tau, source=source)
+
+
+def _check_fields(source, fields, t) -> None:
+    for name, values in fields.items():
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            k = int(bad[0])
+            raise ValueError(f"{source}.{name}: non-finite value {values[k]!r} at sample {k}, {bad.size} such in all")
+
+
+# -- the result -----------------------------------------------------------------------------------------------
+
+
+_UNITS = {"mass": "kg", "x_bc": "m", "y_bc": "m", "inertia": "kg m^2", "inertia_about_body": "kg m^2", "wheel_spin_inertia": "kg m^2"}
+_WORDS = {
+    "mass": "m",
+    "x_bc": "x_bc",
+    "y_bc": "y_bc",
+    "inertia": "I_cz (about C)",
+    "inertia_about_body": "I_bz (about B)",
+    "wheel_spin_inertia": "I_s (each wheel)",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Identification:
+    """The parameters :func:`identify` estimated from a log, their uncertainty and the fit.
+
+    Attributes
+    ----------
+    body : RigidBody
+        The estimated body: mass [kg], yaw inertia I_cz about its centroid C [kg m^2], centroid
+        (x_bc, y_bc) [m] in B. For a wheeled robot, the composite body (chassis and wheels, as
+        :attr:`WheeledRobot.body`).
+    parameters : dict of str to float
+        The estimates by name: ``mass`` [kg], ``x_bc``, ``y_bc`` [m], ``inertia`` (I_cz, about C)
+        and ``inertia_about_body`` (I_bz = I_B, about B) [kg m^2], and for a wheeled robot
+        ``wheel_spin_inertia`` (I_s of each wheel about its axle) [kg m^2].
+    stderr : dict of str to float
+        Their standard errors, same names and units (0 for a parameter given as known), from
+        :attr:`covariance` by the delta method (x_bc = theta_1 / theta_0, I_cz = theta_3 -
+        (theta_1^2 + theta_2^2) / theta_0).
+    theta : ndarray, shape (p,)
+        The linear parameters (m, m x_bc, m y_bc, I_B[, I_s]), named by :attr:`theta_names`.
+    theta_names : tuple of str
+        ``("m", "m_x_bc", "m_y_bc", "I_B")``, and ``"I_s"`` for a wheeled robot.
+    covariance : ndarray, shape (p, p)
+        Cov(theta), first order in the noise plus the leading second-order term (see the module
+        docstring); rows and columns of known parameters are zero.
+    condition_number : float
+        Of the regressor with its columns scaled to unit length (so that units do not count): 1 for
+        orthogonal columns; above :data:`POOR_EXCITATION` the input excites the robot poorly.
+    noise : dict of str to float
+        The estimated white-noise standard deviations of the velocity channels ``u``, ``v`` [m/s],
+        ``r`` [rad/s] and of the force rows (by :attr:`rows`).
+    second_order : float
+        The largest share, over the parameters, of the variance that the second-order term makes; the
+        expansion holds while it is small (a warning above 0.5: widen the window).
+    bias_correction : ndarray, shape (p,)
+        What the errors-in-variables correction changed: theta minus the plain least-squares theta.
+    window : float
+        The Savitzky-Golay window [s] (``window_samples`` samples at the log's step).
+    window_samples : int
+        The window in samples (odd).
+    polyorder : int
+        The Savitzky-Golay polynomial order.
+    known : dict of str to float
+        The parameters that were given rather than estimated (``mass``, ``wheel_spin_inertia``).
+    rows : tuple of str
+        The equations fitted, e.g. ``("F_x", "F_y", "M_z")`` (a differential drive: ``("F_x", "M_z")``).
+    units : tuple of str
+        Their units.
+    t : ndarray, shape (K,)
+        The times of the samples used [s] (the log without half a window at each end).
+    xi : ndarray, shape (K, 3)
+        The smoothed body velocity (u, v [m/s], r [rad/s]) in B.
+    xi_dot : ndarray, shape (K, 3)
+        Its Savitzky-Golay derivative (u_dot, v_dot [m/s^2], r_dot [rad/s^2]).
+    tau : ndarray, shape (K, R)
+        The logged generalized force, by :attr:`rows`.
+    tau_fit : ndarray, shape (K, R)
+        Y(xi, xi_dot) theta: the force the estimate predicts.
+    source : str
+        Where the log came from (its path, or ``"log"`` for a Trajectory).
+    """
+
+    body: RigidBody
+    parameters: Mapping[str, float]
+    stderr: Mapping[str, float]
+    theta: np.ndarray
+    theta_names: tuple[str, ...]
+    covariance: np.ndarray
+    condition_number: float
+    noise: Mapping[str, float]
+    second_order: float
+    bias_correction: np.ndarray
+    window: float
+    window_samples: int
+    polyorder: int
+    known: Mapping[str, float]
+    rows: tuple[str, ...]
+    units: tuple[str, ...]
+    t: np.ndarray
+    xi: np.ndarray
+    xi_dot: np.ndarray
+    tau: np.ndarray
+    tau_fit: np.ndarray
+    source: str = "log"
+    _order: tuple[str, ...] = field(default=(), repr=False)
+
+    @property
+    def residuals(self) -> np.ndarray:
+        """tau - tau_fit, shape (K, R), in the units of :attr:`units`."""
+        return self.tau - self.tau_fit
+
+    def interval(self, level: float = 0.95) -> dict[str, tuple[float, float]]:
+        """Normal confidence intervals (estimate -+ z stderr) by parameter name.
+
+        Parameters
+        ----------
+        level : float
+            The coverage, in (0, 1) (default 0.95: z = 1.96).
+        """
+        level = float(check.finite("level", level))
+        if not 0 < level < 1:
+            raise ValueError(f"level: expected a coverage in (0, 1), got {level!r}")
+        from scipy.stats import norm
+
+        z = float(norm.ppf(0.5 + level / 2))
+        return {k: (v - z * self.stderr[k], v + z * self.stderr[k]) for k, v in self.parameters.items()}
+
+    def summary(self) -> str:
+        """A few lines: each parameter as value +- stderr with its unit, the condition number, the noise."""
+        width = max(len(_WORDS[k]) for k in self.parameters)
+        lines = [f"identified from {self.source}: {self.t.size} samples over {self.t[-1] - self.t[0]:.6g} s "
+                 f"(Savitzky-Golay window {self.window:.6g} s = {self.window_samples} samples, order {self.polyorder})"]  # fmt: skip
+        for name in self._order or tuple(self.parameters):
+            value, se = self.parameters[name], self.stderr[name]
+            given = "  (given)" if name in self.known else ""
+            lines.append(f"  {_WORDS[name]:<{width}}  = {value:.6g} +- {se:.2g} {_UNITS[name]}{given}")
+        lines.append(f"  condition number of the regressor (columns scaled): {self.condition_number:.3g}"
+                     + ("  (poor excitation)" if self.condition_number > POOR_EXCITATION else ""))  # fmt: skip
+        vel = ", ".join(f"{k} {self.noise[k]:.2g}" for k in _VELOCITY_COLUMNS)
+        force = ", ".join(f"{k} {self.noise[k]:.2g}" for k in self.rows)
+        lines.append(f"  noise (std, estimated): velocity {vel} [m/s, m/s, rad/s]; force {force}")
+        rms = np.sqrt(np.mean(self.residuals**2, axis=0))
+        lines.append("  rms residual: " + ", ".join(f"{k} {v:.3g} {u}" for k, v, u in zip(self.rows, rms, self.units)))
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        parts = ", ".join(f"{k}={self.parameters[k]:.6g}+-{self.stderr[k]:.2g}" for k in (self._order or tuple(self.parameters)))
+        return f"Identification({parts}, condition_number={self.condition_number:.3g})"
+
+
+# -- the estimate ---------------------------------------------------------------------------------------------
+
+
+def _window_samples(window, polyorder: int, dt: float) -> int:
+    if window is None:
+        w = 2 * int(round((DEFAULT_WINDOW / dt - 1) / 2)) + 1
+        return max(w, 2 * polyorder + 1)
+    seconds = float(check.positive("window", window))
+    w = 2 * int(round((seconds / dt - 1) / 2)) + 1 if seconds / dt < 1e9 else 10**9 + 1
+    if w < polyorder + 2:
+        raise ValueError(
+            f"window: {seconds:.6g} s is {max(w, 1)} sample{'s' if w > 1 else ''} at the log's step of {dt:.6g} s, "
+            f"fewer than polyorder + 2 = {polyorder + 2}; use a window of at least {(polyorder + 2) * dt:.6g} s"
+        )
+    return w
+
+
+def _noise_variance(x: np.ndarray) -> np.ndarray:
+    """sigma^2 of white noise on each column of ``x`` (T, n): 1.4826 MAD of the fourth differences,
+    squared, over 70 (a smooth signal's fourth differences are O(dt^4); isolated jumps do not count)."""
+    d4 = np.diff(x, 4, axis=0)
+    mad = np.median(np.abs(d4 - np.median(d4, axis=0)), axis=0)
+    return (_MAD * mad) ** 2 / _Z4
+
+
+def _known_values(mass, wheel_spin_inertia, eqs: _Equations) -> dict[int, float]:
+    known = {}
+    if mass is not None:
+        known[0] = float(check.positive("mass", mass))
+    if wheel_spin_inertia is not None:
+        if eqs.spin is None:
+            raise ValueError("wheel_spin_inertia: a rigid body has no wheels; give robot= for a wheeled robot's log")
+        value = float(check.finite("wheel_spin_inertia", wheel_spin_inertia))
+        if value < 0:
+            raise ValueError(f"wheel_spin_inertia: expected a value >= 0, got {value!r}")
+        known[len(THETA)] = value
+    return known
+
+
+def identify(log, *, window=None, polyorder: int = DEFAULT_POLYORDER, robot=None, mass=None, wheel_spin_inertia=None) -> Identification:
+    """Estimate m, the centroid (x_bc, y_bc) and the yaw inertia (and a wheel's spin inertia) from a log.
+
+    Least squares on tau = Y(xi, xi_dot) theta (:func:`regressor`) over the log's samples, with the
+    velocity smoothed and differentiated by Savitzky-Golay filters, the errors-in-variables bias of
+    their noise removed, and a covariance that follows the noise through the filters (see the module
+    docstring for the model, the estimator and what its standard errors leave out).
+
+    Parameters
+    ----------
+    log : Trajectory, str or Path
+        The log: a :class:`~wmrdyn.engine.trajectory.Trajectory` (e.g. ``Trajectory.from_csv(...)``)
+        or the path of a CSV file with a header naming its columns: ``t`` [s], ``u``, ``v`` [m/s],
+        ``r`` [rad/s] (xi in B) and ``Fx``, ``Fy`` [N], ``Mz`` [N m] (tau in B: for a wheeled robot
+        B w + tau, as wmrdyn records it), in any order, other columns ignored. With ``robot``, the
+        columns ``wheel_torques_0, ...`` [N m] may stand for the forces, and ``v`` may be left out
+        (0). The samples must be evenly spaced in time, and the velocity noise white.
+    window : float, optional
+        The Savitzky-Golay window [s], rounded to an odd number of samples (>= polyorder + 2).
+        Default :data:`DEFAULT_WINDOW` (0.25 s), and at least 2 polyorder + 1 samples. Shorter:
+        less smoothing error on fast signals, more noise in the regressor (watch
+        :attr:`Identification.second_order`); longer: the reverse.
+    polyorder : int
+        The filters' polynomial order, 2 to 10 (default :data:`DEFAULT_POLYORDER`, 5).
+    robot : WheeledRobot, optional
+        For a wheeled robot's log: the robot (a preset such as ``DifferentialDrive``, or a
+        ``WheeledRobot``) on ideal rolling with fixed or Swedish wheels, whose geometry (the wheel
+        rows H, the admissible directions Sigma, the driven wheels) is used; its masses and inertias
+        are not. The equations are Sigma^T (D_w xi_dot + n_w) = Sigma^T tau with D_w = D + I_s H^T H,
+        linear in (theta, I_s) with one spin inertia I_s for every wheel.
+    mass : float, optional
+        The total mass [kg] where it is known (weighed): fixed rather than estimated. A
+        differential drive needs it (or ``wheel_spin_inertia``): its log determines only
+        m + 2 I_s / R^2 and I_B + 2 L^2 I_s / R^2, since it cannot move sideways.
+    wheel_spin_inertia : float, optional
+        I_s [kg m^2] of each wheel about its axle, where known (with ``robot``).
+
+    Returns
+    -------
+    Identification
+        ``.body``, ``.parameters``, ``.stderr``, ``.theta``, ``.covariance``, ``.condition_number``,
+        the smoothed signals and the fit.
+
+    Raises
+    ------
+    ValueError
+        Naming the field: a log too short for the window, a missing column, a non-finite value,
+        uneven times, an input that does not excite the robot (the regressor's rank falls short: the
+        message says which parameters are not determined), or an estimate that is not a physical
+        body (m <= 0 or I_cz <= 0, or I_s < 0).
+
+    Warns
+    -----
+    IdentificationWarning
+        When the condition number exceeds :data:`POOR_EXCITATION`, when the second-order share of the
+        variance exceeds 0.5 (the window is too short for the noise), or when an inertia is within two
+        standard errors of zero.
+    """
+    if isinstance(polyorder, (bool, np.bool_)) or not isinstance(polyorder, (int, np.integer)) or not 2 <= polyorder <= 10:
+        raise ValueError(f"polyorder: expected an integer from 2 to 10, got {check._show(polyorder)}")
+    polyorder = int(polyorder)
+    eqs = _RIGID if robot is None else _wheeled_equations(robot)
+    data = _read_log(log, robot)
+    known = _known_values(mass, wheel_spin_inertia, eqs)
+    T = data.t.size
+    if T < 2:
+        raise ValueError(f"{data.source}: t: the log has {T} sample{'s' if T != 1 else ''}; it needs a few windows of them")
+    dt = float(np.median(np.diff(data.t)))
+    w = _window_samples(window, polyorder, dt)
+    if T < 2 * w:
+        raise ValueError(
+            f"{data.source}: t: the log has {T} samples ({data.t[-1] - data.t[0]:.6g} s), fewer than twice the "
+            f"Savitzky-Golay window of {w} samples ({w * dt:.6g} s, window = {window if window is not None else DEFAULT_WINDOW!r}); "
+            "give a longer log or a shorter window"
+        )
+    _check_excitation(data, eqs)
+    return _estimate(data, eqs, w, polyorder, dt, known)
+
+
+def _check_excitation(data: _Log, eqs: _Equations) -> None:
+    """A log whose velocity never changes determines no inertia: say so in the log's words."""
+    xi = data.xi @ eqs.project  # the admissible velocity components
+    if np.all(np.ptp(xi, axis=0) == 0):
+        what = "constant" if np.all(np.ptp(data.tau, axis=0) == 0) else "varying"
+        raise ValueError(
+            f"{data.source}: velocity: constant throughout (the input tau is {what}): nothing accelerates, so the log "
+            "determines no inertia; log a motion under a varying input (e.g. a sum of sinusoids on each of F_x, F_y, M_z)"
+        )
+
+
+def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dict[int, float]) -> Identification:
+    from scipy.signal import savgol_coeffs, savgol_filter
+
+    h = w // 2
+    used = slice(h, data.t.size - h)  # every sample used sees the same (central) filters
+    xs = savgol_filter(data.xi, w, p, axis=0)[used]
+    xd = savgol_filter(data.xi, w, p, deriv=1, delta=dt, axis=0)[used]
+    c0 = savgol_coeffs(w, p, use="dot")  # xs_k = sum_j c0_j xi_{k-h+j}
+    c1 = savgol_coeffs(w, p, deriv=1, delta=dt, use="dot")
+    s00, s11 = float(c0 @ c0), float(c1 @ c1)
+    tau = data.tau[used] @ eqs.project
+    S = _noise_variance(data.xi)  # (3,) velocity noise variances
+    S_tau = _noise_variance(data.tau @ eqs.project)
+    Y = eqs.regressor(xs, xd)  # (K, R, P)
+    Jx, Jd, Cq = eqs.jacobians(xs), eqs.rate_jacobians(), eqs.curvatures()
+    K, R, P = Y.shape
+    names = eqs.names
+
+    # the errors-in-variables terms: E[dY^T dY] and E[dY] (the curvature of -r^2 under noise)
+    EdY = 0.5 * np.einsum("c,crp->rp", S * s00, Cq)
+    C2 = np.einsum("c,cra,crb->ab", S * s11 * K, Jd, Jd) + np.einsum("c,kcra,kcrb->ab", S * s00, Jx, Jx)
+    Ysum = Y.sum(axis=0)
+    C2 += Ysum.T @ EdY + EdY.T @ Ysum
+    C1 = EdY.T @ tau.sum(axis=0)
+    A = Y.reshape(-1, P)
+    H0, g0 = A.T @ A, A.T @ tau.reshape(-1)
+    Hc, gc = H0 - C2, g0 - C1
+
+    free = np.array([i for i in range(P) if i not in known], dtype=int)
+    fixed = np.array(sorted(known), dtype=int)
+    theta_known = np.array([known[i] for i in fixed])
+    cond, null = _conditioning(A[:, free])
+    if cond > _RANK_DEFICIENT:
+        _refuse_rank(data, eqs, cond, [names[i] for i in free], null)
+
+    def solve(Hm, gv):
+        th = np.zeros(P)
+        th[fixed] = theta_known
+        th[free] = np.linalg.solve(Hm[np.ix_(free, free)], gv[free] - Hm[np.ix_(free, fixed)] @ theta_known)
+        return th
+
+    theta = solve(Hc, gc)
+    theta_ols = solve(H0, g0)
+
+    # -- the covariance: the noise followed through the filters and the regressor ------------------
+    Yf = Y[:, :, free]
+    N = np.einsum("kcrp,p->krc", Jx, theta)  # d(Y theta)/d xi_c: dn/dxi (and the rest of Y's xi terms)
+    Dm = np.einsum("crp,p->rc", Jd, theta)  # d(Y theta)/d xi_dot = D (D_w projected)
+    A0 = np.einsum("kra,krc->kac", Yf, N)
+    A1 = np.einsum("kra,rc->kac", Yf, Dm)
+    G = np.zeros((data.t.size, free.size, 3))  # the weight of the raw noise e_m in -H theta_hat
+    for j in range(w):
+        G[j : j + K] += c0[j] * A0 + c1[j] * A1
+    M1 = np.einsum("mac,c,mbc->ab", G, S, G) + np.einsum("kra,r,krb->ab", Yf, S_tau, Yf)
+    # the leading second-order term: q_a = sum_k delta1_k^T P_a delta1_k, delta1 the derivative noise
+    Pq = np.einsum("cra,rd->acd", Jd[:, :, free], Dm)
+    Pq = 0.5 * (Pq + np.swapaxes(Pq, 1, 2))
+    lags = np.arange(-(w - 1), w)
+    L = float(np.sum((K - np.abs(lags)) * np.correlate(c1, c1, "full") ** 2))
+    M2 = 2.0 * L * np.einsum("acd,d,bde,e->ab", Pq, S, Pq, S)
+    Hi = np.linalg.inv(Hc[np.ix_(free, free)])
+    cov1, cov2 = Hi @ M1 @ Hi, Hi @ M2 @ Hi
+    cov_f = 0.5 * ((cov1 + cov2) + (cov1 + cov2).T)
+    covariance = np.zeros((P, P))
+    covariance[np.ix_(free, free)] = cov_f
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = np.where(np.diag(cov_f) > 0, np.diag(cov2) / np.diag(cov_f), 0.0)
+    second_order = float(np.max(share, initial=0.0))
+
+    values, grad = _derived(theta, eqs)
+    var = np.einsum("ia,ab,ib->i", grad, covariance, grad)
+    stderr = np.sqrt(np.maximum(var, 0.0))
+    order = tuple(values)
+    params = dict(zip(order, (float(v) for v in values.values())))
+    errs = dict(zip(order, (float(s) for s in stderr)))
+    _check_physical(data, params, errs, theta, names)
+
+    body = RigidBody(params["mass"], params["inertia"], (params["x_bc"], params["y_bc"]))
+    known_named = {("mass" if i == 0 else "wheel_spin_inertia"): v for i, v in known.items()}
+    noise = {n: float(np.sqrt(s)) for n, s in zip(_VELOCITY_COLUMNS, S)}
+    noise.update({n: float(np.sqrt(s)) for n, s in zip(eqs.rows, S_tau)})
+    result = Identification(
+        body=body,
+        parameters=params,
+        stderr=errs,
+        theta=check.frozen(theta),
+        theta_names=names,
+        covariance=check.frozen(covariance),
+        condition_number=float(cond),
+        noise=noise,
+        second_order=second_order,
+        bias_correction=check.frozen(theta - theta_ols),
+        window=w * dt,
+        window_samples=w,
+        polyorder=p,
+        known=known_named,
+        rows=eqs.rows,
+        units=eqs.units,
+        t=check.frozen(data.t[used]),
+        xi=check.frozen(xs),
+        xi_dot=check.frozen(xd),
+        tau=check.frozen(tau),
+        tau_fit=check.frozen(Y @ theta),
+        source=data.source,
+        _order=order,
+    )
+    _warn(result)
+    return result
+
+
+def _conditioning(A: np.ndarray) -> tuple[float, np.ndarray]:
+    """The condition number of A with unit-length columns, and its least-determined direction."""
+    norms = np.linalg.norm(A, axis=0)
+    if np.any(norms == 0):
+        null = (norms == 0).astype(float)
+        return math.inf, null / np.linalg.norm(null)
+    _, s, Vt = np.linalg.svd(A / norms, full_matrices=False)
+    return (float(s[0] / s[-1]) if s[-1] > 0 else math.inf), Vt[-1]
+
+
+def _refuse_rank(data: _Log, eqs: _Equations, cond: float, names: list[str], null: np.ndarray) -> None:
+    involved = [n for n, v in zip(names, null) if abs(v) > 0.1]
+    hint = ""
+    if "I_s" in involved and "m" in involved:
+        HH = eqs.spin
+        hint = (f"; a robot that cannot move sideways (a differential drive) determines only m + {HH[0, 0]:.6g} I_s and "
+                f"I_B + {HH[2, 2]:.6g} I_s (H^T H = {np.round(HH, 6).tolist()} [1/m^2, 1/m, 1]): give mass= (weighed) "
+                "or wheel_spin_inertia=")  # fmt: skip
+    elif np.all(np.ptp(data.tau, axis=0) == 0):
+        hint = "; the input tau is constant throughout: log a motion under a varying input"
+    raise ValueError(
+        f"{data.source}: tau: the log does not excite the robot enough to determine theta: the regressor's condition "
+        f"number is {cond:.3g} (columns scaled; above {_RANK_DEFICIENT:g}), and {', '.join(involved)} enter only in a "
+        f"combination the log cannot separate{hint}"
+    )
+
+
+def _derived(theta: np.ndarray, eqs: _Equations) -> tuple[dict[str, float], np.ndarray]:
+    """The named parameters and their gradients with respect to theta (the delta method)."""
+    m, mx, my, IB = theta[:4]
+    P = theta.size
+    x, y = mx / m, my / m
+    Ic = IB - (mx**2 + my**2) / m
+    values = {"mass": m, "x_bc": x, "y_bc": y, "inertia": Ic, "inertia_about_body": IB}
+    rows = [
+        [1.0, 0.0, 0.0, 0.0],
+        [-mx / m**2, 1.0 / m, 0.0, 0.0],
+        [-my / m**2, 0.0, 1.0 / m, 0.0],
+        [(mx**2 + my**2) / m**2, -2 * mx / m, -2 * my / m, 1.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ]
+    grad = np.zeros((len(rows) + (P > 4), P))
+    grad[: len(rows), :4] = rows
+    if P > 4:
+        values["wheel_spin_inertia"] = theta[4]
+        grad[-1, 4] = 1.0
+    return values, grad
+
+
+def _check_physical(data: _Log, params, errs, theta, names) -> None:
+    bad = []
+    if not params["mass"] > 0:
+        bad.append(f"m = {params['mass']:.6g} kg")
+    elif not params["inertia"] > 0:
+        bad.append(f"I_cz = I_B - ((m x_bc)^2 + (m y_bc)^2) / m = {params['inertia']:.6g} kg m^2")
+    if "wheel_spin_inertia" in params and params["wheel_spin_inertia"] < 0:
+        bad.append(f"I_s = {params['wheel_spin_inertia']:.6g} kg m^2")
+    if bad:
+        shown = ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, theta))
+        raise ValueError(
+            f"{data.source}: tau: the least-squares estimate is not a physical body ({'; '.join(bad)}, from theta: {shown}); "
+            "the constrained optimum would lie where no body exists (m = 0 or I_cz = 0): the log does not determine the "
+            "parameters (too little excitation, too much noise, or forces the model lacks)"
+        )
+
+
+def _warn(result: Identification) -> None:
+    if result.condition_number > POOR_EXCITATION:
+        warnings.warn(
+            f"the regressor's condition number is {result.condition_number:.3g} (columns scaled; above "
+            f"{POOR_EXCITATION:g}): the input excites the robot poorly, and the standard errors are large", IdentificationWarning, stacklevel=3)  # fmt: skip
+    if result.second_order > _SECOND_ORDER_WARN:
+        warnings.warn(
+            f"the second-order noise term makes {result.second_order:.0%} of a parameter's variance: the window of "
+            f"{result.window:.6g} s is too short for the noise (the standard errors may understate); widen it", IdentificationWarning, stacklevel=3)  # fmt: skip
+    for name in ("inertia", "wheel_spin_inertia"):
+        if name in result.parameters and name not in result.known and result.parameters[name] < 2 * result.stderr[name]:
+            warnings.warn(
+                f"{_WORDS[name]} = {result.parameters[name]:.6g} +- {result.stderr[name]:.2g} {_UNITS[name]} is within two "
+                "standard errors of zero: the log hardly determines it", IdentificationWarning, stacklevel=3)  # fmt: skip
