@@ -18,9 +18,9 @@ D_w xi_dot + n_w = B w + tau, linear in (theta, I_s) with I_s the wheels' spin i
 
 **The noise model and the estimator.** Each velocity channel c carries white noise of variance
 sigma_c^2, and each force row white noise of variance sigma_tau^2 (zero for a commanded input); both
-are estimated from the log, from the median absolute fourth difference of each channel, which a
-smooth signal sampled well above its bandwidth hardly changes and which isolated jumps (a step input)
-do not disturb. The smoothed velocity and its derivative are then xi_s = c0 * xi and xi_dot_s = c1 * xi
+are estimated from the log, from the fourth differences of each channel (var 70 sigma^2 for white
+noise), which a smooth signal sampled well above its bandwidth hardly changes: their mean square over
+those within five robust standard deviations, so that isolated jumps (a step input) do not count. The smoothed velocity and its derivative are then xi_s = c0 * xi and xi_dot_s = c1 * xi
 (the filters' central coefficients), and the noise enters the regressor itself: least squares on
 Y(xi_s, xi_dot_s) is biased towards zero (errors in variables), by E[dY^T dY] theta, which for the
 derivative noise (variance sigma^2 |c1|^2, large for short windows) amounts to several standard errors.
@@ -72,6 +72,7 @@ from typing import Mapping
 import numpy as np
 
 from . import _validate as check
+from .engine.inputs import InputTable
 from .engine.trajectory import Trajectory
 from .model.body import RigidBody
 
@@ -81,6 +82,8 @@ __all__ = [
     "IdentificationWarning",
     "regressor",
     "inertial_parameters",
+    "multisine",
+    "MULTISINE_FREQUENCIES",
     "THETA",
     "DEFAULT_WINDOW",
     "DEFAULT_POLYORDER",
@@ -112,6 +115,54 @@ _MAD = 1.482602218505602  # sigma of a normal distribution = 1.4826 x its median
 
 class IdentificationWarning(UserWarning):
     """The log determines the parameters poorly (weak excitation, or a window too short for its noise)."""
+
+
+# -- an input that excites every parameter ---------------------------------------------------------------
+
+MULTISINE_FREQUENCIES = (0.1, 0.23, 0.37, 0.61, 0.83, 1.17)  # [Hz]: no one a multiple of another below 1.2 Hz
+
+
+def multisine(duration, amplitude, *, offset=0.0, frequencies=MULTISINE_FREQUENCIES, dt=1e-3, seed=0, name="tau") -> InputTable:
+    """A rich input for identification: on each channel a sum of sinusoids with random phases, as a table.
+
+    Channel c is offset_c + amplitude_c / sqrt(n) sum_i sin(2 pi f_i t + phi_ci), with the phases phi
+    drawn uniformly from ``seed``: its root-mean-square is amplitude_c / sqrt(2). Several incommensurate
+    frequencies on every channel make the columns of the regressor (accelerations, r^2, r u, ...)
+    independent, so that the log determines every parameter (a small condition number).
+
+    Parameters
+    ----------
+    duration : float
+        The span of the table [s], > 0 (the input is held at its last value beyond it).
+    amplitude : array_like, shape (n_channels,)
+        The amplitude of each channel (for tau: F_x [N], F_y [N], M_z [N m]; for wheel torques [N m]).
+    offset : float or array_like, shape (n_channels,)
+        A constant added to each channel (default 0), in the same units.
+    frequencies : sequence of float
+        The frequencies f_i [Hz], > 0 (default :data:`MULTISINE_FREQUENCIES`, 0.1 to 1.17 Hz).
+    dt : float
+        The table's row spacing [s] (default 1 ms: a piecewise-linear table this fine is smooth to
+        the Savitzky-Golay filters of a log sampled at 10 ms).
+    seed : int
+        Seeds the phases.
+    name : str
+        The input's name in error messages (``"tau"`` or ``"wheel_torques"``).
+    """
+    duration = float(check.positive("duration", duration))
+    dt = float(check.positive("dt", dt))
+    amp = check.finite("amplitude", amplitude)
+    if amp.ndim != 1 or amp.size < 1:
+        raise ValueError(f"amplitude: expected one amplitude per channel, shape (n,), got shape {amp.shape}")
+    f = check.positive("frequencies", frequencies)
+    if f.ndim != 1 or f.size < 1:
+        raise ValueError(f"frequencies: expected a sequence of frequencies [Hz], got shape {f.shape}")
+    off = np.broadcast_to(check.finite("offset", offset), amp.shape)
+    t = np.linspace(0.0, duration, int(round(duration / dt)) + 1)
+    phases = np.random.default_rng(seed).uniform(0.0, 2 * np.pi, (amp.size, f.size))
+    # u_c(t) = offset_c + amplitude_c / sqrt(n) sum_i sin(2 pi f_i t + phi_ci)
+    waves = np.sin(2 * np.pi * f[None, :, None] * t[None, None, :] + phases[:, :, None]).sum(axis=1)
+    values = off[:, None] + amp[:, None] * waves / np.sqrt(f.size)
+    return InputTable(t, values.T, name=name)
 
 
 # -- the regressor --------------------------------------------------------------------------------------
@@ -350,7 +401,7 @@ def _check_columns(where, columns: Mapping[str, np.ndarray], t) -> None:
         if bad.size:
             k = int(bad[0])
             at = f" (t = {t[k]:.6g} s)" if np.isfinite(t[k]) else ""
-            raise ValueError(f"{where}: column {name}: non-finite value {values[k]!r} in row {k + 1}{at}, {bad.size} such in all")
+            raise ValueError(f"{where}: column {name}: non-finite value {float(values[k])!r} in row {k + 1}{at}, {bad.size} such in all")
 
 
 def _checked_log(t, xi, tau, source: str, csv: bool = False) -> _Log:
@@ -386,7 +437,7 @@ def _check_fields(source, fields, t) -> None:
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             k = int(bad[0])
-            raise ValueError(f"{source}.{name}: non-finite value {values[k]!r} at sample {k}, {bad.size} such in all")
+            raise ValueError(f"{source}.{name}: non-finite value {float(values[k])!r} at sample {k}, {bad.size} such in all")
 
 
 # -- the result -----------------------------------------------------------------------------------------------
@@ -551,11 +602,14 @@ def _window_samples(window, polyorder: int, dt: float) -> int:
 
 
 def _noise_variance(x: np.ndarray) -> np.ndarray:
-    """sigma^2 of white noise on each column of ``x`` (T, n): 1.4826 MAD of the fourth differences,
-    squared, over 70 (a smooth signal's fourth differences are O(dt^4); isolated jumps do not count)."""
+    """sigma^2 of white noise on each column of ``x`` (T, n), from the fourth differences d (var 70 sigma^2):
+    the mean of d^2 / 70 over the d within 5 robust standard deviations (1.4826 MAD) of zero, so that a
+    few jumps (a step input) do not count; a smooth signal's fourth differences are O(dt^4)."""
     d4 = np.diff(x, 4, axis=0)
-    mad = np.median(np.abs(d4 - np.median(d4, axis=0)), axis=0)
-    return (_MAD * mad) ** 2 / _Z4
+    robust = _MAD * np.median(np.abs(d4), axis=0)
+    kept = np.abs(d4) <= 5.0 * robust
+    n = np.maximum(np.sum(kept, axis=0), 1)
+    return np.sum(np.where(kept, d4**2, 0.0), axis=0) / n / _Z4
 
 
 def _known_values(mass, wheel_spin_inertia, eqs: _Equations) -> dict[int, float]:

@@ -1,0 +1,435 @@
+"""Identification (issue 11): the regressor is the body's inverse dynamics, a noise-free log gives the
+parameters back to the Savitzky-Golay filters' own error, and over 100 noisy logs (white velocity noise
+of 1e-3 m/s and rad/s, 20 s under a multisine) the estimates are within 1 % / 5 mm / 3 % and their
+standard errors are calibrated: the 95 % intervals cover the truth as often as the binomial law allows,
+the standardized errors spread as a unit normal, and their mean shows no bias. The same checks reject
+the naive covariance and the uncorrected estimate. Then the wheeled robots, the errors, the CLI."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+from scipy.signal import savgol_filter
+from scipy.stats import binom, chi2, t as student
+
+import wmrdyn
+from wmrdyn.identification import (
+    Identification,
+    IdentificationWarning,
+    _wheeled_equations,
+    identify,
+    inertial_parameters,
+    multisine,
+    regressor,
+)
+from wmrdyn.io.cli import main
+
+BODY = wmrdyn.RigidBody(12.0, 0.4, (0.08, -0.03))
+SIGMA = 1e-3  # velocity noise [m/s, m/s, rad/s], white, on every sample
+N_LOGS = 100
+NAMES = ("mass", "x_bc", "y_bc", "inertia", "inertia_about_body")
+ALPHA = 1e-3  # the false-alarm rate of each calibration check when the standard errors are right
+
+
+def truth(body) -> dict[str, float]:
+    return {"mass": float(body.mass), "x_bc": float(body.x_bc), "y_bc": float(body.y_bc),
+            "inertia": float(body.inertia), "inertia_about_body": float(body.inertia_about_body)}  # fmt: skip
+
+
+def rigid_log(body=BODY, duration=20.0, tau=None, velocity=(0.5, 0.0, 0.2)) -> wmrdyn.Trajectory:
+    """The issue's log: 20 s sampled at 100 Hz (RK4 at 1 ms) under a multisine on F_x, F_y, M_z."""
+    tau = multisine(duration, [10.0, 10.0, 0.6], offset=[3.0, 0.0, 0.0]) if tau is None else tau
+    return wmrdyn.simulate(body, duration=duration, dt=1e-3, save_every=10, tau=tau, velocity=velocity, backend="numpy", progress=False)
+
+
+def with_noise(log: wmrdyn.Trajectory, rng, channels=(1.0, 1.0, 1.0)) -> wmrdyn.Trajectory:
+    noise = SIGMA * rng.standard_normal(log.velocity.shape) * np.asarray(channels)
+    return dataclasses.replace(log, velocity=log.velocity + noise)
+
+
+@pytest.fixture(scope="module")
+def clean():
+    return rigid_log()
+
+
+@pytest.fixture(scope="module")
+def noisy_fits(clean):
+    """identify() on 100 noisy copies of the clean log (only the noise differs)."""
+    rng = np.random.default_rng(20240611)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdentificationWarning)  # none expected on this log
+        return [identify(with_noise(clean, rng)) for _ in range(N_LOGS)]
+
+
+def calibration_failures(estimates, stderrs, true, n) -> list[str]:
+    """What is wrong with the standard errors of n independent estimates, at the level ALPHA each:
+    the 95 % intervals cover the truth too rarely (binomial), the standardized errors z spread
+    unlike a unit normal (chi-square on their variance: too wide or too narrow), or their mean is
+    off zero (t test: a bias)."""
+    z = (np.asarray(estimates) - true) / np.asarray(stderrs)
+    failures = []
+    inside = int(np.sum(np.abs(z) <= 1.959963984540054))
+    if inside < binom.ppf(ALPHA / 2, n, 0.95):
+        failures.append(f"coverage {inside}/{n} < {binom.ppf(ALPHA / 2, n, 0.95):.0f}")
+    var = float(np.var(z, ddof=1))
+    lo, hi = chi2.ppf(ALPHA / 2, n - 1) / (n - 1), chi2.ppf(1 - ALPHA / 2, n - 1) / (n - 1)
+    if not lo <= var <= hi:
+        failures.append(f"var(z) = {var:.3g} outside [{lo:.3g}, {hi:.3g}]")
+    tstat = float(np.mean(z) / math.sqrt(var / n))
+    if abs(tstat) > student.ppf(1 - ALPHA / 2, n - 1):
+        failures.append(f"bias: mean z = {np.mean(z):.3g}, t = {tstat:.3g}")
+    return failures
+
+
+# -- the regressor ---------------------------------------------------------------------------------------
+
+
+def test_the_regressor_is_the_bodys_inverse_dynamics():
+    rng = np.random.default_rng(1)
+    n = 50
+    bodies = wmrdyn.RigidBody(rng.uniform(1, 50, n), rng.uniform(0.05, 3, n), rng.uniform(-0.4, 0.4, (n, 2)))
+    xi, xi_dot = rng.normal(0, 2, (n, 3)), rng.normal(0, 3, (n, 3))
+    Y = regressor(xi, xi_dot)
+    assert Y.shape == (n, 3, 4)
+    got = np.einsum("nij,nj->ni", Y, inertial_parameters(bodies))
+    np.testing.assert_allclose(got, bodies.inverse_dynamics(xi, xi_dot), rtol=1e-13, atol=1e-12)
+    # and column by column: each parameter's own contribution (a unit theta picks one column)
+    for j in range(4):
+        theta = np.eye(4)[j]
+        assert np.all(np.isfinite(Y @ theta))
+    # broadcasting: one velocity, many accelerations
+    assert regressor(xi[0], xi_dot).shape == (n, 3, 4)
+
+
+@pytest.mark.parametrize("make", [
+    lambda c: wmrdyn.DifferentialDrive(c, 0.08, 0.2, wheel_mass=0.6, wheel_spin_inertia=0.004, wheel_yaw_inertia=0.002),
+    lambda c: wmrdyn.Mecanum(c, 0.05, 0.2, 0.15, wheel_mass=0.5, wheel_spin_inertia=0.003),
+    lambda c: wmrdyn.Omni3(c, 0.04, 0.25, wheel_mass=0.3, wheel_spin_inertia=0.001),
+], ids=["differential", "mecanum", "omni3"])  # fmt: skip
+def test_the_wheeled_regressor_is_the_robots_dynamics(make):
+    robot = make(wmrdyn.RigidBody(10.0, 0.3, (0.06, 0.02)))
+    eqs = _wheeled_equations(robot)
+    S = robot.mobility_matrix()
+    rng = np.random.default_rng(2)
+    xi = rng.normal(0, 1, (20, S.shape[1])) @ S.T  # admissible velocities and accelerations
+    xi_dot = rng.normal(0, 1, (20, S.shape[1])) @ S.T
+    theta = np.append(inertial_parameters(robot.body), robot.wheels[0].spin_inertia)
+    got = eqs.regressor(xi, xi_dot) @ theta
+    # Sigma^T (D_w xi_dot + n_w): the robot's own inertia matrix and velocity terms
+    want = (xi_dot @ robot.inertia_matrix().T + robot.nonlinear_forces(xi)) @ eqs.project
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+# -- a noise-free log --------------------------------------------------------------------------------------
+
+
+def test_a_noise_free_log_gives_the_parameters_to_the_filters_error(clean):
+    fit = identify(clean)
+    # the Savitzky-Golay derivative's own error on this log, against the exact xi_dot of the model
+    w, p, dt = fit.window_samples, fit.polyorder, clean.t[1] - clean.t[0]
+    exact = BODY.forward_dynamics(clean.velocity, clean.tau)[w // 2 : -(w // 2)]
+    sg = savgol_filter(clean.velocity, w, p, deriv=1, delta=dt, axis=0)[w // 2 : -(w // 2)]
+    rel_sg = np.max(np.abs(sg - exact)) / np.sqrt(np.mean(exact**2))
+    assert rel_sg < 1e-4  # the log is smooth at the filters' scale
+    true = inertial_parameters(BODY)
+    rel = np.abs(fit.theta - true) / np.abs(true)
+    # least squares passes a relative error of the regressor on amplified by at most its condition number
+    assert np.all(rel <= fit.condition_number * rel_sg), (rel, rel_sg)
+    for name, value in truth(BODY).items():
+        assert fit.parameters[name] == pytest.approx(value, rel=fit.condition_number * rel_sg * 10)
+    assert isinstance(fit.body, wmrdyn.RigidBody)
+    np.testing.assert_allclose(fit.body.centroid, BODY.centroid, atol=1e-6)
+    assert fit.condition_number < 10  # the multisine excites every parameter
+    assert max(fit.noise[c] for c in "uvr") < 1e-5  # no noise found where there is none
+
+
+# -- 100 noisy logs --------------------------------------------------------------------------------------
+
+
+def test_every_noisy_log_recovers_m_to_1_percent_the_centroid_to_5_mm_the_inertia_to_3_percent(noisy_fits):
+    true = truth(BODY)
+    for fit in noisy_fits:
+        p = fit.parameters
+        assert abs(p["mass"] - true["mass"]) < 0.01 * true["mass"]
+        assert math.hypot(p["x_bc"] - true["x_bc"], p["y_bc"] - true["y_bc"]) < 5e-3
+        assert abs(p["inertia"] - true["inertia"]) < 0.03 * true["inertia"]
+        assert abs(p["inertia_about_body"] - true["inertia_about_body"]) < 0.03 * true["inertia_about_body"]
+        assert abs(fit.noise["u"] / SIGMA - 1) < 0.1  # the noise it assumed is the noise there was
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_standard_errors_are_calibrated_over_100_logs(noisy_fits, name):
+    estimates = [f.parameters[name] for f in noisy_fits]
+    stderrs = [f.stderr[name] for f in noisy_fits]
+    assert calibration_failures(estimates, stderrs, truth(BODY)[name], N_LOGS) == []
+
+
+def test_the_same_checks_reject_the_naive_covariance_and_the_uncorrected_estimate(noisy_fits):
+    true = inertial_parameters(BODY)
+    naive, plain, theta = [], [], []
+    for fit in noisy_fits:
+        A = regressor(fit.xi, fit.xi_dot).reshape(-1, 4)
+        r = fit.residuals.reshape(-1)
+        s2 = r @ r / (r.size - 4)  # sigma^2 (Y^T Y)^-1: independent residuals of equal variance
+        naive.append(np.sqrt(np.diag(s2 * np.linalg.inv(A.T @ A))))
+        plain.append(fit.theta - fit.bias_correction)  # least squares without the errors-in-variables term
+        theta.append(fit.theta)
+    naive, plain, theta = np.array(naive), np.array(plain), np.array(theta)
+    stderr = np.array([np.sqrt(np.diag(f.covariance)) for f in noisy_fits])
+    for j in range(4):
+        assert calibration_failures(theta[:, j], stderr[:, j], true[j], N_LOGS) == []
+        assert any("var(z)" in f for f in calibration_failures(theta[:, j], naive[:, j], true[j], N_LOGS))
+        assert any("bias" in f for f in calibration_failures(plain[:, j], stderr[:, j], true[j], N_LOGS))
+    # how far off they are, in the estimate's own spread
+    spread = theta.std(axis=0)
+    assert np.all(naive.mean(axis=0) / spread > 1.3)
+    assert np.all(np.abs(plain.mean(axis=0) - true) / spread > 1)
+    assert np.all(np.abs(theta.mean(axis=0) - true) / spread < 0.35)
+
+
+def test_a_window_too_short_for_the_noise_is_flagged(clean):
+    log = with_noise(clean, np.random.default_rng(5))
+    with pytest.warns(IdentificationWarning, match="second-order"):
+        fit = identify(log, window=0.07)
+    assert fit.window_samples == 7 and fit.second_order > 0.5
+    assert identify(log).second_order < 0.1
+
+
+# -- wheeled robots ----------------------------------------------------------------------------------------
+
+
+def differential_drive():
+    return wmrdyn.DifferentialDrive(wmrdyn.RigidBody(10.0, 0.3, (0.06, 0.02)), 0.08, 0.2,
+                                    wheel_mass=0.6, wheel_spin_inertia=0.004, wheel_yaw_inertia=0.002)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def dd_log():
+    dd = differential_drive()
+    torques = multisine(20.0, [0.6, 0.6], name="wheel_torques", seed=1)
+    return dd, wmrdyn.simulate(dd, duration=20.0, dt=1e-3, save_every=10, wheel_torques=torques, backend="numpy", progress=False)
+
+
+def test_a_differential_drive_needs_its_mass_or_its_spin_inertia(dd_log):
+    dd, log = dd_log
+    with pytest.raises(ValueError, match=r"m, I_B, I_s enter only in a combination .* give mass="):
+        identify(log, robot=dd)
+    with pytest.raises(ValueError, match="give robot="):
+        identify(log)  # a wheeled log read as a rigid body's: its lateral constraint forces are missing
+    true = truth(dd.body)
+    for known in ({"mass": float(dd.body.mass)}, {"wheel_spin_inertia": 0.004}):
+        fit = identify(log, robot=dd, **known)
+        assert fit.rows == ("F_x", "M_z")
+        for name, value in true.items():
+            assert fit.parameters[name] == pytest.approx(value, rel=1e-5), name
+        assert fit.parameters["wheel_spin_inertia"] == pytest.approx(0.004, rel=1e-4)
+        given = next(iter(known))
+        assert fit.stderr[given] == 0 and fit.known == known
+
+
+def test_a_differential_drives_standard_errors_are_calibrated(dd_log):
+    dd, log = dd_log
+    rng = np.random.default_rng(7)
+    fits = [identify(with_noise(log, rng, channels=(1.0, 0.0, 1.0)), robot=dd, mass=float(dd.body.mass)) for _ in range(N_LOGS)]
+    true = {**truth(dd.body), "wheel_spin_inertia": 0.004}
+    for name in ("x_bc", "y_bc", "inertia", "wheel_spin_inertia"):
+        estimates = [f.parameters[name] for f in fits]
+        assert calibration_failures(estimates, [f.stderr[name] for f in fits], true[name], N_LOGS) == [], name
+
+
+def test_a_mecanum_platform_gives_the_spin_inertia_without_help():
+    # it moves sideways: its mass carries Coriolis terms that the spin inertia lacks, so they separate
+    robot = wmrdyn.Mecanum(wmrdyn.RigidBody(10.0, 0.3, (0.06, 0.02)), 0.05, 0.2, 0.15, wheel_mass=0.5, wheel_spin_inertia=0.003)
+    torques = multisine(10.0, [0.3] * 4, name="wheel_torques", seed=3)
+    log = wmrdyn.simulate(robot, duration=10.0, dt=1e-3, save_every=10, wheel_torques=torques, backend="numpy", progress=False)
+    fit = identify(log, robot=robot)
+    assert fit.rows == ("F_x", "F_y", "M_z")
+    for name, value in {**truth(robot.body), "wheel_spin_inertia": 0.003}.items():
+        assert fit.parameters[name] == pytest.approx(value, rel=1e-4), name
+
+
+def test_a_wheeled_csv_of_wheel_torques(dd_log, tmp_path):
+    dd, log = dd_log
+    path = tmp_path / "dd.csv"
+    w = log.extra["wheel_torques"]
+    np.savetxt(path, np.column_stack([log.t, log.velocity[:, 0], log.velocity[:, 2], w]), delimiter=",",
+               header="t,u,r,wheel_torques_0,wheel_torques_1", comments="", fmt="%.17g")  # fmt: skip
+    fit = identify(path, robot=dd, mass=float(dd.body.mass))
+    ref = identify(log, robot=dd, mass=float(dd.body.mass))
+    np.testing.assert_allclose(fit.theta, ref.theta, rtol=1e-9)
+
+
+# -- the result --------------------------------------------------------------------------------------------
+
+
+def test_the_result_is_immutable_and_reads_well(clean, tmp_path):
+    fit = identify(with_noise(clean, np.random.default_rng(9)))
+    assert isinstance(fit, Identification)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fit.body = BODY
+    for arr in (fit.theta, fit.covariance, fit.tau, fit.tau_fit, fit.xi, fit.xi_dot, fit.t):
+        assert not arr.flags.writeable
+    assert fit.theta_names == ("m", "m_x_bc", "m_y_bc", "I_B")
+    np.testing.assert_allclose(fit.covariance, fit.covariance.T)
+    assert fit.stderr["mass"] == pytest.approx(math.sqrt(fit.covariance[0, 0]))
+    assert fit.tau.shape == fit.tau_fit.shape == (len(fit.t), 3)
+    lo, hi = fit.interval(0.95)["mass"]
+    assert lo < fit.parameters["mass"] < hi and hi - lo == pytest.approx(2 * 1.959964 * fit.stderr["mass"], rel=1e-5)
+    text = repr(fit)
+    assert text.startswith(f"Identification(mass={fit.parameters['mass']:.6g}+-{fit.stderr['mass']:.2g}, x_bc=")
+    assert f"condition_number={fit.condition_number:.3g})" in text
+    summary = fit.summary()
+    assert "m " in summary and "+-" in summary and "I_cz (about C)" in summary and "I_bz (about B)" in summary
+    # a CSV path gives the same numbers as the Trajectory it was written from
+    noisy = with_noise(clean, np.random.default_rng(9))
+    noisy.to_csv(tmp_path / "log.csv")
+    np.testing.assert_array_equal(identify(tmp_path / "log.csv").theta, identify(noisy).theta)
+
+
+# -- errors ----------------------------------------------------------------------------------------------
+
+
+def _csv(tmp_path, header, rows):
+    path = tmp_path / "log.csv"
+    np.savetxt(path, rows, delimiter=",", header=header, comments="", fmt="%.17g")
+    return path
+
+
+def test_errors_name_the_field(clean, tmp_path):
+    short = dataclasses.replace(clean, t=clean.t[:30], pose=clean.pose[:30], velocity=clean.velocity[:30],
+                                tau=clean.tau[:30], kinetic_energy=clean.kinetic_energy[:30])  # fmt: skip
+    with pytest.raises(ValueError, match=r"log: t: the log has 30 samples .* fewer than twice the Savitzky-Golay window of 25"):
+        identify(short)
+    assert identify(short, window=0.11).window_samples == 11  # a shorter window fits it
+
+    bad = clean.velocity.copy()
+    bad[17, 1] = np.nan
+    with pytest.raises(ValueError, match=r"log.velocity\[:, 1\] \(v\): non-finite value nan at sample 17"):
+        identify(dataclasses.replace(clean, velocity=bad))
+
+    table = np.column_stack([clean.t, clean.velocity, clean.tau])
+    path = _csv(tmp_path, "t,u,v,r,Fx,Fy", table[:, :6])
+    with pytest.raises(ValueError, match=r"log.csv: missing column Mz"):
+        identify(path)
+    table[40, 6] = np.inf
+    path = _csv(tmp_path, "t,u,v,r,Fx,Fy,Mz", table)
+    with pytest.raises(ValueError, match=r"column Mz: non-finite value inf in row 41 \(t = 0.4 s\)"):
+        identify(path)
+
+    uneven = clean.t.copy()
+    uneven[100:] += 0.003
+    with pytest.raises(ValueError, match=r"log: t: the samples are not evenly spaced"):
+        identify(dataclasses.replace(clean, t=uneven))
+
+    with pytest.raises(ValueError, match=r"window: 0.03 s is 3 samples .* fewer than polyorder \+ 2 = 7"):
+        identify(clean, window=0.03)
+    with pytest.raises(ValueError, match="polyorder: expected an integer from 2 to 10"):
+        identify(clean, polyorder=1.5)
+    with pytest.raises(ValueError, match="mass: expected a value > 0"):
+        identify(clean, mass=-1.0)
+    with pytest.raises(TypeError, match="log: expected a Trajectory or the path of a CSV file"):
+        identify(np.zeros((10, 7)))
+
+
+def test_a_log_that_does_not_excite_is_refused(tmp_path):
+    # at rest under no input: nothing moves
+    rest = rigid_log(duration=2.0, tau=[0.0, 0.0, 0.0], velocity=(0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match=r"velocity: constant throughout \(the input tau is constant\)"):
+        identify(rest)
+    # a constant push straight ahead through the centroid: u grows, r stays 0, so nothing shows x_bc or I_B
+    centred = wmrdyn.RigidBody(12.0, 0.4)
+    push = rigid_log(centred, duration=2.0, tau=[5.0, 0.0, 0.0], velocity=(0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match=r"tau: the log does not excite .*m_x_bc, I_B enter only in a combination.* the input tau is constant"):
+        identify(push)
+
+
+def test_an_unphysical_estimate_is_refused(clean):
+    # the forces of a body with negative mass: the unconstrained least squares says m < 0
+    flipped = dataclasses.replace(clean, tau=-clean.tau)
+    with pytest.raises(ValueError, match=r"tau: the least-squares estimate is not a physical body \(m = -12"):
+        identify(flipped)
+
+
+# -- the command line --------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def noisy_csv(clean, tmp_path_factory):
+    path = tmp_path_factory.mktemp("cli") / "log.csv"
+    with_noise(clean, np.random.default_rng(11)).to_csv(path)
+    return path
+
+
+def test_cli_prints_the_estimate_with_its_uncertainty_and_writes_the_fit(noisy_csv, tmp_path, capsys):
+    png = tmp_path / "fit.png"
+    assert main(["identify", str(noisy_csv), "--plot", str(png)]) == 0
+    out, err = capsys.readouterr()
+    assert err == ""
+    fit = identify(noisy_csv)
+    assert f"m               = {fit.parameters['mass']:.6g} +- {fit.stderr['mass']:.2g} kg" in out
+    assert f"x_bc            = {fit.parameters['x_bc']:.6g} +- {fit.stderr['x_bc']:.2g} m" in out
+    assert f"condition number of the regressor (columns scaled): {fit.condition_number:.3g}" in out
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(tmp_path.glob(".fit.png*"))
+    assert main(["identify", str(noisy_csv), "--window", "0.31", "--mass", "12"]) == 0
+    out = capsys.readouterr().out
+    assert "31 samples" in out and "m               = 12 +- 0 kg  (given)" in out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--window", "0.03"], "--window 0.03 s is 3 samples"),
+    (["--window", "-1"], "argument --window: expected a number > 0"),
+    (["--polyorder", "x"], "argument --polyorder: expected an integer from 2 to 10"),
+    (["--plot", "fit.txt"], "--plot fit.txt: expected a file ending in .png, .pdf, .svg"),
+    (["--plot", "nowhere/fit.png"], "the folder nowhere does not exist"),
+], ids=["short-window", "negative-window", "polyorder", "plot-format", "plot-folder"])  # fmt: skip
+def test_cli_usage_errors_exit_2_with_one_line(noisy_csv, tmp_path, capsys, monkeypatch, args, message):
+    monkeypatch.chdir(tmp_path)
+    assert exit_status(["identify", str(noisy_csv), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def exit_status(argv) -> int:
+    """main()'s status, or the one argparse exits with."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return exc.code
+
+
+def test_cli_bad_logs_exit_2_naming_the_column(tmp_path, capsys):
+    path = _csv(tmp_path, "t,u,v,Fx,Fy,Mz", np.zeros((100, 6)))
+    assert main(["identify", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "missing column r" in err and len(err.strip().splitlines()) == 1
+    assert main(["identify", str(tmp_path / "none.csv")]) == 2
+    assert "none.csv: no such file" in capsys.readouterr().err
+
+
+def test_cli_a_failed_plot_leaves_nothing(noisy_csv, tmp_path, capsys, monkeypatch):
+    from matplotlib.figure import Figure
+
+    def fail(self, *a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(Figure, "savefig", fail)
+    assert main(["identify", str(noisy_csv), "--plot", str(tmp_path / "fit.png")]) == 1
+    assert "cannot write the plot" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_help_and_no_traceback(tmp_path):
+    run = subprocess.run([sys.executable, "-m", "wmrdyn", "identify", "--help"], capture_output=True, text=True)
+    assert run.returncode == 0 and "--plot FIT.png" in run.stdout and "--window SECONDS" in run.stdout
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,u,v,r,Fx,Fy,Mz\n0,1,2,3,4,5,x\n")
+    run = subprocess.run([sys.executable, "-m", "wmrdyn", "identify", str(bad)], capture_output=True, text=True)
+    assert run.returncode == 2 and "Traceback" not in run.stderr and "not a table of numbers" in run.stderr
