@@ -129,6 +129,7 @@ def test_the_wheeled_regressor_is_the_robots_dynamics(make):
 # -- a noise-free log --------------------------------------------------------------------------------------
 
 
+@pytest.mark.filterwarnings("ignore::wmrdyn.identification.IdentificationWarning")  # noise-free: the filters' own error
 def test_a_noise_free_log_gives_the_parameters_to_the_filters_error(clean):
     fit = identify(clean)
     # the Savitzky-Golay derivative's own error on this log, against the exact xi_dot of the model
@@ -194,11 +195,37 @@ def test_the_same_checks_reject_the_naive_covariance_and_the_uncorrected_estimat
 
 
 def test_a_window_too_short_for_the_noise_is_flagged(clean):
-    log = with_noise(clean, np.random.default_rng(5))
-    with pytest.warns(IdentificationWarning, match="second-order"):
+    log = dataclasses.replace(clean, velocity=clean.velocity + 3e-3 * np.random.default_rng(5).standard_normal(clean.velocity.shape))
+    with pytest.warns(IdentificationWarning, match="the noise in the regressor is large"):
         fit = identify(log, window=0.07)
-    assert fit.window_samples == 7 and fit.second_order > 0.5
-    assert identify(log).second_order < 0.1
+    assert fit.window_samples == 7 and fit.regressor_noise > 0.1
+    assert fit.second_order > 0.5  # the derivative noise times itself: most of the variance
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdentificationWarning)
+        fit = identify(log)
+    assert fit.second_order < 0.5 and fit.regressor_noise < 0.01
+
+
+def test_the_residuals_match_the_noise_model_and_unmodelled_friction_shows(clean, noisy_fits):
+    assert all(0.8 < f.misfit < 1.5 for f in noisy_fits)  # velocity noise explains the residuals
+    # viscous friction the model lacks: the log's tau is what the motors gave, 0.5 N s/m more than acted
+    rubbing = dataclasses.replace(clean, tau=clean.tau + 0.5 * clean.velocity * [1.0, 1.0, 0.0])
+    with pytest.warns(IdentificationWarning, match=r"the F_[xy] residuals are .* times as large .* friction"):
+        fit = identify(with_noise(rubbing, np.random.default_rng(8)))
+    assert fit.misfit > 2
+
+
+def test_a_poorly_excited_parameter_is_flagged():
+    # centroid at B and M_z 300 times weaker: nothing but the faint M_z turns the body, so the
+    # yaw inertia shows only faintly through the noise
+    weak = rigid_log(wmrdyn.RigidBody(12.0, 0.4), tau=multisine(20.0, [10.0, 10.0, 0.002], offset=[3.0, 0.0, 0.0]))
+    noisy = with_noise(weak, np.random.default_rng(6))
+    with pytest.warns(IdentificationWarning) as record:
+        fit = identify(noisy)
+    messages = " ".join(str(w.message) for w in record)
+    assert "the noise in the regressor is large" in messages and fit.regressor_noise > 0.1
+    assert "I_cz (about C) = " in messages and "the log hardly determines it" in messages
+    assert fit.stderr["inertia"] > 0.3 * fit.parameters["inertia"]
 
 
 # -- wheeled robots ----------------------------------------------------------------------------------------
@@ -216,6 +243,7 @@ def dd_log():
     return dd, wmrdyn.simulate(dd, duration=20.0, dt=1e-3, save_every=10, wheel_torques=torques, backend="numpy", progress=False)
 
 
+@pytest.mark.filterwarnings("ignore::wmrdyn.identification.IdentificationWarning")  # noise-free: the filters' own error
 def test_a_differential_drive_needs_its_mass_or_its_spin_inertia(dd_log):
     dd, log = dd_log
     with pytest.raises(ValueError, match=r"m, I_B, I_s enter only in a combination .* give mass="):
@@ -243,6 +271,7 @@ def test_a_differential_drives_standard_errors_are_calibrated(dd_log):
         assert calibration_failures(estimates, [f.stderr[name] for f in fits], true[name], N_LOGS) == [], name
 
 
+@pytest.mark.filterwarnings("ignore::wmrdyn.identification.IdentificationWarning")  # noise-free: the filters' own error
 def test_a_mecanum_platform_gives_the_spin_inertia_without_help():
     # it moves sideways: its mass carries Coriolis terms that the spin inertia lacks, so they separate
     robot = wmrdyn.Mecanum(wmrdyn.RigidBody(10.0, 0.3, (0.06, 0.02)), 0.05, 0.2, 0.15, wheel_mass=0.5, wheel_spin_inertia=0.003)
@@ -254,6 +283,7 @@ def test_a_mecanum_platform_gives_the_spin_inertia_without_help():
         assert fit.parameters[name] == pytest.approx(value, rel=1e-4), name
 
 
+@pytest.mark.filterwarnings("ignore::wmrdyn.identification.IdentificationWarning")  # noise-free: the filters' own error
 def test_a_wheeled_csv_of_wheel_torques(dd_log, tmp_path):
     dd, log = dd_log
     path = tmp_path / "dd.csv"
@@ -275,6 +305,10 @@ def test_the_result_is_immutable_and_reads_well(clean, tmp_path):
         fit.body = BODY
     for arr in (fit.theta, fit.covariance, fit.tau, fit.tau_fit, fit.xi, fit.xi_dot, fit.t):
         assert not arr.flags.writeable
+    with pytest.raises(TypeError):
+        fit.parameters["mass"] = 1.0
+    with pytest.raises(TypeError):
+        fit.stderr["mass"] = 1.0
     assert fit.theta_names == ("m", "m_x_bc", "m_y_bc", "I_B")
     np.testing.assert_allclose(fit.covariance, fit.covariance.T)
     assert fit.stderr["mass"] == pytest.approx(math.sqrt(fit.covariance[0, 0]))
@@ -426,6 +460,24 @@ def test_cli_a_failed_plot_leaves_nothing(noisy_csv, tmp_path, capsys, monkeypat
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.filterwarnings("ignore::wmrdyn.identification.IdentificationWarning")
+def test_cli_a_wheeled_log_with_its_scenario(dd_log, tmp_path, capsys):
+    from wmrdyn.io.scenario import template
+
+    dd, log = dd_log
+    toml = template("differential-drive").replace("wheel_radius = 0.06 ", "wheel_radius = 0.08 ").replace("half_track = 0.18 ", "half_track = 0.2 ")
+    (tmp_path / "dd.toml").write_text(toml)
+    log.to_csv(tmp_path / "dd.csv")
+    args = ["identify", str(tmp_path / "dd.csv"), "--scenario", str(tmp_path / "dd.toml")]
+    assert main(args) == 2
+    assert "give --mass (weighed) or --wheel-spin-inertia" in capsys.readouterr().err
+    assert main([*args, "--mass", str(float(dd.body.mass))]) == 0
+    out = capsys.readouterr().out
+    assert "I_s (each wheel)  = 0.0040002" in out and "m                 = 11.2 +- 0 kg  (given)" in out
+    assert main(["identify", str(tmp_path / "dd.csv")]) == 2
+    assert "a wheeled robot's log: give --scenario FILE.toml" in capsys.readouterr().err
+
+
 def test_cli_help_and_no_traceback(tmp_path):
     run = subprocess.run([sys.executable, "-m", "wmrdyn", "identify", "--help"], capture_output=True, text=True)
     assert run.returncode == 0 and "--plot FIT.png" in run.stdout and "--window SECONDS" in run.stdout
@@ -433,3 +485,32 @@ def test_cli_help_and_no_traceback(tmp_path):
     bad.write_text("t,u,v,r,Fx,Fy,Mz\n0,1,2,3,4,5,x\n")
     run = subprocess.run([sys.executable, "-m", "wmrdyn", "identify", str(bad)], capture_output=True, text=True)
     assert run.returncode == 2 and "Traceback" not in run.stderr and "not a table of numbers" in run.stderr
+
+
+# -- the docs and the benchmark ----------------------------------------------------------------------------
+
+
+def test_the_docs_example_runs_and_prints_what_the_docs_show(tmp_path, monkeypatch, capsys):
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "identification.md").read_text(encoding="utf-8")
+    code = re.search(r"```python\n(.*?)```", doc, flags=re.S).group(1)
+    shown = re.search(r"prints\n\n```text\n(.*?)```", doc, flags=re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("WMRDYN_BACKGROUND_COMPILE", "0")
+    exec(compile(code, "docs/identification.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert out.startswith(shown), out
+
+
+def test_the_benchmark_script_runs(tmp_path):
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "identification.py"
+    env = {**__import__("os").environ, "PYTHONPATH": str(Path(wmrdyn.__file__).parents[1])}
+    run = subprocess.run([sys.executable, str(script), "--logs", "4", "--figures", str(tmp_path)],
+                         capture_output=True, text=True, env=env, timeout=120)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    assert "| covariance of theta |" in run.stdout and "## Other windows" in run.stdout and "## Harder cases" in run.stdout
+    assert {p.name for p in tmp_path.iterdir()} == {"identification_fit.png", "identification_coverage.png"}

@@ -20,8 +20,9 @@ D_w xi_dot + n_w = B w + tau, linear in (theta, I_s) with I_s the wheels' spin i
 sigma_c^2, and each force row white noise of variance sigma_tau^2 (zero for a commanded input); both
 are estimated from the log, from the fourth differences of each channel (var 70 sigma^2 for white
 noise), which a smooth signal sampled well above its bandwidth hardly changes: their mean square over
-those within five robust standard deviations, so that isolated jumps (a step input) do not count. The smoothed velocity and its derivative are then xi_s = c0 * xi and xi_dot_s = c1 * xi
-(the filters' central coefficients), and the noise enters the regressor itself: least squares on
+those within five robust standard deviations, so that isolated jumps (a step input) do not count.
+The smoothed velocity and its derivative are then xi_s = c0 * xi and xi_dot_s = c1 * xi (the
+filters' central coefficients), and the noise enters the regressor itself: least squares on
 Y(xi_s, xi_dot_s) is biased towards zero (errors in variables), by E[dY^T dY] theta, which for the
 derivative noise (variance sigma^2 |c1|^2, large for short windows) amounts to several standard errors.
 :func:`identify` removes that bias in closed form (corrected least squares):
@@ -38,20 +39,23 @@ weight through both filters and the regressor,
 
 where S = diag(sigma_c^2), H the corrected Y^T Y, and M_2 the variance of the leading second-order term
 (the derivative noise times itself, 2 L tr(P_a S P_b S), L the sum of the squared autocorrelations of
-c1). The naive sigma^2 (Y^T Y)^-1 is wrong here in both directions: the residuals' variance is that of
-the derivative noise, but Y^T projects most of it away (the derivative filter's noise is at high
-frequencies, the regressor at low ones), so it overstates the spread 1.5 to 17 times, while ignoring
-the bias would leave intervals centred several standard errors off. A Newey-West (1987) estimate with
-a Bartlett kernel over the window also overstates it (1.5 to 2.7 times), and a truncated kernel
-scatters by 40 % from log to log. ``docs/identification.md`` has the measurements and the coverage
-test (95 % intervals over 100 noisy logs).
+c1). The naive sigma^2 (Y^T Y)^-1 is wrong here: the residuals' variance is that of the derivative
+noise, but Y^T projects most of it away (the derivative filter's noise is at high frequencies, the
+regressor at low ones), so it overstates the spread 2 to 12 times, while ignoring the bias would
+leave intervals centred up to 4 standard errors off. A Newey-West (1987) estimate with a Bartlett
+kernel over two windows also overstates it (about twice), and a truncated kernel scatters by 45 % from
+log to log. ``docs/identification.md`` has the measurements and the coverage test (95 % intervals
+over 1000 noisy logs: 94 to 96 % hold the truth).
 
 What the standard errors leave out: the Savitzky-Golay filters' own error on the noise-free signal
 (their polynomial does not follow a signal that changes too fast within the window), which shrinks
-as the window does; model error (friction, a tyre that slips); noise that is not white. Choose the
-window short enough for the signal and long enough for the noise: :attr:`Identification.second_order`
-says how much of the variance the leading second-order term makes (above 0.5 the expansion is not to
-be trusted, and :func:`identify` warns).
+as the window does; model error (friction, a tyre that slips: :attr:`Identification.misfit` compares
+the residuals with what the noise explains); noise that is not white. At noise well above 1e-3 the
+expansion's next terms make the standard errors err on the large side (7 to 35 % at 3 to 100
+times the noise, measured). Choose the
+window short enough for the signal and long enough for the noise: the share of noise in the
+regressor (:attr:`Identification.regressor_noise`) grows as the window shortens, and :func:`identify`
+warns above 10 %, since the correction is then large and the result rests on the noise model.
 
 **Physical consistency.** A body needs m > 0 and I_cz = I_B - ((m x_bc)^2 + (m y_bc)^2) / m > 0
 (D positive definite), and a wheel I_s >= 0. When the unconstrained estimate meets these, it is also
@@ -65,8 +69,9 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Mapping
 
 import numpy as np
@@ -103,7 +108,9 @@ POOR_EXCITATION = 1e3
 """The condition number of the column-scaled regressor above which :func:`identify` warns."""
 
 _RANK_DEFICIENT = 1e8  # condition number above which theta is not determined at all: refused
-_SECOND_ORDER_WARN = 0.5  # share of the variance from the second-order term above which it warns
+_NOISY_REGRESSOR = 0.1  # share of noise in the regressor (Identification.regressor_noise) above which it warns
+_MISFIT = 2.0  # residuals' mean square over the predicted one above which it warns
+_LARGE_STDERR = 0.3  # relative standard error of m, I_cz, I_B, I_s above which it warns
 _UNEVEN = 1e-3  # relative spread of the time steps above which a log is refused
 _FORCE_COLUMNS = ("Fx", "Fy", "Mz")
 _VELOCITY_COLUMNS = ("u", "v", "r")
@@ -458,17 +465,19 @@ _WORDS = {
 class Identification:
     """The parameters :func:`identify` estimated from a log, their uncertainty and the fit.
 
+    Immutable: its arrays are read-only and its mappings read-only views.
+
     Attributes
     ----------
     body : RigidBody
         The estimated body: mass [kg], yaw inertia I_cz about its centroid C [kg m^2], centroid
         (x_bc, y_bc) [m] in B. For a wheeled robot, the composite body (chassis and wheels, as
         :attr:`WheeledRobot.body`).
-    parameters : dict of str to float
+    parameters : mapping of str to float
         The estimates by name: ``mass`` [kg], ``x_bc``, ``y_bc`` [m], ``inertia`` (I_cz, about C)
         and ``inertia_about_body`` (I_bz = I_B, about B) [kg m^2], and for a wheeled robot
         ``wheel_spin_inertia`` (I_s of each wheel about its axle) [kg m^2].
-    stderr : dict of str to float
+    stderr : mapping of str to float
         Their standard errors, same names and units (0 for a parameter given as known), from
         :attr:`covariance` by the delta method (x_bc = theta_1 / theta_0, I_cz = theta_3 -
         (theta_1^2 + theta_2^2) / theta_0).
@@ -482,12 +491,26 @@ class Identification:
     condition_number : float
         Of the regressor with its columns scaled to unit length (so that units do not count): 1 for
         orthogonal columns; above :data:`POOR_EXCITATION` the input excites the robot poorly.
-    noise : dict of str to float
+    noise : mapping of str to float
         The estimated white-noise standard deviations of the velocity channels ``u``, ``v`` [m/s],
         ``r`` [rad/s] and of the force rows (by :attr:`rows`).
     second_order : float
-        The largest share, over the parameters, of the variance that the second-order term makes; the
-        expansion holds while it is small (a warning above 0.5: widen the window).
+        The largest share, over the parameters, of the variance that the second-order term makes: near
+        0 for a window long for the noise, up to about 0.75 for a short one (the variance of the
+        derivative noise times itself then dominates).
+    regressor_noise : float
+        The share of the regressor that is noise in its worst direction: the largest eigenvalue of
+        E[dY^T dY] against Y^T Y (scale-free). About 5e-4 for the docs' example; above 0.1
+        :func:`identify` warns, since the correction is then large and the result rests on the
+        noise model.
+    misfit : float
+        The residuals' mean square over the one the noise model predicts for them, in the worst row
+        (:attr:`misfit_row`): about 1 when velocity and force noise explain the residuals; much more
+        when the model or the filters miss something (an input with kinks or steps, friction, slip,
+        a window too long for the signal, or a noise-free log), which the standard errors do not
+        cover (a warning above 2).
+    misfit_row : str
+        The row of :attr:`misfit`.
     bias_correction : ndarray, shape (p,)
         What the errors-in-variables correction changed: theta minus the plain least-squares theta.
     window : float
@@ -496,7 +519,7 @@ class Identification:
         The window in samples (odd).
     polyorder : int
         The Savitzky-Golay polynomial order.
-    known : dict of str to float
+    known : mapping of str to float
         The parameters that were given rather than estimated (``mass``, ``wheel_spin_inertia``).
     rows : tuple of str
         The equations fitted, e.g. ``("F_x", "F_y", "M_z")`` (a differential drive: ``("F_x", "M_z")``).
@@ -525,6 +548,9 @@ class Identification:
     condition_number: float
     noise: Mapping[str, float]
     second_order: float
+    regressor_noise: float
+    misfit: float
+    misfit_row: str
     bias_correction: np.ndarray
     window: float
     window_samples: int
@@ -538,7 +564,6 @@ class Identification:
     tau: np.ndarray
     tau_fit: np.ndarray
     source: str = "log"
-    _order: tuple[str, ...] = field(default=(), repr=False)
 
     @property
     def residuals(self) -> np.ndarray:
@@ -566,7 +591,7 @@ class Identification:
         width = max(len(_WORDS[k]) for k in self.parameters)
         lines = [f"identified from {self.source}: {self.t.size} samples over {self.t[-1] - self.t[0]:.6g} s "
                  f"(Savitzky-Golay window {self.window:.6g} s = {self.window_samples} samples, order {self.polyorder})"]  # fmt: skip
-        for name in self._order or tuple(self.parameters):
+        for name in self.parameters:
             value, se = self.parameters[name], self.stderr[name]
             given = "  (given)" if name in self.known else ""
             lines.append(f"  {_WORDS[name]:<{width}}  = {value:.6g} +- {se:.2g} {_UNITS[name]}{given}")
@@ -576,11 +601,12 @@ class Identification:
         force = ", ".join(f"{k} {self.noise[k]:.2g}" for k in self.rows)
         lines.append(f"  noise (std, estimated): velocity {vel} [m/s, m/s, rad/s]; force {force}")
         rms = np.sqrt(np.mean(self.residuals**2, axis=0))
-        lines.append("  rms residual: " + ", ".join(f"{k} {v:.3g} {u}" for k, v, u in zip(self.rows, rms, self.units)))
+        lines.append("  rms residual: " + ", ".join(f"{k} {v:.3g} {u}" for k, v, u in zip(self.rows, rms, self.units))
+                     + f" ({math.sqrt(self.misfit):.3g} times what the noise explains, in {self.misfit_row})")  # fmt: skip
         return "\n".join(lines)
 
     def __repr__(self) -> str:
-        parts = ", ".join(f"{k}={self.parameters[k]:.6g}+-{self.stderr[k]:.2g}" for k in (self._order or tuple(self.parameters)))
+        parts = ", ".join(f"{k}={v:.6g}+-{self.stderr[k]:.2g}" for k, v in self.parameters.items())
         return f"Identification({parts}, condition_number={self.condition_number:.3g})"
 
 
@@ -646,8 +672,8 @@ def identify(log, *, window=None, polyorder: int = DEFAULT_POLYORDER, robot=None
     window : float, optional
         The Savitzky-Golay window [s], rounded to an odd number of samples (>= polyorder + 2).
         Default :data:`DEFAULT_WINDOW` (0.25 s), and at least 2 polyorder + 1 samples. Shorter:
-        less smoothing error on fast signals, more noise in the regressor (watch
-        :attr:`Identification.second_order`); longer: the reverse.
+        less smoothing error on fast signals, more noise in the regressor (a larger
+        :attr:`Identification.bias_correction`); longer: the reverse.
     polyorder : int
         The filters' polynomial order, 2 to 10 (default :data:`DEFAULT_POLYORDER`, 5).
     robot : WheeledRobot, optional
@@ -680,9 +706,12 @@ def identify(log, *, window=None, polyorder: int = DEFAULT_POLYORDER, robot=None
     Warns
     -----
     IdentificationWarning
-        When the condition number exceeds :data:`POOR_EXCITATION`, when the second-order share of the
-        variance exceeds 0.5 (the window is too short for the noise), or when an inertia is within two
-        standard errors of zero.
+        When the residuals exceed what the noise explains (:attr:`Identification.misfit` > 2:
+        something the standard errors do not cover, e.g. on a noise-free log the filters' own
+        error); when the condition number exceeds :data:`POOR_EXCITATION`; when more than 10 % of the
+        regressor is noise (:attr:`Identification.regressor_noise`: the window is short for the
+        noise, or a parameter hardly excited, and the result rests on the noise model); when the
+        standard error of m, I_cz, I_B or I_s exceeds 30 % of its value.
     """
     if isinstance(polyorder, (bool, np.bool_)) or not isinstance(polyorder, (int, np.integer)) or not 2 <= polyorder <= 10:
         raise ValueError(f"polyorder: expected an integer from 2 to 10, got {check._show(polyorder)}")
@@ -759,6 +788,10 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
 
     theta = solve(Hc, gc)
     theta_ols = solve(H0, g0)
+    # the share of the regressor that is noise, in its worst direction: lambda_max(H0^-1/2 C2 H0^-1/2)
+    Lc = np.linalg.cholesky(H0[np.ix_(free, free)])
+    Li = np.linalg.inv(Lc)
+    regressor_noise = float(np.max(np.linalg.eigvalsh(Li @ C2[np.ix_(free, free)] @ Li.T)))
 
     # -- the covariance: the noise followed through the filters and the regressor ------------------
     Yf = Y[:, :, free]
@@ -785,13 +818,21 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
         share = np.where(np.diag(cov_f) > 0, np.diag(cov2) / np.diag(cov_f), 0.0)
     second_order = float(np.max(share, initial=0.0))
 
+    # the residuals the noise model predicts: Var(r_k) = sum_c S_c (N_kc^2 |c0|^2 + D_c^2 |c1|^2) + S_tau
+    expected = np.mean(np.einsum("krc,c->kr", N**2, S * s00), axis=0) + (Dm**2) @ (S * s11) + S_tau
+    observed = np.mean((tau - Y @ theta) ** 2, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(observed > 0, observed / expected, 1.0)
+    worst = int(np.argmax(ratio))
+    misfit = (float(ratio[worst]), eqs.rows[worst])
+
     values, grad = _derived(theta, eqs)
     var = np.einsum("ia,ab,ib->i", grad, covariance, grad)
     stderr = np.sqrt(np.maximum(var, 0.0))
     order = tuple(values)
     params = dict(zip(order, (float(v) for v in values.values())))
     errs = dict(zip(order, (float(s) for s in stderr)))
-    _check_physical(data, params, errs, theta, names)
+    _check_physical(data, eqs, params, theta, names, known)
 
     body = RigidBody(params["mass"], params["inertia"], (params["x_bc"], params["y_bc"]))
     known_named = {("mass" if i == 0 else "wheel_spin_inertia"): v for i, v in known.items()}
@@ -799,19 +840,22 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
     noise.update({n: float(np.sqrt(s)) for n, s in zip(eqs.rows, S_tau)})
     result = Identification(
         body=body,
-        parameters=params,
-        stderr=errs,
+        parameters=MappingProxyType(params),
+        stderr=MappingProxyType(errs),
         theta=check.frozen(theta),
         theta_names=names,
         covariance=check.frozen(covariance),
         condition_number=float(cond),
-        noise=noise,
+        noise=MappingProxyType(noise),
         second_order=second_order,
+        regressor_noise=regressor_noise,
+        misfit=misfit[0],
+        misfit_row=misfit[1],
         bias_correction=check.frozen(theta - theta_ols),
         window=w * dt,
         window_samples=w,
         polyorder=p,
-        known=known_named,
+        known=MappingProxyType(known_named),
         rows=eqs.rows,
         units=eqs.units,
         t=check.frozen(data.t[used]),
@@ -820,7 +864,6 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
         tau=check.frozen(tau),
         tau_fit=check.frozen(Y @ theta),
         source=data.source,
-        _order=order,
     )
     _warn(result)
     return result
@@ -875,20 +918,26 @@ def _derived(theta: np.ndarray, eqs: _Equations) -> tuple[dict[str, float], np.n
     return values, grad
 
 
-def _check_physical(data: _Log, params, errs, theta, names) -> None:
+def _check_physical(data: _Log, eqs: _Equations, params, theta, names, known) -> None:
+    shown = ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, theta))
     bad = []
     if not params["mass"] > 0:
         bad.append(f"m = {params['mass']:.6g} kg")
     elif not params["inertia"] > 0:
         bad.append(f"I_cz = I_B - ((m x_bc)^2 + (m y_bc)^2) / m = {params['inertia']:.6g} kg m^2")
-    if "wheel_spin_inertia" in params and params["wheel_spin_inertia"] < 0:
-        bad.append(f"I_s = {params['wheel_spin_inertia']:.6g} kg m^2")
     if bad:
-        shown = ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, theta))
         raise ValueError(
             f"{data.source}: tau: the least-squares estimate is not a physical body ({'; '.join(bad)}, from theta: {shown}); "
             "the constrained optimum would lie where no body exists (m = 0 or I_cz = 0): the log does not determine the "
             "parameters (too little excitation, too much noise, or forces the model lacks)"
+        )
+    if "wheel_spin_inertia" in params and params["wheel_spin_inertia"] < 0:
+        I_s = params["wheel_spin_inertia"]
+        given = " with the mass given" if 0 in known else ""
+        raise ValueError(
+            f"{data.source}: tau: the estimate has a negative wheel spin inertia I_s = {I_s:.6g} kg m^2{given} (theta: {shown}): "
+            f"the log's inertia along u is m + {eqs.spin[0, 0]:.6g} I_s = {theta[0] + eqs.spin[0, 0] * I_s:.6g} kg, "
+            "less than the mass" + (": check mass=" if 0 in known else "")
         )
 
 
@@ -897,12 +946,21 @@ def _warn(result: Identification) -> None:
         warnings.warn(
             f"the regressor's condition number is {result.condition_number:.3g} (columns scaled; above "
             f"{POOR_EXCITATION:g}): the input excites the robot poorly, and the standard errors are large", IdentificationWarning, stacklevel=3)  # fmt: skip
-    if result.second_order > _SECOND_ORDER_WARN:
+    if result.misfit > _MISFIT:
         warnings.warn(
-            f"the second-order noise term makes {result.second_order:.0%} of a parameter's variance: the window of "
-            f"{result.window:.6g} s is too short for the noise (the standard errors may understate); widen it", IdentificationWarning, stacklevel=3)  # fmt: skip
-    for name in ("inertia", "wheel_spin_inertia"):
-        if name in result.parameters and name not in result.known and result.parameters[name] < 2 * result.stderr[name]:
+            f"the {result.misfit_row} residuals are {math.sqrt(result.misfit):.3g} times as large (rms) as the noise "
+            "estimated in the log explains: the model or the filters miss something (an input with kinks or steps, "
+            "friction, slip, a window too long for the signal), and the standard errors do not cover it",
+            IdentificationWarning, stacklevel=3)  # fmt: skip
+    if result.regressor_noise > _NOISY_REGRESSOR:
+        warnings.warn(
+            f"the noise in the regressor is large: {result.regressor_noise:.0%} of it in its worst direction (above "
+            f"{_NOISY_REGRESSOR:.0%}), so its errors-in-variables correction is large and the estimate rests on the noise "
+            "model (white velocity noise of the size estimated); a wider window, or more excitation, lowers it",
+            IdentificationWarning, stacklevel=3)  # fmt: skip
+    for name in ("mass", "inertia", "inertia_about_body", "wheel_spin_inertia"):
+        if name in result.parameters and name not in result.known and result.stderr[name] > _LARGE_STDERR * abs(result.parameters[name]):
             warnings.warn(
-                f"{_WORDS[name]} = {result.parameters[name]:.6g} +- {result.stderr[name]:.2g} {_UNITS[name]} is within two "
-                "standard errors of zero: the log hardly determines it", IdentificationWarning, stacklevel=3)  # fmt: skip
+                f"{_WORDS[name]} = {result.parameters[name]:.6g} +- {result.stderr[name]:.2g} {_UNITS[name]}: the log hardly "
+                f"determines it (a standard error over {_LARGE_STDERR:.0%} of the value, where the normal intervals are no "
+                "longer to be trusted)", IdentificationWarning, stacklevel=3)  # fmt: skip

@@ -547,6 +547,8 @@ def _add_identify(sub) -> None:
                    help="the Savitzky-Golay window [s] (default 0.25 s, at least 2 polyorder + 1 samples)")  # fmt: skip
     p.add_argument("--polyorder", type=_polyorder_option, default=5, metavar="N", help="the Savitzky-Golay polynomial order (default 5)")
     p.add_argument("--mass", type=_positive_option, metavar="KG", help="the mass where it is known (weighed): fixed, not estimated")
+    p.add_argument("--wheel-spin-inertia", type=_positive_option, metavar="KG_M2",
+                   help="with --scenario: each wheel's spin inertia about its axle where it is known")  # fmt: skip
     p.add_argument("--scenario", type=Path, metavar="FILE.toml",
                    help="for a wheeled robot's log: the scenario file of the robot (its wheel geometry is used, not its masses)")  # fmt: skip
     p.set_defaults(run=_run_identify, parser=p)
@@ -592,16 +594,21 @@ def _run_identify(args) -> int:
     try:
         with _numerics(), warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentificationWarning)
-            result = identify(args.log, window=args.window, polyorder=args.polyorder, robot=robot, mass=args.mass)
+            result = identify(args.log, window=args.window, polyorder=args.polyorder, robot=robot, mass=args.mass,
+                              wheel_spin_inertia=args.wheel_spin_inertia)  # fmt: skip
     except np.linalg.LinAlgError as exc:  # (a ValueError, but not the user's)
         raise RunError(f"{args.log}: the least-squares solve failed ({_one_line(exc)})") from None
     except (ValueError, TypeError) as exc:  # the API names its argument: give the option instead
-        text = _one_line(exc)
-        for name, option in (("window", "--window"), ("mass", "--mass"), ("polyorder", "--polyorder")):
+        text = _one_line(exc, 600)
+        for name, option in (("window", "--window"), ("mass", "--mass"), ("polyorder", "--polyorder"),
+                             ("wheel_spin_inertia", "--wheel-spin-inertia")):  # fmt: skip
             if text.startswith(f"{name}: "):
                 text = f"{option} {text[len(name) + 2:]}"
         if text.startswith("robot: "):
             text = f"--scenario {args.scenario}: {text}"
+        for api, option in (("give robot=", "give --scenario FILE.toml"), ("give mass=", "give --mass"),
+                            ("or wheel_spin_inertia=", "or --wheel-spin-inertia"), ("check mass=", "check --mass")):  # fmt: skip
+            text = text.replace(api, option)
         raise UsageError(text) from None
     except (ArithmeticError, RuntimeWarning) as exc:
         raise RunError(f"{args.log}: the least-squares solve failed ({_one_line(exc)})") from None
