@@ -10,11 +10,12 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = SRC / "wmrdyn"
 MODEL_CLASSES = {"RigidBody", "SpatialRigidBody", "WheeledRobot", "DifferentialDrive", "Mecanum", "Omni3", "CarLike",
                  "FixedWheel", "SteerableWheel", "CastorWheel", "SwedishWheel"}  # fmt: skip
-# which subpackage may import which: io on top, then identification, wheeled, model, and the engine at
+# which subpackage may import which: io on top, then identification and control, wheeled, model, and the engine at
 # the bottom (a top-level module named here is a layer of its own)
 ALLOWED = {
-    "io": {"io", "identification", "engine", "wheeled", "model", "symbolic", ""},
+    "io": {"io", "identification", "control", "engine", "wheeled", "model", "symbolic", ""},
     "identification": {"identification", "engine", "wheeled", "model", ""},
+    "control": {"control", "engine", "wheeled", "model", "symbolic", ""},
     "wheeled": {"wheeled", "model", "engine.protocol", ""},
     "model": {"model", "engine.protocol", ""},
     "engine": {"engine", ""},

@@ -9,7 +9,7 @@ from .model.body import CentroidAcceleration, RigidBody
 from .model.closed_form import constant_force_motion, torque_free_motion
 from .wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3, SkidSteer
 from .engine.inputs import InputTable
-from .engine.integrators import RK4, RK45, Euler
+from .engine.integrators import RK4, RK45, ROS2, Euler
 from .model.kinematics import body_to_world, body_to_world_rate, pose_rate, world_to_body_velocity
 from .wheeled.robot import WheeledRobot
 from .engine.simulate import simulate, simulate_batch
@@ -18,6 +18,7 @@ from .wheeled.steering import AckermannSteering, IndependentSteering
 from .engine.trajectory import BatchTrajectory, Trajectory
 from .wheeled.tyres import Coulomb, LinearTyre, MagicFormula
 from .wheeled.wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
+from .identification import Identification, identify
 
 __version__ = "0.1.0"
 
@@ -39,6 +40,7 @@ __all__ = [
     "Euler",
     "RK4",
     "RK45",
+    "ROS2",
     "FixedWheel",
     "SteerableWheel",
     "CastorWheel",
@@ -54,4 +56,6 @@ __all__ = [
     "LinearTyre",
     "MagicFormula",
     "Coulomb",
+    "identify",
+    "Identification",
 ]
