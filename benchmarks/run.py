@@ -37,6 +37,7 @@ import numpy as np  # noqa: E402
 import compare  # noqa: E402  (benchmarks/compare.py: the workloads, and the run against the engine before issue 9)
 import peers  # noqa: E402
 import skid_steer  # noqa: E402  (benchmarks/skid_steer.py: the skid-steer against MuJoCo's contacts)
+import tracking  # noqa: E402  (benchmarks/tracking.py: a Monte Carlo batch tracking a figure eight)
 import wmrdyn  # noqa: E402
 from wmrdyn._files import atomic_path  # noqa: E402
 from wmrdyn.engine import _compile  # noqa: E402
@@ -793,8 +794,9 @@ def main(argv=None):
         if gap is not None and twin is not None:
             gap = max(gap, twin)
     skid = skid_steer.section(smoke=args.smoke, threads_all=threads_all)
+    tracked = tracking.section(smoke=args.smoke, threads_all=threads_all)
     sections = (carlike_report(size, car_single, car_batch, car_results, mj_step), closed_loop_report(size, loop_rows, loop_batch, loop_results),
-                skid, against)  # fmt: skip
+                tracked, skid, against)  # fmt: skip
     text = report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, time.perf_counter() - start,
                   wheeled=wheeled_report(size, wheeled_rows, gaps), first=first, sections=sections)  # fmt: skip
     print(text)

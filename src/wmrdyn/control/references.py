@@ -85,10 +85,7 @@ class Line(Reference):
     _kind = 0
 
     def __post_init__(self):
-        start = check.vector("start", self.start, 2)
-        if start.ndim != 1:
-            raise ValueError(f"start: expected one point (x, y) [m], got shape {start.shape}")
-        object.__setattr__(self, "start", tuple(float(v) for v in start))
+        object.__setattr__(self, "start", _point_arg("start", self.start))
         object.__setattr__(self, "heading", _number("heading", self.heading))
         speed = _number("speed", self.speed)
         if speed == 0.0:
@@ -111,10 +108,7 @@ class Circle(Reference):
     _kind = 1
 
     def __post_init__(self):
-        centre = check.vector("centre", self.centre, 2)
-        if centre.ndim != 1:
-            raise ValueError(f"centre: expected one point (x, y) [m], got shape {centre.shape}")
-        object.__setattr__(self, "centre", tuple(float(v) for v in centre))
+        object.__setattr__(self, "centre", _point_arg("centre", self.centre))
         object.__setattr__(self, "radius", float(check.positive("radius", self.radius)))
         speed = _number("speed", self.speed)
         if speed == 0.0:
@@ -137,10 +131,7 @@ class FigureEight(Reference):
     _kind = 2
 
     def __post_init__(self):
-        centre = check.vector("centre", self.centre, 2)
-        if centre.ndim != 1:
-            raise ValueError(f"centre: expected one point (x, y) [m], got shape {centre.shape}")
-        object.__setattr__(self, "centre", tuple(float(v) for v in centre))
+        object.__setattr__(self, "centre", _point_arg("centre", self.centre))
         object.__setattr__(self, "size", float(check.positive("size", self.size)))
         object.__setattr__(self, "period", float(check.positive("period", self.period)))
 
@@ -184,6 +175,14 @@ class TableReference(Reference):
 
     def _params(self):
         return self.coefficients.reshape(-1)
+
+
+def _point_arg(name, value) -> tuple:
+    """One point (x, y) [m] as a tuple of floats, or a ValueError naming it."""
+    arr = check.vector(name, value, 2)
+    if arr.ndim != 1:
+        raise ValueError(f"{name}: expected one point (x, y) [m], got shape {arr.shape}")
+    return tuple(float(v) for v in arr)
 
 
 def _number(name, value) -> float:
