@@ -10,9 +10,10 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = SRC / "wmrdyn"
 MODEL_CLASSES = {"RigidBody", "SpatialRigidBody", "WheeledRobot", "DifferentialDrive", "Mecanum", "Omni3", "CarLike",
                  "FixedWheel", "SteerableWheel", "CastorWheel", "SwedishWheel"}  # fmt: skip
-# which subpackage may import which: io on top, then wheeled, model, and the engine at the bottom
+# which subpackage may import which: io and control on top, then wheeled, model, and the engine at the bottom
 ALLOWED = {
     "io": {"io", "engine", "wheeled", "model", "symbolic", ""},
+    "control": {"control", "engine", "wheeled", "model", "symbolic", ""},
     "wheeled": {"wheeled", "model", "engine.protocol", ""},
     "model": {"model", "engine.protocol", ""},
     "engine": {"engine", ""},

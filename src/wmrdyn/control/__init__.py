@@ -1,0 +1,27 @@
+"""wmrdyn.control: a model's state equations for control design, their exact linearization, and the
+bridges to python-control and CasADi.
+
+    >>> import wmrdyn
+    >>> from wmrdyn.control import linearize, state_equations
+    >>> robot = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(10.0, 0.5, (0.1, 0.0)), 0.1, 0.3)
+    >>> A, B = linearize(robot, velocity=(1.0, 0.0, 0.0))      # df/dx, df/du at the operating point
+    >>> state_equations(robot).states, state_equations(robot).inputs[:2]
+    (('x', 'y', 'psi', 'z_0', 'z_1'), ('wheel_torques[0]', 'wheel_torques[1]'))
+
+- :func:`state_equations` (:mod:`wmrdyn.control.state_space`): x_dot = f(x, u) of any model in its own
+  state and inputs, generated from the symbolic derivation (the rigid body) or from the model's
+  scalar rate run on SymPy symbols (every other model), with its exact Jacobians;
+- :func:`linearize`, :func:`discretize` (:mod:`wmrdyn.control.linearization`): A = df/dx, B = df/du
+  at an operating point, batched, and the exact zero-order-hold pair (A_d, B_d);
+- :func:`to_nlsys`, :func:`to_casadi` (:mod:`wmrdyn.control.bridges`): a python-control
+  ``NonlinearIOSystem`` and a CasADi ``Function`` of the model (``pip install wmrdyn[control]``).
+
+Importing this subpackage imports SymPy when the first equations are generated; python-control and
+CasADi are imported by the bridges alone. See ``docs/control.md``.
+"""
+
+from .bridges import parameters, to_casadi, to_nlsys
+from .linearization import discretize, linearize
+from .state_space import StateEquations, state_equations
+
+__all__ = ["linearize", "discretize", "state_equations", "StateEquations", "to_nlsys", "to_casadi", "parameters"]
