@@ -16,8 +16,8 @@ bridges to python-control and CasADi.
 - :func:`to_nlsys`, :func:`to_casadi` (:mod:`wmrdyn.control.bridges`): a python-control
   ``NonlinearIOSystem`` and a CasADi ``Function`` of the model (``pip install wmrdyn[control]``).
 
-Importing this subpackage imports SymPy when the first equations are generated; python-control and
-CasADi are imported by the bridges alone. See ``docs/control.md``.
+Importing this subpackage imports SymPy (as :mod:`wmrdyn.symbolic` does; ``import wmrdyn`` alone does
+not); python-control and CasADi are imported by the bridges alone, when called. See ``docs/control.md``.
 """
 
 from .bridges import parameters, to_casadi, to_nlsys

@@ -96,7 +96,6 @@ class StateEquations:
     _P: np.ndarray = field(repr=False)  # the generated code's parameters, batch_shape + (p,)
     _model_P: np.ndarray = field(repr=False)  # the model's own parameter rows, batch_shape + (p_model,)
     _keep: tuple = field(repr=False)  # the Dynamics' state entries kept in x
-    _model: object = field(repr=False)
 
     @property
     def n(self) -> int:
@@ -387,7 +386,7 @@ def _rigid_body(body: RigidBody) -> StateEquations:
     return StateEquations._make(
         name="a rigid body", states=dyn.state, inputs=_input_names(dyn.inputs), groups=dyn.inputs, initial=dyn.initial,
         batch_shape=P.shape[:-1], derived="newton-euler", _dynamics=dyn, _code=code, _P=P, _model_P=model_P,
-        _keep=tuple(range(6)), _model=body,
+        _keep=tuple(range(6)),
     )  # fmt: skip
 
 
@@ -445,5 +444,5 @@ def _traced(model) -> StateEquations:
     return StateEquations._make(
         name=dyn.name, states=tuple(dyn.state[i] for i in keep), inputs=_input_names(dyn.inputs), groups=dyn.inputs,
         initial=dyn.initial, batch_shape=model_P.shape[:-1], derived="traced", _dynamics=dyn, _code=code, _P=model_P,
-        _model_P=model_P, _keep=keep, _model=model,
+        _model_P=model_P, _keep=keep,
     )  # fmt: skip
