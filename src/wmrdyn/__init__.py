@@ -3,6 +3,9 @@
 The lecture's model, D xi_dot + n(xi) = tau with eta_dot = J(psi) xi, for a body whose centroid C
 sits at P = (x_bc, y_bc) in its body frame B. See ``docs/equations.md``.
 The symbolic derivations live in ``wmrdyn.symbolic`` (import it explicitly; it loads SymPy).
+The control-design tools and the controllers live in ``wmrdyn.control`` (import it explicitly; it loads
+SymPy): state equations, exact linearization, python-control and CasADi bridges, computed torque and
+tracking.
 """
 
 from .model.body import CentroidAcceleration, RigidBody

@@ -1,12 +1,37 @@
-"""Control: controllers that run inside the compiled kernels and the references they follow.
+"""wmrdyn.control: a model's state equations for control design, their exact linearization, the
+bridges to python-control and CasADi, and controllers that run inside the compiled kernels.
 
-- :mod:`wmrdyn.control.references`: ``Line``, ``Circle``, ``FigureEight``, ``TableReference``;
-- :mod:`wmrdyn.control.controllers`: ``ComputedTorque`` (feedback linearization of D xi_dot + n = tau on
-  a model that may differ from the plant) and ``Tracking`` (a differential drive with an offset centroid
-  on a reference path, after Kanayama et al. 1990 and Fierro and Lewis 1997).
+    >>> import wmrdyn
+    >>> from wmrdyn.control import linearize, state_equations
+    >>> robot = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(10.0, 0.5, (0.1, 0.0)), 0.1, 0.3)
+    >>> A, B = linearize(robot, velocity=(1.0, 0.0, 0.0))      # df/dx, df/du at the operating point
+    >>> state_equations(robot).states, state_equations(robot).inputs[:2]
+    (('x', 'y', 'psi', 'z_0', 'z_1'), ('wheel_torques[0]', 'wheel_torques[1]'))
+
+- :func:`state_equations` (:mod:`wmrdyn.control.state_space`): x_dot = f(x, u) of any model in its own
+  state and inputs, generated from the symbolic derivation (the rigid body) or from the model's
+  scalar rate run on SymPy symbols (every other model), with its exact Jacobians;
+- :func:`linearize`, :func:`discretize` (:mod:`wmrdyn.control.linearization`): A = df/dx, B = df/du
+  at an operating point, batched, and the exact zero-order-hold pair (A_d, B_d);
+- :func:`to_nlsys`, :func:`to_casadi` (:mod:`wmrdyn.control.bridges`): a python-control
+  ``NonlinearIOSystem`` and a CasADi ``Function`` of the model (``pip install wmrdyn[control]``);
+- :class:`ComputedTorque`, :class:`Tracking` (:mod:`wmrdyn.control.controllers`): feedback
+  linearization of D xi_dot + n = tau on a model that may differ from the plant, and a differential
+  drive with an offset centroid on a reference path (after Kanayama et al. 1990 and Fierro and Lewis
+  1997), given to ``simulate``/``simulate_batch`` as their input and run inside the kernels;
+- :class:`Line`, :class:`Circle`, :class:`FigureEight`, :class:`TableReference`
+  (:mod:`wmrdyn.control.references`): the reference motions they follow.
+
+Importing this subpackage imports SymPy (as :mod:`wmrdyn.symbolic` does; ``import wmrdyn`` alone does
+not); python-control and CasADi are imported by the bridges alone, when called. See ``docs/control.md``
+and ``docs/controllers.md``.
 """
 
+from .bridges import parameters, to_casadi, to_nlsys
 from .controllers import ComputedTorque, Tracking
+from .linearization import discretize, linearize
 from .references import Circle, FigureEight, Line, TableReference
+from .state_space import StateEquations, state_equations
 
-__all__ = ["ComputedTorque", "Tracking", "Line", "Circle", "FigureEight", "TableReference"]
+__all__ = ["linearize", "discretize", "state_equations", "StateEquations", "to_nlsys", "to_casadi", "parameters",
+           "ComputedTorque", "Tracking", "Line", "Circle", "FigureEight", "TableReference"]
