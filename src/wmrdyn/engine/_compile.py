@@ -159,7 +159,7 @@ def _compile_file(source: str, warm: str) -> float:
     spec.loader.exec_module(module)
     with open(warm, "rb") as f:
         args = pickle.load(f)
-    module.advance(*args)
+    module.run(*args)
     if hasattr(module, "warm_records"):  # the model's records, which a compiled run evaluates after it
         module.warm_records()
     return time.perf_counter() - start

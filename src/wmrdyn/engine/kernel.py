@@ -618,88 +618,89 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     def tup(offset, count):
         return "(" + g(f"W[{(offset + q) * B} + j]" for q in range(count)) + ("," if count == 1 else "") + ")" if count else "()"
 
-    # the driver and one block
+    # the drivers and their blocks: the explicit methods' (euler, rk4) and ROS2's, each compiled when
+    # first called, so that a run of one does not compile the other
     sig = "params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final, out, s0, k0, dt, sums"
     csig = (", " + g(ctrl)) if closed else ""
-    lines += [
-        f"@numba.njit(parallel=True, cache={not closed}, fastmath=False, error_model='numpy')",
-        f"def advance({sig}{csig}):",
-        "    N = state.shape[0]",
-        f"    for b in numba.prange((N + {B - 1}) // {B}):",
-        f"        lo = np.int64(b) * {B}",
-        f"        _block(lo, min(N, lo + {B}), {sig}{csig})",
-        "",
-        "@numba.njit(fastmath=False, error_model='numpy')",
-        f"def _block(lo, hi, {sig}{csig}):",
-        "    L = hi - lo",
-        "    last = nodes.shape[1] - 1",
-        "    table = nodes.shape[0] > 1",
-        "    averaged = mids.shape[0] == 0",
-        "    prow = params.shape[0] - 1",
-        f"    W = np.zeros({rows * B})",
-        "    pb = np.empty(3)",
-        "    vb = np.empty(3)",
-        f"    PA = np.empty((L, {max(p, 1)}))",
-        f"    M = np.empty(({max(ms, 1)}, {ms + 2}))",
-        "    for j in range(L):",
-        "        i = lo + j",
-        f"        for q in range({n}):",
-        f"            W[q * {B} + j] = state[i, q]",
-        f"            W[({oC} + q) * {B} + j] = comp[i, q]",
-        f"        for q in range({p}):",
-        f"            W[({oP} + q) * {B} + j] = params[min(i, prow), q]",
-        "            PA[j, q] = params[min(i, prow), q]",
-        "        _load(W, j, nodes, mids, 0, min(i, last), False, averaged, h)",
-        "    _cos_sin(W, L)",
-        "    until_save = save_every",
-        "    slot = s0",
-        f"    S = np.empty((L, {HELD}, {max(n_out, 1)}))",
-        "    held = 0",
-        "    for k in range(n_steps):",
-        "        hk = h_last if k == n_steps - 1 else h",
-        "        t = (k0 + k) * dt",
-        "        if table:",
-        "            for j in range(L):",
-        "                _load(W, j, nodes, mids, k, min(lo + j, last), True, averaged, hk)",
-        "        if method == 1:",
-        f"            _steps(W, L, 1, hk, t, lo, pb, vb, PA, M{csig})",
-        "        elif method == 2:",
-        f"            _steps(W, L, 2, hk, t, lo, pb, vb, PA, M{csig})",
-        "        else:",
-        f"            _steps(W, L, 0, hk, t, lo, pb, vb, PA, M{csig})",
-    ]
-    if H >= 0:
+    for suffix in ("", "_implicit"):
         lines += [
-            "        if method == 1:",
+            f"@numba.njit(parallel=True, cache={not closed}, fastmath=False, error_model='numpy')",
+            f"def advance{suffix}({sig}{csig}):",
+            "    N = state.shape[0]",
+            f"    for b in numba.prange((N + {B - 1}) // {B}):",
+            f"        lo = np.int64(b) * {B}",
+            f"        _block{suffix}(lo, min(N, lo + {B}), {sig}{csig})",
+            "",
+            "@numba.njit(fastmath=False, error_model='numpy')",
+            f"def _block{suffix}(lo, hi, {sig}{csig}):",
+            "    L = hi - lo",
+            "    last = nodes.shape[1] - 1",
+            "    table = nodes.shape[0] > 1",
+            "    averaged = mids.shape[0] == 0",
+            "    prow = params.shape[0] - 1",
+            f"    W = np.zeros({rows * B})",
+            "    pb = np.empty(3)",
+            "    vb = np.empty(3)",
+            f"    PA = np.empty((L, {max(p, 1)}))",
+            f"    M = np.empty(({max(ms, 1)}, {ms + 2}))" if suffix else "    pass",
+            "    for j in range(L):",
+            "        i = lo + j",
+            f"        for q in range({n}):",
+            f"            W[q * {B} + j] = state[i, q]",
+            f"            W[({oC} + q) * {B} + j] = comp[i, q]",
+            f"        for q in range({p}):",
+            f"            W[({oP} + q) * {B} + j] = params[min(i, prow), q]",
+            "            PA[j, q] = params[min(i, prow), q]",
+            "        _load(W, j, nodes, mids, 0, min(i, last), False, averaged, h)",
+            "    _cos_sin(W, L)",
+            "    until_save = save_every",
+            "    slot = s0",
+            f"    S = np.empty((L, {HELD}, {max(n_out, 1)}))",
+            "    held = 0",
+            "    for k in range(n_steps):",
+            "        hk = h_last if k == n_steps - 1 else h",
+            "        t = (k0 + k) * dt",
+            "        if table:",
             "            for j in range(L):",
-            f"                if W[{oT * B} + j] > {SMALL}:",
-            f"                    _exact_step(W, j, hk, t, lo, pb, vb, PA{csig})",
+            "                _load(W, j, nodes, mids, k, min(lo + j, last), True, averaged, hk)",
         ]
-    lines += [
-        f"        for q in range({n}):",
-        "            for j in range(L):",
-        f"                o = q * {B} + j",
-        f"                W[o], W[{oC * B} + o] = _kahan(W[o], W[{oC * B} + o], W[{oD * B} + o])",
-        "        _cos_sin(W, L)",
-        "        until_save -= 1",
-        "        if until_save == 0:",
-        "            until_save = save_every",
-        "            _save(W, L, S, held, PA)",
-        "            held += 1",
-        f"            if held == {HELD}:",
-        "                _flush(S, lo, L, held, out, slot, sums)",
-        "                slot += held",
-        "                held = 0",
-        "    if save_final != 0 and until_save != save_every:",
-        "        _save(W, L, S, held, PA)",
-        "        held += 1",
-        "    _flush(S, lo, L, held, out, slot, sums)",
-        "    for j in range(L):",
-        f"        for q in range({n}):",
-        f"            state[lo + j, q] = W[q * {B} + j]",
-        f"            comp[lo + j, q] = W[({oC} + q) * {B} + j]",
-        "",
-    ]
+        if suffix:
+            lines.append(f"        _steps_implicit(W, L, hk, t, lo, pb, vb, PA, M{csig})")
+        else:
+            lines += ["        if method == 1:", f"            _steps(W, L, 1, hk, t, lo, pb, vb, PA{csig})",
+                      "        else:", f"            _steps(W, L, 0, hk, t, lo, pb, vb, PA{csig})"]  # fmt: skip
+        if H >= 0 and not suffix:
+            lines += [
+                "        if method == 1:",
+                "            for j in range(L):",
+                f"                if W[{oT * B} + j] > {SMALL}:",
+                f"                    _exact_step(W, j, hk, t, lo, pb, vb, PA{csig})",
+            ]
+        lines += [
+            f"        for q in range({n}):",
+            "            for j in range(L):",
+            f"                o = q * {B} + j",
+            f"                W[o], W[{oC * B} + o] = _kahan(W[o], W[{oC * B} + o], W[{oD * B} + o])",
+            "        _cos_sin(W, L)",
+            "        until_save -= 1",
+            "        if until_save == 0:",
+            "            until_save = save_every",
+            "            _save(W, L, S, held, PA)",
+            "            held += 1",
+            f"            if held == {HELD}:",
+            "                _flush(S, lo, L, held, out, slot, sums)",
+            "                slot += held",
+            "                held = 0",
+            "    if save_final != 0 and until_save != save_every:",
+            "        _save(W, L, S, held, PA)",
+            "        held += 1",
+            "    _flush(S, lo, L, held, out, slot, sums)",
+            "    for j in range(L):",
+            f"        for q in range({n}):",
+            f"            state[lo + j, q] = W[q * {B} + j]",
+            f"            comp[lo + j, q] = W[({oC} + q) * {B} + j]",
+            "",
+        ]
     # the step of every lane: a loop over the block with the model's arithmetic inlined
     targs = f", t, lo + j, pb, vb, {g(ctrl)}" if closed else ""
     prow_code = "PA[j]" if dyn.options.get("array_params") else tup(oP, p)
@@ -713,12 +714,14 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     ]
     if closed and dyn.project is not None:
         lane.append("        du = _m_project(Z, P, du)")
-    lines += ["@numba.njit(fastmath=False, inline='always', error_model='numpy')", f"def _steps(W, L, method, hk, t, lo, pb, vb, PA, M{csig}):", "    for j in range(L):"]
+    lines += ["@numba.njit(fastmath=False, inline='always', error_model='numpy')", f"def _steps(W, L, method, hk, t, lo, pb, vb, PA{csig}):", "    for j in range(L):"]
     lines += lane
-    lines += ["        if method == 2:",
-              f"            d = _ros2(P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U4, du, hk, M, t{targs})",
-              "        else:",
-              f"            d = _increment(method, P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U2, U4, du, hk{targs})"]  # fmt: skip
+    lines.append(f"        d = _increment(method, P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U2, U4, du, hk{targs})")
+    lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
+    lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
+    lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _steps_implicit(W, L, hk, t, lo, pb, vb, PA, M{csig}):", "    for j in range(L):"]
+    lines += lane
+    lines.append(f"        d = _ros2(P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U4, du, hk, M, t{targs})")
     lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
     lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
     lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _exact_step(W, j, hk, t, lo, pb, vb, PA{csig}):", "    if True:"]
@@ -783,6 +786,13 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     if not n_out:
         lines += ["            pass"]
     lines += [f"        sums[lo + j] += {' + '.join(f'a{q}' for q in range(n_out)) or '0.0'}", ""]
+    lines += [
+        "",
+        f"def run({sig}{csig}):",
+        '    """The kernel of the method: advance_implicit for ROS2 (method 2), advance otherwise."""',
+        f"    (advance_implicit if method == {ROS2} else advance)({sig}{csig})",
+        "",
+    ]
     if dyn.records is not None:
         lines += _records_source(dyn, n_out, p)
     return "\n".join(lines) + "\n"
@@ -919,4 +929,4 @@ def compiled(dyn: Dynamics, closed: tuple = ()):
     :func:`advance_numpy` (the closed-loop functions last, in the order of ``closed``)."""
     if not HAVE_NUMBA:
         raise RuntimeError("Numba is not available")
-    return kernel_module(dyn, closed).advance
+    return kernel_module(dyn, closed).run
