@@ -923,10 +923,12 @@ def evaluate(function, t, pose, velocity) -> np.ndarray:
     return out
 
 
-def compiled(dyn: Dynamics, closed: tuple = ()):
-    """The compiled kernel of ``dyn``: ``advance(params, state, comp, nodes, mids, method, n_steps, h,
-    h_last, save_every, save_final, out, s0, k0, dt, sums[, controllers...])``, the arguments of
-    :func:`advance_numpy` (the closed-loop functions last, in the order of ``closed``)."""
+def compiled(dyn: Dynamics, closed: tuple = (), method: int = RK4):
+    """The compiled kernel of ``dyn`` for ``method``: ``advance(params, state, comp, nodes, mids, method,
+    n_steps, h, h_last, save_every, save_final, out, s0, k0, dt, sums[, controllers...])``, the arguments
+    of :func:`advance_numpy` (the closed-loop functions last, in the order of ``closed``): the module's
+    ``advance`` (Euler, RK4) or ``advance_implicit`` (ROS2), each compiled when first called."""
     if not HAVE_NUMBA:
         raise RuntimeError("Numba is not available")
-    return kernel_module(dyn, closed).run
+    module = kernel_module(dyn, closed)
+    return module.advance_implicit if method == ROS2 else module.advance

@@ -597,14 +597,15 @@ def _kernel(dyn, closed, backend, args, functions, *, n_steps, n_robots, progres
 
     if python_only or backend == "numpy" or not HAVE_NUMBA:
         return twin, False
+    method = args[5]
     if closed:
-        kernel = K.compiled(dyn, closed)
+        kernel = K.compiled(dyn, closed, method)
         return (lambda *a: kernel(*a, *functions)), True
     if backend == "auto":
-        kernel = K.compiled(dyn)
+        kernel = K.compiled(dyn, method=method)
         backend = _compile.pick_backend(dyn, kernel, args, n_steps=n_steps, n_robots=n_robots, progress=progress)
         return (kernel, True) if backend == "numba" else (twin, False)
-    return K.compiled(dyn), True
+    return K.compiled(dyn, method=method), True
 
 
 def _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out) -> np.ndarray:
