@@ -351,6 +351,8 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         e = (t + e) - t
         if controllers:
             ft = _derivative(dyn, P, tuple(y), inputs(t + e, y, c1, s1, [a + e * ((b - a) / hk) for a, b in zip(U1, U4)]), du, c1, s1)
+        elif not any(np.any(d) for d in du):  # constant inputs: the difference is k1 itself, f_t = 0
+            ft = k1
         else:
             ft = _derivative(dyn, P, tuple(y), [a + e * b for a, b in zip(u1, du)], du, c1, s1)
         w = gh / e
@@ -597,7 +599,9 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         lines.append(f"    fe = _f(P, y, _u(P, y, c1, s1, Ue, t + e, i, pb, vb, {g(ctrl)}), du, c1, s1)")
     else:
         mu = dyn.kernel_input_size
-        lines.append(f"    fe = _f(P, y, ({g(f'u1[{q}] + e * du[{q}]' for q in range(mu))}{',' if mu == 1 else ''}), du, c1, s1)")
+        still = " and ".join(f"du[{q}] == 0.0" for q in range(mu)) or "True"
+        lines += [f"    if {still}:", "        fe = k1  # constant inputs: the difference is k1 itself, f_t = 0", "    else:",
+                  f"        fe = _f(P, y, ({g(f'u1[{q}] + e * du[{q}]' for q in range(mu))}{',' if mu == 1 else ''}), du, c1, s1)"]  # fmt: skip
     lines += ["    w = gh / e", f"    ft = ({g(f'w * (fe[{q}] - k1[{q}])' for q in range(n))},)"]
     lines += [f"    M[{b}, {ms}] = k1[{r}] + ft[{r}]" for b, r in enumerate(stiff)] + [f"    _lu_solve(M, {ms})"]
     K1 = [f"k1[{q}] + ft[{q}]" for q in range(n)]
@@ -642,7 +646,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             "    pb = np.empty(3)",
             "    vb = np.empty(3)",
             f"    PA = np.empty((L, {max(p, 1)}))",
-            f"    M = np.empty(({max(ms, 1)}, {ms + 2}))" if suffix else "    pass",
+        ] + ([f"    M = np.empty(({max(ms, 1)}, {ms + 2}))"] if suffix else []) + [
             "    for j in range(L):",
             "        i = lo + j",
             f"        for q in range({n}):",
