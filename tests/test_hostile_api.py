@@ -754,3 +754,11 @@ def test_a_chassis_whose_own_mass_matrix_overflows_is_refused_at_construction():
     with pytest.raises(ValueError, match=r"^chassis, wheels: the robot's mass matrix D_w .* overflows float64"):
         wmrdyn.DifferentialDrive(wmrdyn.RigidBody(4.152591894820322e307, 1.7935405429674955e308, (0.1, 0.0)), 1.0, 1.0,
                                  wheel_mass=0.5, wheel_spin_inertia=0.0)  # fmt: skip
+
+
+def test_the_divergence_message_tells_the_two_times_apart():
+    # at dt = 5e-3 s and t ~ 1443.74 s, six digits print both times the same
+    from wmrdyn._validate import _distinct_numbers
+
+    assert _distinct_numbers(1443.745, 1443.74) == ("1443.745", "1443.74")
+    assert _distinct_numbers(0.01, 0.0) == ("0.01", "0")

@@ -283,6 +283,12 @@ def _writing(out: Path):
     return out.is_dir() and any(p.name.startswith(".trajectory.csv.") for p in out.iterdir())
 
 
+def _said(err: str) -> list[str]:
+    """stderr's lines but the notice that a kernel is being compiled (on a machine where the
+    layout's kernel is not compiled yet, a run says so first)."""
+    return [line for line in err.splitlines() if not line.startswith("wmrdyn: compiling the kernels")]
+
+
 def _wait_for(condition, proc, timeout=90.0):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -312,21 +318,22 @@ def test_a_signal_while_writing_leaves_no_temporary_file(tmp_path, signals, stat
     # 128 + N; or killed by N (what a shell reports as 128 + N too), where a second signal came after
     # main() had cleaned up, reported and put back the default handler
     assert proc.returncode == status or (len(signals) > 1 and proc.returncode == -signals[0]), err
-    assert one_line(err) == f"wmrdyn simulate: interrupted ({signal.Signals(signals[0]).name})"
+    assert _said(err) == [f"wmrdyn simulate: interrupted ({signal.Signals(signals[0]).name})"]
     assert list(out.iterdir()) == []
 
 
 def test_a_signal_while_simulating_exits_cleanly(tmp_path):
-    scenario = short_scenario(tmp_path, "custom", duration="3000.0")  # a castor layout, 6e5 steps: seconds at least
+    # a castor layout coasting (no torque: it stays finite) for 2e7 steps: a minute compiled, far
+    # longer in NumPy; with constant torques it would speed up until it diverged, within a second
+    scenario = short_scenario(tmp_path, "custom", duration="100000.0",
+                              replace=[("wheel_torques = [0.03, 0.04]", "wheel_torques = [0.0, 0.0]")])  # fmt: skip
     out = tmp_path / "o"
-    proc = _start(tmp_path, scenario, "--out", out)
+    proc = _start(tmp_path, scenario, "--out", out, "--save-every", "100000")
     _wait_for(out.is_dir, proc)  # made after the handlers are in place, just before the run
     time.sleep(0.5)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
-    # on a machine where the layout's kernel is not compiled yet, the run first says it compiles it
-    said = [line for line in err.splitlines() if not line.startswith("wmrdyn: compiling the kernels")]
-    assert proc.returncode == 143 and said == ["wmrdyn simulate: interrupted (SIGTERM)"]
+    assert (proc.returncode, _said(err)) == (143, ["wmrdyn simulate: interrupted (SIGTERM)"])
     assert list(out.iterdir()) == []
 
 

@@ -84,6 +84,15 @@ def _short_number(x: float) -> str:
     return f"{x:.6g}"
 
 
+def _distinct_numbers(a: float, b: float) -> tuple[str, str]:
+    """``a`` and ``b`` with the fewest significant digits (6 at least) that tell them apart."""
+    for digits in range(6, 18):
+        sa, sb = f"{a:.{digits}g}", f"{b:.{digits}g}"
+        if sa != sb:
+            break
+    return sa, sb
+
+
 # -- what counts as a number ------------------------------------------------------------------------
 
 _KIND_NAMES = {
@@ -422,7 +431,8 @@ def check_saved(t: np.ndarray, fields: Mapping[str, np.ndarray], *, batch: bool,
     when = f"at t = {_short_number(float(t[k]))} s"
     hint = "try a smaller dt, or check the parameters and inputs"
     if k > 0:
-        when += f" (finite at t = {_short_number(float(t[k - 1]))} s)"
+        bad_t, good_t = _distinct_numbers(float(t[k]), float(t[k - 1]))
+        when = f"at t = {bad_t} s (finite at t = {good_t} s)"
     elif float(t[0]) == 0.0:
         when += " (the initial state)"
         hint = "check the parameters and the initial state"
