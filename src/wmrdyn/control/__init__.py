@@ -18,7 +18,9 @@ bridges to python-control and CasADi, and controllers that run inside the compil
 - :class:`ComputedTorque`, :class:`Tracking` (:mod:`wmrdyn.control.controllers`): feedback
   linearization of D xi_dot + n = tau on a model that may differ from the plant, and a differential
   drive with an offset centroid on a reference path (after Kanayama et al. 1990 and Fierro and Lewis
-  1997), given to ``simulate``/``simulate_batch`` as their input and run inside the kernels;
+  1997), and :class:`VelocityPID`, a PID on the body velocity whose integral and derivative filter are
+  states the engine integrates with the robot's, each given to ``simulate``/``simulate_batch`` as
+  their input and run inside the kernels;
 - :class:`Line`, :class:`Circle`, :class:`FigureEight`, :class:`TableReference`
   (:mod:`wmrdyn.control.references`): the reference motions they follow.
 
@@ -28,10 +30,10 @@ and ``docs/controllers.md``.
 """
 
 from .bridges import parameters, to_casadi, to_nlsys
-from .controllers import ComputedTorque, Tracking
+from .controllers import ComputedTorque, Tracking, VelocityPID
 from .linearization import discretize, linearize
 from .references import Circle, FigureEight, Line, TableReference
 from .state_space import StateEquations, state_equations
 
 __all__ = ["linearize", "discretize", "state_equations", "StateEquations", "to_nlsys", "to_casadi", "parameters",
-           "ComputedTorque", "Tracking", "Line", "Circle", "FigureEight", "TableReference"]
+           "ComputedTorque", "Tracking", "VelocityPID", "Line", "Circle", "FigureEight", "TableReference"]

@@ -24,6 +24,10 @@ On the exact model this is feedback linearization: xi_dot = xi_dot_d along the a
 - :class:`Tracking`: a differential drive (admissible xi = (u, 0, r)) tracks the reference point with
   Kanayama et al.'s kinematic law (1990) and a velocity loop on the dynamics through the law's exact
   derivative (backstepping, after Fierro and Lewis 1997).
+- :class:`VelocityPID`: the body velocity xi follows a reference xi_r(t) under a PID law on the error
+  e = xi_r - xi in generalized-force units, f = K_p e + K_i integral(e) + K_d (filtered e'), with no model
+  in the loop but the map K (and, if asked, the model's feedforward D_w xi_r' + n(xi)). Its integral and
+  its derivative filter are states of the controller, which the engine integrates with the robot's.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ from .. import _validate as check
 from ..engine.protocol import register_jitable
 from .references import Reference
 
-__all__ = ["ComputedTorque", "Tracking", "model_terms"]
+__all__ = ["ComputedTorque", "Tracking", "VelocityPID", "model_terms"]
 
 
 def model_terms(model) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
@@ -278,5 +282,183 @@ class Tracking(_Controller):
             dwc = dwr + dvr * (k2 * e2 + k3 * s3) + vr * (k2 * de2 + k3 * c3 * de3)
             f = _force(D, Q, dvc + kv * (vc - u), 0.0, dwc + kv * (wc - r), u, v, r)
             return emit(K, f)
+
+        return law
+
+
+def _nonnegative_gains(name: str, value, size: int) -> np.ndarray:
+    g = np.array(np.broadcast_to(check.finite(name, value), (size,)) if np.ndim(value) == 0 else check.finite(name, value), dtype=float)
+    if g.shape != (size,):
+        raise ValueError(f"{name}: expected one gain >= 0 or {size}, got shape {g.shape}")
+    if np.any(g < 0):
+        raise ValueError(f"{name}: expected gains >= 0, got {g.tolist()}")
+    return g
+
+
+@dataclass(frozen=True, eq=False)
+class VelocityPID(_Controller):
+    """A PID law on the body velocity (PI, PD or P with the gains left at 0), with its own states.
+
+    With e = xi_r - xi, xi = (u, v, r) the body velocity in B and xi_r the reference, the law asks for the
+    generalized force in B
+
+        f = K_p e + K_i z_I + K_d omega_f (e - z_D)   [+ D_w xi_r' + n(xi) with ``feedforward``]
+
+    with the integral z_I' = e and the derivative filter z_D' = omega_f (e - z_D): omega_f (e - z_D) is e'
+    seen through a first-order low pass of bandwidth omega_f (the usual realizable derivative; it needs no
+    acceleration, which a controller does not observe). The input is K f (see the module: tau = f for a
+    RigidBody, the wheel torques whose generalized force matches f along the admissible motions for a
+    WheeledRobot). z_I and z_D are the controller's states (``n_states`` of them: 3 for the integral if
+    any K_i > 0, 3 for the filter if any K_d > 0), integrated by the engine with the robot's state, from
+    ``initial`` (default 0: then the derivative term starts at K_d omega_f e(0), the "derivative kick"
+    of a step in the reference; start z_D at the initial error to avoid it). They are recorded as the
+    trajectory's ``extra["controller_state"]``, z_I first.
+
+    Parameters
+    ----------
+    model : RigidBody or WheeledRobot
+        The controller's model of one robot, for the map K (and the feedforward): a RigidBody (the
+        output is tau [N, N, N m] in B) or a wheeled robot on fixed wheels (its wheel torques [N m]).
+    reference : Reference or array_like (3,)
+        The velocity to follow: a constant xi_r = (u_r [m/s], v_r [m/s], r_r [rad/s]) in B, or a reference
+        path (:mod:`wmrdyn.control.references`), whose speed and turn rate give xi_r(t) = (|p_r'|, 0,
+        psi_r') (the velocity of a robot on the path, heading along its tangent).
+    kp : float or array_like (3,)
+        Proportional gains on (e_u, e_v, e_r) [N s/m, N s/m, N m s/rad] (>= 0).
+    ki : float or array_like (3,)
+        Integral gains [N/m, N/m, N m/rad] (>= 0; 0 everywhere: no integral states).
+    kd : float or array_like (3,)
+        Derivative gains [N s^2/m, N s^2/m, N m s^2/rad] = [kg, kg, kg m^2] (>= 0; 0 everywhere: no filter states).
+    derivative_bandwidth : float
+        omega_f [rad/s], the derivative filter's bandwidth (> 0).
+    feedforward : bool
+        Add the model's D_w xi_r' + n(xi) (computed torque on the velocity), so that the PID acts on what
+        the model leaves out.
+    initial : array_like (n_states,), optional
+        The states at t = 0: z_I [m, m, rad], then z_D [m/s, m/s, rad/s] (default 0), shared by every
+        robot of a batch.
+    """
+
+    model: object = None
+    reference: object = (0.0, 0.0, 0.0)
+    kp: object = 1.0
+    ki: object = 0.0
+    kd: object = 0.0
+    derivative_bandwidth: float = 50.0
+    feedforward: bool = False
+    initial: object = None
+
+    def __post_init__(self):
+        if isinstance(self.reference, Reference):
+            xi_r = None
+        else:
+            xi_r = check.finite("reference", self.reference)
+            if xi_r.shape != (3,):
+                raise ValueError(f"reference: expected a Reference or a constant body velocity (u, v, r) of shape (3,), got shape {xi_r.shape}")
+        object.__setattr__(self, "_velocity", xi_r)
+        for name in ("kp", "ki", "kd"):
+            object.__setattr__(self, name, _nonnegative_gains(name, getattr(self, name), 3))
+        if not (np.any(self.kp > 0) or np.any(self.ki > 0) or np.any(self.kd > 0)):
+            raise ValueError("kp, ki, kd: every gain is 0, the law would do nothing")
+        wf = float(check.positive("derivative_bandwidth", self.derivative_bandwidth))
+        object.__setattr__(self, "derivative_bandwidth", wf)
+        if not isinstance(self.feedforward, (bool, np.bool_)):
+            raise TypeError(f"feedforward: expected True or False, got {check._show(self.feedforward)}")
+        if hasattr(self.model, "mobility_matrix") and not hasattr(self.model, "input_matrix"):
+            raise TypeError(f"model: expected a RigidBody or a WheeledRobot, got {check._show(self.model)}")
+        D, Q, K = self._terms(self.model)
+        object.__setattr__(self, "_constants", (D, Q, K))
+        z0 = np.zeros(self.n_states) if self.initial is None else check.finite("initial", self.initial)
+        if z0.shape != (self.n_states,):
+            raise ValueError(f"initial: expected the {self.n_states} states of the law, shape ({self.n_states},), got shape {z0.shape}")
+        object.__setattr__(self, "initial", check.frozen(np.array(z0, dtype=float)))
+
+    @property
+    def initial_state(self) -> np.ndarray:
+        """The states at t = 0, shape (n_states,) (what the engine starts them from)."""
+        return self.initial
+
+    @property
+    def n_states(self) -> int:
+        """The controller's own states: 3 integrals (if any K_i > 0), then 3 filter states (if any K_d > 0)."""
+        return 3 * bool(np.any(self.ki > 0)) + 3 * bool(np.any(self.kd > 0))
+
+    @property
+    def integrating(self) -> bool:
+        """Whether the law has an integral term (its first three states)."""
+        return bool(np.any(self.ki > 0))
+
+    def __call__(self, t, pose, velocity, z=None) -> np.ndarray:
+        """The law in Python at time t [s], pose (x, y, psi) in I, xi in B and the controller's states z
+        (default 0): the input [N m or N, N, N m], followed by z_dot where the law has states."""
+        args = (float(t), np.asarray(pose, dtype=float), np.asarray(velocity, dtype=float))
+        if self.n_states:
+            args += (np.zeros(self.n_states) if z is None else np.asarray(z, dtype=float),)
+        return np.asarray(self.as_compiled().py_func(*args))
+
+    def _build(self):
+        from ..engine.protocol import numba
+
+        D, Q, K = self._constants
+        kp, ki, kd, wf = self.kp, self.ki, self.kd, self.derivative_bandwidth
+        emit = _emit(self.size)
+        xi_c = self._velocity
+        ff = bool(self.feedforward)
+        if xi_c is None:
+            ref = self.reference.function()
+
+            @numba.njit
+            def wanted(t):  # (xi_r, xi_r') of a robot on the path, heading along its tangent
+                _, _, dx, dy, ddx, ddy, _, _, _, dpsi, ddpsi = ref(t)
+                vr = math.sqrt(dx * dx + dy * dy)
+                return vr, 0.0, dpsi, (dx * ddx + dy * ddy) / vr, 0.0, ddpsi
+        else:
+            c0, c1, c2 = (float(x) for x in xi_c)
+
+            @numba.njit
+            def wanted(t):
+                return c0, c1, c2, 0.0, 0.0, 0.0
+
+        @numba.njit
+        def force(t, velocity, zi0, zi1, zi2, zd0, zd1, zd2):
+            """(f, e): the law's generalized force and the velocity error."""
+            u, v, r = velocity[0], velocity[1], velocity[2]
+            ur, vr, rr, dur, dvr, drr = wanted(t)
+            e0, e1, e2 = ur - u, vr - v, rr - r
+            f0 = kp[0] * e0 + ki[0] * zi0 + kd[0] * wf * (e0 - zd0)
+            f1 = kp[1] * e1 + ki[1] * zi1 + kd[1] * wf * (e1 - zd1)
+            f2 = kp[2] * e2 + ki[2] * zi2 + kd[2] * wf * (e2 - zd2)
+            if ff:
+                g0, g1, g2 = _force(D, Q, dur, dvr, drr, u, v, r)
+                f0, f1, f2 = f0 + g0, f1 + g1, f2 + g2
+            return (f0, f1, f2), (e0, e1, e2)
+
+        if self.n_states == 0:
+
+            @numba.njit
+            def law(t, pose, velocity):
+                f, _ = force(t, velocity, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                return emit(K, f)
+
+        elif self.n_states == 6:
+
+            @numba.njit
+            def law(t, pose, velocity, z):
+                f, e = force(t, velocity, z[0], z[1], z[2], z[3], z[4], z[5])
+                return emit(K, f) + e + (wf * (e[0] - z[3]), wf * (e[1] - z[4]), wf * (e[2] - z[5]))
+
+        elif self.integrating:
+
+            @numba.njit
+            def law(t, pose, velocity, z):
+                f, e = force(t, velocity, z[0], z[1], z[2], 0.0, 0.0, 0.0)
+                return emit(K, f) + e
+
+        else:
+
+            @numba.njit
+            def law(t, pose, velocity, z):
+                f, e = force(t, velocity, 0.0, 0.0, 0.0, z[0], z[1], z[2])
+                return emit(K, f) + (wf * (e[0] - z[0]), wf * (e[1] - z[1]), wf * (e[2] - z[2]))
 
         return law

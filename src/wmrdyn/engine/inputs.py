@@ -143,25 +143,39 @@ class Compiled:
     copy them to keep them), and with the robot's index i in the batch when it takes four arguments.
     It returns the input's values, an array or tuple of its size. The NumPy path and the samples call
     the same function.
+
+    A controller with ``states`` states of its own (an integrator, a filter) is
+    ``fn(t, pose, velocity, z)`` or ``fn(t, pose, velocity, z, i)``, z the array of its states, and
+    returns the input's values followed by z's time derivative (size + states values). The engine
+    integrates z with the model's state by the run's method, from ``initial`` (default 0).
     """
 
-    def __init__(self, fn, name: str, size: int):
-        self.fn, self.name, self.size = fn, name, size
+    def __init__(self, fn, name: str, size: int, *, states: int = 0, initial=None):
+        self.fn, self.name, self.size, self.states = fn, name, size, int(states)
         try:
             n_args = len(inspect.signature(fn.py_func).parameters)
         except (TypeError, ValueError):
-            n_args = 3
-        if n_args not in (3, 4):
-            raise ValueError(f"{name}: a compiled input takes (t, pose, velocity) or (t, pose, velocity, i), got {n_args} arguments")
-        self.indexed = n_args == 4
+            n_args = 3 + (self.states > 0)
+        plain = 3 + (self.states > 0)
+        if n_args not in (plain, plain + 1):
+            takes = "(t, pose, velocity, z) or (t, pose, velocity, z, i)" if self.states else "(t, pose, velocity) or (t, pose, velocity, i)"
+            raise ValueError(f"{name}: a compiled input takes {takes}, got {n_args} arguments")
+        self.indexed = n_args == plain + 1
+        z0 = np.zeros(self.states) if initial is None else check.finite(f"{name} initial state", initial)
+        if z0.shape != (self.states,):
+            raise ValueError(f"{name} initial state: expected shape ({self.states},), got {z0.shape}")
+        self.initial = check.frozen(np.array(z0, dtype=float))
 
-    def __call__(self, t, pose=None, velocity=None, i=0) -> np.ndarray:
-        pose = np.array(pose, dtype=float)
-        velocity = np.array(velocity, dtype=float)
-        got = self.fn(t, pose, velocity, i) if self.indexed else self.fn(t, pose, velocity)
+    def __call__(self, t, pose=None, velocity=None, i=0, z=None) -> np.ndarray:
+        """The input (size,) at time t, or, for a controller with states z (default: the initial
+        ones), the input followed by z_dot (size + states,)."""
+        args = (t, np.array(pose, dtype=float), np.array(velocity, dtype=float))
+        if self.states:
+            args += (np.array(self.initial if z is None else z, dtype=float),)
+        got = self.fn(*args, i) if self.indexed else self.fn(*args)
         out = check.as_float_array(f"{self.name} (the value the compiled function returned at t={t})", got)
-        if out.shape != (self.size,):
-            raise ValueError(f"{self.name}: the compiled function returned shape {out.shape} at t={t}, expected ({self.size},)")
+        if out.shape != (self.size + self.states,):
+            raise ValueError(f"{self.name}: the compiled function returned shape {out.shape} at t={t}, expected ({self.size + self.states},)")
         return out
 
     def check(self, pose, velocity) -> None:
@@ -290,8 +304,9 @@ def run_input(name: str, value, size: int, n_steps: int, dt: float, duration: fl
         return RunInput(name, size, signal=value, plan=plan)
     if isinstance(value, (Compiled, _Checked)):
         return RunInput(name, size, function=value, plan=plan)
-    if hasattr(value, "as_compiled"):  # a controller object: its compiled law
-        return RunInput(name, size, function=Compiled(value.as_compiled(), name, size), plan=plan)
+    if hasattr(value, "as_compiled"):  # a controller object: its compiled law (and its states, if it has any)
+        function = Compiled(value.as_compiled(), name, size, states=getattr(value, "n_states", 0), initial=getattr(value, "initial_state", None))
+        return RunInput(name, size, function=function, plan=plan)
     if is_compiled_function(value):
         return RunInput(name, size, function=Compiled(value, name, size), plan=plan)
     if callable(value):

@@ -191,8 +191,10 @@ def max_threads() -> int:
 class Controllers:
     """The closed-loop inputs of a run: for each of the user's input columns, the function that sets it.
 
-    ``groups`` lists (first column, size, function, takes_index) for each input given as a function
-    ``f(t, pose, velocity[, i])``; the other columns come from the nodes.
+    ``groups`` lists (first column, size, function, takes_index, states) for each input given as a
+    function ``f(t, pose, velocity[, i])``, or ``f(t, pose, velocity, z[, i])`` for a controller with
+    ``states`` states z of its own (it returns the input, then z_dot); the other columns come from the
+    nodes.
     """
 
     def __init__(self, groups=()):
@@ -201,36 +203,50 @@ class Controllers:
     def __bool__(self) -> bool:
         return bool(self.groups)
 
-    def values(self, t, i, pose, velocity, open_values):
-        """The user's input vector of robot(s) ``i`` at time ``t`` [s] with the closed columns filled in.
+    @property
+    def states(self) -> int:
+        """How many controller states the run carries after the model's."""
+        return sum(group[4] for group in self.groups)
+
+    def values(self, t, i, pose, velocity, open_values, z=()):
+        """(the user's input vector of robot(s) ``i`` at time ``t`` [s] with the closed columns filled
+        in, the controllers' state rates).
 
         ``pose`` and ``velocity``: (N, 3) arrays (NumPy path: each robot's function call gets its own
-        rows); ``open_values``: a list of the m columns, each shape (N,) or (1,).
+        rows); ``open_values``: a list of the m columns, each shape (N,) or (1,); ``z``: the
+        controllers' states, a list of columns of shape (N,).
         """
-        cols = list(open_values)
+        cols, rates = list(open_values), []
         N = pose.shape[0]
-        for first, size, fn, indexed in self.groups:
-            out = np.empty((N, size))
+        za = 0
+        for first, size, fn, indexed, states in self.groups:
+            out = np.empty((N, size + states))
+            zs = np.stack([np.broadcast_to(np.asarray(x, dtype=float), (N,)) for x in z[za : za + states]] + [np.empty(N)], -1)[:, :-1]
             for r in range(N):
-                p, v = pose[r].copy(), velocity[r].copy()
-                got = fn(t, p, v, i[r]) if indexed else fn(t, p, v)
-                out[r] = np.asarray(got, dtype=float).reshape(size)
+                args = (t, pose[r].copy(), velocity[r].copy()) + ((zs[r].copy(),) if states else ())
+                got = fn(*args, i[r]) if indexed else fn(*args)
+                out[r] = np.asarray(got, dtype=float).reshape(size + states)
             for a in range(size):
                 cols[first + a] = out[:, a]
-        return cols
+            rates += [out[:, size + b] for b in range(states)]
+            za += states
+        return cols, rates
 
 
 def _project(dyn: Dynamics, P, u):
     return u if dyn.project is None else tuple(dyn.project(dyn.layout, P, tuple(u)))
 
 
-def _derivative(dyn: Dynamics, P, y, u, du, c, s):
-    """The whole y_dot: ``rate`` and then ``aux_rate`` for the states after the core."""
+def _derivative(dyn: Dynamics, P, y, u, du, c, s, nz: int = 0):
+    """The whole y_dot: ``rate`` and then ``aux_rate`` for the states after the core; with ``nz``
+    controller states after the model's, their rates are the last ``nz`` entries of u."""
     Z = dyn.layout
+    if nz:
+        y, u, rates = tuple(y[: dyn.size]), tuple(u[: len(u) - nz]), tuple(u[len(u) - nz :])
     k = tuple(dyn.rate(Z, P, y, u, du, c, s))
     if dyn.core < dyn.size:
         k = k + tuple(dyn.aux_rate(Z, P, y, u, du, c, s, i) for i in range(dyn.core, dyn.size))
-    return k
+    return k + rates if nz else k
 
 
 def advance_numpy(dyn: Dynamics, params, state, comp, nodes, mids, method, n_steps, h, h_last,
@@ -292,7 +308,9 @@ def _stage_values(nodes, mids, k):
 
 def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final,
                    out, s0, k0, dt, controllers, sums):  # fmt: skip
-    n, H, Z = dyn.size, dyn.heading, dyn.layout
+    nm, H, Z = dyn.size, dyn.heading, dyn.layout
+    nz = controllers.states  # the controllers' states, after the model's
+    n = nm + nz
     N = state.shape[0]
     # one robot: Python floats, which the model's scalar arithmetic runs several times faster than
     # arrays of one entry (the same operations, so the same numbers)
@@ -315,23 +333,25 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
     def inputs(t, yy, c, s, U):
         if not controllers:  # open loop: the nodes hold the rate's inputs already
             return U
-        o = dyn.observe(Z, P, tuple(yy), c, s)
+        o = dyn.observe(Z, P, tuple(yy[:nm]), c, s)
         pose = np.stack(np.broadcast_arrays(*o[:3], np.empty(N))[:3], axis=-1)
         vel = np.stack(np.broadcast_arrays(*o[3:6], np.empty(N))[:3], axis=-1)
-        got = controllers.values(t, index, pose, vel, U)
-        return _project(dyn, P, [float(np.asarray(x).reshape(-1)[0]) for x in got] if one else got)
+        got, zd = controllers.values(t, index, pose, vel, U, yy[nm:])
+        if one:
+            got, zd = ([float(np.asarray(x).reshape(-1)[0]) for x in v] for v in (got, zd))
+        return tuple(_project(dyn, P, got)) + tuple(zd)
 
     def rates(values):
         return _project(dyn, P, values) if controllers else values
 
-    stiff = stiff_states(dyn)
+    stiff = stiff_states(dyn) + tuple(range(nm, n))  # a controller's own states are in W too
     out_lane = (lambda a: float(a[0])) if one else (lambda a: a)
 
     def ros2(cs, U1, U4, du, hk, t):
         # (I - gamma h W) k1 = f(y); (I - gamma h W) k2 = f(y + h k1) - 2 k1; dy = h (3/2 k1 + 1/2 k2)
         c1, s1 = cs
         u1 = inputs(t, y, c1, s1, U1)
-        k1 = _derivative(dyn, P, tuple(y), u1, du, c1, s1)
+        k1 = _derivative(dyn, P, tuple(y), u1, du, c1, s1, nz)
         gh = ROS2_GAMMA * hk
         ms = len(stiff)
         M = np.empty((N, ms, ms))
@@ -341,7 +361,7 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
             yq[q] = y[q] + e
             e = yq[q] - y[q]
             cq, sq = _turned(c1, s1, e) if q == H else (c1, s1)
-            fq = _derivative(dyn, P, tuple(yq), inputs(t, yq, cq, sq, U1) if controllers else u1, du, cq, sq)
+            fq = _derivative(dyn, P, tuple(yq), inputs(t, yq, cq, sq, U1) if controllers else u1, du, cq, sq, nz)
             w = gh / e
             for b, r in enumerate(stiff):
                 M[:, b, a] = 1.0 - w * (fq[r] - k1[r]) if a == b else -(w * (fq[r] - k1[r]))
@@ -350,7 +370,7 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         e = ROS2_EPS * max(1.0, abs(t))
         e = (t + e) - t
         if controllers:
-            ft = _derivative(dyn, P, tuple(y), inputs(t + e, y, c1, s1, [a + e * ((b - a) / hk) for a, b in zip(U1, U4)]), du, c1, s1)
+            ft = _derivative(dyn, P, tuple(y), inputs(t + e, y, c1, s1, [a + e * ((b - a) / hk) for a, b in zip(U1, U4)]), du, c1, s1, nz)
         elif not any(np.any(d) for d in du):  # constant inputs: the difference is k1 itself, f_t = 0
             ft = k1
         else:
@@ -368,7 +388,7 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         K1 = solve([k1[q] + ft[q] for q in range(n)])
         y2 = [y[q] + hk * K1[q] for q in range(n)]
         c2, s2 = heading(y2)
-        k2 = _derivative(dyn, P, tuple(y2), inputs(t + hk, y2, c2, s2, U4), du, c2, s2)
+        k2 = _derivative(dyn, P, tuple(y2), inputs(t + hk, y2, c2, s2, U4), du, c2, s2, nz)
         K2 = solve([k2[q] - 2.0 * K1[q] - ft[q] for q in range(n)])
         return [hk * (1.5 * K1[q] + 0.5 * K2[q]) for q in range(n)]
 
@@ -376,7 +396,7 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         if method == ROS2:
             return ros2(cs, U1, U4, du, hk, t), 0.0
         c1, s1 = heading(y) if exact else cs
-        k1 = _derivative(dyn, P, tuple(y), inputs(t, y, c1, s1, U1), du, c1, s1)
+        k1 = _derivative(dyn, P, tuple(y), inputs(t, y, c1, s1, U1), du, c1, s1, nz)
         if method == EULER:
             return [hk * k for k in k1], 0.0
         hh = 0.5 * hk
@@ -393,7 +413,7 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
                 yy[H] = y[H] + d
                 turns.append(abs(d) if one else np.abs(d))
                 c, s = _turned(c1, s1, d)
-            return _derivative(dyn, P, tuple(yy), inputs(ts, yy, c, s, U), du, c, s)
+            return _derivative(dyn, P, tuple(yy), inputs(ts, yy, c, s, U), du, c, s, nz)
 
         k2 = stage(k1, hh, U2, t + hh)
         k3 = stage(k2, hh, U2, t + hh)
@@ -440,7 +460,8 @@ def saved_values(dyn: Dynamics, P, y, c, s) -> tuple:
 
 
 def _write(dyn, out, slot, P, y, cs, sums):
-    for j, v in enumerate(saved_values(dyn, P, y, *cs)):
+    # the model's values, then the controllers' states (y's entries after the model's)
+    for j, v in enumerate(saved_values(dyn, P, y[: dyn.size], *cs) + tuple(y[dyn.size :])):
         out[:, slot, j] = v
         if sums is not None:
             sums += v
@@ -475,14 +496,25 @@ def _source_stamp(fn) -> str:
         return "unknown"
 
 
+def _tuple(items) -> str:
+    """The source of a tuple of the expressions ``items``."""
+    items = list(items)
+    return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
+
+
 def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     """The Python source of the compiled kernel of ``dyn`` (see the module).
 
-    ``closed``: for each closed-loop input, (first column, size, takes_index) in the user's input vector.
+    ``closed``: for each closed-loop input, (first column, size, takes_index, states) in the user's
+    input vector, ``states`` the number of the controller's own states (0 for a static law).
     """
-    n, H, p, core = dyn.size, dyn.heading, dyn.parameter_shape[1], dyn.core
+    nm, H, p, core = dyn.size, dyn.heading, dyn.parameter_shape[1], dyn.core
     m = dyn.input_size if closed else dyn.kernel_input_size  # the columns of the nodes
-    n_out = (n if dyn.saves_state else 0) + dyn.n_saved
+    mr = dyn.kernel_input_size  # the rate's inputs
+    nz = sum(entry[3] for entry in closed)  # the controllers' states, after the model's in y
+    n = nm + nz
+    n_model_out = (nm if dyn.saves_state else 0) + dyn.n_saved
+    n_out = n_model_out + nz  # a sample: the model's values, then the controllers' states
     fns = {"rate": dyn.rate, "saved": dyn.saved, "observe": dyn.observe}
     if dyn.aux_rate is not None:
         fns["aux_rate"] = dyn.aux_rate
@@ -516,27 +548,40 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     Z = repr(tuple(int(z) for z in dyn.layout))
     lines += [f"Z = {Z}", f"B = {B}", ""]
     ctrl = [f"g{a}" for a in range(len(closed))]
-    cargs = (", t, i, pb, vb, " + g(ctrl)) if closed else ""
+    cargs = (", t, i, pb, vb, zb, " + g(ctrl)) if closed else ""
 
     # the whole derivative
-    lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", "def _f(P, y, u, du, c, s):", "    r = _m_rate(Z, P, y, u, du, c, s)"]
-    parts = [f"r[{q}]" for q in range(core)] + [f"_m_aux_rate(Z, P, y, u, du, c, s, {q})" for q in range(core, n)]
+    # (with controller states: the model sees its own states and inputs, the states' rates come last in u)
+    lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", "def _f(P, y, u, du, c, s):"]
+    ym, um = ("ym", "um") if nz else ("y", "u")
+    if nz:
+        lines += [f"    ym = {_tuple(f'y[{q}]' for q in range(nm))}", f"    um = {_tuple(f'u[{q}]' for q in range(mr))}"]
+    lines.append(f"    r = _m_rate(Z, P, {ym}, {um}, du, c, s)")
+    parts = [f"r[{q}]" for q in range(core)] + [f"_m_aux_rate(Z, P, {ym}, {um}, du, c, s, {q})" for q in range(core, nm)]
+    parts += [f"u[{mr + a}]" for a in range(nz)]
     lines += [f"    return ({g(parts)},)", ""]
 
     # the rate's inputs at a stage
     lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def _u(P, y, c, s, U{cargs}):"]
     if closed:
-        lines += ["    o = _m_observe(Z, P, y, c, s)", "    pb[0] = o[0]; pb[1] = o[1]; pb[2] = o[2]",
+        observed = _tuple(f"y[{q}]" for q in range(nm)) if nz else "y"
+        lines += [f"    o = _m_observe(Z, P, {observed}, c, s)", "    pb[0] = o[0]; pb[1] = o[1]; pb[2] = o[2]",
                   "    vb[0] = o[3]; vb[1] = o[4]; vb[2] = o[5]"]  # fmt: skip
         cols = [f"U[{q}]" for q in range(m)]
-        for a, (first, size, indexed) in enumerate(closed):
-            lines.append(f"    v{a} = g{a}(t, pb, vb, i)" if indexed else f"    v{a} = g{a}(t, pb, vb)")
+        rates, za = [], nm
+        for a, (first, size, indexed, states) in enumerate(closed):
+            lines += [f"    zb[{a}, {b}] = y[{za + b}]" for b in range(states)]
+            zarg = f"zb[{a}], " if states else ""
+            lines.append(f"    v{a} = g{a}(t, pb, vb, {zarg}i)" if indexed else f"    v{a} = g{a}(t, pb, vb{', ' + zarg[:-2] if states else ''})")
             for b in range(size):
                 cols[first + b] = f"v{a}[{b}]"
+            rates += [f"v{a}[{size + b}]" for b in range(states)]  # the controller's state rates
+            za += states
         user = f"({g(cols)},)"
+        lines.append(f"    pu = _m_project(Z, P, {user})" if dyn.project is not None else f"    pu = {user}")
+        lines.append(f"    return ({g([f'pu[{q}]' for q in range(mr)] + rates)},)" if nz else "    return pu")
     else:
-        user = "U"
-    lines.append(f"    return _m_project(Z, P, {user})" if dyn.project is not None and closed else f"    return {user}")
+        lines.append("    return U")
     lines.append("")
 
     # one step's increment, and the same with cos and sin of every stage's heading
@@ -551,7 +596,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         else:
             out.append(f"    y{knew} = ({g(ys)},)")
             out.append(f"    {cvar}, {svar} = " + (f"np.cos(y{knew}[{H}]), np.sin(y{knew}[{H}])" if H >= 0 else "0.0, 0.0"))
-        targs = f", {ts}, i, pb, vb, {g(ctrl)}" if closed else ""
+        targs = f", {ts}, i, pb, vb, zb, {g(ctrl)}" if closed else ""
         out.append(f"    k{knew} = _f(P, y{knew}, _u(P, y{knew}, {cvar}, {svar}, {Uname}{targs}), du, {cvar}, {svar})")
         return out
 
@@ -560,7 +605,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def {name}(method, P, c1, s1, y, U1, U2, U4, du, h{cargs}):"]
         if exact:
             lines.append(f"    c1, s1 = np.cos(y[{H}]), np.sin(y[{H}])" if H >= 0 else "    c1, s1 = 0.0, 0.0")
-        targs = f", t, i, pb, vb, {g(ctrl)}" if closed else ""
+        targs = f", t, i, pb, vb, zb, {g(ctrl)}" if closed else ""
         lines.append(f"    k1 = _f(P, y, _u(P, y, c1, s1, U1{targs}), du, c1, s1)")
         lines.append("    if method == 0:")
         lines.append(f"        return ({g(f'h * k1[{q}]' for q in range(n))}, 0.0 * h)")
@@ -573,11 +618,12 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         dys = [f"h6 * (k1[{q}] + 2.0 * k2[{q}] + 2.0 * k3[{q}] + k4[{q}])" for q in range(n)]
         lines += [f"    return ({g(dys)}, {turn})", ""]
 
-    # ROS2: one Jacobian block by forward differences, one pivoted LU, two stages (see the module)
-    stiff = stiff_states(dyn)
+    # ROS2: one Jacobian block by forward differences, one pivoted LU, two stages (see the module);
+    # a controller's own states are in the block too (a fast derivative filter, a large integral gain)
+    stiff = stiff_states(dyn) + tuple(range(nm, n))
     ms = len(stiff)
     lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def _ros2(P, c1, s1, y, U1, U4, du, h, M, tn{cargs}):"]
-    targs = f", t, i, pb, vb, {g(ctrl)}" if closed else ""
+    targs = f", t, i, pb, vb, zb, {g(ctrl)}" if closed else ""
     lines += [f"    u1 = _u(P, y, c1, s1, U1{targs})", "    k1 = _f(P, y, u1, du, c1, s1)", f"    gh = {ROS2_GAMMA!r} * h"]
     for a, q in enumerate(stiff):
         ys = [f"y[{r}]" for r in range(n)]
@@ -596,7 +642,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     lines += [f"    e = {ROS2_EPS!r} * max(1.0, abs(tn))", "    e = (tn + e) - tn"]
     if closed:
         lines.append(f"    Ue = ({g(f'U1[{q}] + e * ((U4[{q}] - U1[{q}]) / h)' for q in range(m))}{',' if m == 1 else ''})")
-        lines.append(f"    fe = _f(P, y, _u(P, y, c1, s1, Ue, t + e, i, pb, vb, {g(ctrl)}), du, c1, s1)")
+        lines.append(f"    fe = _f(P, y, _u(P, y, c1, s1, Ue, t + e, i, pb, vb, zb, {g(ctrl)}), du, c1, s1)")
     else:
         mu = dyn.kernel_input_size
         still = " and ".join(f"du[{q}] == 0.0" for q in range(mu)) or "True"
@@ -610,7 +656,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     lines.append(f"    K1 = ({g(K1)},)")
     lines.append(f"    y2 = ({g(f'y[{q}] + h * K1[{q}]' for q in range(n))},)")
     lines.append(f"    c2, s2 = np.cos(y2[{H}]), np.sin(y2[{H}])" if H >= 0 else "    c2, s2 = 0.0, 0.0")
-    targs2 = f", t + h, i, pb, vb, {g(ctrl)}" if closed else ""
+    targs2 = f", t + h, i, pb, vb, zb, {g(ctrl)}" if closed else ""
     lines.append(f"    k2 = _f(P, y2, _u(P, y2, c2, s2, U4{targs2}), du, c2, s2)")
     lines += [f"    M[{b}, {ms}] = k2[{r}] - 2.0 * K1[{r}] - ft[{r}]" for b, r in enumerate(stiff)] + [f"    _lu_solve(M, {ms})"]
     K2 = [f"k2[{q}] - 2.0 * K1[{q}] - ft[{q}]" for q in range(n)]
@@ -645,6 +691,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             f"    W = np.zeros({rows * B})",
             "    pb = np.empty(3)",
             "    vb = np.empty(3)",
+            f"    zb = np.empty(({max(len(closed), 1)}, {max([entry[3] for entry in closed] + [1])}))",
             f"    PA = np.empty((L, {max(p, 1)}))",
         ] + ([f"    M = np.empty(({max(ms, 1)}, {ms + 2}))"] if suffix else []) + [
             "    for j in range(L):",
@@ -669,16 +716,16 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             "                _load(W, j, nodes, mids, k, min(lo + j, last), True, averaged, hk)",
         ]
         if suffix:
-            lines.append(f"        _steps_implicit(W, L, hk, t, lo, pb, vb, PA, M{csig})")
+            lines.append(f"        _steps_implicit(W, L, hk, t, lo, pb, vb, zb, PA, M{csig})")
         else:
-            lines += ["        if method == 1:", f"            _steps(W, L, 1, hk, t, lo, pb, vb, PA{csig})",
-                      "        else:", f"            _steps(W, L, 0, hk, t, lo, pb, vb, PA{csig})"]  # fmt: skip
+            lines += ["        if method == 1:", f"            _steps(W, L, 1, hk, t, lo, pb, vb, zb, PA{csig})",
+                      "        else:", f"            _steps(W, L, 0, hk, t, lo, pb, vb, zb, PA{csig})"]  # fmt: skip
         if H >= 0 and not suffix:
             lines += [
                 "        if method == 1:",
                 "            for j in range(L):",
                 f"                if W[{oT * B} + j] > {SMALL}:",
-                f"                    _exact_step(W, j, hk, t, lo, pb, vb, PA{csig})",
+                f"                    _exact_step(W, j, hk, t, lo, pb, vb, zb, PA{csig})",
             ]
         lines += [
             f"        for q in range({n}):",
@@ -706,7 +753,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             "",
         ]
     # the step of every lane: a loop over the block with the model's arithmetic inlined
-    targs = f", t, lo + j, pb, vb, {g(ctrl)}" if closed else ""
+    targs = f", t, lo + j, pb, vb, zb, {g(ctrl)}" if closed else ""
     prow_code = "PA[j]" if dyn.options.get("array_params") else tup(oP, p)
     lane = [
         f"        P = {prow_code}",
@@ -718,17 +765,17 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     ]
     if closed and dyn.project is not None:
         lane.append("        du = _m_project(Z, P, du)")
-    lines += ["@numba.njit(fastmath=False, inline='always', error_model='numpy')", f"def _steps(W, L, method, hk, t, lo, pb, vb, PA{csig}):", "    for j in range(L):"]
+    lines += ["@numba.njit(fastmath=False, inline='always', error_model='numpy')", f"def _steps(W, L, method, hk, t, lo, pb, vb, zb, PA{csig}):", "    for j in range(L):"]
     lines += lane
     lines.append(f"        d = _increment(method, P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U2, U4, du, hk{targs})")
     lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
     lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
-    lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _steps_implicit(W, L, hk, t, lo, pb, vb, PA, M{csig}):", "    for j in range(L):"]
+    lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _steps_implicit(W, L, hk, t, lo, pb, vb, zb, PA, M{csig}):", "    for j in range(L):"]
     lines += lane
     lines.append(f"        d = _ros2(P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U4, du, hk, M, t{targs})")
     lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
     lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
-    lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _exact_step(W, j, hk, t, lo, pb, vb, PA{csig}):", "    if True:"]
+    lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _exact_step(W, j, hk, t, lo, pb, vb, zb, PA{csig}):", "    if True:"]
     lines += lane
     lines.append(f"        d = _exact(1, P, 0.0, 0.0, y, U1, U2, U4, du, hk{targs})")
     lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
@@ -768,13 +815,16 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         f"        y = {tup(oY, n)}",
         f"        c, s = W[{oCS * B} + j], W[{(oCS + 1) * B} + j]",
     ]
+    if nz:
+        lines.append(f"        ym = {_tuple(f'y[{q}]' for q in range(nm))}")
     if dyn.saves_state:
-        lines += [f"        S[j, held, {q}] = y[{q}]" for q in range(n)]
-    base = n if dyn.saves_state else 0
+        lines += [f"        S[j, held, {q}] = y[{q}]" for q in range(nm)]
+    base = nm if dyn.saves_state else 0
     if dyn.saved_core:
-        lines.append("        v = _m_saved(Z, P, y, c, s)")
+        lines.append(f"        v = _m_saved(Z, P, {ym}, c, s)")
         lines += [f"        S[j, held, {base + q}] = v[{q}]" for q in range(dyn.saved_core)]
-    lines += [f"        S[j, held, {base + q}] = _m_aux_saved(Z, P, y, c, s, {q})" for q in range(dyn.saved_core, dyn.n_saved)]
+    lines += [f"        S[j, held, {base + q}] = _m_aux_saved(Z, P, {ym}, c, s, {q})" for q in range(dyn.saved_core, dyn.n_saved)]
+    lines += [f"        S[j, held, {n_model_out + a}] = y[{nm + a}]" for a in range(nz)]
     lines += [
         "",
         "@numba.njit(fastmath=False, error_model='numpy')",
@@ -798,7 +848,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         "",
     ]
     if dyn.records is not None:
-        lines += _records_source(dyn, n_out, p)
+        lines += _records_source(dyn, n_model_out, p)
     return "\n".join(lines) + "\n"
 
 
@@ -911,19 +961,50 @@ if HAVE_NUMBA:
                     out[r, j, a] = v[a]
 
 
-def evaluate(function, t, pose, velocity) -> np.ndarray:
+    def _states_loop(indexed):
+        @numba.njit(error_model="numpy")
+        def loop(fn, t, pose, velocity, z, out):  # pragma: no cover - compiled
+            pb = np.empty(3)
+            vb = np.empty(3)
+            zb = np.empty(z.shape[2])
+            for r in range(out.shape[0]):
+                for j in range(out.shape[1]):
+                    for a in range(3):
+                        pb[a] = pose[r, j, a]
+                        vb[a] = velocity[r, j, a]
+                    for a in range(z.shape[2]):
+                        zb[a] = z[r, j, a]
+                    v = fn(t[j], pb, vb, zb, r) if indexed else fn(t[j], pb, vb, zb)
+                    for a in range(out.shape[2]):
+                        out[r, j, a] = v[a]
+
+        return loop
+
+    # a controller with states z: fn(t, pose, velocity, z) or fn(t, pose, velocity, z, i) (a constant
+    # of the closure, so that each compiles only the call it makes)
+    _evaluate_states = {False: _states_loop(False), True: _states_loop(True)}
+
+
+def evaluate(function, t, pose, velocity, z=None) -> np.ndarray:
     """A closed-loop input at every sample: shape (N, K, size), from the samples' t (K,), pose and
-    velocity (N, K, 3). A compiled function runs in one compiled loop; any other is called sample by sample."""
+    velocity (N, K, 3) and, for a controller with states, their values z (N, K, states). A compiled
+    function runs in one compiled loop; any other is called sample by sample."""
     N, Kn = pose.shape[:2]
     out = np.empty((N, Kn, function.size))
     fn = getattr(function, "fn", None)
+    states = getattr(function, "states", 0)
     if HAVE_NUMBA and getattr(function, "indexed", None) is not None and fn is not None and hasattr(fn, "py_func"):
-        (_evaluate4 if function.indexed else _evaluate3)(fn, np.ascontiguousarray(t, dtype=float), pose, velocity, out)
+        t = np.ascontiguousarray(t, dtype=float)
+        if states:
+            _evaluate_states[bool(function.indexed)](fn, t, pose, velocity, np.ascontiguousarray(z), out)
+        else:
+            (_evaluate4 if function.indexed else _evaluate3)(fn, t, pose, velocity, out)
         return out
     indexed = getattr(function, "indexed", False)
     for r in range(N):
         for j in range(Kn):
-            out[r, j] = function(t[j], pose[r, j], velocity[r, j], r) if indexed else function(t[j], pose[r, j], velocity[r, j])
+            args = (t[j], pose[r, j], velocity[r, j]) + ((z[r, j],) if states else ())
+            out[r, j] = (function(*args, r) if indexed else function(*args))[: function.size]
     return out
 
 

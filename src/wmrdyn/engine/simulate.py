@@ -433,19 +433,23 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
     if not batch and N != 1:
         raise ValueError(f"model: simulate takes one robot, got {N} robots (use simulate_batch)")
 
-    n_out = (dyn.size if dyn.saves_state else 0) + dyn.n_saved
+    # a controller with states of its own (an integrator, a filter): they follow the model's in the
+    # state and in each sample
+    z0 = np.concatenate([entry.function.initial for entry in inputs if _states(entry)] + [np.zeros(0)])
+    n_out = (dyn.size if dyn.saves_state else 0) + dyn.n_saved + z0.size
     K_count = _saved_count(n_steps, save_every)
     check.check_run_size(K_count, N, dyn.values_per_sample + n_out, duration=duration, dt=dt, save_every=save_every)
     params = kernel_array(dyn.parameters())
-    state0 = np.ascontiguousarray(np.broadcast_to(dyn.start(initial), (N, dyn.size)), dtype=np.float64)
+    state0 = np.ascontiguousarray(np.concatenate([np.broadcast_to(dyn.start(initial), (N, dyn.size)),
+                                                  np.broadcast_to(z0, (N, z0.size))], axis=1), dtype=np.float64)  # fmt: skip
     index = _saved_steps(n_steps, save_every)
     t = _step_times(index, dt, n_steps, duration)
     out = np.empty((N, index.size, n_out))
-    first = _first_sample(dyn, params, state0)
+    first = np.concatenate([_first_sample(dyn, params, state0[:, : dyn.size]), state0[:, dyn.size :]], axis=1)
     if not np.isfinite(np.sum(first)):
         names = dyn.sample_names
         initial_values = {"pose": first[:, None, 0:3], "velocity": first[:, None, 3:6]}
-        initial_values.update({names[j]: first[:, None, j] for j in range(6, first.shape[1])})
+        initial_values.update({names[j]: first[:, None, j] for j in range(6, len(names))})
         check.check_saved(np.zeros(1), initial_values, batch=True)
     if save_every > 0:
         out[:, 0] = first
@@ -511,7 +515,7 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     sums = np.zeros(N)  # each robot's sum of its saved values: finite if they all are
     functions_at = list(_function_inputs(inputs))
     # the compiled functions, called inside the kernel: (first column, size, takes the robot's index)
-    closed = tuple((first, e.size, e.function.indexed) for first, e in functions_at if e.path == "closed")
+    closed = tuple((first, e.size, e.function.indexed, _states(e)) for first, e in functions_at if e.path == "closed")
     project_ahead = not functions_at  # open loop: the rate's inputs before the run
     chunk = max(1, _CHUNK_ROBOT_STEPS // N)
     if any(entry.sampled or (entry.values is not None and entry.values.shape[0] > 1) for entry in inputs):
@@ -543,7 +547,7 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     # every function for the NumPy twin: a compiled one by its own function (it takes the index), a
     # Python callable through its checks
     controllers = K.Controllers(
-        (first, e.size, e.function.fn if getattr(e.function, "indexed", False) else e.function, getattr(e.function, "indexed", False))
+        (first, e.size, e.function.fn if getattr(e.function, "indexed", False) or _states(e) else e.function, getattr(e.function, "indexed", False), _states(e))
         for first, e in functions_at
     )
     advance, ran_compiled = None, False
@@ -577,6 +581,11 @@ def _project_rows(dyn, P, rows):
         out = dyn.project(dyn.layout, P, cols)
     width = max([np.shape(x)[1] if np.ndim(x) == 2 else rows.shape[1] for x in out] + [rows.shape[1]])
     return np.stack([np.broadcast_to(x, (rows.shape[0], width)) for x in out], axis=-1)
+
+
+def _states(entry) -> int:
+    """How many states of its own the controller of input ``entry`` has (0: none, or not a controller)."""
+    return int(getattr(entry.function, "states", 0))
 
 
 def _function_inputs(inputs):
@@ -614,17 +623,28 @@ def _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, dura
     P = tuple(params[:, j] for j in range(params.shape[1]))
     shape = state0.shape
 
+    nm = dyn.size  # the model's states; a controller's own follow them
+
     def f(time, y):
         if not np.all(np.isfinite(y)):  # diverged: the run is reported after it, in one message
             return np.full_like(y, np.nan)
         yy = tuple(y.reshape(shape).T)
         c, s = (np.cos(yy[dyn.heading]), np.sin(yy[dyn.heading])) if dyn.heading >= 0 else (0.0, 0.0)
-        o = dyn.observe(Z, P, yy, c, s)
+        o = dyn.observe(Z, P, yy[:nm], c, s)
         pose, vel = np.array([float(x[0]) for x in o[:3]]), np.array([float(x[0]) for x in o[3:6]])
-        u = np.concatenate([entry.value_at(time, pose, vel) for entry in inputs] + [np.zeros(0)])
+        z, parts, rates = np.array([float(x[0]) for x in yy[nm:]]), [], []
+        for entry in inputs:
+            if _states(entry):  # the input, then its controller's state rates
+                got = entry.function(time, pose, vel, 0, z[: entry.function.states])
+                z = z[entry.function.states :]
+                parts.append(got[: entry.size])
+                rates += [np.array([x]) for x in got[entry.size :]]
+            else:
+                parts.append(entry.value_at(time, pose, vel))
+        u = np.concatenate(parts + [np.zeros(0)])
         du = np.concatenate([entry.slope_at(time) for entry in inputs] + [np.zeros(0)])
         u, du = K._project(dyn, P, tuple(u[:, None])), K._project(dyn, P, tuple(du[:, None]))
-        k = K._derivative(dyn, P, yy, u, du, c, s)
+        k = K._derivative(dyn, P, yy[:nm], u, du, c, s) + tuple(rates)
         return np.stack(np.broadcast_arrays(*k, np.empty(shape[0]))[:-1], axis=-1).reshape(-1)
 
     t = _step_times(index, dt, n_steps, duration)
@@ -638,7 +658,7 @@ def _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, dura
         P1 = P
         for j in range(len(t)):
             yy = tuple(Y[j].T)
-            for q, v in enumerate(K.saved_values(dyn, P1, yy, *_heading(dyn, Y[j]))):
+            for q, v in enumerate(K.saved_values(dyn, P1, yy[:nm], *_heading(dyn, Y[j])) + yy[nm:]):
                 out[:, j, q] = v
     return Y[-1]
 
@@ -648,14 +668,17 @@ def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, 
     and ``finish``, then every field checked finite (but those the model certifies, made of the
     samples alone, when the samples' sums are finite)."""
     certified = dyn.certified if np.all(np.isfinite(sums)) else ()
+    n_model = out.shape[2] - sum(_states(entry) for entry in inputs)
+    out, z = out[:, :, :n_model], out[:, :, n_model:]  # the model's values, the controllers' states
     with np.errstate(all="ignore"):
         pose = out[:, :, 0:3]  # views of the samples: no copy
         velocity = out[:, :, 3:6]
         check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=True, certified=certified)
-        at, slopes = {}, {}
+        at, slopes, za = {}, {}, 0
         for entry in inputs:
             if entry.function is not None:
-                at[entry.name] = K.evaluate(entry.function, t, pose, velocity)
+                at[entry.name] = K.evaluate(entry.function, t, pose, velocity, z[:, :, za : za + _states(entry)])
+                za += _states(entry)
             else:
                 at[entry.name] = np.swapaxes(entry.values if entry.constant else entry.at(index, t), 0, 1)
             slopes[entry.name] = np.swapaxes(entry.slope(index, n_steps, dt, duration), 0, 1)
@@ -673,6 +696,8 @@ def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, 
     declared = {name: size for name, size in dyn.extras}
     if dyn.extras and {name: (np.shape(a)[2] if np.ndim(a) == 3 else 1) for name, a in extra.items()} != declared:
         raise RuntimeError(f"model: {dyn.name} declares the extras {declared} but recorded {sorted(extra)}")
+    if z.shape[2]:
+        extra = {**extra, "controller_state": z}
     check.check_saved(t, {**fields, **extra}, batch=True, certified=certified)
     return BatchTrajectory(t=t, extra=extra, **fields)
 
