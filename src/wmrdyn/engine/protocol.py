@@ -32,6 +32,10 @@ by each stage's small angle, see :mod:`wmrdyn.engine.kernel`); du is the rate of
 step (for a tabulated input the slope of its segment, 0 for a constant or a controller). No function
 may branch on the values of P, y or u (NumPy runs them on arrays): use ``np.where`` style arithmetic.
 
+A model may also have a method ``footprint(**joints) -> Footprint``: its outline in B, for drawing
+(:mod:`wmrdyn.engine.animation` asks for it; ``joints`` are the keywords ``steering`` and ``castor``
+where the trajectory records them). A model without one is drawn as a heading triangle.
+
 ``register_jitable`` marks such functions: under Numba they are compiled where the kernels call them,
 without Numba (or with ``WMRDYN_DISABLE_NUMBA=1``) they stay plain Python.
 """
@@ -49,7 +53,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Dynamics", "KernelCost", "HAVE_NUMBA", "register_jitable", "numba", "generated_module", "kernel_folder"]
+__all__ = ["Dynamics", "Footprint", "KernelCost", "HAVE_NUMBA", "register_jitable", "numba", "generated_module", "kernel_folder"]
 
 _DISABLED = os.environ.get("WMRDYN_DISABLE_NUMBA", "").strip().lower() not in ("", "0", "false", "no")
 
@@ -233,6 +237,57 @@ class Dynamics:
     def core(self) -> int:
         """How many entries of y_dot ``rate`` returns."""
         return self.size if self.n_core is None else self.n_core
+
+
+def _points(name: str, value, count: int | None = None) -> np.ndarray:
+    a = np.array(value, dtype=float)
+    if a.ndim != 2 or a.shape[1] != 2 or (count is not None and a.shape[0] < count) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: expected finite points of shape (n, 2){f' with n >= {count}' if count else ''}, got shape {a.shape}")
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Footprint:
+    """A robot's outline in its body frame B, for drawing: what ``model.footprint(...)`` returns.
+
+    Every point is (x, y) [m] in B axes, relative to B; the drawing places it in I by the pose
+    eta = (x, y, psi) of B. The arrays are validated and made read-only at construction.
+
+    Parameters
+    ----------
+    outline : array_like, shape (n, 2)
+        The chassis outline, a closed polygon (n >= 3), drawn as a line [m].
+    solids : sequence of array_like, shape (n_i, 2)
+        Filled polygons: the wheels (at their steering or castor angles), or a rigid body's heading
+        triangle [m].
+    lines : sequence of array_like, shape (n_i, 2)
+        Polylines drawn in the chassis colour: a castor's trailing arm [m].
+    marks : sequence of array_like, shape (n_i, 2)
+        Polylines drawn light over the solids: a Swedish wheel's roller axis [m].
+    centroid : array_like, shape (2,)
+        The centroid C, P = (x_bc, y_bc) [m] in B, drawn as a small circle.
+    """
+
+    outline: np.ndarray
+    solids: tuple = ()
+    lines: tuple = ()
+    marks: tuple = ()
+    centroid: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+    def __post_init__(self):
+        object.__setattr__(self, "outline", _points("outline", self.outline, 3))
+        for name in ("solids", "lines", "marks"):
+            shapes = tuple(_points(f"{name}[{i}]", s, 3 if name == "solids" else 2) for i, s in enumerate(getattr(self, name)))
+            object.__setattr__(self, name, shapes)
+        c = _points("centroid", np.reshape(np.asarray(self.centroid, dtype=float), (1, -1)))
+        object.__setattr__(self, "centroid", c[0])
+
+    @property
+    def radius(self) -> float:
+        """The largest distance of any drawn point from B [m]."""
+        shapes = (self.outline, *self.solids, *self.lines, *self.marks, self.centroid[None])
+        return float(max(np.max(np.hypot(s[:, 0], s[:, 1])) for s in shapes))
 
 
 @dataclass(frozen=True)

@@ -127,6 +127,33 @@ class RigidBody:
 
         return rigid_body_dynamics(self, coordinates, batch=batch, **options)
 
+    def footprint(self):
+        """The body's outline in B for drawing (:class:`~wmrdyn.engine.protocol.Footprint`).
+
+        A body has no size of its own: the outline is the square plate of the same mass and yaw
+        inertia, of side a = sqrt(6 I_cz / m) [m], centred on C with its sides along B's axes, and a
+        filled triangle inside it points along x_B, the heading.
+
+        Returns
+        -------
+        Footprint
+            Points (x, y) [m] in B.
+
+        Raises
+        ------
+        ValueError
+            For a batch of bodies (array parameters): each robot has a footprint of its own.
+        """
+        from ..engine.protocol import Footprint
+
+        if self.batch_shape != ():
+            raise ValueError(f"footprint: expected one body, got a batch of shape {self.batch_shape}; draw each robot with a body of its own")
+        a = float(np.sqrt(6.0 * self.inertia / self.mass))
+        c = np.array(self.centroid, dtype=float)
+        square = c + 0.5 * a * np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
+        arrow = c + a * np.array([[0.4, 0.0], [-0.25, 0.25], [-0.25, -0.25]])
+        return Footprint(outline=square, solids=(arrow,), centroid=c)
+
     @property
     def inertia_about_body(self) -> np.ndarray:
         """I_bz = I_cz + m (x_bc^2 + y_bc^2) [kg m^2], yaw inertia about B (parallel-axis theorem)."""

@@ -742,11 +742,76 @@ class WheeledRobot:
 
     # -- drawing -------------------------------------------------------------------------------------
 
+    def footprint(self, steering=None, castor=None):
+        """The robot's outline in B for drawing (:class:`~wmrdyn.engine.protocol.Footprint`).
+
+        The chassis is the box around the wheels, B and C (kept from collapsing to a line: each side
+        at least 0.6 times the other); each wheel a rectangle 2R long and R/2 wide along its rolling
+        direction, at its steering or castor angle; a castor's trailing arm from its pivot to its
+        contact; a Swedish wheel's roller axis.
+
+        Parameters
+        ----------
+        steering : array_like, shape (k,), optional
+            Steering states s [rad] (default 0).
+        castor : array_like, shape (n_castors,), optional
+            Castor angles [rad], from each castor's orientation (default 0).
+
+        Returns
+        -------
+        Footprint
+            Points (x, y) [m] in B.
+        """
+        from ..engine.protocol import Footprint
+
+        if self.body.batch_shape != ():
+            raise ValueError(f"footprint: expected one robot, got a batch of shape {self.body.batch_shape}; draw each robot with a model of its own")
+        beta = self.steering_angles(steering)
+        c = self._castor(castor)
+
+        def box(centre, theta, length, width):
+            e = np.array([np.cos(theta), np.sin(theta)])
+            n = np.array([-e[1], e[0]])
+            half = [0.5 * length * e + 0.5 * width * n, -0.5 * length * e + 0.5 * width * n]
+            return np.array([centre + half[0], centre + half[1], centre - half[0], centre - half[1]])
+
+        centroid = np.broadcast_to(self.body.centroid, (2,)).astype(float)
+        centres = np.array([w.position for w in self.wheels] + [(0.0, 0.0), tuple(centroid)])
+        pad = max(w.radius for w in self.wheels)
+        lo, hi = centres.min(axis=0) - pad, centres.max(axis=0) + pad
+        size = hi - lo
+        for j in (0, 1):  # keep the outline from collapsing to a line (a differential drive's axle)
+            need = 0.6 * size[1 - j] - size[j]
+            if need > 0:
+                lo[j] -= need / 2
+                hi[j] += need / 2
+        outline = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+        solids, lines, marks = [], [], []
+        for i, w in enumerate(self.wheels):
+            p = np.array(w.position, dtype=float)
+            if w.steerable:
+                theta = w.orientation + beta[self._steerable.index(i)]
+            elif w.is_castor:
+                theta = w.orientation + c[self._castors.index(i)]
+            else:
+                theta = w.orientation
+            if w.is_castor:
+                contact = p - w.offset * np.array([np.cos(theta), np.sin(theta)])
+                lines.append(np.array([p, contact]))
+                p = contact
+            solids.append(box(p, theta, 2 * w.radius, 0.5 * w.radius))
+            if isinstance(w, SwedishWheel):
+                g = theta + w.roller_angle
+                d = 0.8 * w.radius * np.array([np.cos(g), np.sin(g)])
+                marks.append(np.array([p - d, p + d]))
+        return Footprint(outline=outline, solids=tuple(solids), lines=tuple(lines), marks=tuple(marks), centroid=centroid)
+
     def draw_footprint(self, ax, pose, steering=None, castor=None, *, color="0.25"):
         """Draw the chassis outline and the wheels at ``pose`` on matplotlib axes ``ax`` (in I, metres).
 
-        The chassis is the box around the wheels; each wheel a rectangle 2R long along its rolling
-        direction, a Swedish wheel with a line along its roller axis, a castor with its trailing arm.
+        The shapes are those of :meth:`footprint`: the chassis is the box around the wheels; each wheel
+        a rectangle 2R long along its rolling direction, a Swedish wheel with a line along its roller
+        axis, a castor with its trailing arm.
 
         Parameters
         ----------
@@ -770,8 +835,7 @@ class WheeledRobot:
         eta = check.vector("pose", pose, 3)
         if eta.shape != (3,):
             raise ValueError(f"pose: expected shape (3,), got {eta.shape}")
-        beta = self.steering_angles(steering)
-        c = self._castor(castor)
+        shape = self.footprint(steering, castor)
         x0, y0, psi = eta
         cp, sp = np.cos(psi), np.sin(psi)
 
@@ -779,45 +843,14 @@ class WheeledRobot:
             points = np.atleast_2d(points)
             return np.column_stack([x0 + cp * points[:, 0] - sp * points[:, 1], y0 + sp * points[:, 0] + cp * points[:, 1]])
 
-        def box(centre, theta, length, width):
-            e = np.array([np.cos(theta), np.sin(theta)])
-            n = np.array([-e[1], e[0]])
-            half = [0.5 * length * e + 0.5 * width * n, -0.5 * length * e + 0.5 * width * n]
-            return np.array([centre + half[0], centre + half[1], centre - half[0], centre - half[1]])
-
-        artists = []
-        centres = np.array([w.position for w in self.wheels] + [(0.0, 0.0), tuple(np.broadcast_to(self.body.centroid, (2,)))])
-        pad = max(w.radius for w in self.wheels)
-        lo, hi = centres.min(axis=0) - pad, centres.max(axis=0) + pad
-        size = hi - lo
-        for j in (0, 1):  # keep the outline from collapsing to a line (a differential drive's axle)
-            need = 0.6 * size[1 - j] - size[j]
-            if need > 0:
-                lo[j] -= need / 2
-                hi[j] += need / 2
-        outline = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-        artists.append(ax.add_patch(Polygon(world(outline), closed=True, fill=False, ec=color, lw=1.0)))
-        for i, w in enumerate(self.wheels):
-            p = np.array(w.position)
-            if w.steerable:
-                theta = w.orientation + beta[self._steerable.index(i)]
-            elif w.is_castor:
-                theta = w.orientation + c[self._castors.index(i)]
-            else:
-                theta = w.orientation
-            if w.is_castor:
-                contact = p - w.offset * np.array([np.cos(theta), np.sin(theta)])
-                (arm,) = ax.plot(*world(np.array([p, contact])).T, color=color, lw=1.0)
-                artists.append(arm)
-                p = contact
-            artists.append(ax.add_patch(Polygon(world(box(p, theta, 2 * w.radius, 0.5 * w.radius)), closed=True, fc=color, ec=color, alpha=0.8)))
-            if isinstance(w, SwedishWheel):
-                g = theta + w.roller_angle
-                d = 0.8 * w.radius * np.array([np.cos(g), np.sin(g)])
-                (roller,) = ax.plot(*world(np.array([p - d, p + d])).T, color="w", lw=1.0)
-                artists.append(roller)
-        (mark,) = ax.plot(*world(np.broadcast_to(self.body.centroid, (2,))).T, "o", ms=4, mfc="none", color=color)
-        artists.append(mark)
+        artists = [ax.add_patch(Polygon(world(shape.outline), closed=True, fill=False, ec=color, lw=1.0))]
+        for arm in shape.lines:
+            artists.extend(ax.plot(*world(arm).T, color=color, lw=1.0))
+        for wheel in shape.solids:
+            artists.append(ax.add_patch(Polygon(world(wheel), closed=True, fc=color, ec=color, alpha=0.8)))
+        for roller in shape.marks:
+            artists.extend(ax.plot(*world(roller).T, color="w", lw=1.0))
+        artists.extend(ax.plot(*world(shape.centroid).T, "o", ms=4, mfc="none", color=color))
         return artists
 
     def support_polygon(self) -> np.ndarray:
