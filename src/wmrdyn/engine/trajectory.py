@@ -164,6 +164,35 @@ class Trajectory:
             extra={k: (np.stack([c for _, c in cols], axis=1) if cols[0][0] else cols[0][1]) for k, cols in extra.items()},
         )
 
+    def animate(self, path, *, model=None, fps: float = 20.0, speed: float = 1.0, **options):
+        """Write an animation of the robot moving (GIF, or MP4 with ffmpeg): :func:`wmrdyn.engine.animation.animate`.
+
+        Frame k shows the state at t_k = t_0 + k speed / fps (and the final state where it falls
+        between two frames); each frame lasts 1000 / fps ms.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file: ``.gif``, or ``.mp4`` where ``ffmpeg`` is on the PATH.
+        model : model, optional
+            The simulated model, whose ``footprint`` is drawn (a trajectory does not record it);
+            None draws a heading triangle.
+        fps : float
+            Frames per second [1/s], > 0 (at most 50 for a GIF).
+        speed : float
+            Real-time factor: simulated seconds per second of the animation [s/s], > 0.
+        **options
+            ``size`` (width, height) [px], ``title``, ``progress``: see :func:`~wmrdyn.engine.animation.animate`.
+
+        Returns
+        -------
+        Animation
+            The path, the frame times [s], the world-to-pixel view.
+        """
+        from .animation import animate
+
+        return animate(self, path, model=model, fps=fps, speed=speed, **options)
+
     def to_npz(self, path) -> Path:
         """Write every array to a compressed NumPy ``.npz`` (extras under ``extra/<name>``).
 
@@ -288,6 +317,35 @@ class BatchTrajectory:
             kinetic_energy=np.array(self.kinetic_energy[i]),
             extra={name: np.array(arr[i]) for name, arr in self.extra.items()},
         )
+
+    def animate(self, path, *, model=None, fps: float = 20.0, speed: float = 1.0, **options):
+        """Write an animation of every robot moving in one view (GIF, or MP4 with ffmpeg): :func:`wmrdyn.engine.animation.animate`.
+
+        Frame k shows the states at t_k = t_0 + k speed / fps (and the final states where it falls
+        between two frames); each frame lasts 1000 / fps ms.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file: ``.gif``, or ``.mp4`` where ``ffmpeg`` is on the PATH.
+        model : model or sequence of N models, optional
+            The simulated model, drawn for every robot, or one per robot: its ``footprint`` is drawn
+            (a trajectory does not record it); None draws heading triangles.
+        fps : float
+            Frames per second [1/s], > 0 (at most 50 for a GIF).
+        speed : float
+            Real-time factor: simulated seconds per second of the animation [s/s], > 0.
+        **options
+            ``size`` (width, height) [px], ``title``, ``progress``: see :func:`~wmrdyn.engine.animation.animate`.
+
+        Returns
+        -------
+        Animation
+            The path, the frame times [s], the world-to-pixel view.
+        """
+        from .animation import animate
+
+        return animate(self, path, model=model, fps=fps, speed=speed, **options)
 
     def to_npz(self, path) -> Path:
         """Write every array to a compressed NumPy ``.npz``; the file appears whole or not at all.
