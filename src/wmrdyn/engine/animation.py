@@ -67,6 +67,18 @@ _JOINTS = (("steering", "steering"), ("castor", "castor_angles"))  # footprint k
 _COMMENT = "wmrdyn view"
 
 
+def _up(x: float) -> str:
+    """x to 3 significant digits, rounded up."""
+    e = math.floor(math.log10(x)) - 2
+    return f"{math.ceil(x / 10**e) * 10**e:.3g}"
+
+
+def _down(x: float) -> str:
+    """x to 3 significant digits, rounded down."""
+    e = math.floor(math.log10(x)) - 2
+    return f"{math.floor(x / 10**e) * 10**e:.3g}"
+
+
 @dataclass(frozen=True)
 class FrameClock:
     """When the frames of an animation are: ``fps`` frames per second at ``speed`` times real time.
@@ -125,10 +137,10 @@ class FrameClock:
         n = self.count(t0, t_end)
         if n > MAX_FRAMES:
             span = float(t_end) - float(t0)
-            most = MAX_FRAMES - 1
+            most = MAX_FRAMES - 2  # steps: with t_0 and a final frame off the grid, MAX_FRAMES frames
             raise ValueError(
                 f"fps, speed: {span:g} s at {self.fps:g} frames/s and speed {self.speed:g} makes more than {MAX_FRAMES} "
-                f"frames, the limit; use speed >= {span * self.fps / most:.3g} or fps <= {most * self.speed / span:.3g}"
+                f"frames, the limit; use speed >= {_up(span * self.fps / most)} or fps <= {_down(most * self.speed / span)}"
             )
         return n
 

@@ -1,4 +1,4 @@
-"""The ``wmrdyn`` command line: ``wmrdyn simulate``, ``wmrdyn scenario``, ``wmrdyn derive``, ``wmrdyn identify``.
+"""The ``wmrdyn`` command line: ``wmrdyn simulate``, ``wmrdyn animate``, ``wmrdyn scenario``, ``wmrdyn derive``, ``wmrdyn identify``.
 
 Exit status: 0 on success; 2 on bad input (a bad scenario, log, option or output folder: one line on
 stderr, no traceback, no files written); 1 when the computation itself fails (e.g. a diverging
@@ -105,8 +105,17 @@ def _add_simulate(sub) -> None:
     p.add_argument("--save-every", type=_save_every_option, metavar="N",
                    help="keep every Nth step's sample (and the last) in the output; overrides [simulation] save_every")  # fmt: skip
     p.add_argument("--no-plot", action="store_true", help="write the CSV only")
+    p.add_argument("--animate", action="store_true", help="also write DIR/trajectory.gif, the robot moving (with the CSV and plot: all or none)")
+    _add_frame_options(p, " (with --animate)")
     p.add_argument("-q", "--quiet", action="store_true", help="print no summary")
     p.set_defaults(run=_run_simulate, parser=p)
+
+
+def _add_frame_options(p, what: str = "") -> None:
+    p.add_argument("--fps", type=_positive_option, metavar="N",
+                   help=f"frames per second of the animation{what} (default 20; at most 50 for a GIF)")  # fmt: skip
+    p.add_argument("--speed", type=_positive_option, metavar="X",
+                   help=f"simulated seconds per second of the animation{what} (default 1: real time)")  # fmt: skip
 
 
 # the API's argument names -> the scenario's "[table] key"
@@ -274,11 +283,12 @@ def _simulate(scenario, save_every: int):
     return traj
 
 
-def _write(traj, scenario, folder: _OutputFolder, plot: bool) -> list[Path]:
-    """trajectory.csv and trajectory.png, both or neither."""
+def _write(traj, scenario, folder: _OutputFolder, plot: bool, clock=None) -> list[Path]:
+    """trajectory.csv, trajectory.png (with ``plot``) and trajectory.gif (with a ``clock``): all or none."""
     from .._files import atomic_paths
 
-    paths = [folder.path / "trajectory.csv"] + ([folder.path / "trajectory.png"] if plot else [])
+    names = ["trajectory.csv"] + (["trajectory.png"] if plot else []) + (["trajectory.gif"] if clock is not None else [])
+    paths = [folder.path / name for name in names]
     try:
         with atomic_paths(*paths) as temps:
             traj.to_csv(temps[0])  # writes straight into the temporary file: no nested one
@@ -288,12 +298,13 @@ def _write(traj, scenario, folder: _OutputFolder, plot: bool) -> list[Path]:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     save_trajectory_plot(traj, temps[1], draw_robot=getattr(scenario.robot, "draw_footprint", None))
+            if clock is not None:
+                _animate(traj, scenario, temps[-1], clock)
     except OSError as exc:
         name = Path(exc.filename).name if getattr(exc, "filename", None) else "the output"
-        if name.startswith(".trajectory.csv"):
-            name = "trajectory.csv"
-        elif name.startswith(".trajectory.png"):
-            name = "trajectory.png"
+        for written in names:
+            if name.startswith(f".{written}"):
+                name = written
         raise RunError(f"--out {folder.text}: cannot write {name} ({exc.strerror or _one_line(exc)}); nothing was written") from None
     except (Interrupted, KeyboardInterrupt, RunError, UsageError):
         raise
@@ -302,27 +313,69 @@ def _write(traj, scenario, folder: _OutputFolder, plot: bool) -> list[Path]:
     return paths
 
 
-def _run_simulate(args) -> int:
+def _load(args):
+    """The scenario file named on the command line, or the built-in default: its errors as UsageError."""
     from .scenario import ScenarioError, default_scenario, load_scenario
 
     try:
         with _numerics():
-            scenario = load_scenario(args.scenario) if args.scenario is not None else default_scenario()
+            return load_scenario(args.scenario) if args.scenario is not None else default_scenario()
     except ScenarioError as exc:
         raise UsageError(_one_line(exc, 400)) from None
     except ArithmeticError as exc:
         raise UsageError(f"{args.scenario or '<default>'}: a number in the scenario is out of range ({_one_line(exc)})") from None
+
+
+def _save_every(args, scenario) -> tuple[int, str | None]:
     if args.save_every is not None:
-        save_every, given = args.save_every, "--save-every"
-    else:
-        save_every, given = scenario.save_every or 1, "[simulation] save_every =" if scenario.save_every else None
-    names = ["trajectory.csv"] + ([] if args.no_plot else ["trajectory.png"])
-    need = _check_csv_size(scenario, save_every, given) + (0 if args.no_plot else _PNG_BYTES)
+        return args.save_every, "--save-every"
+    return scenario.save_every or 1, "[simulation] save_every =" if scenario.save_every else None
+
+
+_GIF_FRAME_BYTES = 40_000  # room kept per animation frame when checking the free space (a full-size frame, LZW)
+
+
+def _frame_clock(args, scenario, path: Path, label: str):
+    """The animation's FrameClock, refused before the run where its frames would be too many or the
+    file cannot be written as asked (one line naming the option)."""
+    from ..engine.animation import FrameClock, check_output
+
+    clock = FrameClock(20.0 if args.fps is None else args.fps, 1.0 if args.speed is None else args.speed)
+    try:
+        check_output(path, clock.fps)
+        n = clock.check(0.0, scenario.duration)
+    except ValueError as exc:
+        text = _one_line(exc)
+        for api, option in (("path: ", f"{label}: "), ("fps, speed: ", "--fps, --speed: "), ("fps: ", "--fps: "),
+                            ("use speed >=", "use --speed >="), ("or fps <=", "or --fps <="), ("use fps <=", "use --fps <=")):  # fmt: skip
+            text = text.replace(api, option)
+        raise UsageError(text) from None
+    return clock, n
+
+
+def _animate(traj, scenario, path: Path, clock):
+    """Draw the animation into ``path`` (the robot's footprint from the scenario's model)."""
+    from ..engine.animation import animate
+
+    title = "wmrdyn: default scenario" if scenario.source == "<default>" else f"wmrdyn: {Path(scenario.source).name}"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return animate(traj, path, model=scenario.robot, fps=clock.fps, speed=clock.speed, title=title, progress=None)
+
+
+def _run_simulate(args) -> int:
+    scenario = _load(args)
+    save_every, given = _save_every(args, scenario)
+    if not args.animate and (args.fps is not None or args.speed is not None):
+        raise UsageError(f"{'--fps' if args.fps is not None else '--speed'}: only with --animate (wmrdyn animate writes an animation alone)")
+    clock, frames = _frame_clock(args, scenario, Path("trajectory.gif"), "--animate") if args.animate else (None, 0)
+    names = ["trajectory.csv"] + ([] if args.no_plot else ["trajectory.png"]) + (["trajectory.gif"] if args.animate else [])
+    need = _check_csv_size(scenario, save_every, given) + (0 if args.no_plot else _PNG_BYTES) + frames * _GIF_FRAME_BYTES
     folder = _OutputFolder(args.out, names, need)
     for line in scenario.warnings:
         print(f"wmrdyn simulate: warning: {_prefix(scenario)}{line}", file=sys.stderr)
     traj = _simulate(scenario, save_every)
-    written = _write(traj, scenario, folder, plot=not args.no_plot)
+    written = _write(traj, scenario, folder, plot=not args.no_plot, clock=clock)
     if not args.quiet:
         _print_summary(scenario, traj, written, save_every)
     return EXIT_OK
@@ -415,6 +468,56 @@ def _integral(t, values) -> float:
 def _print_written(written) -> None:
     for path in written:
         print(f"wrote:        {path}")
+
+
+# -- wmrdyn animate ----------------------------------------------------------------------------------
+
+
+def _add_animate(sub) -> None:
+    p = sub.add_parser(
+        "animate",
+        help="simulate a scenario and write an animation of the robot moving (GIF, or MP4 with ffmpeg)",
+        description="Simulate a scenario file (or the built-in default), as wmrdyn simulate does, and write an "
+        "animation of the robot moving: its footprint, its wheels at their steering and castor angles, the path "
+        "traced behind it and a time stamp. Frame k shows t = k * speed / fps (and the final time where it falls "
+        "between two frames); each frame lasts 1000 / fps ms. An .mp4 needs ffmpeg on the PATH. "
+        "See docs/animation.md.",
+    )
+    p.add_argument("scenario", nargs="?", type=Path, help="scenario file (TOML); the built-in default if omitted")
+    p.add_argument("--out", default="trajectory.gif", type=Path, metavar="FILE",
+                   help="the animation, .gif or .mp4; its folder must exist (default: trajectory.gif)")  # fmt: skip
+    _add_frame_options(p)
+    p.add_argument("--save-every", type=_save_every_option, metavar="N",
+                   help="keep every Nth step's sample (and the last); overrides [simulation] save_every")  # fmt: skip
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(run=_run_animate, parser=p)
+
+
+def _run_animate(args) -> int:
+    scenario = _load(args)
+    save_every, given = _save_every(args, scenario)
+    label = f"--out {args.out}"
+    clock, frames = _frame_clock(args, scenario, args.out, label)
+    _check_file_path(args.out, label)
+    _check_csv_size(scenario, save_every, given)  # the samples held in memory, as simulate's CSV would hold them
+    for line in scenario.warnings:
+        print(f"wmrdyn animate: warning: {_prefix(scenario)}{line}", file=sys.stderr)
+    traj = _simulate(scenario, save_every)
+    try:
+        result = _animate(traj, scenario, args.out, clock)
+    except OSError as exc:
+        raise RunError(f"{label}: cannot write the animation ({exc.strerror or _one_line(exc)}); nothing was written") from None
+    except (Interrupted, KeyboardInterrupt, RunError, UsageError):
+        raise
+    except Exception as exc:
+        raise InternalError(f"writing the animation: {type(exc).__name__}: {_one_line(exc)}") from exc
+    if not args.quiet:
+        print(f"scenario:     {scenario.source}")
+        print(f"robot:        {scenario.robot!r}")
+        print(f"frames:       {result.n_frames}, t = {result.times[0]:g} .. {result.times[-1]:g} s at {clock.fps:g} frames/s, "
+              f"speed {clock.speed:g} (rendered in {result.seconds:.2f} s)")  # fmt: skip
+        print(f"wrote:        {args.out}")
+    return EXIT_OK
 
 
 # -- wmrdyn scenario ---------------------------------------------------------------------------------
@@ -558,6 +661,11 @@ def _check_plot_path(path: Path) -> None:
     label = f"--plot {path}"
     if path.suffix.lower() not in _PLOT_FORMATS:
         raise UsageError(f"{label}: expected a file ending in {', '.join(_PLOT_FORMATS)}")
+    _check_file_path(path, label)
+
+
+def _check_file_path(path: Path, label: str) -> None:
+    """A file to write: not a folder, in a folder that exists and takes new files."""
     if path.is_dir():
         raise UsageError(f"{label}: is a folder")
     folder = path.parent
@@ -631,7 +739,7 @@ def _run_identify(args) -> int:
 
 # -- entry point -------------------------------------------------------------------------------------
 
-COMMANDS = [_add_simulate, _add_scenario, _add_derive, _add_identify]
+COMMANDS = [_add_simulate, _add_animate, _add_scenario, _add_derive, _add_identify]
 _SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 
