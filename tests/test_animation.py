@@ -303,3 +303,15 @@ def test_the_api_refuses_bad_files_and_sizes(tmp_path):
     with pytest.raises(ValueError, match=r"^fps: a GIF plays at most 50"):
         traj.animate(tmp_path / "a.gif", fps=60)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_static_background_is_drawn_through_the_same_view(tmp_path):
+    """Matplotlib draws the axes and the faint whole path once; Pillow draws the rest: both on one map."""
+    body = wmrdyn.RigidBody(2.0, 0.01)
+    traj = wmrdyn.simulate(body, duration=2.0, dt=0.01, pose=(0.0, 0.37, 0.0), velocity=(2.0, 0.0, 0.0))  # y = 0.37 m
+    frames, _, view = frames_of(traj.animate(tmp_path / "line.gif", model=body, fps=5).path)
+    column = int(round(view.to_pixels([3.0, 0.37])[0]))  # ahead of the robot in the first frame: the faint path only
+    pixels = frames[0][:, column].astype(int)
+    bluish = np.nonzero((pixels[:, 2] - pixels[:, 0] > 8) & (pixels.sum(axis=1) < 740))[0]
+    expected_row = view.to_pixels([3.0, 0.37])[1]
+    assert len(bluish) and abs(bluish.mean() - expected_row) <= 1.0, (bluish, expected_row)
