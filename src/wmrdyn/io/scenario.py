@@ -49,7 +49,7 @@ from ..wheeled.wheels import WHEEL_KINDS
 
 __all__ = [
     "Scenario", "ScenarioError", "load_scenario", "parse_scenario", "default_scenario", "DEFAULT_SCENARIO_TOML",
-    "TEMPLATES", "template", "short", "read_scenario_text", "n_steps", "MAX_SCENARIO_BYTES", "LARGEST", "SMALLEST", "MAX_STEPS",
+    "TEMPLATES", "template", "short", "build_robot", "read_scenario_text", "n_steps", "MAX_SCENARIO_BYTES", "LARGEST", "SMALLEST", "MAX_STEPS",
 ]  # fmt: skip
 
 MAX_SCENARIO_BYTES = 16 * 2**20
@@ -338,10 +338,10 @@ def _chassis(robot: dict) -> RigidBody:
     )
 
 
-def _rigid_body(robot: dict, wheels: list | None = None, ground=None):
+def _rigid_body(robot: dict, wheels: list | None = None, ground=None, chassis=None):
     """A rigid body; with a [[wheels]] list, that body (the chassis) on those wheels (on ``ground``)."""
     _keys("robot", robot, _CHASSIS, {"type", "cg_height"} if wheels is not None else {"type"})
-    chassis = _chassis(robot)
+    chassis = _chassis(robot) if chassis is None else chassis
     if wheels is None:
         return chassis
     parsed = [_wheel(i, entry) for i, entry in enumerate(wheels)]
@@ -394,13 +394,13 @@ def _cg_height(robot: dict) -> float:
 
 
 def _preset(cls, geometry: tuple[str, ...]):
-    def parse(robot: dict, wheels: list | None = None, ground=None):
+    def parse(robot: dict, wheels: list | None = None, ground=None, chassis=None):
         if wheels is not None:
             raise ScenarioError(f"[[wheels]]: a wheel list goes with [robot] type = \"rigid-body\", not {short(robot['type'])}")
         _keys("robot", robot, _CHASSIS | {"type", "wheel_radius"} | set(geometry), _WHEEL_PARAMETERS | {"cg_height"})
         sizes = [_number("robot", key, robot[key], size=True) for key in ("wheel_radius",) + geometry]
         options = {key: _number("robot", key, robot[key]) for key in sorted(_WHEEL_PARAMETERS) if key in robot}
-        return cls(_chassis(robot), *sizes, **options, ground=ground, cg_height=_cg_height(robot))
+        return cls(_chassis(robot) if chassis is None else chassis, *sizes, **options, ground=ground, cg_height=_cg_height(robot))
 
     parse.__doc__ = f"[robot] type = {cls.__name__}: chassis, wheel_radius, {', '.join(geometry)}."
     return parse
@@ -448,7 +448,7 @@ def _robot_type(data: dict) -> str:
     return data["robot"].get("type", "rigid-body")
 
 
-def _robot(data: dict):
+def _robot(data: dict, chassis=None):
     robot = _table(data, "robot")
     kind = _string("robot", "type", robot.get("type", "rigid-body"), tuple(ROBOT_TYPES))
     wheels = data.get("wheels")
@@ -457,7 +457,30 @@ def _robot(data: dict):
     ground = _ground(data)
     if ground is not None and kind == "rigid-body" and wheels is None:
         raise ScenarioError("[ground] model: a tyre law needs wheels (a preset [robot] type, or [[wheels]] under a rigid body)")
-    return ROBOT_TYPES[kind](robot, wheels, ground)
+    return ROBOT_TYPES[kind](robot, wheels, ground, chassis=chassis)
+
+
+def build_robot(data: dict, *, chassis) -> Any:
+    """The robot of a scenario whose own validation has passed, on a chassis given as a RigidBody.
+
+    The sweeps' way to run many robots of one scenario in one batch: ``chassis`` carries (N,) arrays of
+    masses, inertias and centroids, and the rest of the robot (its type, wheels, ground) is the
+    scenario's.
+
+    Parameters
+    ----------
+    data : dict
+        A scenario, as ``tomllib`` reads it, that :func:`parse_scenario` accepts.
+    chassis : RigidBody
+        Replaces ``[robot] mass`` [kg], ``inertia`` [kg m^2] and ``centroid`` [m] (in B); batched
+        parameters give one robot per entry.
+
+    Returns
+    -------
+    RigidBody or WheeledRobot
+        ``chassis`` itself for a rigid body without wheels, else the scenario's robot on it.
+    """
+    return _robot(data, chassis=chassis)
 
 
 def _input(data: dict, robot) -> dict:
