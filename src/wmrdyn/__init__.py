@@ -22,6 +22,7 @@ from .engine.trajectory import BatchTrajectory, Trajectory
 from .wheeled.tyres import Coulomb, LinearTyre, MagicFormula
 from .wheeled.wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
 from .identification import Identification, identify
+from .io.sweep import sweep
 
 __version__ = "0.1.0"
 
@@ -61,4 +62,5 @@ __all__ = [
     "Coulomb",
     "identify",
     "Identification",
+    "sweep",
 ]

@@ -1,4 +1,4 @@
-"""The ``wmrdyn`` command line: ``wmrdyn simulate``, ``wmrdyn scenario``, ``wmrdyn derive``, ``wmrdyn identify``.
+"""The ``wmrdyn`` command line: ``wmrdyn simulate``, ``wmrdyn sweep``, ``wmrdyn scenario``, ``wmrdyn derive``, ``wmrdyn identify``.
 
 Exit status: 0 on success; 2 on bad input (a bad scenario, log, option or output folder: one line on
 stderr, no traceback, no files written); 1 when the computation itself fails (e.g. a diverging
@@ -629,9 +629,65 @@ def _run_identify(args) -> int:
     return EXIT_OK
 
 
+# -- wmrdyn sweep ------------------------------------------------------------------------------------
+
+
+def _workers_option(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if not 1 <= value <= 1024 or str(value) != text.strip():
+        raise argparse.ArgumentTypeError(f"expected an integer from 1 to 1024, got {text[:40]!r}")
+    return value
+
+
+def _add_sweep(sub) -> None:
+    p = sub.add_parser(
+        "sweep",
+        help="run a scenario over a design of parameters into a Zarr store, on a Dask cluster",
+        description="Run a sweep file (a scenario plus a [sweep] table, see docs/sweeps.md) chunk by chunk on a "
+        "Dask cluster into the Zarr store RESULTS.zarr; run again with the same file, it skips the chunks "
+        "already done. Open the results with xarray.open_zarr.",
+    )
+    p.add_argument("sweep", type=Path, help="sweep file (TOML)")
+    p.add_argument("--out", required=True, metavar="RESULTS.zarr", help="the Zarr store (made, or resumed)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (tcp://host:8786) instead of a local cluster")
+    where.add_argument("--workers", type=_workers_option, metavar="N",
+                       help="worker processes of the local cluster, one thread each (default: the number of CPUs)")  # fmt: skip
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
+    p.set_defaults(run=_run_sweep, parser=p)
+
+
+def _run_sweep(args) -> int:
+    from .sweep import SweepError, load_sweep, sweep
+
+    try:
+        with _numerics():
+            design = load_sweep(args.sweep)
+    except SweepError as exc:
+        raise UsageError(_one_line(exc, 500)) from None
+    if args.out == "":
+        raise UsageError("--out '': expected a store name, e.g. --out results.zarr")
+    try:
+        run = sweep(design, args.out, scheduler=args.scheduler, workers=args.workers, progress=not args.quiet)
+    except SweepError as exc:
+        raise UsageError(_one_line(exc, 500)) from None
+    except RuntimeError as exc:
+        raise RunError(f"{args.sweep}: {_one_line(exc, 500)}; the chunks done are kept in {args.out}") from None
+    if not args.quiet:
+        ran = run.n_chunks - run.skipped
+        skipped = f", {run.skipped} skipped (already in the store)" if run.skipped else ""
+        print(f"sweep:    {args.sweep}: {run.n_samples} samples in {run.n_chunks} chunks of {design.chunk_size}")
+        print(f"ran:      {ran} chunks{skipped}")
+        print(f"wrote:    {args.out} (xarray.open_zarr)")
+    return EXIT_OK
+
+
 # -- entry point -------------------------------------------------------------------------------------
 
-COMMANDS = [_add_simulate, _add_scenario, _add_derive, _add_identify]
+COMMANDS = [_add_simulate, _add_sweep, _add_scenario, _add_derive, _add_identify]
 _SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 
