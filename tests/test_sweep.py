@@ -310,3 +310,13 @@ def test_cli_end_to_end(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith(f'wmrdyn sweep: error: {bad}: [sweep] "robot.mass": {{ uniform = ... }} is a distribution') and err.count("\n") == 1
     assert not (tmp_path / "b.zarr").exists()
+
+
+def test_the_docs_heat_map_example_runs(tmp_path, monkeypatch):
+    text = (ROOT / "docs" / "sweeps.md").read_text(encoding="utf-8")
+    (example,) = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S) if "savefig" in b]
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("PYTHONPATH", _env()["PYTHONPATH"])
+    exec(compile(example.replace("workers=2", "workers=1"), "docs/sweeps.md", "exec"), {"__name__": "__main__"})
+    assert (tmp_path / "sweep_heatmap.png").stat().st_size > 1000
+    assert xr.open_zarr(tmp_path / "heatmap.zarr").final_pose.shape == (143, 3)
