@@ -9,6 +9,7 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -214,6 +215,8 @@ def test_an_interrupted_sweep_resumes_with_the_same_call(client, tmp_path):
     with pytest.raises(KeyboardInterrupt):
         sweep(d, store, client=client, on_chunk=stop_after_two)
     assert not (tmp_path / "i.zarr.lock").exists()
+    while any(client.processing().values()):  # a cancelled task already running on a shared cluster finishes
+        time.sleep(0.05)
     first = np.flatnonzero(xr.open_zarr(store).done.values == 1).tolist()
     assert len(first) >= 2
     again = []
