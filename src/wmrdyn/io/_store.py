@@ -109,9 +109,17 @@ def locked(store: Path):
                 os.unlink(lock)
 
 
-def _attrs(design: SweepDesign) -> dict:
-    from .. import __version__
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
 
+    try:
+        return version("wmrdyn")
+    except PackageNotFoundError:  # pragma: no cover - run from a checkout that is not installed
+        return "unknown"
+
+
+def _attrs(design: SweepDesign) -> dict:
+    __version__ = _version()
     return {
         "title": f"wmrdyn sweep of {design.source}", "wmrdyn_version": __version__, "design": design.design,
         "design_hash": design.digest, "design_canonical": design.canonical, "chunk_size": design.chunk_size,
