@@ -3,8 +3,9 @@
     python benchmarks/sweep.py [--smoke]     # the section alone, printed
 
 The design: 10^5 rigid bodies (the lecture's, mass uniform in 8..12 kg, centroid uniform within 0.1 m,
-initial velocity uniform in +-(1 m/s, 1 m/s, 2 rad/s), a random design), RK4 at dt = 1e-3 s for 1 s
-(1000 steps). The sweep runs on a LocalCluster of 2 worker processes of 1 thread each into a Zarr
+initial velocity uniform in +-(1 m/s, 1 m/s, 2 rad/s), a random design), RK4 at dt = 1e-3 s for 5 s
+(5000 steps: a short study's run; the work per chunk then outweighs the store's fixed cost of writing a
+chunk, which does not grow with the steps). The sweep runs on a LocalCluster of 2 worker processes of 1 thread each into a Zarr
 store, timed from the call of ``wmrdyn.sweep`` to the closed store (the cluster is started, and each
 worker's kernel loaded, before: an untimed sweep on the same cluster); the reference is one
 ``simulate_batch`` over the same design with 2 threads, with the same samples (the sweep's summaries
@@ -24,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-SIZES = {"full": dict(robots=100_000, duration=1.0, repeats=2), "smoke": dict(robots=300, duration=0.05, repeats=1)}
+SIZES = {"full": dict(robots=100_000, duration=5.0, repeats=2), "smoke": dict(robots=300, duration=0.05, repeats=1)}
 
 
 def design(robots: int, duration: float, path_samples: int):
@@ -54,7 +55,8 @@ def measure(d, client, repeats: int, threads: int = 2) -> dict:
     single, swept, equal = [], [], True
     folder = Path(tempfile.mkdtemp(prefix="wmrdyn-sweep-bench-"))
     try:
-        wmrdyn.sweep(d, folder / "warm.zarr", client=client)  # each worker's kernel loaded
+        warm = design(4 * d.chunk_size, 0.01, d.path_samples)  # the same kernel, little work
+        wmrdyn.sweep(warm, folder / "warm.zarr", client=client)  # each worker's kernel loaded
         for r in range(repeats):
             t0 = time.perf_counter()
             ref = wmrdyn.simulate_batch(model, **kwargs)

@@ -323,3 +323,41 @@ def test_the_docs_heat_map_example_runs(tmp_path, monkeypatch):
     exec(compile(example.replace("workers=2", "workers=1"), "docs/sweeps.md", "exec"), {"__name__": "__main__"})
     assert (tmp_path / "sweep_heatmap.png").stat().st_size > 1000
     assert xr.open_zarr(tmp_path / "heatmap.zarr").final_pose.shape == (143, 3)
+
+
+def test_cli_sigint_mid_sweep_then_the_same_command_finishes_it(tmp_path):
+    # a real Ctrl-C on the command: exit 130, one line, the lock released; the same command again
+    # runs only the chunks not done, and the store equals one made without interruption
+    import zarr
+
+    extra = ('design = "random"\nsamples = 2048\nseed = 3\nchunk_size = 64\n'
+             '"robot.mass" = { uniform = [8.0, 12.0] }\n')  # fmt: skip
+    sweep_file = _toml(tmp_path / "s.toml", extra)  # 32 chunks of 64 robots x 3e4 steps: a second or more
+    sweep_file.write_text(sweep_file.read_text().replace("duration = 0.2", "duration = 30.0"))
+    store = tmp_path / "r.zarr"
+    cmd = [sys.executable, "-m", "wmrdyn", "sweep", str(sweep_file), "--out", str(store), "--workers", "1", "-q"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
+
+    def done():
+        try:
+            return int(np.sum(zarr.open_group(str(store), mode="r")["done"][:]))
+        except Exception:  # not made yet
+            return 0
+
+    end = time.monotonic() + 120
+    while done() == 0 and proc.poll() is None and time.monotonic() < end:
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and err.strip().splitlines()[-1] == "wmrdyn sweep: interrupted (SIGINT)", err
+    assert not (tmp_path / "r.zarr.lock").exists()
+    first = done()
+    assert 1 <= first < 32
+    again = subprocess.run(cmd, capture_output=True, text=True, env=_env(), timeout=300)
+    assert again.returncode == 0, again.stderr
+    whole = tmp_path / "whole.zarr"
+    sweep(sweep_file, whole, workers=1)
+    a, b = xr.open_zarr(store), xr.open_zarr(whole)
+    for name in ("final_pose", "final_velocity", "final_kinetic_energy", "path_length", "done"):
+        assert np.array_equal(a[name].values, b[name].values), name

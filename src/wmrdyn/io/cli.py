@@ -82,14 +82,23 @@ def _numerics():
 # -- wmrdyn simulate ---------------------------------------------------------------------------------
 
 
-def _save_every_option(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if not 1 <= value <= 2**53 or str(value) != text.strip():
-        raise argparse.ArgumentTypeError(f"expected an integer from 1 to 2**53, got {text[:40]!r}")
-    return value
+def _integer_option(low: int, high: int, shown_high: str | None = None):
+    """An argparse ``type``: an integer from ``low`` to ``high`` written as one (no sign games, no
+    ``1e3``), else a usage error that says the range."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = low - 1
+        if not low <= value <= high or str(value) != text.strip():
+            raise argparse.ArgumentTypeError(f"expected an integer from {low} to {shown_high or high}, got {text[:40]!r}")
+        return value
+
+    return parse
+
+
+_save_every_option = _integer_option(1, 2**53, "2**53")
 
 
 def _add_simulate(sub) -> None:
@@ -625,14 +634,7 @@ def _positive_option(text: str) -> float:
     return value
 
 
-def _polyorder_option(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if not 2 <= value <= 10 or str(value) != text.strip():
-        raise argparse.ArgumentTypeError(f"expected an integer from 2 to 10, got {text[:40]!r}")
-    return value
+_polyorder_option = _integer_option(2, 10)
 
 
 def _add_identify(sub) -> None:
@@ -740,14 +742,7 @@ def _run_identify(args) -> int:
 # -- wmrdyn sweep ------------------------------------------------------------------------------------
 
 
-def _workers_option(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if not 1 <= value <= 1024 or str(value) != text.strip():
-        raise argparse.ArgumentTypeError(f"expected an integer from 1 to 1024, got {text[:40]!r}")
-    return value
+_workers_option = _integer_option(1, 1024)
 
 
 def _add_sweep(sub) -> None:

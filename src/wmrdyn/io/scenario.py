@@ -727,19 +727,25 @@ def load_scenario(path) -> Scenario:
         message starts with the file's name.
     """
     path = Path(path)
+    data = read_toml(path)
+    try:
+        return parse_scenario(data, source=str(path))
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
+
+
+def read_toml(path: Path) -> dict:
+    """The TOML table of the file ``path`` (read as :func:`read_scenario_text` reads it), or a
+    :class:`ScenarioError` that starts with the file's name."""
     text = read_scenario_text(path)
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
     except RecursionError:
         raise ScenarioError(f"{path}: not valid TOML (nested too deeply)") from None
     except ValueError as exc:  # e.g. an integer of more digits than Python converts
         raise ScenarioError(f"{path}: not valid TOML ({str(exc)[:120]})") from None
-    try:
-        return parse_scenario(data, source=str(path))
-    except ScenarioError as exc:
-        raise ScenarioError(f"{path}: {exc}") from None
 
 
 def default_scenario() -> Scenario:

@@ -27,7 +27,7 @@ import numpy as np
 
 from ._design import SweepDesign, SweepError, parse_sweep
 from ._store import create_store, locked, open_store
-from .scenario import ScenarioError, read_scenario_text, tomllib
+from .scenario import ScenarioError, read_toml
 
 __all__ = ["sweep", "load_sweep", "parse_sweep", "SweepDesign", "SweepError", "SweepRun", "run_chunk"]
 
@@ -68,12 +68,9 @@ def load_sweep(path) -> SweepDesign:
     """
     path = Path(path)
     try:
-        text = read_scenario_text(path)
-        data = tomllib.loads(text)
+        data = read_toml(path)
     except ScenarioError as exc:
         raise SweepError(str(exc)) from None
-    except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
-        raise SweepError(f"{path}: not valid TOML ({str(exc)[:200]})") from None
     try:
         return parse_sweep(data, source=str(path))
     except ScenarioError as exc:
