@@ -361,3 +361,26 @@ def test_cli_sigint_mid_sweep_then_the_same_command_finishes_it(tmp_path):
     a, b = xr.open_zarr(store), xr.open_zarr(whole)
     for name in ("final_pose", "final_velocity", "final_kinetic_energy", "path_length", "done"):
         assert np.array_equal(a[name].values, b[name].values), name
+
+
+def test_a_controllers_tracking_error_is_recorded(client, tmp_path):
+    # robustness of a tracking law to the payload: the nominal controller on plants of other masses
+    base = {"robot": {"type": "differential-drive", "mass": 10.0, "inertia": 0.5, "centroid": [0.1, 0.0], "wheel_radius": 0.07,
+                      "half_track": 0.21, "wheel_mass": 0.5, "wheel_spin_inertia": 0.01},
+            "initial": {"pose": [0.5, 0.0, 0.0]}, "simulation": {"duration": 2.0, "dt": 2e-3},
+            "controller": {"type": "tracking", "reference": {"type": "figure-eight", "size": 2.0, "period": 20.0}}}  # fmt: skip
+    d = parse_sweep(file({"robot.mass": [8.0, 10.0, 12.0, 14.0], "chunk_size": 2, "path_samples": 50}, base=base))
+    assert d.tracks
+    sweep(d, tmp_path / "t.zarr", client=client)
+    ds = xr.open_zarr(tmp_path / "t.zarr")
+    model, kwargs = d.batch(0, backend="numba", progress=False)
+    controller = kwargs["wheel_torques"]
+    every = d.sample_every(0)
+    traj = wmrdyn.simulate_batch(model, **dict(kwargs, save_every=every))
+    error = controller.tracking_error(traj.t, traj.pose)
+    assert np.array_equal(ds.final_tracking_error.values, error[:, -1])
+    np.testing.assert_allclose(ds.rms_tracking_error.values, np.sqrt(np.mean(error**2, axis=1)), rtol=1e-14)
+    assert ds.final_tracking_error.attrs["units"] == "m" and "reference point" in ds.attrs["tracking_error"]
+    assert np.all(ds.final_tracking_error.values < 0.5)
+    plain = parse_sweep(file({"robot.mass": [8.0, 9.0]}))
+    assert not plain.tracks

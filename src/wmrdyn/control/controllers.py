@@ -147,8 +147,27 @@ class _Controller:
         return D, Q, K
 
 
+class _FollowsPath:
+    """A law that drives B along its ``reference`` path: its tracking error is B's distance from the point."""
+
+    def tracking_error(self, t, pose) -> np.ndarray:
+        """The distance [m] of B from the reference point at times ``t`` [s] (shape (K,)), from the poses
+        (x, y, psi) in I of shape (..., K, 3): shape (..., K).
+
+        Parameters
+        ----------
+        t : array_like, shape (K,)
+            Times [s].
+        pose : array_like, shape (..., K, 3)
+            The robot's (x [m], y [m], psi [rad]) in I at those times.
+        """
+        x, y = self.reference.at(np.asarray(t, dtype=float))[:2]
+        pose = np.asarray(pose, dtype=float)
+        return np.hypot(pose[..., 0] - x, pose[..., 1] - y)
+
+
 @dataclass(frozen=True, eq=False)
-class ComputedTorque(_Controller):
+class ComputedTorque(_FollowsPath, _Controller):
     """Computed torque on the pose: xi_dot_d = J(psi)^T (eta_r'' + K_d e' + K_p e - J_dot xi), input = K (D_w xi_dot_d + n(xi)).
 
     Parameters
@@ -205,7 +224,7 @@ class ComputedTorque(_Controller):
 
 
 @dataclass(frozen=True, eq=False)
-class Tracking(_Controller):
+class Tracking(_FollowsPath, _Controller):
     """Trajectory tracking for a differential drive with an offset centroid (Kanayama et al. 1990, with the
     velocity loop on the dynamics of Fierro and Lewis 1997).
 

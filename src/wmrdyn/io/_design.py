@@ -171,6 +171,13 @@ class SweepDesign:
     digest: str
 
     @property
+    def tracks(self) -> bool:
+        """Whether every group's scenario has a controller that follows a path (a ``[controller]`` whose
+        law has a ``tracking_error``): then the results record it."""
+        return all(getattr(parse_scenario(G.data, source=self.source).controller, "tracking_error", None) is not None
+                   for G in self.groups)  # fmt: skip
+
+    @property
     def n_chunks(self) -> int:
         """The number of chunks."""
         return -(-self.n_samples // self.chunk_size)

@@ -3,7 +3,8 @@ a store belongs to the design that resumes into it.
 
 Layout (an xarray Dataset, ``xarray.open_zarr(path)``): dimension ``sample``; ``final_pose`` (sample,
 pose_component) [m, m, rad], ``final_velocity`` (sample, velocity_component) [m/s, m/s, rad/s],
-``final_kinetic_energy`` (sample) [J], ``path_length`` (sample) [m] (where path_samples > 0), and with
+``final_kinetic_energy`` (sample) [J], ``path_length`` (sample) [m] (where path_samples > 0), where the
+scenario's [controller] follows a path ``final_tracking_error`` and ``rms_tracking_error`` (sample) [m], and with
 ``save_every`` ``pose`` and ``velocity`` (sample, time, ...) with the coordinate ``time`` [s]; every
 swept key a coordinate along ``sample`` under its own name; ``done`` (chunk): 1 once a chunk's data is
 written. Zarr chunks along ``sample`` are the sweep's chunks, so that each chunk is written by one task
@@ -34,6 +35,8 @@ RESULT_UNITS = {
     "final_velocity": ("m/s, m/s, rad/s", "final body velocity xi = (u, v, r) in B"),
     "final_kinetic_energy": ("J", "final kinetic energy"),
     "path_length": ("m", "length of the path of B in the plane (chords between the saved samples)"),
+    "final_tracking_error": ("m", "final distance of B from the controller's reference point"),
+    "rms_tracking_error": ("m", "root mean square over the saved samples of the distance of B from the controller's reference point"),
     "pose": ("m, m, rad", "pose eta = (x, y, psi) of B in I"),
     "velocity": ("m/s, m/s, rad/s", "body velocity xi = (u, v, r) in B"),
 }
@@ -124,7 +127,8 @@ def _attrs(design: SweepDesign) -> dict:
         "title": f"wmrdyn sweep of {design.source}", "wmrdyn_version": __version__, "design": design.design,
         "design_hash": design.digest, "design_canonical": design.canonical, "chunk_size": design.chunk_size,
         "n_chunks": design.n_chunks, "save_every": design.save_every, "path_samples": design.path_samples,
-        "tracking_error": "not recorded: scenario files carry no controller",
+        "tracking_error": ("final_tracking_error and rms_tracking_error: the distance of B from the [controller]'s reference point"
+                           if design.tracks else "not recorded: the scenario has no [controller] that follows a path"),
     }  # fmt: skip
 
 
@@ -177,6 +181,10 @@ def create_store(path: Path, design: SweepDesign, time=None) -> None:
     }
     if design.path_samples or design.save_every:
         variables["path_length"] = (("sample",), nan(n))
+    if design.tracks:
+        variables["final_tracking_error"] = (("sample",), nan(n))
+        if design.path_samples or design.save_every:
+            variables["rms_tracking_error"] = (("sample",), nan(n))
     coords = _coordinates(design)
     if design.save_every:
         K = len(time)

@@ -415,14 +415,21 @@ def _input_text(scenario) -> str:
 
     given = set(scenario.inputs)
     names = [name for name, _ in describe(scenario.robot, batch=False).inputs]
+    driven = getattr(scenario.controller, "input_name", None)
+    closed = f"from the [controller] ({type(scenario.controller).__name__})"
     if names == ["tau"]:
+        if driven == "tau":
+            return f"tau {closed}"
         return f"tau {_signal_text(scenario.tau, 'N, N, N m')}" if "tau" in given else "no force (tau = 0)"
     parts = []
     for name in names:
         if name == "tau":
             continue
         words, unit, held = _INPUT_WORDS.get(name, (name, "", ""))
-        parts.append(f"{words} {_signal_text(getattr(scenario, name), unit)}" if name in given else f"no {words}{held}")
+        if name == driven:
+            parts.append(f"{words} {closed}")
+        else:
+            parts.append(f"{words} {_signal_text(getattr(scenario, name), unit)}" if name in given else f"no {words}{held}")
     if "tau" in given:
         parts.append(f"external force tau {_signal_text(scenario.tau, 'N, N, N m')}")
     return "; ".join(parts)

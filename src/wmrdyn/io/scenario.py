@@ -16,7 +16,11 @@ A ``[ground]`` table puts a wheeled robot on a tyre law (``model = "ideal" | "li
 cg_height`` [m] gives the centroid's height for its load transfer. On ideal rolling
 (the default) a wheeled robot's initial velocity must satisfy its wheels' no-slip constraints
 (``[initial] velocity``). A centre of mass outside the wheels' support polygon is accepted with a warning
-(:attr:`Scenario.warnings`). The commented templates that ``wmrdyn scenario --robot NAME`` prints,
+(:attr:`Scenario.warnings`). A ``[controller]`` table closes the loop with a controller of
+:mod:`wmrdyn.control` (``type = "computed-torque" | "tracking" | "velocity-pid"``, its gains, and a
+``[controller.reference]`` path or, for the velocity law, a constant ``velocity``), built on the
+file's robot as its model; it drives the input its type computes (``tau`` or ``wheel_torques``),
+which ``[input]`` then must not set. The commented templates that ``wmrdyn scenario --robot NAME`` prints,
 one per robot type, are the package's example scenarios (:data:`TEMPLATES`, :func:`template`).
 """
 
@@ -134,7 +138,10 @@ class Scenario:
         None where the file does not say (every step).
     inputs : tuple of str
         The ``[input]`` keys the file gives (``"tau"``, ``"wheel_torques"``, ``"steering_rates"``);
-        the others are zero.
+        the others are zero (but the one a controller drives).
+    controller : object or None
+        The ``[controller]`` (a controller of :mod:`wmrdyn.control` on the file's robot), which
+        gives the input named by its ``input_name``; None without the table.
     warnings : tuple of str
         Things that the run accepts but the user should know, each one line naming its table and
         key (e.g. a centre of mass outside the wheels' support polygon).
@@ -157,6 +164,7 @@ class Scenario:
     save_every: int | None = None
     inputs: tuple = ()
     warnings: tuple = field(default=())
+    controller: Any = None
 
     def simulation_options(self) -> dict:
         """Keyword arguments for :func:`wmrdyn.simulate` (all but the model).
@@ -170,6 +178,8 @@ class Scenario:
         for name in ("wheel_torques", "steering", "steering_rates", "coordinates", "save_every"):
             if getattr(self, name) is not None:
                 options[name] = getattr(self, name)
+        if self.controller is not None:
+            options[self.controller.input_name] = self.controller
         return options
 
     @property
@@ -523,6 +533,85 @@ def _input(data: dict, robot) -> dict:
     return signals
 
 
+# -- [controller]: a controller of wmrdyn.control on the file's robot --------------------------------
+
+_REFERENCE_KEYS = {  # type -> (the Reference's class name, its keys: name -> vector size, 0 a number)
+    "line": ("Line", {"start": 2, "heading": 0, "speed": 0}),
+    "circle": ("Circle", {"centre": 2, "radius": 0, "speed": 0, "phase": 0}),
+    "figure-eight": ("FigureEight", {"centre": 2, "size": 0, "period": 0}),
+}
+_CONTROLLER_KEYS = {  # type -> (class name, gains: name -> vector size (0 a number), takes a constant velocity)
+    "computed-torque": ("ComputedTorque", {"kp": 3, "kd": 3}, False),
+    "tracking": ("Tracking", {"k": 3, "kv": 0}, False),
+    "velocity-pid": ("VelocityPID", {"kp": 3, "ki": 3, "kd": 3, "derivative_bandwidth": 0}, True),
+}
+_BUILT: dict = {}
+"""The controllers built from [controller] tables, by their file's robot and table: one object (and so
+one compiled closed-loop kernel) per process for each, however often a scenario is parsed (a sweep
+parses its scenario once per chunk)."""
+
+
+def _gain(table: str, key: str, value, size: int):
+    if size and not isinstance(value, (int, float)):
+        return _numbers(table, key, value, size)
+    return _number(table, key, value)
+
+
+def _reference(table: dict):
+    from .. import control
+
+    _keys("controller.reference", table, {"type"}, set().union(*(keys for _, keys in _REFERENCE_KEYS.values())))
+    kind = _string("controller.reference", "type", table["type"], tuple(_REFERENCE_KEYS))
+    name, keys = _REFERENCE_KEYS[kind]
+    _keys("controller.reference", table, {"type"}, set(keys))
+    args = {key: (_numbers("controller.reference", key, table[key], size) if size else _number("controller.reference", key, table[key]))
+            for key, size in keys.items() if key in table}  # fmt: skip
+    try:
+        return getattr(control, name)(**{k: tuple(v) if np.ndim(v) else v for k, v in args.items()})
+    except ValueError as exc:
+        raise ScenarioError(f"[controller.reference] {exc}") from None
+
+
+def _controller(data: dict):
+    """The [controller] table: a controller of :mod:`wmrdyn.control` whose model is the file's robot."""
+    import json
+
+    table = _table(data, "controller")
+    if "type" not in table:
+        raise ScenarioError(f"[controller] type: missing key (expected one of {', '.join(map(repr, _CONTROLLER_KEYS))})")
+    kind = _string("controller", "type", table["type"], tuple(_CONTROLLER_KEYS))
+    name, gains, constant = _CONTROLLER_KEYS[kind]
+    optional = set(gains) | {"reference"} | ({"velocity", "feedforward"} if constant else set())
+    _keys("controller", table, {"type"}, optional)
+    key = json.dumps([data.get("robot"), data.get("wheels"), data.get("ground"), table], sort_keys=True, default=str)
+    if key in _BUILT:
+        return _BUILT[key]
+    args = {g: _gain("controller", g, table[g], size) for g, size in gains.items() if g in table}
+    if "reference" in table:
+        if constant and "velocity" in table:
+            raise ScenarioError("[controller] velocity: give a constant velocity or a [controller.reference] path, not both")
+        reference = table["reference"]
+        if not isinstance(reference, dict):
+            raise ScenarioError(f"[controller] reference: expected a table [controller.reference] with a type, got {short(reference)}")
+        args["reference"] = _reference(reference)
+    elif constant:
+        args["reference"] = tuple(_numbers("controller", "velocity", table.get("velocity", [0.0, 0.0, 0.0]), 3))
+    else:
+        raise ScenarioError(f"[controller.reference]: missing table (a {kind} controller follows a path: type = {', '.join(map(repr, _REFERENCE_KEYS))})")
+    if "feedforward" in table:
+        if not isinstance(table["feedforward"], bool):
+            raise ScenarioError(f"[controller] feedforward: expected true or false, got {short(table['feedforward'])}")
+        args["feedforward"] = table["feedforward"]
+    from .. import control
+
+    try:
+        built = getattr(control, name)(_robot(data), **args)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"[controller] {' '.join(str(exc).split())}") from None
+    _BUILT[key] = built
+    return built
+
+
 # -- checks of the whole: admissible initial velocity, support polygon --------------------------------
 
 def _vector(values) -> str:
@@ -593,9 +682,9 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     """
     if not isinstance(data, dict):
         raise ScenarioError(f"expected the tables of a scenario, got {short(data)}")
-    unknown = sorted(set(data) - {"robot", "wheels", "ground", "initial", "input", "simulation"})
+    unknown = sorted(set(data) - {"robot", "wheels", "ground", "initial", "input", "simulation", "controller"})
     if unknown:
-        raise ScenarioError(f"[{_key(unknown[0])}]: unknown table (expected robot, wheels, ground, initial, input, simulation)")
+        raise ScenarioError(f"[{_key(unknown[0])}]: unknown table (expected robot, wheels, ground, initial, input, simulation, controller)")
     try:
         robot = _robot(data)
     except ScenarioError:
@@ -645,11 +734,14 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
             raise ScenarioError("[simulation] coordinates: only a rigid-body robot takes coordinates (a wheeled robot integrates eta and xi)")
     signals = _input(data, robot)
     inputs = tuple(key for key in ("tau", "wheel_torques", "steering_rates") if key in _table(data, "input", required=False))
+    controller = _controller(data) if "controller" in data else None
+    if controller is not None and controller.input_name in inputs:
+        raise ScenarioError(f"[input] {controller.input_name}: the [controller] computes {controller.input_name}; remove one of the two")
     return Scenario(
         robot=robot, pose=pose, velocity=velocity, tau=signals["tau"], duration=duration, dt=dt,
         method=method, rtol=tol.get("rtol"), atol=tol.get("atol"), source=source,
         wheel_torques=signals.get("wheel_torques"), steering=steering, steering_rates=signals.get("steering_rates"),
-        coordinates=coordinates, save_every=save_every, inputs=inputs, warnings=tuple(_tipping(robot)),
+        coordinates=coordinates, save_every=save_every, inputs=inputs, warnings=tuple(_tipping(robot)), controller=controller,
     )
 
 

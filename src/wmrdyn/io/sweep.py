@@ -83,8 +83,10 @@ def _backend() -> str:
     return "numba" if HAVE_NUMBA else "numpy"
 
 
-def _results(traj) -> dict:
-    """The summaries of a batch: final pose and velocity, final kinetic energy, path length of B."""
+def _results(traj, controller=None) -> dict:
+    """The summaries of a batch: final pose and velocity, final kinetic energy, path length of B and,
+    under a controller that follows a path, B's distance from its reference point (final, and RMS
+    over the saved samples)."""
     out = {
         "final_pose": traj.pose[:, -1], "final_velocity": traj.velocity[:, -1],
         "final_kinetic_energy": traj.kinetic_energy[:, -1],
@@ -92,6 +94,12 @@ def _results(traj) -> dict:
     if traj.pose.shape[1] > 1:
         step = np.diff(traj.pose[:, :, :2], axis=1)
         out["path_length"] = np.sum(np.hypot(step[..., 0], step[..., 1]), axis=1)
+    error = getattr(controller, "tracking_error", None)
+    if error is not None:
+        e = error(traj.t, traj.pose)
+        out["final_tracking_error"] = e[:, -1]
+        if e.shape[1] > 1:
+            out["rms_tracking_error"] = np.sqrt(np.mean(e * e, axis=1))
     return out
 
 
@@ -127,7 +135,7 @@ def run_chunk(design: SweepDesign, k: int, store: str | None = None, *, backend:
         model, kwargs = design.batch(g, a, b, threads=1, progress=False, backend=backend or _backend())
         with np.errstate(all="ignore"):
             traj = simulate_batch(model, **kwargs)
-        res = _results(traj)
+        res = _results(traj, next((v for v in kwargs.values() if hasattr(v, "as_compiled")), None))
         if design.save_every:
             res["pose"], res["velocity"] = traj.pose, traj.velocity
         parts.append(res)
