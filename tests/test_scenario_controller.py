@@ -41,9 +41,11 @@ def test_the_files_tracking_controller_is_the_apis():
     ctrl = scenario.controller
     assert isinstance(ctrl, Tracking) and ctrl.input_name == "wheel_torques"
     assert parse_scenario(copy.deepcopy(TRACKING)).controller is ctrl  # one object: its kernel compiles once
-    from_file = wmrdyn.simulate(scenario.robot, **scenario.simulation_options(), progress=False)
+    # on the NumPy twin (the same arithmetic, without compiling a closed-loop kernel per controller)
+    from_file = wmrdyn.simulate(scenario.robot, **scenario.simulation_options(), progress=False, backend="numpy")
     api = Tracking(scenario.robot, FigureEight((0.0, 0.1), 2.0, 20.0), k=(2.0, 8.0, 4.0), kv=12.0)
-    by_hand = wmrdyn.simulate(scenario.robot, duration=2.0, dt=2e-3, pose=(0.5, 0.0, 0.0), wheel_torques=api, progress=False)
+    by_hand = wmrdyn.simulate(scenario.robot, duration=2.0, dt=2e-3, pose=(0.5, 0.0, 0.0), wheel_torques=api, progress=False,
+                              backend="numpy")  # fmt: skip
     np.testing.assert_array_equal(from_file.pose, by_hand.pose)
     error = ctrl.tracking_error(from_file.t, from_file.pose)
     assert error[0] == pytest.approx(np.hypot(0.5, 0.1)) and error[-1] < error[0]

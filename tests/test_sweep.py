@@ -369,17 +369,17 @@ def test_a_controllers_tracking_error_is_recorded(client, tmp_path):
                       "half_track": 0.21, "wheel_mass": 0.5, "wheel_spin_inertia": 0.01},
             "initial": {"pose": [0.5, 0.0, 0.0]}, "simulation": {"duration": 2.0, "dt": 2e-3},
             "controller": {"type": "tracking", "reference": {"type": "figure-eight", "size": 2.0, "period": 20.0}}}  # fmt: skip
-    d = parse_sweep(file({"robot.mass": [8.0, 10.0, 12.0, 14.0], "chunk_size": 2, "path_samples": 50}, base=base))
+    # one chunk: one worker compiles the closed-loop kernel
+    d = parse_sweep(file({"robot.mass": [8.0, 10.0, 12.0, 14.0], "chunk_size": 4, "path_samples": 50}, base=base))
     assert d.tracks
     sweep(d, tmp_path / "t.zarr", client=client)
     ds = xr.open_zarr(tmp_path / "t.zarr")
-    model, kwargs = d.batch(0, backend="numba", progress=False)
+    model, kwargs = d.batch(0, backend="numpy", progress=False)  # the twin: no closed-loop kernel to compile here
     controller = kwargs["wheel_torques"]
-    every = d.sample_every(0)
-    traj = wmrdyn.simulate_batch(model, **dict(kwargs, save_every=every))
+    traj = wmrdyn.simulate_batch(model, **kwargs)
     error = controller.tracking_error(traj.t, traj.pose)
-    assert np.array_equal(ds.final_tracking_error.values, error[:, -1])
-    np.testing.assert_allclose(ds.rms_tracking_error.values, np.sqrt(np.mean(error**2, axis=1)), rtol=1e-14)
+    np.testing.assert_allclose(ds.final_tracking_error.values, error[:, -1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ds.rms_tracking_error.values, np.sqrt(np.mean(error**2, axis=1)), rtol=0, atol=1e-12)
     assert ds.final_tracking_error.attrs["units"] == "m" and "reference point" in ds.attrs["tracking_error"]
     assert np.all(ds.final_tracking_error.values < 0.5)
     plain = parse_sweep(file({"robot.mass": [8.0, 9.0]}))

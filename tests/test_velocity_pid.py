@@ -14,6 +14,7 @@ not come from their code:
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -37,7 +38,8 @@ def _yaw_closed_form(t, e0, kp, ki, kd, wf):
     return np.array([(expm(A * s) @ np.array([e0, 0.0, 0.0]))[0] for s in t])
 
 
-def _pid(law):
+@functools.cache
+def _pid(law):  # one object per law: its closed-loop kernels compile once for the module
     kp, ki, kd, wf = 2.0, 3.0, (0.1 if law == "PID" else 0.0), 20.0
     ctrl = VelocityPID(BODY, (0.0, 0.0, 0.8), kp=[5.0, 5.0, kp], ki=[0.0, 0.0, ki], kd=[0.0, 0.0, kd], derivative_bandwidth=wf)
     return ctrl, (kp, ki, kd, wf)
@@ -69,7 +71,7 @@ def test_the_integral_state_is_the_integral_of_the_velocity_error():
     ref = FigureEight(size=1.0, period=10.0)
     drive = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(10.0, 0.5, (0.1, 0.0)), 0.07, 0.21, wheel_mass=0.5, wheel_spin_inertia=0.01)
     ctrl = VelocityPID(drive, ref, kp=[20.0, 0.0, 5.0], ki=[40.0, 0.0, 10.0])
-    res = wmrdyn.simulate(drive, duration=4.0, dt=1e-3, wheel_torques=ctrl, progress=False)
+    res = wmrdyn.simulate(drive, duration=4.0, dt=1e-3, wheel_torques=ctrl, progress=False, backend="numpy")
     R = ref.at(res.t)
     e = np.stack([np.hypot(R[2], R[3]) - res.velocity[:, 0], -res.velocity[:, 1], R[9] - res.velocity[:, 2]], -1)
     integral = np.concatenate([np.zeros((1, 3)), np.cumsum(0.5 * (e[1:] + e[:-1]) * np.diff(res.t)[:, None], axis=0)])
@@ -81,7 +83,7 @@ def test_an_integral_removes_a_constant_disturbance_and_a_proportional_law_alone
     drive = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(10.0, 0.5, (0.1, 0.0)), 0.07, 0.21, wheel_mass=0.5, wheel_spin_inertia=0.01)
     want = np.array([0.5, 0.0, 0.4])
     push = (-3.0, 1.0, 0.4)  # a constant force and moment on the body [N, N, N m], in B
-    kw = dict(duration=20.0, dt=2e-3, tau=push, save_every=10000, progress=False)
+    kw = dict(duration=20.0, dt=2e-3, tau=push, save_every=10000, progress=False, backend="numpy")  # no compile: the twin
     pi = wmrdyn.simulate(drive, wheel_torques=VelocityPID(drive, want, kp=[30.0, 0.0, 6.0], ki=[60.0, 0.0, 12.0]), **kw)
     p = wmrdyn.simulate(drive, wheel_torques=VelocityPID(drive, want, kp=[30.0, 0.0, 6.0]), **kw)
     assert np.abs(pi.velocity[-1] - want).max() < 1e-6
@@ -124,8 +126,9 @@ class _Clock:
 
 
 def test_a_controller_of_ones_own_with_a_state_gets_it_integrated():
-    res = wmrdyn.simulate(BODY, duration=1.5, dt=0.1, tau=_Clock(), velocity=(0.1, 0.0, 0.2), progress=False)
-    np.testing.assert_allclose(res.extra["controller_state"][:, 0], 2.0 + res.t, rtol=0, atol=1e-14)
+    for backend in ("numpy", "numba"):
+        res = wmrdyn.simulate(BODY, duration=1.5, dt=0.1, tau=_Clock(), velocity=(0.1, 0.0, 0.2), progress=False, backend=backend)
+        np.testing.assert_allclose(res.extra["controller_state"][:, 0], 2.0 + res.t, rtol=0, atol=1e-14)
 
 
 def test_bad_velocity_laws_are_refused_with_the_field():

@@ -27,7 +27,7 @@ import numpy as np
 
 from ._design import SweepDesign, SweepError, parse_sweep
 from ._store import create_store, locked, open_store
-from .scenario import ScenarioError, read_toml
+from .scenario import ScenarioError, parse_scenario, read_toml
 
 __all__ = ["sweep", "load_sweep", "parse_sweep", "SweepDesign", "SweepError", "SweepRun", "run_chunk"]
 
@@ -174,13 +174,15 @@ def _time(design: SweepDesign) -> np.ndarray | None:
 
 def _warm(design: SweepDesign, backend: str) -> None:
     """Compile (or load from Numba's disk cache) each group's kernel once here, on one robot and one
-    step, so that the workers find it compiled."""
+    step, so that the workers find it compiled. A closed loop's kernel is compiled in each process
+    that runs it (it is not cached on disk): its first step is tried on the NumPy twin."""
     if backend != "numba":
         return
     from ..engine.simulate import simulate_batch
 
     for g, G in enumerate(design.groups):
-        model, kwargs = design.batch(g, G.start, G.start + 1, progress=False, backend=backend)
+        closed = parse_scenario(G.data, source=design.source).controller is not None
+        model, kwargs = design.batch(g, G.start, G.start + 1, progress=False, backend="numpy" if closed else backend)
         kwargs.update(duration=float(G.data["simulation"]["dt"]), save_every=0)
         with np.errstate(all="ignore"):
             simulate_batch(model, **kwargs)
