@@ -571,8 +571,8 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         rates, za = [], nm
         for a, (first, size, indexed, states) in enumerate(closed):
             lines += [f"    zb[{a}, {b}] = y[{za + b}]" for b in range(states)]
-            zarg = f"zb[{a}], " if states else ""
-            lines.append(f"    v{a} = g{a}(t, pb, vb, {zarg}i)" if indexed else f"    v{a} = g{a}(t, pb, vb{', ' + zarg[:-2] if states else ''})")
+            call = ["t", "pb", "vb"] + ([f"zb[{a}]"] if states else []) + (["i"] if indexed else [])
+            lines.append(f"    v{a} = g{a}({g(call)})")
             for b in range(size):
                 cols[first + b] = f"v{a}[{b}]"
             rates += [f"v{a}[{size + b}]" for b in range(states)]  # the controller's state rates
