@@ -25,6 +25,7 @@ them first, a random design sorts its draws by group, stably), so that a group i
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import json
 import math
@@ -170,7 +171,7 @@ class SweepDesign:
     canonical: str
     digest: str
 
-    @property
+    @functools.cached_property
     def tracks(self) -> bool:
         """Whether every group's scenario has a controller that follows a path (a ``[controller]`` whose
         law has a ``tracking_error``): then the results record it."""

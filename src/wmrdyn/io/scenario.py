@@ -576,6 +576,8 @@ def _controller(data: dict):
     """The [controller] table: a controller of :mod:`wmrdyn.control` whose model is the file's robot."""
     import json
 
+    from .. import control
+
     table = _table(data, "controller")
     if "type" not in table:
         raise ScenarioError(f"[controller] type: missing key (expected one of {', '.join(map(repr, _CONTROLLER_KEYS))})")
@@ -602,8 +604,6 @@ def _controller(data: dict):
         if not isinstance(table["feedforward"], bool):
             raise ScenarioError(f"[controller] feedforward: expected true or false, got {short(table['feedforward'])}")
         args["feedforward"] = table["feedforward"]
-    from .. import control
-
     try:
         built = getattr(control, name)(_robot(data), **args)
     except (TypeError, ValueError) as exc:

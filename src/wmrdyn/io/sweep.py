@@ -249,6 +249,8 @@ def sweep(source, out, *, scheduler: str | None = None, workers: int | None = No
     with locked(out):
         if os.path.lexists(out):
             done = open_store(out, design)
+            if not done.all():
+                _warm(design, backend)
         else:
             _warm(design, backend)  # a diverging first step or a compile failure shows before the store is made
             create_store(out, design, _time(design))
@@ -257,7 +259,6 @@ def sweep(source, out, *, scheduler: str | None = None, workers: int | None = No
         run = SweepRun(store=out, n_samples=design.n_samples, n_chunks=design.n_chunks, skipped=design.n_chunks - len(todo))
         if not todo:
             return run
-        _warm(design, backend)
         own_cluster = own_client = None
         try:
             if client is None:
