@@ -104,8 +104,13 @@ def test_a_small_job_compiles_the_kernel_in_the_background(tmp_path):
     while not _cached_kernels(cache) and time.monotonic() < deadline:
         time.sleep(0.5)
     assert _cached_kernels(cache), "the background compile wrote nothing"
-    time.sleep(1.0)  # let the detached process finish writing and remove its lock
-    chosen, _, _ = _python(SMALL, env, tmp_path)
+    # the detached process may still be writing (a loaded machine): the next jobs run compiled once it is
+    # done, whenever that is; the same job is asked again until then (no timing luck)
+    while True:
+        chosen, _, _ = _python(SMALL, env, tmp_path)
+        if chosen == [[RIGID, "numba"]] or time.monotonic() > deadline:
+            break
+        time.sleep(0.5)
     assert chosen == [[RIGID, "numba"]]
 
 

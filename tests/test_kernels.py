@@ -261,3 +261,26 @@ def test_the_kernel_folder_drops_other_versions_modules_after_a_week(tmp_path, m
     assert {"wmrdyn_kernel_recent", "wmrdyn_kernel_mine", "notes"} <= set(left)
     assert sorted({p.name.split(".")[0] for p in cache.iterdir()} & set(files)) == ["wmrdyn_kernel_mine", "wmrdyn_kernel_recent"]
     assert protocol.prune_kernel_folder(tmp_path, older_than=0.0) == []  # once per process
+
+
+@needs_numba
+@pytest.mark.parametrize("robot", ["car-like", "tyres"])
+def test_the_compiled_records_equal_the_numpy_records(robot, monkeypatch):
+    # a small compiled run evaluates its records on NumPy (no compile of record_all): the kernel
+    # module's record_all, which larger runs take, gives the same values
+    body = wmrdyn.RigidBody(8.0, 0.25, (0.2, 0.0))
+    w = dict(wheel_mass=0.4, wheel_spin_inertia=7.2e-4, wheel_yaw_inertia=3.6e-4)
+    if robot == "car-like":
+        model, inputs = wmrdyn.CarLike(body, 0.06, 0.5, 0.2, **w), dict(wheel_torques=[0.2, 0.3], steering_rates=[0.3])
+    else:
+        model, inputs = wmrdyn.Mecanum(body, 0.06, 0.25, 0.2, ground=wmrdyn.LinearTyre(2e3, 2e3), **w), dict(wheel_torques=[0.2, 0.3, -0.1, 0.1])
+    velocity = [[0.2, 0.0, 0.0], [0.5, 0.0, 0.0]] if robot == "car-like" else [[0.2, 0.0, 0.1], [0.5, 0.0, -0.2]]
+    run = dict(duration=0.05, dt=1e-3, backend="numba", progress=False, method="ros2", velocity=velocity, **inputs)
+    small = wmrdyn.simulate_batch(model, **run)
+    monkeypatch.setattr(K, "NUMPY_RECORDS", 0)
+    compiled = wmrdyn.simulate_batch(model, **run)
+    assert set(small.extra) == set(compiled.extra) and len(small.extra) > 2
+    for name in small.extra:
+        np.testing.assert_allclose(compiled.extra[name], small.extra[name], rtol=1e-12, atol=1e-12, err_msg=name)
+    np.testing.assert_allclose(compiled.tau, small.tau, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(compiled.kinetic_energy, small.kinetic_energy, rtol=1e-12, atol=1e-12)

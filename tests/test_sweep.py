@@ -325,18 +325,45 @@ def test_the_docs_heat_map_example_runs(tmp_path, monkeypatch):
     assert xr.open_zarr(tmp_path / "heatmap.zarr").final_pose.shape == (143, 3)
 
 
+_HOLD = """
+# loaded at start-up by every process of the held sweep (its client and its workers): the chunks after
+# the first wait for the file RELEASE, so that a signal sent once chunk 0 is done always finds the sweep
+# mid-way, however fast or loaded the machine
+import os, time
+import wmrdyn.io.sweep as _sweep
+
+_run_chunk = _sweep.run_chunk
+
+
+def run_chunk(design, k, store=None, **kw):
+    while k > 0 and not os.path.exists(os.environ["WMRDYN_TEST_RELEASE"]):
+        time.sleep(0.02)
+    return _run_chunk(design, k, store, **kw)
+
+
+run_chunk.__module__, run_chunk.__qualname__ = _sweep.__name__, "run_chunk"
+_sweep.run_chunk = run_chunk
+"""
+
+
 def test_cli_sigint_mid_sweep_then_the_same_command_finishes_it(tmp_path):
     # a real Ctrl-C on the command: exit 130, one line, the lock released; the same command again
-    # runs only the chunks not done, and the store equals one made without interruption
+    # runs only the chunks not done, and the store equals one made without interruption. The sweep is
+    # held after its first chunk until the signal has been sent (no timing luck: chunk 0 alone is done)
     import zarr
 
-    extra = ('design = "random"\nsamples = 2048\nseed = 3\nchunk_size = 64\n'
+    extra = ('design = "random"\nsamples = 256\nseed = 3\nchunk_size = 64\n'
              '"robot.mass" = { uniform = [8.0, 12.0] }\n')  # fmt: skip
-    sweep_file = _toml(tmp_path / "s.toml", extra)  # 32 chunks of 64 robots x 3e4 steps: a second or more
-    sweep_file.write_text(sweep_file.read_text().replace("duration = 0.2", "duration = 30.0"))
+    sweep_file = _toml(tmp_path / "s.toml", extra)  # 4 chunks of 64 robots
     store = tmp_path / "r.zarr"
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(_HOLD)
+    release = tmp_path / "release"
+    held = dict(_env(), WMRDYN_TEST_RELEASE=str(release))
+    held["PYTHONPATH"] = os.pathsep.join([str(hook), held["PYTHONPATH"]])
     cmd = [sys.executable, "-m", "wmrdyn", "sweep", str(sweep_file), "--out", str(store), "--workers", "1", "-q"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=held)
 
     def done():
         try:
@@ -344,18 +371,19 @@ def test_cli_sigint_mid_sweep_then_the_same_command_finishes_it(tmp_path):
         except Exception:  # not made yet
             return 0
 
-    end = time.monotonic() + 120
+    end = time.monotonic() + 300
     while done() == 0 and proc.poll() is None and time.monotonic() < end:
         time.sleep(0.05)
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
+    release.touch()
     assert proc.returncode == 130 and err.strip().splitlines()[-1] == "wmrdyn sweep: interrupted (SIGINT)", err
     assert not (tmp_path / "r.zarr.lock").exists()
-    first = done()
-    assert 1 <= first < 32
+    assert done() == 1
     again = subprocess.run(cmd, capture_output=True, text=True, env=_env(), timeout=300)
     assert again.returncode == 0, again.stderr
+    assert done() == 4
     whole = tmp_path / "whole.zarr"
     sweep(sweep_file, whole, workers=1)
     a, b = xr.open_zarr(store), xr.open_zarr(whole)

@@ -3,10 +3,13 @@
 A controller is a small immutable object built from a *model* of the robot (which may differ from the
 plant it drives: a nominal mass, a guessed centroid) and a reference (:mod:`wmrdyn.control.references`).
 It is given to ``simulate``/``simulate_batch`` as the input it computes (``tau`` for a RigidBody,
-``wheel_torques`` for a WheeledRobot): the engine takes its compiled function
-(``controller.as_compiled()``, a ``numba.njit`` function of (t, pose, velocity)) and calls it at every
-stage inside the kernel, for every robot of a batch. Calling the object, ``controller(t, pose,
-velocity)``, runs the same arithmetic in Python.
+``wheel_torques`` for a WheeledRobot), or as a list of controllers of one kind, one per robot of a
+batch. A controller is data: ``controller.as_law()`` gives its law (a function of
+:mod:`wmrdyn.control.laws`) and one row of numbers (the model's terms, the gains, the reference), and the
+engine calls the law at every stage inside the kernel with each robot's row. The kernel is compiled once
+per machine for a model structure and a kind of law, and cached on disk: new gains, another reference
+or a new object compile nothing. Calling the object, ``controller(t, pose, velocity)``, runs the same
+arithmetic in Python.
 
 Both laws rest on the model's D_w (its inertia matrix, body plus wheel spins) and n(xi) (its velocity
 terms, a quadratic form in xi for fixed wheels), from which a desired body acceleration xi_dot_d is
@@ -32,13 +35,12 @@ On the exact model this is feedback linearization: xi_dot = xi_dot_d along the a
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .. import _validate as check
-from ..engine.protocol import register_jitable
+from . import laws
 from .references import Reference
 
 __all__ = ["ComputedTorque", "Tracking", "VelocityPID", "model_terms"]
@@ -72,48 +74,6 @@ def model_terms(model) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     return D, Q, np.eye(3), "tau"
 
 
-@register_jitable
-def _force(D, Q, a0, a1, a2, u, v, r):
-    """f = D_w a + n(xi) [N, N, N m], n_i(xi) = xi^T Q_i xi, xi = (u, v, r): the generalized force giving xi_dot = a."""
-    return (D[0, 0] * a0 + D[0, 1] * a1 + D[0, 2] * a2 + _quadratic(Q, 0, u, v, r),
-            D[1, 0] * a0 + D[1, 1] * a1 + D[1, 2] * a2 + _quadratic(Q, 1, u, v, r),
-            D[2, 0] * a0 + D[2, 1] * a1 + D[2, 2] * a2 + _quadratic(Q, 2, u, v, r))  # fmt: skip
-
-
-@register_jitable
-def _quadratic(Q, i, u, v, r):
-    return (Q[i, 0, 0] * u * u + Q[i, 1, 1] * v * v + Q[i, 2, 2] * r * r
-            + 2.0 * (Q[i, 0, 1] * u * v + Q[i, 0, 2] * u * r + Q[i, 1, 2] * v * r))  # fmt: skip
-
-
-@register_jitable
-def _two(K, f):
-    """K f for two inputs (a differential drive's wheel torques), as a tuple: no allocation in the kernel."""
-    return (K[0, 0] * f[0] + K[0, 1] * f[1] + K[0, 2] * f[2], K[1, 0] * f[0] + K[1, 1] * f[1] + K[1, 2] * f[2])
-
-
-@register_jitable
-def _three(K, f):
-    return (K[0, 0] * f[0] + K[0, 1] * f[1] + K[0, 2] * f[2], K[1, 0] * f[0] + K[1, 1] * f[1] + K[1, 2] * f[2],
-            K[2, 0] * f[0] + K[2, 1] * f[1] + K[2, 2] * f[2])  # fmt: skip
-
-
-@register_jitable
-def _four(K, f):
-    return (K[0, 0] * f[0] + K[0, 1] * f[1] + K[0, 2] * f[2], K[1, 0] * f[0] + K[1, 1] * f[1] + K[1, 2] * f[2],
-            K[2, 0] * f[0] + K[2, 1] * f[1] + K[2, 2] * f[2], K[3, 0] * f[0] + K[3, 1] * f[1] + K[3, 2] * f[2])  # fmt: skip
-
-
-def _emit(n_out: int):
-    """The compiled K f for n_out inputs (2, 3 or 4), returning a tuple."""
-    from ..engine.protocol import numba
-
-    try:
-        return numba.njit({2: _two, 3: _three, 4: _four}[n_out])
-    except KeyError:
-        raise ValueError(f"model: a controller drives 2, 3 or 4 inputs, the model has {n_out}") from None
-
-
 def _gains(name: str, value, size: int) -> np.ndarray:
     g = np.broadcast_to(check.positive(name, value), (size,)) if np.ndim(value) == 0 else check.positive(name, value)
     if g.shape != (size,):
@@ -123,28 +83,70 @@ def _gains(name: str, value, size: int) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class _Controller:
-    """What both laws share: the model's terms, the input name and size, the compiled function."""
+    """What the laws share: the model's terms, the input name and size, the law and its row of data."""
 
     input_name: str = field(init=False)
     size: int = field(init=False)
 
+    def as_law(self):
+        """(law, row): the function of :mod:`wmrdyn.control.laws` that the kernels call and this
+        controller's row of data C (1-D), which the kernels take as one row of an array per robot."""
+        return self._law, self._row
+
+    @property
+    def n_states(self) -> int:
+        """The law's own states (0 but for :class:`VelocityPID`)."""
+        return 0
+
     def as_compiled(self):
-        """The ``numba.njit`` function ``f(t, pose, velocity) -> (size,)`` that the kernels call (built once)."""
+        """A ``numba.njit`` function ``f(t, pose, velocity[, z]) -> (size [+ n_states],)`` of this object's
+        data (built once per object and compiled once per process: give the controller itself to
+        ``simulate``, whose kernels are cached on disk)."""
         cached = self.__dict__.get("_compiled")
         if cached is None:
-            cached = self._build()
+            from ..engine.protocol import numba
+
+            law, C, n = self._law, np.array(self._row), self.size + self.n_states
+            if self.n_states:
+
+                @numba.njit
+                def cached(t, pose, velocity, z):
+                    out = np.empty(n)
+                    law(t, pose, velocity, z, C, out)
+                    return out
+
+            else:
+
+                @numba.njit
+                def cached(t, pose, velocity):
+                    out = np.empty(n)
+                    law(t, pose, velocity, out[:0], C, out)
+                    return out
+
             object.__setattr__(self, "_compiled", cached)
         return cached
 
+    def _evaluate(self, t, pose, velocity, z) -> np.ndarray:
+        out = np.empty(self.size + self.n_states)
+        self._law(float(t), np.asarray(pose, dtype=float), np.asarray(velocity, dtype=float), np.asarray(z, dtype=float), self._row, out)
+        return out
+
     def __call__(self, t, pose, velocity) -> np.ndarray:
         """The law in Python: the input [N m or N, N, N m] at time t [s], pose (x, y, psi) in I and xi in B."""
-        return np.asarray(self.as_compiled().py_func(float(t), np.asarray(pose, dtype=float), np.asarray(velocity, dtype=float)))
+        return self._evaluate(t, pose, velocity, np.zeros(0))
 
     def _terms(self, model):
         D, Q, K, name = model_terms(model)
+        if K.shape[0] not in (2, 3, 4):
+            raise ValueError(f"model: a controller drives 2, 3 or 4 inputs, the model has {K.shape[0]}")
         object.__setattr__(self, "input_name", name)
         object.__setattr__(self, "size", K.shape[0])
         return D, Q, K
+
+    def _set_law(self, law, *parts):
+        row = np.concatenate([np.asarray(x, dtype=float).reshape(-1) for x in parts])
+        object.__setattr__(self, "_law", law)
+        object.__setattr__(self, "_row", check.frozen(row))
 
 
 class _FollowsPath:
@@ -196,31 +198,7 @@ class ComputedTorque(_FollowsPath, _Controller):
         if hasattr(self.model, "mobility_matrix") and np.asarray(self.model.mobility_matrix()).shape[-1] != 3:
             raise ValueError("model: computed torque on the pose needs every velocity admissible (mecanum, omni, a RigidBody); "
                              "for a differential drive use wmrdyn.control.Tracking")  # fmt: skip
-        object.__setattr__(self, "_constants", (D, Q, K))
-
-    def _build(self):
-        from ..engine.protocol import numba
-
-        D, Q, K = self._constants
-        kp, kd = self.kp, self.kd
-        ref, emit = self.reference.function(), _emit(self.size)
-
-        @numba.njit
-        def law(t, pose, velocity):
-            x, y, dx, dy, ddx, ddy, _, _, psi, dpsi, ddpsi = ref(t)
-            c, s = math.cos(pose[2]), math.sin(pose[2])
-            u, v, r = velocity[0], velocity[1], velocity[2]
-            # eta_dot = J(psi) xi; the errors in I, the heading's wrapped
-            ex, ey = x - pose[0], y - pose[1]
-            ep = math.atan2(math.sin(psi - pose[2]), math.cos(psi - pose[2]))
-            ax = ddx + kd[0] * (dx - (c * u - s * v)) + kp[0] * ex
-            ay = ddy + kd[1] * (dy - (s * u + c * v)) + kp[1] * ey
-            ap = ddpsi + kd[2] * (dpsi - r) + kp[2] * ep
-            # xi_dot_d = J^T eta_ddot_d - J^T J_dot xi, J^T J_dot xi = r (-v, u, 0)
-            f = _force(D, Q, c * ax + s * ay + r * v, -s * ax + c * ay - r * u, ap, u, v, r)
-            return emit(K, f)
-
-        return law
+        self._set_law(laws.computed_torque, laws.pack_terms(D, Q, K), self.kp, self.kd, laws.pack_reference(self.reference))
 
 
 @dataclass(frozen=True, eq=False)
@@ -270,39 +248,7 @@ class Tracking(_FollowsPath, _Controller):
             raise ValueError("model: tracking needs the admissible velocities xi = (u, 0, r) of a differential drive "
                              f"(B on the axle), got a mobility matrix of shape {S.shape} with rows {np.round(S, 6).tolist()}")  # fmt: skip
         D, Q, K = self._terms(self.model)
-        object.__setattr__(self, "_constants", (D, Q, K))
-
-    def _build(self):
-        from ..engine.protocol import numba
-
-        D, Q, K = self._constants
-        k1, k2, k3 = self.k
-        kv = self.kv
-        ref, emit = self.reference.function(), _emit(self.size)
-
-        @numba.njit
-        def law(t, pose, velocity):
-            x, y, dx, dy, ddx, ddy, _, _, psi, dpsi, ddpsi = ref(t)
-            c, s = math.cos(pose[2]), math.sin(pose[2])
-            u, v, r = velocity[0], velocity[1], velocity[2]
-            e1 = c * (x - pose[0]) + s * (y - pose[1])
-            e2 = -s * (x - pose[0]) + c * (y - pose[1])
-            e3 = math.atan2(math.sin(psi - pose[2]), math.cos(psi - pose[2]))
-            vr = math.sqrt(dx * dx + dy * dy)
-            dvr = (dx * ddx + dy * ddy) / vr
-            wr, dwr = dpsi, ddpsi
-            s3, c3 = math.sin(e3), math.cos(e3)
-            vc = vr * c3 + k1 * e1
-            wc = wr + vr * (k2 * e2 + k3 * s3)
-            de1 = r * e2 - u + vr * c3
-            de2 = -r * e1 + vr * s3
-            de3 = wr - r
-            dvc = dvr * c3 - vr * s3 * de3 + k1 * de1
-            dwc = dwr + dvr * (k2 * e2 + k3 * s3) + vr * (k2 * de2 + k3 * c3 * de3)
-            f = _force(D, Q, dvc + kv * (vc - u), 0.0, dwc + kv * (wc - r), u, v, r)
-            return emit(K, f)
-
-        return law
+        self._set_law(laws.tracking, laws.pack_terms(D, Q, K), self.k, [self.kv], laws.pack_reference(self.reference))
 
 
 def _nonnegative_gains(name: str, value, size: int) -> np.ndarray:
@@ -386,7 +332,10 @@ class VelocityPID(_Controller):
         if hasattr(self.model, "mobility_matrix") and not hasattr(self.model, "input_matrix"):
             raise TypeError(f"model: expected a RigidBody or a WheeledRobot, got {check._show(self.model)}")
         D, Q, K = self._terms(self.model)
-        object.__setattr__(self, "_constants", (D, Q, K))
+        xi_c = np.zeros(3) if xi_r is None else xi_r
+        flags = [wf, float(self.feedforward), float(np.any(self.ki > 0)), float(np.any(self.kd > 0))]
+        ref = laws.pack_reference(self.reference if xi_r is None else None)
+        self._set_law(laws.velocity_pid, laws.pack_terms(D, Q, K), self.kp, self.ki, self.kd, flags, xi_c, ref)
         z0 = np.zeros(self.n_states) if self.initial is None else check.finite("initial", self.initial)
         if z0.shape != (self.n_states,):
             raise ValueError(f"initial: expected the {self.n_states} states of the law, shape ({self.n_states},), got shape {z0.shape}")
@@ -410,74 +359,4 @@ class VelocityPID(_Controller):
     def __call__(self, t, pose, velocity, z=None) -> np.ndarray:
         """The law in Python at time t [s], pose (x, y, psi) in I, xi in B and the controller's states z
         (default 0): the input [N m or N, N, N m], followed by z_dot where the law has states."""
-        args = (float(t), np.asarray(pose, dtype=float), np.asarray(velocity, dtype=float))
-        if self.n_states:
-            args += (np.zeros(self.n_states) if z is None else np.asarray(z, dtype=float),)
-        return np.asarray(self.as_compiled().py_func(*args))
-
-    def _build(self):
-        from ..engine.protocol import numba
-
-        D, Q, K = self._constants
-        kp, ki, kd, wf = self.kp, self.ki, self.kd, self.derivative_bandwidth
-        emit = _emit(self.size)
-        xi_c = self._velocity
-        ff = bool(self.feedforward)
-        if xi_c is None:
-            ref = self.reference.function()
-
-            @numba.njit
-            def wanted(t):  # (xi_r, xi_r') of a robot on the path, heading along its tangent
-                _, _, dx, dy, ddx, ddy, _, _, _, dpsi, ddpsi = ref(t)
-                vr = math.sqrt(dx * dx + dy * dy)
-                return vr, 0.0, dpsi, (dx * ddx + dy * ddy) / vr, 0.0, ddpsi
-        else:
-            c0, c1, c2 = (float(x) for x in xi_c)
-
-            @numba.njit
-            def wanted(t):
-                return c0, c1, c2, 0.0, 0.0, 0.0
-
-        @numba.njit
-        def force(t, velocity, zi0, zi1, zi2, zd0, zd1, zd2):
-            """(f, e): the law's generalized force and the velocity error."""
-            u, v, r = velocity[0], velocity[1], velocity[2]
-            ur, vr, rr, dur, dvr, drr = wanted(t)
-            e0, e1, e2 = ur - u, vr - v, rr - r
-            f0 = kp[0] * e0 + ki[0] * zi0 + kd[0] * wf * (e0 - zd0)
-            f1 = kp[1] * e1 + ki[1] * zi1 + kd[1] * wf * (e1 - zd1)
-            f2 = kp[2] * e2 + ki[2] * zi2 + kd[2] * wf * (e2 - zd2)
-            if ff:
-                g0, g1, g2 = _force(D, Q, dur, dvr, drr, u, v, r)
-                f0, f1, f2 = f0 + g0, f1 + g1, f2 + g2
-            return (f0, f1, f2), (e0, e1, e2)
-
-        if self.n_states == 0:
-
-            @numba.njit
-            def law(t, pose, velocity):
-                f, _ = force(t, velocity, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-                return emit(K, f)
-
-        elif self.n_states == 6:
-
-            @numba.njit
-            def law(t, pose, velocity, z):
-                f, e = force(t, velocity, z[0], z[1], z[2], z[3], z[4], z[5])
-                return emit(K, f) + e + (wf * (e[0] - z[3]), wf * (e[1] - z[4]), wf * (e[2] - z[5]))
-
-        elif self.integrating:
-
-            @numba.njit
-            def law(t, pose, velocity, z):
-                f, e = force(t, velocity, z[0], z[1], z[2], 0.0, 0.0, 0.0)
-                return emit(K, f) + e
-
-        else:
-
-            @numba.njit
-            def law(t, pose, velocity, z):
-                f, e = force(t, velocity, 0.0, 0.0, 0.0, z[0], z[1], z[2])
-                return emit(K, f) + (wf * (e[0] - z[0]), wf * (e[1] - z[1]), wf * (e[2] - z[2]))
-
-        return law
+        return self._evaluate(t, pose, velocity, np.zeros(self.n_states) if z is None else z)

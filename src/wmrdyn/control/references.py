@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _validate as check
+from ..engine.protocol import register_jitable
 
 __all__ = ["FIELDS", "Reference", "Line", "Circle", "FigureEight", "TableReference"]
 
@@ -35,6 +36,7 @@ FIELDS = ("x", "y", "dx", "dy", "ddx", "ddy", "dddx", "dddy", "psi", "dpsi", "dd
 """The names of the values a reference gives at a time, in order."""
 
 
+@register_jitable
 def _heading(dx, dy, ddx, ddy, dddx, dddy):
     """psi, psi', psi'' of the tangent from the first three derivatives (NumPy or scalars)."""
     Q = dx * dx + dy * dy
@@ -192,6 +194,7 @@ def _number(name, value) -> float:
     return float(arr)
 
 
+@register_jitable
 def _point_scalar(kind, p, t):
     """(x, y, x', y', x'', y'', x''', y''') at one time t [s] (plain scalar code, compiled by ``function``)."""
     if kind == 0:  # line

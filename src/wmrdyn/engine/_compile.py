@@ -99,9 +99,11 @@ def _lock_path(source: str) -> Path:
 
 def _one_robot(args) -> tuple:
     """The arguments of a one-step, one-robot call of the same types as ``args``."""
-    params, state, comp, nodes, mids, method, n, h, h_last, every, final, out, slot, k0, dt, sums = args
+    params, state, comp, nodes, mids, method, n, h, h_last, every, final, out, slot, k0, dt, sums = args[:16]
+    # after them, a closed loop's arguments: a controller's parameters (one row is enough), a placeholder
+    rest = tuple(a[:1].copy() if isinstance(a, np.ndarray) else a for a in args[16:])
     return (params[:1].copy(), state[:1].copy(), comp[:1].copy(), nodes[:2, :1].copy(), mids[:1, :1].copy(), method, 1,
-            h, h, 2, 1, np.empty((1, 2, out.shape[2])), 0, 0, dt, np.zeros(1))  # fmt: skip
+            h, h, 2, 1, np.empty((1, 2, out.shape[2])), 0, 0, dt, np.zeros(1)) + rest  # fmt: skip
 
 
 def compile_in_background(kernel, args) -> bool:

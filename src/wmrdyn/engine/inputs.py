@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import _validate as check
 
-__all__ = ["Constant", "InputTable", "Compiled", "as_input", "is_compiled_function", "RunInput", "run_input"]
+__all__ = ["Constant", "InputTable", "Compiled", "Law", "as_input", "is_compiled_function", "RunInput", "run_input"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,13 +166,15 @@ class Compiled:
             raise ValueError(f"{name} initial state: expected shape ({self.states},), got {z0.shape}")
         self.initial = check.frozen(np.array(z0, dtype=float))
 
-    def __call__(self, t, pose=None, velocity=None, i=0, z=None) -> np.ndarray:
+    def __call__(self, t, pose=None, velocity=None, i=0, z=None, *, python: bool = False) -> np.ndarray:
         """The input (size,) at time t, or, for a controller with states z (default: the initial
-        ones), the input followed by z_dot (size + states,)."""
+        ones), the input followed by z_dot (size + states,); ``python``: by the function's Python
+        source (``py_func``), which compiles nothing."""
         args = (t, np.array(pose, dtype=float), np.array(velocity, dtype=float))
         if self.states:
             args += (np.array(self.initial if z is None else z, dtype=float),)
-        got = self.fn(*args, i) if self.indexed else self.fn(*args)
+        fn = getattr(self.fn, "py_func", self.fn) if python else self.fn
+        got = fn(*args, i) if self.indexed else fn(*args)
         out = check.as_float_array(f"{self.name} (the value the compiled function returned at t={t})", got)
         if out.shape != (self.size + self.states,):
             raise ValueError(f"{self.name}: the compiled function returned shape {out.shape} at t={t}, expected ({self.size + self.states},)")
@@ -180,9 +182,89 @@ class Compiled:
 
     def check(self, pose, velocity) -> None:
         """Call it once at t = 0 for the first robot: a wrong shape or a non-finite value is a ValueError here."""
-        out = self(0.0, pose, velocity, 0)
+        out = self(0.0, pose, velocity, 0, python=True)  # the kernel compiles it (and may load it from the disk cache)
         if not np.all(np.isfinite(out)):
             raise ValueError(f"{self.name}: the compiled function returned non-finite values {out.tolist()} at t=0")
+
+
+class Law:
+    """A closed-loop input given as data: a law of a kind and its parameters, one row per robot.
+
+    ``law(t, pose, velocity, z, C, out)`` is a ``register_jitable`` function at the top level of an
+    importable module (the kernels import it by name, so that its kernel is cached on disk whatever the
+    parameters); it writes the input's ``size`` values into ``out``, followed by the time derivative
+    of its ``states`` states z. ``params`` (rows, p): the row C of each robot (rows = 1: shared). The
+    kernels call it at every stage with the stage's time t [s], pose (x [m], y [m], psi [rad]) in I and
+    body velocity (u [m/s], v [m/s], r [rad/s]) in B. ``initial`` (rows or 1, states): z at t = 0.
+    """
+
+    indexed = True  # for the NumPy twin: its Python function takes the robot's index
+
+    def __init__(self, law, params, name: str, size: int, *, states: int = 0, initial=None):
+        self.law, self.name, self.size, self.states = law, name, int(size), int(states)
+        params = kernel_array(np.atleast_2d(np.asarray(params, dtype=float)))
+        if params.ndim != 2 or params.shape[0] < 1:
+            raise ValueError(f"{name}: a law's parameters must be one row per robot, got shape {params.shape}")
+        self.params = params
+        z0 = np.zeros((1, self.states)) if initial is None else np.atleast_2d(check.finite(f"{name} initial state", initial))
+        if z0.ndim != 2 or z0.shape[1] != self.states:
+            raise ValueError(f"{name} initial state: expected shape ({self.states},) or (N, {self.states}), got {np.shape(initial)}")
+        self.initial = check.frozen(np.array(z0, dtype=float))
+        self.width = max(params.shape[0], z0.shape[0])
+        if params.shape[0] not in (1, self.width) or z0.shape[0] not in (1, self.width):
+            raise ValueError(f"{name}: {params.shape[0]} rows of parameters and {z0.shape[0]} initial states do not agree")
+        self._out = np.empty(self.size + self.states)
+
+    def fn(self, t, pose, velocity, *rest):
+        """The law in Python for robot i: ``fn(t, pose, velocity[, z], i)`` -> (size + states,)."""
+        i = int(rest[-1])
+        z = rest[0] if self.states else self._out[:0]
+        out = np.empty(self.size + self.states)
+        self.law(float(t), np.asarray(pose, dtype=float), np.asarray(velocity, dtype=float), np.asarray(z, dtype=float),
+                 self.params[min(i, self.params.shape[0] - 1)], out)  # fmt: skip
+        return out
+
+    def __call__(self, t, pose=None, velocity=None, i=0, z=None) -> np.ndarray:
+        """The input (size,) at time t, or, with states z (default: the initial ones), the input followed by z_dot."""
+        if self.states:
+            zz = self.initial[min(i, self.initial.shape[0] - 1)] if z is None else z
+            return self.fn(t, pose, velocity, zz, i)
+        return self.fn(t, pose, velocity, i)
+
+    def check(self, pose, velocity) -> None:
+        """Call it once at t = 0 for the first robot: a non-finite value is a ValueError here."""
+        out = self(0.0, pose, velocity, 0)
+        if not np.all(np.isfinite(out)):
+            raise ValueError(f"{self.name}: the controller gives non-finite values {out.tolist()} at t=0")
+
+
+def _law_input(value, name: str, size: int) -> Law:
+    """A controller object (``as_law()``), or a list of controllers of one kind, one per robot, as a :class:`Law`."""
+    many = isinstance(value, (list, tuple))
+    items = list(value) if many else [value]
+    laws = [item.as_law() for item in items]
+    kinds = {(law, getattr(item, "size", size), int(getattr(item, "n_states", 0))) for item, (law, _) in zip(items, laws)}
+    if len(kinds) > 1:
+        raise ValueError(f"{name}: a batch of controllers must be of one kind (the same law, input size and states), got {len(kinds)} kinds")
+    law = laws[0][0]
+    rows = [np.asarray(row, dtype=float).reshape(-1) for _, row in laws]
+    width = max(row.size for row in rows)
+    params = np.zeros((len(rows), width))
+    for r, row in enumerate(rows):  # rows of other lengths (reference tables) padded: each row says its own lengths
+        params[r, : row.size] = row
+    states = int(getattr(items[0], "n_states", 0))
+    initial = None
+    if states:
+        initial = np.stack([np.asarray(getattr(item, "initial_state", np.zeros(states)), dtype=float).reshape(states) for item in items])
+    if getattr(items[0], "size", size) != size:
+        raise ValueError(f"{name}: the controller drives {items[0].size} inputs, the model takes {size}")
+    return Law(law, params, name, size, states=states, initial=initial)
+
+
+def _is_law(value) -> bool:
+    if hasattr(value, "as_law"):
+        return True
+    return isinstance(value, (list, tuple)) and len(value) > 0 and all(hasattr(v, "as_law") for v in value)
 
 
 # -- an input as one run serves it to the engine, chunk by chunk ------------------------------------------
@@ -207,11 +289,11 @@ class RunInput:
         self.plan = plan  # (n_steps, dt, duration)
         self.sampled = signal is not None
         if function is not None:
-            self.path = "closed" if isinstance(function, Compiled) else "python"
+            self.path = "closed" if isinstance(function, (Compiled, Law)) else "python"
         else:
             self.path = "kernel"
         self.constant = function is None and not self.sampled and values.shape[0] == 1
-        self.width = values.shape[1] if values is not None else 1
+        self.width = values.shape[1] if values is not None else getattr(function, "width", 1)
 
     def _times(self, k0: int, n: int) -> np.ndarray:
         n_steps, dt, duration = self.plan
@@ -291,7 +373,8 @@ def run_input(name: str, value, size: int, n_steps: int, dt: float, duration: fl
 
     ``value``: shape (size,) or (N, size), constant in time; a table (T, N|1, size) at the T = steps + 1
     step times; an :class:`InputTable` or ``(times, values)`` pair; a compiled function; an object with
-    ``as_compiled()`` returning one (a controller of :mod:`wmrdyn.control`); a callable.
+    ``as_law()`` (a controller of :mod:`wmrdyn.control`: a law and its data) or a list of such controllers
+    of one kind, one per robot; an object with ``as_compiled()`` returning a compiled function; a callable.
     """
     plan = (n_steps, float(dt), float(duration))
     if isinstance(value, tuple) and len(value) == 2 and np.ndim(value[0]) == 1 and np.ndim(value[1]) == 2:
@@ -304,6 +387,9 @@ def run_input(name: str, value, size: int, n_steps: int, dt: float, duration: fl
         return RunInput(name, size, signal=value, plan=plan)
     if isinstance(value, (Compiled, _Checked)):
         return RunInput(name, size, function=value, plan=plan)
+    if _is_law(value):  # a controller of wmrdyn.control (or a list of them, one per robot): a law and its data
+        function = _law_input(value, name, size)
+        return RunInput(name, size, function=function, plan=plan)
     if hasattr(value, "as_compiled"):  # a controller object: its compiled law (and its states, if it has any)
         function = Compiled(value.as_compiled(), name, size, states=getattr(value, "n_states", 0), initial=getattr(value, "initial_state", None))
         return RunInput(name, size, function=function, plan=plan)

@@ -28,15 +28,20 @@ own); RK4's half-step stages take ``mids`` (n_steps, Nt, m) or, when that is emp
 two neighbouring nodes (a piecewise-linear input). du, the inputs' rate over a step, is the slope
 (node k+1 - node k) / h of a table and 0 for a constant.
 
-Closed loops: an input given as a compiled function ``f(t, pose, velocity)`` (or ``f(t, pose,
+Closed loops: an input given as a controller's law with its rows of data (``law(t, pose, velocity, z,
+C, out)``, C the robot's row) or as a compiled function ``f(t, pose, velocity)`` (or ``f(t, pose,
 velocity, i)`` with the robot's index i) is evaluated at every stage from the stage's state (its pose
 and body velocity by the model's ``observe``), inside the kernel; its columns of ``nodes`` are zeros
-and its du is 0. Such kernels are compiled per controller in the process (not cached on disk).
+and its du is 0. A law, and a compiled function at the top level of an importable module, are imported
+by the generated kernel by name (:func:`closed_source`), which is then cached on disk like any other;
+a compiled function defined elsewhere is passed to the kernel as an argument, and its kernel is
+compiled once per process.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib
 import inspect
 import math
 import os
@@ -47,7 +52,8 @@ import numpy as np
 from .integrators import ROS2_EPS, ROS2_GAMMA
 from .protocol import HAVE_NUMBA, Dynamics, generated_module, numba, register_jitable
 
-__all__ = ["EULER", "RK4", "ROS2", "METHODS", "BLOCK", "advance_numpy", "compiled", "kernel_source", "max_threads", "stiff_states"]
+__all__ = ["EULER", "RK4", "ROS2", "METHODS", "BLOCK", "advance_numpy", "closed_argument", "closed_source", "compiled", "kernel_source",
+           "max_threads", "stiff_states"]
 
 EULER, RK4, ROS2 = 0, 1, 2
 METHODS = {"euler": EULER, "rk4": RK4, "ros2": ROS2}
@@ -538,6 +544,13 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         if tail:
             lines.append(f"_m_{role} = _{role}_owner.{tail}")
         stamps.append(f"# {role}: {module}.{name} {_source_stamp(fn)}")
+    for a, (_, _, _, _, source) in enumerate(closed):  # controllers' laws and importable compiled inputs
+        if source is not None:
+            kind, module, name, stamp = source
+            head, _, tail = name.partition(".")
+            lines.append(f"from {module} import {head} as _c{a}" + (f"\n_c{a} = _c{a}.{tail}" if tail else ""))
+            stamps.append(f"# closed loop {a} ({kind}): {module}.{name} {stamp}")
+    cacheable = all(entry[4] is not None for entry in closed)  # a function passed as an argument is compiled per process
     lines += stamps
     B, SMALL, HELD = BLOCK, _SMALL, _HELD
     oY, oC, oD, oT, oCS, oF = 0, n, 2 * n, 3 * n, 3 * n + 1, 3 * n + 3
@@ -548,7 +561,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     Z = repr(tuple(int(z) for z in dyn.layout))
     lines += [f"Z = {Z}", f"B = {B}", ""]
     ctrl = [f"g{a}" for a in range(len(closed))]
-    cargs = (", t, i, pb, vb, zb, " + g(ctrl)) if closed else ""
+    cargs = (", t, i, pb, vb, zb, ob, " + g(ctrl)) if closed else ""
 
     # the whole derivative
     # (with controller states: the model sees its own states and inputs, the states' rates come last in u)
@@ -569,10 +582,13 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
                   "    vb[0] = o[3]; vb[1] = o[4]; vb[2] = o[5]"]  # fmt: skip
         cols = [f"U[{q}]" for q in range(m)]
         rates, za = [], nm
-        for a, (first, size, indexed, states) in enumerate(closed):
+        for a, (first, size, indexed, states, source) in enumerate(closed):
             lines += [f"    zb[{a}, {b}] = y[{za + b}]" for b in range(states)]
-            call = ["t", "pb", "vb"] + ([f"zb[{a}]"] if states else []) + (["i"] if indexed else [])
-            lines.append(f"    v{a} = g{a}({g(call)})")
+            if source is not None and source[0] == "law":  # a law of the controller's data, row i
+                lines += [f"    _c{a}(t, pb, vb, zb[{a}], g{a}[min(i, g{a}.shape[0] - 1)], ob[{a}])", f"    v{a} = ob[{a}]"]
+            else:  # a compiled function: imported by its name, or passed to the kernel
+                call = ["t", "pb", "vb"] + ([f"zb[{a}]"] if states else []) + (["i"] if indexed else [])
+                lines.append(f"    v{a} = {'g' if source is None else '_c'}{a}({g(call)})")
             for b in range(size):
                 cols[first + b] = f"v{a}[{b}]"
             rates += [f"v{a}[{size + b}]" for b in range(states)]  # the controller's state rates
@@ -590,22 +606,23 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         out = []
         if H >= 0 and not exact:
             out.append(f"    d{knew} = {a} * {kold}[{H}]")
-            out.append(f"    {cvar}, {svar} = _turned(c1, s1, d{knew})")
+            out += ["    if exact:", f"        {cvar}, {svar} = np.cos(y[{H}] + d{knew}), np.sin(y[{H}] + d{knew})",
+                    "    else:", f"        {cvar}, {svar} = _turned(c1, s1, d{knew})"]
             ys[H] = f"y[{H}] + d{knew}"
             out.append(f"    y{knew} = ({g(ys)},)")
         else:
             out.append(f"    y{knew} = ({g(ys)},)")
             out.append(f"    {cvar}, {svar} = " + (f"np.cos(y{knew}[{H}]), np.sin(y{knew}[{H}])" if H >= 0 else "0.0, 0.0"))
-        targs = f", {ts}, i, pb, vb, zb, {g(ctrl)}" if closed else ""
+        targs = f", {ts}, i, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
         out.append(f"    k{knew} = _f(P, y{knew}, _u(P, y{knew}, {cvar}, {svar}, {Uname}{targs}), du, {cvar}, {svar})")
         return out
 
-    for exact in (False, True):
-        name = "_exact" if exact else "_increment"
-        lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def {name}(method, P, c1, s1, y, U1, U2, U4, du, h{cargs}):"]
-        if exact:
-            lines.append(f"    c1, s1 = np.cos(y[{H}]), np.sin(y[{H}])" if H >= 0 else "    c1, s1 = 0.0, 0.0")
-        targs = f", t, i, pb, vb, zb, {g(ctrl)}" if closed else ""
+    for exact in (False,):
+        name = "_increment"
+        lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def {name}(method, exact, P, c1, s1, y, U1, U2, U4, du, h{cargs}):"]
+        if H >= 0:
+            lines += ["    if exact:", f"        c1, s1 = np.cos(y[{H}]), np.sin(y[{H}])"]
+        targs = f", t, i, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
         lines.append(f"    k1 = _f(P, y, _u(P, y, c1, s1, U1{targs}), du, c1, s1)")
         lines.append("    if method == 0:")
         lines.append(f"        return ({g(f'h * k1[{q}]' for q in range(n))}, 0.0 * h)")
@@ -623,7 +640,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     stiff = stiff_states(dyn) + tuple(range(nm, n))
     ms = len(stiff)
     lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def _ros2(P, c1, s1, y, U1, U4, du, h, M, tn{cargs}):"]
-    targs = f", t, i, pb, vb, zb, {g(ctrl)}" if closed else ""
+    targs = f", t, i, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
     lines += [f"    u1 = _u(P, y, c1, s1, U1{targs})", "    k1 = _f(P, y, u1, du, c1, s1)", f"    gh = {ROS2_GAMMA!r} * h"]
     for a, q in enumerate(stiff):
         ys = [f"y[{r}]" for r in range(n)]
@@ -642,7 +659,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     lines += [f"    e = {ROS2_EPS!r} * max(1.0, abs(tn))", "    e = (tn + e) - tn"]
     if closed:
         lines.append(f"    Ue = ({g(f'U1[{q}] + e * ((U4[{q}] - U1[{q}]) / h)' for q in range(m))}{',' if m == 1 else ''})")
-        lines.append(f"    fe = _f(P, y, _u(P, y, c1, s1, Ue, t + e, i, pb, vb, zb, {g(ctrl)}), du, c1, s1)")
+        lines.append(f"    fe = _f(P, y, _u(P, y, c1, s1, Ue, t + e, i, pb, vb, zb, ob, {g(ctrl)}), du, c1, s1)")
     else:
         mu = dyn.kernel_input_size
         still = " and ".join(f"du[{q}] == 0.0" for q in range(mu)) or "True"
@@ -656,7 +673,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     lines.append(f"    K1 = ({g(K1)},)")
     lines.append(f"    y2 = ({g(f'y[{q}] + h * K1[{q}]' for q in range(n))},)")
     lines.append(f"    c2, s2 = np.cos(y2[{H}]), np.sin(y2[{H}])" if H >= 0 else "    c2, s2 = 0.0, 0.0")
-    targs2 = f", t + h, i, pb, vb, zb, {g(ctrl)}" if closed else ""
+    targs2 = f", t + h, i, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
     lines.append(f"    k2 = _f(P, y2, _u(P, y2, c2, s2, U4{targs2}), du, c2, s2)")
     lines += [f"    M[{b}, {ms}] = k2[{r}] - 2.0 * K1[{r}] - ft[{r}]" for b, r in enumerate(stiff)] + [f"    _lu_solve(M, {ms})"]
     K2 = [f"k2[{q}] - 2.0 * K1[{q}] - ft[{q}]" for q in range(n)]
@@ -674,7 +691,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     csig = (", " + g(ctrl)) if closed else ""
     for suffix in ("", "_implicit"):
         lines += [
-            f"@numba.njit(parallel=True, cache={not closed}, fastmath=False, error_model='numpy')",
+            f"@numba.njit(parallel=True, cache={cacheable}, fastmath=False, error_model='numpy')",
             f"def advance{suffix}({sig}{csig}):",
             "    N = state.shape[0]",
             f"    for b in numba.prange((N + {B - 1}) // {B}):",
@@ -692,6 +709,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             "    pb = np.empty(3)",
             "    vb = np.empty(3)",
             f"    zb = np.empty(({max(len(closed), 1)}, {max([entry[3] for entry in closed] + [1])}))",
+            f"    ob = np.empty(({max(len(closed), 1)}, {max([entry[1] + entry[3] for entry in closed] + [1])}))",
             f"    PA = np.empty((L, {max(p, 1)}))",
         ] + ([f"    M = np.empty(({max(ms, 1)}, {ms + 2}))"] if suffix else []) + [
             "    for j in range(L):",
@@ -716,16 +734,15 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             "                _load(W, j, nodes, mids, k, min(lo + j, last), True, averaged, hk)",
         ]
         if suffix:
-            lines.append(f"        _steps_implicit(W, L, hk, t, lo, pb, vb, zb, PA, M{csig})")
+            lines.append(f"        _steps_implicit(W, L, hk, t, lo, pb, vb, zb, ob, PA, M{csig})")
         else:
-            lines += ["        if method == 1:", f"            _steps(W, L, 1, hk, t, lo, pb, vb, zb, PA{csig})",
-                      "        else:", f"            _steps(W, L, 0, hk, t, lo, pb, vb, zb, PA{csig})"]  # fmt: skip
+            lines.append(f"        _steps(W, 0, L, method, False, hk, t, lo, pb, vb, zb, ob, PA{csig})")
         if H >= 0 and not suffix:
             lines += [
                 "        if method == 1:",
                 "            for j in range(L):",
                 f"                if W[{oT * B} + j] > {SMALL}:",
-                f"                    _exact_step(W, j, hk, t, lo, pb, vb, zb, PA{csig})",
+                f"                    _steps(W, j, j + 1, 1, True, hk, t, lo, pb, vb, zb, ob, PA{csig})",
             ]
         lines += [
             f"        for q in range({n}):",
@@ -753,7 +770,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             "",
         ]
     # the step of every lane: a loop over the block with the model's arithmetic inlined
-    targs = f", t, lo + j, pb, vb, zb, {g(ctrl)}" if closed else ""
+    targs = f", t, lo + j, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
     prow_code = "PA[j]" if dyn.options.get("array_params") else tup(oP, p)
     lane = [
         f"        P = {prow_code}",
@@ -765,21 +782,19 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     ]
     if closed and dyn.project is not None:
         lane.append("        du = _m_project(Z, P, du)")
-    lines += ["@numba.njit(fastmath=False, inline='always', error_model='numpy')", f"def _steps(W, L, method, hk, t, lo, pb, vb, zb, PA{csig}):", "    for j in range(L):"]
+    # one function for every lane of the block (j0 = 0, L) and for one lane's step again with cos and sin
+    # of every stage's heading (exact): the model's arithmetic is typed and compiled once for both
+    lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _steps(W, j0, L, method, exact, hk, t, lo, pb, vb, zb, ob, PA{csig}):",
+              "    for j in range(j0, L):"]  # fmt: skip
     lines += lane
-    lines.append(f"        d = _increment(method, P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U2, U4, du, hk{targs})")
+    lines.append(f"        d = _increment(method, exact, P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U2, U4, du, hk{targs})")
     lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
     lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
-    lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _steps_implicit(W, L, hk, t, lo, pb, vb, zb, PA, M{csig}):", "    for j in range(L):"]
+    lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _steps_implicit(W, L, hk, t, lo, pb, vb, zb, ob, PA, M{csig}):", "    for j in range(L):"]
     lines += lane
     lines.append(f"        d = _ros2(P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U4, du, hk, M, t{targs})")
     lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
     lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
-    lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _exact_step(W, j, hk, t, lo, pb, vb, zb, PA{csig}):", "    if True:"]
-    lines += lane
-    lines.append(f"        d = _exact(1, P, 0.0, 0.0, y, U1, U2, U4, du, hk{targs})")
-    lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
-    lines.append("")
     # inputs into the block: start, half step, end and the slope over the step
     lines += [
         "@numba.njit(fastmath=False, error_model='numpy')",
@@ -913,6 +928,11 @@ def records(dyn: Dynamics, params, samples, U, dU, *, compiled: bool) -> np.ndar
     return out
 
 
+NUMPY_RECORDS = 1 << 16
+"""Up to this many robot-samples, a compiled run's records are evaluated on NumPy arrays (a few
+milliseconds, and no compile of the kernel module's ``record_all``, which the background compile
+prepares for larger runs)."""
+
 _RECORD_ROBOT_SAMPLES = 1 << 16
 """Robot-samples per block of the NumPy records (bounds the temporaries' memory)."""
 
@@ -985,6 +1005,88 @@ if HAVE_NUMBA:
     _evaluate_states = {False: _states_loop(False), True: _states_loop(True)}
 
 
+def closed_source(function):
+    """How a kernel reaches a closed-loop input: ``("law", module, name, stamp)`` for a controller's law
+    (:class:`~wmrdyn.engine.inputs.Law`), ``("call", module, name, stamp)`` for a compiled function
+    defined at the top level of an importable module (both imported by name: the kernel is cached on
+    disk), or None for a function defined elsewhere (``__main__``, a notebook, a closure), which is
+    passed to the kernel as an argument and compiled once per process."""
+    fn = getattr(function, "law", None)
+    kind = "law"
+    if fn is None:
+        fn, kind = getattr(function, "fn", None), "call"
+        if fn is None or not hasattr(fn, "py_func"):
+            return None
+    module, name = getattr(fn, "__module__", None), getattr(fn, "__qualname__", "<")
+    if module in (None, "__main__") or "<" in name:
+        if kind == "law":
+            raise ValueError(f"{function.name}: a controller's law must be defined at the top level of an importable module")
+        return None
+    try:  # the name must lead back to this very function in a fresh process too
+        target = importlib.import_module(module)
+        for part in name.split("."):
+            target = getattr(target, part)
+    except (ImportError, AttributeError):
+        target = None
+    if target is not fn:
+        if kind == "law":
+            raise ValueError(f"{function.name}: {module}.{name} does not name the controller's law")
+        return None
+    return kind, module, name, _source_stamp(fn.py_func if kind == "call" else fn)
+
+
+def closed_argument(function, source):
+    """What the kernel takes for a closed-loop input: a law's parameters (rows, p), the function itself
+    (passed), or a placeholder array (imported by name)."""
+    if source is None:
+        return function.fn
+    if source[0] == "law":
+        return function.params
+    return _PLACEHOLDER
+
+
+_PLACEHOLDER = np.zeros((1, 1))
+
+
+def _evaluator_source(source, size: int, states: int, indexed: bool) -> str:
+    """``evaluate(t, pose, velocity, z, C, out)``: a closed-loop input imported by name at every sample."""
+    kind, module, name, stamp = source
+    head, _, tail = name.partition(".")
+    lines = [
+        '"""Generated by wmrdyn.engine.kernel: a closed-loop input at the samples; do not edit."""',
+        "import numpy as np",
+        "import numba",
+        f"from {module} import {head} as _c" + (f"\n_c = _c.{tail}" if tail else ""),
+        f"# {kind}: {module}.{name} {stamp}",
+        "",
+        "@numba.njit(cache=True, error_model='numpy')",
+        "def evaluate(t, pose, velocity, z, C, out):",
+        "    pb = np.empty(3)",
+        "    vb = np.empty(3)",
+        f"    zb = np.empty({max(states, 1)})",
+        f"    ob = np.empty({size + states})",
+        "    for r in range(out.shape[0]):",
+        "        for j in range(out.shape[1]):",
+        "            for q in range(3):",
+        "                pb[q] = pose[r, j, q]",
+        "                vb[q] = velocity[r, j, q]",
+        f"            for q in range({states}):",
+        "                zb[q] = z[r, j, q]",
+    ]
+    if kind == "law":
+        lines += ["            _c(t[j], pb, vb, zb, C[min(r, C.shape[0] - 1)], ob)",
+                  f"            for q in range({size}):", "                out[r, j, q] = ob[q]"]  # fmt: skip
+    else:
+        call = ["t[j]", "pb", "vb"] + (["zb"] if states else []) + (["r"] if indexed else [])
+        lines.append(f"            v = _c({', '.join(call)})")
+        lines += [f"            out[r, j, {q}] = v[{q}]" for q in range(size)]
+    return "\n".join(lines) + "\n"
+
+
+_PYTHON_SAMPLES = 20000
+"""Up to this many robot-samples, a controller's input at the samples is evaluated in Python (no compile)."""
+
+
 def evaluate(function, t, pose, velocity, z=None) -> np.ndarray:
     """A closed-loop input at every sample: shape (N, K, size), from the samples' t (K,), pose and
     velocity (N, K, 3) and, for a controller with states, their values z (N, K, states). A compiled
@@ -993,6 +1095,13 @@ def evaluate(function, t, pose, velocity, z=None) -> np.ndarray:
     out = np.empty((N, Kn, function.size))
     fn = getattr(function, "fn", None)
     states = getattr(function, "states", 0)
+    source = closed_source(function) if HAVE_NUMBA and getattr(function, "indexed", None) is not None else None
+    if source is not None and (source[0] == "call" or N * Kn > _PYTHON_SAMPLES):  # imported by name: a small generated module, cached on disk
+        module = generated_module("wmrdyn_evaluate", _evaluator_source(source, function.size, states, bool(function.indexed)))
+        zs = np.ascontiguousarray(z if states else np.zeros((N, Kn, 0)), dtype=np.float64)
+        C = closed_argument(function, source)
+        module.evaluate(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(pose), np.ascontiguousarray(velocity), zs, C, out)
+        return out
     if HAVE_NUMBA and getattr(function, "indexed", None) is not None and fn is not None and hasattr(fn, "py_func"):
         t = np.ascontiguousarray(t, dtype=float)
         if states:
@@ -1001,10 +1110,11 @@ def evaluate(function, t, pose, velocity, z=None) -> np.ndarray:
             (_evaluate4 if function.indexed else _evaluate3)(fn, t, pose, velocity, out)
         return out
     indexed = getattr(function, "indexed", False)
+    call = function.fn if getattr(function, "law", None) is not None else function  # a law: fn(t, pose, velocity[, z], i)
     for r in range(N):
         for j in range(Kn):
             args = (t[j], pose[r, j], velocity[r, j]) + ((z[r, j],) if states else ())
-            out[r, j] = (function(*args, r) if indexed else function(*args))[: function.size]
+            out[r, j] = (call(*args, r) if indexed else call(*args))[: function.size]
     return out
 
 

@@ -483,13 +483,14 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
 
     # a controller with states of its own (an integrator, a filter): they follow the model's in the
     # state and in each sample
-    z0 = np.concatenate([entry.function.initial for entry in inputs if _states(entry)] + [np.zeros(0)])
-    n_out = (dyn.size if dyn.saves_state else 0) + dyn.n_saved + z0.size
+    z0 = np.concatenate([np.broadcast_to(np.reshape(entry.function.initial, (-1, _states(entry))), (N, _states(entry)))
+                         for entry in inputs if _states(entry)] + [np.zeros((N, 0))], axis=1)  # fmt: skip
+    n_out = (dyn.size if dyn.saves_state else 0) + dyn.n_saved + z0.shape[1]
     K_count = _saved_count(n_steps, save_every)
     check.check_run_size(K_count, N, dyn.values_per_sample + n_out, duration=duration, dt=dt, save_every=save_every)
     params = kernel_array(dyn.parameters())
     state0 = np.ascontiguousarray(np.concatenate([np.broadcast_to(dyn.start(initial), (N, dyn.size)),
-                                                  np.broadcast_to(z0, (N, z0.size))], axis=1), dtype=np.float64)  # fmt: skip
+                                                  z0], axis=1), dtype=np.float64)  # fmt: skip
     index = _saved_steps(n_steps, save_every)
     t = _step_times(index, dt, n_steps, duration)
     out = np.empty((N, index.size, n_out))
@@ -563,7 +564,9 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     sums = np.zeros(N)  # each robot's sum of its saved values: finite if they all are
     functions_at = list(_function_inputs(inputs))
     # the compiled functions, called inside the kernel: (first column, size, takes the robot's index)
-    closed = tuple((first, e.size, e.function.indexed, _states(e)) for first, e in functions_at if e.path == "closed")
+    sources = [K.closed_source(e.function) for _, e in functions_at if e.path == "closed"]
+    closed = tuple((first, e.size, e.function.indexed, _states(e), src)
+                   for (first, e), src in zip([fe for fe in functions_at if fe[1].path == "closed"], sources))  # fmt: skip
     project_ahead = not functions_at  # open loop: the rate's inputs before the run
     chunk = max(1, _CHUNK_ROBOT_STEPS // N)
     if any(entry.sampled or (entry.values is not None and entry.values.shape[0] > 1) for entry in inputs):
@@ -591,7 +594,7 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     constant = all(entry.constant or entry.function is not None for entry in inputs)
     if constant:
         fixed = chunk_inputs(0, n_steps)
-    functions = tuple(e.function.fn for _, e in functions_at if e.path == "closed")
+    functions = tuple(K.closed_argument(e.function, src) for (_, e), src in zip([fe for fe in functions_at if fe[1].path == "closed"], sources))
     # every function for the NumPy twin: a compiled one by its own function (it takes the index), a
     # Python callable through its checks
     controllers = K.Controllers(
@@ -657,6 +660,10 @@ def _kernel(dyn, closed, backend, args, functions, *, n_steps, n_robots, progres
     method = args[5]
     if closed:
         kernel = K.compiled(dyn, closed, method)
+        if backend == "auto" and all(entry[4] is not None for entry in closed):  # cached on disk: as an open loop
+            backend = _compile.pick_backend(dyn, kernel, args + functions, n_steps=n_steps, n_robots=n_robots, progress=progress)
+            if backend != "numba":
+                return twin, False
         return (lambda *a: kernel(*a, *functions)), True
     if backend == "auto":
         kernel = K.compiled(dyn, method=method)
@@ -735,7 +742,7 @@ def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, 
                 fields = dyn.finish(t, out, at, slopes)
             else:
                 U, dU = (_input_rows([d[entry.name] for entry in inputs], N, len(t)) for d in (at, slopes))
-                fields = dyn.finish(t, out, at, slopes, K.records(dyn, params, out, U, dU, compiled=ran_compiled))
+                fields = dyn.finish(t, out, at, slopes, K.records(dyn, params, out, U, dU, compiled=ran_compiled and N * len(t) > K.NUMPY_RECORDS))
         except np.linalg.LinAlgError:  # a solve on a state of infinities
             check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=True)
             raise

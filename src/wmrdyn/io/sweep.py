@@ -265,6 +265,12 @@ def sweep(source, out, *, scheduler: str | None = None, workers: int | None = No
                 if scheduler is not None:
                     client = own_client = distributed.Client(scheduler)
                 else:
+                    # the cluster's processes share this process's multiprocessing resource tracker, which
+                    # cleans up after a worker stopped mid-chunk (an interrupt) and would say so on stderr
+                    # in a warning: the interrupt's one line is all the user needs
+                    quiet = "ignore:resource_tracker:UserWarning"
+                    if quiet not in sys.warnoptions:
+                        sys.warnoptions.append(quiet)
                     own_cluster = distributed.LocalCluster(
                         n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                         dashboard_address=None, silence_logs=logging.ERROR,

@@ -1,0 +1,171 @@
+"""The controllers' laws as plain arithmetic on a row of numbers: what the compiled kernels call.
+
+A controller of :mod:`wmrdyn.control.controllers` is data: the kind of law (one function of this
+module) and one row C of floats holding everything else (the model's terms, the gains, the reference).
+The kernels import the law by its module path, like a model's functions, and take C as an array with
+one row per robot (one row: shared), so that a kernel is compiled once per machine and library version
+for each model structure and kind of law, and never for new gains, another reference or another robot.
+
+Every law has the signature ``law(t, pose, velocity, z, C, out)``: time t [s], the pose (x [m], y [m],
+psi [rad]) in I, the body velocity xi = (u [m/s], v [m/s], r [rad/s]) in B, the controller's states z
+(unused by a law without states), the row C, and ``out``, an array the law writes its input into
+(``n_out`` values, see below), followed by z's time derivative where it has states. The laws are
+``register_jitable``: Numba compiles them into the kernels, and without Numba (or on the NumPy twin)
+they run as the same Python on floats.
+
+The row begins with the model's terms (:data:`TERMS` values), at fixed offsets:
+
+    D_w (3 x 3, row-major) | Q (3 x 3 x 3) | n_out | K (4 x 3, its first n_out rows used)
+
+with f = D_w a + n(xi), n_i(xi) = xi^T Q_i xi, and the input K f (see
+:func:`wmrdyn.control.controllers.model_terms`). A reference motion (:mod:`wmrdyn.control.references`)
+is stored as ``kind, length, parameters...`` (``kind`` -1: none) and read by :func:`reference_at`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..engine.protocol import register_jitable
+from .references import _heading, _point_scalar
+
+__all__ = ["TERMS", "computed_torque", "tracking", "velocity_pid", "reference_at", "pack_terms", "pack_reference"]
+
+_D, _Q, _NOUT, _K = 0, 9, 36, 37
+TERMS = 49
+"""The number of values of the model's terms at the start of every law's row."""
+
+
+def pack_terms(D, Q, K) -> np.ndarray:
+    """The model's terms as the first :data:`TERMS` values of a row: D_w (3, 3), Q (3, 3, 3), K (n_out, 3)."""
+    K = np.asarray(K, dtype=float)
+    padded = np.zeros((4, 3))
+    padded[: K.shape[0]] = K
+    return np.concatenate([np.asarray(D, dtype=float).reshape(9), np.asarray(Q, dtype=float).reshape(27), [float(K.shape[0])], padded.reshape(12)])
+
+
+def pack_reference(reference) -> np.ndarray:
+    """A reference motion as ``kind, length, parameters...`` (``None``: kind -1, no parameters)."""
+    if reference is None:
+        return np.array([-1.0, 0.0])
+    p = np.asarray(reference._params(), dtype=float).reshape(-1)
+    return np.concatenate([[float(reference._kind), float(p.size)], p])
+
+
+@register_jitable
+def reference_at(C, o, t):
+    """The reference stored at C[o:] at time t [s]: x, y, x', y', x'', y'', x''', y''', psi, psi', psi''."""
+    kind = int(C[o])
+    n = int(C[o + 1])
+    x, y, dx, dy, ddx, ddy, dddx, dddy = _point_scalar(kind, C[o + 2 : o + 2 + n], t)
+    psi, dpsi, ddpsi = _heading(dx, dy, ddx, ddy, dddx, dddy)
+    return x, y, dx, dy, ddx, ddy, dddx, dddy, psi, dpsi, ddpsi
+
+
+@register_jitable
+def _quadratic(C, i, u, v, r):
+    q = _Q + 9 * i
+    return (C[q] * u * u + C[q + 4] * v * v + C[q + 8] * r * r
+            + 2.0 * (C[q + 1] * u * v + C[q + 2] * u * r + C[q + 5] * v * r))  # fmt: skip
+
+
+@register_jitable
+def _force(C, a0, a1, a2, u, v, r):
+    """f = D_w a + n(xi) [N, N, N m], xi = (u, v, r): the generalized force giving xi_dot = a."""
+    return (C[0] * a0 + C[1] * a1 + C[2] * a2 + _quadratic(C, 0, u, v, r),
+            C[3] * a0 + C[4] * a1 + C[5] * a2 + _quadratic(C, 1, u, v, r),
+            C[6] * a0 + C[7] * a1 + C[8] * a2 + _quadratic(C, 2, u, v, r))  # fmt: skip
+
+
+@register_jitable
+def _emit(C, f0, f1, f2, out):
+    """out[:n_out] = K f; returns n_out."""
+    n_out = int(C[_NOUT])
+    for a in range(n_out):
+        k = _K + 3 * a
+        out[a] = C[k] * f0 + C[k + 1] * f1 + C[k + 2] * f2
+    return n_out
+
+
+@register_jitable
+def computed_torque(t, pose, velocity, z, C, out):
+    """Computed torque on the pose (:class:`~wmrdyn.control.ComputedTorque`). C: the terms, then
+    kp (3) [1/s^2], kd (3) [1/s], then the reference."""
+    g = TERMS
+    x, y, dx, dy, ddx, ddy, _, _, psi, dpsi, ddpsi = reference_at(C, g + 6, t)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    u, v, r = velocity[0], velocity[1], velocity[2]
+    # eta_dot = J(psi) xi; the errors in I, the heading's wrapped
+    ex, ey = x - pose[0], y - pose[1]
+    ep = math.atan2(math.sin(psi - pose[2]), math.cos(psi - pose[2]))
+    ax = ddx + C[g + 3] * (dx - (c * u - s * v)) + C[g] * ex
+    ay = ddy + C[g + 4] * (dy - (s * u + c * v)) + C[g + 1] * ey
+    ap = ddpsi + C[g + 5] * (dpsi - r) + C[g + 2] * ep
+    # xi_dot_d = J^T eta_ddot_d - J^T J_dot xi, J^T J_dot xi = r (-v, u, 0)
+    f0, f1, f2 = _force(C, c * ax + s * ay + r * v, -s * ax + c * ay - r * u, ap, u, v, r)
+    _emit(C, f0, f1, f2, out)
+
+
+@register_jitable
+def tracking(t, pose, velocity, z, C, out):
+    """Kanayama's tracking law with the velocity loop on the dynamics (:class:`~wmrdyn.control.Tracking`).
+    C: the terms, then k_1 [1/s], k_2 [1/m^2], k_3 [1/m], k_v [1/s], then the reference."""
+    g = TERMS
+    k1, k2, k3, kv = C[g], C[g + 1], C[g + 2], C[g + 3]
+    x, y, dx, dy, ddx, ddy, _, _, psi, dpsi, ddpsi = reference_at(C, g + 4, t)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    u, v, r = velocity[0], velocity[1], velocity[2]
+    e1 = c * (x - pose[0]) + s * (y - pose[1])
+    e2 = -s * (x - pose[0]) + c * (y - pose[1])
+    e3 = math.atan2(math.sin(psi - pose[2]), math.cos(psi - pose[2]))
+    vr = math.sqrt(dx * dx + dy * dy)
+    dvr = (dx * ddx + dy * ddy) / vr
+    wr, dwr = dpsi, ddpsi
+    s3, c3 = math.sin(e3), math.cos(e3)
+    vc = vr * c3 + k1 * e1
+    wc = wr + vr * (k2 * e2 + k3 * s3)
+    de1 = r * e2 - u + vr * c3
+    de2 = -r * e1 + vr * s3
+    de3 = wr - r
+    dvc = dvr * c3 - vr * s3 * de3 + k1 * de1
+    dwc = dwr + dvr * (k2 * e2 + k3 * s3) + vr * (k2 * de2 + k3 * c3 * de3)
+    f0, f1, f2 = _force(C, dvc + kv * (vc - u), 0.0, dwc + kv * (wc - r), u, v, r)
+    _emit(C, f0, f1, f2, out)
+
+
+@register_jitable
+def velocity_pid(t, pose, velocity, z, C, out):
+    """The velocity PID (:class:`~wmrdyn.control.VelocityPID`). C: the terms, then kp (3), ki (3),
+    kd (3), omega_f, feedforward (0/1), integral (0/1), filter (0/1), the constant reference xi_r (3),
+    then the reference path (kind -1: the constant)."""
+    g = TERMS
+    wf = C[g + 9]
+    integral, filtered = C[g + 11] != 0.0, C[g + 12] != 0.0
+    u, v, r = velocity[0], velocity[1], velocity[2]
+    if C[g + 16] < 0.0:  # a constant xi_r
+        ur, vr, rr, dur, dvr, drr = C[g + 13], C[g + 14], C[g + 15], 0.0, 0.0, 0.0
+    else:  # (xi_r, xi_r') of a robot on the path, heading along its tangent
+        _, _, dx, dy, ddx, ddy, _, _, _, dpsi, ddpsi = reference_at(C, g + 16, t)
+        ur, vr, rr = math.sqrt(dx * dx + dy * dy), 0.0, dpsi
+        dur, dvr, drr = (dx * ddx + dy * ddy) / ur, 0.0, ddpsi
+    e0, e1, e2 = ur - u, vr - v, rr - r
+    zi0 = zi1 = zi2 = zd0 = zd1 = zd2 = 0.0
+    if integral:
+        zi0, zi1, zi2 = z[0], z[1], z[2]
+    if filtered:
+        q = 3 if integral else 0
+        zd0, zd1, zd2 = z[q], z[q + 1], z[q + 2]
+    f0 = C[g] * e0 + C[g + 3] * zi0 + C[g + 6] * wf * (e0 - zd0)
+    f1 = C[g + 1] * e1 + C[g + 4] * zi1 + C[g + 7] * wf * (e1 - zd1)
+    f2 = C[g + 2] * e2 + C[g + 5] * zi2 + C[g + 8] * wf * (e2 - zd2)
+    if C[g + 10] != 0.0:
+        a0, a1, a2 = _force(C, dur, dvr, drr, u, v, r)
+        f0, f1, f2 = f0 + a0, f1 + a1, f2 + a2
+    q = _emit(C, f0, f1, f2, out)
+    if integral:
+        out[q], out[q + 1], out[q + 2] = e0, e1, e2
+        q += 3
+    if filtered:
+        out[q], out[q + 1], out[q + 2] = wf * (e0 - zd0), wf * (e1 - zd1), wf * (e2 - zd2)
