@@ -4,7 +4,7 @@
 laws) and each controller.
 
     python benchmarks/first_result.py            # every row (several minutes: each row compiles its kernels once)
-    python benchmarks/first_result.py --smoke    # two rows, short (checks the script)
+    python benchmarks/first_result.py --smoke    # one row, short (checks the script)
 
 Each row is timed in fresh processes:
 
@@ -70,7 +70,7 @@ velocity = [0.5, 0.0, 0.4]
 
 def _ground(law: str) -> str:
     return {"linear": '\n[ground]\nmodel = "linear"\nlongitudinal_stiffness = 2000.0\ncornering_stiffness = 2000.0\n',
-            "magic-formula": '\n[ground]\nmodel = "magic-formula"\n',
+            "magic-formula": '\n[ground]\nmodel = "magic-formula"\nB = 10.0\nC = 1.9\nD = 1.0\nE = 0.97\n',
             "coulomb": '\n[ground]\nmodel = "coulomb"\nfriction = 0.6\n'}[law]  # fmt: skip
 
 
@@ -107,7 +107,7 @@ def cases(smoke: bool) -> list[tuple[str, str]]:
              ("mecanum + computed torque", _without_input(template("mecanum")) + COMPUTED_TORQUE),
              ("rigid body + velocity PID", _without_input(template("rigid-body")) + PID)]  # fmt: skip
     if smoke:
-        rows = [rows[0], rows[-3]]
+        rows = [rows[0]]
         rows = [(label, _with_simulation(text, duration=0.2)) for label, text in rows]
     return rows
 
@@ -209,21 +209,27 @@ def report(rows: list[dict]) -> list[str]:
     return L + [""]
 
 
-def section(smoke: bool = False) -> list[str]:
-    """The markdown section (rows measured now)."""
+def section(smoke: bool = False, *, start: int = 0, before=()) -> list[str]:
+    """The markdown section: the rows from ``start`` on measured now, after the rows ``before`` (dicts
+    printed by an earlier run, one JSON object a line on stderr)."""
     with tempfile.TemporaryDirectory() as tmp:
-        rows = []
+        rows = list(before)
         for k, (label, text) in enumerate(cases(smoke)):
+            if k < start:
+                continue
             rows.append(measure(label, text, Path(tmp) / f"case{k}"))
-            print(f"first result: {label}: {rows[-1]}", file=sys.stderr, flush=True)
+            print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
     return report(rows)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--smoke", action="store_true", help="two short rows: checks the script")
+    parser.add_argument("--smoke", action="store_true", help="one short row: checks the script")
+    parser.add_argument("--start", type=int, default=0, help="measure the rows from this one on (default 0)")
+    parser.add_argument("--before", type=Path, help="the rows before --start: the JSON lines an earlier run printed on stderr")
     args = parser.parse_args(argv)
-    print("\n".join(section(args.smoke)))
+    before = [json.loads(line) for line in args.before.read_text().splitlines() if line.startswith("{")] if args.before else []
+    print("\n".join(section(args.smoke, start=args.start, before=before)))
     return 0
 
 

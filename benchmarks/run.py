@@ -38,6 +38,7 @@ import compare  # noqa: E402  (benchmarks/compare.py: the workloads, and the run
 import peers  # noqa: E402
 import skid_steer  # noqa: E402  (benchmarks/skid_steer.py: the skid-steer against MuJoCo's contacts)
 import tracking  # noqa: E402  (benchmarks/tracking.py: a Monte Carlo batch tracking a figure eight)
+import first_result  # noqa: E402  (benchmarks/first_result.py: time to the first result, cold and warm)
 import sweep as sweep_bench  # noqa: E402  (benchmarks/sweep.py: a sweep on 2 worker processes against one simulate_batch)
 import wmrdyn  # noqa: E402
 from wmrdyn._files import atomic_path  # noqa: E402
@@ -797,8 +798,9 @@ def main(argv=None):
     skid = skid_steer.section(smoke=args.smoke, threads_all=threads_all)
     tracked = tracking.section(smoke=args.smoke, threads_all=threads_all)
     swept = sweep_bench.section(smoke=args.smoke) if _optional("distributed") and _optional("xarray") and _optional("zarr") else []
+    firsts = first_result.section(smoke=args.smoke)
     sections = (carlike_report(size, car_single, car_batch, car_results, mj_step), closed_loop_report(size, loop_rows, loop_batch, loop_results),
-                tracked, swept, skid, against)  # fmt: skip
+                tracked, swept, skid, firsts, against)  # fmt: skip
     text = report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, time.perf_counter() - start,
                   wheeled=wheeled_report(size, wheeled_rows, gaps), first=first, sections=sections)  # fmt: skip
     print(text)

@@ -1,8 +1,23 @@
-"""Shared test fixtures: a registry of measured times, reported at the end of every pytest run."""
+"""Shared test fixtures: a registry of measured times, reported at the end of every pytest run; the
+``slow`` marker of the tests listed in ``tests/slow_tests.txt``."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
+
+_SLOW = Path(__file__).with_name("slow_tests.txt")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark ``slow`` the tests of ``slow_tests.txt`` (node ids without their parameters, one a line): the
+    ones that compile kernels or run whole pipelines in fresh processes, left out of the quick loop
+    ``python -m pytest -m "not slow"`` (CONTRIBUTING.md says how the list is made)."""
+    names = {line.strip() for line in _SLOW.read_text(encoding="utf-8").splitlines() if line.strip() and not line.startswith("#")}
+    for item in items:
+        if item.nodeid.split("[", 1)[0] in names or item.nodeid in names:
+            item.add_marker(pytest.mark.slow)
 
 _TIMINGS: list[tuple[str, float]] = []
 

@@ -8,9 +8,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_benchmark_smoke_run(tmp_path):
     out = tmp_path / "bench.md"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]))
@@ -22,7 +25,7 @@ def test_benchmark_smoke_run(tmp_path):
     for heading in ("## 70 robots x 40 steps", "## One robot x 300 steps", "## Wheeled robots: 70 robots x 40 steps",
                     "## Car-like robots: one robot x 300 steps, 70 robots x 40 steps",
                     "## Closed loops: one robot x 300 steps, 70 robots x 40 steps",
-                    "## Against the engine before issue 9", "## First run", "## Accuracy", "## Energy drift"):
+                    "## Against the engine before issue 9", "## First run", "## Accuracy", "## Energy drift", "## Time to the first result"):
         assert heading in text
     # the comparison ran (on the NumPy twin, in a worktree removed afterwards), or says why not
     against = text.split("## Against the engine before issue 9", 1)[1].split("\n## ", 1)[0]

@@ -143,3 +143,32 @@ def test_is_compiled_answers_true_where_numbas_cache_cannot_be_read():
             raise RuntimeError("another Numba")
 
     assert is_compiled(Opaque(), (1,)) is True
+
+
+_COUNT = """
+import json, sys
+from numba.core import event
+compiled = []
+class Counter(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__name__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Counter())
+open(sys.argv[1], "w").close()  # started
+import wmrdyn
+wmrdyn.simulate(wmrdyn.RigidBody(3.0, 0.4, (0.05, 0.02)), duration=0.05, dt=1e-3, tau=[0.2, 0.1, 0.05], backend="numba", progress=False)
+print("COMPILED=" + json.dumps(compiled))
+"""
+
+
+def test_processes_that_need_one_kernel_at_once_compile_it_once(tmp_path):
+    # two processes start the same new kernel together: one compiles it, the other waits for it and
+    # loads it from the disk cache (whichever comes first; the sum is what is certain)
+    env = _env(tmp_path / "cache")
+    procs = [subprocess.Popen([sys.executable, "-c", _COUNT, str(tmp_path / f"started{k}")], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for k in range(2)]  # fmt: skip
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [err for _, err in outs]
+    counts = [json.loads(next(ln for ln in out.splitlines() if ln.startswith("COMPILED="))[len("COMPILED="):]) for out, _ in outs]
+    assert sorted(c.count("advance") for c in counts) == [0, 1], counts

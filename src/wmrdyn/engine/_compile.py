@@ -31,7 +31,7 @@ import numpy as np
 
 from .protocol import KernelCost
 
-__all__ = ["KernelCost", "is_compiled", "pick_backend", "compile_in_background"]
+__all__ = ["KernelCost", "is_compiled", "pick_backend", "compile_in_background", "compile_once"]
 
 # a job whose NumPy twin would take at most this long runs there while its kernel is not compiled
 SMALL_JOB_SECONDS = 3.0
@@ -90,6 +90,35 @@ def pick_backend(dyn, kernel, args, *, n_steps: int, n_robots: int, progress) ->
         print(f"wmrdyn: compiling the kernels of {dyn.name}, once per machine, about {cost.compile_seconds:.0f} s",
               file=sys.stderr, flush=True)  # fmt: skip
     return "numba"
+
+
+def compile_once(kernel, args) -> None:
+    """Compile ``kernel`` (a generated kernel) for the types of ``args`` while no other process compiles it.
+
+    Processes that need the same kernel at the same time (the workers of a test run, of a sweep, of a
+    user's pool) take turns on a lock file beside the kernel's module: the first compiles it into
+    Numba's disk cache, the others then load it from there instead of compiling it again. The kernel
+    is called on one robot for one step (a warm-up: the run itself then takes no lock). Where the lock
+    cannot be taken (no ``fcntl``, a read-only folder), each process compiles on its own, as before.
+    """
+    if is_compiled(kernel, args):
+        return
+    try:
+        import fcntl
+
+        source = Path(sys.modules[kernel.__module__].__file__)
+        handle = open(source.with_suffix(".compiling"), "a")
+    except (ImportError, OSError, AttributeError, KeyError):
+        return
+    with handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX)
+        except OSError:
+            return
+        try:
+            kernel(*_one_robot(args))  # compiles, or loads what the process before us compiled
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def _lock_path(source: str) -> Path:

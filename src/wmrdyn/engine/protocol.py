@@ -382,6 +382,7 @@ def prune_kernel_folder(folder: Path, *, older_than: float = PRUNE_AFTER_SECONDS
                 if f.readline() == mine:
                     continue
             path.unlink()
+            path.with_suffix(".compiling").unlink(missing_ok=True)  # the compile lock (engine._compile.compile_once)
             for cached in (folder / "__pycache__").glob(f"{path.stem}.*"):
                 cached.unlink()
             removed.append(path.stem)

@@ -658,18 +658,15 @@ def _kernel(dyn, closed, backend, args, functions, *, n_steps, n_robots, progres
     if python_only or backend == "numpy" or not HAVE_NUMBA:
         return twin, False
     method = args[5]
-    if closed:
-        kernel = K.compiled(dyn, closed, method)
-        if backend == "auto" and all(entry[4] is not None for entry in closed):  # cached on disk: as an open loop
-            backend = _compile.pick_backend(dyn, kernel, args + functions, n_steps=n_steps, n_robots=n_robots, progress=progress)
-            if backend != "numba":
-                return twin, False
-        return (lambda *a: kernel(*a, *functions)), True
-    if backend == "auto":
-        kernel = K.compiled(dyn, method=method)
-        backend = _compile.pick_backend(dyn, kernel, args, n_steps=n_steps, n_robots=n_robots, progress=progress)
-        return (kernel, True) if backend == "numba" else (twin, False)
-    return K.compiled(dyn, method=method), True
+    kernel = K.compiled(dyn, closed, method)
+    cached = all(entry[4] is not None for entry in closed)  # every function of a closed loop imported by name
+    if backend == "auto" and cached:
+        backend = _compile.pick_backend(dyn, kernel, args + functions, n_steps=n_steps, n_robots=n_robots, progress=progress)
+        if backend != "numba":
+            return twin, False
+    if cached:  # one process at a time compiles a kernel; the others load it from the disk cache
+        _compile.compile_once(kernel, args + functions)
+    return ((lambda *a: kernel(*a, *functions)) if closed else kernel), True
 
 
 def _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out) -> np.ndarray:
