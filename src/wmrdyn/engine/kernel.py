@@ -511,8 +511,10 @@ def _tuple(items) -> str:
 def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     """The Python source of the compiled kernel of ``dyn`` (see the module).
 
-    ``closed``: for each closed-loop input, (first column, size, takes_index, states) in the user's
-    input vector, ``states`` the number of the controller's own states (0 for a static law).
+    ``closed``: for each closed-loop input, (first column, size, takes_index, states, source) in the
+    user's input vector, ``states`` the number of the controller's own states (0 for a static law) and
+    ``source`` how the kernel reaches it (:func:`closed_source`: imported by name, or None: passed as an
+    argument, which makes the kernel uncacheable).
     """
     nm, H, p, core = dyn.size, dyn.heading, dyn.parameter_shape[1], dyn.core
     m = dyn.input_size if closed else dyn.kernel_input_size  # the columns of the nodes
