@@ -703,6 +703,12 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             "@numba.njit(fastmath=False, error_model='numpy')",
             f"def _block{suffix}(lo, hi, {sig}{csig}):",
             "    L = hi - lo",
+            # runtime values where a constant gains nothing: a constant argument is a literal type to
+            # Numba, and each literal compiles the callee once more. The step keeps its literals (0,
+            # False): they let the block's loop vectorize, 3.6x faster for 1000 differential drives
+            "    zero = np.int64(lo - lo)",
+            "    no = L < 0",
+            "    yes = L > 0",
             "    last = nodes.shape[1] - 1",
             "    table = nodes.shape[0] > 1",
             "    averaged = mids.shape[0] == 0",
@@ -722,18 +728,18 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             f"        for q in range({p}):",
             f"            W[({oP} + q) * {B} + j] = params[min(i, prow), q]",
             "            PA[j, q] = params[min(i, prow), q]",
-            "        _load(W, j, nodes, mids, 0, min(i, last), False, averaged, h)",
+            "        _load(W, j, nodes, mids, zero, min(i, last), no, averaged, h)",
             "    _cos_sin(W, L)",
             "    until_save = save_every",
             "    slot = s0",
             f"    S = np.empty((L, {HELD}, {max(n_out, 1)}))",
-            "    held = 0",
+            "    held = zero",
             "    for k in range(n_steps):",
             "        hk = h_last if k == n_steps - 1 else h",
             "        t = (k0 + k) * dt",
             "        if table:",
             "            for j in range(L):",
-            "                _load(W, j, nodes, mids, k, min(lo + j, last), True, averaged, hk)",
+            "                _load(W, j, nodes, mids, k, min(lo + j, last), yes, averaged, hk)",
         ]
         if suffix:
             lines.append(f"        _steps_implicit(W, L, hk, t, lo, pb, vb, zb, ob, PA, M{csig})")
@@ -760,7 +766,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             f"            if held == {HELD}:",
             "                _flush(S, lo, L, held, out, slot, sums)",
             "                slot += held",
-            "                held = 0",
+            "                held = zero",
             "    if save_final != 0 and until_save != save_every:",
             "        _save(W, L, S, held, PA)",
             "        held += 1",
