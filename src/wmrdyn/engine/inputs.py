@@ -213,12 +213,11 @@ class Law:
         self.width = max(params.shape[0], z0.shape[0])
         if params.shape[0] not in (1, self.width) or z0.shape[0] not in (1, self.width):
             raise ValueError(f"{name}: {params.shape[0]} rows of parameters and {z0.shape[0]} initial states do not agree")
-        self._out = np.empty(self.size + self.states)
 
     def fn(self, t, pose, velocity, *rest):
         """The law in Python for robot i: ``fn(t, pose, velocity[, z], i)`` -> (size + states,)."""
         i = int(rest[-1])
-        z = rest[0] if self.states else self._out[:0]
+        z = rest[0] if self.states else ()
         out = np.empty(self.size + self.states)
         self.law(float(t), np.asarray(pose, dtype=float), np.asarray(velocity, dtype=float), np.asarray(z, dtype=float),
                  self.params[min(i, self.params.shape[0] - 1)], out)  # fmt: skip

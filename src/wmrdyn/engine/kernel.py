@@ -603,10 +603,11 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     lines.append("")
 
     # one step's increment, and the same with cos and sin of every stage's heading
-    def stage(knew, kold, a, Uname, ts, cvar, svar, exact):
+    def stage(knew, kold, a, Uname, ts, cvar, svar):
+        # the stage's cos and sin: turned by its small angle, or (exact) from its own heading
         ys = [f"y[{q}] + {a} * {kold}[{q}]" for q in range(n)]
         out = []
-        if H >= 0 and not exact:
+        if H >= 0:
             out.append(f"    d{knew} = {a} * {kold}[{H}]")
             out += ["    if exact:", f"        {cvar}, {svar} = np.cos(y[{H}] + d{knew}), np.sin(y[{H}] + d{knew})",
                     "    else:", f"        {cvar}, {svar} = _turned(c1, s1, d{knew})"]
@@ -614,28 +615,28 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             out.append(f"    y{knew} = ({g(ys)},)")
         else:
             out.append(f"    y{knew} = ({g(ys)},)")
-            out.append(f"    {cvar}, {svar} = " + (f"np.cos(y{knew}[{H}]), np.sin(y{knew}[{H}])" if H >= 0 else "0.0, 0.0"))
+            out.append(f"    {cvar}, {svar} = 0.0, 0.0")
         targs = f", {ts}, i, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
         out.append(f"    k{knew} = _f(P, y{knew}, _u(P, y{knew}, {cvar}, {svar}, {Uname}{targs}), du, {cvar}, {svar})")
         return out
 
-    for exact in (False,):
-        name = "_increment"
-        lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def {name}(method, exact, P, c1, s1, y, U1, U2, U4, du, h{cargs}):"]
-        if H >= 0:
-            lines += ["    if exact:", f"        c1, s1 = np.cos(y[{H}]), np.sin(y[{H}])"]
-        targs = f", t, i, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
-        lines.append(f"    k1 = _f(P, y, _u(P, y, c1, s1, U1{targs}), du, c1, s1)")
-        lines.append("    if method == 0:")
-        lines.append(f"        return ({g(f'h * k1[{q}]' for q in range(n))}, 0.0 * h)")
-        lines.append("    hh = 0.5 * h")
-        lines += stage(2, "k1", "hh", "U2", "t + hh", "c2", "s2", exact)
-        lines += stage(3, "k2", "hh", "U2", "t + hh", "c3", "s3", exact)
-        lines += stage(4, "k3", "h", "U4", "t + h", "c4", "s4", exact)
-        lines.append("    h6 = h / 6.0")
-        turn = "max(max(abs(d2), abs(d3)), abs(d4))" if H >= 0 and not exact else "0.0 * h"
-        dys = [f"h6 * (k1[{q}] + 2.0 * k2[{q}] + 2.0 * k3[{q}] + k4[{q}])" for q in range(n)]
-        lines += [f"    return ({g(dys)}, {turn})", ""]
+    # one step's increment: RK4 (or Euler, method 0), the stages turned by their small angles, or with
+    # cos and sin of every stage's heading (exact: the fallback for a large stage angle)
+    lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def _increment(method, exact, P, c1, s1, y, U1, U2, U4, du, h{cargs}):"]
+    if H >= 0:
+        lines += ["    if exact:", f"        c1, s1 = np.cos(y[{H}]), np.sin(y[{H}])"]
+    targs = f", t, i, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
+    lines.append(f"    k1 = _f(P, y, _u(P, y, c1, s1, U1{targs}), du, c1, s1)")
+    lines.append("    if method == 0:")
+    lines.append(f"        return ({g(f'h * k1[{q}]' for q in range(n))}, 0.0 * h)")
+    lines.append("    hh = 0.5 * h")
+    lines += stage(2, "k1", "hh", "U2", "t + hh", "c2", "s2")
+    lines += stage(3, "k2", "hh", "U2", "t + hh", "c3", "s3")
+    lines += stage(4, "k3", "h", "U4", "t + h", "c4", "s4")
+    lines.append("    h6 = h / 6.0")
+    turn = "max(max(abs(d2), abs(d3)), abs(d4))" if H >= 0 else "0.0 * h"
+    dys = [f"h6 * (k1[{q}] + 2.0 * k2[{q}] + 2.0 * k3[{q}] + k4[{q}])" for q in range(n)]
+    lines += [f"    return ({g(dys)}, {turn})", ""]
 
     # ROS2: one Jacobian block by forward differences, one pivoted LU, two stages (see the module);
     # a controller's own states are in the block too (a fast derivative filter, a large integral gain)

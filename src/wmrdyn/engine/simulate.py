@@ -564,9 +564,8 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     sums = np.zeros(N)  # each robot's sum of its saved values: finite if they all are
     functions_at = list(_function_inputs(inputs))
     # the compiled functions, called inside the kernel: (first column, size, takes the robot's index)
-    sources = [K.closed_source(e.function) for _, e in functions_at if e.path == "closed"]
-    closed = tuple((first, e.size, e.function.indexed, _states(e), src)
-                   for (first, e), src in zip([fe for fe in functions_at if fe[1].path == "closed"], sources))  # fmt: skip
+    in_kernel = [(first, e, K.closed_source(e.function)) for first, e in functions_at if e.path == "closed"]
+    closed = tuple((first, e.size, e.function.indexed, _states(e), src) for first, e, src in in_kernel)
     project_ahead = not functions_at  # open loop: the rate's inputs before the run
     chunk = max(1, _CHUNK_ROBOT_STEPS // N)
     if any(entry.sampled or (entry.values is not None and entry.values.shape[0] > 1) for entry in inputs):
@@ -594,7 +593,7 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     constant = all(entry.constant or entry.function is not None for entry in inputs)
     if constant:
         fixed = chunk_inputs(0, n_steps)
-    functions = tuple(K.closed_argument(e.function, src) for (_, e), src in zip([fe for fe in functions_at if fe[1].path == "closed"], sources))
+    functions = tuple(K.closed_argument(e.function, src) for _, e, src in in_kernel)
     # every function for the NumPy twin: a compiled one by its own function (it takes the index), a
     # Python callable through its checks
     controllers = K.Controllers(
