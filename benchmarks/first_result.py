@@ -102,7 +102,11 @@ def cases(smoke: bool) -> list[tuple[str, str]]:
             ("custom layout (castor)", template("custom"))]  # fmt: skip
     mecanum_on = _with_simulation(template("mecanum"), method="ros2", dt=1e-3)
     rows += [(f"mecanum on {law}", mecanum_on + _ground(law)) for law in ("linear", "magic-formula", "coulomb")]
-    rows += [("skid-steer on coulomb", template("skid-steer"))]
+    # a differential drive on tyres needs its centroid on the axle (the preset has no castor)
+    drive_on = _with_simulation(template("differential-drive"), method="ros2", dt=1e-3).replace("centroid = [0.08, 0.0]", "centroid = [0.0, 0.0]")
+    rows += [("differential drive on linear", drive_on + _ground("linear")),
+             ("car-like on magic-formula", _with_simulation(template("car-like"), method="ros2", dt=1e-3) + _ground("magic-formula")),
+             ("skid-steer on coulomb", template("skid-steer"))]  # fmt: skip
     rows += [("differential drive + tracking", _without_input(template("differential-drive")) + TRACKING),
              ("mecanum + computed torque", _without_input(template("mecanum")) + COMPUTED_TORQUE),
              ("rigid body + velocity PID", _without_input(template("rigid-body")) + PID)]  # fmt: skip
@@ -149,7 +153,8 @@ def _wait_for_background(before: float, limit: float = 600.0) -> float:
 
 
 def _env(folder: Path) -> dict:
-    return dict(os.environ, WMRDYN_KERNEL_DIR=str(folder), PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]))
+    # the background compile as a user has it by default (the test suite turns it off for itself)
+    return dict(os.environ, WMRDYN_KERNEL_DIR=str(folder), WMRDYN_BACKGROUND_COMPILE="1", PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]))
 
 
 def _cli(path: Path, env: dict, out: Path) -> float:

@@ -1,11 +1,21 @@
 """Shared test fixtures: a registry of measured times, reported at the end of every pytest run; the
-``slow`` marker of the tests listed in ``tests/slow_tests.txt``."""
+``slow`` marker of the tests listed in ``tests/slow_tests.txt``.
+
+The tests run with ``WMRDYN_BACKGROUND_COMPILE=0`` (unless the environment sets it): a test's small job
+on ``backend="auto"`` would otherwise start a detached compile of its model's kernel, which competes
+with the tests for the cores, for a kernel that most tests never use (a test that needs a kernel
+compiles it, once for the session, through the shared kernel folder and its lock). The tests of the
+background compile itself set it in the processes they start (``tests/test_first_run.py``).
+"""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+
+os.environ.setdefault("WMRDYN_BACKGROUND_COMPILE", "0")
 
 _SLOW = Path(__file__).with_name("slow_tests.txt")
 

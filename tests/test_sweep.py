@@ -328,11 +328,13 @@ def test_the_docs_heat_map_example_runs(tmp_path, monkeypatch):
 _HOLD = """
 # loaded at start-up by every process of the held sweep (its client and its workers): the chunks after
 # the first wait for the file RELEASE, so that a signal sent once chunk 0 is done always finds the sweep
-# mid-way, however fast or loaded the machine
-import os, time
+# mid-way, however fast or loaded the machine. The client makes RELEASE when it closes its cluster (after
+# the interrupt has cancelled the chunks not started), so that the held chunk ends and the workers close
+# as they would after any real chunk: at most that one chunk more is done.
+import os, pathlib, time
 import wmrdyn.io.sweep as _sweep
 
-_run_chunk = _sweep.run_chunk
+_run_chunk, _close = _sweep.run_chunk, _sweep._close
 
 
 def run_chunk(design, k, store=None, **kw):
@@ -341,15 +343,20 @@ def run_chunk(design, k, store=None, **kw):
     return _run_chunk(design, k, store, **kw)
 
 
+def close(client, cluster):
+    pathlib.Path(os.environ["WMRDYN_TEST_RELEASE"]).touch()
+    return _close(client, cluster)
+
+
 run_chunk.__module__, run_chunk.__qualname__ = _sweep.__name__, "run_chunk"
-_sweep.run_chunk = run_chunk
+_sweep.run_chunk, _sweep._close = run_chunk, close
 """
 
 
 def test_cli_sigint_mid_sweep_then_the_same_command_finishes_it(tmp_path):
     # a real Ctrl-C on the command: exit 130, one line, the lock released; the same command again
     # runs only the chunks not done, and the store equals one made without interruption. The sweep is
-    # held after its first chunk until the signal has been sent (no timing luck: chunk 0 alone is done)
+    # held after its first chunk until the interrupt closes the cluster (no timing luck: see _HOLD)
     import zarr
 
     extra = ('design = "random"\nsamples = 256\nseed = 3\nchunk_size = 64\n'
@@ -363,7 +370,10 @@ def test_cli_sigint_mid_sweep_then_the_same_command_finishes_it(tmp_path):
     held = dict(_env(), WMRDYN_TEST_RELEASE=str(release))
     held["PYTHONPATH"] = os.pathsep.join([str(hook), held["PYTHONPATH"]])
     cmd = [sys.executable, "-m", "wmrdyn", "sweep", str(sweep_file), "--out", str(store), "--workers", "1", "-q"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=held)
+    # the command takes SIGINT as a terminal's user sends it, even where the tests run in the background
+    # (a background job of a shell starts with SIGINT ignored, and the command keeps what it was given)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=held,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
 
     def done():
         try:
@@ -376,11 +386,11 @@ def test_cli_sigint_mid_sweep_then_the_same_command_finishes_it(tmp_path):
         time.sleep(0.05)
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
-    release.touch()
+    _, err = proc.communicate(timeout=300)
+    assert release.exists()  # the client closed its cluster, and ended the hold then
     assert proc.returncode == 130 and err.strip().splitlines()[-1] == "wmrdyn sweep: interrupted (SIGINT)", err
     assert not (tmp_path / "r.zarr.lock").exists()
-    assert done() == 1
+    assert done() in (1, 2)  # chunk 0, and the held chunk 1 where it finished while the workers closed
     again = subprocess.run(cmd, capture_output=True, text=True, env=_env(), timeout=300)
     assert again.returncode == 0, again.stderr
     assert done() == 4

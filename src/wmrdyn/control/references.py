@@ -212,7 +212,7 @@ def _point_scalar(kind, p, t):
         return (p[0] + a * s1, p[1] + 0.5 * a * s2, a * w * c1, a * w * c2, -a * w * w * s1, -2.0 * a * w * w * s2,
                 -a * w * w * w * c1, -4.0 * a * w * w * w * c2)  # fmt: skip
     # a table: rows of 9 (t_k, x: c3 c2 c1 c0, y: c3 c2 c1 c0); the segment holding t (the end ones outside)
-    K = p.shape[0] // 9
+    K = len(p) // 9
     lo, hi = 0, K - 1
     while lo < hi:  # the last segment whose start is <= t
         mid = (lo + hi + 1) // 2

@@ -13,6 +13,7 @@ from typing import Callable
 import numpy as np
 
 from .. import _validate as check
+from . import scalar
 
 __all__ = ["Constant", "InputTable", "Compiled", "Law", "as_input", "is_compiled_function", "RunInput", "run_input"]
 
@@ -211,6 +212,7 @@ class Law:
             raise ValueError(f"{name} initial state: expected shape ({self.states},) or (N, {self.states}), got {np.shape(initial)}")
         self.initial = check.frozen(np.array(z0, dtype=float))
         self.width = max(params.shape[0], z0.shape[0])
+        self._floats = None  # (the law on floats, the rows as lists), made by on_floats
         if params.shape[0] not in (1, self.width) or z0.shape[0] not in (1, self.width):
             raise ValueError(f"{name}: {params.shape[0]} rows of parameters and {z0.shape[0]} initial states do not agree")
 
@@ -221,6 +223,15 @@ class Law:
         out = np.empty(self.size + self.states)
         self.law(float(t), np.asarray(pose, dtype=float), np.asarray(velocity, dtype=float), np.asarray(z, dtype=float),
                  self.params[min(i, self.params.shape[0] - 1)], out)  # fmt: skip
+        return out
+
+    def on_floats(self, t: float, pose: list, velocity: list, z: list, i: int) -> list:
+        """:meth:`fn` on Python floats (the NumPy twin's one robot): lists in, the list of size + states values out."""
+        if self._floats is None:
+            self._floats = (scalar.on_floats(self.law), [row.tolist() for row in self.params])
+        law, rows = self._floats
+        out = [0.0] * (self.size + self.states)
+        law(t, pose, velocity, z, rows[min(i, len(rows) - 1)], out)
         return out
 
     def __call__(self, t, pose=None, velocity=None, i=0, z=None) -> np.ndarray:

@@ -50,6 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from .integrators import ROS2_EPS, ROS2_GAMMA
+from . import scalar
 from .protocol import HAVE_NUMBA, Dynamics, generated_module, numba, register_jitable
 
 __all__ = ["EULER", "RK4", "ROS2", "METHODS", "BLOCK", "advance_numpy", "closed_argument", "closed_source", "compiled", "kernel_source",
@@ -197,10 +198,11 @@ def max_threads() -> int:
 class Controllers:
     """The closed-loop inputs of a run: for each of the user's input columns, the function that sets it.
 
-    ``groups`` lists (first column, size, function, takes_index, states) for each input given as a
-    function ``f(t, pose, velocity[, i])``, or ``f(t, pose, velocity, z[, i])`` for a controller with
+    ``groups`` lists (first column, size, function, takes_index, states, on_floats) for each input given
+    as a function ``f(t, pose, velocity[, i])``, or ``f(t, pose, velocity, z[, i])`` for a controller with
     ``states`` states z of its own (it returns the input, then z_dot); the other columns come from the
-    nodes.
+    nodes. ``on_floats`` (or None) is the same function on Python floats, ``(t, pose, velocity, z, i) ->
+    list`` (:meth:`wmrdyn.engine.inputs.Law.on_floats`), for one robot.
     """
 
     def __init__(self, groups=()):
@@ -225,7 +227,7 @@ class Controllers:
         cols, rates = list(open_values), []
         N = pose.shape[0]
         za = 0
-        for first, size, fn, indexed, states in self.groups:
+        for first, size, fn, indexed, states, _ in self.groups:
             out = np.empty((N, size + states))
             zs = np.stack([np.broadcast_to(np.asarray(x, dtype=float), (N,)) for x in z[za : za + states]] + [np.empty(N)], -1)[:, :-1]
             for r in range(N):
@@ -235,6 +237,23 @@ class Controllers:
             for a in range(size):
                 cols[first + a] = out[:, a]
             rates += [out[:, size + b] for b in range(states)]
+            za += states
+        return cols, rates
+
+    def values_on_floats(self, t, pose, velocity, open_values, z=()):
+        """:meth:`values` for one robot on Python floats: ``pose``, ``velocity`` lists of 3, ``open_values``
+        and ``z`` lists of floats; returns two lists of floats."""
+        cols, rates = list(open_values), []
+        za = 0
+        for first, size, fn, indexed, states, floats in self.groups:
+            zs = list(z[za : za + states])
+            if floats is not None:
+                got = floats(t, pose, velocity, zs, 0)
+            else:
+                args = (t, np.array(pose), np.array(velocity)) + ((np.array(zs),) if states else ())
+                got = np.asarray(fn(*args, 0) if indexed else fn(*args), dtype=float).reshape(size + states).tolist()
+            cols[first : first + size] = got[:size]
+            rates += got[size:]
             za += states
         return cols, rates
 
@@ -318,9 +337,12 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
     nz = controllers.states  # the controllers' states, after the model's
     n = nm + nz
     N = state.shape[0]
-    # one robot: Python floats, which the model's scalar arithmetic runs several times faster than
-    # arrays of one entry (the same operations, so the same numbers)
+    # one robot: Python floats, which the model's scalar arithmetic runs many times faster than arrays
+    # of one entry (the same operations; its np functions through math: scalar.on_floats)
     one = N == 1 and params.shape[0] == 1 and nodes.shape[1] == 1
+    if one:
+        dyn = scalar.on_floats_model(dyn)
+    xp = scalar.FLOAT_NUMPY if one else np
     lane = float if one else (lambda x: x)
     P = tuple(lane(params[0, j]) if one else params[:, j] for j in range(params.shape[1]))
     index = np.arange(N)
@@ -340,6 +362,9 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         if not controllers:  # open loop: the nodes hold the rate's inputs already
             return U
         o = dyn.observe(Z, P, tuple(yy[:nm]), c, s)
+        if one:
+            got, zd = controllers.values_on_floats(t, [float(x) for x in o[:3]], [float(x) for x in o[3:6]], U, yy[nm:])
+            return tuple(_project(dyn, P, got)) + tuple(zd)
         pose = np.stack(np.broadcast_arrays(*o[:3], np.empty(N))[:3], axis=-1)
         vel = np.stack(np.broadcast_arrays(*o[3:6], np.empty(N))[:3], axis=-1)
         got, zd = controllers.values(t, index, pose, vel, U, yy[nm:])
@@ -351,7 +376,6 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         return _project(dyn, P, values) if controllers else values
 
     stiff = stiff_states(dyn) + tuple(range(nm, n))  # a controller's own states are in W too
-    out_lane = (lambda a: float(a[0])) if one else (lambda a: a)
 
     def ros2(cs, U1, U4, du, hk, t):
         # (I - gamma h W) k1 = f(y); (I - gamma h W) k2 = f(y + h k1) - 2 k1; dy = h (3/2 k1 + 1/2 k2)
@@ -360,9 +384,9 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         k1 = _derivative(dyn, P, tuple(y), u1, du, c1, s1, nz)
         gh = ROS2_GAMMA * hk
         ms = len(stiff)
-        M = np.empty((N, ms, ms))
+        M = [[0.0] * ms for _ in range(ms)] if one else np.empty((N, ms, ms))
         for a, q in enumerate(stiff):  # W by forward differences on the stiff states (a controller's loop included)
-            e = ROS2_EPS * np.maximum(1.0, np.abs(y[q]))
+            e = ROS2_EPS * xp.maximum(1.0, xp.abs(y[q]))
             yq = list(y)
             yq[q] = y[q] + e
             e = yq[q] - y[q]
@@ -370,14 +394,18 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
             fq = _derivative(dyn, P, tuple(yq), inputs(t, yq, cq, sq, U1) if controllers else u1, du, cq, sq, nz)
             w = gh / e
             for b, r in enumerate(stiff):
-                M[:, b, a] = 1.0 - w * (fq[r] - k1[r]) if a == b else -(w * (fq[r] - k1[r]))
-        piv = _lu_numpy(M)
+                value = 1.0 - w * (fq[r] - k1[r]) if a == b else -(w * (fq[r] - k1[r]))
+                if one:
+                    M[b][a] = value
+                else:
+                    M[:, b, a] = value
+        piv = scalar.lu(M, ms) if one else _lu_numpy(M)
         # gamma h f_t: the inputs' time dependence (a table's slope, a controller's t), by a forward difference
         e = ROS2_EPS * max(1.0, abs(t))
         e = (t + e) - t
         if controllers:
             ft = _derivative(dyn, P, tuple(y), inputs(t + e, y, c1, s1, [a + e * ((b - a) / hk) for a, b in zip(U1, U4)]), du, c1, s1, nz)
-        elif not any(np.any(d) for d in du):  # constant inputs: the difference is k1 itself, f_t = 0
+        elif not any((d != 0.0) if one else np.any(d) for d in du):  # constant inputs: the difference is k1 itself, f_t = 0
             ft = k1
         else:
             ft = _derivative(dyn, P, tuple(y), [a + e * b for a, b in zip(u1, du)], du, c1, s1)
@@ -385,10 +413,14 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         ft = [w * (a - b) for a, b in zip(ft, k1)]
 
         def solve(rhs):
-            x = _lu_solve_numpy(M, piv, np.stack([np.broadcast_to(rhs[r], (N,)) for r in stiff], axis=-1))
             full = list(rhs)
+            if one:
+                for b, x in enumerate(scalar.lu_solve(M, piv, [rhs[r] for r in stiff])):
+                    full[stiff[b]] = x
+                return full
+            x = _lu_solve_numpy(M, piv, np.stack([np.broadcast_to(rhs[r], (N,)) for r in stiff], axis=-1))
             for b, r in enumerate(stiff):
-                full[r] = out_lane(x[:, b])
+                full[r] = x[:, b]
             return full
 
         K1 = solve([k1[q] + ft[q] for q in range(n)])

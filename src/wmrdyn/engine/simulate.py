@@ -597,7 +597,8 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     # every function for the NumPy twin: a compiled one by its own function (it takes the index), a
     # Python callable through its checks
     controllers = K.Controllers(
-        (first, e.size, e.function.fn if getattr(e.function, "indexed", False) or _states(e) else e.function, getattr(e.function, "indexed", False), _states(e))
+        (first, e.size, e.function.fn if getattr(e.function, "indexed", False) or _states(e) else e.function, getattr(e.function, "indexed", False), _states(e),
+         getattr(e.function, "on_floats", None))  # fmt: skip
         for first, e in functions_at
     )
     advance, ran_compiled = None, False
