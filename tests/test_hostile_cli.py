@@ -114,7 +114,9 @@ def test_an_integer_too_long_for_python_is_invalid_toml_naming_the_file(tmp_path
 @pytest.fixture
 def no_simulation(monkeypatch):
     """Fail the test if the run gets as far as simulating."""
-    module = sys.modules["wmrdyn.engine.simulate"]
+    import importlib
+
+    module = importlib.import_module("wmrdyn.engine.simulate")  # `import wmrdyn` loads it on first use
 
     def refuse(*args, **kwargs):
         raise AssertionError("simulated although the run should have been refused first")
@@ -335,6 +337,25 @@ def test_a_signal_while_simulating_exits_cleanly(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert (proc.returncode, _said(err)) == (143, ["wmrdyn simulate: interrupted (SIGTERM)"])
     assert list(out.iterdir()) == []
+
+
+def test_a_signal_that_lands_in_a_finalizer_is_not_lost():
+    # Python reports an exception raised in a __del__ as "ignored" and goes on: the interrupt must still come
+    from wmrdyn.io.cli import Interrupted, _signals_raise
+
+    class Finalized:
+        def __del__(self):
+            signal.raise_signal(signal.SIGTERM)  # the handler runs here, inside the finalizer
+
+    reached = []
+    with pytest.raises(Interrupted) as caught:
+        with _signals_raise():
+            thing = Finalized()
+            del thing  # the handler's exception is swallowed by the finalizer...
+            end = time.monotonic() + 60
+            while time.monotonic() < end:  # ...and delivered again once it has returned
+                reached.append(1)
+    assert caught.value.signum == signal.SIGTERM and time.monotonic() < end
 
 
 def test_main_restores_the_signal_handlers(tmp_path):

@@ -8,21 +8,82 @@ SymPy): state equations, exact linearization, python-control and CasADi bridges,
 tracking.
 """
 
-from .model.body import CentroidAcceleration, RigidBody
-from .model.closed_form import constant_force_motion, torque_free_motion
-from .wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3, SkidSteer
-from .engine.inputs import InputTable
-from .engine.integrators import RK4, RK45, ROS2, Euler
-from .model.kinematics import body_to_world, body_to_world_rate, pose_rate, world_to_body_velocity
-from .wheeled.robot import WheeledRobot
-from .engine.simulate import simulate, simulate_batch
-from .model.spatial import SpatialRigidBody
-from .wheeled.steering import AckermannSteering, IndependentSteering
-from .engine.trajectory import BatchTrajectory, Trajectory
-from .wheeled.tyres import Coulomb, LinearTyre, MagicFormula
-from .wheeled.wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
-from .identification import Identification, identify
-from .io.sweep import sweep
+from typing import TYPE_CHECKING
+
+# The public names, each imported from its module when first used (PEP 562): ``import wmrdyn`` itself
+# loads nothing heavy, so that the ``wmrdyn`` command has its signal handlers in place before NumPy,
+# Numba and the models load (a Ctrl-C then is one line and exit 130, never a traceback).
+_SOURCES = {
+    "CentroidAcceleration": ".model.body",
+    "RigidBody": ".model.body",
+    "constant_force_motion": ".model.closed_form",
+    "torque_free_motion": ".model.closed_form",
+    "CarLike": ".wheeled.drives",
+    "DifferentialDrive": ".wheeled.drives",
+    "Mecanum": ".wheeled.drives",
+    "Omni3": ".wheeled.drives",
+    "SkidSteer": ".wheeled.drives",
+    "InputTable": ".engine.inputs",
+    "RK4": ".engine.integrators",
+    "RK45": ".engine.integrators",
+    "ROS2": ".engine.integrators",
+    "Euler": ".engine.integrators",
+    "body_to_world": ".model.kinematics",
+    "body_to_world_rate": ".model.kinematics",
+    "pose_rate": ".model.kinematics",
+    "world_to_body_velocity": ".model.kinematics",
+    "WheeledRobot": ".wheeled.robot",
+    "simulate": ".engine.simulate",
+    "simulate_batch": ".engine.simulate",
+    "SpatialRigidBody": ".model.spatial",
+    "AckermannSteering": ".wheeled.steering",
+    "IndependentSteering": ".wheeled.steering",
+    "BatchTrajectory": ".engine.trajectory",
+    "Trajectory": ".engine.trajectory",
+    "Coulomb": ".wheeled.tyres",
+    "LinearTyre": ".wheeled.tyres",
+    "MagicFormula": ".wheeled.tyres",
+    "CastorWheel": ".wheeled.wheels",
+    "FixedWheel": ".wheeled.wheels",
+    "SteerableWheel": ".wheeled.wheels",
+    "SwedishWheel": ".wheeled.wheels",
+    "Identification": ".identification",
+    "identify": ".identification",
+    "sweep": ".io.sweep",
+}
+
+if TYPE_CHECKING:  # for readers and type checkers: the same names, imported eagerly
+    from .model.body import CentroidAcceleration, RigidBody
+    from .model.closed_form import constant_force_motion, torque_free_motion
+    from .wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3, SkidSteer
+    from .engine.inputs import InputTable
+    from .engine.integrators import RK4, RK45, ROS2, Euler
+    from .model.kinematics import body_to_world, body_to_world_rate, pose_rate, world_to_body_velocity
+    from .wheeled.robot import WheeledRobot
+    from .engine.simulate import simulate, simulate_batch
+    from .model.spatial import SpatialRigidBody
+    from .wheeled.steering import AckermannSteering, IndependentSteering
+    from .engine.trajectory import BatchTrajectory, Trajectory
+    from .wheeled.tyres import Coulomb, LinearTyre, MagicFormula
+    from .wheeled.wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
+    from .identification import Identification, identify
+    from .io.sweep import sweep
+
+
+def __getattr__(name: str):
+    source = _SOURCES.get(name)
+    if source is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(source, __name__), name)
+    globals()[name] = value  # once: later lookups find it directly
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_SOURCES))
+
 
 __version__ = "0.1.0"
 

@@ -31,6 +31,10 @@ __all__ = [
     "as_float_array",
     "finite",
     "positive",
+    "bounded",
+    "bounded_size",
+    "LARGEST",
+    "SMALLEST",
     "vector",
     "frozen",
     "memory_limit",
@@ -41,6 +45,11 @@ __all__ = [
 
 MAX_STEPS = 2**53
 """The most time steps of one run: beyond it k dt is no longer exact, and no run could finish."""
+
+LARGEST = 1e12
+"""No physical parameter is larger in magnitude (SI units): the robot's, its ground's, a scenario's."""
+SMALLEST = 1e-12
+"""The sizes that the model divides by, or scales a force with, are at least this (SI units)."""
 
 _SHOW_CHARS = 100  # the longest value a message shows
 
@@ -199,6 +208,47 @@ def positive(name: str, value) -> np.ndarray:
     if not np.all(arr > 0):
         raise ValueError(f"{name}: expected a value > 0, got {_show(arr)}")
     return arr
+
+
+def bounded(name: str, value, unit: str = "") -> np.ndarray:
+    """``value`` as a finite float64 array whose entries are at most :data:`LARGEST` in magnitude.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name in messages.
+    value : array_like
+        The user's value.
+    unit : str
+        Its unit for the message, e.g. ``"m"`` (default: none).
+    """
+    arr = finite(name, value)
+    if np.any(np.abs(arr) > LARGEST):
+        raise ValueError(f"{name}: expected a value of magnitude at most {LARGEST:g}{_unit(unit)}, got {_show(arr)}")
+    return arr
+
+
+def bounded_size(name: str, value, unit: str = "") -> np.ndarray:
+    """``value`` as a float64 array whose entries are all from :data:`SMALLEST` to :data:`LARGEST`:
+    a positive size, stiffness or coefficient that the arithmetic divides by or scales with.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name in messages.
+    value : array_like
+        The user's value.
+    unit : str
+        Its unit for the message, e.g. ``"m/s"`` (default: none).
+    """
+    arr = positive(name, value)
+    if np.any(arr < SMALLEST) or np.any(arr > LARGEST):
+        raise ValueError(f"{name}: expected a value from {SMALLEST:g} to {LARGEST:g}{_unit(unit)}, got {_show(arr)}")
+    return arr
+
+
+def _unit(unit: str) -> str:
+    return f" {unit}" if unit else ""
 
 
 def vector(name: str, value, size: int, *, check_finite: bool = True) -> np.ndarray:

@@ -67,6 +67,7 @@ returning a degenerate body with meaningless standard errors.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
@@ -112,6 +113,11 @@ _NOISY_REGRESSOR = 0.1  # share of noise in the regressor (Identification.regres
 _MISFIT = 2.0  # residuals' mean square over the predicted one above which it warns
 _LARGE_STDERR = 0.3  # relative standard error of m, I_cz, I_B, I_s above which it warns
 _UNEVEN = 1e-3  # relative spread of the time steps above which a log is refused
+_MAX_HEADER_BYTES = 65536  # a CSV log's header line, read in at most this many bytes before anything else
+_MAX_COLUMNS = 1024  # and at most this many columns in it
+_UNIDENTIFIED = 4.0  # a column whose energy is within this many standard deviations of its noise's: refused
+_SLIP_SIGMAS = 6.0  # a no-slip row broken by more than this many times its noise (plus _SLIP_SHARE |xi|): refused
+_SLIP_SHARE = 1e-3
 _FORCE_COLUMNS = ("Fx", "Fy", "Mz")
 _VELOCITY_COLUMNS = ("u", "v", "r")
 _ROW_NAMES = ("F_x", "F_y", "M_z")
@@ -343,6 +349,9 @@ class _Log:
     xi: np.ndarray  # (T, 3)
     tau: np.ndarray  # (T, 3): F_x, F_y, M_z in B (a wheeled robot's B w + tau)
     source: str
+    csv: bool = False  # read from a CSV file: its fields are columns, its samples rows (counted from 1)
+    has_v: bool = True  # v was logged (a wheeled robot's CSV may leave it out: 0)
+    forces: str = "tau"  # the field(s) that gave tau, as the messages name them
 
 
 def _read_log(log, robot) -> _Log:
@@ -356,16 +365,37 @@ def _read_log(log, robot) -> _Log:
     raise TypeError(f"log: expected a Trajectory or the path of a CSV file, got {check._show(log)} ({type(log).__name__})")
 
 
-def _read_csv(path: Path, robot) -> _Log:
+def _read_header(path: Path) -> list[str]:
+    """The names in the first line of a CSV log, read in at most :data:`_MAX_HEADER_BYTES` bytes (a
+    header of megabytes is refused before it is read), UTF-8 with or without a byte-order mark."""
     try:
-        with open(path, encoding="utf-8") as fh:
-            header = [name.strip() for name in fh.readline().strip().split(",")]
+        with open(path, "rb") as fh:
+            first = fh.readline(_MAX_HEADER_BYTES + 1)
     except OSError as exc:
         raise ValueError(f"{path}: cannot read the log ({exc.strerror or exc})") from None
+    if len(first) > _MAX_HEADER_BYTES:
+        raise ValueError(f"{path}: the header line is longer than {_MAX_HEADER_BYTES} bytes (a log's header names at most "
+                         f"{_MAX_COLUMNS} columns, e.g. t,u,v,r,Fx,Fy,Mz): not a CSV log")  # fmt: skip
+    try:
+        text = first.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise ValueError(f"{path}: not a text file (expected a CSV log)") from None
+    header = [name.strip() for name in text.strip().split(",")]
+    if len(header) > _MAX_COLUMNS:
+        raise ValueError(f"{path}: {len(header)} columns in the header, more than a log has (at most {_MAX_COLUMNS})")
+    return header
+
+
+def _read_csv(path: Path, robot) -> _Log:
+    header = _read_header(path)
     where = {name: j for j, name in enumerate(header)}
     torques = sorted((n for n in header if n.startswith("wheel_torques_")), key=lambda n: int(n.rsplit("_", 1)[1]) if n.rsplit("_", 1)[1].isdigit() else -1)
+    used = {"t", *_VELOCITY_COLUMNS, *_FORCE_COLUMNS, *torques}
+    for name in header:  # the first name used twice: which column would be meant is not for us to guess
+        at = [j + 1 for j, other in enumerate(header) if other == name]
+        if name in used and len(at) > 1:
+            raise ValueError(f"{path}: column {name} appears {len(at)} times in the header (columns {', '.join(map(str, at[:5]))}); "
+                             "name each column once")  # fmt: skip
     if robot is None and torques:
         raise ValueError(f"{path}: it has wheel_torques columns, a wheeled robot's log: give robot= (its lateral "
                          "constraint forces are not in Fx, Fy, Mz, so the rigid body's equations do not hold)")
@@ -383,6 +413,8 @@ def _read_csv(path: Path, robot) -> _Log:
             table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     except ValueError as exc:
         raise ValueError(f"{path}: not a table of numbers ({check._clip(str(exc))})") from None
+    if table.shape[0] == 0:
+        raise ValueError(f"{path}: the file has a header ({len(header)} columns) but no rows: a log needs its samples, one a row")
     if table.shape[1] != len(header):
         raise ValueError(f"{path}: {len(header)} columns in the header but {table.shape[1]} in the rows")
 
@@ -397,21 +429,37 @@ def _read_csv(path: Path, robot) -> _Log:
         B = np.asarray(robot.input_matrix(), dtype=float)
         if w.shape[1] != B.shape[1]:
             raise ValueError(f"{path}: {w.shape[1]} wheel_torques columns, but the robot has {B.shape[1]} driven wheels")
-        _check_columns(path, {f"wheel_torques_{j}": w[:, j] for j in range(w.shape[1])}, col("t"))
+        _check_columns(path, {f"wheel_torques_{j}": w[:, j] for j in range(w.shape[1])}, col("t"), bounded=True)
         tau = w @ B.T
-    return _checked_log(col("t"), xi, tau, str(path), csv=True)
+        log = _checked_log(col("t"), xi, tau, str(path), csv=True, bound_forces=False)  # (the torques are bounded)
+        return dataclasses.replace(log, has_v="v" in where, forces="columns " + ", ".join(torques))
+    log = _checked_log(col("t"), xi, tau, str(path), csv=True)
+    return dataclasses.replace(log, has_v="v" in where, forces="columns Fx, Fy, Mz")
 
 
-def _check_columns(where, columns: Mapping[str, np.ndarray], t) -> None:
+def _check_columns(where, columns: Mapping[str, np.ndarray], t, bounded: bool = False) -> None:
     for name, values in columns.items():
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             k = int(bad[0])
             at = f" (t = {t[k]:.6g} s)" if np.isfinite(t[k]) else ""
             raise ValueError(f"{where}: column {name}: non-finite value {float(values[k])!r} in row {k + 1}{at}, {bad.size} such in all")
+        if bounded:
+            _check_bound(f"{where}: column {name}", values, t, "row", 1)
 
 
-def _checked_log(t, xi, tau, source: str, csv: bool = False) -> _Log:
+def _check_bound(label: str, values: np.ndarray, t, unit: str, first: int) -> None:
+    """A velocity or force beyond :data:`~wmrdyn._validate.LARGEST`, as the robot's parameters are bounded
+    (its squares and products would overflow the least squares)."""
+    big = np.flatnonzero(np.abs(values) > check.LARGEST)
+    if big.size:
+        k = int(big[0])
+        at = f" (t = {t[k]:.6g} s)" if np.isfinite(t[k]) else ""
+        raise ValueError(f"{label}: value {float(values[k]):.6g} in {unit} {k + first}{at} is out of bounds (expected a finite value "
+                         f"of magnitude at most {check.LARGEST:g}), {big.size} such in all")  # fmt: skip
+
+
+def _checked_log(t, xi, tau, source: str, csv: bool = False, bound_forces: bool = True) -> _Log:
     t = np.asarray(t, dtype=float)
     xi = np.asarray(xi, dtype=float)
     tau = np.asarray(tau, dtype=float)
@@ -425,6 +473,10 @@ def _checked_log(t, xi, tau, source: str, csv: bool = False) -> _Log:
         _check_columns(source, names, t)
     else:
         _check_fields(source, names, t)
+    forces = set(list(names)[4:])  # after t, u, v, r
+    for name, values in names.items():  # t itself may be large (a clock's time stamps); its steps are checked below
+        if name != "t" and (bound_forces or name not in forces):
+            _check_bound(f"{source}: column {name}" if csv else f"{source}.{name}", values, t, "row" if csv else "sample", 1 if csv else 0)
     if t.size >= 2:
         dt = np.diff(t)
         if np.any(dt <= 0):
@@ -436,7 +488,7 @@ def _checked_log(t, xi, tau, source: str, csv: bool = False) -> _Log:
                 f"{source}: {label}t: the samples are not evenly spaced (steps from {dt.min():.6g} to {dt.max():.6g} s); "
                 "the Savitzky-Golay filters need a uniform grid: resample the log"
             )
-    return _Log(t=t, xi=xi, tau=tau, source=source)
+    return _Log(t=t, xi=xi, tau=tau, source=source, csv=csv)
 
 
 def _check_fields(source, fields, t) -> None:
@@ -641,11 +693,11 @@ def _noise_variance(x: np.ndarray) -> np.ndarray:
 def _known_values(mass, wheel_spin_inertia, eqs: _Equations) -> dict[int, float]:
     known = {}
     if mass is not None:
-        known[0] = float(check.positive("mass", mass))
+        known[0] = float(check.bounded_size("mass", mass, "kg"))
     if wheel_spin_inertia is not None:
         if eqs.spin is None:
             raise ValueError("wheel_spin_inertia: a rigid body has no wheels; give robot= for a wheeled robot's log")
-        value = float(check.finite("wheel_spin_inertia", wheel_spin_inertia))
+        value = float(check.bounded("wheel_spin_inertia", wheel_spin_inertia, "kg m^2"))
         if value < 0:
             raise ValueError(f"wheel_spin_inertia: expected a value >= 0, got {value!r}")
         known[len(THETA)] = value
@@ -698,9 +750,13 @@ def identify(log, *, window=None, polyorder: int = DEFAULT_POLYORDER, robot=None
     Raises
     ------
     ValueError
-        Naming the field: a log too short for the window, a missing column, a non-finite value,
-        uneven times, an input that does not excite the robot (the regressor's rank falls short: the
-        message says which parameters are not determined), or an estimate that is not a physical
+        Naming the field: a log too short for the window, a missing column or one named twice, a
+        header over 64 KiB or 1024 columns, a file with no rows, a non-finite value or one over 1e12,
+        uneven times, a known mass outside 1e-12 to 1e12 kg, a wheeled robot's log that breaks its
+        no-slip constraints by more than its noise allows, forces that are zero throughout, an input
+        that does not excite the robot (the regressor's rank falls short: the message says which
+        parameters are not determined; or a parameter's column carries no more than its noise: the
+        message names it and the motion that would excite it), or an estimate that is not a physical
         body (m <= 0 or I_cz <= 0, or I_s < 0).
 
     Warns
@@ -730,12 +786,14 @@ def identify(log, *, window=None, polyorder: int = DEFAULT_POLYORDER, robot=None
             f"Savitzky-Golay window of {w} samples ({w * dt:.6g} s, window = {window if window is not None else DEFAULT_WINDOW!r}); "
             "give a longer log or a shorter window"
         )
+    if robot is not None:
+        _check_rolling(data, robot)
     _check_excitation(data, eqs)
     return _estimate(data, eqs, w, polyorder, dt, known)
 
 
 def _check_excitation(data: _Log, eqs: _Equations) -> None:
-    """A log whose velocity never changes determines no inertia: say so in the log's words."""
+    """A log whose velocity never changes, or that no force moves, determines no inertia: say so in the log's words."""
     xi = data.xi @ eqs.project  # the admissible velocity components
     if np.all(np.ptp(xi, axis=0) == 0):
         what = "constant" if np.all(np.ptp(data.tau, axis=0) == 0) else "varying"
@@ -743,6 +801,48 @@ def _check_excitation(data: _Log, eqs: _Equations) -> None:
             f"{data.source}: velocity: constant throughout (the input tau is {what}): nothing accelerates, so the log "
             "determines no inertia; log a motion under a varying input (e.g. a sum of sinusoids on each of F_x, F_y, M_z)"
         )
+    if not np.any(data.tau @ eqs.project):
+        along = "" if eqs.spin is None or np.any(data.tau) else " along the directions the robot can move (the rest the wheels hold)"
+        raise ValueError(
+            f"{data.source}: {data.forces}: zero throughout{along}, while the velocity changes: no force excites the robot, so "
+            "the log determines no inertia (zero parameters fit it exactly); log the forces that moved it (F_x, F_y, M_z "
+            "in B, or the wheel torques)"
+        )
+
+
+def _check_rolling(data: _Log, robot) -> None:
+    """A wheeled robot's log must roll without slipping, A xi = 0 (as :func:`~wmrdyn.engine.simulate.simulate`
+    refuses an initial velocity that breaks it), to within the log's noise: else its velocities are not the
+    robot's (a rigid body's log, one of the wrong robot, or wheels that slide), and the projected equations
+    would fit them all the same."""
+    if not data.has_v or not robot.n_constraints:  # v not logged (0): what A xi would say is not in the log
+        return
+    A = np.asarray(robot.constraint_matrix(), dtype=float)  # (n_c, 3): the no-slip rows of the fixed wheels
+    with np.errstate(all="ignore"):
+        residual = data.xi @ A.T  # (T, n_c): each constrained wheel's sideways speed [m/s]
+        noise = np.sqrt(_noise_variance(data.xi) @ (A**2).T)  # (n_c,): the rows' noise, from the channels'
+        scale = np.maximum(1.0, np.max(np.abs(data.xi), axis=-1))
+        tol = _SLIP_SIGMAS * noise[None, :] + _SLIP_SHARE * scale[:, None]
+        excess = np.abs(residual) / tol
+    broken = np.any(excess > 1, axis=-1)
+    if not np.any(broken):
+        return
+    k, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
+    rows = np.flatnonzero(excess[k] > 1)
+    wheels = ", ".join(robot._wheel_label(robot.constrained_wheels[i]) for i in rows[:4]) + (f" and {rows.size - 4} more" if rows.size > 4 else "")
+    plural = "s" if rows.size > 1 else ""
+    slips = ", ".join(f"{residual[k, i]:.3g}" for i in rows[:4])
+    field, where = ("columns u, v, r", f"row {k + 1}") if data.csv else (f"{data.source}.velocity", f"sample {k}")
+    S = np.asarray(robot.mobility_matrix(), dtype=float)
+    nearest = [round(float(v), 6) + 0.0 for v in S @ (S.T @ data.xi[k])]
+    source = f"{data.source}: " if data.csv else ""
+    raise ValueError(
+        f"{source}{field}: the velocity ({', '.join(f'{v:.6g}' for v in data.xi[k])}) in {where} (t = {data.t[k]:.6g} s) breaks "
+        f"the no-slip constraint{plural} of {wheels}: n . v_p = {slips} m/s, more than the log's noise allows ({tol[k, j]:.2g} "
+        f"m/s: {_SLIP_SIGMAS:g} sigma + {_SLIP_SHARE:g} |xi|), the largest violation among the {int(np.sum(broken))} of "
+        f"{data.t.size} samples that break it (the wheel{plural} would slide sideways; the nearest admissible velocity is "
+        f"{nearest}): not a log of this robot rolling without slipping (a rigid body's log is identified without robot=)"
+    )
 
 
 def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dict[int, float]) -> Identification:
@@ -779,6 +879,7 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
     cond, null = _conditioning(A[:, free])
     if cond > _RANK_DEFICIENT:
         _refuse_rank(data, eqs, cond, [names[i] for i in free], null)
+    _check_identifiable(data, names, free, Y, Jx, Jd, S, c0, c1)
 
     def solve(Hm, gv):
         th = np.zeros(P)
@@ -806,8 +907,7 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
     # the leading second-order term: q_a = sum_k delta1_k^T P_a delta1_k, delta1 the derivative noise
     Pq = np.einsum("cra,rd->acd", Jd[:, :, free], Dm)
     Pq = 0.5 * (Pq + np.swapaxes(Pq, 1, 2))
-    lags = np.arange(-(w - 1), w)
-    L = float(np.sum((K - np.abs(lags)) * np.correlate(c1, c1, "full") ** 2))
+    L = _lag_sum(c1, K)
     M2 = 2.0 * L * np.einsum("acd,d,bde,e->ab", Pq, S, Pq, S)
     Hi = np.linalg.inv(Hc[np.ix_(free, free)])
     cov1, cov2 = Hi @ M1 @ Hi, Hi @ M2 @ Hi
@@ -826,13 +926,14 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
     worst = int(np.argmax(ratio))
     misfit = (float(ratio[worst]), eqs.rows[worst])
 
-    values, grad = _derived(theta, eqs)
+    with np.errstate(all="ignore"):  # m = 0 gives NaN here: refused just below, with the estimate
+        values, grad = _derived(theta, eqs)
+    params = {name: float(v) for name, v in values.items()}
+    _check_physical(data, eqs, params, theta, names, known)
     var = np.einsum("ia,ab,ib->i", grad, covariance, grad)
     stderr = np.sqrt(np.maximum(var, 0.0))
     order = tuple(values)
-    params = dict(zip(order, (float(v) for v in values.values())))
     errs = dict(zip(order, (float(s) for s in stderr)))
-    _check_physical(data, eqs, params, theta, names, known)
 
     body = RigidBody(params["mass"], params["inertia"], (params["x_bc"], params["y_bc"]))
     known_named = {("mass" if i == 0 else "wheel_spin_inertia"): v for i, v in known.items()}
@@ -877,6 +978,76 @@ def _conditioning(A: np.ndarray) -> tuple[float, np.ndarray]:
         return math.inf, null / np.linalg.norm(null)
     _, s, Vt = np.linalg.svd(A / norms, full_matrices=False)
     return (float(s[0] / s[-1]) if s[-1] > 0 else math.inf), Vt[-1]
+
+
+def _lag_sum(c1: np.ndarray, K: int) -> float:
+    """L = sum over lags j of (K - |j|) (c1 * c1)_j^2: Var(sum_k delta_k^2) = 2 L sigma^4 for the derivative noise delta."""
+    lags = np.arange(-(c1.size - 1), c1.size)
+    return float(np.sum((K - np.abs(lags)) * np.correlate(c1, c1, "full") ** 2))
+
+
+# what each parameter's column of the regressor is made of, and the motion that excites it
+_COLUMNS = {
+    "m": ("the mass m", "u_dot - r v, v_dot + r u", "the log has no linear acceleration: speed the robot up and slow it down "
+          "(a varying F_x or F_y), or give mass= (weighed)"),
+    "m_x_bc": ("m x_bc (the centroid's x)", "-r^2, r_dot, v_dot + r u", "the log has no yaw motion to show the centroid: turn the "
+               "robot at a varying rate (a varying M_z) while it accelerates"),
+    "m_y_bc": ("m y_bc (the centroid's y)", "-r_dot, -r^2, -(u_dot - r v)", "the log has no yaw motion to show the centroid: turn "
+               "the robot at a varying rate (a varying M_z) while it accelerates"),
+    "I_B": ("I_B (the yaw inertia about B)", "r_dot", "the log has no yaw acceleration: turn the robot, at a varying rate "
+            "(a varying M_z, or the wheels driven apart)"),
+    "I_s": ("I_s (the wheels' spin inertia)", "H^T H xi_dot", "the wheels' spin never accelerates: speed the robot up and slow it "
+            "down, or give wheel_spin_inertia="),
+}  # fmt: skip
+
+
+def _column_evidence(Y, Jx, Jd, S, c0, c1, a: int, T: int, smooth: bool = True) -> tuple[float, float, float]:
+    """What column a of the regressor carries against its noise: (its energy, the energy the velocity noise
+    alone would put there, the standard deviation of the latter).
+
+    The column, averaged over one window (``smooth``: the signal the filters follow is slow against the
+    window, while most of the derivative noise is fast), has the energy sum_k sum_r col_kr^2. Noise alone
+    (a column that carries no signal) gives it the mean K' |g1|^2 tr(M_a S) + |g0|^2 sum_k,c S_c |Jx_kca|^2
+    (g1, g0 the derivative and value filters followed by the average, M_a = sum_r Jd_ra Jd_ra^T) and the
+    variance of a sum of squares of filtered Gaussian noise, 2 L tr((M_a S)^2) (L from g1's
+    autocorrelation), plus the error of the noise estimate itself (fourth differences: 2 x 2.63 / T in
+    relative variance).
+    """
+    K = Y.shape[0]
+    w = c1.size
+    box = np.full(w if smooth else 1, 1.0 / (w if smooth else 1))
+    g1, g0 = np.convolve(box, c1), np.convolve(box, c0)
+    col = Y[:, :, a]
+    if smooth:
+        csum = np.cumsum(np.vstack([np.zeros((1, col.shape[1])), col]), axis=0)
+        col = (csum[w:] - csum[:-w]) / w
+    n = col.shape[0]
+    M = np.einsum("cr,dr->cd", Jd[:, :, a], Jd[:, :, a])
+    MS = M * S[None, :]
+    mean = n * float(g1 @ g1) * float(np.trace(MS)) + float(g0 @ g0) * float(np.einsum("c,kcr->", S, Jx[:, :, :, a] ** 2)) * n / K
+    lags = np.arange(-(g1.size - 1), g1.size)
+    L = float(np.sum(np.maximum(n - np.abs(lags), 0) * np.correlate(g1, g1, "full") ** 2))
+    spread = math.sqrt(2.0 * L * float(np.trace(MS @ MS)) + mean * mean * 2 * 2.63 / max(T - 4, 1))
+    return float(np.sum(col**2)), mean, spread
+
+
+def _check_identifiable(data: _Log, names, free, Y, Jx, Jd, S, c0, c1) -> None:
+    """Refuse a parameter whose column of the regressor carries no more than its noise (see
+    :func:`_column_evidence`): the condition number misses it, since a column of noise is nearly
+    orthogonal to the others. A column whose energy is within :data:`_UNIDENTIFIED` standard
+    deviations of what the noise alone gives is not identified by the log: named, with the motion that
+    would excite it. (A column of zeros is the rank check's; a noise-free log's columns are all signal.)
+    """
+    for a in free:
+        energy, noise, spread = _column_evidence(Y, Jx, Jd, S, c0, c1, a, data.t.size)
+        if not energy > 0 or spread == 0 or energy - noise > _UNIDENTIFIED * spread:
+            continue
+        word, column, motion = _COLUMNS[names[a]]
+        raise ValueError(
+            f"{data.source}: {names[a]}: the log cannot identify {word}: its column of the regressor ({column}) carries no more "
+            f"than the velocity noise puts there (energy {energy / noise:.3g} times the noise's, within {_UNIDENTIFIED:g} standard "
+            f"deviations of it); {motion}"
+        )
 
 
 def _refuse_rank(data: _Log, eqs: _Equations, cond: float, names: list[str], null: np.ndarray) -> None:
@@ -930,6 +1101,7 @@ def _check_physical(data: _Log, eqs: _Equations, params, theta, names, known) ->
             f"{data.source}: tau: the least-squares estimate is not a physical body ({'; '.join(bad)}, from theta: {shown}); "
             "the constrained optimum would lie where no body exists (m = 0 or I_cz = 0): the log does not determine the "
             "parameters (too little excitation, too much noise, or forces the model lacks)"
+            + (f"; the mass is given (m = {params['mass']:.6g} kg): check mass=" if 0 in known else "")
         )
     if "wheel_spin_inertia" in params and params["wheel_spin_inertia"] < 0:
         I_s = params["wheel_spin_inertia"]

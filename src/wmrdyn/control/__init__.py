@@ -20,7 +20,9 @@ bridges to python-control and CasADi, and controllers that run inside the compil
   drive with an offset centroid on a reference path (after Kanayama et al. 1990 and Fierro and Lewis
   1997), and :class:`VelocityPID`, a PID on the body velocity whose integral and derivative filter are
   states the engine integrates with the robot's, each given to ``simulate``/``simulate_batch`` as
-  their input and run inside the kernels;
+  their input and run inside the kernels; a model on a tyre law is designed on its ideal-rolling
+  counterpart, :func:`ideal_rolling` (a skid-steer's: its equivalent differential drive), and drives
+  the plant that slips;
 - :class:`Line`, :class:`Circle`, :class:`FigureEight`, :class:`TableReference`
   (:mod:`wmrdyn.control.references`): the reference motions they follow.
 
@@ -30,10 +32,10 @@ and ``docs/controllers.md``.
 """
 
 from .bridges import parameters, to_casadi, to_nlsys
-from .controllers import ComputedTorque, Tracking, VelocityPID
+from .controllers import ComputedTorque, Tracking, VelocityPID, ideal_rolling
 from .linearization import discretize, linearize
 from .references import Circle, FigureEight, Line, TableReference
 from .state_space import StateEquations, state_equations
 
 __all__ = ["linearize", "discretize", "state_equations", "StateEquations", "to_nlsys", "to_casadi", "parameters",
-           "ComputedTorque", "Tracking", "VelocityPID", "Line", "Circle", "FigureEight", "TableReference"]
+           "ComputedTorque", "Tracking", "VelocityPID", "ideal_rolling", "Line", "Circle", "FigureEight", "TableReference"]

@@ -136,7 +136,7 @@ def to_nlsys(model, *, outputs="state", name=None):
         the pose and body velocity (x, y, psi, u, v, r) of the model's ``observe`` (for a fixed layout,
         xi = S z rather than the mobility coordinates z).
     name : str, optional
-        The system's name in python-control (default: python-control's).
+        The system's name in python-control, a non-empty string (default: python-control's).
 
     Returns
     -------
@@ -149,7 +149,11 @@ def to_nlsys(model, *, outputs="state", name=None):
         Without python-control (``pip install wmrdyn[control]``).
     """
     ct = _require("control", "wmrdyn.control.to_nlsys")
-    if outputs not in _OUTPUTS:
+    if name is not None and not isinstance(name, str):
+        raise TypeError(f"name: expected a string (the system's name in python-control) or None, got {check._show(name)} ({type(name).__name__})")
+    if name is not None and not name.strip():
+        raise ValueError(f"name: expected a non-empty name, got {name!r}")
+    if not isinstance(outputs, str) or outputs not in _OUTPUTS:
         raise ValueError(f"outputs: expected one of {list(_OUTPUTS)}, got {check._show(outputs)}")
     eq = state_equations(model)
     _one_robot(eq, "to_nlsys")

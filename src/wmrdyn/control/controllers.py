@@ -21,6 +21,12 @@ with K = I for a RigidBody (tau = f) and K = (S^T B)^+ S^T for a WheeledRobot (S
 B its input matrix): the wheel torques whose generalized force matches f along the admissible motions.
 On the exact model this is feedback linearization: xi_dot = xi_dot_d along the admissible motions.
 
+A model on a tyre law (``ground=...``) is designed on its ideal-rolling counterpart,
+:func:`ideal_rolling` (the same robot without its ground; a skid-steer's equivalent differential
+drive), kept as the controller's ``design_model`` and named in its repr: the law's D_w, n(xi) and K are
+the counterpart's, and it drives the plant on tyres, whose pose and body velocity (its lateral slip
+velocity included) it observes from the plant's state.
+
 - :class:`ComputedTorque`: the pose follows the reference with the linear error dynamics
   e'' + K_d e' + K_p e = 0 (e = eta_r - eta in I, the heading error wrapped to (-pi, pi]), for a body
   whose every velocity is admissible (a RigidBody, a mecanum or omni platform).
@@ -35,15 +41,58 @@ On the exact model this is feedback linearization: xi_dot = xi_dot_d along the a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from .. import _validate as check
+from ..model.body import RigidBody
+from ..wheeled.robot import WheeledRobot
 from . import laws
 from .references import Reference
 
-__all__ = ["ComputedTorque", "Tracking", "VelocityPID", "model_terms"]
+__all__ = ["ComputedTorque", "Tracking", "VelocityPID", "model_terms", "ideal_rolling"]
+
+
+def ideal_rolling(model):
+    """The ideal-rolling counterpart of ``model``: the model a controller is designed on.
+
+    A RigidBody, and a WheeledRobot on ideal rolling (``ground=None``), are their own counterpart. A
+    WheeledRobot on a tyre law (``ground=...``) gives the same robot without its ground: the same
+    chassis, wheels and linkage (a preset as the same preset, with the same arguments), whose wheels
+    roll without slipping. A :class:`~wmrdyn.SkidSteer` has none (on ideal rolling its four fixed wheels
+    allow straight motion alone): it gives its equivalent :class:`~wmrdyn.DifferentialDrive`, with
+    the same chassis, wheel radius R and half track b, its two wheels each carrying one side's pair
+    (twice the wheel mass, spin and yaw inertia) at (0, +-b), and the pairs' moment of inertia about
+    the axle's normal, 4 m_w a^2 (a the half length), added to the chassis' inertia. Its D_w, n(xi)
+    (along xi = (u, 0, r)) and input matrix B equal the skid-steer's own: only the kinematics differ
+    (the differential drive turns without the lateral slip a skid-steer turns by).
+
+    Parameters
+    ----------
+    model : RigidBody or WheeledRobot
+        One robot, or a batch (parameters of shape (N,)).
+
+    Returns
+    -------
+    RigidBody or WheeledRobot
+        ``model`` itself where it is on ideal rolling, else its counterpart.
+
+    Raises
+    ------
+    TypeError
+        For an object that is neither a RigidBody nor a WheeledRobot (naming ``model``).
+    ValueError
+        For a robot on a tyre law whose wheels cannot move on ideal rolling (naming ``model``).
+    """
+    if isinstance(model, RigidBody):
+        return model
+    if not isinstance(model, WheeledRobot):
+        raise TypeError(f"model: expected a RigidBody or a WheeledRobot, got {check._show(model)}")
+    try:
+        return model.ideal_rolling()  # each robot knows its counterpart (a preset its own arguments)
+    except ValueError as exc:
+        raise ValueError(f"model: {check._clip(repr(model))} has no ideal-rolling counterpart to design a controller on: {exc}") from None
 
 
 def model_terms(model) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
@@ -75,7 +124,8 @@ def model_terms(model) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
 
 
 def _gains(name: str, value, size: int) -> np.ndarray:
-    g = np.broadcast_to(check.positive(name, value), (size,)) if np.ndim(value) == 0 else check.positive(name, value)
+    g = check.bounded(name, check.positive(name, value))  # at most 1e12, as a scenario's: a gain of 1e308 overflows the law
+    g = np.broadcast_to(g, (size,)) if g.ndim == 0 else g
     if g.shape != (size,):
         raise ValueError(f"{name}: expected one gain > 0 or {size}, got shape {g.shape}")
     return np.array(g, dtype=float)
@@ -87,6 +137,13 @@ class _Controller:
 
     input_name: str = field(init=False)
     size: int = field(init=False)
+    design_model: object = field(init=False)
+
+    def __repr__(self) -> str:
+        shown = ", ".join(f"{f.name}={getattr(self, f.name)!r}" for f in fields(self) if f.init)
+        if self.design_model is self.model:
+            return f"{type(self).__name__}({shown})"
+        return f"{type(self).__name__}({shown}; designed on its ideal-rolling counterpart {self.design_model!r})"
 
     def as_law(self):
         """(law, row): the function of :mod:`wmrdyn.control.laws` that the kernels call and this
@@ -127,13 +184,31 @@ class _Controller:
         return cached
 
     def _evaluate(self, t, pose, velocity, z) -> np.ndarray:
+        t = check.finite("t", t)
+        if t.ndim:
+            raise ValueError(f"t: expected one time [s], got shape {t.shape}")
+        arguments = {"pose": pose, "velocity": velocity, "z": z}
+        sizes = {"pose": 3, "velocity": 3, "z": self.n_states}
+        for name, value in arguments.items():
+            arr = check.finite(name, value)
+            if arr.shape != (sizes[name],):
+                raise ValueError(f"{name}: expected shape ({sizes[name]},), got shape {arr.shape}")
+            arguments[name] = arr
         out = np.empty(self.size + self.n_states)
-        self._law(float(t), np.asarray(pose, dtype=float), np.asarray(velocity, dtype=float), np.asarray(z, dtype=float), self._row, out)
+        with np.errstate(all="ignore"):
+            self._law(float(t), arguments["pose"], arguments["velocity"], arguments["z"], self._row, out)
+        if not np.all(np.isfinite(out)):
+            shown = ", ".join(f"{k} = {check._show(v)}" for k, v in arguments.items() if k != "z" or v.size)
+            raise FloatingPointError(f"{type(self).__name__}: the law's output is not finite (inf or nan) at t = {float(t)!r}, {shown}")
         return out
 
     def __call__(self, t, pose, velocity) -> np.ndarray:
         """The law in Python: the input [N m or N, N, N m] at time t [s], pose (x, y, psi) in I and xi in B."""
         return self._evaluate(t, pose, velocity, np.zeros(0))
+
+    def _design(self) -> None:
+        """The model the law is designed on (:func:`ideal_rolling` of ``model``), as ``design_model``."""
+        object.__setattr__(self, "design_model", ideal_rolling(self.model))
 
     def _terms(self, model):
         D, Q, K, name = model_terms(model)
@@ -163,12 +238,17 @@ class _FollowsPath:
         pose : array_like, shape (..., K, 3)
             The robot's (x [m], y [m], psi [rad]) in I at those times.
         """
-        x, y = self.reference.at(np.asarray(t, dtype=float))[:2]
-        pose = np.asarray(pose, dtype=float)
+        t = check.finite("t", t)
+        if t.ndim > 1:
+            raise ValueError(f"t: expected times of shape (K,), got shape {t.shape}")
+        pose = check.vector("pose", pose, 3)
+        if t.ndim == 1 and (pose.ndim < 2 or pose.shape[-2] != t.shape[0]):
+            raise ValueError(f"pose: expected shape (..., {t.shape[0]}, 3), one pose at each of the {t.shape[0]} times of t, got shape {pose.shape}")
+        x, y = self.reference.at(t)[:2]
         return np.hypot(pose[..., 0] - x, pose[..., 1] - y)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class ComputedTorque(_FollowsPath, _Controller):
     """Computed torque on the pose: xi_dot_d = J(psi)^T (eta_r'' + K_d e' + K_p e - J_dot xi), input = K (D_w xi_dot_d + n(xi)).
 
@@ -178,6 +258,7 @@ class ComputedTorque(_FollowsPath, _Controller):
         The controller's model of one robot (it may differ from the plant's): a RigidBody (the output is
         tau [N, N, N m] in B) or a wheeled robot whose every velocity is admissible (mecanum, omni: the
         output is its wheel torques [N m]).
+        On a tyre law: its ideal-rolling counterpart (:func:`ideal_rolling`, ``design_model``).
     reference : Reference
         The path of B's origin in I; the heading follows its tangent.
     kp, kd : float or array_like (3,)
@@ -190,18 +271,19 @@ class ComputedTorque(_FollowsPath, _Controller):
     kd: object = 4.0
 
     def __post_init__(self):
+        self._design()
         if not isinstance(self.reference, Reference):
             raise TypeError(f"reference: expected a Line, Circle, FigureEight or TableReference, got {check._show(self.reference)}")
         object.__setattr__(self, "kp", _gains("kp", self.kp, 3))
         object.__setattr__(self, "kd", _gains("kd", self.kd, 3))
-        D, Q, K = self._terms(self.model)
-        if hasattr(self.model, "mobility_matrix") and np.asarray(self.model.mobility_matrix()).shape[-1] != 3:
+        D, Q, K = self._terms(self.design_model)
+        if isinstance(self.design_model, WheeledRobot) and np.asarray(self.design_model.mobility_matrix()).shape[-1] != 3:
             raise ValueError("model: computed torque on the pose needs every velocity admissible (mecanum, omni, a RigidBody); "
                              "for a differential drive use wmrdyn.control.Tracking")  # fmt: skip
         self._set_law(laws.computed_torque, laws.pack_terms(D, Q, K), self.kp, self.kd, laws.pack_reference(self.reference))
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class Tracking(_FollowsPath, _Controller):
     """Trajectory tracking for a differential drive with an offset centroid (Kanayama et al. 1990, with the
     velocity loop on the dynamics of Fierro and Lewis 1997).
@@ -222,7 +304,9 @@ class Tracking(_FollowsPath, _Controller):
     ----------
     model : WheeledRobot
         The controller's model of the robot: fixed wheels whose admissible velocities are xi = (u, 0, r)
-        (a differential drive, B on the axle), possibly with its centroid off the axle.
+        (a differential drive, B on the axle), possibly with its centroid off the axle. On a tyre law:
+        its ideal-rolling counterpart (:func:`ideal_rolling`, ``design_model``; a skid-steer's
+        equivalent differential drive).
     reference : Reference
         The path of B's origin in I.
     k : array_like (3,)
@@ -237,22 +321,24 @@ class Tracking(_FollowsPath, _Controller):
     kv: float = 10.0
 
     def __post_init__(self):
+        self._design()
         if not isinstance(self.reference, Reference):
             raise TypeError(f"reference: expected a Line, Circle, FigureEight or TableReference, got {check._show(self.reference)}")
-        if not hasattr(self.model, "mobility_matrix"):
+        if not isinstance(self.design_model, WheeledRobot):
             raise TypeError(f"model: tracking takes a differential drive (a WheeledRobot), got {check._show(self.model)}")
         object.__setattr__(self, "k", _gains("k", self.k, 3))
         object.__setattr__(self, "kv", float(_gains("kv", self.kv, 1)[0]))
-        S = np.asarray(self.model.mobility_matrix(), dtype=float)
+        S = np.asarray(self.design_model.mobility_matrix(), dtype=float)
         if S.shape != (3, 2) or np.max(np.abs(S[1])) > 1e-12:
             raise ValueError("model: tracking needs the admissible velocities xi = (u, 0, r) of a differential drive "
                              f"(B on the axle), got a mobility matrix of shape {S.shape} with rows {np.round(S, 6).tolist()}")  # fmt: skip
-        D, Q, K = self._terms(self.model)
+        D, Q, K = self._terms(self.design_model)
         self._set_law(laws.tracking, laws.pack_terms(D, Q, K), self.k, [self.kv], laws.pack_reference(self.reference))
 
 
 def _nonnegative_gains(name: str, value, size: int) -> np.ndarray:
-    g = np.array(np.broadcast_to(check.finite(name, value), (size,)) if np.ndim(value) == 0 else check.finite(name, value), dtype=float)
+    g = check.bounded(name, value)
+    g = np.array(np.broadcast_to(g, (size,)) if g.ndim == 0 else g, dtype=float)
     if g.shape != (size,):
         raise ValueError(f"{name}: expected one gain >= 0 or {size}, got shape {g.shape}")
     if np.any(g < 0):
@@ -260,7 +346,7 @@ def _nonnegative_gains(name: str, value, size: int) -> np.ndarray:
     return g
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class VelocityPID(_Controller):
     """A PID law on the body velocity (PI, PD or P with the gains left at 0), with its own states.
 
@@ -284,6 +370,7 @@ class VelocityPID(_Controller):
     model : RigidBody or WheeledRobot
         The controller's model of one robot, for the map K (and the feedforward): a RigidBody (the
         output is tau [N, N, N m] in B) or a wheeled robot on fixed wheels (its wheel torques [N m]).
+        On a tyre law: its ideal-rolling counterpart (:func:`ideal_rolling`, ``design_model``).
     reference : Reference or array_like (3,)
         The velocity to follow: a constant xi_r = (u_r [m/s], v_r [m/s], r_r [rad/s]) in B, or a reference
         path (:mod:`wmrdyn.control.references`), whose speed and turn rate give xi_r(t) = (|p_r'|, 0,
@@ -314,6 +401,7 @@ class VelocityPID(_Controller):
     initial: object = None
 
     def __post_init__(self):
+        self._design()
         if isinstance(self.reference, Reference):
             xi_r = None
         else:
@@ -325,13 +413,14 @@ class VelocityPID(_Controller):
             object.__setattr__(self, name, _nonnegative_gains(name, getattr(self, name), 3))
         if not (np.any(self.kp > 0) or np.any(self.ki > 0) or np.any(self.kd > 0)):
             raise ValueError("kp, ki, kd: every gain is 0, the law would do nothing")
-        wf = float(check.positive("derivative_bandwidth", self.derivative_bandwidth))
+        wf = check.bounded_size("derivative_bandwidth", self.derivative_bandwidth, "rad/s")
+        if wf.ndim != 0:
+            raise ValueError(f"derivative_bandwidth: expected one number [rad/s], got shape {wf.shape}")
+        wf = float(wf)
         object.__setattr__(self, "derivative_bandwidth", wf)
         if not isinstance(self.feedforward, (bool, np.bool_)):
             raise TypeError(f"feedforward: expected True or False, got {check._show(self.feedforward)}")
-        if hasattr(self.model, "mobility_matrix") and not hasattr(self.model, "input_matrix"):
-            raise TypeError(f"model: expected a RigidBody or a WheeledRobot, got {check._show(self.model)}")
-        D, Q, K = self._terms(self.model)
+        D, Q, K = self._terms(self.design_model)
         xi_c = np.zeros(3) if xi_r is None else xi_r
         flags = [wf, float(self.feedforward), float(np.any(self.ki > 0)), float(np.any(self.kd > 0))]
         ref = laws.pack_reference(self.reference if xi_r is None else None)

@@ -84,12 +84,33 @@ def linearize(model, pose=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0), tau=None, *
     for name in given:
         if name not in input_names and name not in initial_names:
             raise _refusal(eq, name, given[name])
+    _check_batch(eq, dict(pose=pose, velocity=velocity, **given))
     x = eq.state(pose, velocity, **{k: v for k, v in given.items() if k in initial_names})
     u = eq.input(**{k: v for k, v in given.items() if k in input_names})
     A, B = eq.jacobians(x, u)
     if dt is not None:
         return discretize(A, B, dt)
     return A, B
+
+
+def _check_batch(eq, values: dict) -> None:
+    """A ValueError naming the operating point's arguments whose batch shapes do not broadcast, with
+    each other or with the model's batch of robots."""
+    sizes = {"pose": 3, "velocity": 3, **dict(eq.groups), **dict(eq.initial)}
+    arrays = {name: check.vector(name, value, sizes[name]) for name, value in values.items()}
+    shapes = {name: arr.shape[:-1] for name, arr in arrays.items()}
+    for name, shape in shapes.items():
+        try:
+            np.broadcast_shapes(shape, eq.batch_shape)
+        except ValueError:
+            raise ValueError(f"{name}: batch shape {shape} (an array of shape {arrays[name].shape}) does not broadcast with "
+                             f"the model's batch of {eq.batch_shape[0] if len(eq.batch_shape) == 1 else eq.batch_shape} robots "
+                             f"(give shape (..., {sizes[name]}) whose batch broadcasts with {eq.batch_shape})") from None  # fmt: skip
+    try:
+        np.broadcast_shapes(*shapes.values())
+    except ValueError:
+        shown = ", ".join(f"{name} {arrays[name].shape}" for name in shapes if shapes[name])
+        raise ValueError(f"{', '.join(n for n in shapes if shapes[n])}: batch shapes do not broadcast ({shown})") from None
 
 
 def discretize(A, B, dt):
@@ -131,5 +152,18 @@ def discretize(A, B, dt):
     M = np.zeros(batch + (n + m, n + m))
     M[..., :n, :n] = A
     M[..., :n, n:] = B
-    E = expm(M * np.asarray(h)[..., None, None])
+    with np.errstate(all="ignore"):
+        M = M * np.asarray(h)[..., None, None]
+        E = expm(M) if np.all(np.isfinite(M)) else np.full(M.shape, np.nan)
+    if not np.all(np.isfinite(E)):
+        # e^(|A| dt) overflows float64 past |A| dt ~ 709, and B_d's dt^2 A B / 2 ... terms where A is nilpotent
+        ok = np.isfinite(E).all(axis=(-2, -1))
+        bad = tuple(int(i) for i in np.unravel_index(int(np.argmin(ok)), batch)) if batch else ()
+        where = f" (batch entry {bad})" if batch else ""
+        step = float(np.broadcast_to(h, batch)[bad]) if batch else float(h)
+        a_max = float(np.max(np.abs(np.broadcast_to(A, batch + (n, n))[bad]))) if n else 0.0
+        b_max = float(np.max(np.abs(np.broadcast_to(B, batch + (n, m))[bad]))) if n * m else 0.0
+        raise FloatingPointError(f"A, B, dt: the zero-order hold exp([[A, B], [0, 0]] dt) overflows float64 (inf or nan) for dt = {step!r} s{where}, "
+                                 f"with max |A| = {a_max:.3g} 1/s and max |B| = {b_max:.3g}; take a step with max |A| dt well below 700 "
+                                 "(and dt^2 max|A| max|B| finite)")  # fmt: skip
     return np.ascontiguousarray(E[..., :n, :n]), np.ascontiguousarray(E[..., :n, n:])

@@ -18,6 +18,11 @@ and a table is refused where its spline's speed vanishes at a knot.
   ``period``; its speed never vanishes (x' and y' are never 0 together).
 - :class:`TableReference`: a cubic spline through (t_k, x_k, y_k) (SciPy's ``CubicSpline``, not-a-knot
   or periodic ends), held on its first and last segments' polynomials outside the table.
+
+Every parameter is finite and at most :data:`LARGEST` (1e12) in magnitude, and a size (a radius, a
+figure eight's size and period) at least :data:`SMALLEST` (1e-12), as in a scenario file: a circle of
+radius 1e-300 m would turn at 1e300 rad/s, and its derivatives overflow. ``at`` raises a
+``FloatingPointError`` naming ``t`` where a value is still not finite (a line at t = 1e300 s).
 """
 
 from __future__ import annotations
@@ -34,6 +39,11 @@ __all__ = ["FIELDS", "Reference", "Line", "Circle", "FigureEight", "TableReferen
 
 FIELDS = ("x", "y", "dx", "dy", "ddx", "ddy", "dddx", "dddy", "psi", "dpsi", "ddpsi")
 """The names of the values a reference gives at a time, in order."""
+
+LARGEST = 1e12
+"""The largest magnitude of a reference's parameter (SI units), as a scenario file's numbers."""
+SMALLEST = 1e-12
+"""The smallest size (a radius [m], a figure eight's size [m] or period [s]), as a scenario file's sizes."""
 
 
 @register_jitable
@@ -58,8 +68,15 @@ class Reference:
     def at(self, t) -> tuple:
         """The reference at times ``t`` [s] (array_like, any shape): the tuple of :data:`FIELDS`, each of t's shape."""
         t = check.finite("t", t)
-        point = _point(self._kind, self._params(), t)
-        return tuple(point) + tuple(_heading(*point[2:8]))
+        with np.errstate(all="ignore"):
+            point = _point(self._kind, self._params(), t)
+            values = tuple(point) + tuple(_heading(*point[2:8]))
+        bad = ~np.isfinite(np.stack(values))
+        if np.any(bad):
+            at = np.asarray(t).reshape(-1)[int(np.argmax(bad.reshape(len(FIELDS), -1).any(axis=0)))]
+            raise FloatingPointError(f"t: {check._clip(repr(self))} is not finite (inf or nan) at t = {float(at)!r} s: "
+                                     "its position or derivatives overflow float64 there")  # fmt: skip
+        return values
 
     def function(self):
         """The compiled twin of :meth:`at` for one time: a ``numba.njit`` function ``f(t) -> tuple of 11 floats``."""
@@ -90,8 +107,8 @@ class Line(Reference):
         object.__setattr__(self, "start", _point_arg("start", self.start))
         object.__setattr__(self, "heading", _number("heading", self.heading))
         speed = _number("speed", self.speed)
-        if speed == 0.0:
-            raise ValueError("speed: a line reference needs a speed != 0 (its heading is its tangent's), got 0.0")
+        if abs(speed) < SMALLEST:  # 0, or a speed so small that the law divides by it into inf
+            raise ValueError(f"speed: a line reference needs a speed != 0 (its heading is its tangent's), of magnitude at least {SMALLEST:g}, got {speed!r}")
         object.__setattr__(self, "speed", speed)
 
     def _params(self):
@@ -111,10 +128,10 @@ class Circle(Reference):
 
     def __post_init__(self):
         object.__setattr__(self, "centre", _point_arg("centre", self.centre))
-        object.__setattr__(self, "radius", float(check.positive("radius", self.radius)))
+        object.__setattr__(self, "radius", _size("radius", self.radius))
         speed = _number("speed", self.speed)
-        if speed == 0.0:
-            raise ValueError("speed: a circle reference needs a speed != 0, got 0.0")
+        if abs(speed) < SMALLEST:
+            raise ValueError(f"speed: a circle reference needs a speed != 0, of magnitude at least {SMALLEST:g}, got {speed!r}")
         object.__setattr__(self, "speed", speed)
         object.__setattr__(self, "phase", _number("phase", self.phase))
 
@@ -134,8 +151,8 @@ class FigureEight(Reference):
 
     def __post_init__(self):
         object.__setattr__(self, "centre", _point_arg("centre", self.centre))
-        object.__setattr__(self, "size", float(check.positive("size", self.size)))
-        object.__setattr__(self, "period", float(check.positive("period", self.period)))
+        object.__setattr__(self, "size", _size("size", self.size))
+        object.__setattr__(self, "period", _size("period", self.period))
 
     def _params(self):
         return np.array([*self.centre, self.size, 2.0 * math.pi / self.period])
@@ -154,8 +171,8 @@ class TableReference(Reference):
     def __init__(self, times, points, *, periodic: bool = False):
         from scipy.interpolate import CubicSpline
 
-        times = check.finite("times", times)
-        points = check.finite("points", points)
+        times = _bounded("times", check.finite("times", times))
+        points = _bounded("points", check.finite("points", points))
         if times.ndim != 1 or times.size < 4:
             raise ValueError(f"times: expected a 1-D array of at least 4 times, got shape {times.shape}")
         if np.any(np.diff(times) <= 0):
@@ -164,8 +181,13 @@ class TableReference(Reference):
             raise ValueError(f"points: expected shape ({times.size}, 2) to match the times, got {points.shape}")
         if periodic and not np.allclose(points[0], points[-1]):
             raise ValueError(f"points: a periodic table must end where it starts, got {points[0].tolist()} and {points[-1].tolist()}")
-        spline = CubicSpline(times, points, bc_type="periodic" if periodic else "not-a-knot")
-        speed = np.linalg.norm(spline(times, 1), axis=-1)
+        with np.errstate(all="ignore"):
+            spline = CubicSpline(times, points, bc_type="periodic" if periodic else "not-a-knot")
+            speed = np.linalg.norm(spline(times, 1), axis=-1)
+        if not (np.all(np.isfinite(spline.c)) and np.all(np.isfinite(speed))):
+            gap = float(np.min(np.diff(times)))
+            raise ValueError(f"times: the spline through the points overflows float64 (knots {gap:.3g} s apart at the closest); "
+                             "space the times further apart or the points closer together")  # fmt: skip
         if np.any(speed <= 1e-9 * (1.0 + np.abs(points).max())):
             k = int(np.argmin(speed))
             raise ValueError(f"points: the path stops at t = {times[k]:g} s (speed {speed[k]:.3g} m/s): its heading is undefined there")
@@ -179,19 +201,34 @@ class TableReference(Reference):
         return self.coefficients.reshape(-1)
 
 
+def _bounded(name, arr: np.ndarray) -> np.ndarray:
+    """``arr`` (finite), or a ValueError naming it where an entry exceeds :data:`LARGEST` in magnitude."""
+    if arr.size and np.max(np.abs(arr)) > LARGEST:
+        raise ValueError(f"{name}: expected values of magnitude <= {LARGEST:g}, got {check._show(arr)}")
+    return arr
+
+
 def _point_arg(name, value) -> tuple:
     """One point (x, y) [m] as a tuple of floats, or a ValueError naming it."""
-    arr = check.vector(name, value, 2)
+    arr = _bounded(name, check.vector(name, value, 2))
     if arr.ndim != 1:
         raise ValueError(f"{name}: expected one point (x, y) [m], got shape {arr.shape}")
     return tuple(float(v) for v in arr)
 
 
 def _number(name, value) -> float:
-    arr = check.finite(name, value)
+    arr = _bounded(name, check.finite(name, value))
     if arr.ndim != 0:
         raise ValueError(f"{name}: expected one number, got shape {arr.shape}")
     return float(arr)
+
+
+def _size(name, value) -> float:
+    """One size (> 0) within [:data:`SMALLEST`, :data:`LARGEST`], or a ValueError naming it with the bounds."""
+    x = _number(name, check.positive(name, value))
+    if x < SMALLEST:
+        raise ValueError(f"{name}: expected a value >= {SMALLEST:g} (and <= {LARGEST:g}), got {x!r}")
+    return x
 
 
 @register_jitable

@@ -45,10 +45,14 @@ from .. import _validate as check
 from .._files import atomic_path
 
 __all__ = ["FrameClock", "View", "Animation", "animate", "animation_view", "check_output",
-           "MAX_FRAMES", "GIF_MAX_FPS", "B_COLOUR", "FORMATS"]  # fmt: skip
+           "MAX_FRAMES", "MIN_FPS", "MAX_FPS", "GIF_MAX_FPS", "B_COLOUR", "FORMATS"]  # fmt: skip
 
 MAX_FRAMES = 10_000
 """The most frames an animation may have (e.g. 500 s at 20 frames/s)."""
+MIN_FPS = 0.01
+"""The lowest frame rate [1/s]: a frame every 100 s (a GIF holds a frame at most 655 s, its delays in 1/100 s in 16 bits)."""
+MAX_FPS = 1000.0
+"""The highest frame rate [1/s] of any animation (an MP4's; a GIF's is :data:`GIF_MAX_FPS`)."""
 GIF_MAX_FPS = 50.0
 """The highest frame rate of a GIF [1/s]: its delays are in 1/100 s, and viewers slow delays under 0.02 s."""
 B_COLOUR = (255, 0, 255)
@@ -86,7 +90,7 @@ class FrameClock:
     Parameters
     ----------
     fps : float
-        Frames per second of the animation [1/s], finite and > 0.
+        Frames per second of the animation [1/s], from :data:`MIN_FPS` (0.01) to :data:`MAX_FPS` (1000).
     speed : float
         Real-time factor: simulated seconds per second of the animation [s/s], finite and > 0.
     """
@@ -103,6 +107,9 @@ class FrameClock:
                 raise ValueError(f"{name}: expected a number > 0, got {check._show(value)}") from None
             if not 0 < value < math.inf:
                 raise ValueError(f"{name}: expected a finite number > 0, got {check._show(getattr(self, name))}")
+            if name == "fps" and not MIN_FPS <= value <= MAX_FPS:
+                raise ValueError(f"fps: expected a frame rate from {MIN_FPS:g} to {MAX_FPS:g} frames/s (at most {GIF_MAX_FPS:g} "
+                                 f"for a GIF), got {check._show(getattr(self, name))}")  # fmt: skip
             object.__setattr__(self, name, value)
 
     @property

@@ -314,9 +314,19 @@ def advance_numpy(dyn: Dynamics, params, state, comp, nodes, mids, method, n_ste
     controllers : Controllers
         The closed-loop inputs, if any.
     """
-    with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported by the caller
-        _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final,
-                       out, s0, k0, dt, controllers, sums)  # fmt: skip
+    args = (dyn, params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final, out, s0, k0, dt, controllers, sums)
+    with np.errstate(all="ignore"):  # a diverging run (an overflow, a zero pivot) is reported by the caller
+        if state.shape[0] != 1:
+            _advance_numpy(*args)
+            return
+        before = state.copy(), comp.copy(), None if sums is None else sums.copy()
+        try:
+            _advance_numpy(*args)
+        except (ZeroDivisionError, OverflowError):  # Python floats raise where NumPy's give inf or nan (a state
+            state[...], comp[...] = before[0], before[1]  # that diverges): the chunk again, on arrays of one entry
+            if sums is not None:
+                sums[...] = before[2]
+            _advance_numpy(*args, floats=False)
 
 
 def _stage_values(nodes, mids, k):
@@ -332,14 +342,14 @@ def _stage_values(nodes, mids, k):
 
 
 def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final,
-                   out, s0, k0, dt, controllers, sums):  # fmt: skip
+                   out, s0, k0, dt, controllers, sums, floats=True):  # fmt: skip
     nm, H, Z = dyn.size, dyn.heading, dyn.layout
     nz = controllers.states  # the controllers' states, after the model's
     n = nm + nz
     N = state.shape[0]
     # one robot: Python floats, which the model's scalar arithmetic runs many times faster than arrays
     # of one entry (the same operations; its np functions through math: scalar.on_floats)
-    one = N == 1 and params.shape[0] == 1 and nodes.shape[1] == 1
+    one = floats and N == 1 and params.shape[0] == 1 and nodes.shape[1] == 1
     if one:
         dyn = scalar.on_floats_model(dyn)
     xp = scalar.FLOAT_NUMPY if one else np

@@ -155,7 +155,10 @@ class Dynamics:
         of (name, value) giving the exception for an input the model does not take),
         ``"array_params"`` (the kernel passes P as an array row), ``"project_shared"`` (``project``
         reads shared parameters only), ``"stable_step"`` (the longest step [s] at which the explicit
-        methods follow the model's fastest mode: a longer ``dt`` gets a ``RuntimeWarning``), ``"stiff"``
+        methods follow the model's fastest mode: a longer ``dt`` gets a ``RuntimeWarning``), ``"stiffness"``
+        (None, or a dict ``{"parameter": name, "value": v, "change": "smaller" | "larger"}``: the
+        parameter that makes the stable step short and the change that lengthens it, which a
+        divergence's message names), ``"stiff"``
         (the indices of the states whose block of the Jacobian ``method="ros2"`` forms and treats
         implicitly; default every state: any choice keeps ROS2's order 2, the fast modes' states make
         it stable at long steps).

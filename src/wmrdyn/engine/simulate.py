@@ -444,15 +444,17 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
             given = sorted(k for k, v in (("atol", atol), ("rtol", rtol)) if v is not None)
             raise ValueError(f"method 'auto' takes no options (only 'rk45' and 'radau' take tolerances), got {given}")
         method_id = None  # settled by the step, below
-    elif isinstance(method, str) and method not in INTEGRATORS:
-        raise ValueError(f"method: expected one of {[AUTO, *sorted(INTEGRATORS)]}, got {check._show(method)}")
+    elif not isinstance(method, (str, Integrator)) or method not in INTEGRATORS and not isinstance(method, Integrator):
+        raise ValueError(f"method: expected one of {[AUTO, *sorted(INTEGRATORS)]} or an Integrator, got {check._show(method)}")
     elif isinstance(method, Integrator) or method not in K.METHODS or rtol is not None or atol is not None:
         integrator = get_integrator(method, rtol=rtol, atol=atol)
         method_id = None
     else:
         method_id = K.METHODS[method]
-    if backend not in BACKENDS:
+    if not isinstance(backend, str) or backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {list(BACKENDS)}, got {check._show(backend)}")
+    if progress is not None and not isinstance(progress, (bool, np.bool_)):
+        raise TypeError(f"progress: expected True, False or None, got {check._show(progress)}")
     if backend == "numba" and not HAVE_NUMBA:
         raise ValueError("backend: 'numba' was asked for, but Numba is not installed or WMRDYN_DISABLE_NUMBA is set")
     threads = _threads(threads)
@@ -478,8 +480,10 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
         raise ValueError(f"{python[0]}: simulate_batch takes a constant, a table or a numba.njit function; "
                          "use wmrdyn.simulate for a Python callable")  # fmt: skip
     N = _robot_count(dyn, initial, inputs)
-    if not batch and N != 1:
-        raise ValueError(f"model: simulate takes one robot, got {N} robots (use simulate_batch)")
+    if not batch and N != 1:  # name what holds the robots: a batch of models, or an argument of several rows
+        many = (["model"] if dyn.parameter_shape[0] > 1 else []) + [k for k, v in initial.items() if math.prod(v.shape[:-1]) > 1]
+        many += [entry.name for entry in inputs if entry.width > 1]
+        raise ValueError(f"{', '.join(many) or 'model'}: simulate takes one robot, got {N} robots (use simulate_batch)")
 
     # a controller with states of its own (an integrator, a filter): they follow the model's in the
     # state and in each sample
@@ -509,12 +513,19 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
     if integrator is not None and type(integrator) in (_RK4, _Euler, _ROS2):  # RK4(), Euler(), ROS2(): the engine's own steps
         integrator, method_id = None, K.METHODS[integrator.name]
     stable = dyn.options.get("stable_step")
-    if integrator is None and method_id != K.ROS2 and stable is not None and h > stable:
-        warnings.warn(
+    stepping = "adaptive" if integrator is not None else ("implicit" if method_id == K.ROS2 else "explicit")
+    if stepping == "explicit" and stable is not None and h > stable:
+        diagnosis = _diagnosis(dyn, h, stepping)
+        culprit = diagnosis["parameter"]
+        made = f" (made stiff by {culprit} = {diagnosis['value']:.3g})" if culprit else ""
+        lower = f", or a {diagnosis['change']} {culprit}" if culprit else ""
+        caution = RuntimeWarning(
             f"dt: a step of {h:.3g} s is longer than {stable:.3g} s, the stable step of an explicit method on the "
-            f"fastest mode of {dyn.name}; the run may give wrong (if finite) results: use a smaller dt, method='ros2' or method='radau'",
-            RuntimeWarning, stacklevel=3,
+            f"fastest mode of {dyn.name}{made}; the run may give wrong (if finite) results: use a smaller dt, "
+            f"method='ros2' or method='radau'{lower}"
         )  # fmt: skip
+        caution.diagnosis = diagnosis  # for the CLI, which says it in the scenario's words
+        warnings.warn(caution, stacklevel=3)
     if integrator is not None:  # rk45, or an Integrator of the user's
         _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out)
         with np.errstate(all="ignore"):
@@ -523,8 +534,80 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
     else:
         sums, ran_compiled = _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_every, out, N,
                                    threads, progress, backend, python_only=bool(python) or not dyn.compiled)  # fmt: skip
-    with _numba_threads(threads if ran_compiled else None):  # the compiled records take the run's threads
-        return _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled)
+    try:
+        with _numba_threads(threads if ran_compiled else None):  # the compiled records take the run's threads
+            return _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled)
+    except FloatingPointError as exc:
+        raise _diverged(exc, dyn, h, stepping) from None
+
+
+def _diagnosis(dyn: Dynamics, h: float, stepping: str) -> dict:
+    """What the model's stable step estimate says of a run at step ``h`` [s]: the step, the estimate,
+    the stepping (``"explicit"``, ``"implicit"``: ROS2, ``"adaptive"``) and the parameter the model
+    names as what makes it stiff (``Dynamics.options["stiffness"]``: its ``parameter``, ``value`` and
+    the ``change`` that makes the model less stiff; None where it names none)."""
+    culprit = dyn.options.get("stiffness") or {}
+    return {"dt": h, "stable_step": dyn.options.get("stable_step"), "stepping": stepping,
+            "parameter": culprit.get("parameter"), "value": culprit.get("value"), "change": culprit.get("change")}  # fmt: skip
+
+
+def divergence_advice(diagnosis: dict, *, name=lambda n: n, method=lambda m: f"method={m!r}", dt: str = "dt",
+                      others: str = "the parameters and inputs") -> str | None:  # fmt: skip
+    """The advice for a run that diverged, one clause, from the ``diagnosis`` that the engine attaches to
+    its ``FloatingPointError`` (and to the ``RuntimeWarning`` of an explicit step past the stable step):
+    whether the step is past the model's stable explicit step, and which parameter the model names as
+    what makes it stiff. None where the model states no stable step (then only the step or the inputs
+    can be blamed, as before).
+
+    Parameters
+    ----------
+    diagnosis : dict
+        The exception's ``diagnosis`` attribute.
+    name : callable
+        A model parameter's name as the message shows it (the CLI: its scenario key).
+    method : callable
+        A method's name as the message shows it.
+    dt : str
+        The step's name.
+    others : str
+        What else to check.
+    """
+    stable, h = diagnosis.get("stable_step"), diagnosis["dt"]
+    if stable is None or not math.isfinite(stable):  # no estimate, or no limit at all (tyres that never pull)
+        return None
+    culprit = diagnosis.get("parameter")
+    what = f"{name(culprit)} = {diagnosis['value']:.3g}" if culprit else None
+    fix = f"a {diagnosis['change']} {name(culprit)}" if culprit else None
+    if diagnosis["stepping"] == "adaptive":
+        if not culprit:
+            return None
+        return f"{what} makes the model stiff (its stable explicit step is {stable:.3g} s): use {fix}"
+    if h <= stable:  # the estimate says the step is not the cause
+        return f"{dt} = {h:.3g} s is already below the {stable:.3g} s stable explicit step of the model, so a smaller {dt} is unlikely to help: check {others}"
+    if diagnosis["stepping"] == "explicit":
+        if culprit:
+            return (f"{dt} = {h:.3g} s is longer than {stable:.3g} s, the stable step of an explicit method on the stiffness "
+                    f"that {what} gives: use {method('ros2')}, a {dt} below {stable:.3g} s or {fix}")  # fmt: skip
+        return f"{dt} = {h:.3g} s is longer than {stable:.3g} s, the stable step of an explicit method on this model: use {method('ros2')} or a {dt} below {stable:.3g} s"
+    if culprit:  # ROS2 past the explicit step: the stiffness itself, not the stability of the step
+        return (f"{what} makes the model stiff (a stable explicit step of {stable:.3g} s against {dt} = {h:.3g} s), "
+                f"beyond what {method('ros2')} follows here: use {fix}, or a {dt} nearer {stable:.3g} s")  # fmt: skip
+    return f"the model is stiff (a stable explicit step of {stable:.3g} s against {dt} = {h:.3g} s): use a {dt} nearer {stable:.3g} s, or check {others}"
+
+
+def _diverged(exc: FloatingPointError, dyn: Dynamics, h: float, stepping: str) -> FloatingPointError:
+    """``exc`` (a divergence that :func:`wmrdyn._validate.check_saved` reports) with the model's stable
+    step in its advice, and its :func:`_diagnosis` as the attribute ``diagnosis``; other errors as they are."""
+    text = str(exc)
+    if not text.startswith("the simulation diverged") or "(the initial state)" in text or "; " not in text:
+        return exc
+    diagnosis = _diagnosis(dyn, h, stepping)
+    advice = divergence_advice(diagnosis)
+    if advice is None:
+        return exc
+    out = FloatingPointError(f"{text.rsplit('; ', 1)[0]}; {advice}")
+    out.diagnosis = diagnosis
+    return out
 
 
 def _refusal(dyn: Dynamics, name, value) -> Exception:

@@ -37,10 +37,12 @@ import numpy as np
 
 from .scenario import LARGEST, SMALLEST, ScenarioError, build_robot, parse_scenario, short
 
-__all__ = ["SweepError", "SweepDesign", "Group", "parse_sweep", "PER_ROBOT", "SETTINGS", "MAX_SAMPLES", "MAX_GROUPS"]
+__all__ = ["SweepError", "SweepDesign", "Group", "parse_sweep", "PER_ROBOT", "SETTINGS", "MAX_SAMPLES", "MAX_GROUPS",
+           "MAX_CHUNK_BYTES", "MAX_CHUNKS", "MIN_CHUNK", "SMALL_CHUNKS"]
 
-MAX_SAMPLES = 2**24
-"""The most samples in one sweep."""
+MAX_SAMPLES = 2**21
+"""The most samples in one sweep (2,097,152): every sample's values are held in memory by the client and
+by each worker, and the store's coordinates grow with them; a larger study runs as several sweeps."""
 MAX_GROUPS = 4096
 """The most groups (distinct values of the grouping keys) in one sweep."""
 DEFAULT_PATH_SAMPLES = 100
@@ -49,6 +51,16 @@ CHUNK_BYTES = 64 * 2**20
 """The default chunk holds about this much of samples [bytes] on a worker."""
 MAX_CHUNK = 2048
 """The largest default chunk [robots]."""
+MAX_CHUNK_BYTES = 512 * 2**20
+"""The most samples one chunk may hold on a worker [bytes]: its robots times the samples kept per robot
+times 128 bytes (a robot's saved values and the fields made of them, at one time)."""
+MAX_CHUNKS = 4096
+"""The most chunks in one sweep: each writes a file per result variable, its done flag and its checksum."""
+MIN_CHUNK = 32
+"""The fewest robots in a chunk (one block of the kernels), where a sweep has more than :data:`SMALL_CHUNKS`
+chunks: smaller chunks cost a task and several small files each for little work."""
+SMALL_CHUNKS = 64
+"""The most chunks of fewer than :data:`MIN_CHUNK` robots in one sweep."""
 _BYTES_PER_SAMPLE = 16 * 8  # a robot's saved values and the fields finish makes of them, at one time
 
 SETTINGS = ("design", "samples", "seed", "chunk_size", "save_every", "path_samples")
@@ -489,6 +501,9 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
     for name in ("samples", "seed"):
         if not random and name in table:
             raise SweepError(f"[sweep] {name}: only design = \"random\" takes {name} (a grid runs every combination)")
+    if "samples" in table and isinstance(table["samples"], int) and not isinstance(table["samples"], bool) and table["samples"] > MAX_SAMPLES:
+        raise SweepError(f"[sweep] samples: at most {MAX_SAMPLES} (every sample's values are held in memory; run a larger "
+                         f"study as several sweeps of other seeds), got {table['samples']}: e.g. samples = {MAX_SAMPLES} fits")
     samples = _int_setting(table, "samples", 0, 1)
     seed = _int_setting(table, "seed", 0, 0, 2**63 - 1)
     save_every = _int_setting(table, "save_every", 0, 1, 2**53)
@@ -514,7 +529,8 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
         lengths = [len(choices[a.key]) for a in order]
         total = math.prod(lengths)
         if total > MAX_SAMPLES:
-            raise SweepError(f"[sweep]: the grid has {' x '.join(map(str, lengths))} = {total} samples, more than {MAX_SAMPLES}")
+            shown = " x ".join(f'"{a.key}"' for a in order)
+            raise SweepError(f"[sweep]: the grid of {shown} has {' x '.join(map(str, lengths))} = {total} samples, more than {MAX_SAMPLES}")
         index = dict(zip((a.key for a in order), np.unravel_index(np.arange(total), lengths)))
         n = total
     else:
@@ -567,7 +583,8 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
         try:
             scenario = parse_scenario(probe, source=source)
         except ScenarioError as exc:
-            head = f"[sweep] {shown}: " if values else (f'[sweep] "{robots[0].key}" (its first sample): ' if robots and _mentions(exc, robots) else "")
+            named = _mentioned(exc, robots)  # the swept key the scenario's message is about, not merely the first
+            head = f"[sweep] {shown}: " if values else (f'[sweep] "{named.key}" (its first sample): ' if named is not None else "")
             raise SweepError(f"{head}{exc}") from None
         if scenario.method not in BATCH_METHODS:
             where_ = f'[sweep] {shown}: ' if "simulation.method" in values else ""
@@ -594,8 +611,7 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
             raw = _per_robot_array(axis, raw, _shape(axis, groups, base), f" (drawn from {short(axis.spec)})" if axis.key in drawn else "")
         values[axis.key] = raw
     max_k = max(_samples_kept(G.n_steps, save_every or (max(1, math.ceil(G.n_steps / path_samples)) if path_samples else 0)) for G in groups)
-    default_chunk = max(32, min(MAX_CHUNK, CHUNK_BYTES // (max_k * _BYTES_PER_SAMPLE)) // 32 * 32)
-    chunk_size = _int_setting(table, "chunk_size", default_chunk, 1)
+    chunk_size = _chunk_size(table, n, max_k, save_every)
     settings = {"design": design, "samples": samples, "seed": seed, "chunk_size": chunk_size, "save_every": save_every, "path_samples": path_samples}
     canonical = _canonical(data, axes, settings)
     design_ = SweepDesign(
@@ -606,9 +622,63 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
     return design_
 
 
-def _mentions(exc, axes) -> bool:
+def _chunk_size(table: dict, n: int, kept: int, save_every: int) -> int:
+    """The robots per chunk: ``[sweep] chunk_size`` checked against the limits, or the default.
+
+    A chunk of C robots holds min(C, n) robots x ``kept`` saved samples x 128 bytes on a worker (at most
+    :data:`MAX_CHUNK_BYTES`); the sweep has ceil(n / C) chunks (at most :data:`MAX_CHUNKS`, and at most
+    :data:`SMALL_CHUNKS` of fewer than :data:`MIN_CHUNK` robots). The default is whole blocks of 32 robots,
+    at most :data:`MAX_CHUNK` and about :data:`CHUNK_BYTES` of samples, enlarged where the sweep would
+    otherwise have more than :data:`MAX_CHUNKS` chunks.
+    """
+    per_robot = kept * _BYTES_PER_SAMPLE
+    largest = MAX_CHUNK_BYTES // per_robot  # the most robots a chunk may hold
+    fewest = -(-n // MAX_CHUNKS)  # the fewest robots per chunk within MAX_CHUNKS chunks
+    if n > SMALL_CHUNKS:
+        fewest = max(fewest, min(MIN_CHUNK, -(-n // SMALL_CHUNKS)))
+    low = min(n, -(-fewest // MIN_CHUNK) * MIN_CHUNK)  # in whole blocks, where they fit
+    low = low if low <= largest else fewest
+    if fewest > largest:
+        what = f"save_every = {save_every}" if save_every else "path_samples"
+        if largest == 0:
+            raise SweepError(f"[sweep] {'save_every' if save_every else 'path_samples'}: one robot keeps {kept} samples "
+                             f"({kept * _BYTES_PER_SAMPLE / 2**20:.0f} MiB), more than a chunk may hold "
+                             f"({MAX_CHUNK_BYTES // 2**20} MiB); keep fewer samples per robot ({what})")
+        raise SweepError(
+            f"[sweep] {'save_every' if save_every else 'samples'}: {n} samples of {kept} saved samples each do not fit in "
+            f"{MAX_CHUNKS} chunks of at most {MAX_CHUNK_BYTES // 2**20} MiB ({kept * _BYTES_PER_SAMPLE} bytes per robot, "
+            f"{largest} robots per chunk); keep fewer samples per robot ({what}) or run fewer samples, e.g. samples = "
+            f"{max(1, largest * MAX_CHUNKS)} fits"
+        )
+    if "chunk_size" not in table:
+        default = max(MIN_CHUNK, min(MAX_CHUNK, CHUNK_BYTES // per_robot) // MIN_CHUNK * MIN_CHUNK)
+        return min(max(default, low), max(largest // MIN_CHUNK * MIN_CHUNK, low))
+    value = table["chunk_size"]
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise SweepError(f"[sweep] chunk_size: expected an integer from 1 (robots per chunk), got {short(value)}")
+    fit = max(low, min(largest, MAX_CHUNK) // MIN_CHUNK * MIN_CHUNK)
+    robots = min(value, n)
+    if robots > largest:
+        raise SweepError(
+            f"[sweep] chunk_size: a chunk of {robots} robots holds about {robots * per_robot / 2**20:.0f} MiB of samples on a "
+            f"worker ({kept} saved samples per robot), more than the limit of {MAX_CHUNK_BYTES // 2**20} MiB: chunk_size = {fit} fits "
+            f"(at most {largest})"
+        )
+    chunks = -(-n // value)
+    if chunks > MAX_CHUNKS:
+        raise SweepError(f"[sweep] chunk_size: {value} cuts the {n} samples into {chunks} chunks, more than the limit of "
+                         f"{MAX_CHUNKS} (each writes its own files): chunk_size = {low} fits")
+    if value < MIN_CHUNK and chunks > SMALL_CHUNKS:
+        raise SweepError(f"[sweep] chunk_size: {value} cuts the {n} samples into {chunks} chunks of fewer robots than a block of "
+                         f"the kernels ({MIN_CHUNK}), more than the limit of {SMALL_CHUNKS} such chunks (each a task and files "
+                         f"of its own): chunk_size = {low} fits")
+    return value
+
+
+def _mentioned(exc, axes) -> Axis | None:
+    """The first of ``axes`` whose scenario key (``[table] key``) the message names, else None."""
     text = str(exc)
-    return any(f"[{a.path[0]}] {a.path[-1]}" in text for a in axes)
+    return next((a for a in axes if f"[{a.path[0]}] {a.path[-1]}" in text), None)
 
 
 def _samples_kept(n_steps: int, every: int) -> int:

@@ -7,28 +7,38 @@ pose_component) [m, m, rad], ``final_velocity`` (sample, velocity_component) [m/
 scenario's [controller] follows a path ``final_tracking_error`` and ``rms_tracking_error`` (sample) [m], and with
 ``save_every`` ``pose`` and ``velocity`` (sample, time, ...) with the coordinate ``time`` [s]; every
 swept key a coordinate along ``sample`` under its own name; ``done`` (chunk): 1 once a chunk's data is
-written. Zarr chunks along ``sample`` are the sweep's chunks, so that each chunk is written by one task
-into files of its own. The store is made in a temporary folder beside the target and renamed onto it
-once complete; the arrays are made before any data is written, so the store can be read while the
-sweep runs (the samples not yet written read as NaN).
+written, and ``checksum`` (chunk): the BLAKE2b-64 of the stored bytes of the chunk's files, written just
+before its done flag. Zarr chunks along ``sample`` are the sweep's chunks, so that each chunk is written
+by one task into files of its own. The store is made in a temporary folder beside the target and renamed
+onto it once complete; the arrays are made before any data is written, so the store can be read while the
+sweep runs (the samples not yet written read as NaN). The files written once, with the store (the
+coordinates), have their checksums in the attribute ``static_checksums``.
+
+:func:`inspect_store` checks a store from its stored bytes, without running anything: the metadata against
+the consolidated metadata, the coordinates against ``static_checksums``, and each chunk marked done
+against its checksum. A chunk whose files are missing, truncated or altered is *damaged*: the sweep
+recomputes it. Damaged metadata or coordinates cannot be recomputed chunk by chunk: such a store is refused.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 import secrets
 import shutil
 import socket
+import time as _time
 import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ._design import PER_ROBOT, UNITS, SweepDesign, SweepError
 
-__all__ = ["locked", "create_store", "open_store", "lock_path", "RESULT_UNITS"]
+__all__ = ["locked", "create_store", "open_store", "inspect_store", "StoreState", "clear_chunk", "record_chunk", "lock_path", "RESULT_UNITS"]
 
 RESULT_UNITS = {
     "final_pose": ("m, m, rad", "final pose eta = (x, y, psi) of B in I"),
@@ -151,6 +161,108 @@ def _coordinates(design: SweepDesign) -> dict:
     return coords
 
 
+_CHECKSUM = "checksum"
+_PER_CHUNK = ("done", _CHECKSUM)  # written by the chunks besides their results
+
+
+def _metadata(path: Path, name: str) -> dict:
+    """The ``.zarray`` of the array ``name`` of the store at ``path`` (the store is Zarr format 2)."""
+    return json.loads((path / name / ".zarray").read_text(encoding="utf-8"))
+
+
+def _chunk_file(meta: dict, k: int) -> str:
+    """The file name of chunk ``k`` along the first axis of an array of metadata ``meta`` (one chunk along
+    the others)."""
+    return (meta.get("dimension_separator") or ".").join([str(k)] + ["0"] * (len(meta["shape"]) - 1))
+
+
+def _results_in(path: Path) -> list[str]:
+    """The result variables of the store at ``path``, in a fixed order (the order their bytes are hashed in)."""
+    return sorted(name for name in RESULT_UNITS if (path / name / ".zarray").is_file())
+
+
+def chunk_digest(path: Path, k: int, metas: dict) -> tuple[int | None, str | None, int]:
+    """The checksum of chunk ``k``'s stored files: (BLAKE2b-64 as an integer or None, what is missing or
+    None, the bytes read).
+
+    Parameters
+    ----------
+    path : Path
+        The store.
+    k : int
+        The chunk.
+    metas : dict
+        name -> ``.zarray`` of each result variable (the files hashed, in sorted order).
+    """
+    h = hashlib.blake2b(digest_size=8, person=b"wmrdyn-sweep")
+    read = 0
+    for name in sorted(metas):
+        key = f"{name}/{_chunk_file(metas[name], k)}"
+        try:
+            data = (path / key).read_bytes()
+        except FileNotFoundError:
+            return None, f"{key} missing", read
+        except OSError as exc:
+            return None, f"{key} unreadable ({exc.strerror or exc})", read
+        read += len(data)
+        h.update(name.encode() + b"\0" + len(data).to_bytes(8, "little"))
+        h.update(data)
+    return int.from_bytes(h.digest(), "little"), None, read
+
+
+def clear_chunk(store: str, k: int) -> None:
+    """Remove chunk ``k``'s result files, before it is written (again): Zarr reads a chunk file that a
+    write covers only in part (the last chunk, past the samples' end), and one left damaged, truncated by
+    a killed worker or altered on disk, could not be read.
+
+    Parameters
+    ----------
+    store : str
+        The store's folder.
+    k : int
+        The chunk.
+    """
+    path = Path(store)
+    for name in _results_in(path):
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(path / name / _chunk_file(_metadata(path, name), k))
+
+
+def record_chunk(store: str, group, k: int) -> None:
+    """Record chunk ``k`` written: its checksum (of the files just written), then its done flag, last.
+
+    Parameters
+    ----------
+    store : str
+        The store's folder.
+    group : zarr.Group
+        The store, open for writing.
+    k : int
+        The chunk, whose results are all written.
+    """
+    path = Path(store)
+    if _CHECKSUM in group:  # a store of an earlier wmrdyn has none
+        metas = {name: _metadata(path, name) for name in _results_in(path)}
+        digest, missing, _ = chunk_digest(path, k, metas)
+        if digest is None:  # pragma: no cover - a file removed under the writer
+            raise OSError(f"chunk {k}: {missing} right after it was written")
+        group[_CHECKSUM][k] = np.uint64(digest)
+    group["done"][k] = 1
+
+
+def _static_checksums(path: Path) -> dict:
+    """relative file -> BLAKE2b-64 (hex) of every chunk file of the arrays written once (the coordinates)."""
+    out = {}
+    for meta in sorted(path.glob("*/.zarray")):
+        name = meta.parent.name
+        if name in RESULT_UNITS or name in _PER_CHUNK:
+            continue
+        for f in sorted(meta.parent.iterdir()):
+            if not f.name.startswith("."):
+                out[f"{name}/{f.name}"] = hashlib.blake2b(f.read_bytes(), digest_size=8, person=b"wmrdyn-sweep").hexdigest()
+    return out
+
+
 def _zarr_format() -> dict:
     import zarr
 
@@ -197,14 +309,21 @@ def create_store(path: Path, design: SweepDesign, time=None) -> None:
         data_vars[name] = (dims, arr, {"units": units, "long_name": long_name})
     data_vars["done"] = (("chunk",), np.zeros(design.n_chunks, dtype=np.int8),
                          {"long_name": "1 once the chunk's samples are written", "chunk_size": C})  # fmt: skip
+    data_vars[_CHECKSUM] = (("chunk",), np.zeros(design.n_chunks, dtype=np.uint64),
+                            {"long_name": "BLAKE2b-64 of the chunk's stored files (its result variables, by name)"})  # fmt: skip
     ds = xr.Dataset(data_vars, coords=coords, attrs=_attrs(design))
-    encoding = {name: {"chunks": (C,) + ds[name].shape[1:]} for name in variables}
-    encoding["done"] = {"chunks": (1,)}
+    rows = min(C, n)  # a chunk larger than the sweep would be allocated whole by Zarr on every write
+    encoding = {name: {"chunks": (rows,) + ds[name].shape[1:]} for name in variables}
+    encoding["done"] = encoding[_CHECKSUM] = {"chunks": (1,)}
     tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
     try:
+        import zarr
+
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            ds.to_zarr(tmp, mode="w-", compute=False, encoding=encoding, consolidated=True, **_zarr_format())
+            ds.to_zarr(tmp, mode="w-", compute=False, encoding=encoding, consolidated=False, **_zarr_format())
+            zarr.open_group(str(tmp), mode="r+").attrs["static_checksums"] = _static_checksums(tmp)
+            zarr.consolidate_metadata(str(tmp), **_zarr_format())
         os.rename(tmp, path)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -236,8 +355,178 @@ def _difference(old: str, new: str) -> str:
     return "its design differs"
 
 
+@dataclass
+class StoreState:
+    """What :func:`inspect_store` found in a store.
+
+    Attributes
+    ----------
+    attrs : dict
+        The store's attributes (the design: ``design_hash``, ``n_chunks``, ``chunk_size``, ...).
+    done : ndarray of bool
+        Per chunk: marked done and its files sound (the chunks a resume skips).
+    damaged : dict
+        chunk -> what is wrong with it (a file missing, a checksum that differs, an unreadable flag): the
+        chunks marked done whose stored bytes are not what was written; a resume recomputes them.
+    checked : bool
+        Whether the chunks have checksums (a store of an earlier wmrdyn has none: its chunks are decoded).
+    bytes_read : int
+        The bytes read to check them.
+    seconds : float
+        The time the check took [s].
+    """
+
+    attrs: dict
+    done: np.ndarray
+    damaged: dict = field(default_factory=dict)
+    checked: bool = True
+    bytes_read: int = 0
+    seconds: float = 0.0
+
+
+def _unrepairable(label: str, path: Path, what: str) -> SweepError:
+    return SweepError(f"{label} {path}: {what}, which a rerun cannot recompute chunk by chunk: remove the store and run the sweep again")
+
+
+def _flags(group, name: str, n: int, dtype) -> tuple[np.ndarray, set]:
+    """The per-chunk array ``name`` read whole, or chunk by chunk where a chunk cannot be decoded."""
+    try:
+        values = np.asarray(group[name][:])
+        if values.shape == (n,):
+            return values, set()
+    except Exception:  # a damaged chunk file: find which
+        pass
+    values, bad = np.zeros(n, dtype=dtype), set()
+    for k in range(n):
+        try:
+            values[k] = group[name][k]
+        except Exception:
+            bad.add(k)
+    return values, bad
+
+
+def _check_metadata(path: Path, label: str) -> None:
+    """Every metadata file equal to its entry in the consolidated metadata (``.zmetadata``)."""
+    try:
+        consolidated = json.loads((path / ".zmetadata").read_text(encoding="utf-8"))["metadata"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise _unrepairable(label, path, "its consolidated metadata (.zmetadata) is missing or unreadable") from None
+    for key, value in consolidated.items():
+        try:
+            same = json.loads((path / key).read_text(encoding="utf-8")) == value
+        except (OSError, ValueError):
+            same = False
+        if not same:
+            raise _unrepairable(label, path, f"its metadata file {key} is missing, unreadable or altered")
+
+
+def inspect_store(path: Path, design: SweepDesign | None = None, *, label: str = "--out") -> StoreState:
+    """Check the store at ``path`` from its stored bytes, without running anything.
+
+    The metadata must equal the consolidated metadata and the coordinates their checksums (else the store
+    cannot be repaired); each chunk marked done is read back and its files' BLAKE2b-64 compared with the
+    checksum recorded with its done flag (a store of an earlier wmrdyn, without checksums: its chunks are
+    decoded and must be finite). Reading costs the store's size in bytes, hashed at about 1 GB/s.
+
+    Parameters
+    ----------
+    path : Path
+        An existing store.
+    design : SweepDesign, optional
+        The sweep that resumes into it: the store must be its (same design hash).
+    label : str
+        The option that named the store, for the messages (``--out`` or ``--verify``).
+
+    Returns
+    -------
+    StoreState
+        The chunks done and sound, and the damaged ones (the chunks marked done whose data is missing,
+        truncated or altered, with what is wrong).
+
+    Raises
+    ------
+    SweepError
+        If ``path`` is not a wmrdyn sweep store, was made by another design (saying what changed), or its
+        metadata or coordinates are damaged (it cannot be repaired).
+    """
+    import zarr
+
+    t0 = _time.perf_counter()
+    not_store = SweepError(f"{label} {path}: exists and is not a wmrdyn sweep store (use another {label}, or remove it)")
+    try:  # a sweep store by its consolidated metadata: its own metadata files are checked before Zarr reads them
+        ours = "design_hash" in json.loads((path / ".zmetadata").read_text(encoding="utf-8"))["metadata"][".zattrs"]
+    except (OSError, ValueError, KeyError, TypeError):
+        ours = False
+    if ours:
+        _check_metadata(path, label)
+    try:
+        group = zarr.open_group(str(path), mode="r")
+        attrs = dict(group.attrs)
+    except Exception:
+        raise not_store from None
+    if "design_hash" not in attrs or "done" not in group:
+        raise not_store
+    if design is not None and attrs["design_hash"] != design.digest:
+        why = _difference(attrs.get("design_canonical"), design.canonical)
+        raise SweepError(
+            f"{label} {path}: holds the results of another sweep ({why}); refusing to resume into it: "
+            f"use another {label}, or remove the store to start again"
+        )
+    checked = _CHECKSUM in group
+    _check_metadata(path, label)
+    if checked:
+        for key, digest in attrs.get("static_checksums", {}).items():
+            try:
+                data = (path / key).read_bytes()
+            except OSError:
+                raise _unrepairable(label, path, f"its coordinate file {key} is missing or unreadable") from None
+            if hashlib.blake2b(data, digest_size=8, person=b"wmrdyn-sweep").hexdigest() != digest:
+                raise _unrepairable(label, path, f"its coordinate file {key} is altered (its checksum differs)")
+    n = int(group["done"].shape[0])
+    names = _results_in(path)
+    try:
+        metas = {name: _metadata(path, name) for name in names}
+    except (OSError, ValueError):
+        raise _unrepairable(label, path, "the metadata of its result variables is unreadable") from None
+    flags, unreadable = _flags(group, "done", n, np.int8)
+    damaged = {k: "its done flag is unreadable" for k in sorted(unreadable)}
+    damaged.update({int(k): f"its done flag reads {int(flags[k])}" for k in np.flatnonzero((flags != 0) & (flags != 1))})
+    done = flags == 1
+    read = 0
+    if checked:
+        sums, bad_sums = _flags(group, _CHECKSUM, n, np.uint64)
+        for k in np.flatnonzero(done).tolist():
+            if k in bad_sums:
+                damaged[k] = "its checksum is unreadable"
+                continue
+            digest, missing, nbytes = chunk_digest(path, k, metas)
+            read += nbytes
+            if digest is None:
+                damaged[k] = missing
+            elif digest != int(sums[k]):
+                damaged[k] = "its stored bytes differ from those written (checksum differs: altered or truncated)"
+    else:
+        rows = int(attrs.get("chunk_size", 1))
+        for k in np.flatnonzero(done).tolist():
+            for name in names:
+                try:
+                    values = np.asarray(group[name][k * rows:(k + 1) * rows])
+                except Exception:
+                    damaged[k] = f"{name} cannot be decoded"
+                    break
+                read += values.nbytes
+                if not np.all(np.isfinite(values)):
+                    damaged[k] = f"{name} holds samples not written"
+                    break
+    for k in damaged:
+        done[k] = False
+    return StoreState(attrs=attrs, done=done, damaged=dict(sorted(damaged.items())), checked=checked, bytes_read=read,
+                      seconds=_time.perf_counter() - t0)  # fmt: skip
+
+
 def open_store(path: Path, design: SweepDesign) -> np.ndarray:
-    """The ``done`` flags of the existing store at ``path``, once it is checked to be ``design``'s.
+    """The ``done`` flags of the existing store at ``path``, once it is checked to be ``design``'s (the
+    chunks whose stored bytes are damaged read as not done: :func:`inspect_store`).
 
     Parameters
     ----------
@@ -251,19 +540,4 @@ def open_store(path: Path, design: SweepDesign) -> np.ndarray:
     SweepError
         If ``path`` is not a wmrdyn sweep store, or was made by another design (saying what changed).
     """
-    import zarr
-
-    try:
-        group = zarr.open_group(str(path), mode="r")
-        attrs = dict(group.attrs)
-    except Exception:
-        raise SweepError(f"--out {path}: exists and is not a wmrdyn sweep store (use another --out, or remove it)") from None
-    if "design_hash" not in attrs or "done" not in group:
-        raise SweepError(f"--out {path}: exists and is not a wmrdyn sweep store (use another --out, or remove it)")
-    if attrs["design_hash"] != design.digest:
-        why = _difference(attrs.get("design_canonical"), design.canonical)
-        raise SweepError(
-            f"--out {path}: holds the results of another sweep ({why}); refusing to resume into it: "
-            f"use another --out, or remove the store to start again"
-        )
-    return np.asarray(group["done"][:]) == 1
+    return inspect_store(path, design).done

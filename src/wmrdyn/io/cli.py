@@ -260,6 +260,19 @@ class _OutputFolder:
 _DIVERGED_HINT = "a smaller [simulation] dt may help, or smaller values in [initial] velocity and [input]"
 
 
+def _stiffness_advice(diagnosis) -> str | None:
+    """The engine's advice on a stiff model (``exc.diagnosis``, see
+    :func:`wmrdyn.engine.simulate.divergence_advice`) in the scenario's words."""
+    from ..engine.simulate import divergence_advice
+
+    def key(name: str) -> str:
+        head, _, coefficient = name.partition(" ")  # "lateral B": the list's entry
+        return f"[ground] lateral[{'BCDE'.index(coefficient)}]" if head == "lateral" and len(coefficient) == 1 else f"[ground] {name}"
+
+    return divergence_advice(diagnosis, name=key, method=lambda m: f'[simulation] method = "{m}"', dt="[simulation] dt",
+                             others="the [robot] and [ground] values, [initial] velocity and [input]")  # fmt: skip
+
+
 def _simulate(scenario, save_every: int):
     """Run the scenario: its errors in the scenario's words (UsageError, RunError)."""
     from ..engine.simulate import simulate
@@ -279,6 +292,12 @@ def _simulate(scenario, save_every: int):
         ) from None
     except (ArithmeticError, RuntimeWarning) as exc:  # FloatingPointError, OverflowError, ZeroDivisionError
         text = _one_line(exc)
+        diagnosis = getattr(exc, "diagnosis", None)
+        advice = _stiffness_advice(diagnosis) if diagnosis else None
+        if advice and isinstance(exc, RuntimeWarning):  # an explicit method past the stable step: refused, not run
+            raise UsageError(f"{where}{advice}") from None
+        if advice:  # the model's stable step says whether the step or a parameter is to blame
+            raise RunError(f"{where}{text.rsplit('; ', 1)[0]}; {advice}") from None
         if "diverged" not in text:
             text = f"the simulation overflowed ({text})"
         else:  # the API's own advice speaks of arguments: give the scenario's instead
@@ -349,8 +368,8 @@ def _frame_clock(args, scenario, path: Path, label: str):
     file cannot be written as asked (one line naming the option)."""
     from ..engine.animation import FrameClock, check_output
 
-    clock = FrameClock(20.0 if args.fps is None else args.fps, 1.0 if args.speed is None else args.speed)
     try:
+        clock = FrameClock(20.0 if args.fps is None else args.fps, 1.0 if args.speed is None else args.speed)
         check_output(path, clock.fps)
         n = clock.check(0.0, scenario.duration)
     except ValueError as exc:
@@ -655,6 +674,17 @@ def _positive_option(text: str) -> float:
     return value
 
 
+def _nonnegative_option(text: str) -> float:
+    """A number >= 0, as the API takes it (a wheel's spin inertia may be 0)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0 <= value < math.inf:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text[:40]!r}")
+    return value + 0.0  # (-0 as 0)
+
+
 _polyorder_option = _integer_option(2, 10)
 
 
@@ -673,10 +703,11 @@ def _add_identify(sub) -> None:
                    help="the Savitzky-Golay window [s] (default 0.25 s, at least 2 polyorder + 1 samples)")  # fmt: skip
     p.add_argument("--polyorder", type=_polyorder_option, default=5, metavar="N", help="the Savitzky-Golay polynomial order (default 5)")
     p.add_argument("--mass", type=_positive_option, metavar="KG", help="the mass where it is known (weighed): fixed, not estimated")
-    p.add_argument("--wheel-spin-inertia", type=_positive_option, metavar="KG_M2",
+    p.add_argument("--wheel-spin-inertia", type=_nonnegative_option, metavar="KG_M2",
                    help="with --scenario: each wheel's spin inertia about its axle where it is known")  # fmt: skip
     p.add_argument("--scenario", type=Path, metavar="FILE.toml",
-                   help="for a wheeled robot's log: the scenario file of the robot (its wheel geometry is used, not its masses)")  # fmt: skip
+                   help="for a wheeled robot's log: the scenario file of the robot (its wheel geometry is used, not its masses; "
+                   "only [robot], [[wheels]] and [ground] are read)")  # fmt: skip
     p.set_defaults(run=_run_identify, parser=p)
 
 
@@ -701,6 +732,30 @@ def _check_file_path(path: Path, label: str) -> None:
         raise UsageError(f"{label}: cannot create files in {folder} ({exc.strerror or exc})") from None
 
 
+def _scenario_robot(path: Path):
+    """The robot of a scenario file and nothing else: identification needs its [robot], [[wheels]] and
+    [ground], not its [simulation], [initial] or [input] (which need not be there)."""
+    import numpy as np
+
+    from .scenario import ScenarioError, _robot, read_toml
+
+    try:
+        with _numerics():
+            data = read_toml(path)
+            try:
+                return _robot(data)
+            except ScenarioError as exc:
+                raise ScenarioError(f"{path}: {exc}") from None
+            except np.linalg.LinAlgError:  # (a ValueError) D + H^T I_w H, numerically singular
+                raise ScenarioError(f"{path}: [robot]: the robot's inertia matrix cannot be inverted (singular to machine precision)") from None
+            except ValueError as exc:  # a model's own validation names its field
+                raise ScenarioError(f"{path}: [robot] {exc}") from None
+    except ScenarioError as exc:
+        raise UsageError(_one_line(exc, 400)) from None
+    except ArithmeticError as exc:
+        raise UsageError(f"{path}: a number in the scenario is out of range ({_one_line(exc)})") from None
+
+
 def _run_identify(args) -> int:
     from ..identification import IdentificationWarning, identify
 
@@ -710,15 +765,9 @@ def _run_identify(args) -> int:
         raise UsageError(f"{args.log}: no such file" if not args.log.exists() else f"{args.log}: not a file")
     robot = None
     if args.scenario is not None:
-        from .scenario import ScenarioError, load_scenario
-
-        try:
-            with _numerics():
-                robot = load_scenario(args.scenario).robot
-        except ScenarioError as exc:
-            raise UsageError(_one_line(exc, 400)) from None
         from ..model.body import RigidBody
 
+        robot = _scenario_robot(args.scenario)
         robot = None if isinstance(robot, RigidBody) else robot
     import numpy as np
 
@@ -738,7 +787,9 @@ def _run_identify(args) -> int:
         if text.startswith("robot: "):
             text = f"--scenario {args.scenario}: {text}"
         for api, option in (("give robot=", "give --scenario FILE.toml"), ("give mass=", "give --mass"),
-                            ("or wheel_spin_inertia=", "or --wheel-spin-inertia"), ("check mass=", "check --mass")):  # fmt: skip
+                            ("or wheel_spin_inertia=", "or --wheel-spin-inertia"), ("check mass=", "check --mass"),
+                            ("give wheel_spin_inertia=", "give --wheel-spin-inertia"), ("without robot=", "without --scenario"),
+                            (", window = ", ", --window ")):  # fmt: skip
             text = text.replace(api, option)
         raise UsageError(text) from None
     except (ArithmeticError, RuntimeWarning) as exc:
@@ -771,11 +822,14 @@ def _add_sweep(sub) -> None:
         "sweep",
         help="run a scenario over a design of parameters into a Zarr store, on a Dask cluster",
         description="Run a sweep file (a scenario plus a [sweep] table, see docs/sweeps.md) chunk by chunk on a "
-        "Dask cluster into the Zarr store RESULTS.zarr; run again with the same file, it skips the chunks "
-        "already done. Open the results with xarray.open_zarr.",
+        "Dask cluster into the Zarr store RESULTS.zarr; run again with the same file, it checks the chunks "
+        "already done against their checksums, skips the sound ones and recomputes the damaged ones. Open the "
+        "results with xarray.open_zarr. 'wmrdyn sweep --verify RESULTS.zarr' checks a store without running "
+        "anything (exit status 0 if it is sound, 1 if chunks are damaged, 2 if it cannot be repaired).",
     )
-    p.add_argument("sweep", type=Path, help="sweep file (TOML)")
-    p.add_argument("--out", required=True, metavar="RESULTS.zarr", help="the Zarr store (made, or resumed)")
+    p.add_argument("sweep", type=Path, nargs="?", help="sweep file (TOML); with --verify, optional: the store must hold its results")
+    p.add_argument("--out", metavar="RESULTS.zarr", help="the Zarr store (made, or resumed)")
+    p.add_argument("--verify", metavar="RESULTS.zarr", help="check this store's stored bytes against their checksums and run nothing")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (tcp://host:8786) instead of a local cluster")
     where.add_argument("--workers", type=_workers_option, metavar="N",
@@ -787,6 +841,11 @@ def _add_sweep(sub) -> None:
 def _run_sweep(args) -> int:
     from .sweep import SweepError, load_sweep, sweep
 
+    if args.verify is not None:
+        return _verify_sweep(args)
+    if args.sweep is None or args.out is None:
+        args.parser.error("the following arguments are required: " + ", ".join(
+            name for name, value in (("sweep", args.sweep), ("--out", args.out)) if value is None))  # fmt: skip
     try:
         with _numerics():
             design = load_sweep(args.sweep)
@@ -800,12 +859,59 @@ def _run_sweep(args) -> int:
         raise UsageError(_one_line(exc, 500)) from None
     except RuntimeError as exc:
         raise RunError(f"{args.sweep}: {_one_line(exc, 500)}; the chunks done are kept in {args.out}") from None
+    if run.repaired:  # on stderr, even with -q: the store was damaged
+        print(f"wmrdyn sweep: repaired: recomputed {_chunk_list(run.repaired)} of {args.out}, whose stored files were damaged "
+              f"({_damage(run.damage)})", file=sys.stderr)  # fmt: skip
     if not args.quiet:
         ran = run.n_chunks - run.skipped
         skipped = f", {run.skipped} skipped (already in the store)" if run.skipped else ""
         print(f"sweep:    {args.sweep}: {run.n_samples} samples in {run.n_chunks} chunks of {design.chunk_size}")
         print(f"ran:      {ran} chunks{skipped}")
         print(f"wrote:    {args.out} (xarray.open_zarr)")
+    return EXIT_OK
+
+
+def _chunk_list(chunks) -> str:
+    chunks = list(chunks)
+    shown = ", ".join(map(str, chunks[:20])) + (f" and {len(chunks) - 20} more" if len(chunks) > 20 else "")
+    return f"chunk{'s' if len(chunks) > 1 else ''} {shown}"
+
+
+def _damage(damage: dict) -> str:
+    items = list(damage.items())
+    text = "; ".join(f"chunk {k}: {why}" for k, why in items[:5])
+    return text + (f"; {len(items) - 5} more" if len(items) > 5 else "")
+
+
+def _verify_sweep(args) -> int:
+    """``wmrdyn sweep --verify STORE [SWEEP]``: the store checked from its stored bytes; nothing runs."""
+    from .sweep import SweepError, verify_store
+
+    for name, value in (("--out", args.out), ("--scheduler", args.scheduler), ("--workers", args.workers)):
+        if value is not None:
+            raise UsageError(f"{name}: --verify checks a store and runs nothing; give {name} to the sweep command instead")
+    try:
+        with _numerics():
+            state = verify_store(args.verify, args.sweep)
+    except SweepError as exc:
+        raise UsageError(_one_line(exc, 500)) from None
+    attrs = state.attrs
+    title = str(attrs.get("title", "wmrdyn sweep")).removeprefix("wmrdyn ")
+    n_chunks = len(state.done)
+    source = args.sweep or title.removeprefix("sweep of ")
+    if state.damaged:
+        raise RunError(
+            f"--verify {args.verify}: {len(state.damaged)} of the chunks marked done {'is' if len(state.damaged) == 1 else 'are'} "
+            f"damaged ({_damage(state.damaged)}); running the sweep again (wmrdyn sweep {source} --out {args.verify}) "
+            f"recomputes {'it' if len(state.damaged) == 1 else 'them'}"
+        )
+    done = int(state.done.sum())
+    how = ("their files equal their checksums" if state.checked
+           else "decoded and finite (a store of an earlier wmrdyn: no checksums)")  # fmt: skip
+    rest = f"; the sweep command runs the other {n_chunks - done}" if done < n_chunks else ""
+    print(f"store:    {args.verify}: {title}, {n_chunks} chunks of {attrs.get('chunk_size')}")
+    print(f"chunks:   {done} of {n_chunks} done, {how}{rest}")
+    print(f"checked:  metadata, coordinates and {state.bytes_read / 1e6:.3g} MB of chunk files in {state.seconds:.3g} s: sound")
     return EXIT_OK
 
 
@@ -833,7 +939,9 @@ def _signals_raise():
     """While the command runs, SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted`: the cleanup
     of the files being written runs, whichever comes. A second signal while that exception unwinds is
     ignored, so the cleanup finishes. Signals the caller ignores (``nohup``) stay ignored; the
-    previous handlers come back at the end."""
+    previous handlers come back at the end. A signal that lands in a finalizer (a ``__del__``, a weakref
+    callback: Python reports an exception raised there as "ignored" and goes on) is delivered again once
+    the finalizer has returned, so it is never lost."""
     state = {"active": True, "raised": False}
 
     def handler(signum, frame):
@@ -841,6 +949,17 @@ def _signals_raise():
             return
         state["raised"] = True
         raise Interrupted(signum)
+
+    previous_hook = sys.unraisablehook
+
+    def unraisable(info):
+        if isinstance(info.exc_value, Interrupted) and state["active"]:
+            state["raised"] = False  # sent again in a moment, from a thread: the handler then runs where the program goes on
+            again = threading.Timer(0.01, signal.raise_signal, (info.exc_value.signum,))
+            again.daemon = True
+            again.start()
+            return
+        previous_hook(info)
 
     previous = {}
     if threading.current_thread() is threading.main_thread():
@@ -852,10 +971,12 @@ def _signals_raise():
                 previous[number] = signal.signal(number, handler)
             except (ValueError, OSError):  # pragma: no cover - not settable here
                 pass
+    sys.unraisablehook = unraisable
     try:
         yield
     finally:
         state["active"] = False
+        sys.unraisablehook = previous_hook
         for number, old in previous.items():
             signal.signal(number, signal.SIG_DFL if old is None else old)
 
@@ -873,6 +994,16 @@ def _parse(parser, argv):
     return args
 
 
+def _command_name(argv) -> str:
+    """``"wmrdyn COMMAND"`` from the raw arguments (the first that is not an option), else ``"wmrdyn"``."""
+    tokens = sys.argv[1:] if argv is None else list(argv)
+    first = next((str(t) for t in tokens if not str(t).startswith("-")), None)
+    return f"wmrdyn {first}" if first in _COMMAND_NAMES else "wmrdyn"
+
+
+_COMMAND_NAMES = ("simulate", "animate", "sweep", "scenario", "derive", "identify")
+
+
 def main(argv=None) -> int:
     """Run the command line; returns the exit status.
 
@@ -887,14 +1018,15 @@ def main(argv=None) -> int:
         For ``--help`` and ``--version`` (status 0) and for bad options (status 2), which argparse
         reports with the usage of the command at fault.
     """
-    parser = build_parser()
-    args = _parse(parser, argv)  # --help, --version and usage errors raise SystemExit, as argparse does
-    if getattr(args, "run", None) is None:
-        parser.print_help(sys.stderr)
-        return EXIT_USAGE
-    name = f"wmrdyn {args.command}"
+    name = _command_name(argv)  # for a signal that comes before the arguments are parsed
     try:
-        with _signals_raise():
+        with _signals_raise():  # first: the imports that follow (NumPy, Numba, the models) take seconds
+            parser = build_parser()
+            args = _parse(parser, argv)  # --help, --version and usage errors raise SystemExit, as argparse does
+            if getattr(args, "run", None) is None:
+                parser.print_help(sys.stderr)
+                return EXIT_USAGE
+            name = f"wmrdyn {args.command}"
             try:
                 return args.run(args)
             except UsageError as exc:

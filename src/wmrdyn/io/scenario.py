@@ -8,7 +8,9 @@ Limits, so that a scenario's arithmetic stays finite and its reading bounded:
 - a scenario file is a regular file of at most :data:`MAX_SCENARIO_BYTES` (16 MiB) of UTF-8 text;
 - every number is finite and at most :data:`LARGEST` (1e12) in magnitude, in SI units;
 - the sizes that the model divides by (masses, inertias, wheel radii and castor offsets, the presets'
-  lengths) are at least :data:`SMALLEST` (1e-12);
+  lengths, ``[robot] gravity``, and every ``[ground]`` coefficient but the curvature factor ``E``:
+  stiffnesses, ``B``, ``C``, ``D``, ``friction``, ``min_speed``, ``slip_speed``) are at least
+  :data:`SMALLEST` (1e-12);
 - a run has at most :data:`MAX_STEPS` (1e12) steps of ``dt``.
 
 A ``[ground]`` table puts a wheeled robot on a tyre law (``model = "ideal" | "linear" |
@@ -399,7 +401,7 @@ def _support(robot: dict) -> dict:
     """[robot] cg_height [m] and gravity [m/s^2], where the file gives them: the normal loads on a tyre law."""
     out = {"cg_height": _cg_height(robot)}
     if "gravity" in robot:
-        out["gravity"] = _number("robot", "gravity", robot["gravity"], positive=True)
+        out["gravity"] = _number("robot", "gravity", robot["gravity"], size=True)
     return out
 
 
@@ -454,13 +456,18 @@ def _ground(data: dict):
     _keys("ground", table, required | {"model"}, optional)
     if model == "ideal":
         return None
-    args = {key: _number("ground", key, table[key]) for key in sorted(required | optional) if key in table and key not in ("lateral", "combined")}
+    # every coefficient but the curvature E is a positive size (a stiffness, a peak, a speed divided by)
+    args = {key: _number("ground", key, table[key], size=key != "E")
+            for key in sorted(required | optional) if key in table and key not in ("lateral", "combined")}  # fmt: skip
     if "combined" in table:
         if not isinstance(table["combined"], bool):
             raise ScenarioError(f"[ground] combined: expected true or false, got {short(table['combined'])}")
         args["combined"] = table["combined"]
     if "lateral" in table:
-        args["lateral"] = tuple(_numbers("ground", "lateral", table["lateral"], 4).tolist())
+        lateral = _numbers("ground", "lateral", table["lateral"], 4)
+        for i, name in enumerate("BCD"):  # sizes, as the longitudinal ones
+            _number("ground", f"lateral[{i}] ({name})", float(lateral[i]), size=True)
+        args["lateral"] = tuple(lateral.tolist())
     law = {"linear": LinearTyre, "magic-formula": MagicFormula, "coulomb": Coulomb}[model]
     try:
         return law(**args)

@@ -6,8 +6,11 @@ samples into chunks of ``chunk_size`` robots and runs each chunk as one
 compiled kernels, as a task of a ``dask.distributed`` cluster: a ``LocalCluster`` of worker processes of
 one thread each, or a running scheduler. Each task writes its chunk's region of the Zarr store (the
 workers write: the results never travel through the client, and the regions are the Zarr chunks,
-so no two tasks write one file), then its ``done`` flag. A chunk retried after a worker died
-writes the same bits again. A sweep started again with the same file skips the chunks marked done.
+so no two tasks write one file), then the checksum of the files it wrote and its ``done`` flag. A chunk
+retried after a worker died writes the same bits again. A sweep started again with the same file checks
+the chunks marked done against their checksums (the stored bytes, not a recomputation), skips the sound
+ones and recomputes the damaged ones (:attr:`SweepRun.repaired`); :func:`verify_store` checks a store
+without running anything.
 
 The file format, the results' layout and the measured throughput: ``docs/sweeps.md``. Dask, xarray
 and Zarr are imported inside the functions (``pip install 'wmrdyn[sweep]'``), never by
@@ -20,16 +23,16 @@ import logging
 import os
 import sys
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ._design import SweepDesign, SweepError, parse_sweep
-from ._store import create_store, locked, open_store
+from ._store import StoreState, clear_chunk, create_store, inspect_store, locked, record_chunk
 from .scenario import ScenarioError, parse_scenario, read_toml
 
-__all__ = ["sweep", "load_sweep", "parse_sweep", "SweepDesign", "SweepError", "SweepRun", "run_chunk"]
+__all__ = ["sweep", "verify_store", "load_sweep", "parse_sweep", "SweepDesign", "SweepError", "SweepRun", "StoreState", "run_chunk"]
 
 
 @dataclass(frozen=True)
@@ -43,13 +46,19 @@ class SweepRun:
     n_samples, n_chunks : int
         The design's samples and chunks.
     skipped : int
-        The chunks already in the store, not run again.
+        The chunks already in the store (marked done, their checksums sound), not run again.
+    repaired : tuple of int
+        The chunks marked done whose stored files were missing, truncated or altered, recomputed.
+    damage : dict
+        chunk -> what was wrong with it, for each repaired chunk.
     """
 
     store: Path
     n_samples: int
     n_chunks: int
     skipped: int
+    repaired: tuple = ()
+    damage: dict = field(default_factory=dict)
 
 
 def load_sweep(path) -> SweepDesign:
@@ -106,8 +115,8 @@ def _results(traj, controller=None) -> dict:
 def run_chunk(design: SweepDesign, k: int, store: str | None = None, *, backend: str | None = None) -> dict:
     """Run chunk ``k`` of ``design`` (one ``simulate_batch`` per group it holds), and write it into ``store``.
 
-    The task of a sweep: the chunk's data is written first, its ``done`` flag last, so that a chunk
-    cut short (a worker killed, an interrupt) is run again, whole.
+    The task of a sweep: the chunk's data is written first, then the checksum of the files written, its
+    ``done`` flag last, so that a chunk cut short (a worker killed, an interrupt) is run again, whole.
 
     Parameters
     ----------
@@ -145,9 +154,10 @@ def run_chunk(design: SweepDesign, k: int, store: str | None = None, *, backend:
     import zarr
 
     group = zarr.open_group(store, mode="r+")
+    clear_chunk(store, k)  # what a killed worker or a damaged disk left is not read back
     for name, values in results.items():
         group[name][start:stop] = values
-    group["done"][k] = 1  # last: the record that the chunk's data is all there
+    record_chunk(store, group, k)  # its checksum, then its done flag: the record that the chunk's data is all there
     return {}
 
 
@@ -216,13 +226,15 @@ def sweep(source, out, *, scheduler: str | None = None, workers: int | None = No
     Returns
     -------
     SweepRun
-        The store, the numbers of samples and chunks, and the chunks skipped (already done).
+        The store, the numbers of samples and chunks, the chunks skipped (already done, their stored
+        bytes equal to their checksums) and those repaired (marked done but damaged: recomputed).
 
     Raises
     ------
     SweepError
         For a bad sweep file, a store of another sweep, a store locked by another sweep (naming its
-        host and pid) or bad options; raised before anything is run or written.
+        host and pid), a store whose metadata or coordinates are damaged (it cannot be repaired) or bad
+        options; raised before anything is run or written.
     RuntimeError
         When a chunk fails (e.g. a diverging run): naming the chunk and its samples.
     """
@@ -246,9 +258,17 @@ def sweep(source, out, *, scheduler: str | None = None, workers: int | None = No
     if os.path.lexists(out) and not out.is_dir():
         raise SweepError(f"--out {out}: exists and is not a folder (a Zarr store is one)")
     backend = _backend()
+    damage = {}
     with locked(out):
         if os.path.lexists(out):
-            done = open_store(out, design)
+            state = inspect_store(out, design)
+            done, damage = state.done, state.damaged
+            if damage:  # no longer marked done, so that a reader (or an interrupted repair) sees them as not written
+                import zarr
+
+                flags = zarr.open_group(str(out), mode="r+")["done"]
+                for k in damage:
+                    flags[k] = 0
             if not done.all():
                 _warm(design, backend)
         else:
@@ -256,7 +276,8 @@ def sweep(source, out, *, scheduler: str | None = None, workers: int | None = No
             create_store(out, design, _time(design))
             done = np.zeros(design.n_chunks, dtype=bool)
         todo = [k for k in range(design.n_chunks) if not done[k]]
-        run = SweepRun(store=out, n_samples=design.n_samples, n_chunks=design.n_chunks, skipped=design.n_chunks - len(todo))
+        run = SweepRun(store=out, n_samples=design.n_samples, n_chunks=design.n_chunks, skipped=int(np.sum(done)),
+                       repaired=tuple(damage), damage=dict(damage))  # fmt: skip
         if not todo:
             return run
         own_cluster = own_client = None
@@ -280,6 +301,42 @@ def sweep(source, out, *, scheduler: str | None = None, workers: int | None = No
         finally:
             _close(own_client, own_cluster)
     return run
+
+
+def verify_store(store, source=None) -> StoreState:
+    """Check a sweep's store without running anything: its metadata, its coordinates and every chunk
+    marked done against the checksum recorded with its flag (the stored bytes are read, not recomputed).
+
+    Parameters
+    ----------
+    store : str or Path
+        The Zarr store.
+    source : str, Path, dict or SweepDesign, optional
+        The sweep file: the store must then hold its results.
+
+    Returns
+    -------
+    StoreState
+        The chunks done and sound (``done``), and the damaged ones (``damaged``: chunk -> what is wrong),
+        which running the sweep again recomputes.
+
+    Raises
+    ------
+    SweepError
+        If ``store`` is not a sweep store, holds another sweep's results, or cannot be repaired (its
+        metadata or coordinates are damaged).
+    """
+    design = None
+    if source is not None:
+        design = source if isinstance(source, SweepDesign) else (parse_sweep(source) if isinstance(source, dict) else load_sweep(source))
+    try:
+        import zarr  # noqa: F401
+    except ImportError as exc:
+        raise SweepError(f"checking a sweep store needs zarr ({exc}): pip install 'wmrdyn[sweep]'") from None
+    store = Path(store)
+    if not store.is_dir():
+        raise SweepError(f"--verify {store}: {'is not a folder (a Zarr store is one)' if store.exists() else 'no such store'}")
+    return inspect_store(store, design, label="--verify")
 
 
 def _run(client, design: SweepDesign, todo, store: str, backend: str, progress: bool, on_chunk) -> None:

@@ -42,6 +42,14 @@ class _Preset(WheeledRobot):
         for name, value in values.items():
             object.__setattr__(self, name, value)
 
+    def ideal_rolling(self) -> WheeledRobot:
+        """The same preset with the same arguments and no ground (see :meth:`WheeledRobot.ideal_rolling`)."""
+        if self.ground is None:
+            return self
+        positional = [getattr(self, name) for name in self._params[:-3]]
+        wheel = {name: getattr(self, name) for name in self._params[-3:]}
+        return type(self)(self.chassis, *positional, **wheel, gravity=self.gravity)
+
 
 class DifferentialDrive(_Preset):
     """Two coaxial driven wheels, B at the centre of their axle, x_B forward; type (2, 0).
@@ -64,10 +72,10 @@ class DifferentialDrive(_Preset):
         None: ideal rolling (the default); a law of :mod:`wmrdyn.wheeled.tyres`: wheels that slip
         (see :class:`~wmrdyn.WheeledRobot`; needs ``wheel_spin_inertia > 0``).
     cg_height : float
-        h [m] >= 0, the centroid's height above the ground, for the load transfer on a tyre law
+        h [m] from 0 to 1e12, the centroid's height above the ground, for the load transfer on a tyre law
         (default 0: static loads).
     gravity : float
-        g [m/s^2] > 0, for the normal loads on a tyre law (default 9.81).
+        g [m/s^2] from 1e-12 to 1e12, for the normal loads on a tyre law (default 9.81).
     """
 
     _params = ("wheel_radius", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
@@ -107,10 +115,10 @@ class Mecanum(_Preset):
         None: ideal rolling (the default); a law of :mod:`wmrdyn.wheeled.tyres`: wheels that slip
         (see :class:`~wmrdyn.WheeledRobot`; needs ``wheel_spin_inertia > 0``).
     cg_height : float
-        h [m] >= 0, the centroid's height above the ground, for the load transfer on a tyre law
+        h [m] from 0 to 1e12, the centroid's height above the ground, for the load transfer on a tyre law
         (default 0: static loads).
     gravity : float
-        g [m/s^2] > 0, for the normal loads on a tyre law (default 9.81).
+        g [m/s^2] from 1e-12 to 1e12, for the normal loads on a tyre law (default 9.81).
     """
 
     _params = ("wheel_radius", "half_length", "half_width", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
@@ -150,10 +158,10 @@ class Omni3(_Preset):
         None: ideal rolling (the default); a law of :mod:`wmrdyn.wheeled.tyres`: wheels that slip
         (see :class:`~wmrdyn.WheeledRobot`; needs ``wheel_spin_inertia > 0``).
     cg_height : float
-        h [m] >= 0, the centroid's height above the ground, for the load transfer on a tyre law
+        h [m] from 0 to 1e12, the centroid's height above the ground, for the load transfer on a tyre law
         (default 0: static loads).
     gravity : float
-        g [m/s^2] > 0, for the normal loads on a tyre law (default 9.81).
+        g [m/s^2] from 1e-12 to 1e12, for the normal loads on a tyre law (default 9.81).
     """
 
     _params = ("wheel_radius", "radius", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
@@ -196,10 +204,10 @@ class CarLike(_Preset):
         None: ideal rolling (the default); a law of :mod:`wmrdyn.wheeled.tyres`: wheels that slip
         (see :class:`~wmrdyn.WheeledRobot`; needs ``wheel_spin_inertia > 0``).
     cg_height : float
-        h [m] >= 0, the centroid's height above the ground, for the load transfer on a tyre law
+        h [m] from 0 to 1e12, the centroid's height above the ground, for the load transfer on a tyre law
         (default 0: static loads).
     gravity : float
-        g [m/s^2] > 0, for the normal loads on a tyre law (default 9.81).
+        g [m/s^2] from 1e-12 to 1e12, for the normal loads on a tyre law (default 9.81).
     """
 
     _params = ("wheel_radius", "wheelbase", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
@@ -246,9 +254,9 @@ class SkidSteer(_Preset):
     ground : tyre law or sequence of tyre laws
         The law of every wheel, or one per wheel (:mod:`wmrdyn.wheeled.tyres`); required.
     cg_height : float
-        h [m] >= 0, the centroid's height above the ground, for the load transfer (default 0).
+        h [m] from 0 to 1e12, the centroid's height above the ground, for the load transfer (default 0).
     gravity : float
-        g [m/s^2] > 0, for the normal loads (default 9.81).
+        g [m/s^2] from 1e-12 to 1e12, for the normal loads (default 9.81).
     """
 
     _params = ("wheel_radius", "half_length", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
@@ -269,6 +277,20 @@ class SkidSteer(_Preset):
         wheels = [FixedWheel((a, b), 0.0, R, **opts), FixedWheel((a, -b), 0.0, R, **opts),
                   FixedWheel((-a, b), 0.0, R, driven=False, **opts), FixedWheel((-a, -b), 0.0, R, driven=False, **opts)]  # fmt: skip
         super().__init__(chassis, wheels, ground=ground, cg_height=cg_height, gravity=gravity, coupled=[(0, 2), (1, 3)])
+
+    def ideal_rolling(self) -> DifferentialDrive:
+        """The skid-steer's equivalent :class:`DifferentialDrive`: on ideal rolling its four fixed wheels
+        allow straight motion alone, so the counterpart a controller is designed on has the same chassis,
+        wheel radius R and half track b, its two wheels each carrying one side's pair (twice the wheel
+        mass, spin and yaw inertia) at (0, +-b), and the pairs' moment of inertia about the axle's normal,
+        4 m_w a^2 (a the half length), added to the chassis' inertia. Its D_w, n(xi) (along xi = (u, 0, r))
+        and input matrix B equal the skid-steer's own; only the kinematics differ (the differential drive
+        turns without the lateral slip a skid-steer turns by)."""
+        c, a, mw = self.chassis, self.half_length, self.wheel_mass
+        chassis = RigidBody(c.mass, np.asarray(c.inertia) + 4.0 * mw * a * a, np.asarray(c.centroid))
+        return DifferentialDrive(chassis, self.wheel_radius, self.half_track, wheel_mass=2.0 * mw,
+                                 wheel_spin_inertia=2.0 * self.wheel_spin_inertia, wheel_yaw_inertia=2.0 * self.wheel_yaw_inertia,
+                                 gravity=self.gravity)  # fmt: skip
 
     def centres_of_rotation(self, velocity, wheel_rates) -> dict[str, np.ndarray]:
         """The instantaneous centres of rotation of Kozlowski and Pazderski (2004), in B [m].

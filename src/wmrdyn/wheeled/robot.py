@@ -109,9 +109,9 @@ class WheeledRobot:
         wheel but the castors then needs a spin inertia > 0; castors carry load as frictionless
         supports. The methods of this class (``forward_dynamics``, ...) stay those of ideal rolling.
     gravity : float
-        g [m/s^2] > 0 for the normal loads on a tyre law (default 9.81).
+        g [m/s^2] from 1e-12 to 1e12, for the normal loads on a tyre law (default 9.81).
     cg_height : float
-        h [m] >= 0: the composite centroid's height above the ground, for the longitudinal and lateral
+        h [m] from 0 to 1e12: the composite centroid's height above the ground, for the longitudinal and lateral
         load transfer on a tyre law (default 0: static loads).
     coupled : sequence of sequences of int
         Groups of wheels (indices) geared together, spinning at one rate (a skid-steer's sides), on a
@@ -208,11 +208,11 @@ class WheeledRobot:
         set_(self, "degree_of_mobility", dm)
         set_(self, "degree_of_steerability", ds)
         set_(self, "_fixed_terms", self._checked_terms() if linkage.size == 0 else None)
-        g = check.positive("gravity", gravity)
+        g = check.bounded_size("gravity", gravity, "[m/s^2]")
         if g.ndim:
             raise ValueError(f"gravity: expected one number [m/s^2], got shape {g.shape}")
         set_(self, "gravity", float(g))
-        h = check.finite("cg_height", cg_height)
+        h = check.bounded("cg_height", cg_height, "[m]")
         if h.ndim or h < 0:
             raise ValueError(f"cg_height: expected one number >= 0 [m], got {check._show(h)}")
         set_(self, "cg_height", float(h))
@@ -282,6 +282,15 @@ class WheeledRobot:
     def __repr__(self) -> str:
         kinds = ", ".join(w.kind for w in self.wheels)
         return f"WheeledRobot(chassis={self.chassis!r}, wheels=[{kinds}], type={self.type}{self._ground_repr()})"
+
+    def ideal_rolling(self) -> "WheeledRobot":
+        """The robot's ideal-rolling counterpart: itself on ideal rolling (``ground=None``); on a tyre law
+        the same chassis, wheels and linkage without its ground, whose wheels roll without slipping (the
+        model a controller is designed on, :func:`wmrdyn.control.controllers.ideal_rolling`). A preset
+        gives the same preset with the same arguments; a skid-steer its equivalent differential drive."""
+        if self.ground is None:
+            return self
+        return WheeledRobot(self.chassis, self.wheels, linkage=self.linkage, gravity=self.gravity)
 
     def _ground_repr(self) -> str:
         """``, ground=..., cg_height=...`` where the robot is on a tyre law (nothing on ideal rolling)."""

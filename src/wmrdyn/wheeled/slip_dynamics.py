@@ -164,26 +164,66 @@ def stable_step(robot, P: np.ndarray) -> float:
     the slowest slip (v_ref = v_min), the static loads doubled for the transfer: 2.78 / lambda with
     lambda the largest of each wheel's spin mode R_e^2 k F_z / (I v_min) and the chassis' sliding modes
     k sum F_z / (m v_min), k the law's force per unit load and unit slip at zero slip (C_k and C_a;
-    B C D; mu v_min / v_eps)."""
+    B C D; mu v_min / v_eps). 0 where the estimate passes the float64 range (a law on the limits of its
+    coefficients)."""
+    return _stiffness(robot, P)[0]
+
+
+# a law's coefficients that set its force per unit load and unit slip speed, k / v_min, with the value
+# they typically take (a dry road's tyre, docs/slip.md) and which way a change makes the model less stiff
+_STIFFENERS = {
+    0: (("longitudinal_stiffness", 0, 10.0, "smaller"), ("cornering_stiffness", 1, 10.0, "smaller"), ("min_speed", 8, 0.1, "larger")),
+    1: (("B", 0, 10.0, "smaller"), ("D", 2, 1.0, "smaller"), ("lateral B", 4, 10.0, "smaller"), ("lateral D", 6, 1.0, "smaller"), ("min_speed", 8, 0.1, "larger")),
+    2: (("friction", 0, 1.0, "smaller"), ("slip_speed", 1, 0.01, "larger")),
+}  # fmt: skip
+
+
+def _stiffness(robot, P: np.ndarray):
+    """(:func:`stable_step`, the tyre coefficient that makes the model stiff or None): the coefficient
+    of the stiffest law (the largest k / v_min, on the robot of the batch with the shortest step) that
+    lies farthest, and more than 10 times, from its typical value (:data:`_STIFFENERS`), as
+    ``{"parameter": name, "value": v, "change": "smaller" | "larger"}``."""
     ground, ns = _ground_wheels(robot), len(robot._steerable)
-    lam = np.zeros(P.shape[0])
-    total = np.zeros(P.shape[0])
-    k_max = np.zeros(P.shape[0])
-    for j in range(len(ground)):
-        base = 6 + ns + WHEEL_PARAMETERS * j
-        T = P[:, base + 6 : base + 6 + N_TYRE_PARAMETERS]
-        v_min, Fz = T[:, -1], 2.0 * P[:, base + 6 + N_TYRE_PARAMETERS]
-        kind = _law(robot, j).kind
-        if kind == 0:
-            k = np.maximum(T[:, 0], T[:, 1])
-        elif kind == 1:
-            k = np.maximum(T[:, 0] * T[:, 1] * T[:, 2], T[:, 4] * T[:, 5] * T[:, 6])
+    with np.errstate(all="ignore"):  # coefficients on their limits: inf, not a warning
+        lam = np.zeros(P.shape[0])
+        total = np.zeros(P.shape[0])
+        k_max = np.zeros(P.shape[0])
+        per_law = []
+        for j in range(len(ground)):
+            base = 6 + ns + WHEEL_PARAMETERS * j
+            T = P[:, base + 6 : base + 6 + N_TYRE_PARAMETERS]
+            v_min, Fz = T[:, -1], 2.0 * P[:, base + 6 + N_TYRE_PARAMETERS]
+            kind = _law(robot, j).kind
+            if kind == 0:
+                k = np.maximum(T[:, 0], T[:, 1])
+            elif kind == 1:
+                k = np.maximum(T[:, 0] * T[:, 1] * T[:, 2], T[:, 4] * T[:, 5] * T[:, 6])
+            else:
+                k = T[:, 0] * v_min / T[:, 1]
+            lam = np.maximum(lam, P[:, base + 4] ** 2 * k * Fz / (P[:, base + 5] * v_min))
+            total, k_max = total + Fz, np.maximum(k_max, k / v_min)
+            per_law.append(k / v_min)
+        lam = np.maximum(lam, k_max * total / P[:, 0])
+        worst = float(np.max(lam)) if lam.size else 0.0
+        if np.isnan(worst) or worst == np.inf:  # past the float64 range: stiffer than any step follows
+            step = 0.0
         else:
-            k = T[:, 0] * v_min / T[:, 1]
-        lam = np.maximum(lam, P[:, base + 4] ** 2 * k * Fz / (P[:, base + 5] * v_min))
-        total, k_max = total + Fz, np.maximum(k_max, k / v_min)
-    lam = np.maximum(lam, k_max * total / P[:, 0])
-    return float(2.78 / np.max(lam)) if np.max(lam) > 0 else float("inf")
+            step = 2.78 / worst if worst > 0 else float("inf")
+        if not per_law or not worst > 0:
+            return float(step), None
+        r = int(np.nanargmax(np.where(np.isnan(lam), -np.inf, lam)))
+        j = int(np.nanargmax([np.nan_to_num(stiff[r], nan=-np.inf) for stiff in per_law]))
+        base = 6 + ns + WHEEL_PARAMETERS * j
+        T = P[r, base + 6 : base + 6 + N_TYRE_PARAMETERS]
+        best, culprit = 10.0, None
+        for name, index, typical, change in _STIFFENERS[_law(robot, j).kind]:
+            value = float(T[index])
+            far = value / typical if change == "smaller" else typical / value
+            if far > best:
+                best, culprit = far, {"parameter": name, "value": value, "change": change}
+    if culprit is not None and isinstance(robot.ground, tuple):
+        culprit["parameter"] = f"ground[{j}] {culprit['parameter']}"
+    return float(step), culprit
 
 
 def parameters(robot) -> np.ndarray:
@@ -407,6 +447,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
     tread speed equal to its contact's speed along its traction direction).
     """
     Z, params = layout(robot), parameters(robot)
+    step, culprit = _stiffness(robot, params)
     module = specialized(Z)
     k, n_in = robot.steering_size, robot.n_inputs
     ground = _ground_wheels(robot)
@@ -483,7 +524,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         n_records=5 + 6 * n_g + ns,
         certified=("pose", "velocity", "wheel_rates") + (("steering",) if k else ()),
         options={"cost": KernelCost(compile_seconds=20.0, numpy_step_seconds=1.5e-3, numpy_robot_step_seconds=2e-5, numpy_one_step_seconds=4e-4),
-                 "refuse": refuse, "stable_step": stable_step(robot, params),
+                 "refuse": refuse, "stable_step": step, "stiffness": culprit,
                  # the fast modes live in xi and the spins (the tyres' forces depend on the contact
                  # velocities only): ROS2's Jacobian block
                  "stiff": (3, 4, 5) + tuple(6 + k + g for g in range(n_s))},

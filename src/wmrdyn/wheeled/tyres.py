@@ -38,6 +38,11 @@ Laws (F_x, F_y in the wheel's axes, both opposing the slip velocity):
   F = -mu F_z v_s / sqrt(|v_s|^2 + v_eps^2) (regularized below v_eps); or, with ``combined=False``,
   each axis on its own, F_x = -mu F_z v_sx / sqrt(v_sx^2 + v_eps^2) and likewise F_y.
 
+Every law's coefficients are finite and at most 1e12 in magnitude, and the positive ones (stiffnesses,
+B, C, D, friction, blend and slip speeds) at least 1e-12 (:data:`wmrdyn._validate.LARGEST`,
+:data:`~wmrdyn._validate.SMALLEST`), the limits of a scenario's numbers: a blend speed of 5e-324 would
+turn the slips into overflows, a stiffness factor of 5e-324 into a tyre that never pulls.
+
 The power a tyre dissipates, :func:`dissipated_power`, P = -(F_x (v_x - R omega) + F_y v_y), is >= 0
 for all three at every slip.
 
@@ -181,7 +186,9 @@ class TyreLaw:
 
         Notes
         -----
-        All four broadcast against each other and against the law's batch shape.
+        All four broadcast against each other and against the law's batch shape (shapes that do not
+        are refused with a ``ValueError`` naming the argument). A force beyond the float64 range (a
+        slip of 1e300) raises ``FloatingPointError``; no NumPy warning is emitted.
         """
         k = check.finite("kappa", kappa)
         a = check.finite("alpha", alpha)
@@ -189,11 +196,46 @@ class TyreLaw:
         if np.any(Fz < 0):
             raise ValueError(f"normal_load: expected loads >= 0 N, got {check._show(Fz)}")
         v = check.positive("speed", speed)
+        _broadcastable(self, kappa=k, alpha=a, normal_load=Fz, speed=v)
         P = self.parameters()
         P = tuple(P[..., j] for j in range(N_TYRE_PARAMETERS))
-        with np.errstate(divide="ignore", over="ignore"):
+        with np.errstate(all="ignore"):
             fx, fy = tyre_forces(self.kind, P, 0, k, a, Fz, v)
-        return np.asarray(fx, dtype=float), np.asarray(fy, dtype=float)
+        out = np.asarray(fx, dtype=float), np.asarray(fy, dtype=float)
+        _finite(self, "forces", out, kappa=k, alpha=a, normal_load=Fz, speed=v)
+        return out
+
+
+def _finite(law: TyreLaw, method: str, out, **arguments) -> None:
+    """Refuse a result beyond the float64 range (an inf or a NaN of finite arguments) with one
+    ``FloatingPointError`` naming the method and its arguments."""
+    if all(np.all(np.isfinite(part)) for part in out):
+        return
+    shown = ", ".join(f"{name} = {check._show(value)}" for name, value in arguments.items())
+    raise FloatingPointError(f"{method}: the result overflows float64 (inf or nan) for {shown} of {law!r}")
+
+
+def _broadcastable(law: TyreLaw, **arrays) -> None:
+    """Refuse arguments whose shapes do not broadcast with each other and the law's batch shape, with a
+    ``ValueError`` that names the first argument that does not fit."""
+    seen = [("the law's parameters", law.batch_shape)]
+    for name, arr in arrays.items():
+        shape = np.shape(arr)
+        try:
+            np.broadcast_shapes(*(s for _, s in seen), shape)
+        except ValueError:
+            clash = next((other for other in seen if not _broadcasts(other[1], shape)), None)
+            against = f"{clash[0]}, shape {clash[1]}" if clash else f"the broadcast shape {np.broadcast_shapes(*(s for _, s in seen))} of {', '.join(n for n, _ in seen)}"
+            raise ValueError(f"{name}: shape {shape} does not broadcast with {against}") from None
+        seen.append((name, shape))
+
+
+def _broadcasts(a: tuple, b: tuple) -> bool:
+    try:
+        np.broadcast_shapes(a, b)
+    except ValueError:
+        return False
+    return True
 
 
 def _stack(*columns) -> np.ndarray:
@@ -219,14 +261,14 @@ class LinearTyre(TyreLaw):
     Parameters
     ----------
     longitudinal_stiffness : float or array_like
-        C_k, dimensionless (force per unit slip ratio, per unit normal load), > 0.
+        C_k, dimensionless (force per unit slip ratio, per unit normal load), from 1e-12 to 1e12.
     cornering_stiffness : float or array_like
-        C_a [1/rad] (force per radian of slip angle, per unit normal load), > 0.
+        C_a [1/rad] (force per radian of slip angle, per unit normal load), from 1e-12 to 1e12.
     friction : float or array_like, optional
-        mu > 0: the forces are scaled together onto the circle |F| <= mu F_z where they exceed it
+        mu from 1e-12 to 1e12: the forces are scaled together onto the circle |F| <= mu F_z where they exceed it
         (None: no cap).
     min_speed : float or array_like
-        v_min [m/s] > 0, the blend speed of :func:`slip` (default 0.1 m/s): below it the law acts as a
+        v_min [m/s] from 1e-12 to 1e12, the blend speed of :func:`slip` (default 0.1 m/s): below it the law acts as a
         damper of coefficient C F_z / v_min on the slip velocity.
     """
 
@@ -238,10 +280,10 @@ class LinearTyre(TyreLaw):
     min_speed: np.ndarray
 
     def __init__(self, longitudinal_stiffness, cornering_stiffness, friction=None, *, min_speed=0.1):
-        ck = check.positive("longitudinal_stiffness", longitudinal_stiffness)
-        ca = check.positive("cornering_stiffness", cornering_stiffness)
-        mu = None if friction is None else check.positive("friction", friction)
-        v = check.positive("min_speed", min_speed)
+        ck = check.bounded_size("longitudinal_stiffness", longitudinal_stiffness)
+        ca = check.bounded_size("cornering_stiffness", cornering_stiffness, "[1/rad]")
+        mu = None if friction is None else check.bounded_size("friction", friction)
+        v = check.bounded_size("min_speed", min_speed, "[m/s]")
         _batch(("longitudinal_stiffness", "cornering_stiffness", "friction", "min_speed"), ck, ca, np.zeros(()) if mu is None else mu, v)
         object.__setattr__(self, "longitudinal_stiffness", check.frozen(ck))
         object.__setattr__(self, "cornering_stiffness", check.frozen(ca))
@@ -264,14 +306,14 @@ class MagicFormula(TyreLaw):
     Parameters
     ----------
     B, C, D, E : float or array_like
-        The longitudinal coefficients: stiffness factor B > 0, shape factor 0 < C < 2 (the force then
-        never reverses against its slip, so the tyre never gives energy back), peak factor D > 0 (the
-        peak of F / F_z, the friction coefficient), curvature factor E <= 1 (so that the argument of
+        The longitudinal coefficients: stiffness factor B from 1e-12 to 1e12, shape factor 1e-12 <= C < 2 (the force then
+        never reverses against its slip, so the tyre never gives energy back), peak factor D from 1e-12 to 1e12 (the
+        peak of F / F_z, the friction coefficient), curvature factor -1e12 <= E <= 1 (so that the argument of
         the sine grows with the slip).
     lateral : tuple (B, C, D, E), optional
         The lateral coefficients, alpha in radians (None: the longitudinal ones).
     min_speed : float or array_like
-        v_min [m/s] > 0, the blend speed of :func:`slip` (default 0.1 m/s).
+        v_min [m/s] from 1e-12 to 1e12, the blend speed of :func:`slip` (default 0.1 m/s).
     """
 
     kind: ClassVar[int] = MAGIC_FORMULA
@@ -291,7 +333,7 @@ class MagicFormula(TyreLaw):
             if not isinstance(lateral, (tuple, list)) or len(lateral) != 4:
                 raise ValueError(f"lateral: expected (B, C, D, E), got {check._show(lateral)}")
             lat = _magic_coefficients("lateral ", *lateral)
-        v = check.positive("min_speed", min_speed)
+        v = check.bounded_size("min_speed", min_speed, "[m/s]")
         _batch(("B", "C", "D", "E", "lateral", "lateral", "lateral", "lateral", "min_speed"), *long, *lat, v)
         for name, value in zip("BCDE", long):
             object.__setattr__(self, name, value)
@@ -301,12 +343,21 @@ class MagicFormula(TyreLaw):
     def __call__(self, slip_ratio) -> np.ndarray:
         """F_x / F_z at slip ratio ``slip_ratio`` (array_like; broadcasts against the coefficients)."""
         s = check.finite("slip_ratio", slip_ratio)
-        return np.asarray(magic_formula(self.B, self.C, self.D, self.E, s), dtype=float)
+        _broadcastable(self, slip_ratio=s)
+        with np.errstate(all="ignore"):
+            out = np.asarray(magic_formula(self.B, self.C, self.D, self.E, s), dtype=float)
+        _finite(self, "__call__", (out,), slip_ratio=s)
+        return out
 
     def lateral_curve(self, slip_angle) -> np.ndarray:
-        """-F_y / F_z at slip angle ``slip_angle`` [rad] (pure lateral slip)."""
+        """-F_y / F_z at slip angle ``slip_angle`` [rad] (pure lateral slip; broadcasts against the
+        coefficients)."""
         a = check.finite("slip_angle", slip_angle)
-        return np.asarray(magic_formula(*self.lateral, a), dtype=float)
+        _broadcastable(self, slip_angle=a)
+        with np.errstate(all="ignore"):
+            out = np.asarray(magic_formula(*self.lateral, a), dtype=float)
+        _finite(self, "lateral_curve", (out,), slip_angle=a)
+        return out
 
     @property
     def peak_slip(self) -> np.ndarray:
@@ -325,12 +376,12 @@ class MagicFormula(TyreLaw):
 
 
 def _magic_coefficients(prefix, B, C, D, E):
-    B = check.positive(prefix + "B", B)
-    C = check.positive(prefix + "C", C)
+    B = check.bounded_size(prefix + "B", B)
+    C = check.bounded_size(prefix + "C", C)
     if np.any(C >= 2.0):
         raise ValueError(f"{prefix}C: expected a shape factor 0 < C < 2 (a force that never reverses against its slip), got {check._show(C)}")
-    D = check.positive(prefix + "D", D)
-    E = check.finite(prefix + "E", E)
+    D = check.bounded_size(prefix + "D", D)
+    E = check.bounded(prefix + "E", E)
     if np.any(E > 1.0):
         raise ValueError(f"{prefix}E: expected a curvature factor E <= 1, got {check._show(E)}")
     return tuple(check.frozen(a) for a in (B, C, D, E))
@@ -339,6 +390,11 @@ def _magic_coefficients(prefix, B, C, D, E):
 def _peak(B, C, E) -> np.ndarray:
     """The slip s > 0 with C atan(phi(s)) = pi / 2, phi(s) = B s (1 - E) + E atan(B s) (increasing in s
     for E <= 1), by bisection on x = B s; inf where C <= 1."""
+    with np.errstate(all="ignore"):  # the bracket's growth may pass the float64 range: never a warning
+        return _bisect_peak(B, C, E)
+
+
+def _bisect_peak(B, C, E) -> np.ndarray:
     B, C, E = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (B, C, E)))
     out = np.full(B.shape, np.inf)
     has = C > 1.0
@@ -374,9 +430,9 @@ class Coulomb(TyreLaw):
     Parameters
     ----------
     friction : float or array_like
-        mu > 0.
+        mu from 1e-12 to 1e12.
     slip_speed : float or array_like
-        v_eps [m/s] > 0: below it the force grows linearly with the sliding speed, as viscous friction
+        v_eps [m/s] from 1e-12 to 1e12: below it the force grows linearly with the sliding speed, as viscous friction
         of coefficient mu F_z / v_eps (default 0.01 m/s).
     combined : bool or array_like of bool
         True (default): isotropic friction, the force opposes the whole slip velocity and
@@ -393,8 +449,8 @@ class Coulomb(TyreLaw):
     combined: np.ndarray
 
     def __init__(self, friction, slip_speed=0.01, *, combined=True):
-        mu = check.positive("friction", friction)
-        v = check.positive("slip_speed", slip_speed)
+        mu = check.bounded_size("friction", friction)
+        v = check.bounded_size("slip_speed", slip_speed, "[m/s]")
         c = np.asarray(combined)
         if c.dtype != bool:
             raise ValueError(f"combined: expected True or False, got {check._show(combined)}")
