@@ -613,7 +613,7 @@ def test_a_long_run_thinned_writes_a_small_csv(tmp_path, capsys):
 def test_scenario_list_names_every_template(capsys):
     assert main(["scenario", "--list"]) == 0
     names = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
-    assert names == ["rigid-body", "differential-drive", "mecanum", "omni3", "car-like", "skid-steer", "custom"] == list(TEMPLATES)
+    assert names == ["rigid-body", "differential-drive", "mecanum", "omni3", "car-like", "skid-steer", "custom", "turtlebot3", "husky"] == list(TEMPLATES)
 
 
 @pytest.mark.parametrize("name", list(TEMPLATES))

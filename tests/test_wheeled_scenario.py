@@ -50,8 +50,11 @@ def _dd(robot="", rest=""):
     return _parse(DD.format(robot=robot, rest=rest))
 
 
+ROBOT_FILES = ["turtlebot3.toml", "husky.toml"]  # robots from the shipped description files (tests/test_urdf.py)
+
+
 def test_there_is_one_example_per_preset():
-    assert sorted(p.name for p in EXAMPLES.glob("*.toml")) == sorted([*EXPECTED, "rigid-body.toml"])
+    assert sorted(p.name for p in EXAMPLES.glob("*.toml")) == sorted([*EXPECTED, "rigid-body.toml", *ROBOT_FILES])
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))

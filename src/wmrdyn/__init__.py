@@ -50,6 +50,7 @@ _SOURCES = {
     "Identification": ".identification",
     "identify": ".identification",
     "sweep": ".io.sweep",
+    "from_urdf": ".io.urdf_robot",
 }
 
 if TYPE_CHECKING:  # for readers and type checkers: the same names, imported eagerly
@@ -68,6 +69,7 @@ if TYPE_CHECKING:  # for readers and type checkers: the same names, imported eag
     from .wheeled.wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
     from .identification import Identification, identify
     from .io.sweep import sweep
+    from .io.urdf_robot import from_urdf
 
 
 def __getattr__(name: str):
@@ -124,4 +126,5 @@ __all__ = [
     "identify",
     "Identification",
     "sweep",
+    "from_urdf",
 ]

@@ -1,4 +1,4 @@
-"""The ``wmrdyn`` command line: ``wmrdyn simulate``, ``wmrdyn animate``, ``wmrdyn sweep``, ``wmrdyn scenario``, ``wmrdyn derive``, ``wmrdyn identify``.
+"""The ``wmrdyn`` command line: ``wmrdyn simulate``, ``wmrdyn animate``, ``wmrdyn sweep``, ``wmrdyn scenario``, ``wmrdyn inspect``, ``wmrdyn derive``, ``wmrdyn identify``.
 
 Exit status: 0 on success; 2 on bad input (a bad scenario, log, option or output folder: one line on
 stderr, no traceback, no files written); 1 when the computation itself fails (e.g. a diverging
@@ -599,6 +599,33 @@ def _run_scenario(args) -> int:
     return EXIT_OK
 
 
+# -- wmrdyn inspect -----------------------------------------------------------------------------------
+
+
+def _add_inspect(sub) -> None:
+    p = sub.add_parser(
+        "inspect",
+        help="print what a URDF or xacro description gives as a wheeled robot",
+        description="Read a robot description (URDF, or xacro; needs wmrdyn[urdf]) as wmrdyn.from_urdf does and print "
+        "what it understood: each wheel's kind, position, radius and inertias, the castors and supports, the "
+        "chassis and the composite body, the robot's type, and every link or joint it did not model as the file has it.",
+    )
+    p.add_argument("description", help="a .urdf or .xacro file, or package://wmrdyn/data/robots/NAME")
+    p.add_argument("--base-link", metavar="LINK", help="the link whose frame is B (default: the root link)")
+    p.set_defaults(run=_run_inspect, parser=p)
+
+
+def _run_inspect(args) -> int:
+    from .urdf_robot import from_urdf
+
+    try:
+        robot = from_urdf(args.description, base_link=args.base_link)
+    except ImportError as exc:
+        raise RunError(str(exc)) from None
+    sys.stdout.write(robot.describe())
+    return EXIT_OK
+
+
 # -- wmrdyn derive ------------------------------------------------------------------------------------
 
 
@@ -917,7 +944,7 @@ def _verify_sweep(args) -> int:
 
 # -- entry point -------------------------------------------------------------------------------------
 
-COMMANDS = [_add_simulate, _add_animate, _add_sweep, _add_scenario, _add_derive, _add_identify]
+COMMANDS = [_add_simulate, _add_animate, _add_sweep, _add_scenario, _add_inspect, _add_derive, _add_identify]
 _SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 
@@ -1001,7 +1028,7 @@ def _command_name(argv) -> str:
     return f"wmrdyn {first}" if first in _COMMAND_NAMES else "wmrdyn"
 
 
-_COMMAND_NAMES = ("simulate", "animate", "sweep", "scenario", "derive", "identify")
+_COMMAND_NAMES = ("simulate", "animate", "sweep", "scenario", "inspect", "derive", "identify")
 
 
 def main(argv=None) -> int:

@@ -16,7 +16,10 @@ Limits, so that a scenario's arithmetic stays finite and its reading bounded:
 A ``[ground]`` table puts a wheeled robot on a tyre law (``model = "ideal" | "linear" |
 "magic-formula" | "coulomb"`` and the law's parameters, :mod:`wmrdyn.wheeled.tyres`), and ``[robot]
 cg_height`` [m] gives the centroid's height for its load transfer (``[robot] gravity`` [m/s^2], default
-9.81, the weight the wheels carry). On ideal rolling
+9.81, the weight the wheels carry). A differential drive's ``[robot] castor = [x, y]`` (a pivot [m] in B,
+or a list of them, with ``castor_radius`` and ``castor_offset`` [m] optional) adds castors
+(:class:`~wmrdyn.wheeled.drives.DifferentialDrive`), so that its centroid may sit off the axle on a tyre
+law. On ideal rolling
 (the default) a wheeled robot's initial velocity must satisfy its wheels' no-slip constraints
 (``[initial] velocity``). A centre of mass outside the wheels' support polygon is accepted with a warning
 (:attr:`Scenario.warnings`). A ``[controller]`` table closes the loop with a controller of
@@ -25,6 +28,10 @@ cg_height`` [m] gives the centroid's height for its load transfer (``[robot] gra
 file's robot as its model; it drives the input its type computes (``tau`` or ``wheel_torques``),
 which ``[input]`` then must not set. The commented templates that ``wmrdyn scenario --robot NAME`` prints,
 one per robot type, are the package's example scenarios (:data:`TEMPLATES`, :func:`template`).
+A robot may come from its description file instead: ``[robot] urdf = "robot.urdf"`` (a path relative to
+the scenario file, or ``package://wmrdyn/...`` for a shipped one; :func:`wmrdyn.io.urdf_robot.from_urdf`),
+with ``base_link``, ``cg_height``, ``gravity``, ``coupled`` (groups of joint names) and a wheel's fields
+changed by its joint's name in ``[robot.wheels.JOINT]`` tables (``kind``, ``radius``, ``driven``, ...).
 """
 
 from __future__ import annotations
@@ -53,6 +60,7 @@ from ..wheeled.robot import WheeledRobot
 from ..wheeled.robot import _check_admissible as check_admissible
 from ..wheeled.tyres import Coulomb, LinearTyre, MagicFormula
 from ..wheeled.wheels import WHEEL_KINDS
+from .urdf_robot import WHEEL_OVERRIDES, UrdfRobot, from_urdf
 
 __all__ = [
     "Scenario", "ScenarioError", "load_scenario", "parse_scenario", "default_scenario", "DEFAULT_SCENARIO_TOML",
@@ -76,6 +84,8 @@ TEMPLATES: dict[str, str] = {
     "car-like": "rear-wheel drive with Ackermann steering",
     "skid-steer": "four wheels, each side's two geared together, turning by slipping (on Coulomb friction)",
     "custom": "a [[wheels]] list: two driven wheels and a castor",
+    "turtlebot3": "a TurtleBot3-Burger-like differential drive read from its URDF ([robot] urdf, needs wmrdyn[urdf])",
+    "husky": "a Husky-like four-wheel skid-steer read from its xacro, on Coulomb friction (needs wmrdyn[urdf])",
 }
 """The commented scenario templates, one per robot type: name -> what it shows.
 
@@ -90,7 +100,7 @@ def template(name: str = "rigid-body") -> str:
     ----------
     name : str
         One of :data:`TEMPLATES`: ``"rigid-body"`` (default), ``"differential-drive"``,
-        ``"mecanum"``, ``"omni3"``, ``"car-like"`` or ``"custom"``.
+        ``"mecanum"``, ``"omni3"``, ``"car-like"``, ``"skid-steer"``, ``"custom"``, ``"turtlebot3"`` or ``"husky"``.
 
     Returns
     -------
@@ -415,14 +425,36 @@ def _cg_height(robot: dict) -> float:
     return h
 
 
-def _preset(cls, geometry: tuple[str, ...]):
+_CASTOR_KEYS = {"castor", "castor_radius", "castor_offset"}
+
+
+def _castors(robot: dict) -> dict:
+    """A differential drive's [robot] castor = [x, y] or [[x, y], ...] (pivots [m] in B), castor_radius and
+    castor_offset [m], where the file gives them (their combinations are the preset's to check)."""
+    out = {key: _number("robot", key, robot[key], size=True) for key in ("castor_radius", "castor_offset") if key in robot}
+    if "castor" in robot:
+        value = robot["castor"]
+        if isinstance(value, list) and value and all(isinstance(row, list) for row in value):
+            out["castor"] = [tuple(_numbers("robot", f"castor[{i}]", row, 2).tolist()) for i, row in enumerate(value)]
+        elif isinstance(value, list) and len(value) == 2 and not any(isinstance(x, list) for x in value):
+            out["castor"] = tuple(_numbers("robot", "castor", value, 2).tolist())
+        else:
+            raise ScenarioError(f"[robot] castor: expected a pivot [x, y] in B [m] or a list of them [[x, y], ...], got {short(value)}")
+    return out
+
+
+def _preset(cls, geometry: tuple[str, ...], extra: tuple[set, Callable[[dict], dict]] | None = None):
+    """The parser of a preset's [robot] table: its geometry keys, the wheel parameters and, where given,
+    ``extra``: further optional keys and the function that reads them into keywords of ``cls``."""
+    keys, read = extra if extra is not None else (set(), lambda robot: {})
+
     def parse(robot: dict, wheels: list | None = None, ground=None, chassis=None):
         if wheels is not None:
             raise ScenarioError(f"[[wheels]]: a wheel list goes with [robot] type = \"rigid-body\", not {short(robot['type'])}")
-        _keys("robot", robot, _CHASSIS | {"type", "wheel_radius"} | set(geometry), _WHEEL_PARAMETERS | {"cg_height", "gravity"})
+        _keys("robot", robot, _CHASSIS | {"type", "wheel_radius"} | set(geometry), _WHEEL_PARAMETERS | {"cg_height", "gravity"} | keys)
         sizes = [_number("robot", key, robot[key], size=True) for key in ("wheel_radius",) + geometry]
         options = {key: _number("robot", key, robot[key]) for key in sorted(_WHEEL_PARAMETERS) if key in robot}
-        return cls(_chassis(robot) if chassis is None else chassis, *sizes, **options, ground=ground, **_support(robot))
+        return cls(_chassis(robot) if chassis is None else chassis, *sizes, **options, **read(robot), ground=ground, **_support(robot))
 
     parse.__doc__ = f"[robot] type = {cls.__name__}: chassis, wheel_radius, {', '.join(geometry)}."
     return parse
@@ -430,7 +462,7 @@ def _preset(cls, geometry: tuple[str, ...]):
 
 ROBOT_TYPES: dict[str, Callable[..., Any]] = {
     "rigid-body": _rigid_body,
-    "differential-drive": _preset(DifferentialDrive, ("half_track",)),
+    "differential-drive": _preset(DifferentialDrive, ("half_track",), (_CASTOR_KEYS, _castors)),
     "mecanum": _preset(Mecanum, ("half_length", "half_width")),
     "omni3": _preset(Omni3, ("radius",)),
     "car-like": _preset(CarLike, ("wheelbase", "half_track")),
@@ -479,8 +511,67 @@ def _robot_type(data: dict) -> str:
     return data["robot"].get("type", "rigid-body")
 
 
+_OVERRIDE_FLAGS = {"driven"}
+_OVERRIDE_TEXT = {"kind"}
+
+
+def _urdf_robot(robot: dict, wheels: list | None, ground, chassis=None):
+    """[robot] urdf = "FILE": the robot its description file gives (:func:`wmrdyn.io.urdf_robot.from_urdf`),
+    with ``base_link``, ``cg_height``, ``gravity``, ``coupled`` (groups of joint names) and overrides by
+    joint name, ``[robot.wheels.JOINT]`` tables of the keys of :data:`wmrdyn.io.urdf_robot.WHEEL_OVERRIDES`."""
+    _keys("robot", robot, {"urdf"}, {"base_link", "wheels", "cg_height", "gravity", "coupled"})
+    if wheels is not None:
+        raise ScenarioError("[[wheels]]: a wheel list does not go with [robot] urdf; change a wheel by its joint name, [robot.wheels.JOINT]")
+    source = robot["urdf"]
+    if not isinstance(source, str) or not source.strip():
+        raise ScenarioError(f"[robot] urdf: expected the path of a URDF or xacro file, got {short(source)}")
+    options = _support(robot)
+    if "base_link" in robot:
+        if not isinstance(robot["base_link"], str):
+            raise ScenarioError(f"[robot] base_link: expected a link name, got {short(robot['base_link'])}")
+        options["base_link"] = robot["base_link"]
+    if "coupled" in robot:
+        groups = robot["coupled"]
+        if not isinstance(groups, list) or not all(isinstance(g, list) and all(isinstance(n, str) for n in g) for g in groups):
+            raise ScenarioError(f"[robot] coupled: expected a list of lists of joint names, got {short(groups)}")
+        options["coupled"] = groups
+    overrides = {}
+    table = robot.get("wheels", {})
+    if not isinstance(table, dict):
+        raise ScenarioError(f"[robot] wheels: expected tables [robot.wheels.JOINT] of a wheel's fields, got {short(table)}")
+    for joint, entry in table.items():
+        where = f"robot.wheels.{_key(joint)}"
+        if not isinstance(entry, dict):
+            raise ScenarioError(f"[{where}]: expected a table of the wheel's fields, got {short(entry)}")
+        spec = {}
+        for key, value in entry.items():
+            if key in _OVERRIDE_TEXT:
+                spec[key] = _string(where, key, value, tuple(WHEEL_OVERRIDES))
+            elif key in _OVERRIDE_FLAGS:
+                if not isinstance(value, bool):
+                    raise ScenarioError(f"[{where}] {key}: expected true or false, got {short(value)}")
+                spec[key] = value
+            elif key == "position":
+                spec[key] = tuple(_numbers(where, key, value, 2).tolist())
+            else:
+                spec[key] = _number(where, key, value, size=key in _WHEEL_SIZES)
+        overrides[joint] = spec
+    try:
+        built = from_urdf(source, wheels=overrides, ground=ground, **options)
+    except ImportError as exc:
+        raise ScenarioError(f"[robot] urdf: {exc}") from None
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(f"[robot] urdf: {' '.join(str(exc).split())}") from None
+    if chassis is None:
+        return built
+    return UrdfRobot(chassis, built.wheels, joints=built.joints, supports=built.supports, ignored=built.ignored, source=built.source,
+                     linkage=built.linkage, ground=built.ground, gravity=built.gravity, cg_height=built.cg_height, coupled=built.coupled)  # fmt: skip
+
+
 def _robot(data: dict, chassis=None):
     robot = _table(data, "robot")
+    if "urdf" in robot:
+        return _urdf_robot(robot, data.get("wheels"), _ground(data), chassis=chassis)
     kind = _string("robot", "type", robot.get("type", "rigid-body"), tuple(ROBOT_TYPES))
     wheels = data.get("wheels")
     if wheels is not None and (not isinstance(wheels, list) or not wheels):
@@ -849,16 +940,23 @@ def load_scenario(path) -> Scenario:
 
 def read_toml(path: Path) -> dict:
     """The TOML table of the file ``path`` (read as :func:`read_scenario_text` reads it), or a
-    :class:`ScenarioError` that starts with the file's name."""
+    :class:`ScenarioError` that starts with the file's name. A relative ``[robot] urdf`` path is made
+    the path relative to the scenario file's folder, so that the scenario runs from any directory."""
     text = read_scenario_text(path)
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
     except RecursionError:
         raise ScenarioError(f"{path}: not valid TOML (nested too deeply)") from None
     except ValueError as exc:  # e.g. an integer of more digits than Python converts
         raise ScenarioError(f"{path}: not valid TOML ({str(exc)[:120]})") from None
+    robot = data.get("robot")
+    if isinstance(robot, dict) and isinstance(robot.get("urdf"), str) and robot["urdf"].strip():
+        source = robot["urdf"]
+        if not source.startswith("package://") and not Path(source).expanduser().is_absolute():
+            robot["urdf"] = str(Path(path).parent / source)
+    return data
 
 
 def default_scenario() -> Scenario:

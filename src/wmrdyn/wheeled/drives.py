@@ -4,6 +4,8 @@ Each preset is a :class:`~wmrdyn.wheeled.robot.WheeledRobot` whose wheels it lay
 ``RigidBody`` (its own mass [kg], yaw inertia about its own centroid [kg m^2] and centroid [m] in B)
 and the wheel parameters ``wheel_mass`` [kg] (at each wheel centre), ``wheel_spin_inertia`` [kg m^2]
 (about the axle) and ``wheel_yaw_inertia`` [kg m^2] (about the vertical diameter), all defaulting to 0.
+A :class:`DifferentialDrive` also takes castors (``castor=(x, y)`` or a list of pivots in B), which carry
+the part of the weight that its axle cannot: a centroid off the axle then goes on a tyre law.
 Nothing here is a per-robot formula: the dynamics all come from the general mechanism of the robot.
 """
 
@@ -11,11 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _validate as check
 from ..model.body import RigidBody
 from .robot import WheeledRobot
 from .slip_dynamics import GRAVITY
 from .steering import AckermannSteering
-from .wheels import FixedWheel, SteerableWheel, SwedishWheel, _nonnegative, _positive
+from .wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel, _nonnegative, _positive
 
 __all__ = ["DifferentialDrive", "Mecanum", "Omni3", "CarLike", "SkidSteer"]
 
@@ -33,9 +36,11 @@ _WHEEL_FIELDS = {"radius": "wheel_radius", "mass": "wheel_mass", "spin_inertia":
 
 class _Preset(WheeledRobot):
     _params: tuple[str, ...] = ()
+    _optional: tuple[str, ...] = ()  # keywords shown (and passed on by ideal_rolling) where not None
 
     def __repr__(self) -> str:
         args = ", ".join(f"{name}={getattr(self, name)!r}" for name in self._params)
+        args += "".join(f", {name}={getattr(self, name)!r}" for name in self._optional if getattr(self, name) is not None)
         return f"{type(self).__name__}(chassis={self.chassis!r}, {args}{self._ground_repr()})"
 
     def _keep(self, **values) -> None:
@@ -47,7 +52,7 @@ class _Preset(WheeledRobot):
         if self.ground is None:
             return self
         positional = [getattr(self, name) for name in self._params[:-3]]
-        wheel = {name: getattr(self, name) for name in self._params[-3:]}
+        wheel = {name: getattr(self, name) for name in self._params[-3:] + self._optional}
         return type(self)(self.chassis, *positional, **wheel, gravity=self.gravity)
 
 
@@ -58,6 +63,21 @@ class DifferentialDrive(_Preset):
     (0, -half_track), both rolling along x_B; positive torques drive forward. The chassis centroid may
     sit anywhere (ahead of and beside the axle). Wheel rates: R phi_dot = [u - L r, u + L r].
 
+    Castors (``castor=``) follow as wheels 2, 3, ...: each a :class:`~wmrdyn.wheeled.wheels.CastorWheel`
+    with its pivot at the given (x, y) in B, orientation 0 (at castor angle 0 it rolls along x_B, its
+    contact ``castor_offset`` behind the pivot: trailing a forward motion), not driven and massless.
+    A castor constrains nothing: on ideal rolling the robot keeps its type (2, 0) and gains one state per
+    castor, its angle (``extra["castor_angles"]``, from 0 at the start), and one wheel rate (it then runs as
+    a castored layout, :mod:`~wmrdyn.wheeled.steered_dynamics`, whose body motion is the castor-less
+    drive's; :func:`~wmrdyn.identification.identify` takes the castor-less drive). On a tyre law
+    a castor is a frictionless support at its pivot: it carries part of the weight (the normal loads of
+    the wheels and the castors balance m g and its moment about the centroid,
+    :func:`~wmrdyn.wheeled.slip_dynamics.normal_loads`) and no horizontal force, and its swivel is not
+    modelled (no castor angle; ``castor_radius`` and ``castor_offset`` do not enter). This is what lets a
+    centroid off the axle go on a tyre law. ``DifferentialDrive(..., castor=p)`` is the
+    :class:`~wmrdyn.WheeledRobot` on the same wheels, ``[left, right, CastorWheel(p, 0, castor_radius,
+    castor_offset)]``.
+
     Parameters
     ----------
     chassis : RigidBody
@@ -67,28 +87,89 @@ class DifferentialDrive(_Preset):
     half_track : float
         L [m], > 0: half the distance between the wheels.
     wheel_mass, wheel_spin_inertia, wheel_yaw_inertia : float
-        Per wheel [kg, kg m^2, kg m^2], >= 0 (default 0).
+        Per wheel [kg, kg m^2, kg m^2], >= 0 (default 0). Castors are massless.
+    castor : (float, float), sequence of (float, float) or None
+        The pivot (x, y) [m] in B of one castor, or a list of pivots, one per castor (default None:
+        no castor). A centroid off the axle needs a castor off the axle to go on a tyre law.
+    castor_radius : float or None
+        The castors' wheel radius [m], > 0 (default: half the wheel radius); only with ``castor``.
+    castor_offset : float or None
+        d [m], > 0: how far each castor's contact trails its pivot (default: the castor radius); only
+        with ``castor``.
     ground : tyre law, sequence of tyre laws or None
         None: ideal rolling (the default); a law of :mod:`wmrdyn.wheeled.tyres`: wheels that slip
-        (see :class:`~wmrdyn.WheeledRobot`; needs ``wheel_spin_inertia > 0``).
+        (see :class:`~wmrdyn.WheeledRobot`; needs ``wheel_spin_inertia > 0``); a sequence gives one law
+        per wheel [left, right] (the castors take none).
     cg_height : float
         h [m] from 0 to 1e12, the centroid's height above the ground, for the load transfer on a tyre law
         (default 0: static loads).
     gravity : float
         g [m/s^2] from 1e-12 to 1e12, for the normal loads on a tyre law (default 9.81).
+
+    Attributes
+    ----------
+    castor : tuple of (float, float) or None
+        The castors' pivots [m] in B, one pair per castor (None without castors).
+    castor_radius, castor_offset : float or None
+        As used [m] (None without castors).
     """
 
     _params = ("wheel_radius", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
+    _optional = ("castor", "castor_radius", "castor_offset")
     _wheel_names = ("left", "right")
     _field_names = {**_WHEEL_FIELDS, "position": (None, "half_track")}
+    _support_advice = (
+        "give the DifferentialDrive a castor off its axle, castor=(x, y) [m] in B (a CastorWheel: on a tyre law it "
+        "carries load as a frictionless support), or move the centroid onto the axle"
+    )
 
-    def __init__(self, chassis: RigidBody, wheel_radius, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY):
+    def __init__(self, chassis: RigidBody, wheel_radius, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0,
+                 castor=None, castor_radius=None, castor_offset=None, ground=None, cg_height=0.0, gravity=GRAVITY):  # fmt: skip
         R = _positive("wheel_radius", wheel_radius)
         L = _positive("half_track", half_track)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
-        self._keep(wheel_radius=R, half_track=L, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
+        pivots = _castor_pivots(castor)
+        if pivots is None:
+            for name, value in (("castor_radius", castor_radius), ("castor_offset", castor_offset)):
+                if value is not None:
+                    raise ValueError(f"{name}: {check._show(value)} given without castor; give castor=(x, y) too, or leave {name} out")
+            Rc = d = None
+        else:
+            Rc = 0.5 * R if castor_radius is None else _positive("castor_radius", castor_radius)
+            d = Rc if castor_offset is None else _positive("castor_offset", castor_offset)
+        self._keep(wheel_radius=R, half_track=L, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"],
+                   castor=pivots, castor_radius=Rc, castor_offset=d)  # fmt: skip
         wheels = [FixedWheel((0.0, L), 0.0, R, **opts), FixedWheel((0.0, -L), 0.0, R, **opts)]
+        if pivots is not None:
+            wheels += [CastorWheel(p, 0.0, Rc, d) for p in pivots]
+            names = ("castor",) if len(pivots) == 1 else tuple(f"castor {j}" for j in range(len(pivots)))
+            self._keep(_wheel_names=("left", "right") + names)
         super().__init__(chassis, wheels, ground=ground, cg_height=cg_height, gravity=gravity)
+
+    def _parameter(self, i: int, field: str, coordinate: int = 0) -> tuple[str, float]:
+        """A castor's parameters by this preset's own arguments (``castor``, ``castor_radius``, ``castor_offset``)."""
+        if not self.wheels[i].is_castor:
+            return super()._parameter(i, field, coordinate)
+        if field == "position":
+            j = i - 2
+            return ("castor" if len(self.castor) == 1 else f"castor[{j}]") + f"[{coordinate}]", self.castor[j][coordinate]
+        name = {"radius": "castor_radius", "offset": "castor_offset"}.get(field)
+        return (name, getattr(self, name)) if name else super()._parameter(i, field, coordinate)
+
+
+def _castor_pivots(castor) -> tuple[tuple[float, float], ...] | None:
+    """``castor`` of :class:`DifferentialDrive` as a tuple of pivots (x, y) [m] in B (None: no castor), or
+    a one-line error naming it."""
+    if castor is None:
+        return None
+    arr = check.bounded("castor", castor, "m")
+    if arr.ndim == 1 and arr.shape == (2,):
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] != 2:
+        raise ValueError(
+            f"castor: expected a pivot (x, y) [m] in B or a list of them, shape (2,) or (n, 2) with n >= 1, got shape {arr.shape}"
+        )
+    return tuple((float(x) + 0.0, float(y) + 0.0) for x, y in arr)
 
 
 class Mecanum(_Preset):

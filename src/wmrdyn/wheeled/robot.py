@@ -70,6 +70,7 @@ follow the imposed steering rates, whatever torque it takes: the torques are rep
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -227,6 +228,8 @@ class WheeledRobot:
     # what the messages call a wheel's parameters: presets name them by their own arguments
     _wheel_names: tuple[str, ...] = ()  # e.g. ("left", "right")
     _field_names: dict = {}  # field -> argument name, "position" -> (name of |x|, name of |y|)
+    # what the message says to do when the wheels cannot carry the centroid on a tyre law
+    _support_advice = "add a CastorWheel (on a tyre law it carries load as a frictionless support) or move the centroid onto the wheels' line"
 
     def dynamics(self, coordinates=None, *, batch=True, constraint_forces=False):
         """This robot as a model of the engine (:mod:`wmrdyn.engine.protocol`): see :mod:`wmrdyn.wheeled.robot_dynamics`.
@@ -889,6 +892,58 @@ class WheeledRobot:
             artists.extend(ax.plot(*world(roller).T, color="w", lw=1.0))
         artists.extend(ax.plot(*world(shape.centroid).T, "o", ms=4, mfc="none", color=color))
         return artists
+
+    # -- the report ----------------------------------------------------------------------------------
+
+    def describe(self) -> str:
+        """A text report of the robot, one fact a line (what ``wmrdyn inspect`` prints).
+
+        Its type (degree of mobility and steerability); each wheel's kind, position (x, y) [m] in B,
+        rolling direction alpha [deg] from x_B, radius [m], mass [kg], spin inertia about the axle and
+        yaw inertia about the vertical diameter [kg m^2] and whether it is driven; the castors (their
+        offsets [m]); the chassis and the composite body (chassis plus wheels): mass [kg], centroid [m]
+        in B, yaw inertia about the centroid [kg m^2]. A robot read from a file (:class:`wmrdyn.io.urdf_robot.UrdfRobot`)
+        adds its source, its supports and what it did not model as the file has it.
+
+        Returns
+        -------
+        str
+            The report, lines ending in newlines.
+        """
+        dm, ds = self.type
+        what = {(3, 0): "omnidirectional", (2, 0): "like a differential drive", (2, 1): "one steering state, turning about any point",
+                (1, 1): "like a car", (1, 2): "two steering states"}.get((dm, ds), "one admissible motion and no steering")  # fmt: skip
+        lines = [f"robot:    {type(self).__name__}, type ({dm}, {ds}): degree of mobility {dm}, degree of steerability {ds} ({what})"]
+        lines += self._describe_head()
+        ground = "ideal rolling" if self.ground is None else repr(self.ground)
+        lines.append(f"ground:   {ground}")
+        lines.append(f"wheels:   {self.n_wheels} ({self.n_inputs} driven, {self.n_constraints} rows of A, {self.n_castors} castors)")
+        for i, w in enumerate(self.wheels):
+            text = f"  {self._wheel_label(i)}: {w.kind} at {_fmt(w.position)} m, rolling direction {math.degrees(w.orientation):.6g} deg, radius {w.radius:.6g} m"
+            if w.is_castor:
+                text += f", offset {w.offset:.6g} m (massless: a castor's mass is the chassis')"
+            else:
+                if w.kind == "swedish":
+                    text += f", roller angle {math.degrees(w.roller_angle):.6g} deg"
+                text += (f", mass {w.mass:.6g} kg, spin inertia {w.spin_inertia:.6g} kg m^2, yaw inertia {w.yaw_inertia:.6g} kg m^2, "
+                         f"{'driven' if w.driven else 'not driven'}")  # fmt: skip
+            lines.append(text)
+        for label, body in (("chassis", self.chassis), ("composite", self.body)):
+            m, I, P = (np.asarray(getattr(body, name)) for name in ("mass", "inertia", "centroid"))
+            if m.ndim == 0:
+                lines.append(f"{label + ':':<9} mass {float(m):.6g} kg, centroid {_fmt(P)} m in B, yaw inertia {float(I):.6g} kg m^2 about the centroid")
+            else:
+                lines.append(f"{label + ':':<9} a batch of {m.size} robots: mass {m.tolist()} kg, centroid {P.tolist()} m, yaw inertia {I.tolist()} kg m^2")
+        lines += self._describe_tail()
+        return "\n".join(lines) + "\n"
+
+    def _describe_head(self) -> list[str]:
+        """Lines of :meth:`describe` after the type (a subclass's own)."""
+        return []
+
+    def _describe_tail(self) -> list[str]:
+        """Lines of :meth:`describe` at its end (a subclass's own)."""
+        return []
 
     def support_polygon(self) -> np.ndarray:
         """The convex hull of the wheels' ground contacts (x, y) [m] in B, counter-clockwise.

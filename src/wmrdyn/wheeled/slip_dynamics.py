@@ -117,7 +117,8 @@ def layout(robot) -> tuple[int, ...]:
 def normal_loads(robot) -> np.ndarray:
     """The static normal loads F_z [N] of the ground wheels, shape (N or 1, n_g).
 
-    The supports (the ground wheels and the castors) carry m g with no moment about the centroid:
+    The supports (the ground wheels at their centres and the castors at their pivots, their swivel not
+    being modelled) carry m g with no moment about the centroid:
     sum F_z = m g, sum F_z x = m g x_bc, sum F_z y = m g y_bc (m, x_bc, y_bc of the composite body).
     Three supports not on a line give the loads exactly; more take the least-norm loads (equal vertical
     compliance); supports on a line carry the centroid only when it lies on that line. A centroid
@@ -138,8 +139,7 @@ def normal_loads(robot) -> np.ndarray:
     if np.any(residual > 1e-9 * np.maximum(W, 1e-300) * (1.0 + np.abs(X).max() + np.abs(Y).max())):
         raise ValueError(
             "ground: the wheels cannot carry the centroid (they stand on a line that the centroid is off, "
-            f"centroid {np.round(np.stack([xb, yb], -1)[np.argmax(residual)], 6).tolist()} m); add a CastorWheel "
-            "(on a tyre law it carries load as a frictionless support) or move the centroid onto the wheels' line"
+            f"centroid {np.round(np.stack([xb, yb], -1)[np.argmax(residual)], 6).tolist()} m); {robot._support_advice}"
         )
     if np.any(F < -1e-12 * W[:, None]):
         r, j = np.unravel_index(np.argmin(F / W[:, None]), F.shape)
