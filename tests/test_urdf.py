@@ -389,3 +389,21 @@ def test_a_broken_file_is_one_clear_line(text, message, capfd):
         from_urdf(text)
     assert "\n" not in str(info.value)
     assert capfd.readouterr().err == ""  # yourdfpy's logger kept quiet
+
+
+def test_on_a_tyre_law_a_ball_caster_carries_its_share_of_the_weight():
+    # the TurtleBot3-like robot's centroid sits behind its axle: on ideal rolling the ball caster adds
+    # nothing, on a tyre law it becomes a frictionless support, and the loads balance m g and its moment
+    ideal = from_urdf("package://wmrdyn/data/robots/turtlebot3_burger.urdf")
+    robot = from_urdf("package://wmrdyn/data/robots/turtlebot3_burger.urdf", ground=wmrdyn.LinearTyre(10.0, 10.0))
+    assert ideal.n_wheels == 2 and robot.n_wheels == 3 and isinstance(robot.wheels[2], CastorWheel)
+    traj = wmrdyn.simulate(robot, duration=0.2, dt=1e-3, method="ros2", wheel_torques=[0.01, 0.012], backend="numpy", progress=False)
+    assert np.all(np.isfinite(traj.pose)) and traj.velocity[-1, 0] > 0.0
+    drives = robot.wheels[:2]
+    mass = float(robot.chassis.mass) + sum(float(w.mass) for w in drives)
+    x_c = (float(robot.chassis.mass) * float(robot.chassis.centroid[0]) + sum(float(w.mass) * w.position[0] for w in drives)) / mass
+    x_s = robot.supports[0].position[0]
+    weight = mass * robot.gravity
+    share = weight - float(traj.extra["normal_loads"][-1].sum())  # what the ball caster carries [N]
+    assert x_c < 0.0 and share > 0.1 * weight
+    assert share == pytest.approx(weight * x_c / x_s, rel=1e-9)  # moments about the axle (x = 0)

@@ -21,7 +21,10 @@ origins along the chain. What it reads:
 - **supports**: a sphere (a ball caster) on a link fixed to the base whose lowest point is on the ground
   the wheels stand on, or any sphere on a link or joint named ``caster``/``castor``. WheeledRobot has no
   frictionless support of its own, and on ideal rolling a frictionless support constrains nothing, so a
-  support adds no wheel: its mass is in the chassis and :meth:`UrdfRobot.describe` lists it.
+  support adds no wheel: its mass is in the chassis and :meth:`UrdfRobot.describe` lists it. On a tyre law
+  (``ground=``) each support becomes a massless castor at its centre, which the tyre model takes as a
+  frictionless support carrying its share of the weight, so that a robot whose centroid is off its axle
+  (a TurtleBot3 on its ball caster) stands.
 - **the chassis**: every other link, rigidly attached to the base or beyond a joint that is not a wheel
   (held at q = 0: a camera's tilt, a sensor's spin, an arm), as one body: its mass, its centroid in B
   and its yaw inertia about that centroid, I_zz of each link's rotated tensor plus m |c - P|^2.
@@ -297,6 +300,11 @@ def build_robot(description: Description, *, base_link=None, wheels=None, ground
     supports += _fixed_supports(tree, found)
     if not final:
         raise ValueError(f"{d.source}: no wheels found (a wheel is a continuous or revolute joint with a horizontal axis in the frame of {base!r})")
+    if ground is not None:  # on a tyre law a support carries its share of the weight: a massless castor, a
+        for s in supports:  # frictionless support at its pivot there (its mass stays in the chassis)
+            size = max(s.radius, 1e-3)
+            final.append(CastorWheel(s.position, 0.0, size, size))
+            joints.append(f"{s.name} (support)")
 
     chassis = _chassis(chassis_parts, first, second, base, d.source)
     if "coupled" in options:
