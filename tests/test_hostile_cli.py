@@ -347,14 +347,13 @@ def test_a_signal_that_lands_in_a_finalizer_is_not_lost():
         def __del__(self):
             signal.raise_signal(signal.SIGTERM)  # the handler runs here, inside the finalizer
 
-    reached = []
     with pytest.raises(Interrupted) as caught:
         with _signals_raise():
             thing = Finalized()
             del thing  # the handler's exception is swallowed by the finalizer...
-            end = time.monotonic() + 60
+            end = time.monotonic() + 10
             while time.monotonic() < end:  # ...and delivered again once it has returned
-                reached.append(1)
+                time.sleep(0.01)
     assert caught.value.signum == signal.SIGTERM and time.monotonic() < end
 
 

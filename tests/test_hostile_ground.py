@@ -300,10 +300,14 @@ def test_a_step_past_the_stable_step_that_diverges_is_blamed_with_the_stiffness(
 
     robot = diff_drive(LinearTyre(12.0, 1e6))
 
-    def diverge(*args, **kwargs):  # RK4 past its stable step whose state overflows (as a larger torque would)
-        raise FloatingPointError("the simulation diverged: pose is not finite at t = 0.002 s (finite at t = 0.001 s); try a smaller dt")
+    check_saved = engine.check.check_saved
 
-    monkeypatch.setattr(engine, "_finish", diverge)
+    def diverge(t, fields, *, batch, certified=(), hint=None):  # RK4 past its stable step whose state overflows
+        pose = np.zeros((1, 3, 3))  # (as a larger torque would): the engine's own check on a pose gone to inf
+        pose[0, 2, 0] = np.inf
+        check_saved(np.array([0.0, 0.001, 0.002]), {"pose": pose}, batch=True, hint=hint)
+
+    monkeypatch.setattr(engine.check, "check_saved", diverge)
     with pytest.warns(RuntimeWarning, match="made stiff by cornering_stiffness"):
         with pytest.raises(FloatingPointError) as err:
             wmrdyn.simulate(robot, duration=0.01, dt=1e-3, wheel_torques=[0.3, 0.2], method="rk4", backend="numpy")

@@ -327,12 +327,12 @@ def _sweep_file(tmp_path, table: str):
     return path
 
 
-@pytest.mark.parametrize("table", [
-    '"robot.mass" = [1e-3, 1e12]\n"initial.velocity[0]" = [-1e6, 1e6]\n"initial.pose[2]" = [1e12]\n',  # admissible extremes
-    '"robot.mass" = [8.0, 5e-324]\n',  # refused before a cluster starts
-    'chunk_size = 0\n"robot.mass" = [8.0, 9.0]\n',
+@pytest.mark.parametrize("table, field", [
+    ('"robot.mass" = [1e-3, 1e12]\n"initial.velocity[0]" = [-1e6, 1e6]\n"initial.pose[2]" = [1e12]\n', None),  # admissible extremes
+    ('"robot.mass" = [8.0, 5e-324]\n', "robot.mass"),  # refused before a cluster starts
+    ('chunk_size = 0\n"robot.mass" = [8.0, 9.0]\n', "chunk_size"),
 ])  # fmt: skip
-def test_a_hostile_sweep_end_to_end(tmp_path, capsys, monkeypatch, table):
+def test_a_hostile_sweep_end_to_end(tmp_path, capsys, monkeypatch, table, field):
     pytest.importorskip("distributed")
     pytest.importorskip("xarray")
     import wmrdyn.io.sweep as sweep_module
@@ -341,7 +341,8 @@ def test_a_hostile_sweep_end_to_end(tmp_path, capsys, monkeypatch, table):
     store = tmp_path / "r.zarr"
     code = main(["sweep", str(_sweep_file(tmp_path, table)), "--out", str(store), "--workers", "1", "-q"])
     _, err = capsys.readouterr()
-    if code == 0:
+    if field is None:  # the admissible extremes run, to finite results
+        assert code == 0, err
         no_leak(err)
         import xarray as xr
 
@@ -350,7 +351,7 @@ def test_a_hostile_sweep_end_to_end(tmp_path, capsys, monkeypatch, table):
                 assert np.all(np.isfinite(ds[name].values)), name
         return
     line = refusal(code, err, "sweep")
-    assert names(line, "robot.mass", "chunk_size"), line
+    assert names(line, field), line
     assert not store.exists()
 
 
@@ -581,6 +582,8 @@ def _control():
 
 def _simulate(**kw):
     args = dict(duration=0.02, dt=1e-3, tau=(1.0, 0.5, 0.1), backend="numpy", progress=False)
+    if ("rtol" in kw or "atol" in kw) and "method" not in kw:  # the tolerances of the method that takes them
+        args["method"] = "rk45"  # (on "auto" every value would be refused alike, as an option it takes none of)
     return wmrdyn.simulate(BODY, **{**args, **kw})
 
 

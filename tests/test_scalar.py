@@ -86,7 +86,7 @@ def test_lu_on_floats_is_the_kernels_lu():
 
 
 @pytest.mark.parametrize("ground", [None, wmrdyn.LinearTyre(longitudinal_stiffness=2000.0, cornering_stiffness=2000.0)])
-def test_the_twins_one_robot_on_floats_matches_its_arrays(ground):
+def test_the_twins_one_robot_on_floats_matches_its_arrays(ground, monkeypatch):
     """One robot on floats (scalar.on_floats) and the same robot twice in a batch on arrays: the same
     run, to the last bits that NumPy's own arctan may change."""
     chassis = wmrdyn.RigidBody(15.0, 0.6, (0.01, 0.0))
@@ -94,8 +94,14 @@ def test_the_twins_one_robot_on_floats_matches_its_arrays(ground):
     options = dict(duration=0.3, dt=1e-3, method="ros2" if ground is not None else "rk4", wheel_torques=[-0.1, 0.1, 0.12, -0.1],
                    backend="numpy")  # fmt: skip
     pose = np.zeros((2, 3))
+    calls = []
+    on_floats_model = scalar.on_floats_model
+    monkeypatch.setattr(scalar, "on_floats_model", lambda dyn: calls.append(dyn) or on_floats_model(dyn))
     one = wmrdyn.simulate(robot, **options, progress=False)
+    assert calls  # the one robot ran on floats...
+    del calls[:]
     two = wmrdyn.simulate_batch(robot, pose=pose, **options, progress=False)
+    assert not calls  # ...and the batch on arrays
     for field in ("pose", "velocity", "tau"):
         np.testing.assert_allclose(getattr(one, field), getattr(two, field)[0], rtol=1e-12, atol=1e-14)
     assert np.abs(one.velocity).max() > 0.01  # it moved

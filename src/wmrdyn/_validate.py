@@ -426,7 +426,7 @@ def _compact(arr: np.ndarray) -> np.ndarray:
     return arr[index]
 
 
-def check_saved(t: np.ndarray, fields: Mapping[str, np.ndarray], *, batch: bool, certified=()) -> None:
+def check_saved(t: np.ndarray, fields: Mapping[str, np.ndarray], *, batch: bool, certified=(), hint: str | None = None) -> None:
     """Raise ``FloatingPointError`` if any saved value of a simulation is not finite.
 
     One pass of sums over the samples finds whether anything is wrong (a sum is finite only if every
@@ -451,6 +451,9 @@ def check_saved(t: np.ndarray, fields: Mapping[str, np.ndarray], *, batch: bool,
         Whether the arrays have a leading robot axis.
     certified : iterable of str
         Fields known to be finite, not read.
+    hint : str, optional
+        The advice the message ends with, in place of the default (a smaller dt, the parameters and
+        inputs); not for a divergence in the initial state, which the step cannot cause.
     """
     with np.errstate(all="ignore"):
         suspects = {
@@ -479,7 +482,7 @@ def check_saved(t: np.ndarray, fields: Mapping[str, np.ndarray], *, batch: bool,
     k, name, robots = first
     t = np.asarray(t)
     when = f"at t = {_short_number(float(t[k]))} s"
-    hint = "try a smaller dt, or check the parameters and inputs"
+    hint = hint or "try a smaller dt, or check the parameters and inputs"
     if k > 0:
         bad_t, good_t = _distinct_numbers(float(t[k]), float(t[k - 1]))
         when = f"at t = {bad_t} s (finite at t = {good_t} s)"

@@ -40,10 +40,10 @@ __all__ = ["FIELDS", "Reference", "Line", "Circle", "FigureEight", "TableReferen
 FIELDS = ("x", "y", "dx", "dy", "ddx", "ddy", "dddx", "dddy", "psi", "dpsi", "ddpsi")
 """The names of the values a reference gives at a time, in order."""
 
-LARGEST = 1e12
-"""The largest magnitude of a reference's parameter (SI units), as a scenario file's numbers."""
-SMALLEST = 1e-12
-"""The smallest size (a radius [m], a figure eight's size [m] or period [s]), as a scenario file's sizes."""
+LARGEST = check.LARGEST
+"""The largest magnitude of a reference's parameter (SI units): the robot's and a scenario file's bound."""
+SMALLEST = check.SMALLEST
+"""The smallest size (a radius [m], a figure eight's size [m] or period [s]): the robot's bound on a size."""
 
 
 @register_jitable

@@ -29,24 +29,20 @@ _NAN = math.nan
 _INF = math.inf
 
 
-def _unary(fast, slow, *, domain=_NAN):
-    """A function of one float by ``fast`` (math), NaN (or ``domain``) where math refuses the value
-    (NumPy's result there), anything else by ``slow`` (NumPy)."""
+def _unary(fast, slow):
+    """A function of one float by ``fast`` (math), NaN where math refuses the value (NumPy's result
+    there: ``sqrt`` of a negative number, ``sin`` of an infinity), anything else by ``slow`` (NumPy)."""
 
     def f(x):
         if isinstance(x, float):
             try:
                 return fast(x)
             except ValueError:
-                return domain(x) if callable(domain) else domain
+                return _NAN
         return slow(x)
 
     f.__name__ = slow.__name__
     return f
-
-
-def _sqrt_domain(x):
-    return _NAN  # a negative number (NumPy: NaN)
 
 
 def _exp(x):
@@ -102,7 +98,7 @@ class _FloatNumPy:
     tan = staticmethod(_unary(math.tan, np.tan))
     arctan = staticmethod(_unary(math.atan, np.arctan))
     tanh = staticmethod(_unary(math.tanh, np.tanh))
-    sqrt = staticmethod(_unary(math.sqrt, np.sqrt, domain=_sqrt_domain))
+    sqrt = staticmethod(_unary(math.sqrt, np.sqrt))
     exp = staticmethod(_exp)
     arctan2 = staticmethod(_arctan2)
     maximum = staticmethod(_maximum)

@@ -444,7 +444,7 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
             given = sorted(k for k, v in (("atol", atol), ("rtol", rtol)) if v is not None)
             raise ValueError(f"method 'auto' takes no options (only 'rk45' and 'radau' take tolerances), got {given}")
         method_id = None  # settled by the step, below
-    elif not isinstance(method, (str, Integrator)) or method not in INTEGRATORS and not isinstance(method, Integrator):
+    elif not isinstance(method, Integrator) and not (isinstance(method, str) and method in INTEGRATORS):
         raise ValueError(f"method: expected one of {[AUTO, *sorted(INTEGRATORS)]} or an Integrator, got {check._show(method)}")
     elif isinstance(method, Integrator) or method not in K.METHODS or rtol is not None or atol is not None:
         integrator = get_integrator(method, rtol=rtol, atol=atol)
@@ -514,8 +514,8 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
         integrator, method_id = None, K.METHODS[integrator.name]
     stable = dyn.options.get("stable_step")
     stepping = "adaptive" if integrator is not None else ("implicit" if method_id == K.ROS2 else "explicit")
+    diagnosis = _diagnosis(dyn, h, stepping)
     if stepping == "explicit" and stable is not None and h > stable:
-        diagnosis = _diagnosis(dyn, h, stepping)
         culprit = diagnosis["parameter"]
         made = f" (made stiff by {culprit} = {diagnosis['value']:.3g})" if culprit else ""
         lower = f", or a {diagnosis['change']} {culprit}" if culprit else ""
@@ -534,11 +534,14 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
     else:
         sums, ran_compiled = _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_every, out, N,
                                    threads, progress, backend, python_only=bool(python) or not dyn.compiled)  # fmt: skip
+    advice = divergence_advice(diagnosis)  # a divergence's advice: the model's stable step, the stiff parameter
     try:
         with _numba_threads(threads if ran_compiled else None):  # the compiled records take the run's threads
-            return _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled)
+            return _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled, advice)
     except FloatingPointError as exc:
-        raise _diverged(exc, dyn, h, stepping) from None
+        if advice is not None and str(exc).endswith(advice):
+            exc.diagnosis = diagnosis  # for the CLI, which says it in the scenario's words
+        raise
 
 
 def _diagnosis(dyn: Dynamics, h: float, stepping: str) -> dict:
@@ -593,21 +596,6 @@ def divergence_advice(diagnosis: dict, *, name=lambda n: n, method=lambda m: f"m
         return (f"{what} makes the model stiff (a stable explicit step of {stable:.3g} s against {dt} = {h:.3g} s), "
                 f"beyond what {method('ros2')} follows here: use {fix}, or a {dt} nearer {stable:.3g} s")  # fmt: skip
     return f"the model is stiff (a stable explicit step of {stable:.3g} s against {dt} = {h:.3g} s): use a {dt} nearer {stable:.3g} s, or check {others}"
-
-
-def _diverged(exc: FloatingPointError, dyn: Dynamics, h: float, stepping: str) -> FloatingPointError:
-    """``exc`` (a divergence that :func:`wmrdyn._validate.check_saved` reports) with the model's stable
-    step in its advice, and its :func:`_diagnosis` as the attribute ``diagnosis``; other errors as they are."""
-    text = str(exc)
-    if not text.startswith("the simulation diverged") or "(the initial state)" in text or "; " not in text:
-        return exc
-    diagnosis = _diagnosis(dyn, h, stepping)
-    advice = divergence_advice(diagnosis)
-    if advice is None:
-        return exc
-    out = FloatingPointError(f"{text.rsplit('; ', 1)[0]}; {advice}")
-    out.diagnosis = diagnosis
-    return out
 
 
 def _refusal(dyn: Dynamics, name, value) -> Exception:
@@ -798,7 +786,7 @@ def _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, dura
     return Y[-1]
 
 
-def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled) -> BatchTrajectory:
+def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled, advice=None) -> BatchTrajectory:
     """The trajectory of a run from its samples: the model's ``records`` (compiled where the run was)
     and ``finish``, then every field checked finite (but those the model certifies, made of the
     samples alone, when the samples' sums are finite)."""
@@ -808,7 +796,7 @@ def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, 
     with np.errstate(all="ignore"):
         pose = out[:, :, 0:3]  # views of the samples: no copy
         velocity = out[:, :, 3:6]
-        check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=True, certified=certified)
+        check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=True, certified=certified, hint=advice)
         at, slopes, za = {}, {}, 0
         for entry in inputs:
             if entry.function is not None:
@@ -824,7 +812,7 @@ def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, 
                 U, dU = (_input_rows([d[entry.name] for entry in inputs], N, len(t)) for d in (at, slopes))
                 fields = dyn.finish(t, out, at, slopes, K.records(dyn, params, out, U, dU, compiled=ran_compiled and N * len(t) > K.NUMPY_RECORDS))
         except np.linalg.LinAlgError:  # a solve on a state of infinities
-            check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=True)
+            check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=True, hint=advice)
             raise
     fields = {"pose": pose, "velocity": velocity, **fields}
     extra = fields.pop("extra", {})
@@ -833,7 +821,7 @@ def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, 
         raise RuntimeError(f"model: {dyn.name} declares the extras {declared} but recorded {sorted(extra)}")
     if z.shape[2]:
         extra = {**extra, "controller_state": z}
-    check.check_saved(t, {**fields, **extra}, batch=True, certified=certified)
+    check.check_saved(t, {**fields, **extra}, batch=True, certified=certified, hint=advice)
     return BatchTrajectory(t=t, extra=extra, **fields)
 
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from ._design import PER_ROBOT, UNITS, SweepDesign, SweepError
 
-__all__ = ["locked", "create_store", "open_store", "inspect_store", "StoreState", "clear_chunk", "record_chunk", "lock_path", "RESULT_UNITS"]
+__all__ = ["locked", "create_store", "inspect_store", "StoreState", "clear_chunk", "record_chunk", "lock_path", "RESULT_UNITS"]
 
 RESULT_UNITS = {
     "final_pose": ("m, m, rad", "final pose eta = (x, y, psi) of B in I"),
@@ -165,6 +165,11 @@ _CHECKSUM = "checksum"
 _PER_CHUNK = ("done", _CHECKSUM)  # written by the chunks besides their results
 
 
+def _hash(data: bytes = b""):
+    """A BLAKE2b-64 of the store's checksums (``update`` it, or give the bytes)."""
+    return hashlib.blake2b(data, digest_size=8, person=b"wmrdyn-sweep")
+
+
 def _metadata(path: Path, name: str) -> dict:
     """The ``.zarray`` of the array ``name`` of the store at ``path`` (the store is Zarr format 2)."""
     return json.loads((path / name / ".zarray").read_text(encoding="utf-8"))
@@ -181,6 +186,11 @@ def _results_in(path: Path) -> list[str]:
     return sorted(name for name in RESULT_UNITS if (path / name / ".zarray").is_file())
 
 
+def _result_metas(path: Path) -> dict:
+    """name -> ``.zarray`` of each result variable of the store at ``path`` (what :func:`chunk_digest` takes)."""
+    return {name: _metadata(path, name) for name in _results_in(path)}
+
+
 def chunk_digest(path: Path, k: int, metas: dict) -> tuple[int | None, str | None, int]:
     """The checksum of chunk ``k``'s stored files: (BLAKE2b-64 as an integer or None, what is missing or
     None, the bytes read).
@@ -194,7 +204,7 @@ def chunk_digest(path: Path, k: int, metas: dict) -> tuple[int | None, str | Non
     metas : dict
         name -> ``.zarray`` of each result variable (the files hashed, in sorted order).
     """
-    h = hashlib.blake2b(digest_size=8, person=b"wmrdyn-sweep")
+    h = _hash()
     read = 0
     for name in sorted(metas):
         key = f"{name}/{_chunk_file(metas[name], k)}"
@@ -223,9 +233,9 @@ def clear_chunk(store: str, k: int) -> None:
         The chunk.
     """
     path = Path(store)
-    for name in _results_in(path):
+    for name, meta in _result_metas(path).items():
         with contextlib.suppress(FileNotFoundError):
-            os.unlink(path / name / _chunk_file(_metadata(path, name), k))
+            os.unlink(path / name / _chunk_file(meta, k))
 
 
 def record_chunk(store: str, group, k: int) -> None:
@@ -242,8 +252,7 @@ def record_chunk(store: str, group, k: int) -> None:
     """
     path = Path(store)
     if _CHECKSUM in group:  # a store of an earlier wmrdyn has none
-        metas = {name: _metadata(path, name) for name in _results_in(path)}
-        digest, missing, _ = chunk_digest(path, k, metas)
+        digest, missing, _ = chunk_digest(path, k, _result_metas(path))
         if digest is None:  # pragma: no cover - a file removed under the writer
             raise OSError(f"chunk {k}: {missing} right after it was written")
         group[_CHECKSUM][k] = np.uint64(digest)
@@ -259,7 +268,7 @@ def _static_checksums(path: Path) -> dict:
             continue
         for f in sorted(meta.parent.iterdir()):
             if not f.name.startswith("."):
-                out[f"{name}/{f.name}"] = hashlib.blake2b(f.read_bytes(), digest_size=8, person=b"wmrdyn-sweep").hexdigest()
+                out[f"{name}/{f.name}"] = _hash(f.read_bytes()).hexdigest()
     return out
 
 
@@ -473,19 +482,19 @@ def inspect_store(path: Path, design: SweepDesign | None = None, *, label: str =
             f"use another {label}, or remove the store to start again"
         )
     checked = _CHECKSUM in group
-    _check_metadata(path, label)
+    if not ours:  # checked above where the consolidated metadata names a sweep store
+        _check_metadata(path, label)
     if checked:
         for key, digest in attrs.get("static_checksums", {}).items():
             try:
                 data = (path / key).read_bytes()
             except OSError:
                 raise _unrepairable(label, path, f"its coordinate file {key} is missing or unreadable") from None
-            if hashlib.blake2b(data, digest_size=8, person=b"wmrdyn-sweep").hexdigest() != digest:
+            if _hash(data).hexdigest() != digest:
                 raise _unrepairable(label, path, f"its coordinate file {key} is altered (its checksum differs)")
     n = int(group["done"].shape[0])
-    names = _results_in(path)
     try:
-        metas = {name: _metadata(path, name) for name in names}
+        metas = _result_metas(path)
     except (OSError, ValueError):
         raise _unrepairable(label, path, "the metadata of its result variables is unreadable") from None
     flags, unreadable = _flags(group, "done", n, np.int8)
@@ -508,7 +517,7 @@ def inspect_store(path: Path, design: SweepDesign | None = None, *, label: str =
     else:
         rows = int(attrs.get("chunk_size", 1))
         for k in np.flatnonzero(done).tolist():
-            for name in names:
+            for name in metas:
                 try:
                     values = np.asarray(group[name][k * rows:(k + 1) * rows])
                 except Exception:
@@ -522,22 +531,3 @@ def inspect_store(path: Path, design: SweepDesign | None = None, *, label: str =
         done[k] = False
     return StoreState(attrs=attrs, done=done, damaged=dict(sorted(damaged.items())), checked=checked, bytes_read=read,
                       seconds=_time.perf_counter() - t0)  # fmt: skip
-
-
-def open_store(path: Path, design: SweepDesign) -> np.ndarray:
-    """The ``done`` flags of the existing store at ``path``, once it is checked to be ``design``'s (the
-    chunks whose stored bytes are damaged read as not done: :func:`inspect_store`).
-
-    Parameters
-    ----------
-    path : Path
-        An existing store.
-    design : SweepDesign
-        The sweep that resumes into it.
-
-    Raises
-    ------
-    SweepError
-        If ``path`` is not a wmrdyn sweep store, or was made by another design (saying what changed).
-    """
-    return inspect_store(path, design).done

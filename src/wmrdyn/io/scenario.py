@@ -52,6 +52,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from .._validate import LARGEST as _LARGEST, SMALLEST as _SMALLEST
 from ..model.body import RigidBody
 from ..wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3, SkidSteer
 from ..engine.inputs import Constant, InputTable
@@ -69,9 +70,9 @@ __all__ = [
 
 MAX_SCENARIO_BYTES = 16 * 2**20
 """The largest scenario file read [bytes]."""
-LARGEST = 1e12
-"""No number in a scenario is larger in magnitude (SI units)."""
-SMALLEST = 1e-12
+LARGEST = _LARGEST
+"""No number in a scenario is larger in magnitude (SI units): the library's bound (``_validate``)."""
+SMALLEST = _SMALLEST
 """The sizes the model divides by (mass, inertia, wheel radius, castor offset, preset lengths) are at least this."""
 MAX_STEPS = 10**12
 """The most steps of ``dt`` in one run (``duration / dt``)."""

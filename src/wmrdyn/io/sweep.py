@@ -92,6 +92,11 @@ def _backend() -> str:
     return "numba" if HAVE_NUMBA else "numpy"
 
 
+def _design_of(source) -> SweepDesign:
+    """The design of ``source``: a design as it is, a dict parsed, else a sweep file read."""
+    return source if isinstance(source, SweepDesign) else (parse_sweep(source) if isinstance(source, dict) else load_sweep(source))
+
+
 def _results(traj, controller=None) -> dict:
     """The summaries of a batch: final pose and velocity, final kinetic energy, path length of B and,
     under a controller that follows a path, B's distance from its reference point (final, and RMS
@@ -242,7 +247,7 @@ def sweep(source, out, *, scheduler: str | None = None, workers: int | None = No
         raise SweepError("scheduler, workers, client: give at most one of them")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 1024):
         raise SweepError(f"workers: expected an integer from 1 to 1024, got {workers!r}")
-    design = source if isinstance(source, SweepDesign) else (parse_sweep(source) if isinstance(source, dict) else load_sweep(source))
+    design = _design_of(source)
     try:
         import dask  # noqa: F401
         import distributed
@@ -328,7 +333,7 @@ def verify_store(store, source=None) -> StoreState:
     """
     design = None
     if source is not None:
-        design = source if isinstance(source, SweepDesign) else (parse_sweep(source) if isinstance(source, dict) else load_sweep(source))
+        design = _design_of(source)
     try:
         import zarr  # noqa: F401
     except ImportError as exc:

@@ -173,9 +173,9 @@ def read_urdf(source) -> Description:
     ImportError
         Without ``yourdfpy`` (or, for xacro, ``xacrodoc``): install ``wmrdyn[urdf]``.
     """
-    text, where, folder = _text(source)
+    text, where, path = _text(source)
     if "xmlns:xacro" in text or where.endswith(".xacro"):
-        text = _expand_xacro(text, where, folder)
+        text = _expand_xacro(text, where, path)
     try:
         import yourdfpy
     except ImportError:
@@ -196,7 +196,7 @@ def read_urdf(source) -> Description:
             load_meshes=False, load_collision_meshes=False,
         )
     except Exception as exc:  # yourdfpy's own (a missing attribute, a number that is none)
-        raise ValueError(f"{where}: not a readable URDF ({type(exc).__name__}: {' '.join(str(exc).split())[:300]})") from None
+        raise ValueError(f"{where}: not a readable URDF ({_reason(exc)})") from None
     finally:
         quiet.setLevel(level)
     robot = urdf.robot
@@ -214,33 +214,35 @@ def read_urdf(source) -> Description:
 
 
 def _text(source) -> tuple[str, str, Path | None]:
-    """(the XML text, where it came from, the folder of the file) of ``source``."""
+    """(the XML text, where it came from, the file it was read from or None) of ``source``."""
     if isinstance(source, str) and source.lstrip().startswith("<"):
         return source, "<string>", None
     if not isinstance(source, (str, os.PathLike)):
         raise TypeError(f"source: expected a path or URDF text, got {type(source).__name__}")
     path = resolve(source)
     try:
-        return path.read_text(encoding="utf-8"), str(source), path.parent
+        return path.read_text(encoding="utf-8"), str(source), path
     except FileNotFoundError:
         raise ValueError(f"source: no such file: {str(source)!r}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"source: cannot read {str(source)!r} ({exc})") from None
 
 
-def _expand_xacro(text: str, where: str, folder: Path | None) -> str:
+def _reason(exc: Exception) -> str:
+    """An exception of the parsers as ``Type: message``, on one line of at most 300 characters of message."""
+    return f"{type(exc).__name__}: {' '.join(str(exc).split())[:300]}"
+
+
+def _expand_xacro(text: str, where: str, path: Path | None) -> str:
     try:
         from xacrodoc import XacroDoc
     except ImportError:
         raise ImportError(f"reading xacro needs xacrodoc: {_EXTRA}") from None
     try:
-        if folder is not None:
-            doc = XacroDoc.from_file(str(resolve(where)))
-        else:
-            doc = XacroDoc.from_string(text)
+        doc = XacroDoc.from_string(text) if path is None else XacroDoc.from_file(str(path))
         return doc.to_urdf_string()
     except Exception as exc:
-        raise ValueError(f"{where}: xacro expansion failed ({type(exc).__name__}: {' '.join(str(exc).split())[:300]})") from None
+        raise ValueError(f"{where}: xacro expansion failed ({_reason(exc)})") from None
 
 
 def _matrix(origin) -> np.ndarray:

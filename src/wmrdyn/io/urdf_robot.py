@@ -42,7 +42,7 @@ import numpy as np
 
 from ..model.body import RigidBody
 from ..wheeled.robot import WheeledRobot
-from ..wheeled.wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
+from ..wheeled.wheels import WHEEL_KINDS, CastorWheel
 from .urdf import Description, read_urdf
 
 __all__ = ["from_urdf", "build_robot", "UrdfRobot", "Support", "WHEEL_OVERRIDES"]
@@ -50,7 +50,7 @@ __all__ = ["from_urdf", "build_robot", "UrdfRobot", "Support", "WHEEL_OVERRIDES"
 _HORIZONTAL = 1e-9  # |a_z| of a unit axis below this: horizontal; |a_z| above 1 - this: vertical
 _ON_AXIS = 1e-9  # [m] a castor wheel closer than this to its pivot's axis is centred: a steerable wheel
 _CASTOR_NAMES = ("caster", "castor")
-_KIND_CLASSES = {"fixed": FixedWheel, "steerable": SteerableWheel, "swedish": SwedishWheel, "castor": CastorWheel}
+_WHEEL_TYPES = tuple(WHEEL_KINDS.values())  # a wheel object given in wheels=, used as it is
 
 WHEEL_OVERRIDES: dict[str, tuple[str, ...]] = {
     "fixed": ("position", "orientation", "radius", "mass", "spin_inertia", "yaw_inertia", "driven"),
@@ -104,7 +104,6 @@ class _Found:
     centre: np.ndarray  # p [m] in B, 3D
     axis: np.ndarray  # a in B, unit, horizontal
     radius: float | None
-    shape: str  # where the radius came from
     spin: list = field(default_factory=list)  # parts that spin with the wheel
     yaw: list = field(default_factory=list)  # parts that only yaw with it (a steering knuckle)
     pivot_at: np.ndarray | None = None  # the pivot axis' point [m] in B
@@ -252,7 +251,7 @@ def build_robot(description: Description, *, base_link=None, wheels=None, ground
         wheel = None if setaside else _classify(tree, joint, T, overrides, ignored)
         if wheel is None:
             held = tree.held(joint.child, T)
-            chassis_parts += [p for p in held.parts if p is not None]
+            chassis_parts += held.parts
             why = "set aside by wheels=None" if setaside else _held_reason(joint, T)
             ignored.append((joint.name, f"{why}: held at q = 0, its links ({', '.join(held.links)}) counted in the chassis"))
             ignored.extend(held.notes)
@@ -271,7 +270,7 @@ def build_robot(description: Description, *, base_link=None, wheels=None, ground
     for w in found:
         label = w.pivot or w.joint
         value = overrides.get(w.joint, overrides.get(w.pivot))
-        if isinstance(value, (FixedWheel, SteerableWheel, SwedishWheel, CastorWheel)):
+        if isinstance(value, _WHEEL_TYPES):
             final.append(value)
             joints.append(label)
             ignored.append((label, f"replaced by the {value.kind} wheel given in wheels=: its links' mass and inertias are not counted"))
@@ -295,7 +294,7 @@ def build_robot(description: Description, *, base_link=None, wheels=None, ground
         spec.setdefault("yaw_inertia", yaw)
         if "mass" not in given:  # the file's mass placed exactly; an override's mass sits at the centre
             first, second = first + d1, second + d2
-        final.append(_make(label, _KIND_CLASSES[kind], spec))
+        final.append(_make(label, WHEEL_KINDS[kind], spec))
         joints.append(label)
     supports += _fixed_supports(tree, found)
     if not final:
@@ -405,11 +404,11 @@ def _held_reason(joint, T) -> str:
     return f"a {joint.type} joint: not a wheel"
 
 
-def _round_shape(tree: _Tree, links: list, frames: dict, a: np.ndarray, origin: np.ndarray):
-    """(radius, centre in B, description) of the first sphere, or cylinder along a, of the links
-    (collision before visual), or None."""
+def _round_shape(tree: _Tree, frames: dict, a: np.ndarray, origin: np.ndarray):
+    """(radius, centre in B, kind) of the first sphere, or cylinder along a, of the links placed by
+    ``frames`` (collision before visual), or None."""
     for collision in (True, False):
-        for link in links:
+        for link in frames:
             for s in tree.d.links[link].shapes:
                 if s.collision != collision or s.kind not in ("cylinder", "sphere"):
                     continue
@@ -417,8 +416,7 @@ def _round_shape(tree: _Tree, links: list, frames: dict, a: np.ndarray, origin: 
                 if s.kind == "cylinder" and abs(abs(float(S[:3, 2] @ a)) - 1) > 1e-9:
                     continue  # a cylinder across the axle is no tyre
                 centre = origin + float((S[:3, 3] - origin) @ a) * a  # on the axle, at the shape's centre
-                what = f"{'collision' if collision else 'visual'} {s.kind} of {link}"
-                return s.radius, centre, what, s.kind
+                return s.radius, centre, s.kind
     return None
 
 
@@ -472,10 +470,10 @@ def _wheel(tree: _Tree, joint, T, overrides, ignored) -> _Found | None:
     a = _axis(joint, T)
     a = a / np.linalg.norm(a)
     frames, below = _wheel_links(tree, joint.child, T)
-    shape = _round_shape(tree, list(frames), frames, a, T[:3, 3])
+    shape = _round_shape(tree, frames, a, T[:3, 3])
     value = overrides.get(joint.name)
     given_radius = isinstance(value, dict) and "radius" in value
-    if shape is None and not given_radius and not isinstance(value, (FixedWheel, SteerableWheel, SwedishWheel, CastorWheel)):
+    if shape is None and not given_radius and not isinstance(value, _WHEEL_TYPES):
         if joint.type == "continuous" and not (isinstance(value, dict) and value.get("kind") == "support"):
             raise ValueError(
                 f"joint {joint.name!r}: a continuous joint with a horizontal axis (a wheel), but its link {joint.child!r} has no "
@@ -483,7 +481,7 @@ def _wheel(tree: _Tree, joint, T, overrides, ignored) -> _Found | None:
                 f"or set the joint aside, wheels={{{joint.name!r}: None}}"
             )
         return None
-    radius, centre, what, kind = shape if shape is not None else (None, T[:3, 3].copy(), "wheels=", "")
+    radius, centre, kind = shape if shape is not None else (None, T[:3, 3].copy(), "")
     spin = [p for p in (tree.part(n, F) for n, F in frames.items()) if p is not None]
     for link, F in frames.items():
         if tree.d.links[link].inertial is None:
@@ -492,9 +490,13 @@ def _wheel(tree: _Tree, joint, T, overrides, ignored) -> _Found | None:
         held = tree.held(inner.child, U)
         spin += held.parts
         ignored.append((inner.name, f"a {inner.type} joint on the wheel {joint.name!r}: held at q = 0, its links spin with the wheel"))
-    named = any(word in name.lower() for word in _CASTOR_NAMES for name in (joint.name, joint.child))
-    found = "support" if kind == "sphere" and named else "fixed"
-    return _Found(joint.name, None, found, centre, a, radius, what, spin=spin)
+    found = "support" if kind == "sphere" and _castor_named(joint.name, joint.child) else "fixed"
+    return _Found(joint.name, None, found, centre, a, radius, spin=spin)
+
+
+def _castor_named(*names: str) -> bool:
+    """Whether one of ``names`` says caster or castor."""
+    return any(word in name.lower() for word in _CASTOR_NAMES for name in names)
 
 
 def _spec(label: str, w: _Found, value) -> dict:
@@ -554,19 +556,21 @@ def _wheel_mass(w: _Found, position: np.ndarray):
     mass, spin, yaw, first, second = 0.0, 0.0, 0.0, np.zeros(2), 0.0
     for k, part in enumerate(w.spin + w.yaw):
         d = part.com - p
-        # I_p = I_c + m (|d|^2 E - d d^T)     (parallel-axis theorem)
-        I_p = part.inertia + part.mass * (float(d @ d) * np.eye(3) - np.outer(d, d))
         mass += part.mass
-        yaw += I_p[2, 2]
-        if k < len(w.spin):
-            q = part.com - w.centre  # the axle passes through the file's centre
-            I_axle = part.inertia + part.mass * (float(q @ q) * np.eye(3) - np.outer(q, q))
-            spin += float(w.axis @ I_axle @ w.axis)
+        yaw += _about(part, d)[2, 2]
+        if k < len(w.spin):  # the axle passes through the file's centre
+            spin += float(w.axis @ _about(part, part.com - w.centre) @ w.axis)
         first = first + part.mass * d[:2]
         second += 2.0 * part.mass * float(p[:2] @ d[:2])
     # the plane's model: m at p with yaw inertia I_p,zz; the true second moment about z_B is
     # I_c,zz + m |p + d|^2 = (m |p|^2 + I_p,zz) + 2 m p . d: the difference (m d, 2 m p . d) goes to the chassis
     return mass, spin, yaw, first, second
+
+
+def _about(part: _Part, d: np.ndarray) -> np.ndarray:
+    """The tensor of ``part`` about the point its centre of mass is ``d`` from (parallel-axis theorem):
+    I_p = I_c + m (|d|^2 E - d d^T)."""
+    return part.inertia + part.mass * (float(d @ d) * np.eye(3) - np.outer(d, d))
 
 
 def _fixed_supports(tree: _Tree, found: list) -> list:
@@ -576,11 +580,11 @@ def _fixed_supports(tree: _Tree, found: list) -> list:
     ground = min(grounds) if grounds else None
     out = []
     for name, T in tree.rigid.items():
+        named = _castor_named(name)
         for s in tree.d.links[name].shapes:
             if s.kind != "sphere":
                 continue
             c = (T @ s.origin)[:3, 3]
-            named = any(word in name.lower() for word in _CASTOR_NAMES)
             touches = ground is not None and abs(c[2] - s.radius - ground) <= max(1e-3, 0.05 * s.radius)
             if named or touches:
                 part = tree.part(name)
