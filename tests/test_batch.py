@@ -18,13 +18,14 @@ needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="Numba is not installed 
 BACKENDS = ["numpy"] + (["numba"] if HAVE_NUMBA else [])
 
 
-def _watch_kernels(monkeypatch, record):
-    """Make every kernel call of the engine, compiled or NumPy, call ``record(n_steps)`` first."""
+def _watch_kernels(monkeypatch, record, watch_threads=False):
+    """Make every kernel call of the engine, compiled or NumPy, call ``record(n_steps)`` first (with
+    ``watch_threads``, a compiled call ``record(n_steps, threads=...)``: the threads the run gives it)."""
     compiled, numpy_twin = K.compiled, K.advance_numpy
 
     def watched_compiled(*a, **kw):
         kernel = compiled(*a, **kw)
-        return lambda *args: record(args[6]) or kernel(*args)
+        return lambda *args, threads=None: (record(args[6], threads=threads) if watch_threads else record(args[6])) or kernel(*args, threads=threads)
 
     monkeypatch.setattr(K, "compiled", watched_compiled)
     monkeypatch.setattr(K, "advance_numpy", lambda dyn, *args, **kw: record(args[6]) or numpy_twin(dyn, *args, **kw))
@@ -219,17 +220,56 @@ def test_single_simulation_of_ten_thousand_steps_is_one_kernel_call(monkeypatch)
 
 
 @needs_numba
-def test_threads_caps_numba_and_is_restored(monkeypatch):
+def test_threads_reach_the_kernel_and_leave_numbas_setting_alone(monkeypatch):
     import numba
 
     seen = []
-    _watch_kernels(monkeypatch, lambda n: seen.append(numba.get_num_threads()))
+    _watch_kernels(monkeypatch, lambda n, threads=None: seen.append(threads), watch_threads=True)
     before = numba.get_num_threads()
     wmrdyn.simulate_batch(BODY, duration=0.05, dt=1e-2, velocity=XI0, tau=np.zeros((40, 3)), threads=1, backend="numba")
-    assert seen == [1]
-    assert numba.get_num_threads() == before
+    assert seen == [1] and numba.get_num_threads() == before
     wmrdyn.simulate_batch(BODY, duration=0.05, dt=1e-2, velocity=XI0, threads=K.max_threads(), backend="numba")
     assert seen[-1] == K.max_threads()
+    wmrdyn.simulate_batch(BODY, duration=0.05, dt=1e-2, velocity=XI0, backend="numba")
+    assert seen[-1] is None  # the kernel's default: numba.get_num_threads()
+
+
+def _ranges_kernel(n_units, delay=0.0, fail_at=None):
+    """A Kernel over a Python stand-in for a compiled function: it records (u0, u1, thread) of each call."""
+    import threading
+    import time as _time
+
+    calls = []
+
+    def dispatcher(u0, u1, marker):
+        _time.sleep(delay if u0 > 0 else 0.0)
+        calls.append((u0, u1, threading.get_ident()))
+        if fail_at is not None and u0 == fail_at:
+            raise KeyboardInterrupt
+
+    return K.Kernel(dispatcher, lambda args: n_units), calls
+
+
+def test_a_kernel_shares_its_blocks_out_in_contiguous_ranges_one_per_thread():
+    import threading
+
+    kernel, calls = _ranges_kernel(7)
+    kernel("x", threads=3)
+    assert sorted(c[:2] for c in calls) == [(0, 2), (2, 4), (4, 7)]
+    assert len({c[2] for c in calls}) == 3 and threading.get_ident() in {c[2] for c in calls if c[0] == 0}
+    kernel, calls = _ranges_kernel(7)
+    kernel("x", threads=1)
+    assert calls == [(0, 7, threading.get_ident())]  # one thread: the calling thread alone
+    kernel, calls = _ranges_kernel(2)
+    kernel("x", threads=8)
+    assert sorted(c[:2] for c in calls) == [(0, 1), (1, 2)]  # never more threads than blocks
+
+
+def test_an_interrupt_in_a_kernel_call_waits_for_every_range_before_it_is_raised():
+    kernel, calls = _ranges_kernel(4, delay=0.3, fail_at=0)
+    with pytest.raises(KeyboardInterrupt):
+        kernel("x", threads=2)
+    assert sorted(c[:2] for c in calls) == [(0, 2), (2, 4)]  # the other thread's range finished first
 
 
 @pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2"] + ([10_000] if HAVE_NUMBA else []))

@@ -144,20 +144,24 @@ def test_the_energy_balance_closes_at_a_millisecond_step():
     assert np.max(np.abs(dT - work)) <= 2e-3 * np.max(np.abs(work))
 
 
-@pytest.mark.skipif(not HAVE_NUMBA, reason="a compiled controller needs Numba")
-def test_a_compiled_controller_inside_the_implicit_step_equals_the_twin():
+def _damp(t, pose, velocity):  # a stiff velocity loop, gain 1e4 1/s: RK4 at dt = 1e-2 s would diverge
+    out = np.empty(3)
+    out[0] = 12.0 * 1e4 * (0.5 - velocity[0])
+    out[1] = -12.0 * 1e4 * velocity[1]
+    out[2] = 0.6 * (1.0 - velocity[2])
+    return out
+
+
+if HAVE_NUMBA:  # at the top level of this module: its kernel is imported by name and cached on disk
     import numba
 
+    _damp = numba.njit(_damp)
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="a compiled controller needs Numba")
+def test_a_compiled_controller_inside_the_implicit_step_equals_the_twin():
     body = RigidBody(12.0, 0.6, (0.1, -0.05))
-
-    @numba.njit
-    def damp(t, pose, velocity):  # a stiff velocity loop, gain 1e4 1/s: RK4 at dt = 1e-2 s would diverge
-        out = np.empty(3)
-        out[0] = 12.0 * 1e4 * (0.5 - velocity[0])
-        out[1] = -12.0 * 1e4 * velocity[1]
-        out[2] = 0.6 * (1.0 - velocity[2])
-        return out
-
+    damp = _damp
     kw = dict(duration=1.0, dt=1e-2, velocity=(0.0, 0.0, 0.0), tau=damp, method="ros2", progress=False)
     got = wmrdyn.simulate_batch(body, backend="numba", **kw)
     twin = wmrdyn.simulate_batch(body, backend="numpy", **kw)

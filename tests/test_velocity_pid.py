@@ -112,17 +112,21 @@ def test_a_batch_equals_single_runs_and_the_kernel_equals_the_twin_and_the_pytho
     assert ctrl(t, pose, vel, z)[:3] == pytest.approx(one.tau[4], abs=1e-12)
 
 
+def _clock_law(t, pose, velocity, z):
+    return 0.0, 0.0, 0.0, 1.0
+
+
+if HAVE_NUMBA:  # at the top level of this module: its kernel is imported by name and cached on disk
+    _clock_law = numba.njit(_clock_law)
+
+
 class _Clock:
     """A controller object of one's own with one state, z' = 1, and no input: z(t) = t."""
 
     input_name, size, n_states, initial_state = "tau", 3, 1, np.array([2.0])
 
     def as_compiled(self):
-        @numba.njit
-        def law(t, pose, velocity, z):
-            return 0.0, 0.0, 0.0, 1.0
-
-        return law
+        return _clock_law
 
 
 def test_a_controller_of_ones_own_with_a_state_gets_it_integrated():

@@ -205,7 +205,7 @@ class Traced:
         return f"Traced({self.expr})"
 
 
-def trace_rate(dyn, keep):
+def trace_rate(dyn, keep, selectors=None):
     """Run ``dyn``'s rate on symbols: (tape, f, P, x, u).
 
     Parameters
@@ -215,6 +215,9 @@ def trace_rate(dyn, keep):
     keep : tuple of int
         The state entries that are states of x (the others are held at exactly 0: the padding
         mobility coordinates of a fixed layout).
+    selectors : dict, optional
+        {index: value} of P's selector entries (``Dynamics.options["selectors"]``, a tyre law's kind):
+        the rate sees these values, not symbols (their symbols P_j stay in the returned P, unused).
 
     Returns
     -------
@@ -237,7 +240,8 @@ def trace_rate(dyn, keep):
     P_sym = sp.symbols(f"P_0:{p}", real=True) if p else ()
     x_sym = sp.symbols(f"x_0:{len(keep)}", real=True) if keep else ()
     u_sym = sp.symbols(f"u_0:{dyn.input_size}", real=True) if dyn.input_size else ()
-    P = tuple(Traced(s, tape) for s in P_sym)
+    chosen = selectors or {}
+    P = tuple(chosen[j] if j in chosen else Traced(s, tape) for j, s in enumerate(P_sym))
     at = {i: Traced(s, tape) for i, s in zip(keep, x_sym)}
     y = tuple(at.get(i, 0.0) for i in range(dyn.size))
     u = tuple(Traced(s, tape) for s in u_sym)

@@ -427,12 +427,14 @@ def _traced(model) -> StateEquations:
     dyn = describe(model)
     keep = _kept_states(model, dyn)
     model_P = _rows(dyn.parameters())
+    # a selector of P (a tyre law's kind) is traced as its value: the equations are per value
+    selectors = {int(q): float(model_P.reshape(-1, model_P.shape[-1])[0, q]) for q in dyn.options.get("selectors", ())}
     key = ("traced", dyn.rate, dyn.aux_rate, dyn.project, tuple(dyn.layout), dyn.size, dyn.core, dyn.heading,
-           dyn.parameter_shape[1], tuple(dyn.inputs), keep)  # fmt: skip
+           dyn.parameter_shape[1], tuple(dyn.inputs), keep, tuple(sorted(selectors.items())))  # fmt: skip
 
     def make():
         try:
-            tape, f, P, x, u = trace_rate(dyn, keep)
+            tape, f, P, x, u = trace_rate(dyn, keep, selectors)
         except Untraceable as exc:
             raise NotImplementedError(
                 f"model: the rate of {type(model).__name__} ({dyn.name}) cannot be traced into SymPy: {exc}; "

@@ -41,15 +41,17 @@ _spawned: set[str] = set()
 
 
 
-def is_compiled(dispatcher, args) -> bool:
-    """Whether the Numba ``dispatcher`` has a compiled version for ``args``, in memory or in its disk cache.
+def is_compiled(kernel, args) -> bool:
+    """Whether ``kernel`` (a :class:`~wmrdyn.engine.kernel.Kernel`) has a compiled version for ``args``, in
+    memory or in its disk cache.
 
     Numba's cache index is read the way Numba reads it (keyed by signature, machine and bytecode; an
     index older than the source file counts as empty). Where that cannot be read (another Numba
     version), the answer is True, so that the job simply runs compiled as it always did.
     """
     try:
-        sig = tuple(dispatcher.typeof_pyval(a) for a in args)
+        dispatcher = kernel.dispatcher
+        sig = tuple(dispatcher.typeof_pyval(a) for a in kernel.arguments(args))
         if any(tuple(k) == sig for k in dispatcher.overloads):
             return True
         cache = dispatcher._cache
@@ -70,7 +72,7 @@ def pick_backend(dyn, kernel, args, *, n_steps: int, n_robots: int, progress) ->
     ----------
     dyn : Dynamics
         The model (its ``options["cost"]``, a :class:`KernelCost`, if it has one).
-    kernel : numba dispatcher
+    kernel : Kernel
         The model's compiled kernel (:func:`wmrdyn.engine.kernel.compiled`).
     args : tuple
         The arguments the job will pass to the kernel (only their types matter).
@@ -85,8 +87,8 @@ def pick_backend(dyn, kernel, args, *, n_steps: int, n_robots: int, progress) ->
     if cost.numpy_seconds(n_steps, n_robots) <= SMALL_JOB_SECONDS:
         compile_in_background(kernel, args)
         return "numpy"
-    if progress is not False and kernel.__module__ not in _announced:
-        _announced.add(kernel.__module__)
+    if progress is not False and kernel.module_name not in _announced:
+        _announced.add(kernel.module_name)
         print(f"wmrdyn: compiling the kernels of {dyn.name}, once per machine, about {cost.compile_seconds:.0f} s",
               file=sys.stderr, flush=True)  # fmt: skip
     return "numba"
@@ -106,7 +108,7 @@ def compile_once(kernel, args) -> None:
     try:
         import fcntl
 
-        source = Path(sys.modules[kernel.__module__].__file__)
+        source = Path(sys.modules[kernel.module_name].__file__)
         handle = open(source.with_suffix(".compiling"), "a")
     except (ImportError, OSError, AttributeError, KeyError):
         return
@@ -141,7 +143,7 @@ def compile_in_background(kernel, args) -> bool:
     At most one such process runs per kernel on the machine (a lock file in the temporary folder),
     and each process starts at most one per kernel. Returns whether one was started.
     """
-    source = sys.modules[kernel.__module__].__file__
+    source = sys.modules[kernel.module_name].__file__
     if source in _spawned or os.environ.get("WMRDYN_BACKGROUND_COMPILE", "1").strip().lower() in ("0", "false", "no"):
         return False
     _spawned.add(source)

@@ -19,8 +19,9 @@ How a step is computed, and why (both paths):
   stage's heading.
 - Every update y <- y + dy is summed with Kahan compensation, so rounding does not build up over
   millions of steps.
-- The compiled path works on blocks of :data:`BLOCK` robots, one block per task, each stage a loop
-  over the block, so that the compiler runs it in SIMD lanes.
+- The compiled path works on blocks of :data:`BLOCK` robots, each stage a loop over the block, so
+  that the compiler runs it in SIMD lanes; the blocks are shared out among threads in contiguous ranges
+  (:class:`Kernel`).
 
 Inputs: ``nodes`` (S, Nt, m) holds the rate's inputs at the step times of the run (S = 1 for a
 constant, S = n_steps + 1 for a table; Nt = 1 shares them among all robots, Nt = N gives each its
@@ -40,6 +41,7 @@ compiled once per process.
 
 from __future__ import annotations
 
+import concurrent.futures
 import hashlib
 import importlib
 import inspect
@@ -53,7 +55,7 @@ from .integrators import ROS2_EPS, ROS2_GAMMA
 from . import scalar
 from .protocol import HAVE_NUMBA, Dynamics, generated_module, numba, register_jitable
 
-__all__ = ["EULER", "RK4", "ROS2", "METHODS", "BLOCK", "advance_numpy", "closed_argument", "closed_source", "compiled", "kernel_source",
+__all__ = ["EULER", "RK4", "ROS2", "METHODS", "BLOCK", "Kernel", "advance_numpy", "closed_argument", "closed_source", "compiled", "kernel_source",
            "max_threads", "stiff_states"]
 
 EULER, RK4, ROS2 = 0, 1, 2
@@ -736,10 +738,10 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     csig = (", " + g(ctrl)) if closed else ""
     for suffix in ("", "_implicit"):
         lines += [
-            f"@numba.njit(parallel=True, cache={cacheable}, fastmath=False, error_model='numpy')",
-            f"def advance{suffix}({sig}{csig}):",
+            f"@numba.njit(nogil=True, cache={cacheable}, fastmath=False, error_model='numpy')",
+            f"def advance{suffix}(b0, b1, {sig}{csig}):",
             "    N = state.shape[0]",
-            f"    for b in numba.prange((N + {B - 1}) // {B}):",
+            "    for b in range(b0, b1):",
             f"        lo = np.int64(b) * {B}",
             f"        _block{suffix}(lo, min(N, lo + {B}), {sig}{csig})",
             "",
@@ -909,8 +911,8 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     lines += [
         "",
         f"def run({sig}{csig}):",
-        '    """The kernel of the method: advance_implicit for ROS2 (method 2), advance otherwise."""',
-        f"    (advance_implicit if method == {ROS2} else advance)({sig}{csig})",
+        '    """The kernel of the method on every robot, in this thread: advance_implicit for ROS2 (method 2), advance otherwise."""',
+        f"    (advance_implicit if method == {ROS2} else advance)(0, (state.shape[0] + {B - 1}) // {B}, {sig}{csig})",
         "",
     ]
     if dyn.records is not None:
@@ -919,8 +921,9 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
 
 
 def _records_source(dyn: Dynamics, n_out: int, p: int) -> list[str]:
-    """``record_all(params, samples, U, dU, out)``: the model's ``records`` at every sample, robots in
-    parallel; and ``warm_records()``, which compiles it (for the background compile)."""
+    """``record_range(b0, b1, params, samples, U, dU, out)``: the model's ``records`` at the robot-samples
+    b0 to b1 - 1 (:class:`Kernel` spreads them over threads); and ``warm_records()``, which compiles it
+    (for the background compile)."""
     g = ", ".join
     m, R = dyn.input_size, dyn.n_records
 
@@ -930,13 +933,13 @@ def _records_source(dyn: Dynamics, n_out: int, p: int) -> list[str]:
     prow = "params[pr]" if dyn.options.get("array_params") else (
         "(" + g(f"params[pr, {q}]" for q in range(p)) + ("," if p == 1 else "") + ")" if p else "()")  # fmt: skip
     return [
-        "@numba.njit(parallel=True, cache=True, fastmath=False, error_model='numpy')",
-        "def record_all(params, samples, U, dU, out):",
+        "@numba.njit(nogil=True, cache=True, fastmath=False, error_model='numpy')",
+        "def record_range(b0, b1, params, samples, U, dU, out):",
         "    prow = params.shape[0] - 1",
         "    urow, ucol = U.shape[0] - 1, U.shape[1] - 1",
         "    drow, dcol = dU.shape[0] - 1, dU.shape[1] - 1",
         "    K = samples.shape[1]",
-        "    for b in numba.prange(samples.shape[0] * K):  # every robot-sample: one robot's samples in parallel too",
+        "    for b in range(b0, b1):  # robot-samples b0 to b1 - 1, robot by robot (one robot's samples may be split)",
         "        r = np.int64(b) // K",
         "        j = np.int64(b) - r * K",
         "        ur, dr = min(r, urow), min(r, drow)",
@@ -947,23 +950,25 @@ def _records_source(dyn: Dynamics, n_out: int, p: int) -> list[str]:
     ] + [f"        out[r, j, {q}] = x[{q}]" for q in range(R)] + [
         "",
         "def warm_records():",
-        f"    record_all(np.ones((1, {max(p, 1)})), np.ones((1, 1, {n_out})), np.zeros((1, 1, {m})), np.zeros((1, 1, {m})), np.empty((1, 1, {R})))",
+        f"    record_range(0, 1, np.ones((1, {max(p, 1)})), np.ones((1, 1, {n_out})), np.zeros((1, 1, {m})), np.zeros((1, 1, {m})), np.empty((1, 1, {R})))",
         "",
     ]
 
 
-def records(dyn: Dynamics, params, samples, U, dU, *, compiled: bool) -> np.ndarray:
+def records(dyn: Dynamics, params, samples, U, dU, *, compiled: bool, threads: int | None = None) -> np.ndarray:
     """The model's ``records`` at every sample, shape (N, K, n_records).
 
     ``params`` (N or 1, p); ``samples`` (N, K, n_out), the run's saved values; ``U``, ``dU`` (N or 1,
     K or 1, m): the user's inputs and their rates at the samples (one sample: constant over the run). ``compiled``: in the kernel module's
-    ``record_all`` (the run's kernel ran compiled), else on NumPy arrays over blocks of samples.
+    ``record_range`` (the run's kernel ran compiled) on up to ``threads`` threads (:class:`Kernel`), else on
+    NumPy arrays over blocks of samples.
     """
     N, Kn = samples.shape[:2]
     out = np.empty((N, Kn, dyn.n_records))
     if compiled:
         f = np.ascontiguousarray
-        kernel_module(dyn).record_all(f(params, dtype=np.float64), f(samples), f(U, dtype=np.float64), f(dU, dtype=np.float64), out)
+        record_all = Kernel(kernel_module(dyn).record_range, lambda args: args[1].shape[0] * args[1].shape[1])
+        record_all(f(params, dtype=np.float64), f(samples), f(U, dtype=np.float64), f(dU, dtype=np.float64), out, threads=threads)
         return out
     P = tuple(params[:, j : j + 1] for j in range(params.shape[1]))
     block = max(1, _RECORD_ROBOT_SAMPLES // N)
@@ -1169,12 +1174,74 @@ def evaluate(function, t, pose, velocity, z=None) -> np.ndarray:
     return out
 
 
-def compiled(dyn: Dynamics, closed: tuple = (), method: int = RK4):
-    """The compiled kernel of ``dyn`` for ``method``: ``advance(params, state, comp, nodes, mids, method,
-    n_steps, h, h_last, save_every, save_final, out, s0, k0, dt, sums[, controllers...])``, the arguments
-    of :func:`advance_numpy` (the closed-loop functions last, in the order of ``closed``): the module's
-    ``advance`` (Euler, RK4) or ``advance_implicit`` (ROS2), each compiled when first called."""
+def compiled(dyn: Dynamics, closed: tuple = (), method: int = RK4) -> "Kernel":
+    """The compiled kernel of ``dyn`` for ``method``, a :class:`Kernel`: ``kernel(params, state, comp, nodes,
+    mids, method, n_steps, h, h_last, save_every, save_final, out, s0, k0, dt, sums[, controllers...],
+    threads=None)``, the arguments of :func:`advance_numpy` (the closed-loop functions last, in the order of
+    ``closed``). It runs the module's ``advance`` (Euler, RK4) or ``advance_implicit`` (ROS2), each
+    compiled when first called, on the blocks of robots."""
     if not HAVE_NUMBA:
         raise RuntimeError("Numba is not available")
     module = kernel_module(dyn, closed)
-    return module.advance_implicit if method == ROS2 else module.advance
+    return Kernel(module.advance_implicit if method == ROS2 else module.advance, _blocks)
+
+
+def _blocks(args) -> int:
+    """The blocks of BLOCK robots of a kernel call (``args[1]``, the state, has a row per robot)."""
+    return (args[1].shape[0] + BLOCK - 1) // BLOCK
+
+
+class Kernel:
+    """A compiled function of the engine that works on ranges of independent units (the blocks of robots of
+    a kernel, the robot-samples of the records): ``kernel(*args, threads=None)`` runs every unit, spread
+    over up to ``threads`` threads (default Numba's ``numba.get_num_threads()``, which ``NUMBA_NUM_THREADS``
+    sets), each a contiguous range of units in the ``nogil`` function ``dispatcher(u0, u1, *args)``.
+
+    Python threads rather than Numba's ``parallel=True``: the parfor's lowering was a third of a kernel's
+    compile (``docs/architecture.md``), for a loop whose iterations share nothing. The calling thread
+    runs the first range itself; a call returns only when every range is done (an interrupt that
+    arrives meanwhile is raised after that, so that no thread is left writing into the arrays).
+    """
+
+    def __init__(self, dispatcher, units):
+        self.dispatcher = dispatcher
+        self.units = units  # args -> how many units the call has
+        self.module_name = dispatcher.__module__
+
+    def arguments(self, args) -> tuple:
+        """The dispatcher's arguments for one call on every unit (for the type checks of ``_compile``)."""
+        return (0, self.units(args)) + tuple(args)
+
+    def __call__(self, *args, threads=None):
+        n = self.units(args)
+        T = min(numba.get_num_threads() if threads is None else int(threads), n)
+        if T <= 1:
+            self.dispatcher(0, n, *args)
+            return
+        edges = [n * a // T for a in range(T + 1)]
+        futures = [_pool(T - 1).submit(self.dispatcher, edges[a], edges[a + 1], *args) for a in range(1, T)]
+        interrupted = None
+        try:
+            self.dispatcher(edges[0], edges[1], *args)
+        except BaseException as error:  # noqa: BLE001 - raised again once the other threads are done
+            interrupted = error
+        while True:
+            try:
+                concurrent.futures.wait(futures)
+                break
+            except BaseException as error:  # noqa: BLE001
+                interrupted = interrupted or error
+        if interrupted is not None:
+            raise interrupted
+        for future in futures:
+            future.result()
+
+
+_POOL: list = []
+"""[(process id, workers, executor)]: the threads of :class:`Kernel`, made anew in a forked child."""
+
+
+def _pool(workers: int):
+    if not _POOL or _POOL[0][0] != os.getpid() or _POOL[0][1] < workers:
+        _POOL[:] = [(os.getpid(), workers, concurrent.futures.ThreadPoolExecutor(max_workers=workers, thread_name_prefix="wmrdyn-kernel"))]
+    return _POOL[0][2]

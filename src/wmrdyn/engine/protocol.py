@@ -31,6 +31,11 @@ cos and sin of the state's heading y[heading] (the engine evaluates them once pe
 by each stage's small angle, see :mod:`wmrdyn.engine.kernel`); du is the rate of the inputs over the
 step (for a tabulated input the slope of its segment, 0 for a constant or a controller). No function
 may branch on the values of P, y or u (NumPy runs them on arrays): use ``np.where`` style arithmetic.
+The one exception is a **selector**: an entry of P that picks a branch (a tyre law's kind) and is the
+same for every robot of a model. The functions read it through :func:`selector`, which gives an
+integer (the first robot's, on NumPy arrays), and the model lists it in ``options["selectors"]``. It
+is a parameter rather than part of Z so that the models that differ only in it share one compiled
+kernel; the symbolic tracer of :mod:`wmrdyn.control` takes its value rather than a symbol.
 
 A model may also have a method ``footprint(**joints) -> Footprint``: its outline in B, for drawing
 (:mod:`wmrdyn.engine.animation` asks for it; ``joints`` are the keywords ``steering`` and ``castor``
@@ -54,7 +59,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Dynamics", "Footprint", "KernelCost", "HAVE_NUMBA", "register_jitable", "numba", "generated_module", "kernel_folder"]
+__all__ = ["Dynamics", "Footprint", "KernelCost", "HAVE_NUMBA", "register_jitable", "selector", "numba", "generated_module", "kernel_folder"]
 
 _DISABLED = os.environ.get("WMRDYN_DISABLE_NUMBA", "").strip().lower() not in ("", "0", "false", "no")
 
@@ -69,6 +74,7 @@ HAVE_NUMBA = numba is not None
 """Whether Numba is installed and not disabled by ``WMRDYN_DISABLE_NUMBA=1``."""
 
 if HAVE_NUMBA:
+    import numba.extending
     from numba.extending import register_jitable as _register_jitable
 
     def register_jitable(fn=None, *, inline="never"):
@@ -83,6 +89,21 @@ else:
     def register_jitable(fn=None, *, inline="never"):
         """Mark ``fn`` as plain arithmetic that Numba may compile into the kernels (see the module)."""
         return (lambda f: f) if fn is None else fn
+
+
+def selector(value) -> int:
+    """The integer of a selector entry of P (see the module): ``value`` itself in the kernels and on one
+    robot's floats, the first robot's on NumPy's arrays (a selector is the same for every robot)."""
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return int(value)
+    return int(np.ravel(value)[0])
+
+
+if HAVE_NUMBA:
+
+    @numba.extending.overload(selector)
+    def _selector_compiled(value):  # pragma: no cover - compiled
+        return lambda value: int(value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,7 +174,8 @@ class Dynamics:
     options : dict
         Optional hints: ``"cost"`` (a :class:`KernelCost`, for the first run), ``"refuse"`` (a function
         of (name, value) giving the exception for an input the model does not take),
-        ``"array_params"`` (the kernel passes P as an array row), ``"project_shared"`` (``project``
+        ``"array_params"`` (the kernel passes P as an array row), ``"selectors"`` (the indices of P's
+        selector entries, see the module), ``"project_shared"`` (``project``
         reads shared parameters only), ``"stable_step"`` (the longest step [s] at which the explicit
         methods follow the model's fastest mode: a longer ``dt`` gets a ``RuntimeWarning``), ``"stiffness"``
         (None, or a dict ``{"parameter": name, "value": v, "change": "smaller" | "larger"}``: the

@@ -23,7 +23,6 @@ finite (:func:`wmrdyn._validate.check_saved`).
 
 from __future__ import annotations
 
-import contextlib
 import math
 import warnings
 import weakref
@@ -313,8 +312,9 @@ def simulate_batch(
         to keep only the final state (K = 1, ``t == [duration]``). Memory grows with K, not with the
         number of steps (a tabulated input is evaluated a chunk of steps at a time).
     threads : int, optional
-        The most threads the compiled path may use (1 to ``NUMBA_NUM_THREADS``); default all.
-        Restored afterwards. The NumPy path runs in one thread and ignores it.
+        The most threads the compiled path may use (1 to ``NUMBA_NUM_THREADS``); default
+        ``numba.get_num_threads()`` (all, unless ``numba.set_num_threads`` said fewer). The NumPy path
+        runs in one thread and ignores it.
     progress : bool or None
         Show a progress bar on stderr for runs longer than a couple of seconds; None (default)
         shows it only on a terminal; False never.
@@ -536,8 +536,7 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
                                    threads, progress, backend, python_only=bool(python) or not dyn.compiled)  # fmt: skip
     advice = divergence_advice(diagnosis)  # a divergence's advice: the model's stable step, the stiff parameter
     try:
-        with _numba_threads(threads if ran_compiled else None):  # the compiled records take the run's threads
-            return _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled, advice)
+        return _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled, advice, threads)
     except FloatingPointError as exc:
         if advice is not None and str(exc).endswith(advice):
             exc.diagnosis = diagnosis  # for the CLI, which says it in the scenario's words
@@ -675,16 +674,15 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     advance, ran_compiled = None, False
     bar = Progress(n_steps, progress, label=_label(N))
     try:
-        with _numba_threads(threads if backend != "numpy" else None):
-            for k0, n, every, final, slot in _kernel_calls(n_steps, save_every, chunk):
-                last = k0 + n == n_steps
-                nodes, mids = fixed if constant else chunk_inputs(k0, n)
-                args = (params, state, comp, nodes, mids, method_id, n, h, h_last if last else h, every, final, out, slot, k0, dt, sums)
-                if advance is None:
-                    advance, ran_compiled = _kernel(dyn, closed, backend, args, functions, n_steps=n_steps, n_robots=N, progress=progress,
-                                      python_only=python_only, controllers=controllers)  # fmt: skip
-                advance(*args)
-                bar.update(k0 + n)
+        for k0, n, every, final, slot in _kernel_calls(n_steps, save_every, chunk):
+            last = k0 + n == n_steps
+            nodes, mids = fixed if constant else chunk_inputs(k0, n)
+            args = (params, state, comp, nodes, mids, method_id, n, h, h_last if last else h, every, final, out, slot, k0, dt, sums)
+            if advance is None:
+                advance, ran_compiled = _kernel(dyn, closed, backend, args, functions, n_steps=n_steps, n_robots=N, progress=progress,
+                                                python_only=python_only, controllers=controllers, threads=threads)  # fmt: skip
+            advance(*args)
+            bar.update(k0 + n)
     finally:
         bar.close()
     return sums, ran_compiled
@@ -719,7 +717,7 @@ def _function_inputs(inputs):
         first += entry.size
 
 
-def _kernel(dyn, closed, backend, args, functions, *, n_steps, n_robots, progress, python_only, controllers):
+def _kernel(dyn, closed, backend, args, functions, *, n_steps, n_robots, progress, python_only, controllers, threads):
     """(the function that runs the chunks of a fixed-step run, whether it is the compiled kernel): the
     compiled kernel or the NumPy twin."""
 
@@ -737,7 +735,7 @@ def _kernel(dyn, closed, backend, args, functions, *, n_steps, n_robots, progres
             return twin, False
     if cached:  # one process at a time compiles a kernel; the others load it from the disk cache
         _compile.compile_once(kernel, args + functions)
-    return ((lambda *a: kernel(*a, *functions)) if closed else kernel), True
+    return (lambda *a: kernel(*a, *functions, threads=threads)), True
 
 
 def _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out) -> np.ndarray:
@@ -786,7 +784,7 @@ def _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, dura
     return Y[-1]
 
 
-def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled, advice=None) -> BatchTrajectory:
+def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled, advice=None, threads=None) -> BatchTrajectory:
     """The trajectory of a run from its samples: the model's ``records`` (compiled where the run was)
     and ``finish``, then every field checked finite (but those the model certifies, made of the
     samples alone, when the samples' sums are finite)."""
@@ -810,7 +808,7 @@ def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, 
                 fields = dyn.finish(t, out, at, slopes)
             else:
                 U, dU = (_input_rows([d[entry.name] for entry in inputs], N, len(t)) for d in (at, slopes))
-                fields = dyn.finish(t, out, at, slopes, K.records(dyn, params, out, U, dU, compiled=ran_compiled and N * len(t) > K.NUMPY_RECORDS))
+                fields = dyn.finish(t, out, at, slopes, K.records(dyn, params, out, U, dU, compiled=ran_compiled and N * len(t) > K.NUMPY_RECORDS, threads=threads))
         except np.linalg.LinAlgError:  # a solve on a state of infinities
             check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=True, hint=advice)
             raise
@@ -892,20 +890,6 @@ def _threads(threads) -> int | None:
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1 or (top and threads > top):
         raise ValueError(f"threads: expected an integer from 1 to {top or 'any'}, got {check._show(threads)}")
     return int(threads)
-
-
-@contextlib.contextmanager
-def _numba_threads(threads):
-    """Cap Numba's threads for the duration of the block, then restore the previous setting."""
-    if threads is None or not HAVE_NUMBA:
-        yield
-        return
-    previous = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
-        yield
-    finally:
-        numba.set_num_threads(previous)
 
 
 def _state_input(name: str, value, size: int) -> np.ndarray:

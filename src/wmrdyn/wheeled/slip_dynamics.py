@@ -40,14 +40,16 @@ order), or one per group of wheels geared together (``coupled=``: a skid-steer's
 (sum I_j) omega_dot = w - sum_j R_e,j F_x,j over its wheels). Inputs u = (w_0 .. w_{n_in-1}, tau_x, tau_y, tau_z, sdot_0 .. sdot_{k-1}), as for ideal rolling.
 
 Layout Z: Z[0] n_in, Z[1] k, Z[2] n_g, Z[3] 1 with load transfer (h > 0), Z[4] the spin states, Z[5]
-linkage (0 independent, 1 Ackermann), Z[6] ns steerable wheels (Z[7] is 0), then five per ground wheel
-j: Z[8 + 5 j] its steering column (or -1), Z[9 + 5 j] its spin's wheel-torque index (or -1), Z[10 + 5 j]
-its law's kind, Z[11 + 5 j] 1 for a Swedish wheel, Z[12 + 5 j] its spin state.
+linkage (0 independent, 1 Ackermann), Z[6] ns steerable wheels (Z[7] is 0), then four per ground wheel
+j: Z[8 + 4 j] its steering column (or -1), Z[9 + 4 j] its spin's wheel-torque index (or -1), Z[10 + 4 j]
+1 for a Swedish wheel, Z[11 + 4 j] its spin state.
 
 Parameters P, one row per robot: P[0..3] m, D_02, D_12, D_22 of the composite body; P[4], P[5] the
 Ackermann wheelbase and half track (0 otherwise); P[6 + i] I_yaw of steerable wheel i; then
-:data:`WHEEL_PARAMETERS` per ground wheel from P[6 + ns + 18 j]: x, y, cos and sin of alpha + gamma,
-R_e, I_j, the law's nine parameters, the static load F0 [N], h c_j (2).
+:data:`WHEEL_PARAMETERS` per ground wheel from P[6 + ns + 19 j]: x, y, cos and sin of alpha + gamma,
+R_e, I_j, the law's nine parameters, the static load F0 [N], h c_j (2), the law's kind. The kind is a
+selector (:func:`~wmrdyn.engine.protocol.selector`) rather than part of Z: robots that differ only in
+their tyre laws share one compiled kernel (a new law compiles nothing).
 """
 
 from __future__ import annotations
@@ -55,15 +57,18 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _validate as check
-from ..engine.protocol import Dynamics, KernelCost, register_jitable
+from ..engine.protocol import Dynamics, KernelCost, register_jitable, selector
 from .steered_dynamics import _beta, _solve3, generated_source, nothing_saved, state_observe
 from .steering import AckermannSteering, IndependentSteering
 from .tyres import N_TYRE_PARAMETERS, TyreLaw, contact_velocity, slip, tyre_forces
 
 __all__ = ["layout", "parameters", "normal_loads", "stable_step", "specialized", "slip_dynamics", "WHEEL_PARAMETERS"]
 
-WHEEL_PARAMETERS = 9 + N_TYRE_PARAMETERS
+WHEEL_PARAMETERS = 10 + N_TYRE_PARAMETERS
 """Entries of P per ground wheel."""
+
+_KIND = 9 + N_TYRE_PARAMETERS
+"""Where a ground wheel's law kind sits in its block of P."""
 
 GRAVITY = 9.81
 """g [m/s^2], the default of ``WheeledRobot(..., gravity=)``."""
@@ -110,7 +115,7 @@ def layout(robot) -> tuple[int, ...]:
         col = robot._steerable.index(i) if i in robot._steerable else -1
         driven = [ground[q] for q in groups[spin[j]] if ground[q] in robot._driven]  # the group's motor
         torque = robot._driven.index(driven[0]) if driven else -1
-        Z += [col, torque, int(_law(robot, j).kind), int(robot.wheels[i].kind == "swedish"), spin[j]]
+        Z += [col, torque, int(robot.wheels[i].kind == "swedish"), spin[j]]
     return tuple(int(z) for z in Z)
 
 
@@ -252,6 +257,7 @@ def parameters(robot) -> np.ndarray:
         P[:, base + 6 : base + 6 + N_TYRE_PARAMETERS] = laws[j]
         P[:, base + 6 + N_TYRE_PARAMETERS] = Fz[:, j]
         P[:, base + 7 + N_TYRE_PARAMETERS : base + 9 + N_TYRE_PARAMETERS] = robot.cg_height * transfer[j]
+        P[:, base + _KIND] = _law(robot, j).kind
     return np.ascontiguousarray(P)
 
 
@@ -265,16 +271,16 @@ def contact(Z, P, y, u, du, j, sd, cd):
     k, ns = Z[1], Z[6]
     base = 6 + ns + WHEEL_PARAMETERS * j
     X, Y, ct, st = P[base], P[base + 1], P[base + 2], P[base + 3]
-    col = Z[8 + 5 * j]
+    col = Z[8 + 4 * j]
     if col >= 0:  # theta = alpha + beta: turn the direction by beta
         cb, sb, bd, bdd = _beta(Z, P, y, u, du, col, sd, cd)
         ct, st = ct * cb - st * sb, st * cb + ct * sb
     vx, vy = contact_velocity(X, Y, ct, st, y[3], y[4], y[5])
-    tread = P[base + 4] * y[6 + k + Z[12 + 5 * j]]
+    tread = P[base + 4] * y[6 + k + Z[11 + 4 * j]]
     kappa, alpha, vref = slip(vx, vy, tread, P[base + 6 + N_TYRE_PARAMETERS - 1])
-    if Z[11 + 5 * j] == 1:  # a Swedish wheel: the rollers leave the lateral direction free
+    if Z[10 + 4 * j] == 1:  # a Swedish wheel: the rollers leave the lateral direction free
         alpha = 0.0 * alpha
-    fx, fy = tyre_forces(Z[10 + 5 * j], P, base + 6, kappa, alpha, 1.0 + 0.0 * vx, vref)
+    fx, fy = tyre_forces(selector(P[base + _KIND]), P, base + 6, kappa, alpha, 1.0 + 0.0 * vx, vref)
     return ct, st, vx, vy, tread, kappa, alpha, fx, fy
 
 
@@ -369,7 +375,7 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
     if not records:
         spins = []
         for members in _members(Z):  # I_g omega_dot_g = w_g - sum_j R_e,j F_x,j over the wheels it turns
-            torque = Z[9 + 5 * members[0]]
+            torque = Z[9 + 4 * members[0]]
             w = f"u[{torque}]" if torque >= 0 else "0.0"
             blocks = [6 + ns + WHEEL_PARAMETERS * j for j in members]
             drag = " + ".join(f"P[{b + 4}] * Fx{j}" for j, b in zip(members, blocks))
@@ -381,14 +387,14 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
     # T = 1/2 xi^T D xi + 1/2 sum I_j omega_j^2 + sum_i I_yaw,i (r beta_dot_i + 1/2 beta_dot_i^2)
     L.append("    T = 0.5 * (m * (vu * vu + vv * vv) + 2.0 * vr * (d02 * vu + d12 * vv) + P[3] * vr * vr)")
     for j in range(n_g):
-        base, g = 6 + ns + WHEEL_PARAMETERS * j, 6 + k + Z[12 + 5 * j]
+        base, g = 6 + ns + WHEEL_PARAMETERS * j, 6 + k + Z[11 + 4 * j]
         L.append(f"    T = T + 0.5 * P[{base + 5}] * y[{g}] * y[{g}]")
     for i in range(ns):
         L.append(f"    T = T + P[{6 + i}] * (vr * bd{i} + 0.5 * bd{i} * bd{i})")
     # the power put in: w . omega + tau . xi + sum_i tau_steer,i beta_dot_i
     L.append(f"    Pin = u[{n_in}] * vu + u[{n_in + 1}] * vv + u[{n_in + 2}] * vr")
     for g, members in enumerate(_members(Z)):
-        torque = Z[9 + 5 * members[0]]
+        torque = Z[9 + 4 * members[0]]
         if torque >= 0:
             L.append(f"    Pin = Pin + u[{torque}] * y[{6 + k + g}]")
     for i in range(ns):
@@ -403,7 +409,7 @@ def _members(Z: tuple) -> list[list[int]]:
     """The ground wheels of each spin state, from the layout."""
     groups = [[] for _ in range(Z[4])]
     for j in range(Z[2]):
-        groups[Z[12 + 5 * j]].append(j)
+        groups[Z[11 + 4 * j]].append(j)
     return groups
 
 
@@ -525,6 +531,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         certified=("pose", "velocity", "wheel_rates") + (("steering",) if k else ()),
         options={"cost": KernelCost(compile_seconds=20.0, numpy_step_seconds=1.5e-3, numpy_robot_step_seconds=2e-5, numpy_one_step_seconds=4e-4),
                  "refuse": refuse, "stable_step": step, "stiffness": culprit,
+                 "selectors": tuple(6 + ns + WHEEL_PARAMETERS * j + _KIND for j in range(n_g)),
                  # the fast modes live in xi and the spins (the tyres' forces depend on the contact
                  # velocities only): ROS2's Jacobian block
                  "stiff": (3, 4, 5) + tuple(6 + k + g for g in range(n_s))},
