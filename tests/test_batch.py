@@ -234,15 +234,16 @@ def test_threads_reach_the_kernel_and_leave_numbas_setting_alone(monkeypatch):
     assert seen[-1] is None  # the kernel's default: numba.get_num_threads()
 
 
-def _ranges_kernel(n_units, delay=0.0, fail_at=None):
-    """A Kernel over a Python stand-in for a compiled function: it records (u0, u1, thread) of each call."""
+def _ranges_kernel(n_units, *, together=1, fail_at=None):
+    """A Kernel over a Python stand-in for a compiled function: it records (u0, u1, thread) of each call;
+    with ``together`` > 1 each call waits until that many calls run at once (a barrier)."""
     import threading
-    import time as _time
 
-    calls = []
+    calls, barrier = [], threading.Barrier(together)
 
     def dispatcher(u0, u1, marker):
-        _time.sleep(delay if u0 > 0 else 0.0)
+        if together > 1:
+            barrier.wait(timeout=60)  # raises BrokenBarrierError unless the ranges run concurrently
         calls.append((u0, u1, threading.get_ident()))
         if fail_at is not None and u0 == fail_at:
             raise KeyboardInterrupt
@@ -253,10 +254,10 @@ def _ranges_kernel(n_units, delay=0.0, fail_at=None):
 def test_a_kernel_shares_its_blocks_out_in_contiguous_ranges_one_per_thread():
     import threading
 
-    kernel, calls = _ranges_kernel(7)
-    kernel("x", threads=3)
+    kernel, calls = _ranges_kernel(7, together=3)
+    kernel("x", threads=3)  # the three ranges meet at the barrier: they run at the same time
     assert sorted(c[:2] for c in calls) == [(0, 2), (2, 4), (4, 7)]
-    assert len({c[2] for c in calls}) == 3 and threading.get_ident() in {c[2] for c in calls if c[0] == 0}
+    assert len({c[2] for c in calls}) == 3 and [c[2] for c in calls if c[0] == 0] == [threading.get_ident()]
     kernel, calls = _ranges_kernel(7)
     kernel("x", threads=1)
     assert calls == [(0, 7, threading.get_ident())]  # one thread: the calling thread alone
@@ -266,10 +267,22 @@ def test_a_kernel_shares_its_blocks_out_in_contiguous_ranges_one_per_thread():
 
 
 def test_an_interrupt_in_a_kernel_call_waits_for_every_range_before_it_is_raised():
-    kernel, calls = _ranges_kernel(4, delay=0.3, fail_at=0)
+    import threading
+
+    release = threading.Event()
+    calls = []
+
+    def dispatcher(u0, u1, marker):
+        if u0 == 0:  # the calling thread: interrupted while the other range still runs
+            calls.append((u0, u1, "interrupted"))
+            threading.Timer(0.2, release.set).start()
+            raise KeyboardInterrupt
+        assert release.wait(timeout=60)
+        calls.append((u0, u1, "done"))
+
     with pytest.raises(KeyboardInterrupt):
-        kernel("x", threads=2)
-    assert sorted(c[:2] for c in calls) == [(0, 2), (2, 4)]  # the other thread's range finished first
+        K.Kernel(dispatcher, lambda args: 4)("x", threads=2)
+    assert calls == [(0, 2, "interrupted"), (2, 4, "done")]  # raised only once the other range finished
 
 
 @pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2"] + ([10_000] if HAVE_NUMBA else []))

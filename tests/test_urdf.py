@@ -314,7 +314,8 @@ def test_the_turtlebot3_template_runs(tmp_path, monkeypatch):
     assert tomllib.loads(text)["robot"]["urdf"] == TURTLEBOT3
     trajectory = wmrdyn.simulate(scenario.robot, backend="numpy", **scenario.simulation_options())
     u = trajectory.velocity[:, 0]
-    assert np.all(np.isfinite(u)) and 0.05 < u[-1] < 0.15  # about 0.18 m/s^2 for 0.5 s
+    # its XL430 motors at the full 11.1 V: the no-load speed R_w omega_nl = 0.033 m * 5.969 rad/s (docs/motors.md)
+    assert np.all(np.isfinite(u)) and abs(u[-1] - 0.033 * 5.969) < 1e-3
 
 
 # -- xacro: the Husky-like skid-steer ------------------------------------------------------------------

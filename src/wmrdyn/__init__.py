@@ -43,6 +43,7 @@ _SOURCES = {
     "Coulomb": ".wheeled.tyres",
     "LinearTyre": ".wheeled.tyres",
     "MagicFormula": ".wheeled.tyres",
+    "DCMotor": ".wheeled.motors",
     "CastorWheel": ".wheeled.wheels",
     "FixedWheel": ".wheeled.wheels",
     "SteerableWheel": ".wheeled.wheels",
@@ -66,6 +67,7 @@ if TYPE_CHECKING:  # for readers and type checkers: the same names, imported eag
     from .wheeled.steering import AckermannSteering, IndependentSteering
     from .engine.trajectory import BatchTrajectory, Trajectory
     from .wheeled.tyres import Coulomb, LinearTyre, MagicFormula
+    from .wheeled.motors import DCMotor
     from .wheeled.wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
     from .identification import Identification, identify
     from .io.sweep import sweep
@@ -123,6 +125,7 @@ __all__ = [
     "LinearTyre",
     "MagicFormula",
     "Coulomb",
+    "DCMotor",
     "identify",
     "Identification",
     "sweep",

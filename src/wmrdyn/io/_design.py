@@ -356,8 +356,8 @@ def _axis(key, spec) -> Axis:
         raise _err(key, 'expected a scenario key: TABLE.KEY, TABLE.KEY[i] for one entry of a vector, or wheels.I.KEY')
     path, index = tuple(m.group(1).split(".")), (None if m.group(2) is None else int(m.group(2)))
     base = ".".join(path)
-    if path[0] not in ("robot", "wheels", "ground", "initial", "input", "simulation"):
-        raise _err(key, f"unknown table [{path[0]}] (expected robot, wheels, ground, initial, input, simulation)")
+    if path[0] not in ("robot", "wheels", "ground", "actuators", "initial", "input", "simulation"):
+        raise _err(key, f"unknown table [{path[0]}] (expected robot, wheels, ground, actuators, initial, input, simulation)")
     if base == "simulation.save_every":
         raise _err(key, "cannot be swept: a sweep keeps summaries, or the trajectories of [sweep] save_every")
     return Axis(key=key, path=path, index=index, per_robot=base in PER_ROBOT, spec=spec)
@@ -487,7 +487,7 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
     if not isinstance(table, dict):
         raise SweepError("[sweep]: missing table" if table is None else f"[sweep]: expected a table, got {short(table)}")
     for name, value in table.items():
-        if name in ("robot", "wheels", "ground", "initial", "input", "simulation") and isinstance(value, dict):
+        if name in ("robot", "wheels", "ground", "actuators", "initial", "input", "simulation") and isinstance(value, dict):
             raise SweepError(f"[sweep] {name}: a scenario key goes in quotes, as one key: \"{name}.KEY\" = ... (not {name}.KEY = ...)")
     sim = data.get("simulation") if isinstance(data.get("simulation"), dict) else {}
     if "save_every" in sim:

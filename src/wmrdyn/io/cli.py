@@ -133,6 +133,7 @@ _API_FIELDS = {
     "method": "[simulation] method", "rtol": "[simulation] rtol", "atol": "[simulation] atol",
     "coordinates": "[simulation] coordinates", "pose": "[initial] pose", "velocity": "[initial] velocity",
     "steering": "[initial] steering", "tau": "[input] tau", "wheel_torques": "[input] wheel_torques",
+    "wheel_voltages": "[input] wheel_voltages", "duty": "[input] duty",
     "steering_rates": "[input] steering_rates", "mass": "[robot] mass", "inertia": "[robot] inertia",
     "centroid": "[robot] centroid", "model": "[robot]", "robot": "[robot]",
 }  # fmt: skip
@@ -424,7 +425,8 @@ def _signal_text(signal_, unit: str) -> str:
     return f"[{unit}] (a function)"
 
 
-_INPUT_WORDS = {"wheel_torques": ("wheel torques", "N m", ""), "steering_rates": ("steering rates", "rad/s", " (steering held)")}
+_INPUT_WORDS = {"wheel_torques": ("wheel torques", "N m", ""), "steering_rates": ("steering rates", "rad/s", " (steering held)"),
+                "wheel_voltages": ("motor voltages", "V", ""), "duty": ("motor duties", "of the supply", "")}  # fmt: skip
 
 
 def _input_text(scenario) -> str:
@@ -488,6 +490,19 @@ def _print_summary(scenario, traj, written, save_every: int = 1) -> None:
     print(f"simulated:    {run}")
     print(f"final pose:   x = {x:.6f} m, y = {y:.6f} m, {heading}")
     print(f"final xi:     u = {traj.velocity[-1, 0]:.6f} m/s, v = {traj.velocity[-1, 1]:.6f} m/s, r = {traj.velocity[-1, 2]:.6f} rad/s")
+    if "electrical_power" in traj.extra:  # DC motors: the supply's energy against T, the motors' losses and the tyres'
+        import numpy as np
+
+        e = traj.extra
+        supplied = _integral(traj.t, e["electrical_power"].sum(axis=-1))
+        losses = _integral(traj.t, (e["copper_losses"] + e["friction_losses"]).sum(axis=-1))
+        tyres = _integral(traj.t, e["tyre_dissipation"].sum(axis=-1)) if "tyre_dissipation" in e else 0.0
+        # the work of a constant external force tau besides the wheels (a table's is not counted here)
+        f = getattr(scenario.tau, "value", None)
+        external = _integral(traj.t, traj.velocity @ np.asarray(f, dtype=float)) if f is not None and np.any(f) else 0.0
+        print(f"energy:       T(end) - T(0) = {dT:.9g} J, electrical energy = {supplied:.9g} J, copper and friction losses = {losses:.9g} J, "
+              f"dissipated by the tyres = {tyres:.9g} J (difference {dT - supplied - external + losses + tyres:.3g} J){basis}")  # fmt: skip
+        return _print_written(written)
     if "tyre_dissipation" in traj.extra:  # wheels that slip: the power put in less what the tyres dissipate
         lost = _integral(traj.t, traj.extra["tyre_dissipation"].sum(axis=-1))
         work = _integral(traj.t, traj.extra["input_power"])

@@ -32,6 +32,13 @@ A robot may come from its description file instead: ``[robot] urdf = "robot.urdf
 the scenario file, or ``package://wmrdyn/...`` for a shipped one; :func:`wmrdyn.io.urdf_robot.from_urdf`),
 with ``base_link``, ``cg_height``, ``gravity``, ``coupled`` (groups of joint names) and a wheel's fields
 changed by its joint's name in ``[robot.wheels.JOINT]`` tables (``kind``, ``radius``, ``driven``, ...).
+An ``[actuators]`` table puts one DC motor and gearbox (:class:`~wmrdyn.wheeled.motors.DCMotor`) on every
+driven wheel: its constants (``torque_constant``, ``resistance``, ``voltage_limit``, optionally
+``back_emf_constant``) or its datasheet (``voltage``, ``stall_torque``, ``no_load_speed`` [rad/s], optionally
+``stall_current`` and ``output = true`` for figures at the gear's output), and ``gear_ratio``,
+``efficiency``, ``rotor_inertia``, ``viscous_friction``, ``coulomb_friction``, ``friction_speed``,
+``current_limit``, ``input = "voltage" | "duty"``; ``[input]`` then gives ``wheel_voltages`` [V] or
+``duty`` instead of ``wheel_torques``.
 """
 
 from __future__ import annotations
@@ -59,6 +66,7 @@ from ..engine.inputs import Constant, InputTable
 from ..engine.integrators import INTEGRATORS
 from ..wheeled.robot import WheeledRobot
 from ..wheeled.robot import _check_admissible as check_admissible
+from ..wheeled.motors import DCMotor
 from ..wheeled.tyres import Coulomb, LinearTyre, MagicFormula
 from ..wheeled.wheels import WHEEL_KINDS
 from .urdf_robot import WHEEL_OVERRIDES, UrdfRobot, from_urdf
@@ -144,6 +152,9 @@ class Scenario:
         Where the scenario came from (a path, or ``"<default>"``).
     wheel_torques, steering_rates : Constant, InputTable or None
         For a wheeled robot: the driven wheels' torques [N m] and the steering-rate input [rad/s].
+    wheel_voltages, duty : Constant, InputTable or None
+        For a robot with ``[actuators]``: its motors' voltages [V] or duties in [-1, 1], the one its
+        motors take.
     steering : ndarray or None
         For a robot with steerable wheels: the initial steering states [rad].
     coordinates : str or None
@@ -152,7 +163,7 @@ class Scenario:
         ``[simulation] save_every``: keep every ``save_every``-th step in the output (and the last);
         None where the file does not say (every step).
     inputs : tuple of str
-        The ``[input]`` keys the file gives (``"tau"``, ``"wheel_torques"``, ``"steering_rates"``);
+        The ``[input]`` keys the file gives (``"tau"``, ``"wheel_torques"``, ``"wheel_voltages"``, ``"duty"``, ``"steering_rates"``);
         the others are zero (but the one a controller drives).
     controller : object or None
         The ``[controller]`` (a controller of :mod:`wmrdyn.control` on the file's robot), which
@@ -173,6 +184,8 @@ class Scenario:
     atol: float | None = None
     source: str = "<string>"
     wheel_torques: Any = None
+    wheel_voltages: Any = None
+    duty: Any = None
     steering: Any = None
     steering_rates: Any = None
     coordinates: str | None = None
@@ -190,7 +203,7 @@ class Scenario:
             duration=self.duration, dt=self.dt, pose=self.pose, velocity=self.velocity, tau=self.tau,
             method=self.method, rtol=self.rtol, atol=self.atol,
         )
-        for name in ("wheel_torques", "steering", "steering_rates", "coordinates", "save_every"):
+        for name in ("wheel_torques", "wheel_voltages", "duty", "steering", "steering_rates", "coordinates", "save_every"):
             if getattr(self, name) is not None:
                 options[name] = getattr(self, name)
         if self.controller is not None:
@@ -363,7 +376,7 @@ def _chassis(robot: dict) -> RigidBody:
     )
 
 
-def _rigid_body(robot: dict, wheels: list | None = None, ground=None, chassis=None):
+def _rigid_body(robot: dict, wheels: list | None = None, ground=None, chassis=None, actuators=None):
     """A rigid body; with a [[wheels]] list, that body (the chassis) on those wheels (on ``ground``)."""
     _keys("robot", robot, _CHASSIS, {"type", "cg_height", "gravity"} if wheels is not None else {"type"})
     chassis = _chassis(robot) if chassis is None else chassis
@@ -371,7 +384,7 @@ def _rigid_body(robot: dict, wheels: list | None = None, ground=None, chassis=No
         return chassis
     parsed = [_wheel(i, entry) for i, entry in enumerate(wheels)]
     try:
-        return WheeledRobot(chassis, parsed, ground=ground, **_support(robot))
+        return WheeledRobot(chassis, parsed, ground=ground, actuators=actuators, **_support(robot))
     except ValueError as exc:
         raise ScenarioError(f"[[wheels]] {exc}") from None
 
@@ -449,13 +462,13 @@ def _preset(cls, geometry: tuple[str, ...], extra: tuple[set, Callable[[dict], d
     ``extra``: further optional keys and the function that reads them into keywords of ``cls``."""
     keys, read = extra if extra is not None else (set(), lambda robot: {})
 
-    def parse(robot: dict, wheels: list | None = None, ground=None, chassis=None):
+    def parse(robot: dict, wheels: list | None = None, ground=None, chassis=None, actuators=None):
         if wheels is not None:
             raise ScenarioError(f"[[wheels]]: a wheel list goes with [robot] type = \"rigid-body\", not {short(robot['type'])}")
         _keys("robot", robot, _CHASSIS | {"type", "wheel_radius"} | set(geometry), _WHEEL_PARAMETERS | {"cg_height", "gravity"} | keys)
         sizes = [_number("robot", key, robot[key], size=True) for key in ("wheel_radius",) + geometry]
         options = {key: _number("robot", key, robot[key]) for key in sorted(_WHEEL_PARAMETERS) if key in robot}
-        return cls(_chassis(robot) if chassis is None else chassis, *sizes, **options, **read(robot), ground=ground, **_support(robot))
+        return cls(_chassis(robot) if chassis is None else chassis, *sizes, **options, **read(robot), ground=ground, actuators=actuators, **_support(robot))
 
     parse.__doc__ = f"[robot] type = {cls.__name__}: chassis, wheel_radius, {', '.join(geometry)}."
     return parse
@@ -516,7 +529,7 @@ _OVERRIDE_FLAGS = {"driven"}
 _OVERRIDE_TEXT = {"kind"}
 
 
-def _urdf_robot(robot: dict, wheels: list | None, ground, chassis=None):
+def _urdf_robot(robot: dict, wheels: list | None, ground, chassis=None, actuators=None):
     """[robot] urdf = "FILE": the robot its description file gives (:func:`wmrdyn.io.urdf_robot.from_urdf`),
     with ``base_link``, ``cg_height``, ``gravity``, ``coupled`` (groups of joint names) and overrides by
     joint name, ``[robot.wheels.JOINT]`` tables of the keys of :data:`wmrdyn.io.urdf_robot.WHEEL_OVERRIDES`."""
@@ -558,7 +571,7 @@ def _urdf_robot(robot: dict, wheels: list | None, ground, chassis=None):
                 spec[key] = _number(where, key, value, size=key in _WHEEL_SIZES)
         overrides[joint] = spec
     try:
-        built = from_urdf(source, wheels=overrides, ground=ground, **options)
+        built = from_urdf(source, wheels=overrides, ground=ground, actuators=actuators, **options)
     except ImportError as exc:
         raise ScenarioError(f"[robot] urdf: {exc}") from None
     except (ValueError, TypeError) as exc:
@@ -566,13 +579,15 @@ def _urdf_robot(robot: dict, wheels: list | None, ground, chassis=None):
     if chassis is None:
         return built
     return UrdfRobot(chassis, built.wheels, joints=built.joints, supports=built.supports, ignored=built.ignored, source=built.source,
-                     linkage=built.linkage, ground=built.ground, gravity=built.gravity, cg_height=built.cg_height, coupled=built.coupled)  # fmt: skip
+                     linkage=built.linkage, ground=built.ground, gravity=built.gravity, cg_height=built.cg_height, coupled=built.coupled,
+                     actuators=built.actuators)  # fmt: skip
 
 
 def _robot(data: dict, chassis=None):
     robot = _table(data, "robot")
+    actuators = _actuators(data)
     if "urdf" in robot:
-        return _urdf_robot(robot, data.get("wheels"), _ground(data), chassis=chassis)
+        return _urdf_robot(robot, data.get("wheels"), _ground(data), chassis=chassis, actuators=actuators)
     kind = _string("robot", "type", robot.get("type", "rigid-body"), tuple(ROBOT_TYPES))
     wheels = data.get("wheels")
     if wheels is not None and (not isinstance(wheels, list) or not wheels):
@@ -580,7 +595,48 @@ def _robot(data: dict, chassis=None):
     ground = _ground(data)
     if ground is not None and kind == "rigid-body" and wheels is None:
         raise ScenarioError("[ground] model: a tyre law needs wheels (a preset [robot] type, or [[wheels]] under a rigid body)")
-    return ROBOT_TYPES[kind](robot, wheels, ground, chassis=chassis)
+    if actuators is not None and kind == "rigid-body" and wheels is None:
+        raise ScenarioError("[actuators]: motors drive wheels (a preset [robot] type, or [[wheels]] under a rigid body)")
+    try:
+        return ROBOT_TYPES[kind](robot, wheels, ground, chassis=chassis, actuators=actuators)
+    except NotImplementedError as exc:
+        raise ScenarioError(f"[actuators] {exc}") from None
+
+
+_ACTUATOR_CONSTANTS = {"torque_constant", "resistance", "voltage_limit"}
+_ACTUATOR_DATASHEET = {"voltage", "stall_torque", "no_load_speed"}
+_ACTUATOR_OPTIONS = {"back_emf_constant", "inductance", "gear_ratio", "efficiency", "rotor_inertia", "viscous_friction",
+                     "coulomb_friction", "friction_speed", "current_limit", "input"}  # fmt: skip
+_ACTUATOR_SIZES = {"torque_constant", "resistance", "voltage_limit", "voltage", "stall_torque", "no_load_speed", "stall_current",
+                   "back_emf_constant", "gear_ratio", "efficiency", "friction_speed", "current_limit"}  # fmt: skip
+
+
+def _actuators(data: dict):
+    """The [actuators] table: None, or one DCMotor for every driven wheel (its constants or its datasheet)."""
+    table = _table(data, "actuators", required=False)
+    if not table:
+        return None
+    datasheet = bool(_ACTUATOR_DATASHEET & set(table))
+    if datasheet:
+        _keys("actuators", table, _ACTUATOR_DATASHEET, _ACTUATOR_OPTIONS | {"stall_current", "output", "voltage_limit"})
+    else:
+        _keys("actuators", table, _ACTUATOR_CONSTANTS, _ACTUATOR_OPTIONS)
+    args = {}
+    for key, value in table.items():
+        if key == "input":
+            args[key] = _string("actuators", key, value, ("voltage", "duty"))
+        elif key == "output":
+            if not isinstance(value, bool):
+                raise ScenarioError(f"[actuators] output: expected true or false, got {short(value)}")
+            args[key] = value
+        else:
+            args[key] = _number("actuators", key, value, size=key in _ACTUATOR_SIZES)
+    try:
+        if datasheet:
+            return DCMotor.from_datasheet(args.pop("voltage"), args.pop("stall_torque"), args.pop("no_load_speed"), **args)
+        return DCMotor(args.pop("torque_constant"), args.pop("resistance"), args.pop("voltage_limit"), **args)
+    except (ValueError, NotImplementedError) as exc:
+        raise ScenarioError(f"[actuators] {exc}") from None
 
 
 def build_robot(data: dict, *, chassis) -> Any:
@@ -610,10 +666,18 @@ def _input(data: dict, robot) -> dict:
     """The input signals: tau, and for a wheeled robot wheel_torques and steering_rates."""
     table = _table(data, "input", required=False)
     sizes = {"tau": 3}
+    command = "wheel_torques"
     if isinstance(robot, WheeledRobot):
-        sizes["wheel_torques"] = robot.n_inputs
+        if robot.actuators is not None:
+            command = robot.actuators[0].input_name
+        sizes[command] = robot.n_inputs
         if robot.steering_size:
             sizes["steering_rates"] = robot.steering_size
+        for key in ("wheel_torques", "wheel_voltages", "duty"):
+            if key in table and key != command:
+                why = (f"its wheels are driven by the [actuators] motors, whose input is {command}" if robot.actuators is not None
+                       else "it has no [actuators] motors, its input is wheel_torques")  # fmt: skip
+                raise ScenarioError(f"[input] {key}: this robot does not take {key}: {why}")
     for key, what in (("wheel_torques", "a robot on wheels (a preset type, or [[wheels]] under a rigid body)"), ("steering_rates", "a robot with steerable wheels")):
         if key in table and key not in sizes:
             raise ScenarioError(f"[input] {key}: only {what} takes {key}; this [robot] type = {short(_robot_type(data))} has none")
@@ -627,7 +691,7 @@ def _input(data: dict, robot) -> dict:
         raise ScenarioError(f"[input] times: expected a non-empty list of numbers, got {short(times)}")
     times = np.array([_number("input", f"times[{i}]", x) for i, x in enumerate(times)])
     if not any(key in table for key in sizes):
-        first = "wheel_torques" if "wheel_torques" in sizes else "tau"
+        first = command if command in sizes else "tau"
         raise ScenarioError(f"[input] {first}: missing key (a table needs one row of {' or '.join(sizes)} per time)")
     if np.any(np.diff(times) <= 0):
         k = int(np.argmax(np.diff(times) <= 0)) + 1
@@ -795,9 +859,9 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     """
     if not isinstance(data, dict):
         raise ScenarioError(f"expected the tables of a scenario, got {short(data)}")
-    unknown = sorted(set(data) - {"robot", "wheels", "ground", "initial", "input", "simulation", "controller"})
+    unknown = sorted(set(data) - {"robot", "wheels", "ground", "actuators", "initial", "input", "simulation", "controller"})
     if unknown:
-        raise ScenarioError(f"[{_key(unknown[0])}]: unknown table (expected robot, wheels, ground, initial, input, simulation, controller)")
+        raise ScenarioError(f"[{_key(unknown[0])}]: unknown table (expected robot, wheels, ground, actuators, initial, input, simulation, controller)")
     try:
         robot = _robot(data)
     except ScenarioError:
@@ -809,7 +873,8 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
             f"spin inertia over radius squared is too large against [robot] mass and inertia"
         ) from None
     except ValueError as exc:  # a model's own validation names its field
-        raise ScenarioError(f"[robot] {exc}") from None
+        where = "[actuators]" if str(exc).startswith("actuators") else "[robot]"
+        raise ScenarioError(f"{where} {exc}") from None
 
     initial = _table(data, "initial", required=False)
     n_steer = robot.steering_size if isinstance(robot, WheeledRobot) else 0
@@ -846,14 +911,14 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
         if not isinstance(robot, RigidBody):
             raise ScenarioError("[simulation] coordinates: only a rigid-body robot takes coordinates (a wheeled robot integrates eta and xi)")
     signals = _input(data, robot)
-    inputs = tuple(key for key in ("tau", "wheel_torques", "steering_rates") if key in _table(data, "input", required=False))
+    inputs = tuple(key for key in ("tau", "wheel_torques", "wheel_voltages", "duty", "steering_rates") if key in _table(data, "input", required=False))
     controller = _controller(data) if "controller" in data else None
     if controller is not None and controller.input_name in inputs:
         raise ScenarioError(f"[input] {controller.input_name}: the [controller] computes {controller.input_name}; remove one of the two")
     return Scenario(
         robot=robot, pose=pose, velocity=velocity, tau=signals["tau"], duration=duration, dt=dt,
         method=method, rtol=tol.get("rtol"), atol=tol.get("atol"), source=source,
-        wheel_torques=signals.get("wheel_torques"), steering=steering, steering_rates=signals.get("steering_rates"),
+        wheel_torques=signals.get("wheel_torques"), wheel_voltages=signals.get("wheel_voltages"), duty=signals.get("duty"), steering=steering, steering_rates=signals.get("steering_rates"),
         coordinates=coordinates, save_every=save_every, inputs=inputs, warnings=tuple(_tipping(robot)), controller=controller,
     )
 

@@ -177,7 +177,7 @@ class UrdfRobot(WheeledRobot):
 # -- the entry point ------------------------------------------------------------------------------
 
 
-def from_urdf(source, *, base_link=None, wheels=None, ground=None, **options) -> UrdfRobot:
+def from_urdf(source, *, base_link=None, wheels=None, ground=None, actuators=None, **options) -> UrdfRobot:
     """A wheeled robot from a URDF or xacro description (see the module docstring for what is read).
 
     Parameters
@@ -196,6 +196,9 @@ def from_urdf(source, *, base_link=None, wheels=None, ground=None, **options) ->
         kind read stays); or None: the joint is no wheel (held at q = 0, its links in the chassis).
     ground : tyre law or None
         As for :class:`~wmrdyn.wheeled.robot.WheeledRobot` (default None: ideal rolling).
+    actuators : DCMotor, sequence of DCMotor or None
+        The driven wheels' DC motors, in the file's order of the driven wheels (one for all, or one
+        each), as for :class:`~wmrdyn.wheeled.robot.WheeledRobot` (default None: wheel torques).
     **options
         ``linkage``, ``gravity`` [m/s^2], ``cg_height`` [m], ``coupled`` (groups of wheel indices or
         joint names geared together): as for WheeledRobot.
@@ -213,7 +216,7 @@ def from_urdf(source, *, base_link=None, wheels=None, ground=None, **options) ->
     ImportError
         Without the optional extra ``wmrdyn[urdf]`` (yourdfpy; xacrodoc for xacro).
     """
-    return build_robot(read_urdf(source), base_link=base_link, wheels=wheels, ground=ground, **options)
+    return build_robot(read_urdf(source), base_link=base_link, wheels=wheels, ground=ground, actuators=actuators, **options)
 
 
 def build_robot(description: Description, *, base_link=None, wheels=None, ground=None, **options) -> UrdfRobot:
@@ -226,7 +229,7 @@ def build_robot(description: Description, *, base_link=None, wheels=None, ground
     base_link, wheels, ground, **options
         As for :func:`from_urdf`.
     """
-    allowed = {"linkage", "gravity", "cg_height", "coupled"}
+    allowed = {"linkage", "gravity", "cg_height", "coupled", "actuators"}
     unknown = sorted(set(options) - allowed)
     if unknown:
         raise TypeError(f"from_urdf: unknown option {unknown[0]!r} (expected one of: {', '.join(sorted(allowed))})")

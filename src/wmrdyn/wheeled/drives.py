@@ -53,7 +53,7 @@ class _Preset(WheeledRobot):
             return self
         positional = [getattr(self, name) for name in self._params[:-3]]
         wheel = {name: getattr(self, name) for name in self._params[-3:] + self._optional}
-        return type(self)(self.chassis, *positional, **wheel, gravity=self.gravity)
+        return type(self)(self.chassis, *positional, **wheel, gravity=self.gravity, actuators=self.actuators)
 
 
 class DifferentialDrive(_Preset):
@@ -105,6 +105,10 @@ class DifferentialDrive(_Preset):
         (default 0: static loads).
     gravity : float
         g [m/s^2] from 1e-12 to 1e12, for the normal loads on a tyre law (default 9.81).
+    actuators : DCMotor, sequence of DCMotor or None
+        The driven wheels' DC motors (one for all, or one per driven wheel in their order): the input is then
+        ``wheel_voltages`` or ``duty`` (see :class:`~wmrdyn.WheeledRobot` and :mod:`wmrdyn.wheeled.motors`).
+        Default None: wheel torques.
 
     Attributes
     ----------
@@ -124,7 +128,7 @@ class DifferentialDrive(_Preset):
     )
 
     def __init__(self, chassis: RigidBody, wheel_radius, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0,
-                 castor=None, castor_radius=None, castor_offset=None, ground=None, cg_height=0.0, gravity=GRAVITY):  # fmt: skip
+                 castor=None, castor_radius=None, castor_offset=None, ground=None, cg_height=0.0, gravity=GRAVITY, actuators=None):  # fmt: skip
         R = _positive("wheel_radius", wheel_radius)
         L = _positive("half_track", half_track)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
@@ -144,7 +148,7 @@ class DifferentialDrive(_Preset):
             wheels += [CastorWheel(p, 0.0, Rc, d) for p in pivots]
             names = ("castor",) if len(pivots) == 1 else tuple(f"castor {j}" for j in range(len(pivots)))
             self._keep(_wheel_names=("left", "right") + names)
-        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height, gravity=gravity)
+        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height, gravity=gravity, actuators=actuators)
 
     def _parameter(self, i: int, field: str, coordinate: int = 0) -> tuple[str, float]:
         """A castor's parameters by this preset's own arguments (``castor``, ``castor_radius``, ``castor_offset``)."""
@@ -200,13 +204,17 @@ class Mecanum(_Preset):
         (default 0: static loads).
     gravity : float
         g [m/s^2] from 1e-12 to 1e12, for the normal loads on a tyre law (default 9.81).
+    actuators : DCMotor, sequence of DCMotor or None
+        The driven wheels' DC motors (one for all, or one per driven wheel in their order): the input is then
+        ``wheel_voltages`` or ``duty`` (see :class:`~wmrdyn.WheeledRobot` and :mod:`wmrdyn.wheeled.motors`).
+        Default None: wheel torques.
     """
 
     _params = ("wheel_radius", "half_length", "half_width", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
     _wheel_names = ("front_left", "front_right", "rear_left", "rear_right")
     _field_names = {**_WHEEL_FIELDS, "position": ("half_length", "half_width")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, half_length, half_width, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY):
+    def __init__(self, chassis: RigidBody, wheel_radius, half_length, half_width, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY, actuators=None):
         R = _positive("wheel_radius", wheel_radius)
         a = _positive("half_length", half_length)
         b = _positive("half_width", half_width)
@@ -215,7 +223,7 @@ class Mecanum(_Preset):
         q = np.pi / 4
         layout = [((a, b), -q), ((a, -b), q), ((-a, b), q), ((-a, -b), -q)]
         wheels = [SwedishWheel(p, 0.0, R, gamma, **opts) for p, gamma in layout]
-        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height, gravity=gravity)
+        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height, gravity=gravity, actuators=actuators)
 
 
 class Omni3(_Preset):
@@ -243,12 +251,16 @@ class Omni3(_Preset):
         (default 0: static loads).
     gravity : float
         g [m/s^2] from 1e-12 to 1e12, for the normal loads on a tyre law (default 9.81).
+    actuators : DCMotor, sequence of DCMotor or None
+        The driven wheels' DC motors (one for all, or one per driven wheel in their order): the input is then
+        ``wheel_voltages`` or ``duty`` (see :class:`~wmrdyn.WheeledRobot` and :mod:`wmrdyn.wheeled.motors`).
+        Default None: wheel torques.
     """
 
     _params = ("wheel_radius", "radius", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
     _field_names = {**_WHEEL_FIELDS, "position": ("radius", "radius")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, radius, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY):
+    def __init__(self, chassis: RigidBody, wheel_radius, radius, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY, actuators=None):
         R = _positive("wheel_radius", wheel_radius)
         rho = _positive("radius", radius)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
@@ -257,7 +269,7 @@ class Omni3(_Preset):
         for i in range(3):
             theta = 2 * np.pi * i / 3
             wheels.append(SwedishWheel((rho * np.cos(theta), rho * np.sin(theta)), theta + np.pi / 2, R, 0.0, **opts))
-        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height, gravity=gravity)
+        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height, gravity=gravity, actuators=actuators)
 
 
 class CarLike(_Preset):
@@ -289,13 +301,17 @@ class CarLike(_Preset):
         (default 0: static loads).
     gravity : float
         g [m/s^2] from 1e-12 to 1e12, for the normal loads on a tyre law (default 9.81).
+    actuators : DCMotor, sequence of DCMotor or None
+        The driven wheels' DC motors (one for all, or one per driven wheel in their order): the input is then
+        ``wheel_voltages`` or ``duty`` (see :class:`~wmrdyn.WheeledRobot` and :mod:`wmrdyn.wheeled.motors`).
+        Default None: wheel torques.
     """
 
     _params = ("wheel_radius", "wheelbase", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
     _wheel_names = ("rear_left", "rear_right", "front_left", "front_right")
     _field_names = {**_WHEEL_FIELDS, "position": ("wheelbase", "half_track")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, wheelbase, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY):
+    def __init__(self, chassis: RigidBody, wheel_radius, wheelbase, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY, actuators=None):
         R = _positive("wheel_radius", wheel_radius)
         L = _positive("wheelbase", wheelbase)
         t = _positive("half_track", half_track)
@@ -307,7 +323,7 @@ class CarLike(_Preset):
             SteerableWheel((L, t), 0.0, R, driven=False, **opts),
             SteerableWheel((L, -t), 0.0, R, driven=False, **opts),
         ]
-        super().__init__(chassis, wheels, linkage=AckermannSteering(L, t), ground=ground, cg_height=cg_height, gravity=gravity)
+        super().__init__(chassis, wheels, linkage=AckermannSteering(L, t), ground=ground, cg_height=cg_height, gravity=gravity, actuators=actuators)
 
 
 class SkidSteer(_Preset):
@@ -338,13 +354,17 @@ class SkidSteer(_Preset):
         h [m] from 0 to 1e12, the centroid's height above the ground, for the load transfer (default 0).
     gravity : float
         g [m/s^2] from 1e-12 to 1e12, for the normal loads (default 9.81).
+    actuators : DCMotor, sequence of DCMotor or None
+        The driven wheels' DC motors (one for all, or one per driven wheel in their order): the input is then
+        ``wheel_voltages`` or ``duty`` (see :class:`~wmrdyn.WheeledRobot` and :mod:`wmrdyn.wheeled.motors`).
+        Default None: wheel torques.
     """
 
     _params = ("wheel_radius", "half_length", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
     _wheel_names = ("front_left", "front_right", "rear_left", "rear_right")
     _field_names = {**_WHEEL_FIELDS, "position": ("half_length", "half_track")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, half_length, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY):
+    def __init__(self, chassis: RigidBody, wheel_radius, half_length, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY, actuators=None):
         if ground is None:
             raise ValueError(
                 "ground: a skid-steer turns only by slipping (with ideal rolling its fixed wheels at +-half_length allow "
@@ -357,7 +377,7 @@ class SkidSteer(_Preset):
         self._keep(wheel_radius=R, half_length=a, half_track=b, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
         wheels = [FixedWheel((a, b), 0.0, R, **opts), FixedWheel((a, -b), 0.0, R, **opts),
                   FixedWheel((-a, b), 0.0, R, driven=False, **opts), FixedWheel((-a, -b), 0.0, R, driven=False, **opts)]  # fmt: skip
-        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height, gravity=gravity, coupled=[(0, 2), (1, 3)])
+        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height, gravity=gravity, actuators=actuators, coupled=[(0, 2), (1, 3)])
 
     def ideal_rolling(self) -> DifferentialDrive:
         """The skid-steer's equivalent :class:`DifferentialDrive`: on ideal rolling its four fixed wheels
@@ -371,7 +391,7 @@ class SkidSteer(_Preset):
         chassis = RigidBody(c.mass, np.asarray(c.inertia) + 4.0 * mw * a * a, np.asarray(c.centroid))
         return DifferentialDrive(chassis, self.wheel_radius, self.half_track, wheel_mass=2.0 * mw,
                                  wheel_spin_inertia=2.0 * self.wheel_spin_inertia, wheel_yaw_inertia=2.0 * self.wheel_yaw_inertia,
-                                 gravity=self.gravity)  # fmt: skip
+                                 gravity=self.gravity, actuators=self.actuators)  # fmt: skip
 
     def centres_of_rotation(self, velocity, wheel_rates) -> dict[str, np.ndarray]:
         """The instantaneous centres of rotation of Kozlowski and Pazderski (2004), in B [m].

@@ -34,6 +34,12 @@ Per-robot parameters P: the composite body's m [kg], x_bc, y_bc [m] (which give 
 triangles of M_r^-1 (00, 01, 02, 11, 12, 22) and of M_r, S row by row (9), G = S^T B (3 rows of
 n_inputs) and H S (one row of 3 per wheel), which gives the wheel rates saved at each sample. The layout
 Z = (n_inputs, n_wheels).
+
+With DC motors (``actuators=``, :mod:`wmrdyn.wheeled.motors`) the wheel torques depend on the state, so
+q is formed inside the rate (:func:`motor_rate`) from the user's commands (volts or duties) and the
+driven wheels' rates (H S)_j z, and nothing is projected ahead: Z = (n_inputs, n_wheels, 1, then the
+wheel index of each driven wheel), and P ends with :data:`~wmrdyn.wheeled.motors.MOTOR_PARAMETERS`
+entries per motor. The rotors' reflected inertias are in the wheels' spin inertias, so in M_r and T.
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..engine.protocol import Dynamics, KernelCost, register_jitable
+from .motors import MOTOR_EXTRAS, MOTOR_PARAMETERS, motor_parameters, motor_records, motor_stable_rates, motor_torque
 
 __all__ = ["reduced_dynamics", "fixed_dynamics", "reduced_rate"]
 
@@ -98,6 +105,47 @@ def reduced_rate(Z, P, y, u, du, c, s):
     b1 = u[1] - (P[16] * n0 + P[19] * n1 + P[22] * n2)
     b2 = u[2] - (P[17] * n0 + P[20] * n1 + P[23] * n2)
     # eta_dot = J(psi) xi
+    return (
+        c * uu - s * v,
+        s * uu + c * v,
+        r,
+        P[3] * b0 + P[4] * b1 + P[5] * b2,
+        P[4] * b0 + P[6] * b1 + P[7] * b2,
+        P[5] * b0 + P[7] * b1 + P[8] * b2,
+    )
+
+
+@register_jitable
+def motor_rate(Z, P, y, u, du, c, s):
+    """dy/dt as :func:`reduced_rate` for a robot with DC motors: u = (V_0 .. V_(n-1), tau_x, tau_y, tau_z), the
+    commands (volts or duties) and the external force; q = G w + S^T tau with w_j = the motor's torque at its
+    wheel's rate phi_dot = (H S)_j . z (:func:`~wmrdyn.wheeled.motors.motor_torque`)."""
+    n, nw = Z[0], Z[1]
+    m, xb, yb = P[0], P[1], P[2]
+    z0, z1, z2 = y[3], y[4], y[5]
+    # q = S^T tau + sum_j G_j w_j(omega_j)
+    t0, t1, t2 = u[n], u[n + 1], u[n + 2]
+    q0 = P[15] * t0 + P[18] * t1 + P[21] * t2
+    q1 = P[16] * t0 + P[19] * t1 + P[22] * t2
+    q2 = P[17] * t0 + P[20] * t1 + P[23] * t2
+    motors = _G + 3 * n + 3 * nw
+    for j in range(n):
+        row = _G + 3 * n + 3 * Z[3 + j]
+        omega = P[row] * z0 + P[row + 1] * z1 + P[row + 2] * z2
+        w, i, V = motor_torque(P, motors + MOTOR_PARAMETERS * j, u[j], omega)
+        q0 = q0 + P[_G + j] * w
+        q1 = q1 + P[_G + n + j] * w
+        q2 = q2 + P[_G + 2 * n + j] * w
+    uu = P[15] * z0 + P[16] * z1 + P[17] * z2
+    v = P[18] * z0 + P[19] * z1 + P[20] * z2
+    r = P[21] * z0 + P[22] * z1 + P[23] * z2
+    mr = m * r
+    n0 = -mr * (v + xb * r)
+    n1 = mr * (uu - yb * r)
+    n2 = mr * (xb * uu + yb * v)
+    b0 = q0 - (P[15] * n0 + P[18] * n1 + P[21] * n2)
+    b1 = q1 - (P[16] * n0 + P[19] * n1 + P[22] * n2)
+    b2 = q2 - (P[17] * n0 + P[20] * n1 + P[23] * n2)
     return (
         c * uu - s * v,
         s * uu + c * v,
@@ -185,6 +233,9 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
     Gp = np.zeros((3, robot.n_inputs))
     Gp[:dm] = S.T @ B
     shared = np.concatenate([Sp.reshape(9), Gp.reshape(-1), (H @ Sp).reshape(-1)])
+    motors = robot.actuators
+    n_motor = 0 if motors is None else MOTOR_PARAMETERS * len(motors)
+    width = 15 + shared.size + n_motor
 
     def params():  # N rows: built once the run's size is known to fit
         M = S.T @ robot._fixed_terms.D @ S  # M_r = S^T D_w S, (N, k, k)
@@ -194,11 +245,13 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         Mi[:, :dm, :dm] = np.linalg.inv(np.broadcast_to(M, (N, dm, dm)))
         Mi = 0.5 * (Mi + np.swapaxes(Mi, -1, -2))  # the rate reads its upper triangle
         upper = ([0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2])
-        P = np.empty((N, 15 + shared.size))
+        P = np.empty((N, width))
         P[:, 0:3] = np.stack(np.broadcast_arrays(body.mass, body.x_bc, body.y_bc, np.empty(N))[:3], axis=-1).reshape(N, 3)
         P[:, 3:9] = Mi[:, upper[0], upper[1]]
         P[:, 9:15] = Mp[:, upper[0], upper[1]]
-        P[:, 15:] = shared
+        P[:, 15 : 15 + shared.size] = shared
+        if motors is not None:
+            P[:, 15 + shared.size :] = motor_parameters(motors, N)
         return P
 
     def start(values):
@@ -210,10 +263,19 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
 
     def finish(t, samples, inputs, slopes):
         N_, K = samples.shape[:2]
-        w, f = inputs["wheel_torques"], inputs["tau"]
+        f = inputs["tau"]
         xi = samples[:, :, 3:6]
+        extra = {}
+        if motors is None:
+            w = inputs["wheel_torques"]
+        else:  # the motors' torques at the samples, from the commands and the driven wheels' rates
+            P_all = params_once()
+            rec = motor_records(motors, P_all[:, 15 + shared.size :], inputs[command], samples[:, :, [7 + i for i in robot._driven]])
+            w = rec["motor_torques"]
+            extra[command] = np.broadcast_to(inputs[command], (N_, K, robot.n_inputs))
+            extra.update(rec)
         applied = np.broadcast_to(_matvec(w, B.T) + f, (N_, K, 3))  # tau = B w + tau_ext
-        extra = {"wheel_torques": np.broadcast_to(w, (N_, K, robot.n_inputs)), "wheel_rates": samples[:, :, 7:]}
+        extra.update({"wheel_torques": np.broadcast_to(w, (N_, K, robot.n_inputs)), "wheel_rates": samples[:, :, 7:]})
         if record_lambda:
             # lambda after the fact, with the robot's own KKT solve (samples first, robots second)
             wb, fb = (np.swapaxes(np.broadcast_to(x, (N_, K, x.shape[2])), 0, 1) for x in (w, f))
@@ -222,20 +284,39 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         return {"tau": applied, "kinetic_energy": samples[:, :, 6], "extra": extra}
 
     values = 10 + 7 + robot.n_inputs + robot.n_wheels + (robot.n_constraints if record_lambda else 0)
+    cached = []
+
+    def params_once():
+        if not cached:
+            cached.append(params())
+        return cached[0]
+
+    options = {"cost": COST, "refuse": refuse, "project_shared": True}
+    if motors is None:
+        command = None
+        layout, inputs, rate, project, n_kernel = (robot.n_inputs, robot.n_wheels), (("wheel_torques", robot.n_inputs), ("tau", 3)), reduced_rate, reduced_project, 3
+        motor_extras = ()
+    else:
+        command = motors[0].input_name
+        layout = (robot.n_inputs, robot.n_wheels, 1) + tuple(robot._driven)
+        inputs, rate, project, n_kernel = ((command, robot.n_inputs), ("tau", 3)), motor_rate, None, None
+        motor_extras = ((command, robot.n_inputs),) + tuple((name, robot.n_inputs) for name in MOTOR_EXTRAS)
+        values += len(motor_extras) * robot.n_inputs
+        options = {"cost": COST, "refuse": refuse, "stable_step": _motor_stable_step(robot, S, H, motors, N)}
     return Dynamics(
         name="a wheeled robot of fixed geometry (mobility coordinates)",
         state=("x", "y", "psi", "z_0", "z_1", "z_2"),
         heading=2,
-        layout=(robot.n_inputs, robot.n_wheels),
+        layout=layout,
         params=params,
-        params_shape=(N, 15 + shared.size),
-        inputs=(("wheel_torques", robot.n_inputs), ("tau", 3)),
+        params_shape=(N, width),
+        inputs=inputs,
         start=start,
-        rate=reduced_rate,
+        rate=rate,
         saved=reduced_saved,
         observe=reduced_observe,
-        project=reduced_project,
-        n_kernel_inputs=3,
+        project=project,
+        n_kernel_inputs=n_kernel,
         finish=finish,
         n_saved=7 + robot.n_wheels,
         n_saved_core=7,
@@ -243,10 +324,24 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         saved_names=("x", "y", "psi", "u", "v", "r", "kinetic_energy") + tuple(f"wheel_rates[{j}]" for j in range(robot.n_wheels)),
         certified=("pose", "velocity", "kinetic_energy", "wheel_rates"),
         values_per_sample=values,
-        extras=(("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels))
+        extras=motor_extras + (("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels))
         + ((("constraint_forces", robot.n_constraints),) if record_lambda else ()),
-        options={"cost": COST, "refuse": refuse, "project_shared": True},
+        options=options,
     )
+
+
+def _motor_stable_step(robot, S, H, motors, N) -> float:
+    """The longest step [s] at which RK4 follows the motors' fastest mode: 2.78 / lambda, lambda the largest
+    eigenvalue of M_r^-1 C with C = sum_j c_j (H S)_j^T (H S)_j, c_j the motor's damping of its wheel's spin
+    (:attr:`~wmrdyn.wheeled.motors.DCMotor.damping`), for the robot of the batch with the shortest step."""
+    c = motor_stable_rates(motors, N)  # (N, n_in)
+    HS = (H @ S)[list(robot._driven)]  # (n_in, k)
+    M = np.broadcast_to(S.T @ robot._fixed_terms.D @ S, (N,) + (S.shape[1],) * 2)
+    C = np.einsum("nj,ja,jb->nab", c, HS, HS)
+    with np.errstate(all="ignore"):
+        lam = np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, C))), axis=-1)
+    worst = float(np.max(lam)) if lam.size else 0.0
+    return 2.78 / worst if worst > 0 else float("inf")
 
 
 def _matvec(x, M):

@@ -78,6 +78,7 @@ import numpy as np
 from .. import _validate as check
 from ..model.body import RigidBody
 from ._algebra import _GENERIC_STEERING, _RANK_TOL, _mtv, _mv, _rank, _Terms
+from .motors import check_actuators
 from .slip_dynamics import GRAVITY, check_ground, normal_loads
 from .steering import IndependentSteering
 from .wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel, _no_slip, _rolling
@@ -118,6 +119,14 @@ class WheeledRobot:
         Groups of wheels (indices) geared together, spinning at one rate (a skid-steer's sides), on a
         tyre law only: each group is one spin state, driven by the motor of its one driven wheel (the
         others in it are not driven). Default: none.
+    actuators : DCMotor, sequence of DCMotor or None
+        The driven wheels' DC motors and gearboxes (:mod:`wmrdyn.wheeled.motors`): one for every driven
+        wheel, or one per driven wheel in their order. With motors the robot's input is
+        ``wheel_voltages`` [V] (or ``duty`` in [-1, 1], the motors' ``input``) instead of
+        ``wheel_torques``, each rotor's N^2 J_r adds to its wheel's spin inertia, and the trajectory
+        records the motors' currents, torques and powers. Fixed layouts on ideal rolling and every
+        layout on a tyre law take them; steering or castors on ideal rolling do not yet
+        (``NotImplementedError``). None (the default): the wheel torques are the input.
 
     Attributes
     ----------
@@ -135,6 +144,8 @@ class WheeledRobot:
         As given [m].
     coupled : tuple of tuples of int
         As given.
+    actuators : tuple of DCMotor or None
+        One motor per driven wheel, or None.
     body : RigidBody
         The composite body: chassis plus the wheel masses at their centres (total mass, centroid,
         yaw inertia by the parallel-axis theorem, plus the wheels' yaw inertias); its D and n(xi).
@@ -150,7 +161,7 @@ class WheeledRobot:
         For a layout that cannot move: degree of mobility 0.
     """
 
-    def __init__(self, chassis: RigidBody, wheels: Sequence, *, linkage=None, ground=None, gravity=GRAVITY, cg_height=0.0, coupled=()):
+    def __init__(self, chassis: RigidBody, wheels: Sequence, *, linkage=None, ground=None, gravity=GRAVITY, cg_height=0.0, coupled=(), actuators=None):
         if not isinstance(chassis, RigidBody):
             raise TypeError(f"chassis: expected a RigidBody, got {type(chassis).__name__}")
         wheels = tuple(wheels)
@@ -205,6 +216,12 @@ class WheeledRobot:
                 "overflows float64; use smaller masses or distances"
             )
         set_(self, "body", body)
+        set_(self, "actuators", check_actuators(self, actuators))
+        if self.actuators is not None:  # each rotor's N^2 J_r spins with its wheel
+            spin = self._spin.copy()
+            for j, i in enumerate(self._driven):
+                spin[inertial.index(i)] += self.actuators[j].reflected_inertia
+            set_(self, "_spin", spin)
         dm, ds = self._degrees()
         set_(self, "degree_of_mobility", dm)
         set_(self, "degree_of_steerability", ds)
@@ -221,6 +238,12 @@ class WheeledRobot:
         set_(self, "coupled", _coupled(self, coupled))
         if self.ground is not None:
             normal_loads(self)  # refuses, now rather than at the first run, a centroid the wheels cannot carry
+        elif self.actuators is not None and (self.steering_size or self.n_castors):
+            raise NotImplementedError(
+                "actuators: DC motors on a robot with steering or castors on ideal rolling are not implemented yet "
+                "(its wheel rates depend on the steering and castor angles inside the KKT solve); they drive fixed "
+                "layouts on ideal rolling and every layout on a tyre law (ground=)"
+            )
 
     def __setattr__(self, name, value):
         raise AttributeError(f"{type(self).__name__} is immutable: cannot set {name!r}")
@@ -293,14 +316,21 @@ class WheeledRobot:
         gives the same preset with the same arguments; a skid-steer its equivalent differential drive."""
         if self.ground is None:
             return self
-        return WheeledRobot(self.chassis, self.wheels, linkage=self.linkage, gravity=self.gravity)
+        return WheeledRobot(self.chassis, self.wheels, linkage=self.linkage, gravity=self.gravity, actuators=self.actuators)
 
     def _ground_repr(self) -> str:
         """``, ground=..., cg_height=...`` where the robot is on a tyre law (nothing on ideal rolling)."""
         ground = getattr(self, "ground", None)  # (a robot whose construction failed has none yet)
+        motors = getattr(self, "actuators", None)
+        if motors is None:
+            motors_text = ""
+        elif all(m is motors[0] for m in motors):
+            motors_text = f", actuators={motors[0]!r}"
+        else:
+            motors_text = f", actuators=[{', '.join(map(repr, motors))}]"
         if ground is None:
-            return ""
-        text = f", ground={ground!r}" if not isinstance(ground, tuple) else f", ground=[{', '.join(map(repr, ground))}]"
+            return motors_text
+        text = motors_text + (f", ground={ground!r}" if not isinstance(ground, tuple) else f", ground=[{', '.join(map(repr, ground))}]")
         h = np.asarray(getattr(self, "cg_height", 0.0), dtype=float)
         text += f", cg_height={h.item() if h.ndim == 0 else h.tolist()!r}" if np.any(h != 0) else ""
         g = getattr(self, "gravity", GRAVITY)
@@ -928,6 +958,9 @@ class WheeledRobot:
                 text += (f", mass {w.mass:.6g} kg, spin inertia {w.spin_inertia:.6g} kg m^2, yaw inertia {w.yaw_inertia:.6g} kg m^2, "
                          f"{'driven' if w.driven else 'not driven'}")  # fmt: skip
             lines.append(text)
+        for j, motor in enumerate(self.actuators or ()):
+            lines.append(f"  motor of {self._wheel_label(self._driven[j])}: {motor!r}, stall torque {_fmt(np.ravel(motor.stall_torque))} N m and "
+                         f"no-load speed {_fmt(np.ravel(motor.no_load_speed))} rad/s at the wheel, rotor inertia at the wheel {motor.reflected_inertia:.6g} kg m^2")
         for label, body in (("chassis", self.chassis), ("composite", self.body)):
             m, I, P = (np.asarray(getattr(body, name)) for name in ("mass", "inertia", "centroid"))
             if m.ndim == 0:

@@ -67,9 +67,16 @@ def robot_dynamics(robot, coordinates=None, *, batch=True, constraint_forces=Fal
     if len(robot.body.batch_shape) > 1:
         raise ValueError(f"model: expected chassis parameters of shape () or (N,), got batch shape {robot.body.batch_shape}")
 
+    motors = robot.actuators
+
     def refuse(name, value):
         if name in ("steering", "steering_rates"):
             return _no_steering(name, value)
+        if motors is not None and name in ("wheel_torques", "wheel_voltages", "duty"):
+            return ValueError(f"{name}: this robot's wheels are driven by its DC motors (actuators=), whose input is "
+                              f"{motors[0].input_name} ({'[V]' if motors[0].input == 'voltage' else 'in [-1, 1] of the supply'})")
+        if motors is None and name in ("wheel_voltages", "duty"):
+            return ValueError(f"{name}: this robot has no DC motors (give actuators=...); its input is wheel_torques [N m]")
         return _refuse_other(name, value)
 
     if robot.ground is not None:

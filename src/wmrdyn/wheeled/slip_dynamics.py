@@ -40,7 +40,7 @@ order), or one per group of wheels geared together (``coupled=``: a skid-steer's
 (sum I_j) omega_dot = w - sum_j R_e,j F_x,j over its wheels). Inputs u = (w_0 .. w_{n_in-1}, tau_x, tau_y, tau_z, sdot_0 .. sdot_{k-1}), as for ideal rolling.
 
 Layout Z: Z[0] n_in, Z[1] k, Z[2] n_g, Z[3] 1 with load transfer (h > 0), Z[4] the spin states, Z[5]
-linkage (0 independent, 1 Ackermann), Z[6] ns steerable wheels (Z[7] is 0), then four per ground wheel
+linkage (0 independent, 1 Ackermann), Z[6] ns steerable wheels, Z[7] 1 with DC motors (``actuators=``), then four per ground wheel
 j: Z[8 + 4 j] its steering column (or -1), Z[9 + 4 j] its spin's wheel-torque index (or -1), Z[10 + 4 j]
 1 for a Swedish wheel, Z[11 + 4 j] its spin state.
 
@@ -49,7 +49,10 @@ Ackermann wheelbase and half track (0 otherwise); P[6 + i] I_yaw of steerable wh
 :data:`WHEEL_PARAMETERS` per ground wheel from P[6 + ns + 19 j]: x, y, cos and sin of alpha + gamma,
 R_e, I_j, the law's nine parameters, the static load F0 [N], h c_j (2), the law's kind. The kind is a
 selector (:func:`~wmrdyn.engine.protocol.selector`) rather than part of Z: robots that differ only in
-their tyre laws share one compiled kernel (a new law compiles nothing).
+their tyre laws share one compiled kernel (a new law compiles nothing). With DC motors P ends with
+:data:`~wmrdyn.wheeled.motors.MOTOR_PARAMETERS` entries per driven wheel, the input's first n_in entries
+are the motors' commands (volts or duties), and each driven spin's torque is the motor's at that spin's
+rate (:func:`~wmrdyn.wheeled.motors.motor_torque`); the rotors' N^2 J_r are in the spin inertias I_j.
 """
 
 from __future__ import annotations
@@ -60,6 +63,7 @@ from .. import _validate as check
 from ..engine.protocol import Dynamics, KernelCost, register_jitable, selector
 from .steered_dynamics import _beta, _solve3, generated_source, nothing_saved, state_observe
 from .steering import AckermannSteering, IndependentSteering
+from .motors import MOTOR_EXTRAS, MOTOR_PARAMETERS, motor_parameters, motor_records, motor_stable_rates
 from .tyres import N_TYRE_PARAMETERS, TyreLaw, contact_velocity, slip, tyre_forces
 
 __all__ = ["layout", "parameters", "normal_loads", "stable_step", "specialized", "slip_dynamics", "WHEEL_PARAMETERS"]
@@ -110,7 +114,8 @@ def layout(robot) -> tuple[int, ...]:
     ground = _ground_wheels(robot)
     groups = spin_groups(robot)
     spin = {j: g for g, members in enumerate(groups) for j in members}
-    Z = [robot.n_inputs, robot.steering_size, len(ground), int(robot.cg_height > 0), len(groups), _linkage_kind(robot), len(robot._steerable), 0]
+    Z = [robot.n_inputs, robot.steering_size, len(ground), int(robot.cg_height > 0), len(groups), _linkage_kind(robot), len(robot._steerable),
+         int(robot.actuators is not None)]
     for j, i in enumerate(ground):
         col = robot._steerable.index(i) if i in robot._steerable else -1
         driven = [ground[q] for q in groups[spin[j]] if ground[q] in robot._driven]  # the group's motor
@@ -243,7 +248,9 @@ def parameters(robot) -> np.ndarray:
     laws = [_law(robot, j).parameters().reshape(-1, N_TYRE_PARAMETERS) for j in range(len(ground))]  # (1 or N, 9) each
     N = max([m.size, Fz.shape[0]] + [law.shape[0] for law in laws])
     ns = len(robot._steerable)
-    P = np.zeros((N, 6 + ns + WHEEL_PARAMETERS * len(ground)))
+    motors = robot.actuators
+    width = 6 + ns + WHEEL_PARAMETERS * len(ground)
+    P = np.zeros((N, width + (0 if motors is None else MOTOR_PARAMETERS * len(motors))))
     P[:, 0], P[:, 1], P[:, 2], P[:, 3] = m, -m * yb, m * xb, IB
     link = robot.linkage
     if isinstance(link, AckermannSteering):
@@ -253,11 +260,14 @@ def parameters(robot) -> np.ndarray:
         w = robot.wheels[i]
         base = 6 + ns + WHEEL_PARAMETERS * j
         g = robot._alpha[i] + robot._rate_offset[i]
-        P[:, base : base + 6] = [robot._X[i], robot._Y[i], np.cos(g), np.sin(g), robot._rate_scale[i], w.spin_inertia]
+        # the spin inertia with the rotor's N^2 J_r where a motor drives the wheel (robot._spin)
+        P[:, base : base + 6] = [robot._X[i], robot._Y[i], np.cos(g), np.sin(g), robot._rate_scale[i], robot._spin[j]]
         P[:, base + 6 : base + 6 + N_TYRE_PARAMETERS] = laws[j]
         P[:, base + 6 + N_TYRE_PARAMETERS] = Fz[:, j]
         P[:, base + 7 + N_TYRE_PARAMETERS : base + 9 + N_TYRE_PARAMETERS] = robot.cg_height * transfer[j]
         P[:, base + _KIND] = _law(robot, j).kind
+    if motors is not None:
+        P[:, width:] = motor_parameters(motors, N)
     return np.ascontiguousarray(P)
 
 
@@ -320,7 +330,8 @@ def specialized(Z: tuple):
 
 def specialized_source(Z: tuple) -> str:
     """The Python source of :func:`specialized`'s module."""
-    imports = "from wmrdyn.wheeled.slip_dynamics import body_solve, contact\nfrom wmrdyn.wheeled.steered_dynamics import _beta"
+    imports = ("from wmrdyn.wheeled.slip_dynamics import body_solve, contact\nfrom wmrdyn.wheeled.steered_dynamics import _beta\n"
+               "from wmrdyn.wheeled.motors import motor_torque")
     return generated_source("wmrdyn.wheeled.slip_dynamics.specialized", Z, imports, _lines)
 
 
@@ -372,11 +383,21 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
     for i in range(ns):  # the steering reaction: -sum_i I_yaw,i beta_ddot_i about z
         L += [f"    cb{i}, sb{i}, bd{i}, bdd{i} = _beta(Z, P, y, u, du, {i}, sd, cd)", f"    f2 = f2 - P[{6 + i}] * bdd{i}"]
     L.append("    a0, a1, a2 = body_solve(P, f0, f1, f2)")
+    torques = {}  # the wheel torque of each driven spin state: the input, or its motor's at the spin's rate
+    motors = 6 + ns + WHEEL_PARAMETERS * n_g
+    for g, members in enumerate(_members(Z)):
+        torque = Z[9 + 4 * members[0]]
+        if torque < 0:
+            continue
+        if Z[7] == 1:
+            L.append(f"    wm{g}, im{g}, vm{g} = motor_torque(P, {motors + MOTOR_PARAMETERS * torque}, u[{torque}], y[{6 + k + g}])")
+            torques[g] = f"wm{g}"
+        else:
+            torques[g] = f"u[{torque}]"
     if not records:
         spins = []
-        for members in _members(Z):  # I_g omega_dot_g = w_g - sum_j R_e,j F_x,j over the wheels it turns
-            torque = Z[9 + 4 * members[0]]
-            w = f"u[{torque}]" if torque >= 0 else "0.0"
+        for g, members in enumerate(_members(Z)):  # I_g omega_dot_g = w_g - sum_j R_e,j F_x,j over the wheels it turns
+            w = torques.get(g, "0.0")
             blocks = [6 + ns + WHEEL_PARAMETERS * j for j in members]
             drag = " + ".join(f"P[{b + 4}] * Fx{j}" for j, b in zip(members, blocks))
             inertia = " + ".join(f"P[{b + 5}]" for b in blocks)
@@ -393,10 +414,8 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
         L.append(f"    T = T + P[{6 + i}] * (vr * bd{i} + 0.5 * bd{i} * bd{i})")
     # the power put in: w . omega + tau . xi + sum_i tau_steer,i beta_dot_i
     L.append(f"    Pin = u[{n_in}] * vu + u[{n_in + 1}] * vv + u[{n_in + 2}] * vr")
-    for g, members in enumerate(_members(Z)):
-        torque = Z[9 + 4 * members[0]]
-        if torque >= 0:
-            L.append(f"    Pin = Pin + u[{torque}] * y[{6 + k + g}]")
+    for g, w in torques.items():
+        L.append(f"    Pin = Pin + {w} * y[{6 + k + g}]")
     for i in range(ns):
         L.append(f"    ts{i} = P[{6 + i}] * (a2 + bdd{i})")
         L.append(f"    Pin = Pin + ts{i} * bd{i}")
@@ -481,11 +500,23 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
                 omega[:, g] = vx / robot._rate_scale[i]
         return np.concatenate([eta, xi, s0, omega], axis=-1)
 
+    motors = robot.actuators
+    command = "wheel_torques" if motors is None else motors[0].input_name
+    # the spin state of each driven wheel (its motor turns it)
+    driven_spin = [of_wheel[ground.index(i)] for i in robot._driven]
+
     def finish(t, samples, inputs, slopes, records):
         N_, K = samples.shape[:2]
-        w = np.broadcast_to(inputs["wheel_torques"], (N_, K, n_in))
+        extra = {}
+        if motors is None:
+            w = np.broadcast_to(inputs["wheel_torques"], (N_, K, n_in))
+        else:
+            rec = motor_records(motors, params[:, params.shape[1] - MOTOR_PARAMETERS * n_in :], inputs[command], samples[:, :, [6 + k + g for g in driven_spin]])
+            w = rec["motor_torques"]
+            extra[command] = np.broadcast_to(inputs[command], (N_, K, n_in))
+            extra.update(rec)
         per_wheel = records[:, :, 4 : 4 + 6 * n_g].reshape(N_, K, n_g, 6)
-        extra = {
+        extra.update({
             "wheel_torques": w,
             "wheel_rates": samples[:, :, [6 + k + g for g in of_wheel]],
             "slip_ratios": per_wheel[..., 0],
@@ -495,7 +526,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
             "normal_loads": per_wheel[..., 4],
             "tyre_dissipation": per_wheel[..., 5],
             "input_power": records[:, :, -1],
-        }
+        })
         if k:
             extra["steering"] = np.ascontiguousarray(samples[:, :, 6 : 6 + k])
             extra["steering_rates"] = np.broadcast_to(inputs["steering_rates"], (N_, K, k))
@@ -505,9 +536,16 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
 
     wheel_fields = ("wheel_rates", "slip_ratios", "slip_angles", "longitudinal_forces", "lateral_forces", "normal_loads", "tyre_dissipation")
     extras = (("wheel_torques", n_in),) + tuple((name, n_g) for name in wheel_fields) + (("input_power", 1),)
+    if motors is not None:
+        extras = ((command, n_in),) + tuple((name, n_in) for name in MOTOR_EXTRAS) + extras
+        # the motors damp the spins: their fastest mode, c_j / I_g, shortens the stable step
+        rates = motor_stable_rates(motors, params.shape[0])
+        inertia = np.stack([sum(params[:, 6 + ns + WHEEL_PARAMETERS * j + 5] for j in groups[g]) for g in driven_spin], axis=-1)
+        worst = float(np.max(rates / inertia))
+        step = min(step, 2.78 / worst) if worst > 0 else step
     if k:
         extras += (("steering", k), ("steering_rates", k), ("steering_angles", ns), ("steering_torques", ns))
-    inputs = (("wheel_torques", n_in), ("tau", 3)) + ((("steering_rates", k),) if k else ())
+    inputs = ((command, n_in), ("tau", 3)) + ((("steering_rates", k),) if k else ())
     names = ("x", "y", "psi", "u", "v", "r") + tuple(f"s_{j}" for j in range(k)) + tuple(f"omega_{g}" for g in range(n_s))
     return Dynamics(
         name="a wheeled robot on a tyre law",
@@ -524,7 +562,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         finish=finish,
         n_saved=0,
         saves_state=True,
-        values_per_sample=11 + n_in + 7 * n_g + 2 * k + 2 * ns,
+        values_per_sample=11 + n_in + 7 * n_g + 2 * k + 2 * ns + (0 if motors is None else 7 * n_in),
         extras=extras,
         records=module.records,
         n_records=5 + 6 * n_g + ns,

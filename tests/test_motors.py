@@ -1,0 +1,232 @@
+"""DC motors and gearboxes (``actuators=``, wmrdyn.wheeled.motors) against what does not come from the code:
+
+- the closed-form first-order spin-up of a differential drive under a constant voltage (the exponential,
+  its time constant from the motor and the effective mass through the gear, by hand);
+- a stalled motor (the robot held by a huge mass) draws V / R and gives eta N k_t V / R at the wheel, by
+  hand; the current limit caps both;
+- the energy balance: electrical energy = Delta T + copper and friction losses (+ tyre dissipation), the
+  losses from their own formulas, T from the state;
+- the shipped TurtleBot3-like template never exceeds the XL430's stall torque (1.4 N m);
+- bad parameters refused, naming the field; a batch of stall torques = single runs;
+- compiled kernels = the NumPy twin, once per family (ideal rolling, tyre law).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import wmrdyn
+from wmrdyn import DCMotor, DifferentialDrive, LinearTyre, RigidBody
+from wmrdyn.engine.protocol import HAVE_NUMBA
+import tomllib
+
+from wmrdyn.io.scenario import ScenarioError, parse_scenario, template
+
+R_W, L_W = 0.05, 0.2
+WHEEL = dict(wheel_mass=0.3, wheel_spin_inertia=1e-3)
+
+
+def _motor(**options):
+    kw = dict(gear_ratio=20.0, efficiency=0.8, rotor_inertia=2e-6, back_emf_constant=0.03)
+    kw.update(options)
+    return DCMotor(0.025, 1.5, 12.0, **kw)
+
+
+def _trapezoid(t, y):
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+
+
+def test_constant_voltage_spins_up_along_the_closed_form_exponential():
+    """m_eff u_dot = n eta N k_t (V - k_e N u / R_w) / (R R_w): u = u_inf (1 - exp(-t / T)) with
+    u_inf = R_w V / (k_e N) and T = m_eff R_w^2 R / (n eta N^2 k_t k_e), m_eff = m + n I_s / R_w^2,
+    I_s = the wheel's spin inertia + N^2 J_r."""
+    motor = _motor()
+    chassis = RigidBody(4.0, 0.08, (0.05, 0.0))  # centroid ahead of the axle: straight motion all the same
+    robot = DifferentialDrive(chassis, R_W, L_W, actuators=motor, **WHEEL)
+    V, kt, ke, R, N, eta = 9.0, 0.025, 0.03, 1.5, 20.0, 0.8
+    I_s = 1e-3 + N * N * 2e-6
+    m_eff = 4.0 + 2 * 0.3 + 2 * I_s / R_W**2
+    u_inf = R_W * V / (ke * N)
+    T = m_eff * R_W**2 * R / (2 * eta * N * N * kt * ke)
+    tr = wmrdyn.simulate(robot, duration=5 * T, dt=T / 200, wheel_voltages=[V, V], method="rk4", backend="numpy", progress=False)
+    exact = u_inf * (1.0 - np.exp(-tr.t / T))
+    np.testing.assert_allclose(tr.velocity[:, 0], exact, rtol=0, atol=1e-9 * u_inf)
+    np.testing.assert_allclose(tr.velocity[:, 1:], 0.0, atol=1e-12)
+    # the current decays with the back EMF: i = (V - k_e N u / R_w) / R
+    np.testing.assert_allclose(tr.extra["motor_currents"][:, 0], (V - ke * N * exact / R_W) / R, atol=1e-8)
+
+
+@pytest.mark.parametrize("limit", [None, 2.5])
+def test_a_held_robot_draws_the_stall_current_and_gives_the_stall_torque(limit):
+    """A robot of 1e12 kg barely moves: i = V / R (or the current limit) and w = eta N k_t i, by hand."""
+    motor = _motor(current_limit=limit)
+    robot = DifferentialDrive(RigidBody(1e12, 1e11), R_W, L_W, actuators=motor, **WHEEL)
+    tr = wmrdyn.simulate(robot, duration=0.01, dt=1e-3, wheel_voltages=[12.0, -12.0], backend="numpy", progress=False)
+    i_stall = 12.0 / 1.5 if limit is None else limit
+    assert i_stall < 12.0 / 1.5 or limit is None
+    np.testing.assert_allclose(tr.extra["motor_currents"], np.array([i_stall, -i_stall]) + 0 * tr.extra["motor_currents"], rtol=1e-9)
+    w = 0.8 * 20.0 * 0.025 * i_stall
+    np.testing.assert_allclose(tr.extra["motor_torques"], np.array([w, -w]) + 0 * tr.extra["motor_torques"], rtol=1e-9)
+    np.testing.assert_allclose(motor.stall_torque, w, rtol=1e-15)
+    np.testing.assert_allclose(tr.extra["electrical_power"], 12.0 * i_stall, rtol=1e-9)
+    np.testing.assert_allclose(tr.extra["copper_losses"], 1.5 * i_stall**2, rtol=1e-9)
+
+
+@pytest.mark.parametrize("ground", [None, LinearTyre(10.0, 8.0)], ids=["ideal rolling", "tyre law"])
+def test_the_energy_balance_closes_to_the_quadrature_error(ground):
+    """int V i dt = Delta T + int (R i^2 + P_f) dt + int P_tyre dt, with friction, a gear of eta < 1 and
+    k_e != k_t, under voltages that turn and reverse; the residual shrinks as h^2 with the sampling."""
+    motor = _motor(viscous_friction=1e-5, coulomb_friction=2e-3, friction_speed=5.0)
+    robot = DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=motor, ground=ground, **WHEEL)
+    volts = wmrdyn.InputTable([0.0, 0.2, 0.4, 0.6], [[12.0, 6.0], [12.0, 6.0], [-8.0, 3.0], [-8.0, 3.0]])
+    residuals = []
+    for save_every in (8, 4):
+        tr = wmrdyn.simulate(robot, duration=0.6, dt=1e-4, wheel_voltages=volts, save_every=save_every, backend="numpy", progress=False)
+        e = tr.extra
+        supplied = _trapezoid(tr.t, e["electrical_power"].sum(-1))
+        lost = _trapezoid(tr.t, (e["copper_losses"] + e["friction_losses"]).sum(-1))
+        tyres = _trapezoid(tr.t, e["tyre_dissipation"].sum(-1)) if ground is not None else 0.0
+        dT = tr.kinetic_energy[-1] - tr.kinetic_energy[0]
+        assert lost > 0 and supplied > 0
+        residuals.append(abs(supplied - lost - tyres - dT) / supplied)
+        # at every sample the motor's power splits: V i = R i^2 + P_f + w omega
+        omega = e["wheel_rates"][:, :2]
+        np.testing.assert_allclose(e["electrical_power"], e["copper_losses"] + e["friction_losses"] + e["motor_torques"] * omega, rtol=1e-10, atol=1e-12)
+    assert residuals[1] < 1e-4 and residuals[1] < 0.4 * residuals[0]
+
+
+def test_the_turtlebot3_template_never_exceeds_the_real_stall_torque():
+    pytest.importorskip("yourdfpy")
+    scenario = parse_scenario(tomllib.loads(template("turtlebot3")), source="turtlebot3")
+    motor = scenario.robot.actuators[0]
+    np.testing.assert_allclose(motor.stall_torque, 1.4, rtol=1e-12)  # the XL430-W250 at 11.1 V
+    np.testing.assert_allclose(motor.no_load_speed, 57 * 2 * np.pi / 60, rtol=1e-3)
+    options = scenario.simulation_options()
+    options.update(backend="numpy", progress=False)
+    tr = wmrdyn.simulate(scenario.robot, **options)
+    w = tr.extra["motor_torques"]
+    assert np.max(np.abs(w)) <= 1.4 * (1 + 1e-12)
+    assert np.max(np.abs(w)) > 1.39  # it starts at the stall and reverses against the motion
+    assert np.max(np.abs(tr.velocity[:, 0])) <= 0.033 * motor.no_load_speed * (1 + 1e-9)
+
+
+def test_duty_and_voltage_are_the_same_motor():
+    robots = {kind: DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=_motor(input=kind), **WHEEL) for kind in ("voltage", "duty")}
+    kw = dict(duration=0.05, dt=1e-3, backend="numpy", progress=False)
+    a = wmrdyn.simulate(robots["voltage"], wheel_voltages=[6.0, 30.0], **kw)  # 30 V is clipped to the 12 V supply
+    b = wmrdyn.simulate(robots["duty"], duty=[0.5, 1.7], **kw)
+    np.testing.assert_allclose(a.pose, b.pose, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(b.extra["motor_voltages"][-1], [6.0, 12.0], rtol=1e-15)
+    with pytest.raises(ValueError, match="wheel_torques: this robot's wheels are driven by its DC motors"):
+        wmrdyn.simulate(robots["voltage"], wheel_torques=[1.0, 1.0], **kw)
+
+
+def test_a_batch_of_stall_torques_equals_single_runs():
+    stall = np.array([0.5, 1.0, 2.0])
+    chassis = RigidBody(np.full(3, 4.0), 0.08)
+    motors = DCMotor.from_datasheet(12.0, stall, 30.0, gear_ratio=10.0, efficiency=0.9)
+    batch = wmrdyn.simulate_batch(DifferentialDrive(chassis, R_W, L_W, actuators=motors, **WHEEL), duration=0.05, dt=1e-3,
+                                  wheel_voltages=[12.0, 10.0], backend="numpy", progress=False)  # fmt: skip
+    for j, s in enumerate(stall):
+        one = DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=DCMotor.from_datasheet(12.0, s, 30.0, gear_ratio=10.0, efficiency=0.9), **WHEEL)
+        single = wmrdyn.simulate(one, duration=0.05, dt=1e-3, wheel_voltages=[12.0, 10.0], backend="numpy", progress=False)
+        np.testing.assert_allclose(batch.pose[j], single.pose, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(batch.extra["motor_torques"][j, 0, 0], 0.9 * 10.0 * s, rtol=1e-12)  # at rest: eta N times the shaft's stall torque
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(torque_constant=-1.0), "torque_constant: expected a value > 0"),
+        (dict(resistance=0.0), "resistance: expected a value > 0"),
+        (dict(voltage_limit=np.nan), "voltage_limit: expected finite values"),
+        (dict(efficiency=1.2), r"efficiency: expected a value in \(0, 1\], got 1.2"),
+        (dict(coulomb_friction=-0.1), "coulomb_friction: expected a value >= 0"),
+        (dict(current_limit=0.0), "current_limit: expected a value > 0"),
+        (dict(gear_ratio=[10.0, 20.0]), "gear_ratio: expected one number"),
+        (dict(input="current"), "input: expected 'voltage' or 'duty'"),
+        (dict(resistance="high"), "resistance: expected a number"),
+    ],
+)
+def test_bad_motor_parameters_are_refused_naming_the_field(kwargs, message):
+    args = dict(torque_constant=0.02, resistance=1.0, voltage_limit=12.0)
+    args.update(kwargs)
+    with pytest.raises((ValueError, TypeError), match=message):
+        DCMotor(args.pop("torque_constant"), args.pop("resistance"), args.pop("voltage_limit"), **args)
+
+
+def test_refusals_of_what_is_not_modelled_and_of_mismatched_motors():
+    with pytest.raises(NotImplementedError, match="inductance: a motor with L > 0"):
+        DCMotor(0.02, 1.0, 12.0, inductance=1e-3)
+    with pytest.raises(NotImplementedError, match="actuators: DC motors on a robot with steering or castors on ideal rolling"):
+        wmrdyn.CarLike(RigidBody(10.0, 0.5), 0.06, 0.5, 0.2, actuators=_motor())
+    with pytest.raises(ValueError, match=r"actuators: expected one DCMotor per driven wheel \(2\), got 3"):
+        DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=[_motor()] * 3)
+    with pytest.raises(TypeError, match=r"actuators\[1\]: expected a DCMotor"):
+        DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=[_motor(), 3.0])
+    with pytest.raises(ValueError, match="actuators: every motor of a robot takes the same input"):
+        DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=[_motor(), _motor(input="duty")])
+    with pytest.raises(ValueError, match=r"actuators: a batch of motors must match the chassis' batch shape \(\)"):
+        DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=DCMotor(np.array([0.02, 0.03]), 1.0, 12.0))
+    with pytest.raises(ValueError, match="wheel_voltages: this robot has no DC motors"):
+        wmrdyn.simulate(DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W), duration=0.01, dt=1e-3, wheel_voltages=[1.0, 1.0], backend="numpy", progress=False)
+
+
+_SCENARIO = """
+[robot]
+type = "differential-drive"
+mass = 4.0
+inertia = 0.08
+centroid = [0.0, 0.0]
+wheel_radius = 0.05
+half_track = 0.2
+wheel_mass = 0.3
+wheel_spin_inertia = 0.001
+
+[actuators]
+{actuators}
+
+[input]
+{input}
+
+[simulation]
+duration = 0.01
+dt = 0.001
+"""
+
+
+def test_the_actuators_table_of_a_scenario():
+    text = _SCENARIO.format(actuators="voltage = 12.0\nstall_torque = 2.0\nno_load_speed = 20.0\ngear_ratio = 10.0", input="wheel_voltages = [12.0, 12.0]")
+    scenario = parse_scenario(tomllib.loads(text))
+    np.testing.assert_allclose(scenario.robot.actuators[0].stall_torque, 10.0 * 2.0, rtol=1e-12)  # at the wheel: N times the shaft's
+    assert scenario.simulation_options()["wheel_voltages"].value.tolist() == [12.0, 12.0]
+    bad = {
+        "voltage = 12.0\nstall_torque = 2.0\nno_load_speed = 20.0\nbrushes = 2": r"\[actuators\] brushes: unknown key",
+        "torque_constant = 0.02\nresistance = 1.0": r"\[actuators\] voltage_limit: missing key",
+        "torque_constant = 0.02\nresistance = 1.0\nvoltage_limit = 12.0\nefficiency = 2.0": r"\[actuators\] efficiency: expected a value in \(0, 1\]",
+        "torque_constant = 0.02\nresistance = 1.0\nvoltage_limit = 12.0\ninput = \"amps\"": r"\[actuators\] input: expected one of",
+    }
+    for table, message in bad.items():
+        with pytest.raises(ScenarioError, match=message):
+            parse_scenario(tomllib.loads(_SCENARIO.format(actuators=table, input="wheel_voltages = [1.0, 1.0]")))
+    with pytest.raises(ScenarioError, match=r"\[input\] wheel_torques: this robot does not take wheel_torques"):
+        parse_scenario(tomllib.loads(_SCENARIO.format(actuators="voltage = 12.0\nstall_torque = 2.0\nno_load_speed = 20.0", input="wheel_torques = [1.0, 1.0]")))
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not HAVE_NUMBA, reason="needs Numba")
+@pytest.mark.parametrize("ground", [None, LinearTyre(10.0, 8.0)], ids=["ideal rolling", "tyre law"])
+def test_compiled_equals_the_numpy_twin(ground):
+    """One compiled kernel per family: a table of voltages, friction, a current limit, two robots."""
+    motor = DCMotor(np.array([0.025, 0.03]), 1.5, 12.0, gear_ratio=20.0, efficiency=0.8, rotor_inertia=2e-6, viscous_friction=1e-5,
+                    coulomb_friction=2e-3, current_limit=4.0)  # fmt: skip
+    robot = DifferentialDrive(RigidBody(np.array([4.0, 5.0]), 0.08, (0.0, 0.0)), R_W, L_W, actuators=motor, ground=ground, **WHEEL)
+    volts = wmrdyn.InputTable([0.0, 0.1, 0.2], [[12.0, 6.0], [-12.0, 3.0], [5.0, 5.0]])
+    kw = dict(duration=0.2, dt=2e-4, wheel_voltages=volts, save_every=10, progress=False)
+    a = wmrdyn.simulate_batch(robot, backend="numpy", **kw)
+    b = wmrdyn.simulate_batch(robot, backend="numba", **kw)
+    np.testing.assert_allclose(b.pose, a.pose, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(b.velocity, a.velocity, rtol=1e-12, atol=1e-12)
+    for name in ("motor_currents", "motor_torques", "electrical_power"):
+        np.testing.assert_allclose(b.extra[name], a.extra[name], rtol=1e-12, atol=1e-12)
