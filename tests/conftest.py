@@ -1,6 +1,13 @@
 """Shared test fixtures: a registry of measured times, reported at the end of every pytest run; the
 ``slow`` marker of the tests listed in ``tests/slow_tests.txt``.
 
+The tests compile their kernels at LLVM's optimization level 1 (``NUMBA_OPT=1``, unless the environment
+sets it), not Numba's default 3: the compiles are the suite's largest cost, level 1 takes about a third
+less of it, and the kernels compute the same numbers to the bit (IEEE arithmetic without fast-math is
+not changed by the level; ``tests/test_kernels.py`` checks one kernel at both levels). The kernels of
+each level are cached apart (the level enters ``wmrdyn.engine.protocol.library_stamp``), so the suite's
+never reach a user's process.
+
 The tests run with ``WMRDYN_BACKGROUND_COMPILE=0`` (unless the environment sets it): a test's small job
 on ``backend="auto"`` would otherwise start a detached compile of its model's kernel, which competes
 with the tests for the cores, for a kernel that most tests never use (a test that needs a kernel
@@ -16,6 +23,7 @@ from pathlib import Path
 import pytest
 
 os.environ.setdefault("WMRDYN_BACKGROUND_COMPILE", "0")
+os.environ.setdefault("NUMBA_OPT", "1")  # before anything imports Numba, which reads it once
 
 _SLOW = Path(__file__).with_name("slow_tests.txt")
 

@@ -13,13 +13,13 @@ pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="Numba is not installed o
 BODY = wmrdyn.RigidBody(2.0, 0.5, (0.1, 0.05))
 _njit = numba.njit if numba is not None else (lambda fn: fn)
 
+# compiled at the top level of a module: the kernels import them by name and are cached on disk, and the
+# test workers share them (tests/compiled_laws.py's push also serves test_controller_data.py); a compiled
+# function defined in a test's body is passed to its kernel instead (the steered robot's below)
+if HAVE_NUMBA:
+    from compiled_laws import push as heading_hold  # drives u to 1 m/s, v to 0, r to 0.5 rad/s
 
-# compiled at the top level of this module: the kernels import them by name and are cached on disk
-# (a compiled function defined in a test's body is passed to its kernel instead: the steered robot's below)
-@_njit
-def heading_hold(t, pose, velocity):
-    # drive at 1 m/s, no side slip, heading 0.3 rad: a PD law in B
-    return np.array([2.0 * (1.0 - velocity[0]), -1.0 * velocity[1], 0.5 * (0.3 - pose[2]) - 0.2 * velocity[2] + 0.1 * np.sin(t)])
+    heading_hold_python = heading_hold.py_func  # the same law as a plain Python callable
 
 
 @_njit
@@ -29,7 +29,6 @@ def speed_hold(t, pose, velocity, i):
     return (k * (0.5 - velocity[0]) - 0.2 * velocity[2], k * (0.5 - velocity[0]) + 0.2 * velocity[2])
 
 
-heading_hold_python = getattr(heading_hold, "py_func", heading_hold)  # the same law as a plain Python callable
 speed_hold_python = getattr(speed_hold, "py_func", speed_hold)
 
 
@@ -48,7 +47,7 @@ def test_a_compiled_controller_gives_the_python_callables_numbers(coordinates, m
     # what is recorded is the controller at the saved states
     again = np.array([heading_hold_python(t, p, v) for t, p, v in zip(a.t[::100], a.pose[::100], a.velocity[::100])])
     np.testing.assert_allclose(a.tau[::100], again, rtol=0, atol=1e-14)
-    assert abs(a.velocity[-1, 0] - 1.0) < 0.1 < abs(a.velocity[0, 0] - 1.0)  # the loop closes on the speed
+    assert abs(a.velocity[-1, 0] - 1.0) < 0.3 * abs(a.velocity[0, 0] - 1.0)  # the loop closes on the speed
 
 
 def test_the_robot_index_gives_each_robot_its_own_gain():

@@ -284,3 +284,41 @@ def test_the_compiled_records_equal_the_numpy_records(robot, monkeypatch):
         np.testing.assert_allclose(compiled.extra[name], small.extra[name], rtol=1e-12, atol=1e-12, err_msg=name)
     np.testing.assert_allclose(compiled.tau, small.tau, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(compiled.kinetic_energy, small.kinetic_energy, rtol=1e-12, atol=1e-12)
+
+
+_LEVELS_CHILD = """
+import sys, warnings
+import numpy as np
+import numba, wmrdyn
+warnings.simplefilter("ignore")
+body = wmrdyn.RigidBody(10.0, 0.5, (0.05, 0.0))
+car = wmrdyn.CarLike(body, 0.06, 0.5, 0.2, ground=wmrdyn.MagicFormula(10.0, 1.9, 1.0, 0.97), cg_height=0.1, wheel_mass=0.5,
+                     wheel_spin_inertia=2e-3)
+v = np.column_stack([np.linspace(0.2, 2.0, 40), np.zeros(40), np.zeros(40)])
+run = wmrdyn.simulate_batch(car, duration=0.3, dt=1e-3, velocity=v, wheel_torques=[0.3, 0.2], steering_rates=[0.4], method="ros2",
+                            backend="numba", progress=False)
+np.save(sys.argv[1], np.concatenate([run.pose.ravel(), run.velocity.ravel(), run.extra["normal_loads"].ravel()]))
+print(int(numba.config.OPT))
+"""
+
+
+@needs_numba
+@pytest.mark.parametrize("level", ["3"])
+def test_the_kernels_at_numbas_default_optimization_level_give_the_suites_numbers_to_the_bit(level, tmp_path):
+    # the suite compiles at NUMBA_OPT=1 (tests/conftest.py); users' kernels are compiled at Numba's
+    # default 3. The same kernel (a car-like robot on a magic-formula law with load transfer, ROS2:
+    # the longest rate, its Jacobian, the LU) at both levels, in fresh processes, gives identical bits
+    import os
+    import subprocess
+    import sys
+
+    out = {}
+    for opt in ("1", level):
+        env = dict(os.environ, NUMBA_OPT=opt)
+        done = subprocess.run([sys.executable, "-c", _LEVELS_CHILD, str(tmp_path / f"o{opt}.npy")], capture_output=True, text=True,
+                              env=env, timeout=600)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.strip() == opt
+        out[opt] = np.load(tmp_path / f"o{opt}.npy")
+    assert np.all(np.isfinite(out["1"])) and out["1"].size > 1000
+    assert np.array_equal(out["1"], out[level])

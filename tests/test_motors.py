@@ -8,7 +8,9 @@
   losses from their own formulas, T from the state;
 - the shipped TurtleBot3-like template never exceeds the XL430's stall torque (1.4 N m);
 - bad parameters refused, naming the field; a batch of stall torques = single runs;
-- compiled kernels = the NumPy twin, once per family (ideal rolling, tyre law).
+- compiled kernels = the NumPy twin, once per family (ideal rolling, tyre law);
+- a car-like robot (steering on ideal rolling, the KKT solve): the same energy balance, its motors' torques
+  at the wheel rates that the body velocity and the steering angle set, and its castor-drive sibling runs.
 """
 
 from __future__ import annotations
@@ -96,6 +98,34 @@ def test_the_energy_balance_closes_to_the_quadrature_error(ground):
     assert residuals[1] < 1e-4 and residuals[1] < 0.4 * residuals[0]
 
 
+def test_a_car_with_motors_on_ideal_rolling_closes_the_energy_balance():
+    """Steering on ideal rolling: each rear wheel's motor at the rate h . xi of its rolling constraint, turning
+    on a circle at a fixed steering angle (the constraint forces do no work): int V i dt = Delta T + losses,
+    the residual shrinking as h^2; V i = R i^2 + P_f + w omega at every sample, omega the recorded wheel rate."""
+    motor = _motor(viscous_friction=1e-5, coulomb_friction=2e-3, friction_speed=5.0)
+    car = wmrdyn.CarLike(RigidBody(10.0, 0.5, (0.2, 0.0)), 0.06, 0.5, 0.2, wheel_mass=0.3, wheel_spin_inertia=1e-3, wheel_yaw_inertia=2e-4, actuators=motor)
+    volts = wmrdyn.InputTable([0.0, 0.2, 0.4, 0.6], [[12.0, 6.0], [12.0, 6.0], [-8.0, 3.0], [-8.0, 3.0]])
+    residuals = []
+    for save_every in (8, 4):
+        tr = wmrdyn.simulate(car, duration=0.6, dt=1e-4, wheel_voltages=volts, steering=[0.3], save_every=save_every, backend="numpy", progress=False)
+        e = tr.extra
+        supplied = _trapezoid(tr.t, e["electrical_power"].sum(-1))
+        lost = _trapezoid(tr.t, (e["copper_losses"] + e["friction_losses"]).sum(-1))
+        dT = tr.kinetic_energy[-1] - tr.kinetic_energy[0]
+        residuals.append(abs(supplied - lost - dT) / dT)
+        omega = e["wheel_rates"][:, :2]
+        np.testing.assert_allclose(e["electrical_power"], e["copper_losses"] + e["friction_losses"] + e["motor_torques"] * omega, rtol=1e-10, atol=1e-12)
+        # the rear wheels roll: R omega = u -+ t r
+        np.testing.assert_allclose(0.06 * omega, tr.velocity[:, :1] + np.array([-0.2, 0.2]) * tr.velocity[:, 2:3], rtol=1e-9, atol=1e-12)
+        np.testing.assert_array_equal(e["wheel_torques"], e["motor_torques"])
+    assert abs(tr.velocity[-1, 2]) > 0.01  # it turned
+    assert residuals[1] < 1e-3 and residuals[1] < 0.4 * residuals[0]
+    # a castor drive on ideal rolling (the steered path) takes motors too
+    castor = DifferentialDrive(RigidBody(4.0, 0.08, (0.1, 0.0)), R_W, L_W, castor=(0.2, 0.0), castor_radius=0.02, castor_offset=0.03, actuators=motor, **WHEEL)
+    tr = wmrdyn.simulate(castor, duration=0.05, dt=1e-3, wheel_voltages=[12.0, 10.0], backend="numpy", progress=False)
+    assert tr.velocity[-1, 0] > 0 and "motor_currents" in tr.extra
+
+
 def test_the_turtlebot3_template_never_exceeds_the_real_stall_torque():
     pytest.importorskip("yourdfpy")
     scenario = parse_scenario(tomllib.loads(template("turtlebot3")), source="turtlebot3")
@@ -159,8 +189,6 @@ def test_bad_motor_parameters_are_refused_naming_the_field(kwargs, message):
 def test_refusals_of_what_is_not_modelled_and_of_mismatched_motors():
     with pytest.raises(NotImplementedError, match="inductance: a motor with L > 0"):
         DCMotor(0.02, 1.0, 12.0, inductance=1e-3)
-    with pytest.raises(NotImplementedError, match="actuators: DC motors on a robot with steering or castors on ideal rolling"):
-        wmrdyn.CarLike(RigidBody(10.0, 0.5), 0.06, 0.5, 0.2, actuators=_motor())
     with pytest.raises(ValueError, match=r"actuators: expected one DCMotor per driven wheel \(2\), got 3"):
         DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=[_motor()] * 3)
     with pytest.raises(TypeError, match=r"actuators\[1\]: expected a DCMotor"):
@@ -216,9 +244,11 @@ def test_the_actuators_table_of_a_scenario():
 
 @pytest.mark.slow
 @pytest.mark.skipif(not HAVE_NUMBA, reason="needs Numba")
-@pytest.mark.parametrize("ground", [None, LinearTyre(10.0, 8.0)], ids=["ideal rolling", "tyre law"])
+@pytest.mark.parametrize("ground", [None], ids=["ideal rolling"])
 def test_compiled_equals_the_numpy_twin(ground):
-    """One compiled kernel per family: a table of voltages, friction, a current limit, two robots."""
+    """The compiled kernel of the fixed family with motors: a table of voltages, friction, a current limit,
+    two robots. (Motors on a tyre law are compiled, with a servo, in tests/test_servo.py: every new
+    kernel structure costs the suite a compile.)"""
     motor = DCMotor(np.array([0.025, 0.03]), 1.5, 12.0, gear_ratio=20.0, efficiency=0.8, rotor_inertia=2e-6, viscous_friction=1e-5,
                     coulomb_friction=2e-3, current_limit=4.0)  # fmt: skip
     robot = DifferentialDrive(RigidBody(np.array([4.0, 5.0]), 0.08, (0.0, 0.0)), R_W, L_W, actuators=motor, ground=ground, **WHEEL)

@@ -44,6 +44,7 @@ _SOURCES = {
     "LinearTyre": ".wheeled.tyres",
     "MagicFormula": ".wheeled.tyres",
     "DCMotor": ".wheeled.motors",
+    "SteeringServo": ".wheeled.servo",
     "CastorWheel": ".wheeled.wheels",
     "FixedWheel": ".wheeled.wheels",
     "SteerableWheel": ".wheeled.wheels",
@@ -52,6 +53,8 @@ _SOURCES = {
     "identify": ".identification",
     "sweep": ".io.sweep",
     "from_urdf": ".io.urdf_robot",
+    "Log": ".io.log",
+    "replay": ".io.replay",
 }
 
 if TYPE_CHECKING:  # for readers and type checkers: the same names, imported eagerly
@@ -68,10 +71,13 @@ if TYPE_CHECKING:  # for readers and type checkers: the same names, imported eag
     from .engine.trajectory import BatchTrajectory, Trajectory
     from .wheeled.tyres import Coulomb, LinearTyre, MagicFormula
     from .wheeled.motors import DCMotor
+    from .wheeled.servo import SteeringServo
     from .wheeled.wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel
     from .identification import Identification, identify
     from .io.sweep import sweep
     from .io.urdf_robot import from_urdf
+    from .io.log import Log
+    from .io.replay import replay
 
 
 def __getattr__(name: str):
@@ -126,8 +132,11 @@ __all__ = [
     "MagicFormula",
     "Coulomb",
     "DCMotor",
+    "SteeringServo",
     "identify",
     "Identification",
     "sweep",
     "from_urdf",
+    "Log",
+    "replay",
 ]

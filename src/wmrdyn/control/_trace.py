@@ -9,7 +9,7 @@ exact and costs a few lines per operation, where a SymPy expression tree of the 
 repeat every shared subexpression (a steered layout's KKT solve would not fit in memory).
 
 NumPy's functions reach a :class:`Traced` value through ``__array_ufunc__`` (``np.sin``, ``np.sqrt``,
-``np.maximum``, ...): ``np.maximum``, ``np.minimum`` and ``np.abs`` become ``Piecewise`` selections,
+``np.maximum``, ...): ``np.maximum``, ``np.minimum``, ``np.abs`` and ``np.sign`` become ``Piecewise`` selections,
 whose derivative is the selected branch's (a tyre law's friction cap, its reference speed). What the
 tape cannot hold raises :class:`Untraceable`: a branch on a value (``if x > 0``), ``float(x)``,
 ``math.sin(x)``, array functions such as ``np.stack`` (a rate written on arrays, like a steering
@@ -76,6 +76,10 @@ def _select_abs(a):
     return sp.Piecewise((a, a >= 0), (-a, True))
 
 
+def _select_sign(a):  # (a step's derivative is 0 on either side: a servo's switch, wmrdyn.wheeled.servo)
+    return sp.Piecewise((sp.Integer(1), a > 0), (sp.Integer(-1), a < 0), (sp.Integer(0), True))
+
+
 # NumPy's ufuncs as SymPy operations (the ones a branch-free rate uses)
 _UFUNCS = {
     np.add: lambda a, b: a + b,
@@ -102,6 +106,7 @@ _UFUNCS = {
     np.fabs: _select_abs,
     np.maximum: _select_max,
     np.minimum: _select_min,
+    np.sign: _select_sign,
     np.fmax: _select_max,
     np.fmin: _select_min,
 }

@@ -364,10 +364,14 @@ def library_stamp() -> str:
     Generated modules carry it, so that a changed library (an upgrade, an edit) writes and compiles new
     ones: Numba's on-disk cache checks only the file of the function it compiled, not the library
     functions that function calls (a tyre law, a wheel's rows), so a kernel cached before the change
-    would otherwise go on running the old arithmetic."""
+    would otherwise go on running the old arithmetic. Numba's optimization level (``NUMBA_OPT``) enters it
+    too: Numba's cache does not tell kernels of one level from another's, and a process at the default
+    level must not load the kernels a process at another level compiled (the test suite's, for one)."""
     if not _LIBRARY_STAMP:
         root = Path(__file__).resolve().parents[1]
         digest = hashlib.sha256()
+        if HAVE_NUMBA:
+            digest.update(f"NUMBA_OPT={numba.config.OPT}\0".encode())
         for path in sorted(root.rglob("*.py")):
             digest.update(path.relative_to(root).as_posix().encode() + b"\0")
             try:

@@ -1,4 +1,4 @@
-"""The ``wmrdyn`` command line: ``wmrdyn simulate``, ``wmrdyn animate``, ``wmrdyn sweep``, ``wmrdyn scenario``, ``wmrdyn inspect``, ``wmrdyn derive``, ``wmrdyn identify``.
+"""The ``wmrdyn`` command line: ``wmrdyn simulate``, ``wmrdyn animate``, ``wmrdyn sweep``, ``wmrdyn scenario``, ``wmrdyn inspect``, ``wmrdyn derive``, ``wmrdyn identify``, ``wmrdyn replay``.
 
 Exit status: 0 on success; 2 on bad input (a bad scenario, log, option or output folder: one line on
 stderr, no traceback, no files written); 1 when the computation itself fails (e.g. a diverging
@@ -737,9 +737,11 @@ def _add_identify(sub) -> None:
         description="Estimate a robot's inertial parameters (m, the centroid x_bc, y_bc, the yaw inertia about C and "
         "about B; for a wheeled robot the wheel spin inertia) from a log by least squares on D xi_dot + n(xi) = tau, "
         "with Savitzky-Golay derivatives, and print each as value +- standard error with the regressor's condition "
-        "number. The log is a CSV with a header naming t, u, v, r and Fx, Fy, Mz (as wmrdyn simulate writes it).",
+        "number. The log is a CSV with a header naming t, u, v, r and Fx, Fy, Mz (as wmrdyn simulate writes it), or a ROS bag "
+        "(.mcap, .db3, .bag, or a rosbag2 folder: odometry, joint states; docs/logs.md), which also gives the effective "
+        "wheel radius and track of a differential drive.",
     )
-    p.add_argument("log", type=Path, help="the log (CSV)")
+    p.add_argument("log", type=Path, help="the log (CSV, or a ROS bag)")
     p.add_argument("--plot", type=Path, metavar="FIT.png", help="write the fit (logged and fitted forces, residuals) to this PNG, PDF or SVG")
     p.add_argument("--window", type=_positive_option, metavar="SECONDS",
                    help="the Savitzky-Golay window [s] (default 0.25 s, at least 2 polyorder + 1 samples)")  # fmt: skip
@@ -750,7 +752,82 @@ def _add_identify(sub) -> None:
     p.add_argument("--scenario", type=Path, metavar="FILE.toml",
                    help="for a wheeled robot's log: the scenario file of the robot (its wheel geometry is used, not its masses; "
                    "only [robot], [[wheels]] and [ground] are read)")  # fmt: skip
+    _add_log_options(p)
     p.set_defaults(run=_run_identify, parser=p)
+
+
+# -- logs: ROS bags as well as CSV (wmrdyn identify, wmrdyn replay) -------------------------------------------
+
+_BAG_SUFFIXES = (".mcap", ".db3", ".bag")
+
+
+def _add_log_options(p) -> None:
+    p.add_argument("--robot", metavar="FILE", help="the robot: a scenario file (.toml) or a description (.urdf, .xacro, "
+                   "package://wmrdyn/data/robots/NAME); for identify the same as --scenario, and URDF as well")  # fmt: skip
+    p.add_argument("--topics", nargs="+", metavar="ROLE=TOPIC", help="a bag's topics by role: odometry, joints, command, imu "
+                   "(default: the one topic of each message type)")  # fmt: skip
+    p.add_argument("--frames", nargs="+", metavar="FRAME=X,Y,YAW", help="the pose of B [m, m, rad] in an odometry child frame: "
+                   "the odometry is moved to B")  # fmt: skip
+    p.add_argument("--wheels", nargs="+", metavar="JOINT", help="a bag's joint names, one per wheel in the robot's order")
+
+
+def _pairs(option: str, items, parse):
+    out = {}
+    for item in items or ():
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise UsageError(f"{option} {item}: expected NAME=VALUE")
+        out[name] = parse(value, item)
+    return out
+
+
+def _frame_pose(value: str, item: str):
+    try:
+        pose = tuple(float(v) for v in value.split(","))
+    except ValueError:
+        pose = ()
+    if len(pose) != 3 or not all(math.isfinite(v) for v in pose):
+        raise UsageError(f"--frames {item}: expected FRAME=X,Y,YAW (three numbers: m, m, rad)")
+    return pose
+
+
+def _log_robot(args):
+    """The robot of --robot (a scenario or a description) or --scenario; None for neither."""
+    given = getattr(args, "robot", None)
+    if given is not None and getattr(args, "scenario", None) is not None:
+        raise UsageError("--robot and --scenario: give one")
+    if given is None:
+        return None if getattr(args, "scenario", None) is None else _scenario_robot(args.scenario)
+    if given.endswith(".toml"):
+        return _scenario_robot(Path(given))
+    from .urdf_robot import from_urdf
+
+    try:
+        return from_urdf(given)
+    except ImportError as exc:
+        raise RunError(str(exc)) from None
+    except (ValueError, TypeError, OSError) as exc:
+        raise UsageError(f"--robot {given}: {_one_line(exc, 400)}") from None
+
+
+def _is_bag(path: Path) -> bool:
+    return path.suffix.lower() in _BAG_SUFFIXES or path.is_dir()
+
+
+def _read_bag_log(path: Path, args, robot):
+    from .log import Log
+
+    try:
+        with _numerics():
+            return Log.from_bag(path, topics=_pairs("--topics", args.topics, lambda v, i: v),
+                                frames=_pairs("--frames", args.frames, _frame_pose) or None, robot=robot, wheels=args.wheels)  # fmt: skip
+    except ImportError as exc:
+        raise RunError(_one_line(exc)) from None
+    except (ValueError, TypeError) as exc:
+        text = _one_line(exc, 600)
+        for api, option in (("topics={", "--topics {"), ("frames=", "--frames"), ("wheels=[joint names]", "--wheels JOINT ...")):
+            text = text.replace(api, option)
+        raise UsageError(text) from None
 
 
 def _check_plot_path(path: Path) -> None:
@@ -803,20 +880,21 @@ def _run_identify(args) -> int:
 
     if args.plot is not None:
         _check_plot_path(args.plot)
-    if not args.log.is_file():
-        raise UsageError(f"{args.log}: no such file" if not args.log.exists() else f"{args.log}: not a file")
-    robot = None
-    if args.scenario is not None:
-        from ..model.body import RigidBody
+    if not args.log.exists():
+        raise UsageError(f"{args.log}: no such file")
+    if not args.log.is_file() and not _is_bag(args.log):
+        raise UsageError(f"{args.log}: not a file")
+    from ..model.body import RigidBody
 
-        robot = _scenario_robot(args.scenario)
-        robot = None if isinstance(robot, RigidBody) else robot
+    robot = _log_robot(args)
+    robot = None if isinstance(robot, RigidBody) else robot
+    log = _read_bag_log(args.log, args, robot) if _is_bag(args.log) else args.log
     import numpy as np
 
     try:
         with _numerics(), warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentificationWarning)
-            result = identify(args.log, window=args.window, polyorder=args.polyorder, robot=robot, mass=args.mass,
+            result = identify(log, window=args.window, polyorder=args.polyorder, robot=robot, mass=args.mass,
                               wheel_spin_inertia=args.wheel_spin_inertia)  # fmt: skip
     except np.linalg.LinAlgError as exc:  # (a ValueError, but not the user's)
         raise RunError(f"{args.log}: the least-squares solve failed ({_one_line(exc)})") from None
@@ -827,7 +905,7 @@ def _run_identify(args) -> int:
             if text.startswith(f"{name}: "):
                 text = f"{option} {text[len(name) + 2:]}"
         if text.startswith("robot: "):
-            text = f"--scenario {args.scenario}: {text}"
+            text = f"{'--scenario ' + str(args.scenario) if args.scenario is not None else '--robot ' + str(args.robot)}: {text}"
         for api, option in (("give robot=", "give --scenario FILE.toml"), ("give mass=", "give --mass"),
                             ("or wheel_spin_inertia=", "or --wheel-spin-inertia"), ("check mass=", "check --mass"),
                             ("give wheel_spin_inertia=", "give --wheel-spin-inertia"), ("without robot=", "without --scenario"),
@@ -850,6 +928,60 @@ def _run_identify(args) -> int:
         except OSError as exc:
             raise RunError(f"--plot {args.plot}: cannot write the plot ({exc.strerror or _one_line(exc)}); nothing was written") from None
         print(f"wrote: {args.plot}")
+    return EXIT_OK
+
+
+# -- wmrdyn replay ------------------------------------------------------------------------------------
+
+
+def _add_replay(sub) -> None:
+    p = sub.add_parser(
+        "replay",
+        help="drive the model with a log's inputs from its logged states, and report the drift",
+        description="Replay a log (a ROS bag: rosbag2 with sqlite3 or MCAP storage, or ROS 1; or a CSV) through the "
+        "model of --robot, open loop under the logged wheel torques (or voltages, for a robot with motors), started "
+        "from the logged state at the start of each window of 1 s, 5 s and the whole run; print the position, "
+        "heading and velocity errors (docs/logs.md), and with --out write the overlay and the table.",
+    )
+    p.add_argument("log", type=Path, help="the log: a bag (.mcap, .db3, .bag, or a rosbag2 folder) or a CSV")
+    p.add_argument("--out", type=Path, metavar="DIR", help="write replay.png (the overlay) and drift.csv (the table) into DIR")
+    p.add_argument("--horizons", type=_positive_option, nargs="+", metavar="SECONDS", help="the horizons [s] (default 1 5; the whole run is always added)")
+    _add_log_options(p)
+    p.set_defaults(run=_run_replay, parser=p)
+
+
+def _run_replay(args) -> int:
+    if args.robot is None:
+        raise UsageError("--robot FILE is needed: the model to replay (a scenario .toml or a .urdf)")
+    if not args.log.exists():
+        raise UsageError(f"{args.log}: no such file")
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise UsageError(f"--out {args.out}: not a folder")
+    robot = _log_robot(args)
+    from .log import Log
+    from .replay import replay
+
+    try:
+        log = _read_bag_log(args.log, args, robot) if _is_bag(args.log) else Log.from_csv(args.log)
+        horizons = tuple(args.horizons or (1.0, 5.0)) + (None,)
+        with _numerics():
+            result = replay(log, robot, horizons=horizons)
+    except (ValueError, TypeError) as exc:
+        raise UsageError(_one_line(exc, 600)) from None
+    except (ArithmeticError, FloatingPointError) as exc:
+        raise RunError(f"{args.log}: the replay failed ({_one_line(exc)})") from None
+    print(result.summary())
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                written = [result.plot(args.out / "replay.png"), result.to_csv(args.out / "drift.csv")]
+        except OSError as exc:
+            raise RunError(f"--out {args.out}: cannot write ({exc.strerror or _one_line(exc)})") from None
+        except ImportError as exc:
+            raise RunError(_one_line(exc)) from None
+        print("wrote: " + ", ".join(map(str, written)))
     return EXIT_OK
 
 
@@ -959,7 +1091,7 @@ def _verify_sweep(args) -> int:
 
 # -- entry point -------------------------------------------------------------------------------------
 
-COMMANDS = [_add_simulate, _add_animate, _add_sweep, _add_scenario, _add_inspect, _add_derive, _add_identify]
+COMMANDS = [_add_simulate, _add_animate, _add_sweep, _add_scenario, _add_inspect, _add_derive, _add_identify, _add_replay]
 _SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 
@@ -1043,7 +1175,7 @@ def _command_name(argv) -> str:
     return f"wmrdyn {first}" if first in _COMMAND_NAMES else "wmrdyn"
 
 
-_COMMAND_NAMES = ("simulate", "animate", "sweep", "scenario", "inspect", "derive", "identify")
+_COMMAND_NAMES = ("simulate", "animate", "sweep", "scenario", "inspect", "derive", "identify", "replay")
 
 
 def main(argv=None) -> int:

@@ -38,7 +38,10 @@ driven wheel: its constants (``torque_constant``, ``resistance``, ``voltage_limi
 ``stall_current`` and ``output = true`` for figures at the gear's output), and ``gear_ratio``,
 ``efficiency``, ``rotor_inertia``, ``viscous_friction``, ``coulomb_friction``, ``friction_speed``,
 ``current_limit``, ``input = "voltage" | "duty"``; ``[input]`` then gives ``wheel_voltages`` [V] or
-``duty`` instead of ``wheel_torques``.
+``duty`` instead of ``wheel_torques``. Its ``[actuators.servo]`` subtable (``time_constant`` [s], and optionally
+``rate_limit`` [rad/s] and ``angle_limit`` [rad]) puts a steering servo
+(:class:`~wmrdyn.wheeled.servo.SteeringServo`) on every steering state of a robot with steering; ``[input]``
+then gives ``steering_commands`` [rad] instead of ``steering_rates``.
 """
 
 from __future__ import annotations
@@ -67,6 +70,7 @@ from ..engine.integrators import INTEGRATORS
 from ..wheeled.robot import WheeledRobot
 from ..wheeled.robot import _check_admissible as check_admissible
 from ..wheeled.motors import DCMotor
+from ..wheeled.servo import SteeringServo
 from ..wheeled.tyres import Coulomb, LinearTyre, MagicFormula
 from ..wheeled.wheels import WHEEL_KINDS
 from .urdf_robot import WHEEL_OVERRIDES, UrdfRobot, from_urdf
@@ -152,6 +156,8 @@ class Scenario:
         Where the scenario came from (a path, or ``"<default>"``).
     wheel_torques, steering_rates : Constant, InputTable or None
         For a wheeled robot: the driven wheels' torques [N m] and the steering-rate input [rad/s].
+    steering_commands : Constant, InputTable or None
+        For a robot with ``[actuators.servo]``: the commanded steering states [rad].
     wheel_voltages, duty : Constant, InputTable or None
         For a robot with ``[actuators]``: its motors' voltages [V] or duties in [-1, 1], the one its
         motors take.
@@ -188,6 +194,7 @@ class Scenario:
     duty: Any = None
     steering: Any = None
     steering_rates: Any = None
+    steering_commands: Any = None
     coordinates: str | None = None
     save_every: int | None = None
     inputs: tuple = ()
@@ -203,7 +210,7 @@ class Scenario:
             duration=self.duration, dt=self.dt, pose=self.pose, velocity=self.velocity, tau=self.tau,
             method=self.method, rtol=self.rtol, atol=self.atol,
         )
-        for name in ("wheel_torques", "wheel_voltages", "duty", "steering", "steering_rates", "coordinates", "save_every"):
+        for name in ("wheel_torques", "wheel_voltages", "duty", "steering", "steering_rates", "steering_commands", "coordinates", "save_every"):
             if getattr(self, name) is not None:
                 options[name] = getattr(self, name)
         if self.controller is not None:
@@ -376,7 +383,7 @@ def _chassis(robot: dict) -> RigidBody:
     )
 
 
-def _rigid_body(robot: dict, wheels: list | None = None, ground=None, chassis=None, actuators=None):
+def _rigid_body(robot: dict, wheels: list | None = None, ground=None, chassis=None, actuators=None, servo=None):
     """A rigid body; with a [[wheels]] list, that body (the chassis) on those wheels (on ``ground``)."""
     _keys("robot", robot, _CHASSIS, {"type", "cg_height", "gravity"} if wheels is not None else {"type"})
     chassis = _chassis(robot) if chassis is None else chassis
@@ -384,7 +391,7 @@ def _rigid_body(robot: dict, wheels: list | None = None, ground=None, chassis=No
         return chassis
     parsed = [_wheel(i, entry) for i, entry in enumerate(wheels)]
     try:
-        return WheeledRobot(chassis, parsed, ground=ground, actuators=actuators, **_support(robot))
+        return WheeledRobot(chassis, parsed, ground=ground, actuators=actuators, servo=servo, **_support(robot))
     except ValueError as exc:
         raise ScenarioError(f"[[wheels]] {exc}") from None
 
@@ -462,12 +469,14 @@ def _preset(cls, geometry: tuple[str, ...], extra: tuple[set, Callable[[dict], d
     ``extra``: further optional keys and the function that reads them into keywords of ``cls``."""
     keys, read = extra if extra is not None else (set(), lambda robot: {})
 
-    def parse(robot: dict, wheels: list | None = None, ground=None, chassis=None, actuators=None):
+    def parse(robot: dict, wheels: list | None = None, ground=None, chassis=None, actuators=None, servo=None):
         if wheels is not None:
             raise ScenarioError(f"[[wheels]]: a wheel list goes with [robot] type = \"rigid-body\", not {short(robot['type'])}")
         _keys("robot", robot, _CHASSIS | {"type", "wheel_radius"} | set(geometry), _WHEEL_PARAMETERS | {"cg_height", "gravity"} | keys)
         sizes = [_number("robot", key, robot[key], size=True) for key in ("wheel_radius",) + geometry]
         options = {key: _number("robot", key, robot[key]) for key in sorted(_WHEEL_PARAMETERS) if key in robot}
+        if servo is not None:  # (only a preset with steering takes one)
+            options["servo"] = servo
         return cls(_chassis(robot) if chassis is None else chassis, *sizes, **options, **read(robot), ground=ground, actuators=actuators, **_support(robot))
 
     parse.__doc__ = f"[robot] type = {cls.__name__}: chassis, wheel_radius, {', '.join(geometry)}."
@@ -585,7 +594,11 @@ def _urdf_robot(robot: dict, wheels: list | None, ground, chassis=None, actuator
 
 def _robot(data: dict, chassis=None):
     robot = _table(data, "robot")
-    actuators = _actuators(data)
+    actuators, servo = _actuators(data), _servo(data)
+    if servo is not None and ("urdf" in robot or robot.get("type", "rigid-body") not in ("car-like", "rigid-body")):
+        raise ScenarioError("[actuators.servo]: a steering servo needs a robot with steering ([robot] type = \"car-like\", or steerable [[wheels]])")
+    if servo is not None and "urdf" not in robot and robot.get("type", "rigid-body") == "rigid-body" and data.get("wheels") is None:
+        raise ScenarioError("[actuators.servo]: a steering servo turns steerable wheels ([[wheels]] under a rigid body)")
     if "urdf" in robot:
         return _urdf_robot(robot, data.get("wheels"), _ground(data), chassis=chassis, actuators=actuators)
     kind = _string("robot", "type", robot.get("type", "rigid-body"), tuple(ROBOT_TYPES))
@@ -598,7 +611,11 @@ def _robot(data: dict, chassis=None):
     if actuators is not None and kind == "rigid-body" and wheels is None:
         raise ScenarioError("[actuators]: motors drive wheels (a preset [robot] type, or [[wheels]] under a rigid body)")
     try:
-        return ROBOT_TYPES[kind](robot, wheels, ground, chassis=chassis, actuators=actuators)
+        return ROBOT_TYPES[kind](robot, wheels, ground, chassis=chassis, actuators=actuators, **({"servo": servo} if servo is not None else {}))
+    except ScenarioError as exc:
+        if servo is not None and str(exc).startswith("[[wheels]] servo: "):
+            raise ScenarioError(f"[actuators.servo] {str(exc)[len('[[wheels]] servo: '):]}") from None
+        raise
     except NotImplementedError as exc:
         raise ScenarioError(f"[actuators] {exc}") from None
 
@@ -613,7 +630,7 @@ _ACTUATOR_SIZES = {"torque_constant", "resistance", "voltage_limit", "voltage", 
 
 def _actuators(data: dict):
     """The [actuators] table: None, or one DCMotor for every driven wheel (its constants or its datasheet)."""
-    table = _table(data, "actuators", required=False)
+    table = {key: value for key, value in _table(data, "actuators", required=False).items() if key != "servo"}
     if not table:
         return None
     datasheet = bool(_ACTUATOR_DATASHEET & set(table))
@@ -637,6 +654,24 @@ def _actuators(data: dict):
         return DCMotor(args.pop("torque_constant"), args.pop("resistance"), args.pop("voltage_limit"), **args)
     except (ValueError, NotImplementedError) as exc:
         raise ScenarioError(f"[actuators] {exc}") from None
+
+
+_SERVO_KEYS = {"time_constant": "[s]", "rate_limit": "[rad/s]", "angle_limit": "[rad]"}
+
+
+def _servo(data: dict):
+    """The [actuators.servo] table: None, or one SteeringServo for every steering state."""
+    table = _table(data, "actuators", required=False).get("servo")
+    if table is None:
+        return None
+    if not isinstance(table, dict):
+        raise ScenarioError(f"[actuators] servo: expected a table [actuators.servo] of time_constant, rate_limit, angle_limit, got {short(table)}")
+    _keys("actuators.servo", table, {"time_constant"}, {"rate_limit", "angle_limit"})
+    args = {key: _number("actuators.servo", key, value, size=True) for key, value in table.items()}
+    try:
+        return SteeringServo(args.pop("time_constant"), **args)
+    except ValueError as exc:
+        raise ScenarioError(f"[actuators.servo] {exc}") from None
 
 
 def build_robot(data: dict, *, chassis) -> Any:
@@ -672,7 +707,13 @@ def _input(data: dict, robot) -> dict:
             command = robot.actuators[0].input_name
         sizes[command] = robot.n_inputs
         if robot.steering_size:
-            sizes["steering_rates"] = robot.steering_size
+            steer = "steering_rates" if robot.servo is None else "steering_commands"
+            sizes[steer] = robot.steering_size
+            other = "steering_commands" if robot.servo is None else "steering_rates"
+            if other in table:
+                why = ("its steering follows the [actuators.servo], whose input is steering_commands [rad]" if robot.servo is not None
+                       else "it has no [actuators.servo], its steering input is steering_rates [rad/s]")  # fmt: skip
+                raise ScenarioError(f"[input] {other}: this robot does not take {other}: {why}")
         for key in ("wheel_torques", "wheel_voltages", "duty"):
             if key in table and key != command:
                 why = (f"its wheels are driven by the [actuators] motors, whose input is {command}" if robot.actuators is not None
@@ -911,7 +952,7 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
         if not isinstance(robot, RigidBody):
             raise ScenarioError("[simulation] coordinates: only a rigid-body robot takes coordinates (a wheeled robot integrates eta and xi)")
     signals = _input(data, robot)
-    inputs = tuple(key for key in ("tau", "wheel_torques", "wheel_voltages", "duty", "steering_rates") if key in _table(data, "input", required=False))
+    inputs = tuple(key for key in ("tau", "wheel_torques", "wheel_voltages", "duty", "steering_rates", "steering_commands") if key in _table(data, "input", required=False))
     controller = _controller(data) if "controller" in data else None
     if controller is not None and controller.input_name in inputs:
         raise ScenarioError(f"[input] {controller.input_name}: the [controller] computes {controller.input_name}; remove one of the two")
@@ -919,6 +960,7 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
         robot=robot, pose=pose, velocity=velocity, tau=signals["tau"], duration=duration, dt=dt,
         method=method, rtol=tol.get("rtol"), atol=tol.get("atol"), source=source,
         wheel_torques=signals.get("wheel_torques"), wheel_voltages=signals.get("wheel_voltages"), duty=signals.get("duty"), steering=steering, steering_rates=signals.get("steering_rates"),
+        steering_commands=signals.get("steering_commands"),
         coordinates=coordinates, save_every=save_every, inputs=inputs, warnings=tuple(_tipping(robot)), controller=controller,
     )
 

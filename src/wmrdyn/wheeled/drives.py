@@ -53,7 +53,8 @@ class _Preset(WheeledRobot):
             return self
         positional = [getattr(self, name) for name in self._params[:-3]]
         wheel = {name: getattr(self, name) for name in self._params[-3:] + self._optional}
-        return type(self)(self.chassis, *positional, **wheel, gravity=self.gravity, actuators=self.actuators)
+        servo = {"servo": self.servo} if self.servo is not None else {}
+        return type(self)(self.chassis, *positional, **wheel, gravity=self.gravity, actuators=self.actuators, **servo)
 
 
 class DifferentialDrive(_Preset):
@@ -305,13 +306,16 @@ class CarLike(_Preset):
         The driven wheels' DC motors (one for all, or one per driven wheel in their order): the input is then
         ``wheel_voltages`` or ``duty`` (see :class:`~wmrdyn.WheeledRobot` and :mod:`wmrdyn.wheeled.motors`).
         Default None: wheel torques.
+    servo : SteeringServo or None
+        The steering servo of delta (:mod:`wmrdyn.wheeled.servo`): the input is then ``steering_commands``
+        [rad], the commanded delta, instead of ``steering_rates``. Default None.
     """
 
     _params = ("wheel_radius", "wheelbase", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
     _wheel_names = ("rear_left", "rear_right", "front_left", "front_right")
     _field_names = {**_WHEEL_FIELDS, "position": ("wheelbase", "half_track")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, wheelbase, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY, actuators=None):
+    def __init__(self, chassis: RigidBody, wheel_radius, wheelbase, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY, actuators=None, servo=None):
         R = _positive("wheel_radius", wheel_radius)
         L = _positive("wheelbase", wheelbase)
         t = _positive("half_track", half_track)
@@ -323,7 +327,7 @@ class CarLike(_Preset):
             SteerableWheel((L, t), 0.0, R, driven=False, **opts),
             SteerableWheel((L, -t), 0.0, R, driven=False, **opts),
         ]
-        super().__init__(chassis, wheels, linkage=AckermannSteering(L, t), ground=ground, cg_height=cg_height, gravity=gravity, actuators=actuators)
+        super().__init__(chassis, wheels, linkage=AckermannSteering(L, t), ground=ground, cg_height=cg_height, gravity=gravity, actuators=actuators, servo=servo)
 
 
 class SkidSteer(_Preset):

@@ -79,6 +79,7 @@ from .. import _validate as check
 from ..model.body import RigidBody
 from ._algebra import _GENERIC_STEERING, _RANK_TOL, _mtv, _mv, _rank, _Terms
 from .motors import check_actuators
+from .servo import check_servo
 from .slip_dynamics import GRAVITY, check_ground, normal_loads
 from .steering import IndependentSteering
 from .wheels import CastorWheel, FixedWheel, SteerableWheel, SwedishWheel, _no_slip, _rolling
@@ -124,9 +125,13 @@ class WheeledRobot:
         wheel, or one per driven wheel in their order. With motors the robot's input is
         ``wheel_voltages`` [V] (or ``duty`` in [-1, 1], the motors' ``input``) instead of
         ``wheel_torques``, each rotor's N^2 J_r adds to its wheel's spin inertia, and the trajectory
-        records the motors' currents, torques and powers. Fixed layouts on ideal rolling and every
-        layout on a tyre law take them; steering or castors on ideal rolling do not yet
-        (``NotImplementedError``). None (the default): the wheel torques are the input.
+        records the motors' currents, torques and powers. Every layout takes them, on ideal rolling and
+        on a tyre law. None (the default): the wheel torques are the input.
+    servo : SteeringServo, sequence of SteeringServo or None
+        The steering servos (:mod:`wmrdyn.wheeled.servo`), one for every steering state or one per
+        steering state: the input is then ``steering_commands`` [rad], the commanded steering states,
+        which each state follows with a first-order lag and a rate limit, instead of ``steering_rates``.
+        None (the default): the steering rates are the input.
 
     Attributes
     ----------
@@ -146,6 +151,8 @@ class WheeledRobot:
         As given.
     actuators : tuple of DCMotor or None
         One motor per driven wheel, or None.
+    servo : tuple of SteeringServo or None
+        One servo per steering state, or None.
     body : RigidBody
         The composite body: chassis plus the wheel masses at their centres (total mass, centroid,
         yaw inertia by the parallel-axis theorem, plus the wheels' yaw inertias); its D and n(xi).
@@ -161,7 +168,7 @@ class WheeledRobot:
         For a layout that cannot move: degree of mobility 0.
     """
 
-    def __init__(self, chassis: RigidBody, wheels: Sequence, *, linkage=None, ground=None, gravity=GRAVITY, cg_height=0.0, coupled=(), actuators=None):
+    def __init__(self, chassis: RigidBody, wheels: Sequence, *, linkage=None, ground=None, gravity=GRAVITY, cg_height=0.0, coupled=(), actuators=None, servo=None):
         if not isinstance(chassis, RigidBody):
             raise TypeError(f"chassis: expected a RigidBody, got {type(chassis).__name__}")
         wheels = tuple(wheels)
@@ -222,6 +229,7 @@ class WheeledRobot:
             for j, i in enumerate(self._driven):
                 spin[inertial.index(i)] += self.actuators[j].reflected_inertia
             set_(self, "_spin", spin)
+        set_(self, "servo", check_servo(self, servo))
         dm, ds = self._degrees()
         set_(self, "degree_of_mobility", dm)
         set_(self, "degree_of_steerability", ds)
@@ -238,12 +246,6 @@ class WheeledRobot:
         set_(self, "coupled", _coupled(self, coupled))
         if self.ground is not None:
             normal_loads(self)  # refuses, now rather than at the first run, a centroid the wheels cannot carry
-        elif self.actuators is not None and (self.steering_size or self.n_castors):
-            raise NotImplementedError(
-                "actuators: DC motors on a robot with steering or castors on ideal rolling are not implemented yet "
-                "(its wheel rates depend on the steering and castor angles inside the KKT solve); they drive fixed "
-                "layouts on ideal rolling and every layout on a tyre law (ground=)"
-            )
 
     def __setattr__(self, name, value):
         raise AttributeError(f"{type(self).__name__} is immutable: cannot set {name!r}")
@@ -316,7 +318,7 @@ class WheeledRobot:
         gives the same preset with the same arguments; a skid-steer its equivalent differential drive."""
         if self.ground is None:
             return self
-        return WheeledRobot(self.chassis, self.wheels, linkage=self.linkage, gravity=self.gravity, actuators=self.actuators)
+        return WheeledRobot(self.chassis, self.wheels, linkage=self.linkage, gravity=self.gravity, actuators=self.actuators, servo=self.servo)
 
     def _ground_repr(self) -> str:
         """``, ground=..., cg_height=...`` where the robot is on a tyre law (nothing on ideal rolling)."""
@@ -328,6 +330,9 @@ class WheeledRobot:
             motors_text = f", actuators={motors[0]!r}"
         else:
             motors_text = f", actuators=[{', '.join(map(repr, motors))}]"
+        servos = getattr(self, "servo", None)
+        if servos is not None:
+            motors_text += f", servo={servos[0]!r}" if all(q is servos[0] for q in servos) else f", servo=[{', '.join(map(repr, servos))}]"
         if ground is None:
             return motors_text
         text = motors_text + (f", ground={ground!r}" if not isinstance(ground, tuple) else f", ground=[{', '.join(map(repr, ground))}]")

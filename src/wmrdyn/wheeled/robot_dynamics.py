@@ -25,6 +25,8 @@ from ..engine.protocol import Dynamics, KernelCost
 from ._algebra import _mtv
 from .wheels import _rolling
 from .fixed_dynamics import fixed_dynamics
+from .motors import MOTOR_EXTRAS, MOTOR_PARAMETERS, motor_records, motor_stable_rates
+from .servo import INPUT as SERVO_INPUT, SERVO_PARAMETERS, servo_stable_step, servo_steering_rates
 from .slip_dynamics import slip_dynamics
 from .steered_dynamics import nothing_saved, state_observe
 
@@ -67,11 +69,15 @@ def robot_dynamics(robot, coordinates=None, *, batch=True, constraint_forces=Fal
     if len(robot.body.batch_shape) > 1:
         raise ValueError(f"model: expected chassis parameters of shape () or (N,), got batch shape {robot.body.batch_shape}")
 
-    motors = robot.actuators
+    motors, servos = robot.actuators, robot.servo
 
     def refuse(name, value):
-        if name in ("steering", "steering_rates"):
+        if servos is not None and name == "steering_rates":
+            return ValueError(f"{name}: this robot's steering is driven by its servo (servo=), whose input is {SERVO_INPUT} [rad]")
+        if name in ("steering", "steering_rates", SERVO_INPUT) and robot.steering_size == 0:
             return _no_steering(name, value)
+        if servos is None and name == SERVO_INPUT:
+            return ValueError(f"{name}: this robot has no steering servo (give servo=...); its steering input is steering_rates [rad/s]")
         if motors is not None and name in ("wheel_torques", "wheel_voltages", "duty"):
             return ValueError(f"{name}: this robot's wheels are driven by its DC motors (actuators=), whose input is "
                               f"{motors[0].input_name} ({'[V]' if motors[0].input == 'voltage' else 'in [-1, 1] of the supply'})")
@@ -101,6 +107,9 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         records = sd.specialized(layout).records
         n_records = 4 + robot.n_constraints + len(robot._steerable) + len(robot._inertial)
     except NotImplementedError:  # a linkage of the user's: the robot's own NumPy solve
+        if robot.actuators is not None:
+            raise NotImplementedError(f"actuators: DC motors on a steering linkage of the user's ({type(robot.linkage).__name__}) "
+                                      "on ideal rolling are not implemented") from None
         layout, params, compiled = (), np.zeros((N, 0)), False
         rate, aux_rate = _numpy_rate(robot), _numpy_aux_rate(robot)
         records, n_records = None, 0
@@ -116,14 +125,33 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         return np.concatenate(parts, axis=-1)
 
     record_lambda = (constraint_forces or not batch) and robot.n_constraints > 0
+    motors, servos = robot.actuators, robot.servo
+    command = "wheel_torques" if motors is None else motors[0].input_name
+    steer = "steering_rates" if servos is None else SERVO_INPUT
+    n_s, n_in = len(robot._steerable), robot.n_inputs
+    if compiled:
+        motor_at, servo_at = sd._actuator_bases(layout)
 
     def finish(t, samples, inputs, slopes, records=None):
         N_, K = samples.shape[:2]
-        w = np.broadcast_to(inputs["wheel_torques"], (N_, K, robot.n_inputs))
+        extra = {}
+        if motors is None:
+            w = np.broadcast_to(inputs["wheel_torques"], (N_, K, n_in))
+        else:  # the motors' torques at the samples, from the commands and the driven wheels' rates (the records')
+            rates_at = [4 + robot.n_constraints + n_s + robot._inertial.index(i) for i in robot._driven]
+            rec = motor_records(motors, params[:, motor_at : motor_at + MOTOR_PARAMETERS * n_in], inputs[command], records[:, :, rates_at])
+            w = rec["motor_torques"]
+            extra[command] = np.broadcast_to(inputs[command], (N_, K, n_in))
+            extra.update(rec)
         f = np.broadcast_to(inputs["tau"], (N_, K, 3))
-        s_dot = np.broadcast_to(inputs["steering_rates"], (N_, K, k)) if k else np.zeros((N_, K, 0))
-        s_ddot = np.broadcast_to(slopes["steering_rates"], (N_, K, k)) if k else None
-        extra = {"wheel_torques": w, "wheel_rates": np.empty((N_, K, robot.n_wheels))}
+        if servos is None:
+            s_dot = np.broadcast_to(inputs["steering_rates"], (N_, K, k)) if k else np.zeros((N_, K, 0))
+            s_ddot = np.broadcast_to(slopes["steering_rates"], (N_, K, k)) if k else None
+        else:  # the servos' rates at the samples
+            s_dot = servo_steering_rates(params[:, servo_at : servo_at + SERVO_PARAMETERS * k], inputs[SERVO_INPUT], samples[:, :, 6 : 6 + k])
+            s_ddot = None  # (the records hold what needs it)
+            extra[SERVO_INPUT] = np.broadcast_to(inputs[SERVO_INPUT], (N_, K, k))
+        extra.update({"wheel_torques": w, "wheel_rates": np.empty((N_, K, robot.n_wheels))})
         if records is not None:  # the layout's own records (sd.specialized): tau, T, lambda, steering torques
             applied, energy = records[:, :, 0:3], records[:, :, 3]
             if record_lambda:
@@ -168,9 +196,17 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
                     extra["steering_torques"][:, part] = np.swapaxes(robot._steering_torques(xi_dot, s, sdp, sddp), 0, 1)
         return {"tau": applied, "kinetic_energy": energy, "extra": extra}
 
-    n_s = len(robot._steerable)
     values = 10 + robot.n_inputs + robot.n_wheels + robot.n_constraints + 2 * k + 2 * n_s + nc
-    inputs = (("wheel_torques", robot.n_inputs), ("tau", 3)) + ((("steering_rates", k),) if k else ())
+    inputs = ((command, robot.n_inputs), ("tau", 3)) + (((steer, k),) if k else ())
+    actuator_extras = ()
+    options = {"cost": COST, "refuse": refuse}
+    if motors is not None:
+        actuator_extras += ((command, n_in),) + tuple((name, n_in) for name in MOTOR_EXTRAS)
+        options["stable_step"] = _motor_stable_step(robot, motors, N)
+    if servos is not None:
+        actuator_extras += ((SERVO_INPUT, k),)
+        options["stable_step"] = min(options.get("stable_step", np.inf), servo_stable_step(servos, N))
+    values += sum(size for _, size in actuator_extras)
     state = ("x", "y", "psi", "u", "v", "r") + tuple(f"s_{j}" for j in range(k)) + tuple(f"castor_{j}" for j in range(nc))
     return Dynamics(
         name="a wheeled robot with steering or castors",
@@ -190,7 +226,7 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         n_saved=0,
         saves_state=True,
         values_per_sample=values,
-        extras=(("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels))
+        extras=actuator_extras + (("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels))
         + ((("constraint_forces", robot.n_constraints),) if record_lambda else ())
         + ((("steering", k), ("steering_rates", k), ("steering_angles", n_s), ("steering_torques", n_s)) if k else ())
         + ((("castor_angles", nc),) if nc else ()),
@@ -198,8 +234,28 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         records=records,
         n_records=n_records,
         certified=("pose", "velocity") + (("steering",) if k else ()) + (("castor_angles",) if nc else ()),
-        options={"cost": COST, "refuse": refuse},
+        options=options,
     )
+
+
+def _motor_stable_step(robot, motors, N) -> float:
+    """The longest RK4 step [s] that follows the motors' fastest mode, at the straight-ahead steering
+    state (castors at 0): 2.78 / lambda, lambda the largest eigenvalue of M_r^-1 C with M_r = S^T D_w S and
+    C = sum_j c_j (H S)_j^T (H S)_j over the driven wheels (as for fixed layouts), c_j the motor's damping of
+    its wheel's spin (:attr:`~wmrdyn.wheeled.motors.DCMotor.damping`), for the robot of the batch with the
+    shortest step."""
+    s0 = np.zeros(robot.steering_size)
+    S = robot.mobility_matrix(s0 if robot.steering_size else None)
+    H = robot.wheel_rate_matrix(s0 if robot.steering_size else None)
+    c = motor_stable_rates(motors, N)
+    HS = (H @ S)[list(robot._driven)]
+    D = np.broadcast_to(robot.inertia_matrix(s0 if robot.steering_size else None), (N, 3, 3))
+    M = S.T @ D @ S
+    C = np.einsum("nj,ja,jb->nab", c, HS, HS)
+    with np.errstate(all="ignore"):
+        lam = np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, C))), axis=-1)
+    worst = float(np.max(lam)) if lam.size else 0.0
+    return 2.78 / worst if worst > 0 else float("inf")
 
 
 def _numpy_rate(robot):

@@ -42,7 +42,7 @@ order), or one per group of wheels geared together (``coupled=``: a skid-steer's
 Layout Z: Z[0] n_in, Z[1] k, Z[2] n_g, Z[3] 1 with load transfer (h > 0), Z[4] the spin states, Z[5]
 linkage (0 independent, 1 Ackermann), Z[6] ns steerable wheels, Z[7] 1 with DC motors (``actuators=``), then four per ground wheel
 j: Z[8 + 4 j] its steering column (or -1), Z[9 + 4 j] its spin's wheel-torque index (or -1), Z[10 + 4 j]
-1 for a Swedish wheel, Z[11 + 4 j] its spin state.
+1 for a Swedish wheel, Z[11 + 4 j] its spin state; last, Z[8 + 4 n_g] 1 with steering servos (``servo=``).
 
 Parameters P, one row per robot: P[0..3] m, D_02, D_12, D_22 of the composite body; P[4], P[5] the
 Ackermann wheelbase and half track (0 otherwise); P[6 + i] I_yaw of steerable wheel i; then
@@ -53,6 +53,9 @@ their tyre laws share one compiled kernel (a new law compiles nothing). With DC 
 :data:`~wmrdyn.wheeled.motors.MOTOR_PARAMETERS` entries per driven wheel, the input's first n_in entries
 are the motors' commands (volts or duties), and each driven spin's torque is the motor's at that spin's
 rate (:func:`~wmrdyn.wheeled.motors.motor_torque`); the rotors' N^2 J_r are in the spin inertias I_j.
+With steering servos P ends with :data:`~wmrdyn.wheeled.servo.SERVO_PARAMETERS` entries per steering
+state, the steering inputs are the commanded steering states, and s_dot, s_ddot are the servos'
+(:func:`~wmrdyn.wheeled.servo.servo_rate`).
 """
 
 from __future__ import annotations
@@ -61,7 +64,8 @@ import numpy as np
 
 from .. import _validate as check
 from ..engine.protocol import Dynamics, KernelCost, register_jitable, selector
-from .steered_dynamics import _beta, _solve3, generated_source, nothing_saved, state_observe
+from .steered_dynamics import _beta, _solve3, generated_source, nothing_saved, state_observe, _steering_lines
+from .servo import INPUT as SERVO_INPUT, SERVO_PARAMETERS, servo_parameters, servo_stable_step, servo_steering_rates
 from .steering import AckermannSteering, IndependentSteering
 from .motors import MOTOR_EXTRAS, MOTOR_PARAMETERS, motor_parameters, motor_records, motor_stable_rates
 from .tyres import N_TYRE_PARAMETERS, TyreLaw, contact_velocity, slip, tyre_forces
@@ -121,6 +125,7 @@ def layout(robot) -> tuple[int, ...]:
         driven = [ground[q] for q in groups[spin[j]] if ground[q] in robot._driven]  # the group's motor
         torque = robot._driven.index(driven[0]) if driven else -1
         Z += [col, torque, int(robot.wheels[i].kind == "swedish"), spin[j]]
+    Z.append(int(robot.servo is not None))
     return tuple(int(z) for z in Z)
 
 
@@ -248,9 +253,10 @@ def parameters(robot) -> np.ndarray:
     laws = [_law(robot, j).parameters().reshape(-1, N_TYRE_PARAMETERS) for j in range(len(ground))]  # (1 or N, 9) each
     N = max([m.size, Fz.shape[0]] + [law.shape[0] for law in laws])
     ns = len(robot._steerable)
-    motors = robot.actuators
+    motors, servos = robot.actuators, robot.servo
     width = 6 + ns + WHEEL_PARAMETERS * len(ground)
-    P = np.zeros((N, width + (0 if motors is None else MOTOR_PARAMETERS * len(motors))))
+    n_motor = 0 if motors is None else MOTOR_PARAMETERS * len(motors)
+    P = np.zeros((N, width + n_motor + (0 if servos is None else SERVO_PARAMETERS * len(servos))))
     P[:, 0], P[:, 1], P[:, 2], P[:, 3] = m, -m * yb, m * xb, IB
     link = robot.linkage
     if isinstance(link, AckermannSteering):
@@ -267,7 +273,9 @@ def parameters(robot) -> np.ndarray:
         P[:, base + 7 + N_TYRE_PARAMETERS : base + 9 + N_TYRE_PARAMETERS] = robot.cg_height * transfer[j]
         P[:, base + _KIND] = _law(robot, j).kind
     if motors is not None:
-        P[:, width:] = motor_parameters(motors, N)
+        P[:, width : width + n_motor] = motor_parameters(motors, N)
+    if servos is not None:
+        P[:, width + n_motor :] = servo_parameters(servos, N)
     return np.ascontiguousarray(P)
 
 
@@ -330,8 +338,8 @@ def specialized(Z: tuple):
 
 def specialized_source(Z: tuple) -> str:
     """The Python source of :func:`specialized`'s module."""
-    imports = ("from wmrdyn.wheeled.slip_dynamics import body_solve, contact\nfrom wmrdyn.wheeled.steered_dynamics import _beta\n"
-               "from wmrdyn.wheeled.motors import motor_torque")
+    imports = ("from wmrdyn.wheeled.slip_dynamics import body_solve, contact\nfrom wmrdyn.wheeled.steered_dynamics import _beta, _beta_at\n"
+               "from wmrdyn.wheeled.motors import motor_torque\nfrom wmrdyn.wheeled.servo import servo_rate")
     return generated_source("wmrdyn.wheeled.slip_dynamics.specialized", Z, imports, _lines)
 
 
@@ -380,11 +388,13 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
         "    f1 = t1 - vr * (m * vu + d02 * vr)",
         "    f2 = t2 - vr * (d12 * vu - d02 * vv)",
     ]
+    motors = 6 + ns + WHEEL_PARAMETERS * n_g
+    servos = motors + MOTOR_PARAMETERS * n_in * Z[7] if Z[8 + 4 * n_g] else None
+    L += _steering_lines(Z, n_in, k, kind, ns, servos)
     for i in range(ns):  # the steering reaction: -sum_i I_yaw,i beta_ddot_i about z
-        L += [f"    cb{i}, sb{i}, bd{i}, bdd{i} = _beta(Z, P, y, u, du, {i}, sd, cd)", f"    f2 = f2 - P[{6 + i}] * bdd{i}"]
+        L.append(f"    f2 = f2 - P[{6 + i}] * bdd{i}")
     L.append("    a0, a1, a2 = body_solve(P, f0, f1, f2)")
     torques = {}  # the wheel torque of each driven spin state: the input, or its motor's at the spin's rate
-    motors = 6 + ns + WHEEL_PARAMETERS * n_g
     for g, members in enumerate(_members(Z)):
         torque = Z[9 + 4 * members[0]]
         if torque < 0:
@@ -402,7 +412,7 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
             drag = " + ".join(f"P[{b + 4}] * Fx{j}" for j, b in zip(members, blocks))
             inertia = " + ".join(f"P[{b + 5}]" for b in blocks)
             spins.append(f"({w} - ({drag})) / ({inertia})")
-        steer = [f"u[{n_in + 3 + q}] + z" for q in range(k)]
+        steer = [f"u[{n_in + 3 + q}] + z" if servos is None else f"sr{q}" for q in range(k)]
         out = ["c * vu - s * vv", "s * vu + c * vv", "vr", "a0", "a1", "a2"] + steer + spins
         return L + ["    return (" + ", ".join(out) + ",)"]
     # T = 1/2 xi^T D xi + 1/2 sum I_j omega_j^2 + sum_i I_yaw,i (r beta_dot_i + 1/2 beta_dot_i^2)
@@ -500,8 +510,9 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
                 omega[:, g] = vx / robot._rate_scale[i]
         return np.concatenate([eta, xi, s0, omega], axis=-1)
 
-    motors = robot.actuators
+    motors, servos = robot.actuators, robot.servo
     command = "wheel_torques" if motors is None else motors[0].input_name
+    steer = "steering_rates" if servos is None else SERVO_INPUT
     # the spin state of each driven wheel (its motor turns it)
     driven_spin = [of_wheel[ground.index(i)] for i in robot._driven]
 
@@ -511,7 +522,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         if motors is None:
             w = np.broadcast_to(inputs["wheel_torques"], (N_, K, n_in))
         else:
-            rec = motor_records(motors, params[:, params.shape[1] - MOTOR_PARAMETERS * n_in :], inputs[command], samples[:, :, [6 + k + g for g in driven_spin]])
+            rec = motor_records(motors, params[:, 6 + ns + WHEEL_PARAMETERS * n_g : 6 + ns + WHEEL_PARAMETERS * n_g + MOTOR_PARAMETERS * n_in], inputs[command], samples[:, :, [6 + k + g for g in driven_spin]])
             w = rec["motor_torques"]
             extra[command] = np.broadcast_to(inputs[command], (N_, K, n_in))
             extra.update(rec)
@@ -529,7 +540,12 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         })
         if k:
             extra["steering"] = np.ascontiguousarray(samples[:, :, 6 : 6 + k])
-            extra["steering_rates"] = np.broadcast_to(inputs["steering_rates"], (N_, K, k))
+            if servos is None:
+                extra["steering_rates"] = np.broadcast_to(inputs["steering_rates"], (N_, K, k))
+            else:  # the servos' rates at the samples
+                at = params.shape[1] - SERVO_PARAMETERS * k
+                extra["steering_rates"] = servo_steering_rates(params[:, at:], inputs[SERVO_INPUT], samples[:, :, 6 : 6 + k])
+                extra[SERVO_INPUT] = np.broadcast_to(inputs[SERVO_INPUT], (N_, K, k))
             extra["steering_angles"] = robot.steering_angles(extra["steering"])
             extra["steering_torques"] = records[:, :, 4 + 6 * n_g : 4 + 6 * n_g + ns]
         return {"tau": records[:, :, 0:3], "kinetic_energy": records[:, :, 3], "extra": extra}
@@ -545,7 +561,10 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         step = min(step, 2.78 / worst) if worst > 0 else step
     if k:
         extras += (("steering", k), ("steering_rates", k), ("steering_angles", ns), ("steering_torques", ns))
-    inputs = ((command, n_in), ("tau", 3)) + ((("steering_rates", k),) if k else ())
+    if servos is not None:
+        extras += ((SERVO_INPUT, k),)
+        step = min(step, servo_stable_step(servos, params.shape[0]))
+    inputs = ((command, n_in), ("tau", 3)) + (((steer, k),) if k else ())
     names = ("x", "y", "psi", "u", "v", "r") + tuple(f"s_{j}" for j in range(k)) + tuple(f"omega_{g}" for g in range(n_s))
     return Dynamics(
         name="a wheeled robot on a tyre law",
@@ -562,7 +581,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         finish=finish,
         n_saved=0,
         saves_state=True,
-        values_per_sample=11 + n_in + 7 * n_g + 2 * k + 2 * ns + (0 if motors is None else 7 * n_in),
+        values_per_sample=11 + n_in + 7 * n_g + 2 * k + 2 * ns + (0 if motors is None else 7 * n_in) + (0 if servos is None else k),
         extras=extras,
         records=module.records,
         n_records=5 + 6 * n_g + ns,

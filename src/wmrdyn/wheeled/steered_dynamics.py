@@ -35,6 +35,8 @@ Layout Z (Python ints), with n_h inertial wheels (every wheel but the castors) a
     Z[8 + n_h + j]          the wheel-torque index of inertial wheel j, or -1 (not driven)
     Z[8 + 2 n_h + r]        the steering column turning row r of A, or -1
     Z[8 + 2 n_h + n_c + k]  the index of kept row k among the rows of A
+    Z[8 + 2 n_h + n_c + n_r]      1 with DC motors (``actuators=``), else 0
+    Z[9 + 2 n_h + n_c + n_r]      1 with steering servos (``servo=``), else 0
 
 Parameters P, one row per robot (``parameters``; geometry repeated on every row):
 
@@ -46,6 +48,16 @@ Parameters P, one row per robot (``parameters``; geometry repeated on every row)
                               roller angle, else 0)
     then 4 per row of A:      X, Y, cos alpha, sin alpha of its wheel
     then 4 per castor:        X, Y, alpha, offset d
+    then, with motors, :data:`~wmrdyn.wheeled.motors.MOTOR_PARAMETERS` per driven wheel, and with servos
+    :data:`~wmrdyn.wheeled.servo.SERVO_PARAMETERS` per steering state
+
+With DC motors the first n_in inputs are the motors' commands (volts or duties) and each driven wheel's
+torque is its motor's at the wheel's rate phi_dot = h . xi, which on ideal rolling the body velocity and
+the steering angle set (:func:`~wmrdyn.wheeled.motors.motor_torque`); the rotors' N^2 J_r are in the spin
+inertias. With servos the steering inputs are the commanded steering states, and s_dot, s_ddot come from
+:func:`~wmrdyn.wheeled.servo.servo_rate` instead of the inputs. Only the specialized ``rate`` (the one
+the engine runs) and :func:`aux_rate` know motors and servos; the generic :func:`rate` takes the wheel
+torques and steering rates as inputs.
 
 The steering angles enter as cos and sin (theta = alpha + beta by the angle-sum formulas); for the
 Ackermann linkage cos beta = X_v / sqrt(Q), sin beta = Y_v / sqrt(Q) from one sin and cos of delta.
@@ -57,6 +69,8 @@ import numpy as np
 
 from ..engine.protocol import register_jitable
 from ._algebra import _GENERIC_STEERING, _rank
+from .motors import MOTOR_PARAMETERS, motor_parameters
+from .servo import SERVO_PARAMETERS, servo_parameters, servo_rate
 from .steering import AckermannSteering, IndependentSteering
 
 __all__ = ["layout", "parameters", "rate", "aux_rate", "kept_rows", "specialized", "specialized_source"]
@@ -111,7 +125,8 @@ def layout(robot) -> tuple[int, ...]:
     torque = [driven.index(i) if i in driven else -1 for i in inertial]
     row_col = [steerable.index(i) if i in steerable else -1 for i in robot._constrained]
     head = [robot.n_inputs, robot.steering_size, robot.n_castors, len(inertial), len(keep), kind, len(steerable), robot.n_constraints]
-    return tuple(int(z) for z in head + col + torque + row_col + list(keep))
+    actuators = [int(robot.actuators is not None), int(robot.servo is not None)]
+    return tuple(int(z) for z in head + col + torque + row_col + list(keep) + actuators)
 
 
 def parameters(robot) -> np.ndarray:
@@ -131,32 +146,59 @@ def parameters(robot) -> np.ndarray:
     link = robot.linkage
     shared = [link.wheelbase, link.half_track] if isinstance(link, AckermannSteering) else [0.0, 0.0]
     shared += [float(v) for v in robot._yaw]
-    for i in robot._inertial:
-        w = robot.wheels[i]
+    for j, i in enumerate(robot._inertial):
         a, g = robot._alpha[i], robot._alpha[i] + robot._rate_offset[i]
-        shared += [robot._X[i], robot._Y[i], np.cos(g), np.sin(g), 1.0 / robot._rate_scale[i], w.spin_inertia, np.cos(a), np.sin(a)]
+        # the spin inertia with the rotor's N^2 J_r where a motor drives the wheel (robot._spin)
+        shared += [robot._X[i], robot._Y[i], np.cos(g), np.sin(g), 1.0 / robot._rate_scale[i], robot._spin[j], np.cos(a), np.sin(a)]
     for i in robot._constrained:
         a = robot._alpha[i]
         shared += [robot._X[i], robot._Y[i], np.cos(a), np.sin(a)]
     for i in robot._castors:
         shared += [robot._X[i], robot._Y[i], robot._alpha[i], robot.wheels[i].offset]
-    P = np.empty((N, 4 + len(shared)))
+    extra = []
+    if robot.actuators is not None:
+        extra.append(motor_parameters(robot.actuators, N))
+    if robot.servo is not None:
+        extra.append(servo_parameters(robot.servo, N))
+    N = max([N] + [e.shape[0] for e in extra])
+    P = np.empty((N, 4 + len(shared) + sum(e.shape[1] for e in extra)))
     for j, c in enumerate(cols):
         P[:, j] = c
-    P[:, 4:] = np.asarray(shared, dtype=float)
+    P[:, 4 : 4 + len(shared)] = np.asarray(shared, dtype=float)
+    at = 4 + len(shared)
+    for e in extra:
+        P[:, at : at + e.shape[1]] = e
+        at += e.shape[1]
     return np.ascontiguousarray(P)
 
 
 @register_jitable
+def _actuator_bases(Z):
+    """Where the motors' and the servos' parameters start in P, for the layout Z."""
+    n_in, nc, n_h, n_r, ns, n_c = Z[0], Z[2], Z[3], Z[4], Z[6], Z[7]
+    motors = 6 + ns + 8 * n_h + 4 * n_c + 4 * nc
+    return motors, motors + MOTOR_PARAMETERS * n_in * Z[8 + 2 * n_h + n_c + n_r]
+
+
+@register_jitable
 def _beta(Z, P, y, u, du, col, sd, cd):
-    """(cos beta, sin beta, beta_dot, beta_ddot) of steering column ``col``; sd, cd = sin, cos of the
-    Ackermann state delta (unused for independent steering)."""
+    """(cos beta, sin beta, beta_dot, beta_ddot) of steering column ``col``, the steering rates and
+    accelerations the inputs u and du; sd, cd = sin, cos of the Ackermann state delta (unused for
+    independent steering)."""
     n_in = Z[0]
+    if Z[5] == 1:
+        return _beta_at(Z, P, y, u[n_in + 3], du[n_in + 3], col, sd, cd)
+    return _beta_at(Z, P, y, u[n_in + 3 + col], du[n_in + 3 + col], col, sd, cd)
+
+
+@register_jitable
+def _beta_at(Z, P, y, dd, ddd, col, sd, cd):
+    """(cos beta, sin beta, beta_dot, beta_ddot) of steering column ``col`` whose steering state (delta
+    for Ackermann, s_col for independent steering) moves at rate ``dd`` and acceleration ``ddd``."""
     if Z[5] == 1:
         # Ackermann: beta = atan2(L sin d, L cos d -+ t sin d), left (col 0) with -, right with +
         sg = 2.0 * col - 1.0
         L, t = P[4], P[5]
-        dd, ddd = u[n_in + 3], du[n_in + 3]
         Yv = L * sd
         Xv = L * cd + sg * t * sd
         iQ = 1.0 / (Xv * Xv + Yv * Yv)
@@ -167,7 +209,7 @@ def _beta(Z, P, y, u, du, col, sd, cd):
         return Xv * irq, Yv * irq, J * dd, J * ddd + Hs * dd * dd
     # independent: beta = s
     b = y[6 + col]
-    return np.cos(b), np.sin(b), u[n_in + 3 + col], du[n_in + 3 + col]
+    return np.cos(b), np.sin(b), dd, ddd
 
 
 @register_jitable
@@ -325,7 +367,11 @@ def aux_rate(Z, P, y, u, du, c, s, i):
     """y_dot[i], i >= 6: the steering rate s_dot for a steering state, the castor's own rate for a castor."""
     n_in, k, n_h, ns, n_c = Z[0], Z[1], Z[3], Z[6], Z[7]
     if i < 6 + k:
-        return u[n_in + 3 + (i - 6)] + 0.0 * y[0]
+        q = i - 6
+        if Z[9 + 2 * n_h + n_c + Z[4]] == 1:  # a servo: s_dot = clip((c - s) / T, -r_max, r_max)
+            b = _actuator_bases(Z)[1] + SERVO_PARAMETERS * q
+            return servo_rate(P, b, u[n_in + 3 + q], du[n_in + 3 + q], y[i])[0]
+        return u[n_in + 3 + q] + 0.0 * y[0]
     j = i - 6 - k
     base = 6 + ns + 8 * n_h + 4 * n_c + 4 * j
     X, Y, al, d = P[base], P[base + 1], P[base + 2], P[base + 3]
@@ -358,7 +404,8 @@ def specialized(Z: tuple):
 def specialized_source(Z: tuple) -> str:
     """The Python source of :func:`specialized`'s module for the layout ``Z``: its ``rate`` and its
     ``records`` (see :func:`specialized`)."""
-    return generated_source("wmrdyn.wheeled.steered_dynamics.specialized", Z, "from wmrdyn.wheeled.steered_dynamics import _beta, _solve3", _solve_lines)
+    imports = "from wmrdyn.wheeled.steered_dynamics import _beta, _beta_at, _solve3\nfrom wmrdyn.wheeled.motors import motor_torque\nfrom wmrdyn.wheeled.servo import servo_rate"
+    return generated_source("wmrdyn.wheeled.steered_dynamics.specialized", Z, imports, _solve_lines)
 
 
 def generated_source(who: str, Z: tuple, imports: str, lines) -> str:
@@ -405,8 +452,8 @@ def _solve_lines(Z: tuple, *, records: bool) -> list[str]:
         "    z = 0.0 * y[0]",
         "    sd, cd = np.sin(y[6]), np.cos(y[6])" if kind == 1 else "    sd, cd = z, z + 1.0",
     ]
-    for b in range(ns):
-        L.append(f"    cb{b}, sb{b}, bd{b}, bdd{b} = _beta(Z, P, y, u, du, {b}, sd, cd)")
+    L += _steering_lines(Z, n_in, k, kind, ns, _actuator_bases(Z)[1] if Z[9 + 2 * n_h + n_c + n_r] else None)
+    motors = _actuator_bases(Z)[0] if Z[8 + 2 * n_h + n_c + n_r] else None
     L += [
         "    m, d02, d12, d22 = P[0], P[1], P[2], P[3]",
         "    D00 = m + z", "    D11 = m + z", "    D01 = z", "    D02 = d02 + z", "    D12 = d12 + z", "    D22 = d22 + z",
@@ -432,7 +479,11 @@ def _solve_lines(Z: tuple, *, records: bool) -> list[str]:
         if records:  # the wheel's rate phi_dot = h . xi
             L.append(f"    phi{j} = h0 * vu + h1 * vv + h2 * vr")
         if torque[j] >= 0:
-            L += [f"    w = u[{torque[j]}]", "    f0 = f0 + h0 * w", "    f1 = f1 + h1 * w", "    f2 = f2 + h2 * w"]
+            if motors is None:
+                L.append(f"    w = u[{torque[j]}]")
+            else:  # the motor's torque at the wheel's rate h . xi (ideal rolling)
+                L.append(f"    w, i_, V_ = motor_torque(P, {motors + MOTOR_PARAMETERS * torque[j]}, u[{torque[j]}], h0 * vu + h1 * vv + h2 * vr)")
+            L += ["    f0 = f0 + h0 * w", "    f1 = f1 + h1 * w", "    f2 = f2 + h2 * w"]
             if records:
                 L += ["    t0 = t0 + h0 * w", "    t1 = t1 + h1 * w", "    t2 = t2 + h2 * w"]
         if b >= 0:
@@ -498,6 +549,19 @@ def _solve_lines(Z: tuple, *, records: bool) -> list[str]:
     if not records:
         return L + ["    return (x_dot, y_dot, vr, a0 + q00 * mu0 + q10 * mu1, a1 + q01 * mu0 + q11 * mu1, a2 + q02 * mu0 + q12 * mu1)"]
     return L + _multiplier_lines(n_c, kept) + _record_tail(ns, n_c, n_r, n_h, "a2 + q02 * mu0 + q12 * mu1")
+
+
+def _steering_lines(Z: tuple, n_in: int, k: int, kind: int, ns: int, servos) -> list[str]:
+    """The lines that give each steering column's (cos beta, sin beta, beta_dot, beta_ddot) as cb{b}, sb{b},
+    bd{b}, bdd{b}: from the inputs (s_dot, s_ddot), or with servos (their parameters from P[servos]) from
+    each state's servo, s_dot and s_ddot as sr{q}, sa{q}."""
+    if servos is None:
+        return [f"    cb{b}, sb{b}, bd{b}, bdd{b} = _beta(Z, P, y, u, du, {b}, sd, cd)" for b in range(ns)]
+    L = [f"    sr{q}, sa{q} = servo_rate(P, {servos + SERVO_PARAMETERS * q}, u[{n_in + 3 + q}], du[{n_in + 3 + q}], y[{6 + q}])" for q in range(k)]
+    for b in range(ns):
+        q = 0 if kind == 1 else b
+        L.append(f"    cb{b}, sb{b}, bd{b}, bdd{b} = _beta_at(Z, P, y, sr{q}, sa{q}, {b}, sd, cd)")
+    return L
 
 
 def _multiplier_lines(n_c: int, kept: tuple) -> list[str]:
