@@ -121,9 +121,8 @@ def motor_rate(Z, P, y, u, du, c, s):
     commands (volts or duties) and the external force; q = G w + S^T tau with w_j = the motor's torque at its
     wheel's rate phi_dot = (H S)_j . z (:func:`~wmrdyn.wheeled.motors.motor_torque`)."""
     n, nw = Z[0], Z[1]
-    m, xb, yb = P[0], P[1], P[2]
     z0, z1, z2 = y[3], y[4], y[5]
-    # q = S^T tau + sum_j G_j w_j(omega_j)
+    # q = S^T tau + sum_j G_j w_j(omega_j), then the rate of that q
     t0, t1, t2 = u[n], u[n + 1], u[n + 2]
     q0 = P[15] * t0 + P[18] * t1 + P[21] * t2
     q1 = P[16] * t0 + P[19] * t1 + P[22] * t2
@@ -136,24 +135,7 @@ def motor_rate(Z, P, y, u, du, c, s):
         q0 = q0 + P[_G + j] * w
         q1 = q1 + P[_G + n + j] * w
         q2 = q2 + P[_G + 2 * n + j] * w
-    uu = P[15] * z0 + P[16] * z1 + P[17] * z2
-    v = P[18] * z0 + P[19] * z1 + P[20] * z2
-    r = P[21] * z0 + P[22] * z1 + P[23] * z2
-    mr = m * r
-    n0 = -mr * (v + xb * r)
-    n1 = mr * (uu - yb * r)
-    n2 = mr * (xb * uu + yb * v)
-    b0 = q0 - (P[15] * n0 + P[18] * n1 + P[21] * n2)
-    b1 = q1 - (P[16] * n0 + P[19] * n1 + P[22] * n2)
-    b2 = q2 - (P[17] * n0 + P[20] * n1 + P[23] * n2)
-    return (
-        c * uu - s * v,
-        s * uu + c * v,
-        r,
-        P[3] * b0 + P[4] * b1 + P[5] * b2,
-        P[4] * b0 + P[6] * b1 + P[7] * b2,
-        P[5] * b0 + P[7] * b1 + P[8] * b2,
-    )
+    return reduced_rate(Z, P, y, (q0, q1, q2), du, c, s)
 
 
 @register_jitable
