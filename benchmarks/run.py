@@ -34,6 +34,7 @@ sys.path.insert(0, str(ROOT / "tests"))  # the MuJoCo and Pinocchio reference mo
 
 import numpy as np  # noqa: E402
 
+import closed_loop_laws  # noqa: E402  (benchmarks/closed_loop_laws.py: the PD laws, importable so that their kernels are cached)
 import compare  # noqa: E402  (benchmarks/compare.py: the workloads, and the run against the engine before issue 9)
 import peers  # noqa: E402
 import skid_steer  # noqa: E402  (benchmarks/skid_steer.py: the skid-steer against MuJoCo's contacts)
@@ -426,17 +427,10 @@ def carlike_report(size, single, batch, results, mj_step):
 
 # -- closed loops: a controller compiled into the kernel ------------------------------------------
 
-GAINS = 1.0 + np.arange(SIZES["full"]["robots"]) / SIZES["full"]["robots"]  # per-robot speed gains, 1 .. 2
-
-
-def pd_controller(t, pose, velocity):
-    """tau = (2 (1 - u), -v, 0.5 (0.3 - psi) - 0.2 r): drive at 1 m/s without side slip, heading 0.3 rad."""
-    return np.array([2.0 * (1.0 - velocity[0]), -velocity[1], 0.5 * (0.3 - pose[2]) - 0.2 * velocity[2]])
-
-
-def pd_controller_per_robot(t, pose, velocity, i):
-    """The PD law with robot i's own speed gain GAINS[i]."""
-    return np.array([GAINS[i] * (1.0 - velocity[0]), -velocity[1], 0.5 * (0.3 - pose[2]) - 0.2 * velocity[2]])
+GAINS = closed_loop_laws.GAINS
+pd_controller = closed_loop_laws.pd_controller
+pd_controller_per_robot = closed_loop_laws.pd_controller_per_robot
+assert closed_loop_laws.ROBOTS == SIZES["full"]["robots"]
 
 
 def speed_closed_loop(size, threads_all):
@@ -452,10 +446,10 @@ def speed_closed_loop(size, threads_all):
     results["gap"] = None
     if not HAVE_NUMBA:
         return rows, batch, results
-    sec, compiled = timed(one(numba.njit(pd_controller), "numba"), R)
+    sec, compiled = timed(one(closed_loop_laws.pd_controller_compiled, "numba"), R)
     rows.append(("wmrdyn.simulate, tau the same function under numba.njit (compiled into the kernel)", 1, steps / sec))
     results["gap"] = max(float(np.max(np.abs(getattr(compiled, n) - getattr(python, n)))) for n in ("pose", "velocity", "tau"))
-    controller = numba.njit(pd_controller_per_robot)
+    controller = closed_loop_laws.pd_controller_per_robot_compiled
     fleet = wmrdyn.RigidBody(np.full(N, float(BODY.mass)), float(BODY.inertia), BODY.centroid)  # N robots, one per gain
     work = N * batch_steps
     for save_every, label in ((1, "full trajectory"), (0, "final state only")):
@@ -476,7 +470,7 @@ def closed_loop_report(size, rows, batch, results):
         "RK4 at dt = 1e-3 s: as a plain Python function through `wmrdyn.simulate` (which runs it on the NumPy path,",
         "once per RK4 stage), and as the same function under `numba.njit` through `wmrdyn.simulate(...,",
         "backend=\"numba\")`, where it is compiled into the kernel (a closed loop; the warm-up call excludes the",
-        "compile, which such kernels pay once per process). The batch rows run a per-robot-gain controller",
+        "compile, or the load from the disk cache: the laws live in `benchmarks/closed_loop_laws.py`). The batch rows run a per-robot-gain controller",
         "f(t, pose, velocity, i) (robot i's speed gain 1 + i / 1000) through `simulate_batch`. Target: compiled >= 100x",
         "the Python callable.",
         "",

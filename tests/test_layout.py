@@ -13,6 +13,7 @@ MODEL_CLASSES = {"RigidBody", "SpatialRigidBody", "WheeledRobot", "DifferentialD
 # which subpackage may import which: io on top, then identification and control, wheeled, model, and the engine at
 # the bottom (a top-level module named here is a layer of its own)
 ALLOWED = {
+    "envs": {"envs", "engine", "wheeled", "model", ""},
     "io": {"io", "identification", "control", "engine", "wheeled", "model", "symbolic", ""},
     "identification": {"identification", "engine", "wheeled", "model", ""},
     "control": {"control", "engine", "wheeled", "model", "symbolic", ""},

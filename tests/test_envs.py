@@ -1,0 +1,203 @@
+"""The Gymnasium environments (wmrdyn.envs): Gymnasium's checker passes on each single environment, the
+vector environment equals N single environments step for step, autoreset is NEXT_STEP, seeding and
+randomization follow the documented convention, each baseline reaches its goal, and ``import wmrdyn``
+loads no Gymnasium. Everything runs on the NumPy twin (the same numbers as the kernels) except one slow
+test of the compiled path."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+gymnasium = pytest.importorskip("gymnasium")
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+import wmrdyn.envs as E  # noqa: E402
+
+IDS = sorted(E.ENV_IDS)
+
+
+def single(env_id, **kwargs):
+    return gymnasium.make(env_id, backend="numpy", **kwargs)
+
+
+def vector(env_id, n, **kwargs):
+    return gymnasium.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", backend="numpy", **kwargs)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_checker_passes(env_id):
+    env = single(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+    assert isinstance(env.unwrapped, E.WheeledEnv)
+    task = env.unwrapped.task
+    assert env.observation_space.shape == (len(task.observation_names),)
+    assert env.action_space.shape == (len(task.action_names),)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_vector_env_is_native_and_has_the_single_spaces(env_id):
+    venv = vector(env_id, 3)
+    assert isinstance(venv, E.WheeledVectorEnv) and venv.num_envs == 3
+    env = single(env_id)
+    assert venv.single_observation_space == env.observation_space
+    assert venv.single_action_space == env.action_space
+    assert venv.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.NEXT_STEP
+
+
+def _drive(step, reset, n_envs, n_steps, seed, actions):
+    """Observations, rewards, terminations, truncations and successes of n_steps, with NEXT_STEP resets."""
+    out = []
+    obs, info = reset(seed)
+    out.append((obs, None, None, None, info["randomization"]))
+    for k in range(n_steps):
+        obs, reward, term, trunc, info = step(actions[k])
+        out.append((obs, reward, term, trunc, info.get("randomization")))
+    return out
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_vector_equals_single_environments_step_for_step(env_id):
+    """Environment i of a vector seeded s is a single environment seeded s + i: observations, rewards,
+    terminations, truncations and the drawn parameters, through an autoreset (a short episode limit)."""
+    n, steps, seed = 3, 14, 11
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (steps, n, 2))
+    venv = vector(env_id, n)
+    venv.unwrapped.task.max_steps = 5  # an autoreset inside the run
+    obs, info = venv.reset(seed=seed)
+    got = [obs]
+    rewards, terms, truncs, draws = [], [], [], [info["randomization"]]
+    for k in range(steps):
+        obs, reward, term, trunc, info = venv.step(actions[k])
+        got.append(obs), rewards.append(reward), terms.append(term), truncs.append(trunc)
+        draws.append(info.get("randomization"))
+    for i in range(n):
+        env = single(env_id).unwrapped
+        env.task.max_steps = 5
+        obs, info = env.reset(seed=seed + i)
+        np.testing.assert_allclose(got[0][i], obs, rtol=0, atol=1e-12)
+        for name, value in info["randomization"].items():
+            assert draws[0][name][i] == value
+        ended = False
+        for k in range(steps):
+            if ended:  # NEXT_STEP: this step resets the environment, as reset() would
+                obs, info = env.reset()
+                reward, term, trunc = 0.0, False, False
+                for name, value in info["randomization"].items():
+                    assert draws[k + 1][f"_{name}"][i] and draws[k + 1][name][i] == value
+            else:
+                obs, reward, term, trunc, _ = env.step(actions[k, i])
+            np.testing.assert_allclose(got[k + 1][i], obs, rtol=0, atol=1e-12)
+            assert abs(rewards[k][i] - reward) <= 1e-12
+            assert (terms[k][i], truncs[k][i]) == (term, trunc)
+            ended = term or trunc
+    assert any(t.any() for t in truncs), "the run should cross an autoreset"
+
+
+def test_autoreset_is_next_step():
+    venv = vector("wmrdyn/SkidTurn-v0", 2)
+    venv.unwrapped.task.max_steps = 3
+    first, _ = venv.reset(seed=5)
+    zero = np.zeros((2, 2))
+    for _ in range(2):
+        _, _, term, trunc, _ = venv.step(zero)
+        assert not (term | trunc).any()
+    obs, reward, term, trunc, info = venv.step(zero)
+    assert trunc.all() and not term.any()
+    obs, reward, term, trunc, info = venv.step(np.ones((2, 2)))  # the reset step: its action is ignored
+    assert not (term | trunc).any() and (reward == 0).all()
+    assert info["_randomization"].all()
+    # the first observation of the next episode: the environments' generators went on from the seed
+    env = single("wmrdyn/SkidTurn-v0").unwrapped
+    env.reset(seed=5)
+    again, _ = env.reset()
+    np.testing.assert_array_equal(obs[0], again)
+    assert not np.array_equal(obs, first)
+
+
+def test_reset_with_a_seed_is_reproducible():
+    venv = vector("wmrdyn/PathTracking-v0", 4)
+    a, info_a = venv.reset(seed=3)
+    venv.step(np.zeros((4, 2)))
+    b, info_b = venv.reset(seed=3)
+    np.testing.assert_array_equal(a, b)
+    for name in info_a["randomization"]:
+        np.testing.assert_array_equal(info_a["randomization"][name], info_b["randomization"][name])
+    c, _ = venv.reset(seed=4)
+    np.testing.assert_array_equal(c[:3], a[1:])  # environment i seeded s + i
+
+
+def test_randomization_is_drawn_per_environment_and_reported():
+    ranges = {"friction": (0.2, 0.3), "mass": 21.0}
+    venv = vector("wmrdyn/SkidTurn-v0", 8, randomize=ranges)
+    _, info = venv.reset(seed=0)
+    drawn = info["randomization"]
+    assert set(drawn) >= {"friction", "mass", "inertia"}
+    assert np.all((0.2 <= drawn["friction"]) & (drawn["friction"] <= 0.3)) and len(set(drawn["friction"])) == 8
+    assert np.all(drawn["mass"] == 21.0)
+    model = venv.unwrapped.batch.model()  # one parameter row per environment
+    np.testing.assert_array_equal(model.chassis.mass, drawn["mass"])
+    env = single("wmrdyn/SkidTurn-v0", randomize={"friction": lambda rng: 0.25})
+    _, info = env.reset(seed=1)
+    assert info["randomization"]["friction"] == 0.25
+    with pytest.raises(ValueError, match="randomize: unknown parameter 'mu'"):
+        single("wmrdyn/SkidTurn-v0", randomize={"mu": (0.1, 0.2)})
+
+
+def test_friction_changes_the_skid_turn():
+    """Slip matters: the same torques turn a skid-steer on ice further than on a dry floor."""
+    turned = []
+    for mu in (0.2, 0.5):
+        env = single("wmrdyn/SkidTurn-v0", randomize={"friction": mu}).unwrapped
+        env.reset(seed=2)
+        for _ in range(10):
+            obs, *_ = env.step(np.array([-0.5, 0.5]))
+        turned.append(obs[6])  # r [rad/s]
+        assert np.any(obs[9:] != 0)  # the wheels slip
+    assert turned[0] > turned[1] + 0.1
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_the_baseline_succeeds(env_id):
+    venv = vector(env_id, 4)
+    policy = E.baseline(env_id)
+    obs, _ = venv.reset(seed=100)
+    done, success = np.zeros(4, bool), np.zeros(4, bool)
+    for _ in range(venv.unwrapped.task.max_steps):
+        obs, _, term, trunc, info = venv.step(policy(obs))
+        policy.reset(term | trunc)
+        success |= info["is_success"] & ~done
+        done |= term | trunc
+        if done.all():
+            break
+    assert success.all(), f"{env_id}: the baseline reached the goal in {success.sum()} of 4 episodes"
+
+
+def test_import_wmrdyn_loads_no_gymnasium():
+    code = "import sys, wmrdyn; wmrdyn.simulate_batch; print('gymnasium' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
+
+
+def test_bad_arguments_are_named():
+    with pytest.raises(ValueError, match="backend"):
+        E.GoToPoseEnv(backend="cuda")
+    with pytest.raises(ValueError, match="num_envs"):
+        E.GoToPoseVectorEnv(0)
+    with pytest.raises(ValueError, match="seed"):
+        E.GoToPoseVectorEnv(2, backend="numpy").reset(seed=[1, 2, 3])
+
+
+@pytest.mark.slow
+def test_compiled_path_equals_the_twin():
+    """The one compiled run: the vector environment on the kernels gives the twin's numbers."""
+    out = []
+    for backend in ("numba", "numpy"):
+        venv = E.GoToPoseVectorEnv(3, backend=backend)
+        obs, _ = venv.reset(seed=0)
+        for k in range(5):
+            obs, *_ = venv.step(np.full((3, 2), 0.5))
+        out.append(obs)
+    np.testing.assert_allclose(out[0], out[1], rtol=0, atol=1e-12)
