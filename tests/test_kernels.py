@@ -291,13 +291,12 @@ import sys, warnings
 import numpy as np
 import numba, wmrdyn
 warnings.simplefilter("ignore")
-body = wmrdyn.RigidBody(10.0, 0.5, (0.05, 0.0))
-car = wmrdyn.CarLike(body, 0.06, 0.5, 0.2, ground=wmrdyn.MagicFormula(10.0, 1.9, 1.0, 0.97), cg_height=0.1, wheel_mass=0.5,
-                     wheel_spin_inertia=2e-3)
-v = np.column_stack([np.linspace(0.2, 2.0, 40), np.zeros(40), np.zeros(40)])
-run = wmrdyn.simulate_batch(car, duration=0.3, dt=1e-3, velocity=v, wheel_torques=[0.3, 0.2], steering_rates=[0.4], method="ros2",
-                            backend="numba", progress=False)
-np.save(sys.argv[1], np.concatenate([run.pose.ravel(), run.velocity.ravel(), run.extra["normal_loads"].ravel()]))
+body = wmrdyn.RigidBody(10.0, 0.5, (0.0, 0.0))
+drive = wmrdyn.DifferentialDrive(body, 0.06, 0.2, ground=wmrdyn.MagicFormula(10.0, 1.9, 1.0, 0.97), wheel_mass=0.5, wheel_spin_inertia=2e-3)
+v = np.column_stack([np.linspace(0.2, 2.0, 40), np.zeros(40), np.linspace(-1.0, 1.0, 40)])
+run = wmrdyn.simulate_batch(drive, duration=0.3, dt=1e-3, velocity=v, wheel_torques=[0.3, -0.2], method="ros2", backend="numba",
+                            progress=False)
+np.save(sys.argv[1], np.concatenate([run.pose.ravel(), run.velocity.ravel(), run.extra["slip_angles"].ravel()]))
 print(int(numba.config.OPT))
 """
 
@@ -306,8 +305,10 @@ print(int(numba.config.OPT))
 @pytest.mark.parametrize("level", ["3"])
 def test_the_kernels_at_numbas_default_optimization_level_give_the_suites_numbers_to_the_bit(level, tmp_path):
     # the suite compiles at NUMBA_OPT=1 (tests/conftest.py); users' kernels are compiled at Numba's
-    # default 3. The same kernel (a car-like robot on a magic-formula law with load transfer, ROS2:
-    # the longest rate, its Jacobian, the LU) at both levels, in fresh processes, gives identical bits
+    # default 3. The same kernel (a differential drive on a magic-formula law under ROS2: the tyre
+    # arithmetic's atan, sin and sqrt, the Jacobian by forward differences, the pivoted LU) at both
+    # levels, in fresh processes, gives identical bits. Level 1's is test_ros2.py's kernel (the law's
+    # kind is a parameter), already in the suite's kernel folder: only level 3's compiles here
     import os
     import subprocess
     import sys
