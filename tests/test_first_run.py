@@ -138,11 +138,17 @@ wmrdyn.simulate_batch(robot, duration=0.1, dt=1e-3, wheel_torques=np.array([[[0.
 def test_is_compiled_answers_true_where_numbas_cache_cannot_be_read():
     from wmrdyn.engine._compile import is_compiled
 
-    class Opaque:
+    class Opaque:  # a dispatcher of another Numba, whose typing API differs
         def typeof_pyval(self, value):
             raise RuntimeError("another Numba")
 
-    assert is_compiled(Opaque(), (1,)) is True
+    class Kernel:  # what kernel.compiled gives: a dispatcher and the arguments of one call
+        dispatcher = Opaque()
+
+        def arguments(self, args):
+            return (0, 1) + tuple(args)
+
+    assert is_compiled(Kernel(), (1,)) is True
 
 
 _COUNT = """
