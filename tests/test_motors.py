@@ -260,3 +260,69 @@ def test_compiled_equals_the_numpy_twin(ground):
     np.testing.assert_allclose(b.velocity, a.velocity, rtol=1e-12, atol=1e-12)
     for name in ("motor_currents", "motor_torques", "electrical_power"):
         np.testing.assert_allclose(b.extra[name], a.extra[name], rtol=1e-12, atol=1e-12)
+
+
+# -- controllers that drive the motors ----------------------------------------------------------------
+
+
+def _driven_pair(**options):
+    """A differential drive with motors and the same robot without them (the torques' reference)."""
+    motor = _motor(viscous_friction=2e-5, coulomb_friction=1e-3, friction_speed=0.5, **options)
+    chassis = RigidBody(4.0, 0.08, (0.05, 0.0))
+    reflected = dict(WHEEL, wheel_spin_inertia=WHEEL["wheel_spin_inertia"] + 20.0**2 * 2e-6)  # + N^2 J_r: the same D_w
+    return DifferentialDrive(chassis, R_W, L_W, actuators=motor, **WHEEL), DifferentialDrive(chassis, R_W, L_W, **reflected), motor
+
+
+@pytest.mark.parametrize("input_kind", ["voltage", "duty"])
+def test_a_controller_on_motors_commands_the_voltage_that_gives_its_wheel_torques(input_kind):
+    # the law's command, put through the motor's own forward law (DCMotor.evaluate) at the wheel's rolling
+    # rate, gives the torque the same law asks of the robot without motors: the inverse is exact
+    from wmrdyn.control import Tracking, VelocityPID
+    from wmrdyn.control.references import Circle
+
+    with_motors, bare, motor = _driven_pair(input=input_kind)
+    rng = np.random.default_rng(5)
+    B = np.asarray(bare.input_matrix())
+    for make in (lambda m: VelocityPID(m, (0.4, 0.0, 0.3), kp=[2.0, 0.0, 0.4], ki=[0.0, 0.0, 0.0]),
+                 lambda m: Tracking(m, Circle((0.0, 1.0), 1.0, 0.3))):  # fmt: skip
+        law, reference = make(with_motors), make(bare)
+        assert law.input_name == ("wheel_voltages" if input_kind == "voltage" else "duty") and reference.input_name == "wheel_torques"
+        exact = 0
+        for _ in range(40):
+            pose = rng.uniform(-0.3, 0.3, 3)
+            xi = np.array([rng.uniform(-0.3, 0.3), 0.0, rng.uniform(-1.0, 1.0)])
+            t = rng.uniform(0.0, 5.0)
+            command, torque = law(t, pose, xi), reference(t, pose, xi)
+            w, i, V = motor.evaluate(command, B.T @ xi)
+            if np.all(np.abs(V) < 12.0):  # within the supply the inverse is exact
+                np.testing.assert_allclose(w, torque, rtol=1e-12, atol=1e-12)
+                exact += 1
+            else:  # past it, the command is the supply's: the motor gives less than the law asks
+                clipped = np.abs(V) == 12.0
+                assert np.all(np.abs(w[clipped]) < np.abs(torque[clipped]))
+        assert exact >= 10
+
+
+def test_a_velocity_pid_on_motors_holds_its_speed_and_the_supply_caps_it():
+    from wmrdyn.control import VelocityPID
+
+    with_motors, _, motor = _driven_pair()
+    # a proportional law alone reaches the speed: the motor's inverse takes the back EMF and the friction
+    # out of the loop, and nothing else resists a robot on ideal rolling
+    ctrl = VelocityPID(with_motors, (0.3, 0.0, 0.0), kp=[8.0, 0.0, 1.0])
+    run = wmrdyn.simulate(with_motors, duration=5.0, dt=1e-3, wheel_voltages=ctrl, backend="numpy", progress=False)
+    assert abs(run.velocity[-1, 0] - 0.3) < 1e-3 < abs(run.velocity[1000, 0] - 0.3) and abs(run.velocity[-1, 2]) < 1e-3
+    # asked for more than the no-load speed R_w V_s / (k_e N), the law saturates at the supply
+    fast = VelocityPID(with_motors, (2.0, 0.0, 0.0), kp=[8.0, 0.0, 1.0])
+    run = wmrdyn.simulate(with_motors, duration=1.0, dt=1e-3, wheel_voltages=fast, backend="numpy", progress=False)
+    assert np.max(np.abs(run.extra["motor_voltages"])) == pytest.approx(12.0, abs=1e-12)
+    assert run.velocity[-1, 0] < R_W * 12.0 / (0.03 * 20.0)
+
+
+def test_a_controller_refuses_a_batch_of_motors_naming_it():
+    from wmrdyn.control import VelocityPID
+
+    motors = DCMotor(np.array([0.025, 0.03]), 1.5, 12.0, gear_ratio=20.0)
+    robot = DifferentialDrive(RigidBody(np.array([4.0, 5.0]), 0.08, (0.05, 0.0)), R_W, L_W, actuators=motors, **WHEEL)
+    with pytest.raises(ValueError, match="model: a controller"):
+        VelocityPID(robot, (0.3, 0.0, 0.0))

@@ -51,7 +51,7 @@ from ..wheeled.robot import WheeledRobot
 from . import laws
 from .references import Reference
 
-__all__ = ["ComputedTorque", "Tracking", "VelocityPID", "model_terms", "ideal_rolling"]
+__all__ = ["ComputedTorque", "Tracking", "VelocityPID", "model_terms", "motor_terms", "ideal_rolling"]
 
 
 def ideal_rolling(model):
@@ -115,12 +115,29 @@ def model_terms(model) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     probe = np.array([0.3, -0.7, 1.1])
     if not np.allclose(np.einsum("j,ijk,k->i", probe, Q, probe), n(probe), rtol=1e-12, atol=1e-12):
         raise ValueError("model: its velocity terms n(xi) are not a quadratic form in xi (steered wheels?); a controller takes fixed wheels")
-    if hasattr(model, "input_matrix"):  # a wheeled robot: its wheel torques
+    if hasattr(model, "input_matrix"):  # a wheeled robot: its wheel torques, or its motors' commands
         S = np.asarray(model.mobility_matrix(), dtype=float)
         B = np.asarray(model.input_matrix(), dtype=float)
         K = np.linalg.pinv(S.T @ B) @ S.T
-        return D, Q, K, "wheel_torques"
+        motors = getattr(model, "actuators", None)
+        return D, Q, K, motors[0].input_name if motors else "wheel_torques"
     return D, Q, np.eye(3), "tau"
+
+
+def motor_terms(model):
+    """What a law needs to drive the DC motors of ``model`` (one robot): None where it has none, else
+    (B^T (n_in, 3), the motors' parameters (n_in, 11)). B^T xi are the driven wheels' rates on ideal
+    rolling (B the input matrix: the wheels' power w . omega is xi . B w), at which the law inverts each
+    motor's torque into its command (:mod:`wmrdyn.control.laws`)."""
+    motors = getattr(model, "actuators", None)
+    if not motors:
+        return None
+    from ..wheeled.motors import MOTOR_PARAMETERS
+
+    params = [np.asarray(m.parameters(), dtype=float).reshape(-1, MOTOR_PARAMETERS) for m in motors]
+    if any(p.shape[0] != 1 for p in params):
+        raise ValueError("model: a controller drives the motors of one robot, got a batch of motors: give each robot its own controller")
+    return np.asarray(model.input_matrix(), dtype=float).T, np.concatenate(params)
 
 
 def _gains(name: str, value, size: int) -> np.ndarray:
@@ -211,12 +228,14 @@ class _Controller:
         object.__setattr__(self, "design_model", ideal_rolling(self.model))
 
     def _terms(self, model):
+        """The model's terms packed for the law's row (:func:`wmrdyn.control.laws.pack_terms`): D_w, Q, K
+        and, on a robot with DC motors, what turns the wheel torques into the motors' commands."""
         D, Q, K, name = model_terms(model)
         if K.shape[0] not in (2, 3, 4):
             raise ValueError(f"model: a controller drives 2, 3 or 4 inputs, the model has {K.shape[0]}")
         object.__setattr__(self, "input_name", name)
         object.__setattr__(self, "size", K.shape[0])
-        return D, Q, K
+        return laws.pack_terms(D, Q, K, motor_terms(model))
 
     def _set_law(self, law, *parts):
         row = np.concatenate([np.asarray(x, dtype=float).reshape(-1) for x in parts])
@@ -276,11 +295,11 @@ class ComputedTorque(_FollowsPath, _Controller):
             raise TypeError(f"reference: expected a Line, Circle, FigureEight or TableReference, got {check._show(self.reference)}")
         object.__setattr__(self, "kp", _gains("kp", self.kp, 3))
         object.__setattr__(self, "kd", _gains("kd", self.kd, 3))
-        D, Q, K = self._terms(self.design_model)
+        terms = self._terms(self.design_model)
         if isinstance(self.design_model, WheeledRobot) and np.asarray(self.design_model.mobility_matrix()).shape[-1] != 3:
             raise ValueError("model: computed torque on the pose needs every velocity admissible (mecanum, omni, a RigidBody); "
                              "for a differential drive use wmrdyn.control.Tracking")  # fmt: skip
-        self._set_law(laws.computed_torque, laws.pack_terms(D, Q, K), self.kp, self.kd, laws.pack_reference(self.reference))
+        self._set_law(laws.computed_torque, terms, self.kp, self.kd, laws.pack_reference(self.reference))
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -332,8 +351,8 @@ class Tracking(_FollowsPath, _Controller):
         if S.shape != (3, 2) or np.max(np.abs(S[1])) > 1e-12:
             raise ValueError("model: tracking needs the admissible velocities xi = (u, 0, r) of a differential drive "
                              f"(B on the axle), got a mobility matrix of shape {S.shape} with rows {np.round(S, 6).tolist()}")  # fmt: skip
-        D, Q, K = self._terms(self.design_model)
-        self._set_law(laws.tracking, laws.pack_terms(D, Q, K), self.k, [self.kv], laws.pack_reference(self.reference))
+        terms = self._terms(self.design_model)
+        self._set_law(laws.tracking, terms, self.k, [self.kv], laws.pack_reference(self.reference))
 
 
 def _nonnegative_gains(name: str, value, size: int) -> np.ndarray:
@@ -420,11 +439,11 @@ class VelocityPID(_Controller):
         object.__setattr__(self, "derivative_bandwidth", wf)
         if not isinstance(self.feedforward, (bool, np.bool_)):
             raise TypeError(f"feedforward: expected True or False, got {check._show(self.feedforward)}")
-        D, Q, K = self._terms(self.design_model)
+        terms = self._terms(self.design_model)
         xi_c = np.zeros(3) if xi_r is None else xi_r
         flags = [wf, float(self.feedforward), float(np.any(self.ki > 0)), float(np.any(self.kd > 0))]
         ref = laws.pack_reference(self.reference if xi_r is None else None)
-        self._set_law(laws.velocity_pid, laws.pack_terms(D, Q, K), self.kp, self.ki, self.kd, flags, xi_c, ref)
+        self._set_law(laws.velocity_pid, terms, self.kp, self.ki, self.kd, flags, xi_c, ref)
         z0 = np.zeros(self.n_states) if self.initial is None else check.finite("initial", self.initial)
         if z0.shape != (self.n_states,):
             raise ValueError(f"initial: expected the {self.n_states} states of the law, shape ({self.n_states},), got shape {z0.shape}")

@@ -16,9 +16,14 @@ they run as the same Python on floats.
 The row begins with the model's terms (:data:`TERMS` values), at fixed offsets:
 
     D_w (3 x 3, row-major) | Q (3 x 3 x 3) | n_out | K (4 x 3, its first n_out rows used)
+    | motors (0 or 1) | per output: its wheel's row of B^T (3), its motor's 11 parameters
 
-with f = D_w a + n(xi), n_i(xi) = xi^T Q_i xi, and the input K f (see
-:func:`wmrdyn.control.controllers.model_terms`). A reference motion (:mod:`wmrdyn.control.references`)
+with f = D_w a + n(xi), n_i(xi) = xi^T Q_i xi, and the wheel torques w = K f (see
+:func:`wmrdyn.control.controllers.model_terms`). On a robot with DC motors (``actuators=``) the law
+outputs each motor's command instead (volts, or a duty of the supply): the motor's inverse at the
+wheel's rolling rate omega = (B^T xi)_a, V = R i + k_e N omega with i = w / (eta N k_t) + tau_f(N omega)
+/ k_t, clipped to the supply (:func:`_command`; the forward law is
+:func:`wmrdyn.wheeled.motors.motor_torque`, whose current limit still applies). A reference motion (:mod:`wmrdyn.control.references`)
 is stored as ``kind, length, parameters...`` (``kind`` -1: none) and read by :func:`reference_at`.
 """
 
@@ -33,17 +38,24 @@ from .references import _heading, _point_scalar
 
 __all__ = ["TERMS", "computed_torque", "tracking", "velocity_pid", "reference_at", "pack_terms", "pack_reference"]
 
-_D, _Q, _NOUT, _K = 0, 9, 36, 37
-TERMS = 49
+_D, _Q, _NOUT, _K, _M = 0, 9, 36, 37, 49
+_MOTOR = 3 + 11  # per output: the wheel's row of B^T, the motor's parameters (wmrdyn.wheeled.motors)
+TERMS = _M + 1 + 4 * _MOTOR
 """The number of values of the model's terms at the start of every law's row."""
 
 
-def pack_terms(D, Q, K) -> np.ndarray:
-    """The model's terms as the first :data:`TERMS` values of a row: D_w (3, 3), Q (3, 3, 3), K (n_out, 3)."""
+def pack_terms(D, Q, K, motors=None) -> np.ndarray:
+    """The model's terms as the first :data:`TERMS` values of a row: D_w (3, 3), Q (3, 3, 3), K (n_out, 3),
+    and ``motors``: None, or (B^T (n_out, 3), the motors' parameters (n_out, 11)) of a robot with DC motors."""
     K = np.asarray(K, dtype=float)
     padded = np.zeros((4, 3))
     padded[: K.shape[0]] = K
-    return np.concatenate([np.asarray(D, dtype=float).reshape(9), np.asarray(Q, dtype=float).reshape(27), [float(K.shape[0])], padded.reshape(12)])
+    block = np.zeros((4, _MOTOR))
+    if motors is not None:
+        rows, params = (np.asarray(x, dtype=float) for x in motors)
+        block[: K.shape[0], :3], block[: K.shape[0], 3:] = rows, params
+    return np.concatenate([np.asarray(D, dtype=float).reshape(9), np.asarray(Q, dtype=float).reshape(27), [float(K.shape[0])], padded.reshape(12),
+                           [0.0 if motors is None else 1.0], block.reshape(-1)])  # fmt: skip
 
 
 def pack_reference(reference) -> np.ndarray:
@@ -80,12 +92,30 @@ def _force(C, a0, a1, a2, u, v, r):
 
 
 @register_jitable
-def _emit(C, f0, f1, f2, out):
-    """out[:n_out] = K f; returns n_out."""
+def _command(C, o, w, u, v, r):
+    """The command (volts, or a duty) under which the motor at C[o + 3:] gives the wheel torque w [N m] at
+    the wheel's rate omega = C[o:o + 3] . xi [rad/s] (the inverse of its law, without its current limit)."""
+    p = o + 3
+    wm = C[p + 6] * (C[o] * u + C[o + 1] * v + C[o + 2] * r)  # omega_m = N omega
+    tf = C[p + 8] * wm
+    if C[p + 9] != 0.0:
+        tf = tf + C[p + 9] * wm / math.sqrt(wm * wm + C[p + 10] * C[p + 10])
+    i = w / (C[p + 7] * C[p + 6] * C[p + 3]) + tf / C[p + 3]
+    V = min(max(C[p + 5] * i + C[p + 4] * wm, -C[p + 1]), C[p + 1])
+    return V / C[p]
+
+
+@register_jitable
+def _emit(C, f0, f1, f2, velocity, out):
+    """out[:n_out] = K f, the wheel torques, or on a robot with motors their commands; returns n_out."""
     n_out = int(C[_NOUT])
+    motors = C[_M] != 0.0
     for a in range(n_out):
         k = _K + 3 * a
-        out[a] = C[k] * f0 + C[k + 1] * f1 + C[k + 2] * f2
+        w = C[k] * f0 + C[k + 1] * f1 + C[k + 2] * f2
+        if motors:
+            w = _command(C, _M + 1 + _MOTOR * a, w, velocity[0], velocity[1], velocity[2])
+        out[a] = w
     return n_out
 
 
@@ -105,7 +135,7 @@ def computed_torque(t, pose, velocity, z, C, out):
     ap = ddpsi + C[g + 5] * (dpsi - r) + C[g + 2] * ep
     # xi_dot_d = J^T eta_ddot_d - J^T J_dot xi, J^T J_dot xi = r (-v, u, 0)
     f0, f1, f2 = _force(C, c * ax + s * ay + r * v, -s * ax + c * ay - r * u, ap, u, v, r)
-    _emit(C, f0, f1, f2, out)
+    _emit(C, f0, f1, f2, velocity, out)
 
 
 @register_jitable
@@ -132,7 +162,7 @@ def tracking(t, pose, velocity, z, C, out):
     dvc = dvr * c3 - vr * s3 * de3 + k1 * de1
     dwc = dwr + dvr * (k2 * e2 + k3 * s3) + vr * (k2 * de2 + k3 * c3 * de3)
     f0, f1, f2 = _force(C, dvc + kv * (vc - u), 0.0, dwc + kv * (wc - r), u, v, r)
-    _emit(C, f0, f1, f2, out)
+    _emit(C, f0, f1, f2, velocity, out)
 
 
 @register_jitable
@@ -163,7 +193,7 @@ def velocity_pid(t, pose, velocity, z, C, out):
     if C[g + 10] != 0.0:
         a0, a1, a2 = _force(C, dur, dvr, drr, u, v, r)
         f0, f1, f2 = f0 + a0, f1 + a1, f2 + a2
-    q = _emit(C, f0, f1, f2, out)
+    q = _emit(C, f0, f1, f2, velocity, out)
     if integral:
         out[q], out[q + 1], out[q + 2] = e0, e1, e2
         q += 3
