@@ -469,6 +469,20 @@ OPTIONS = [
 ]
 
 
+def _main_or_usage(args, capsys, option):
+    """``main(args)``: (exit code, stdout, stderr), or None after checking argparse's usage error (exit 2,
+    the usage, then one line naming ``option``, no traceback)."""
+    try:
+        code = main(args)
+    except SystemExit as exc:
+        _, err = capsys.readouterr()
+        no_leak(err)
+        assert exc.code == 2 and option in err.strip().splitlines()[-1], err
+        return None
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
 @pytest.mark.parametrize("option, value", [pytest.param(o, v, id=f"{o}={v!r}") for o, vs in OPTIONS for v in vs])
 def test_an_identify_option_mutant_fits_finite_or_is_refused_naming_it(tmp_path, capsys, log_rows, option, value):
     path = _write_log(tmp_path / "log.csv", COLUMNS, log_rows)
@@ -477,15 +491,10 @@ def test_an_identify_option_mutant_fits_finite_or_is_refused_naming_it(tmp_path,
         dd = tmp_path / "dd.toml"
         dd.write_text(template("differential-drive"), encoding="utf-8")
         args += ["--scenario", str(dd)]
-    try:
-        code = main(args)
-    except SystemExit as exc:  # argparse's usage error: the usage, then one line naming the option
-        code = exc.code
-        _, err = capsys.readouterr()
-        no_leak(err)
-        assert code == 2 and option in err.strip().splitlines()[-1], err
+    ran = _main_or_usage(args, capsys, option)
+    if ran is None:
         return
-    out, err = capsys.readouterr()
+    code, out, err = ran
     if code == 0:
         no_leak(err)
         assert all(line.startswith("wmrdyn identify: warning: ") for line in err.strip().splitlines()), err
@@ -518,15 +527,10 @@ def test_an_animate_option_mutant_writes_or_is_refused_naming_it(tmp_path, capsy
     monkeypatch.chdir(tmp_path)
     gif = tmp_path / "a.gif"
     args = ["animate", str(tiny), "-q"] + (["--out", str(gif)] if option != "--out" else []) + [option, value]
-    try:
-        code = main(args)
-    except SystemExit as exc:
-        code = exc.code
-        _, err = capsys.readouterr()
-        no_leak(err)
-        assert code == 2 and option in err.strip().splitlines()[-1], err
+    ran = _main_or_usage(args, capsys, option)
+    if ran is None:
         return
-    out, err = capsys.readouterr()
+    code, out, err = ran
     if code == 0:
         no_leak(err)
         assert err == "" and out == ""

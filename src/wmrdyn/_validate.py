@@ -210,6 +210,37 @@ def positive(name: str, value) -> np.ndarray:
     return arr
 
 
+def one_each(name: str, value, cls: type, count: int, per: str) -> tuple:
+    """``value`` as a tuple of ``count`` instances of ``cls``: one instance given for all, or a list or
+    tuple of one each (one motor per driven wheel, one servo per steering state). A TypeError or
+    ValueError names ``name`` (and the entry) otherwise.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name in messages.
+    value : object
+        The user's value (not None).
+    cls : type
+        What each entry must be.
+    count : int
+        How many entries.
+    per : str
+        What each entry stands for, for the message ("driven wheel").
+    """
+    if isinstance(value, cls):
+        return (value,) * count
+    if isinstance(value, (list, tuple)):
+        items = tuple(value)
+        if len(items) != count:
+            raise ValueError(f"{name}: expected one {cls.__name__} per {per} ({count}), got {len(items)}")
+        for j, item in enumerate(items):
+            if not isinstance(item, cls):
+                raise TypeError(f"{name}[{j}]: expected a {cls.__name__}, got {_show(item)}")
+        return items
+    raise TypeError(f"{name}: expected None, a {cls.__name__} or one per {per}, got {_show(value)}")
+
+
 def bounded(name: str, value, unit: str = "") -> np.ndarray:
     """``value`` as a finite float64 array whose entries are at most :data:`LARGEST` in magnitude.
 

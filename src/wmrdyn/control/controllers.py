@@ -47,6 +47,7 @@ import numpy as np
 
 from .. import _validate as check
 from ..model.body import RigidBody
+from ..wheeled.motors import MOTOR_PARAMETERS, motor_parameters
 from ..wheeled.robot import WheeledRobot
 from . import laws
 from .references import Reference
@@ -132,12 +133,9 @@ def motor_terms(model):
     motors = getattr(model, "actuators", None)
     if not motors:
         return None
-    from ..wheeled.motors import MOTOR_PARAMETERS
-
-    params = [np.asarray(m.parameters(), dtype=float).reshape(-1, MOTOR_PARAMETERS) for m in motors]
-    if any(p.shape[0] != 1 for p in params):
+    if any(np.size(m.parameters()) != MOTOR_PARAMETERS for m in motors):
         raise ValueError("model: a controller drives the motors of one robot, got a batch of motors: give each robot its own controller")
-    return np.asarray(model.input_matrix(), dtype=float).T, np.concatenate(params)
+    return np.asarray(model.input_matrix(), dtype=float).T, motor_parameters(motors, 1).reshape(len(motors), MOTOR_PARAMETERS)
 
 
 def _gains(name: str, value, size: int) -> np.ndarray:

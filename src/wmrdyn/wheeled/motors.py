@@ -299,17 +299,7 @@ def check_actuators(robot, actuators) -> tuple | None:
     if actuators is None:
         return None
     n = robot.n_inputs
-    if isinstance(actuators, DCMotor):
-        motors = (actuators,) * n
-    elif isinstance(actuators, (list, tuple)):
-        motors = tuple(actuators)
-        if len(motors) != n:
-            raise ValueError(f"actuators: expected one DCMotor per driven wheel ({n}), got {len(motors)}")
-        for j, m in enumerate(motors):
-            if not isinstance(m, DCMotor):
-                raise TypeError(f"actuators[{j}]: expected a DCMotor, got {check._show(m)}")
-    else:
-        raise TypeError(f"actuators: expected None, a DCMotor or one per driven wheel, got {check._show(actuators)}")
+    motors = check.one_each("actuators", actuators, DCMotor, n, "driven wheel")
     if n == 0:
         raise ValueError("actuators: the robot has no driven wheel to put a motor on")
     kinds = {m.input for m in motors}

@@ -138,17 +138,7 @@ def check_servo(robot, servo) -> tuple | None:
     if servo is None:
         return None
     k = robot.steering_size
-    if isinstance(servo, SteeringServo):
-        servos = (servo,) * k
-    elif isinstance(servo, (list, tuple)):
-        servos = tuple(servo)
-        if len(servos) != k:
-            raise ValueError(f"servo: expected one SteeringServo per steering state ({k}), got {len(servos)}")
-        for j, s in enumerate(servos):
-            if not isinstance(s, SteeringServo):
-                raise TypeError(f"servo[{j}]: expected a SteeringServo, got {check._show(s)}")
-    else:
-        raise TypeError(f"servo: expected None, a SteeringServo or one per steering state, got {check._show(servo)}")
+    servos = check.one_each("servo", servo, SteeringServo, k, "steering state")
     if k == 0:
         raise ValueError("servo: the robot has no steering state to put a servo on")
     if type(robot.linkage).__name__ not in ("IndependentSteering", "AckermannSteering"):
