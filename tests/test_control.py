@@ -267,7 +267,8 @@ def test_nlsys_names_its_signals_and_parameters():
     sysm = to_nlsys(robot, name="car")
     assert sysm.name == "car"
     assert sysm.state_labels == ["x", "y", "psi", "u", "v", "r", "s_0"]
-    assert sysm.input_labels == ["wheel_torques[0]", "wheel_torques[1]", "F_x", "F_y", "M_z", "steering_rates[0]"]
+    # the driven wheels by the robot's names; the Ackermann linkage's one steering state by its number
+    assert sysm.input_labels == ["wheel_torques[rear_left]", "wheel_torques[rear_right]", "F_x", "F_y", "M_z", "steering_rates[0]"]
     assert sysm.output_labels == sysm.state_labels
     assert sysm.params == {"m": 10.0, "I_cz": 0.5, "x_bc": 0.2, "y_bc": 0.05}
     assert to_nlsys(robot, outputs="pose_velocity").output_labels == ["x", "y", "psi", "u", "v", "r"]

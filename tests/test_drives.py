@@ -180,3 +180,30 @@ def test_presets_are_wheeled_robots_with_their_parameters():
     assert "CarLike(chassis=RigidBody(mass=5.0" in repr(car) and "wheelbase=0.5" in repr(car)
     with pytest.raises(AttributeError):
         car.wheelbase = 1.0
+
+
+# -- the names of a preset's signals ---------------------------------------------------------------------
+
+
+def test_the_presets_name_their_signals_and_states_by_their_wheels():
+    body = wmrdyn.RigidBody(10.0, 0.5, (0.05, 0.0))
+    dd = wmrdyn.DifferentialDrive(body, 0.05, 0.2).dynamics(batch=False)
+    assert dd.labels == {"wheel_torques": ("left", "right"), "wheel_rates": ("left", "right"), "constraint_forces": ("left", "right")}
+    assert dd.units["wheel_torques"] == "N m" and dd.units["constraint_forces"] == "N"
+    castor = wmrdyn.DifferentialDrive(body, 0.05, 0.2, castor=(0.15, 0.0)).dynamics(batch=False)
+    assert castor.state[6:] == ("castor",) and castor.labels["wheel_rates"] == ("left", "right", "castor")
+    two = wmrdyn.DifferentialDrive(body, 0.05, 0.2, castor=[(0.15, 0.0), (-0.15, 0.0)]).dynamics(batch=False)
+    assert two.state[6:] == ("castor_0", "castor_1") and two.labels["castor_angles"] == ("castor_0", "castor_1")
+    car = wmrdyn.CarLike(body, 0.08, 0.6, 0.22, wheel_spin_inertia=2.6e-3).dynamics(batch=False)
+    assert car.labels["wheel_torques"] == ("rear_left", "rear_right")
+    assert car.labels["steering_angles"] == ("front_left", "front_right")
+    assert "steering" not in car.labels and car.state[6:] == ("s_0",)  # the linkage's one state is no wheel's
+    steered = wmrdyn.WheeledRobot(body, [wmrdyn.SteerableWheel((0.3, 0.0), 0.0, 0.05, driven=True), wmrdyn.FixedWheel((0.0, 0.2), 0.0, 0.05),
+                                         wmrdyn.FixedWheel((0.0, -0.2), 0.0, 0.05)]).dynamics(batch=False)  # fmt: skip
+    assert steered.labels == {} and steered.state[6:] == ("s_0",)  # a robot of the user's: numbered
+    skid = wmrdyn.SkidSteer(body, 0.08, 0.2, 0.2, wheel_spin_inertia=1e-3, ground=wmrdyn.Coulomb(0.6)).dynamics(batch=False)
+    assert skid.labels["wheel_torques"] == ("left", "right")  # each drives one side's pair
+    assert skid.labels["slip_ratios"] == ("front_left", "front_right", "rear_left", "rear_right")
+    assert skid.state[6:] == ("omega_left", "omega_right")  # one spin per side: the pairs are geared together
+    assert skid.units["slip_ratios"] == "1" and skid.units["tyre_dissipation"] == "W"
+    assert wmrdyn.Omni3(body, 0.05, 0.2).dynamics(batch=False).labels == {}  # its wheels have no names

@@ -22,12 +22,12 @@ import wmrdyn
 from wmrdyn.identification import (
     Identification,
     IdentificationWarning,
-    _wheeled_equations,
     identify,
     inertial_parameters,
     multisine,
     regressor,
 )
+from wmrdyn.identification.regressor import _wheeled_equations
 from wmrdyn.io.cli import main
 
 BODY = wmrdyn.RigidBody(12.0, 0.4, (0.08, -0.03))
@@ -210,9 +210,30 @@ def test_the_residuals_match_the_noise_model_and_unmodelled_friction_shows(clean
     assert all(0.8 < f.misfit < 1.5 for f in noisy_fits)  # velocity noise explains the residuals
     # viscous friction the model lacks: the log's tau is what the motors gave, 0.5 N s/m more than acted
     rubbing = dataclasses.replace(clean, tau=clean.tau + 0.5 * clean.velocity * [1.0, 1.0, 0.0])
-    with pytest.warns(IdentificationWarning, match=r"the F_[xy] residuals are .* times as large .* friction"):
+    with pytest.warns(IdentificationWarning, match=r"the F_[xy] residuals are .* times as large .* as the noise estimated .* friction"):
         fit = identify(with_noise(rubbing, np.random.default_rng(8)))
-    assert fit.misfit > 2
+    assert fit.misfit > 2 and fit.misfit_basis == "noise"
+    assert all(f.misfit_basis == "noise" for f in noisy_fits)  # the floor moves nothing where there is noise
+
+
+def test_a_noise_free_log_is_held_to_its_forces_not_to_its_rounding(clean):
+    # the log's "noise" is the integrator's and the rounding's (1e-7 on the velocity): its residuals, the
+    # filters' own error, would be 1.6 times it (rms), and 1e8 times on a table input's kinks; against
+    # 0.1 % of the forces they are nothing
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdentificationWarning)
+        fit = identify(clean)
+    assert fit.misfit_basis == "resolution" and fit.misfit < 1e-3
+    assert "times 0.1% of the force's rms, in " in fit.summary()
+
+
+@pytest.mark.parametrize("friction", [0.5, 0.01])
+def test_a_noise_free_log_still_shows_a_model_error(clean, friction):
+    # viscous friction the model lacks, down to residuals of 0.2 % of the forces
+    rubbing = dataclasses.replace(clean, tau=clean.tau + friction * clean.velocity * [1.0, 1.0, 0.0])
+    with pytest.warns(IdentificationWarning, match=r"the F_[xy] residuals are .* times as large \(rms\) as 0.1% of the force's rms, .* friction"):
+        fit = identify(rubbing)
+    assert fit.misfit > 2 and fit.misfit_basis == "resolution"
 
 
 def test_a_poorly_excited_parameter_is_flagged():
@@ -284,12 +305,13 @@ def test_a_mecanum_platform_gives_the_spin_inertia_without_help():
 
 
 @pytest.mark.filterwarnings("ignore::wmrdyn.identification.IdentificationWarning")  # noise-free: the filters' own error
-def test_a_wheeled_csv_of_wheel_torques(dd_log, tmp_path):
+@pytest.mark.parametrize("torques", ["wheel_torques_0,wheel_torques_1", "wheel_torques_left,wheel_torques_right"])  # numbered, or named by the wheels
+def test_a_wheeled_csv_of_wheel_torques(dd_log, tmp_path, torques):
     dd, log = dd_log
     path = tmp_path / "dd.csv"
     w = log.extra["wheel_torques"]
     np.savetxt(path, np.column_stack([log.t, log.velocity[:, 0], log.velocity[:, 2], w]), delimiter=",",
-               header="t,u,r,wheel_torques_0,wheel_torques_1", comments="", fmt="%.17g")  # fmt: skip
+               header=f"t,u,r,{torques}", comments="", fmt="%.17g")  # fmt: skip
     fit = identify(path, robot=dd, mass=float(dd.body.mass))
     ref = identify(log, robot=dd, mass=float(dd.body.mass))
     np.testing.assert_allclose(fit.theta, ref.theta, rtol=1e-9)
@@ -476,6 +498,26 @@ def test_cli_a_wheeled_log_with_its_scenario(dd_log, tmp_path, capsys):
     assert "I_s (each wheel)  = 0.0040002" in out and "m                 = 11.2 +- 0 kg  (given)" in out
     assert main(["identify", str(tmp_path / "dd.csv")]) == 2
     assert "a wheeled robot's log: give --scenario FILE.toml" in capsys.readouterr().err
+
+
+def test_the_docs_command_line_sequence_runs_from_nothing_and_prints_what_the_docs_show(tmp_path, monkeypatch, capsys):
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "identification.md").read_text(encoding="utf-8")
+    block = re.search(r"```sh\n(wmrdyn scenario --robot differential-drive .*?)```", doc, flags=re.S).group(1)
+    shown = re.search(r"be weighed\. It prints\n\n```text\n(.*?)```", doc, flags=re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    lines = [line.split("#")[0].split() for line in block.strip().splitlines()]
+    assert [words[:2] for words in lines] == [["wmrdyn", "scenario"], ["wmrdyn", "simulate"], ["wmrdyn", "identify"]]
+    for words in lines:
+        args, target = (words[1 : words.index(">")], words[words.index(">") + 1]) if ">" in words else (words[1:], None)
+        assert main(args) == 0, args
+        out, err = capsys.readouterr()
+        assert "warning" not in err, err  # a noise-free log: nothing to warn of
+        if target is not None:
+            Path(target).write_text(out)
+    assert out == shown
 
 
 def test_cli_help_and_no_traceback(tmp_path):

@@ -114,3 +114,48 @@ def test_the_engine_names_no_model_class(name):
 def test_the_reference_models_are_not_installed():
     assert not (PACKAGE / "peers.py").exists()
     assert (Path(__file__).parent / "peers.py").exists()
+
+
+@pytest.mark.parametrize("name", sorted(n for n in MODULES if _layer(n) in ("control", "identification", "io", "envs")))
+def test_the_layers_above_ask_a_models_description_not_its_class(name):
+    """control, identification, io and envs take what they need from the model's description
+    (``Dynamics.chassis``, ``.mobility``, ``.state_kinds``, the inputs' names): no isinstance on a model class,
+    so that a model of the user's passes where it states what is needed."""
+    asked = set()
+    for node in ast.walk(ast.parse(MODULES[name].read_text())):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in ("isinstance", "issubclass") and len(node.args) == 2:
+            asked |= {n.id for n in ast.walk(node.args[1]) if isinstance(n, ast.Name)} | {n.attr for n in ast.walk(node.args[1]) if isinstance(n, ast.Attribute)}
+    assert not asked & MODEL_CLASSES, f"{name} asks isinstance(..., {sorted(asked & MODEL_CLASSES)})"
+
+
+def test_the_subpackages_load_on_first_access_and_import_wmrdyn_stays_light():
+    import subprocess
+    import sys
+
+    code = """
+import importlib.util, sys, wmrdyn
+heavy = ('numpy', 'sympy', 'numba', 'gymnasium', 'wmrdyn.control', 'wmrdyn.io', 'wmrdyn.identification', 'wmrdyn.symbolic')
+assert not [m for m in heavy if m in sys.modules], [m for m in heavy if m in sys.modules]
+names = set(dir(wmrdyn))
+assert {'control', 'engine', 'envs', 'identification', 'io', 'model', 'symbolic', 'wheeled', 'simulate'} <= names, names
+assert 'numpy' not in sys.modules  # dir() imports nothing
+assert wmrdyn.control.Tracking.__module__ == 'wmrdyn.control.controllers'
+assert wmrdyn.identification.identify is wmrdyn.identify
+assert callable(wmrdyn.symbolic.newton_euler) and 'sympy' in sys.modules
+assert wmrdyn.io.scenario.parse_scenario.__module__ == 'wmrdyn.io.scenario'  # a subpackage's modules load likewise
+assert 'scenario' in dir(wmrdyn.io) and 'protocol' in dir(wmrdyn.engine)
+assert wmrdyn.engine.protocol.Dynamics is wmrdyn.engine.simulate.Dynamics
+if importlib.util.find_spec('gymnasium') is not None:
+    assert 'wmrdyn/GoToPose-v0' in wmrdyn.envs.ENV_IDS
+for missing in ('contrl', 'io.scenari'):
+    owner, _, name = ('wmrdyn.' + missing).rpartition('.')
+    try:
+        getattr(sys.modules[owner], name)
+    except AttributeError as exc:
+        assert repr(name) in str(exc), exc
+    else:
+        raise AssertionError(missing)
+print('ok')
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert run.returncode == 0 and run.stdout.strip() == "ok", run.stderr

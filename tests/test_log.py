@@ -1,5 +1,6 @@
 """wmrdyn.Log: its constructors, ROS bags written from simulations read back, their bad cases, and identification from them."""
 
+import dataclasses
 import subprocess
 import sys
 import warnings
@@ -65,6 +66,22 @@ def test_csv_and_dataframe_read_the_same_log(run, tmp_path):
     pd = pytest.importorskip("pandas")
     frame = pd.read_csv(tmp_path / "run.csv")
     np.testing.assert_array_equal(wmrdyn.Log.from_dataframe(frame).wheel_torques, log.wheel_torques)
+
+
+
+def test_a_csv_whose_columns_name_the_wheels_reads_as_the_numbered_one(tmp_path):
+    robot = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(10.0, 0.5, (0.05, 0.0)), 0.05, 0.2, wheel_spin_inertia=1e-3)
+    traj = wmrdyn.simulate(robot, duration=0.2, dt=1e-3, wheel_torques=(0.2, 0.3), backend="numpy", progress=False)
+    assert traj.labels["wheel_rates"] == ("left", "right")  # simulate names the wheels
+    numbered = wmrdyn.Log.from_csv(dataclasses.replace(traj, labels={}).to_csv(tmp_path / "numbered.csv"))
+    named = traj.labelled(robot)
+    header = named.to_csv(tmp_path / "named.csv").read_text().splitlines()[0]
+    assert "wheel_torques_left,wheel_torques_right,wheel_rates_left,wheel_rates_right" in header
+    log = wmrdyn.Log.from_csv(tmp_path / "named.csv")
+    assert log.wheel_names == ("left", "right") and numbered.wheel_names == ("wheel_0", "wheel_1")
+    for name in ("pose", "velocity", "wheel_torques", "wheel_rates"):
+        np.testing.assert_array_equal(getattr(log, name), getattr(numbered, name), err_msg=name)
+    assert wmrdyn.Log.from_trajectory(named).wheel_names == ("left", "right")
 
 
 # -- bags ------------------------------------------------------------------------------------------------

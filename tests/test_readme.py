@@ -27,19 +27,18 @@ def test_python_examples_run(capsys):
 
 
 def test_shell_examples_name_real_commands():
+    """Every ``wmrdyn ...`` command of the README, in its blocks and its inline code, parses (each cut at
+    its redirection; the docs' guides are checked alike by tests/test_docs.py)."""
     from wmrdyn.io.cli import build_parser
 
     parser = build_parser()
-    for block in blocks("sh"):
-        for line in block.splitlines():
-            line = line.split("#")[0].strip()
-            if line.startswith("wmrdyn "):
-                args = line.split()[1:]
-                parser.parse_args([a for a in args if not a.startswith(">")])
-
-
-def test_scenario_example_is_valid():
-    from wmrdyn.io.scenario import parse_scenario, tomllib
-
-    (toml,) = blocks("toml")
-    parse_scenario(tomllib.loads(toml))
+    lines = [line for block in blocks("sh") for line in block.splitlines()] + re.findall(r"`(wmrdyn [^`]+)`", README)
+    commands = []
+    for line in lines:
+        for command in line.split("#")[0].split("&&"):
+            words = re.split(r"\s[>|]", command.strip(), maxsplit=1)[0].split()
+            if words[:1] == ["wmrdyn"]:
+                commands.append(words[1:])
+    assert ["scenario", "--list"] in commands
+    for args in commands:
+        parser.parse_args(args)

@@ -304,7 +304,7 @@ def test_the_command_line_runs_a_robot_on_a_tyre_law_and_closes_its_energy_balan
     got = dict(zip(("dT", "work", "lost"), (float(x.split("=")[1].split()[0]) for x in line.split(",")[:3])))
     assert got["lost"] > 0 and abs(got["dT"] - got["work"] + got["lost"]) < 1e-5 * got["work"]
     header = (tmp_path / "out" / "trajectory.csv").read_text().splitlines()[0].split(",")
-    assert {"slip_ratios_0", "lateral_forces_1", "normal_loads_0", "tyre_dissipation_1", "input_power"} <= set(header)
+    assert {"slip_ratios_left", "lateral_forces_right", "normal_loads_left", "tyre_dissipation_right", "input_power"} <= set(header)
 
 
 def test_initial_wheel_rates_and_a_batch_of_laws():

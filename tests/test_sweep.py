@@ -154,6 +154,23 @@ def test_sweep_equals_one_simulate_batch_bit_for_bit(client, tmp_path):
     assert ds.done.values.tolist() == [1] * 7 and not (tmp_path / "r.zarr.lock").exists()
 
 
+def test_a_sweep_on_the_numpy_twin_is_one_simulate_batch_on_it(tmp_path):
+    """backend="numpy" runs the chunks on the kernels' NumPy twin (nothing compiles): a small sweep on a
+    cluster inside this process, as the gallery's example runs one; a backend of another name is refused
+    before anything is written."""
+    distributed = pytest.importorskip("distributed")
+    d = parse_sweep(file({"robot.mass": [8.0, 10.0, 12.0], "initial.velocity[0]": [0.0, 1.0], "chunk_size": 4}))
+    with distributed.Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as c:
+        run = sweep(d, tmp_path / "twin.zarr", client=c, backend="numpy")
+        with pytest.raises(SweepError, match="backend: expected 'numba' or 'numpy', got 'cuda'"):
+            sweep(d, tmp_path / "bad.zarr", client=c, backend="cuda")
+    assert (run.n_samples, run.n_chunks) == (6, 2) and not (tmp_path / "bad.zarr").exists()
+    model, kwargs = d.batch(0, backend="numpy", progress=False)
+    ref = wmrdyn.simulate_batch(model, **kwargs)
+    ds = xr.open_zarr(tmp_path / "twin.zarr")
+    assert np.array_equal(ds.final_pose.values, ref.pose[:, -1]) and np.array_equal(ds.final_velocity.values, ref.velocity[:, -1])
+
+
 def test_trajectories_on_request_with_save_every(client, tmp_path):
     d = parse_sweep(file({"robot.mass": [8, 10, 12], "save_every": 50, "chunk_size": 2}))
     sweep(d, tmp_path / "t.zarr", client=client)

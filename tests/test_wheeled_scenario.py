@@ -116,7 +116,7 @@ def test_an_example_runs_as_a_subprocess(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     header = (tmp_path / "trajectory.csv").read_text().splitlines()[0]
-    assert "steering_angles_0" in header and "constraint_forces_3" in header
+    assert "steering_angles_front-left" in header and "constraint_forces_front-right" in header
 
 
 def test_every_preset_type_and_its_parameters():

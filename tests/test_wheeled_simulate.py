@@ -248,7 +248,8 @@ def test_the_trajectory_and_its_extras_round_trip_through_csv(tmp_path):
     _, traj = _run("car-like", duration=0.2)
     path = traj.to_csv(tmp_path / "car.csv")
     header = path.read_text().splitlines()[0].split(",")
-    for column in ("wheel_rates_3", "wheel_torques_1", "constraint_forces_0", "steering_0", "steering_rates_0", "steering_angles_1"):
+    for column in ("wheel_rates_front-right", "wheel_torques_rear-right", "constraint_forces_rear-left", "steering_0", "steering_rates_0",
+                   "steering_angles_front-right"):  # fmt: skip
         assert column in header
     back = wmrdyn.Trajectory.from_csv(path)
     for name, value in traj.extra.items():

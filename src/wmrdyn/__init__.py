@@ -2,10 +2,12 @@
 
 The lecture's model, D xi_dot + n(xi) = tau with eta_dot = J(psi) xi, for a body whose centroid C
 sits at P = (x_bc, y_bc) in its body frame B. See ``docs/equations.md``.
-The symbolic derivations live in ``wmrdyn.symbolic`` (import it explicitly; it loads SymPy).
-The control-design tools and the controllers live in ``wmrdyn.control`` (import it explicitly; it loads
-SymPy): state equations, exact linearization, python-control and CasADi bridges, computed torque and
-tracking.
+The symbolic derivations live in ``wmrdyn.symbolic`` (it loads SymPy). The control-design tools and
+the controllers live in ``wmrdyn.control`` (it loads SymPy): state equations, exact linearization,
+python-control and CasADi bridges, computed torque and tracking. Each subpackage (``control``,
+``engine``, ``envs``, ``identification``, ``io``, ``model``, ``symbolic``, ``wheeled``) loads on first
+access, ``wmrdyn.control.Tracking`` after a plain ``import wmrdyn``, or when imported explicitly;
+``wmrdyn.envs`` needs Gymnasium (``wmrdyn[envs]``).
 """
 
 from typing import TYPE_CHECKING
@@ -80,22 +82,28 @@ if TYPE_CHECKING:  # for readers and type checkers: the same names, imported eag
     from .io.replay import replay
 
 
+_SUBPACKAGES = ("control", "engine", "envs", "identification", "io", "model", "symbolic", "wheeled")
+"""The subpackages, each imported on first access as an attribute (``wmrdyn.control``)."""
+
+
 def __getattr__(name: str):
+    import importlib
+
+    if name in _SUBPACKAGES:  # (importing it binds it here, so this runs once)
+        return importlib.import_module(f"{__name__}.{name}")
     source = _SOURCES.get(name)
     if source is None:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
     value = getattr(importlib.import_module(source, __name__), name)
     globals()[name] = value  # once: later lookups find it directly
     return value
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_SOURCES))
+    return sorted(set(globals()) | set(_SOURCES) | set(_SUBPACKAGES))
 
 
-__version__ = "0.1.0"
+__version__ = "0.11.0"
 
 __all__ = [
     "RigidBody",

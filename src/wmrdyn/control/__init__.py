@@ -6,7 +6,7 @@ bridges to python-control and CasADi, and controllers that run inside the compil
     >>> robot = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(10.0, 0.5, (0.1, 0.0)), 0.1, 0.3)
     >>> A, B = linearize(robot, velocity=(1.0, 0.0, 0.0))      # df/dx, df/du at the operating point
     >>> state_equations(robot).states, state_equations(robot).inputs[:2]
-    (('x', 'y', 'psi', 'z_0', 'z_1'), ('wheel_torques[0]', 'wheel_torques[1]'))
+    (('x', 'y', 'psi', 'z_0', 'z_1'), ('wheel_torques[left]', 'wheel_torques[right]'))
 
 - :func:`state_equations` (:mod:`wmrdyn.control.state_space`): x_dot = f(x, u) of any model in its own
   state and inputs, generated from the symbolic derivation (the rigid body) or from the model's

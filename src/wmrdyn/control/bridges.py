@@ -28,7 +28,6 @@ import numpy as np
 from .. import _validate as check
 from ..engine.simulate import describe
 from ..model.body import RigidBody
-from ..wheeled.robot import WheeledRobot
 from .state_space import StateEquations, state_equations
 
 __all__ = ["to_nlsys", "to_casadi", "parameters"]
@@ -55,15 +54,16 @@ def parameters(model) -> dict:
 
     A RigidBody: ``m`` [kg], ``I_cz`` [kg m^2], ``x_bc``, ``y_bc`` [m]. A WheeledRobot: the same of its
     chassis (the robot is rebuilt on a changed chassis: the composite body, the wheel-spin inertia
-    in the mobility coordinates, the normal loads all follow). Any other model: its parameter row,
-    ``P[0]``, ``P[1]``, ...
+    in the mobility coordinates, the normal loads all follow). So any model whose description states
+    its chassis (``Dynamics.chassis``, :mod:`wmrdyn.engine.protocol`) and that can be rebuilt on
+    another (``model.with_chassis(chassis)``). Any other model: its parameter row, ``P[0]``, ``P[1]``, ...
 
     Parameters
     ----------
     model : RigidBody, WheeledRobot or a model
         One robot.
     """
-    body = model if isinstance(model, RigidBody) else model.chassis if isinstance(model, WheeledRobot) else None
+    body = _chassis(model)
     if body is not None:
         if body.batch_shape:
             raise ValueError(f"model: expected one robot (parameters of shape ()), got a batch of shape {body.batch_shape}")
@@ -74,9 +74,19 @@ def parameters(model) -> dict:
     return {f"P[{j}]": float(v) for j, v in enumerate(P[0])}
 
 
+def _chassis(model):
+    """The chassis of the model's description, where a changed chassis can be followed: the model is its
+    own chassis (a rigid body), or it has ``with_chassis``; else None."""
+    body = describe(model).chassis
+    if body is None or (body is not model and not callable(getattr(model, "with_chassis", None))):
+        return None
+    return body
+
+
 def _parameter_map(model):
     """values of :func:`parameters` (a tuple, in its order) -> the model's parameter row (a tuple of floats)."""
-    if isinstance(model, RigidBody):
+    body = _chassis(model)
+    if body is model:  # a rigid body: its row (m, 1/m, 1/I_cz, x_bc, y_bc, I_cz) directly
         def row(v):
             m, I, xb, yb = v
             check.positive("m", m)
@@ -84,16 +94,14 @@ def _parameter_map(model):
             return (m, 1.0 / m, 1.0 / I, xb, yb, I)
 
         return row
-    if isinstance(model, WheeledRobot):
+    if body is not None:  # rebuilt on the changed chassis
         def row(v):
             m, I, xb, yb = v
             try:
                 chassis = RigidBody(m, I, (xb, yb))
             except ValueError as exc:  # name the parameter as to_nlsys does
                 raise ValueError(str(exc).replace("mass:", "m:").replace("inertia:", "I_cz:").replace("centroid:", "x_bc, y_bc:")) from None
-            robot = WheeledRobot(chassis, model.wheels, linkage=model.linkage, ground=model.ground, gravity=model.gravity,
-                                 cg_height=model.cg_height, coupled=model.coupled)  # fmt: skip
-            P = np.asarray(describe(robot).parameters(), dtype=float)
+            P = np.asarray(describe(model.with_chassis(chassis)).parameters(), dtype=float)
             return tuple(P[0].tolist())
 
         return row

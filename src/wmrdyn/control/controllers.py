@@ -46,9 +46,8 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from .. import _validate as check
-from ..model.body import RigidBody
+from ..engine.simulate import describe
 from ..wheeled.motors import MOTOR_PARAMETERS, motor_parameters
-from ..wheeled.robot import WheeledRobot
 from . import laws
 from .references import Reference
 
@@ -69,6 +68,10 @@ def ideal_rolling(model):
     (along xi = (u, 0, r)) and input matrix B equal the skid-steer's own: only the kinematics differ
     (the differential drive turns without the lateral slip a skid-steer turns by).
 
+    Any model of the protocol (:mod:`wmrdyn.engine.protocol`) whose description states a chassis and
+    that has the terms a law needs, ``inertia_matrix()`` (D_w) and ``nonlinear_forces(xi)`` (n), is
+    designed on likewise: on its own ``ideal_rolling()`` where it has one, else on itself.
+
     Parameters
     ----------
     model : RigidBody or WheeledRobot
@@ -82,16 +85,28 @@ def ideal_rolling(model):
     Raises
     ------
     TypeError
-        For an object that is neither a RigidBody nor a WheeledRobot (naming ``model``).
+        For an object that is no model, or a model that lacks a chassis or the terms (naming ``model``
+        and what it lacks).
     ValueError
         For a robot on a tyre law whose wheels cannot move on ideal rolling (naming ``model``).
     """
-    if isinstance(model, RigidBody):
-        return model
-    if not isinstance(model, WheeledRobot):
-        raise TypeError(f"model: expected a RigidBody or a WheeledRobot, got {check._show(model)}")
     try:
-        return model.ideal_rolling()  # each robot knows its counterpart (a preset its own arguments)
+        if isinstance(model, type):  # a class, not a model (its dynamics is unbound)
+            raise TypeError
+        dyn = describe(model)
+    except TypeError:
+        raise TypeError(f"model: expected a RigidBody or a WheeledRobot, got {check._show(model)}") from None
+    lacks = [what for what, ok in (("chassis (Dynamics.chassis)", dyn.chassis is not None),
+                                   ("inertia_matrix()", callable(getattr(model, "inertia_matrix", None))),
+                                   ("nonlinear_forces(xi)", callable(getattr(model, "nonlinear_forces", None)))) if not ok]  # fmt: skip
+    if lacks:
+        raise TypeError(f"model: a controller is designed on a model's D_w and n(xi), which {dyn.name} ({type(model).__name__}) "
+                        f"does not state: it has no {', no '.join(lacks)} (a RigidBody and a WheeledRobot have them)")  # fmt: skip
+    counterpart = getattr(model, "ideal_rolling", None)
+    if not callable(counterpart):
+        return model
+    try:
+        return counterpart()  # each robot knows its counterpart (a preset its own arguments)
     except ValueError as exc:
         raise ValueError(f"model: {check._clip(repr(model))} has no ideal-rolling counterpart to design a controller on: {exc}") from None
 
@@ -116,13 +131,34 @@ def model_terms(model) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     probe = np.array([0.3, -0.7, 1.1])
     if not np.allclose(np.einsum("j,ijk,k->i", probe, Q, probe), n(probe), rtol=1e-12, atol=1e-12):
         raise ValueError("model: its velocity terms n(xi) are not a quadratic form in xi (steered wheels?); a controller takes fixed wheels")
-    if hasattr(model, "input_matrix"):  # a wheeled robot: its wheel torques, or its motors' commands
-        S = np.asarray(model.mobility_matrix(), dtype=float)
+    command = _command(model)
+    if command != "tau":  # a wheeled robot: its wheel torques, or its motors' commands, through B
+        if not callable(getattr(model, "input_matrix", None)):
+            raise TypeError(f"model: a controller computes its input {command}, and needs the matrix B from it to the "
+                            f"generalized force in B (input_matrix()), which {type(model).__name__} lacks")  # fmt: skip
+        S = _mobility(model, "a controller")
         B = np.asarray(model.input_matrix(), dtype=float)
         K = np.linalg.pinv(S.T @ B) @ S.T
         motors = getattr(model, "actuators", None)
         return D, Q, K, motors[0].input_name if motors else "wheel_torques"
     return D, Q, np.eye(3), "tau"
+
+
+def _command(model) -> str:
+    """The name (the kind) of the model's first input, the one a controller computes: ``tau`` for a body."""
+    inputs = describe(model).inputs
+    if not inputs:
+        raise TypeError(f"model: {type(model).__name__} takes no input, for a controller to compute")
+    return inputs[0][0]
+
+
+def _mobility(model, what: str) -> np.ndarray:
+    """S (3, k) of the model's description, or a ValueError naming what needs it."""
+    dyn = describe(model)
+    if dyn.mobility is None:
+        raise ValueError(f"model: {what} needs the admissible velocities xi = S z of a fixed wheel layout on ideal rolling, "
+                         f"which {dyn.name} ({type(model).__name__}) does not state (Dynamics.mobility)")  # fmt: skip
+    return dyn.mobility
 
 
 def motor_terms(model):
@@ -294,7 +330,7 @@ class ComputedTorque(_FollowsPath, _Controller):
         object.__setattr__(self, "kp", _gains("kp", self.kp, 3))
         object.__setattr__(self, "kd", _gains("kd", self.kd, 3))
         terms = self._terms(self.design_model)
-        if isinstance(self.design_model, WheeledRobot) and np.asarray(self.design_model.mobility_matrix()).shape[-1] != 3:
+        if _mobility(self.design_model, "computed torque on the pose").shape[-1] != 3:
             raise ValueError("model: computed torque on the pose needs every velocity admissible (mecanum, omni, a RigidBody); "
                              "for a differential drive use wmrdyn.control.Tracking")  # fmt: skip
         self._set_law(laws.computed_torque, terms, self.kp, self.kd, laws.pack_reference(self.reference))
@@ -341,11 +377,11 @@ class Tracking(_FollowsPath, _Controller):
         self._design()
         if not isinstance(self.reference, Reference):
             raise TypeError(f"reference: expected a Line, Circle, FigureEight or TableReference, got {check._show(self.reference)}")
-        if not isinstance(self.design_model, WheeledRobot):
+        if _command(self.design_model) == "tau":  # a body that drives no wheels
             raise TypeError(f"model: tracking takes a differential drive (a WheeledRobot), got {check._show(self.model)}")
         object.__setattr__(self, "k", _gains("k", self.k, 3))
         object.__setattr__(self, "kv", float(_gains("kv", self.kv, 1)[0]))
-        S = np.asarray(self.design_model.mobility_matrix(), dtype=float)
+        S = _mobility(self.design_model, "tracking")
         if S.shape != (3, 2) or np.max(np.abs(S[1])) > 1e-12:
             raise ValueError("model: tracking needs the admissible velocities xi = (u, 0, r) of a differential drive "
                              f"(B on the axle), got a mobility matrix of shape {S.shape} with rows {np.round(S, 6).tolist()}")  # fmt: skip

@@ -15,12 +15,17 @@ The state and the input
       ``"body"`` coordinates, whatever the default of ``simulate``), u = tau = (F_x, F_y, M_z) in B;
     - a :class:`~wmrdyn.WheeledRobot` of fixed geometry (differential drive, mecanum, omni):
       x = (x, y, psi, z_0 .. z_{k-1}) with xi = S z (S = ``robot.mobility_matrix()``, k its degree of
-      mobility: the engine's padding coordinates z_k .. z_2, which stay 0, are left out), u =
-      (wheel_torques, F_x, F_y, M_z);
+      mobility: the padding coordinates z_k .. z_2, which stay 0 and which the robot's description
+      calls ``"unused"``, are left out), u = (wheel_torques, F_x, F_y, M_z);
     - a robot with steering or castors (car-like): x = (x, y, psi, u, v, r, s_0 .., castor_0 ..),
       u = (wheel_torques, F_x, F_y, M_z, steering_rates);
     - a robot on a tyre law (skid-steer): x = (x, y, psi, u, v, r, s_0 .., omega_0 ..), the wheel
-      spin rates [rad/s] last, u = (wheel_torques, F_x, F_y, M_z, steering_rates).
+      spin rates [rad/s] last, u = (wheel_torques, F_x, F_y, M_z, steering_rates);
+    - where the robot names its wheels (a preset, a URDF robot) the entries say them rather than a
+      number: ``omega_left``, ``s_front_left``, ``castor``, ``wheel_torques[left]`` (``Dynamics.labels``);
+    - a model of one's own (:mod:`wmrdyn.engine.protocol`): x its ``Dynamics.state`` (less the entries its
+      ``state_kinds`` call ``"unused"``), u its ``inputs``; a model whose description names it as its
+      own chassis (``Dynamics.chassis is model``) is a rigid body, and gets the rigid body's derivation.
 
 How f is generated
     For the rigid body, f comes from the Newton-Euler derivation (:func:`wmrdyn.symbolic.newton_euler`):
@@ -49,8 +54,6 @@ import numpy as np
 from .. import _validate as check
 from ..engine.protocol import Dynamics
 from ..engine.simulate import describe
-from ..model.body import RigidBody
-from ..wheeled.robot import WheeledRobot
 from . import _codegen
 
 __all__ = ["StateEquations", "state_equations"]
@@ -70,8 +73,10 @@ class StateEquations:
     states : tuple of str
         The names of x's entries (n of them), e.g. ``("x", "y", "psi", "u", "v", "r")``.
     inputs : tuple of str
-        The names of u's entries (m of them): ``"F_x", "F_y", "M_z"`` for tau, ``"NAME[j]"`` for the
-        entries of any other input (``"wheel_torques[0]"``, ``"steering_rates[0]"``).
+        The names of u's entries (m of them): ``"F_x", "F_y", "M_z"`` for tau, ``"NAME[entry]"`` for
+        the entries of any other input, by the model's names for them (``"wheel_torques[left]"``: a
+        preset's wheels, a URDF robot's joints; :attr:`Dynamics.labels
+        <wmrdyn.engine.protocol.Dynamics.labels>`), else numbered (``"steering_rates[0]"``).
     groups : tuple of (str, int)
         The inputs as :func:`wmrdyn.simulate` takes them, (name, size), in the order of u.
     initial : tuple of (str, int)
@@ -356,16 +361,21 @@ def state_equations(model) -> StateEquations:
             found, cacheable = None, False
         if found is not None:
             return found
-    eq = _rigid_body(model) if isinstance(model, RigidBody) else _traced(model)
+    dyn = describe(model)
+    eq = _rigid_body(model) if dyn.chassis is model else _traced(model, dyn)  # a body that is its own chassis: a rigid body
     if cacheable:
         _EQUATIONS[model] = eq
     return eq
 
 
-def _input_names(groups) -> tuple:
+def _input_names(groups, labels=None) -> tuple:
+    """u's names: F_x, F_y, M_z for tau, ``NAME[entry]`` for the others, by the model's names for them
+    (``Dynamics.labels``: ``wheel_torques[left]``) or numbered (``wheel_torques[0]``)."""
     names = []
     for name, size in groups:
-        names += list(_TAU_NAMES) if (name, size) == ("tau", 3) else [f"{name}[{j}]" for j in range(size)]
+        entries = (labels or {}).get(name)
+        entries = entries if entries is not None and len(entries) == size else range(size)
+        names += list(_TAU_NAMES) if (name, size) == ("tau", 3) else [f"{name}[{j}]" for j in entries]
     return tuple(names)
 
 
@@ -375,7 +385,7 @@ def _rows(P: np.ndarray) -> np.ndarray:
     return P[0] if P.shape[0] == 1 else P
 
 
-def _rigid_body(body: RigidBody) -> StateEquations:
+def _rigid_body(body) -> StateEquations:
     dyn = describe(body, "body")
     code = _codegen.generated(("rigid body", "newton-euler"), _derived_rigid_body)
     m, I, xb, yb = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (body.mass, body.inertia, body.x_bc, body.y_bc)))
@@ -384,7 +394,7 @@ def _rigid_body(body: RigidBody) -> StateEquations:
     if P.shape[:-1] != model_P.shape[:-1]:
         P = P.reshape(model_P.shape[:-1] + (4,))
     return StateEquations._make(
-        name="a rigid body", states=dyn.state, inputs=_input_names(dyn.inputs), groups=dyn.inputs, initial=dyn.initial,
+        name="a rigid body", states=dyn.state, inputs=_input_names(dyn.inputs, dyn.labels), groups=dyn.inputs, initial=dyn.initial,
         batch_shape=P.shape[:-1], derived="newton-euler", _dynamics=dyn, _code=code, _P=P, _model_P=model_P,
         _keep=tuple(range(6)),
     )  # fmt: skip
@@ -413,19 +423,16 @@ def _derived_rigid_body() -> _codegen.GeneratedEquations:
     return _codegen.build(defs, reduced, P, x, u, name="the rigid body (Newton-Euler)")
 
 
-def _kept_states(model, dyn: Dynamics) -> tuple:
-    """The Dynamics' state entries that are states: all, but a fixed layout's padding mobility coordinates."""
-    if isinstance(model, WheeledRobot) and dyn.state[3:6] == ("z_0", "z_1", "z_2"):
-        k = model.mobility_matrix().shape[1]
-        return tuple(range(3 + k))
-    return tuple(range(dyn.size))
+def _kept_states(dyn: Dynamics) -> tuple:
+    """The Dynamics' state entries that are states: all but those its ``state_kinds`` call ``"unused"`` (a
+    fixed layout's padding mobility coordinates, which stay 0)."""
+    return tuple(i for i in range(dyn.size) if not dyn.state_kinds or dyn.state_kinds[i] != "unused")
 
 
-def _traced(model) -> StateEquations:
+def _traced(model, dyn: Dynamics) -> StateEquations:
     from ._trace import Untraceable, trace_rate
 
-    dyn = describe(model)
-    keep = _kept_states(model, dyn)
+    keep = _kept_states(dyn)
     model_P = _rows(dyn.parameters())
     # a selector of P (a tyre law's kind) is traced as its value: the equations are per value
     selectors = {int(q): float(model_P.reshape(-1, model_P.shape[-1])[0, q]) for q in dyn.options.get("selectors", ())}
@@ -444,7 +451,7 @@ def _traced(model) -> StateEquations:
 
     code = _codegen.generated(key, make)
     return StateEquations._make(
-        name=dyn.name, states=tuple(dyn.state[i] for i in keep), inputs=_input_names(dyn.inputs), groups=dyn.inputs,
+        name=dyn.name, states=tuple(dyn.state[i] for i in keep), inputs=_input_names(dyn.inputs, dyn.labels), groups=dyn.inputs,
         initial=dyn.initial, batch_shape=model_P.shape[:-1], derived="traced", _dynamics=dyn, _code=code, _P=model_P,
         _model_P=model_P, _keep=keep,
     )  # fmt: skip

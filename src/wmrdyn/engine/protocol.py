@@ -37,9 +37,29 @@ integer (the first robot's, on NumPy arrays), and the model lists it in ``option
 is a parameter rather than part of Z so that the models that differ only in it share one compiled
 kernel; the symbolic tracer of :mod:`wmrdyn.control` takes its value rather than a symbol.
 
+Beyond what the engine runs, a model may say what it is, for the layers above the engine (control,
+identification, the scenario files and the command line), which then never ask for its class:
+
+- its **chassis**, the :class:`~wmrdyn.RigidBody` whose mass, yaw inertia and centroid it is built on
+  (the body itself for a rigid body: ``chassis is model`` says that the model *is* a rigid body);
+- its **mobility**: S (3, k), the body velocities xi = S z it admits where its wheels roll without
+  slipping (k mobility coordinates z); the identity where every velocity is admissible;
+- what each **state** entry is (``state_kinds``, one of :data:`STATE_KINDS` each), e.g. that a fixed
+  layout's padding mobility coordinates stay 0 and are no states of the model (``"unused"``);
+- the **kind of each input** is its name: ``tau`` (F_x [N], F_y [N], M_z [N m] in B), ``wheel_torques``
+  [N m], ``wheel_voltages`` [V] or ``duty`` (DC motors), ``steering_rates`` [rad/s], ``steering_commands``
+  [rad] (a steering servo); any other name is the model's own (a lagged unicycle's ``commands``).
+
+All of these have defaults that state nothing (None, ``()``): a model of the user's that gives none of
+them still runs, is linearized (:mod:`wmrdyn.control`), and is refused where a layer needs what it did
+not state, with a message that names it. A model with a chassis may also have a method
+``with_chassis(chassis) -> model``, the same model on another chassis (python-control's parameters of
+:func:`wmrdyn.control.to_nlsys`).
+
 A model may also have a method ``footprint(**joints) -> Footprint``: its outline in B, for drawing
-(:mod:`wmrdyn.engine.animation` asks for it; ``joints`` are the keywords ``steering`` and ``castor``
-where the trajectory records them). A model without one is drawn as a heading triangle.
+(:mod:`wmrdyn.engine.animation` and :mod:`wmrdyn.engine.plotting` ask for it; ``joints`` are the
+keywords ``steering`` and ``castor`` where the trajectory records them). A model without one is drawn
+as a heading triangle (in an animation) or not at all (in a figure, whose path has heading arrows).
 
 ``register_jitable`` marks such functions: under Numba they are compiled where the kernels call them,
 without Numba (or with ``WMRDYN_DISABLE_NUMBA=1``) they stay plain Python.
@@ -53,13 +73,14 @@ import os
 import sys
 import tempfile
 import time
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-__all__ = ["Dynamics", "Footprint", "KernelCost", "HAVE_NUMBA", "register_jitable", "selector", "numba", "generated_module", "kernel_folder"]
+__all__ = ["Dynamics", "STATE_KINDS", "Footprint", "KernelCost", "HAVE_NUMBA", "register_jitable", "selector", "numba", "generated_module", "kernel_folder"]
 
 _DISABLED = os.environ.get("WMRDYN_DISABLE_NUMBA", "").strip().lower() not in ("", "0", "false", "no")
 
@@ -104,6 +125,43 @@ if HAVE_NUMBA:
     @numba.extending.overload(selector)
     def _selector_compiled(value):  # pragma: no cover - compiled
         return lambda value: int(value)
+
+
+class _Weak:
+    """A field of :class:`Dynamics` held by a weak reference where the value takes one: a rigid body's
+    description names the body itself as its chassis, and a strong reference would keep every body alive
+    in the engine's cache of descriptions (keyed weakly by the model). The value is there as long as the
+    model is, which is as long as anyone asks the model for it."""
+
+    def __set_name__(self, owner, name):
+        self._slot = f"_{name}_ref"
+
+    def __get__(self, obj, objtype=None):
+        if obj is None:  # the dataclass's default
+            return None
+        value = obj.__dict__.get(self._slot)
+        return value() if isinstance(value, weakref.ref) else value
+
+    def __set__(self, obj, value):
+        try:
+            value = weakref.ref(value) if value is not None else None
+        except TypeError:  # not weakly referable: held as it is
+            pass
+        obj.__dict__[self._slot] = value
+
+
+STATE_KINDS = {
+    "position": "x or y [m] in I (of B, or of the centroid C in centroidal coordinates)",
+    "heading": "psi [rad], the heading of B in I",
+    "velocity": "an entry of the body velocity in B (u, v [m/s], r [rad/s]; of C in centroidal coordinates)",
+    "mobility": "a mobility coordinate z_j, with xi = S z (S the model's mobility)",
+    "unused": "an entry that stays 0 and is no state of the model (a fixed layout pads z to three entries)",
+    "steering": "a steering state [rad]",
+    "castor": "a castor's angle [rad]",
+    "spin": "a wheel's spin rate [rad/s]",
+    "own": "a state of the model's own (a lag, a filter)",
+}
+"""What an entry of a model's state may be (:attr:`Dynamics.state_kinds`), with its meaning."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,6 +216,16 @@ class Dynamics:
         checked (the others, computed after the run, always are).
     extras : tuple of (str, int)
         The signals ``finish`` records in ``extra`` (name, values per sample), in order.
+    labels : dict of str to tuple of str
+        The names of the entries of a signal of several values, an input or an extra, where the model
+        knows them: ``{"wheel_torques": ("left", "right")}`` (identifiers: a letter first, then letters,
+        digits and underscores; unique within the signal). A signal left out is numbered (0, 1, ...).
+        The CSV columns (``wheel_torques_left``), the plots' legends and
+        :func:`wmrdyn.control.state_equations` say them (see :meth:`Trajectory.labelled
+        <wmrdyn.engine.trajectory.Trajectory.labelled>`).
+    units : dict of str to str
+        The unit of each extra and input, where the model states it (``{"wheel_rates": "rad/s"}``;
+        ``"1"`` for a ratio): the attributes of :meth:`~wmrdyn.engine.trajectory.Trajectory.to_xarray`.
     aux_saved : callable or None
         ``aux_saved(Z, P, y, c, s, i)``: saved value i for i >= ``n_saved_core`` (values whose number Z
         sets, such as one wheel rate per wheel), one at a time.
@@ -171,6 +239,21 @@ class Dynamics:
         its rate (the slope of the input's segment after the sample, 0 for a constant or a controller).
     n_records : int
         How many values ``records`` returns.
+    chassis : RigidBody or None
+        The rigid body whose mass m [kg], yaw inertia I_cz [kg m^2] and centroid (x_bc, y_bc) [m] the
+        model is built on: the model itself for a rigid body, a wheeled robot's chassis (see the module).
+        None: the model states none. Held by a weak reference, so that a description does not keep
+        its model alive (it is there while the model is).
+    mobility : ndarray, shape (3, k), or None
+        S: the body velocities xi = S z (u [m/s], v [m/s], r [rad/s] in B) that the model admits where
+        its wheels roll without slipping, z its k mobility coordinates; the identity (k = 3) where every
+        velocity is admissible (a rigid body, a mecanum platform). A robot on a tyre law states its
+        wheels' S too (a controller is designed on it), while its state holds xi and the wheel spins
+        rather than z (``state_kinds``). None where S is not constant (steering or castors: it depends
+        on their state) or where the model does not state it.
+    state_kinds : tuple of str
+        What each entry of ``state`` is, one of :data:`STATE_KINDS` each (``()``: not stated, every
+        entry a state of the model's own).
     options : dict
         Optional hints: ``"cost"`` (a :class:`KernelCost`, for the first run), ``"refuse"`` (a function
         of (name, value) giving the exception for an input the model does not take),
@@ -215,6 +298,24 @@ class Dynamics:
     records: Callable | None = None
     n_records: int = 0
     options: dict = field(default_factory=dict)
+    labels: dict = field(default_factory=dict)
+    units: dict = field(default_factory=dict)
+    chassis: object = _Weak()
+    mobility: np.ndarray | None = None
+    state_kinds: tuple = ()
+
+    def __post_init__(self):
+        kinds = tuple(self.state_kinds)
+        if kinds and (len(kinds) != len(self.state) or any(k not in STATE_KINDS for k in kinds)):
+            raise ValueError(f"state_kinds: expected one of {sorted(STATE_KINDS)} for each of the {len(self.state)} "
+                             f"state entries {self.state}, got {kinds}")  # fmt: skip
+        object.__setattr__(self, "state_kinds", kinds)
+        if self.mobility is not None:
+            S = np.array(self.mobility, dtype=float)
+            if S.ndim != 2 or S.shape[0] != 3 or not 0 < S.shape[1] <= 3 or not np.all(np.isfinite(S)):
+                raise ValueError(f"mobility: expected a finite matrix S of shape (3, k), 1 <= k <= 3, got shape {S.shape}")
+            S.setflags(write=False)
+            object.__setattr__(self, "mobility", S)
 
     @property
     def parameter_shape(self) -> tuple:

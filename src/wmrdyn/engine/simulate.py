@@ -30,6 +30,7 @@ import weakref
 import numpy as np
 
 from .. import _validate as check
+from .._suggest import did_you_mean
 from . import _compile
 from . import kernel as K
 from ._progress import Progress
@@ -467,7 +468,7 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
     input_sizes, initial_sizes = dict(dyn.inputs), dict(dyn.initial)
     for name in values:
         if name not in input_sizes and name not in initial_sizes:
-            raise _refusal(dyn, name, values[name])
+            raise _refusal(dyn, name, values[name], batch)
     initial = {"pose": _state_input("pose", pose, 3), "velocity": _state_input("velocity", velocity, 3)}
     for name, size in dyn.initial:
         if name in values:
@@ -597,12 +598,22 @@ def divergence_advice(diagnosis: dict, *, name=lambda n: n, method=lambda m: f"m
     return f"the model is stiff (a stable explicit step of {stable:.3g} s against {dt} = {h:.3g} s): use a {dt} nearer {stable:.3g} s, or check {others}"
 
 
-def _refusal(dyn: Dynamics, name, value) -> Exception:
+def _refusal(dyn: Dynamics, name, value, batch: bool = False) -> Exception:
     explain = dyn.options.get("refuse")
-    if explain is not None:
-        return explain(name, value)
     takes = [n for n, _ in dyn.inputs] + [n for n, _ in dyn.initial]
-    return TypeError(f"{name}: {dyn.name} takes no {name} (it takes {', '.join(takes) or 'no inputs'})")
+    if explain is not None:
+        exc = explain(name, value)
+    else:
+        exc = TypeError(f"{name}: {dyn.name} takes no {name} (it takes {', '.join(takes) or 'no inputs'})")
+    # a misspelled keyword: the nearest the call takes (its own, and the inputs and initial values the model takes)
+    import inspect
+
+    run = inspect.signature(simulate_batch if batch else simulate).parameters
+    own = [k for k, p in run.items() if p.kind == p.KEYWORD_ONLY and k not in ("tau", "wheel_torques", "steering", "steering_rates")]
+    hint = did_you_mean(name, ["pose", "velocity", *takes, *own])
+    if hint and exc.args and isinstance(exc.args[0], str):
+        exc.args = (exc.args[0] + hint, *exc.args[1:])
+    return exc
 
 
 def _first_sample(dyn: Dynamics, params: np.ndarray, state0: np.ndarray) -> np.ndarray:
@@ -820,7 +831,11 @@ def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, 
     if z.shape[2]:
         extra = {**extra, "controller_state": z}
     check.check_saved(t, {**fields, **extra}, batch=True, certified=certified, hint=advice)
-    return BatchTrajectory(t=t, extra=extra, **fields)
+    # the names and units the model gives its extras' entries (the wheels'), for those present
+    labels = {name: tuple(names) for name, names in dict(dyn.labels or {}).items()
+              if name in extra and np.ndim(extra[name]) == 3 and np.shape(extra[name])[2] == len(names)}  # fmt: skip
+    units = {name: unit for name, unit in dict(dyn.units or {}).items() if name in extra}
+    return BatchTrajectory(t=t, extra=extra, labels=labels, units=units, **fields)
 
 
 # -- helpers ---------------------------------------------------------------------------------------------
@@ -880,6 +895,7 @@ def _only_robot(batch: BatchTrajectory) -> Trajectory:
     return Trajectory(
         t=batch.t, pose=own(batch.pose), velocity=own(batch.velocity), tau=own(batch.tau),
         kinetic_energy=own(batch.kinetic_energy), extra={name: own(arr) for name, arr in batch.extra.items()},
+        labels=batch.labels, units=batch.units,
     )  # fmt: skip
 
 

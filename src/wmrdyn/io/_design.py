@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from .._suggest import did_you_mean
 from .scenario import LARGEST, SMALLEST, ScenarioError, build_robot, parse_scenario, short
 
 __all__ = ["SweepError", "SweepDesign", "Group", "parse_sweep", "PER_ROBOT", "SETTINGS", "MAX_SAMPLES", "MAX_GROUPS",
@@ -350,14 +351,16 @@ def _set(data: dict, axis: Axis, value) -> None:
 
 def _axis(key, spec) -> Axis:
     if not isinstance(key, str) or "." not in key:
-        raise SweepError(f"[sweep] {short(key)}: unknown setting (expected one of {', '.join(SETTINGS)}, or a scenario key in quotes, e.g. \"robot.mass\")")
+        raise SweepError(f"[sweep] {short(key)}: unknown setting (expected one of {', '.join(SETTINGS)}, or a scenario key in quotes, "
+                         f"e.g. \"robot.mass\"){did_you_mean(key, SETTINGS)}")  # fmt: skip
     m = _KEY.match(key)
     if m is None:
         raise _err(key, 'expected a scenario key: TABLE.KEY, TABLE.KEY[i] for one entry of a vector, or wheels.I.KEY')
     path, index = tuple(m.group(1).split(".")), (None if m.group(2) is None else int(m.group(2)))
     base = ".".join(path)
-    if path[0] not in ("robot", "wheels", "ground", "actuators", "initial", "input", "simulation"):
-        raise _err(key, f"unknown table [{path[0]}] (expected robot, wheels, ground, actuators, initial, input, simulation)")
+    tables = ("robot", "wheels", "ground", "actuators", "initial", "input", "simulation")
+    if path[0] not in tables:
+        raise _err(key, f"unknown table [{path[0]}] (expected {', '.join(tables)}){did_you_mean(path[0], tables)}")
     if base == "simulation.save_every":
         raise _err(key, "cannot be swept: a sweep keeps summaries, or the trajectories of [sweep] save_every")
     return Axis(key=key, path=path, index=index, per_robot=base in PER_ROBOT, spec=spec)

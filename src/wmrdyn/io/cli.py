@@ -21,6 +21,7 @@ import signal
 import sys
 import tempfile
 import threading
+import time
 import warnings
 from pathlib import Path
 
@@ -320,13 +321,14 @@ def _write(traj, scenario, folder: _OutputFolder, plot: bool, clock=None) -> lis
     paths = [folder.path / name for name in names]
     try:
         with atomic_paths(*paths) as temps:
-            traj.to_csv(temps[0])  # writes straight into the temporary file: no nested one
+            named = traj.labelled(scenario.robot)  # the columns and legends say the robot's wheels (wheel_torques_left)
+            named.to_csv(temps[0])  # writes straight into the temporary file: no nested one
             if plot:
                 from .plots import save_trajectory_plot
 
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    save_trajectory_plot(traj, temps[1], draw_robot=getattr(scenario.robot, "draw_footprint", None))
+                    save_trajectory_plot(named, temps[1], draw_robot=scenario.robot, reference=scenario.controller, title=_title(scenario))
             if clock is not None:
                 _animate(traj, scenario, temps[-1], clock)
     except OSError as exc:
@@ -382,11 +384,16 @@ def _frame_clock(args, scenario, path: Path, label: str):
     return clock, n
 
 
+def _title(scenario) -> str:
+    """What the figures call the run: the scenario file's name."""
+    return "wmrdyn: default scenario" if scenario.source == "<default>" else f"wmrdyn: {Path(scenario.source).name}"
+
+
 def _animate(traj, scenario, path: Path, clock):
     """Draw the animation into ``path`` (the robot's footprint from the scenario's model)."""
     from ..engine.animation import animate
 
-    title = "wmrdyn: default scenario" if scenario.source == "<default>" else f"wmrdyn: {Path(scenario.source).name}"
+    title = _title(scenario)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return animate(traj, path, model=scenario.robot, fps=clock.fps, speed=clock.speed, title=title, progress=None)
@@ -884,10 +891,10 @@ def _run_identify(args) -> int:
         raise UsageError(f"{args.log}: no such file")
     if not args.log.is_file() and not _is_bag(args.log):
         raise UsageError(f"{args.log}: not a file")
-    from ..model.body import RigidBody
+    from ..identification.regressor import is_body
 
     robot = _log_robot(args)
-    robot = None if isinstance(robot, RigidBody) else robot
+    robot = None if is_body(robot) else robot  # a rigid body's scenario: the rigid body's equations
     log = _read_bag_log(args.log, args, robot) if _is_bag(args.log) else args.log
     import numpy as np
 
@@ -1095,9 +1102,34 @@ COMMANDS = [_add_simulate, _add_animate, _add_sweep, _add_scenario, _add_inspect
 _SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, whose errors suggest the nearest name for a misspelled command, option or choice
+    (its subcommands' parsers are of this class too)."""
+
+    def error(self, message):
+        super().error(message + _suggestion(self, message))
+
+
+def _suggestion(parser, message: str) -> str:
+    """``"; did you mean NAME?"`` for argparse's ``invalid choice: 'NAME'`` (among the parser's choices: its
+    commands, a --robot's templates) and ``unrecognized arguments: --NAME`` (among its options)."""
+    import re
+
+    from .._suggest import did_you_mean
+
+    choice = re.search(r"invalid choice: '?([^'\s]+)'?", message)
+    if choice:
+        names = [str(c) for action in parser._actions if action.choices for c in action.choices]
+        return did_you_mean(choice.group(1), names)
+    unknown = re.match(r"unrecognized arguments: (-\S+)", message)
+    if unknown:
+        return did_you_mean(unknown.group(1).split("=")[0], [o for o in parser._option_string_actions if o.startswith("--")])
+    return ""
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``wmrdyn`` argument parser, with its subcommands."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="wmrdyn",
         description="Dynamics of wheeled mobile robots: D xi_dot + n(xi) = tau, eta_dot = J(psi) xi.",
     )
@@ -1116,22 +1148,39 @@ def _signals_raise():
     previous handlers come back at the end. A signal that lands in a finalizer (a ``__del__``, a weakref
     callback: Python reports an exception raised there as "ignored" and goes on) is delivered again once
     the finalizer has returned, so it is never lost."""
-    state = {"active": True, "raised": False}
+    state = {"active": True, "raised": False, "in_hook": False, "missed": False}
+    handled = threading.Event()  # set by every run of the handler (the sender of a signal again waits for it)
 
     def handler(signum, frame):
+        handled.set()
         if not state["active"] or state["raised"]:
+            return
+        if state["in_hook"]:  # it came back while the hook below still runs: the sender sends it once more
+            state["missed"] = True
             return
         state["raised"] = True
         raise Interrupted(signum)
+
+    def send_again(signum):
+        # from a thread, until the handler has run outside the hook (where its exception propagates): the
+        # handler runs in the main thread at its next bytecode, which may still be inside the hook
+        while state["active"]:
+            handled.clear()
+            state["missed"] = False
+            signal.raise_signal(signum)
+            handled.wait()
+            if not state["missed"]:
+                return
+            time.sleep(0.01)
 
     previous_hook = sys.unraisablehook
 
     def unraisable(info):
         if isinstance(info.exc_value, Interrupted) and state["active"]:
-            state["raised"] = False  # sent again in a moment, from a thread: the handler then runs where the program goes on
-            again = threading.Timer(0.01, signal.raise_signal, (info.exc_value.signum,))
-            again.daemon = True
-            again.start()
+            state["in_hook"] = True
+            state["raised"] = False
+            threading.Thread(target=send_again, args=(info.exc_value.signum,), daemon=True).start()
+            state["in_hook"] = False  # no bytecode between here and the return runs a handler
             return
         previous_hook(info)
 

@@ -250,6 +250,9 @@ class Log:
             for name, key in (("voltages", "wheel_voltages"), ("currents", "motor_currents")):
                 if key in extra and extra[key].shape[1] == values["wheel_torques"].shape[1]:
                     values[name] = extra[key]
+            names = getattr(trajectory, "labels", {}).get("wheel_torques")  # the robot's names (Trajectory.labelled)
+            if names:
+                values["wheel_names"] = tuple(names)
         else:
             values["tau"] = trajectory.tau
         return cls(**values)
@@ -280,12 +283,21 @@ class Log:
                                  f"{', '.join(n for n in names if n in columns)} (the {name}: {', '.join(names)})")  # fmt: skip
             cols = [np.asarray(columns[n], dtype=float) if n in columns else np.zeros(len(columns["t"])) for n in names]
             values[name] = cols[0] if name == "yaw_rate" else np.stack(cols, axis=-1)
+        wheel_names = None
         for name in _WHEELED:
             found = sorted((int(k[len(name) + 1:]), k) for k in columns if re.fullmatch(rf"{name}_\d+", k))
             if found:
                 if [j for j, _ in found] != list(range(len(found))):
                     raise ValueError(f"{source}: columns {name}_0, {name}_1, ... expected in sequence, got {', '.join(k for _, k in found)}")
                 values[name] = np.stack([np.asarray(columns[k], dtype=float) for _, k in found], axis=-1)
+                continue
+            # named by the wheels (a trajectory's CSV of a robot with names: wheel_torques_left, wheel_rates_front-left)
+            named = [k for k in columns if re.fullmatch(rf"{name}_[A-Za-z][A-Za-z0-9_-]*", k)]
+            if named:
+                values[name] = np.stack([np.asarray(columns[k], dtype=float) for k in named], axis=-1)
+                wheel_names = wheel_names or tuple(k[len(name) + 1:].replace("-", "_") for k in named)
+        if wheel_names is not None and all(values[n].shape[-1] == len(wheel_names) for n in _WHEELED if n in values):
+            values["wheel_names"] = wheel_names
         try:
             return cls(t=np.asarray(columns["t"], dtype=float), source=source, **values)
         except ValueError as exc:
@@ -296,7 +308,9 @@ class Log:
         """A log from a CSV file whose header names its columns, any of: ``t`` [s] (required); ``x, y, psi``
         (pose); ``u, v, r`` (velocity; v may be left out); ``Fx, Fy, Mz`` (tau);
         ``wheel_angles_0, ...``, ``wheel_rates_0, ...``, ``wheel_torques_0, ...``, ``voltages_0, ...``,
-        ``currents_0, ...``; ``cmd_u, cmd_v, cmd_r``; ``yaw_rate``. Other columns are ignored (a
+        ``currents_0, ...`` (or named by the wheels, in the wheels' order: ``wheel_torques_left,
+        wheel_torques_right``, an underscore of a name written as a hyphen or not: the names become
+        :attr:`wheel_names`); ``cmd_u, cmd_v, cmd_r``; ``yaw_rate``. Other columns are ignored (a
         trajectory's CSV, written by ``wmrdyn simulate``, reads as a log).
 
         Parameters

@@ -150,17 +150,25 @@ class Replay:
 
 
 def _inputs(log, robot):
-    """The input's keyword and its values (T, n) from the log, for this robot."""
-    from ..wheeled.robot import WheeledRobot
+    """The input's keyword and its values (T, n) from the log, for this robot: its first input, by its kind
+    (its name in the robot's description: ``tau``, ``wheel_torques``, or its motors' ``wheel_voltages``)."""
+    from ..engine.simulate import describe
 
-    if not isinstance(robot, WheeledRobot):
+    inputs = describe(robot).inputs
+    command = inputs[0][0] if inputs else None
+    if command == "tau":
         if log.tau is None:
             raise ValueError(f"{log.source}: tau: a rigid body is replayed under its logged tau, which the log lacks")
         return "tau", np.asarray(log.tau)
-    if getattr(robot, "actuators", None) is not None:
+    if command == "duty":
+        raise ValueError(f"{log.source}: duty: the robot's DC motors take duty cycles, which a log does not record "
+                         "(it records voltages): give the robot motors driven by wheel_voltages")  # fmt: skip
+    if command == "wheel_voltages":
         if log.voltages is None:
             raise ValueError(f"{log.source}: voltages: the robot has DC motors, replayed under the logged voltages, which the log lacks")
         return "wheel_voltages", np.asarray(log.voltages)
+    if command != "wheel_torques":
+        raise ValueError(f"robot: a robot is replayed under its logged tau, wheel torques or voltages; {type(robot).__name__} takes {command}")
     if log.wheel_torques is None:
         raise ValueError(f"{log.source}: wheel_torques: the robot is replayed under the logged wheel torques (efforts), which the log lacks")
     return "wheel_torques", np.asarray(log.wheel_torques)

@@ -62,13 +62,14 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from .._suggest import did_you_mean
 from .._validate import LARGEST as _LARGEST, SMALLEST as _SMALLEST
 from ..model.body import RigidBody
 from ..wheeled.drives import CarLike, DifferentialDrive, Mecanum, Omni3, SkidSteer
 from ..engine.inputs import Constant, InputTable
 from ..engine.integrators import INTEGRATORS
+from ..engine.simulate import describe
 from ..wheeled.robot import WheeledRobot
-from ..wheeled.robot import _check_admissible as check_admissible
 from ..wheeled.motors import DCMotor
 from ..wheeled.servo import SteeringServo
 from ..wheeled.tyres import Coulomb, LinearTyre, MagicFormula
@@ -334,7 +335,7 @@ def _matrix(table: str, key: str, value, width: int) -> np.ndarray:
 
 def _string(table: str, key: str, value, choices) -> str:
     if not isinstance(value, str) or value not in choices:
-        raise ScenarioError(f"{_where(table, key)}: expected one of {', '.join(map(repr, choices))}, got {short(value)}")
+        raise ScenarioError(f"{_where(table, key)}: expected one of {', '.join(map(repr, choices))}, got {short(value)}{did_you_mean(value, choices)}")
     return value
 
 
@@ -360,7 +361,8 @@ def _keys(table: str, data: dict, required: set, optional: set = frozenset()) ->
     unknown = sorted(set(data) - required - set(optional))
     if unknown:
         allowed = ", ".join(sorted(required | set(optional)))
-        raise ScenarioError(f"{_where(table, unknown[0])}: unknown key (expected one of: {allowed})")
+        hint = did_you_mean(unknown[0], required | set(optional))
+        raise ScenarioError(f"{_where(table, unknown[0])}: unknown key (expected one of: {allowed}){hint}")
     missing = sorted(required - set(data))
     if missing:
         raise ScenarioError(f"{_where(table, missing[0])}: missing key")
@@ -698,27 +700,25 @@ def build_robot(data: dict, *, chassis) -> Any:
 
 
 def _input(data: dict, robot) -> dict:
-    """The input signals: tau, and for a wheeled robot wheel_torques and steering_rates."""
+    """The input signals: tau, and for a wheeled robot wheel_torques and steering_rates (the robot's inputs,
+    by the kinds its description names: its wheels' command, wheel_torques or its motors', and its steering's)."""
     table = _table(data, "input", required=False)
-    sizes = {"tau": 3}
-    command = "wheel_torques"
-    if isinstance(robot, WheeledRobot):
-        if robot.actuators is not None:
-            command = robot.actuators[0].input_name
-        sizes[command] = robot.n_inputs
-        if robot.steering_size:
-            steer = "steering_rates" if robot.servo is None else "steering_commands"
-            sizes[steer] = robot.steering_size
-            other = "steering_commands" if robot.servo is None else "steering_rates"
-            if other in table:
-                why = ("its steering follows the [actuators.servo], whose input is steering_commands [rad]" if robot.servo is not None
-                       else "it has no [actuators.servo], its steering input is steering_rates [rad/s]")  # fmt: skip
-                raise ScenarioError(f"[input] {other}: this robot does not take {other}: {why}")
+    sizes = {"tau": 3, **{name: size for name, size in describe(robot).inputs if name != "tau"}}
+    command = next((key for key in ("wheel_torques", "wheel_voltages", "duty") if key in sizes), None)
+    steer = next((key for key in ("steering_rates", "steering_commands") if key in sizes), None)
+    if steer is not None:
+        other = "steering_commands" if steer == "steering_rates" else "steering_rates"
+        if other in table:
+            why = ("its steering follows the [actuators.servo], whose input is steering_commands [rad]" if steer == "steering_commands"
+                   else "it has no [actuators.servo], its steering input is steering_rates [rad/s]")  # fmt: skip
+            raise ScenarioError(f"[input] {other}: this robot does not take {other}: {why}")
+    if command is not None:
         for key in ("wheel_torques", "wheel_voltages", "duty"):
             if key in table and key != command:
-                why = (f"its wheels are driven by the [actuators] motors, whose input is {command}" if robot.actuators is not None
+                why = (f"its wheels are driven by the [actuators] motors, whose input is {command}" if command != "wheel_torques"
                        else "it has no [actuators] motors, its input is wheel_torques")  # fmt: skip
                 raise ScenarioError(f"[input] {key}: this robot does not take {key}: {why}")
+    command = command or "wheel_torques"
     for key, what in (("wheel_torques", "a robot on wheels (a preset type, or [[wheels]] under a rigid body)"), ("steering_rates", "a robot with steerable wheels")):
         if key in table and key not in sizes:
             raise ScenarioError(f"[input] {key}: only {what} takes {key}; this [robot] type = {short(_robot_type(data))} has none")
@@ -836,13 +836,16 @@ def _vector(values) -> str:
     return short([float(f"{v:.6g}") + 0.0 for v in np.asarray(values, dtype=float).ravel()])
 
 
-def _check_admissible(robot: WheeledRobot, velocity: np.ndarray, steering) -> None:
-    """``[initial] velocity`` must satisfy the no-slip constraints A xi = 0 at the initial steering.
+def _check_admissible(robot, pose: np.ndarray, velocity: np.ndarray, steering) -> None:
+    """``[initial] velocity`` must be one the robot admits (on ideal rolling: the no-slip constraints A xi = 0
+    at the initial steering).
 
-    The robot's own check (the one :func:`wmrdyn.simulate` runs), in the scenario's words.
+    The robot's own check, its description's ``start`` (the one :func:`wmrdyn.simulate` runs), in the
+    scenario's words.
     """
+    values = {"pose": pose, "velocity": velocity} | ({} if steering is None else {"steering": steering})
     try:
-        check_admissible(robot, velocity, robot._steering(steering))
+        describe(robot).start(values)
     except ValueError as exc:
         raise ScenarioError(f"[initial] {exc}") from None
 
@@ -864,9 +867,10 @@ def _tipping(robot) -> list[str]:
     differential drive without its castor) has a segment for support and is assumed balanced by a
     support the model leaves out (a castor, a skid), so it gets no warning.
     """
-    if not isinstance(robot, WheeledRobot) or robot.n_wheels < 3:
+    support = getattr(robot, "support_polygon", None)  # a robot on wheels: their contacts' convex hull
+    if not callable(support) or len(robot.wheels) < 3:
         return []
-    polygon = robot.support_polygon()
+    polygon = support()
     if len(polygon) < 3:
         return []
     com = np.broadcast_to(np.asarray(robot.body.centroid, dtype=float), (2,))
@@ -900,9 +904,10 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     """
     if not isinstance(data, dict):
         raise ScenarioError(f"expected the tables of a scenario, got {short(data)}")
-    unknown = sorted(set(data) - {"robot", "wheels", "ground", "actuators", "initial", "input", "simulation", "controller"})
+    tables = ("robot", "wheels", "ground", "actuators", "initial", "input", "simulation", "controller")
+    unknown = sorted(set(data) - set(tables))
     if unknown:
-        raise ScenarioError(f"[{_key(unknown[0])}]: unknown table (expected robot, wheels, ground, actuators, initial, input, simulation, controller)")
+        raise ScenarioError(f"[{_key(unknown[0])}]: unknown table (expected {', '.join(tables)}){did_you_mean(unknown[0], tables)}")
     try:
         robot = _robot(data)
     except ScenarioError:
@@ -918,15 +923,14 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
         raise ScenarioError(f"{where} {exc}") from None
 
     initial = _table(data, "initial", required=False)
-    n_steer = robot.steering_size if isinstance(robot, WheeledRobot) else 0
+    n_steer = dict(describe(robot).initial).get("steering", 0)  # the steering states the robot takes
     if "steering" in initial and not n_steer:
         raise ScenarioError(f"[initial] steering: only a robot with steerable wheels takes a steering state; this [robot] type = {short(_robot_type(data))} has none")
     _keys("initial", initial, set(), {"pose", "velocity"} | ({"steering"} if n_steer else set()))
     pose = _numbers("initial", "pose", initial.get("pose", [0.0, 0.0, 0.0]), 3)
     velocity = _numbers("initial", "velocity", initial.get("velocity", [0.0, 0.0, 0.0]), 3)
     steering = _numbers("initial", "steering", initial["steering"], n_steer) if "steering" in initial else None
-    if isinstance(robot, WheeledRobot) and robot.ground is None:  # on a tyre law every velocity is admissible
-        _check_admissible(robot, velocity, steering)
+    _check_admissible(robot, pose, velocity, steering)  # (on a tyre law, and for a body, every velocity is)
 
     sim = _table(data, "simulation")
     _keys("simulation", sim, {"duration", "dt"}, {"method", "rtol", "atol", "coordinates", "save_every"})
@@ -949,7 +953,7 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
         from ..model.body_dynamics import COORDINATES
 
         coordinates = _string("simulation", "coordinates", sim["coordinates"], tuple(COORDINATES))
-        if not isinstance(robot, RigidBody):
+        if describe(robot).chassis is not robot:  # a model that is its own chassis: a rigid body
             raise ScenarioError("[simulation] coordinates: only a rigid-body robot takes coordinates (a wheeled robot integrates eta and xi)")
     signals = _input(data, robot)
     inputs = tuple(key for key in ("tau", "wheel_torques", "wheel_voltages", "duty", "steering_rates", "steering_commands") if key in _table(data, "input", required=False))

@@ -204,7 +204,7 @@ def _warm(design: SweepDesign, backend: str) -> None:
 
 
 def sweep(source, out, *, scheduler: str | None = None, workers: int | None = None, client=None, progress: bool = False,
-          on_chunk=None) -> SweepRun:  # fmt: skip
+          on_chunk=None, backend: str | None = None) -> SweepRun:  # fmt: skip
     """Run a sweep into a Zarr store, chunk by chunk on a Dask cluster; resume where a store is partly done.
 
     Parameters
@@ -227,6 +227,9 @@ def sweep(source, out, *, scheduler: str | None = None, workers: int | None = No
     on_chunk : callable, optional
         ``on_chunk(k)``, called in this process as each chunk ``k`` is done (an exception from it stops
         the sweep as an interrupt would).
+    backend : {"numba", "numpy"}, optional
+        Where the chunks run: the compiled kernels (the default where Numba is installed) or their NumPy
+        twin, which gives the same numbers without compiling (a small sweep need not wait for a compile).
 
     Returns
     -------
@@ -262,7 +265,11 @@ def sweep(source, out, *, scheduler: str | None = None, workers: int | None = No
         raise SweepError(f"--out {out}: the folder {out.parent} does not exist")
     if os.path.lexists(out) and not out.is_dir():
         raise SweepError(f"--out {out}: exists and is not a folder (a Zarr store is one)")
-    backend = _backend()
+    if backend not in (None, "numba", "numpy"):
+        raise SweepError(f"backend: expected 'numba' or 'numpy', got {backend!r}")
+    if backend == "numba" and _backend() != "numba":
+        raise SweepError("backend 'numba': Numba is not installed (or WMRDYN_DISABLE_NUMBA=1); give backend='numpy'")
+    backend = backend or _backend()
     damage = {}
     with locked(out):
         if os.path.lexists(out):

@@ -117,8 +117,14 @@ COST = KernelCost(compile_seconds=8.0, numpy_step_seconds=1.4e-4, numpy_robot_st
 """Compile time and NumPy-twin speed of this model's kernel on a two-core machine (measured)."""
 
 
+_WHEELED = ("wheel_torques", "wheel_voltages", "duty", "steering", "steering_rates", "steering_commands", "wheel_rates")
+"""What a wheeled robot takes and a rigid body does not."""
+
+
 def _refuse(name, value):
-    return TypeError(f"{name}: only a WheeledRobot takes {name}, got a RigidBody")
+    if name in _WHEELED:
+        return TypeError(f"{name}: only a WheeledRobot takes {name}, got a RigidBody")
+    return TypeError(f"{name}: a RigidBody takes no {name} (it takes pose, velocity and tau)")
 
 
 def rigid_body_dynamics(body, coordinates=None, *, batch=True, **options) -> Dynamics:
@@ -156,6 +162,9 @@ def rigid_body_dynamics(body, coordinates=None, *, batch=True, **options) -> Dyn
         name=f"a rigid body ({coordinates} coordinates)",
         state=("X_C", "Y_C", "psi", "V_Cx", "V_Cy", "r") if centroidal else ("x", "y", "psi", "u", "v", "r"),
         heading=2,
+        state_kinds=("position", "position", "heading", "velocity", "velocity", "velocity"),
+        chassis=body,
+        mobility=np.eye(3),  # every body velocity is admissible
         layout=(),
         params=params,
         inputs=(("tau", 3),),

@@ -366,6 +366,7 @@ class SkidSteer(_Preset):
 
     _params = ("wheel_radius", "half_length", "half_track", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
     _wheel_names = ("front_left", "front_right", "rear_left", "rear_right")
+    _input_names = ("left", "right")  # each torque drives one side's pair
     _field_names = {**_WHEEL_FIELDS, "position": ("half_length", "half_track")}
 
     def __init__(self, chassis: RigidBody, wheel_radius, half_length, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY, actuators=None):

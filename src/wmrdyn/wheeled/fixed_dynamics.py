@@ -47,6 +47,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..engine.protocol import Dynamics, KernelCost, register_jitable
+from . import signals
 from .motors import MOTOR_EXTRAS, MOTOR_PARAMETERS, motor_parameters, motor_records, motor_stable_rates, motor_torque
 
 __all__ = ["reduced_dynamics", "fixed_dynamics", "reduced_rate"]
@@ -285,8 +286,15 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         motor_extras = ((command, robot.n_inputs),) + tuple((name, robot.n_inputs) for name in MOTOR_EXTRAS)
         values += len(motor_extras) * robot.n_inputs
         options = {"cost": COST, "refuse": refuse, "stable_step": _motor_stable_step(robot, S, H, motors, N)}
+    extras = motor_extras + (("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels)) + (
+        (("constraint_forces", robot.n_constraints),) if record_lambda else ()
+    )
     return Dynamics(
         name="a wheeled robot of fixed geometry (mobility coordinates)",
+        # the padding coordinates z_dm .. z_2 stay 0: no states of the robot
+        state_kinds=("position", "position", "heading") + ("mobility",) * dm + ("unused",) * (3 - dm),
+        chassis=robot.chassis,
+        mobility=S,
         state=("x", "y", "psi", "z_0", "z_1", "z_2"),
         heading=2,
         layout=layout,
@@ -306,9 +314,10 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         saved_names=("x", "y", "psi", "u", "v", "r", "kinetic_energy") + tuple(f"wheel_rates[{j}]" for j in range(robot.n_wheels)),
         certified=("pose", "velocity", "kinetic_energy", "wheel_rates"),
         values_per_sample=values,
-        extras=motor_extras + (("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels))
-        + ((("constraint_forces", robot.n_constraints),) if record_lambda else ()),
+        extras=extras,
         options=options,
+        labels=signals.labels(robot, inputs + extras, command=command or "wheel_torques"),
+        units=signals.units(inputs + extras),
     )
 
 

@@ -320,6 +320,19 @@ class WheeledRobot:
             return self
         return WheeledRobot(self.chassis, self.wheels, linkage=self.linkage, gravity=self.gravity, actuators=self.actuators, servo=self.servo)
 
+    def with_chassis(self, chassis: RigidBody) -> "WheeledRobot":
+        """The same robot on another chassis: its wheels, linkage, ground, gravity, CG height, coupled
+        wheels, motors and servo (the model protocol's ``with_chassis``, :mod:`wmrdyn.engine.protocol`:
+        how :func:`wmrdyn.control.to_nlsys` follows changed parameters).
+
+        Parameters
+        ----------
+        chassis : RigidBody
+            The new chassis: mass [kg], yaw inertia about its centroid [kg m^2], centroid in B [m].
+        """
+        return WheeledRobot(chassis, self.wheels, linkage=self.linkage, ground=self.ground, gravity=self.gravity,
+                            cg_height=self.cg_height, coupled=self.coupled, actuators=self.actuators, servo=self.servo)  # fmt: skip
+
     def _ground_repr(self) -> str:
         """``, ground=..., cg_height=...`` where the robot is on a tyre law (nothing on ideal rolling)."""
         ground = getattr(self, "ground", None)  # (a robot whose construction failed has none yet)

@@ -24,6 +24,7 @@ from .. import _validate as check
 from ..engine.protocol import Dynamics, KernelCost
 from ._algebra import _mtv
 from .wheels import _rolling
+from . import signals
 from .fixed_dynamics import fixed_dynamics
 from .motors import MOTOR_EXTRAS, MOTOR_PARAMETERS, motor_records, motor_stable_rates
 from .servo import INPUT as SERVO_INPUT, SERVO_PARAMETERS, servo_stable_step, servo_steering_rates
@@ -207,9 +208,18 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         actuator_extras += ((SERVO_INPUT, k),)
         options["stable_step"] = min(options.get("stable_step", np.inf), servo_stable_step(servos, N))
     values += sum(size for _, size in actuator_extras)
-    state = ("x", "y", "psi", "u", "v", "r") + tuple(f"s_{j}" for j in range(k)) + tuple(f"castor_{j}" for j in range(nc))
+    extras = actuator_extras + (("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels)) + (
+        ((("constraint_forces", robot.n_constraints),) if record_lambda else ())
+        + ((("steering", k), ("steering_rates", k), ("steering_angles", n_s), ("steering_torques", n_s)) if k else ())
+        + ((("castor_angles", nc),) if nc else ())
+    )
+    labels = signals.labels(robot, inputs + extras, command=command)
+    state = (("x", "y", "psi", "u", "v", "r") + signals.state_names("s", labels.get("steering"), k)
+             + signals.state_names("castor", labels.get("castor_angles"), nc))  # fmt: skip
     return Dynamics(
         name="a wheeled robot with steering or castors",
+        state_kinds=("position", "position", "heading") + ("velocity",) * 3 + ("steering",) * k + ("castor",) * nc,
+        chassis=robot.chassis,  # (its mobility depends on the steering and castor states: not stated)
         state=state,
         heading=2,
         layout=layout,
@@ -226,15 +236,14 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         n_saved=0,
         saves_state=True,
         values_per_sample=values,
-        extras=actuator_extras + (("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels))
-        + ((("constraint_forces", robot.n_constraints),) if record_lambda else ())
-        + ((("steering", k), ("steering_rates", k), ("steering_angles", n_s), ("steering_torques", n_s)) if k else ())
-        + ((("castor_angles", nc),) if nc else ()),
+        extras=extras,
         compiled=compiled,
         records=records,
         n_records=n_records,
         certified=("pose", "velocity") + (("steering",) if k else ()) + (("castor_angles",) if nc else ()),
         options=options,
+        labels=labels,
+        units=signals.units(inputs + extras),
     )
 
 

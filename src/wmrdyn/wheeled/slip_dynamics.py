@@ -64,6 +64,7 @@ import numpy as np
 
 from .. import _validate as check
 from ..engine.protocol import Dynamics, KernelCost, register_jitable, selector
+from . import signals
 from .steered_dynamics import _beta, _solve3, generated_source, nothing_saved, state_observe, _steering_lines
 from .servo import INPUT as SERVO_INPUT, SERVO_PARAMETERS, servo_parameters, servo_stable_step, servo_steering_rates
 from .steering import AckermannSteering, IndependentSteering
@@ -565,9 +566,15 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         extras += ((SERVO_INPUT, k),)
         step = min(step, servo_stable_step(servos, params.shape[0]))
     inputs = ((command, n_in), ("tau", 3)) + (((steer, k),) if k else ())
-    names = ("x", "y", "psi", "u", "v", "r") + tuple(f"s_{j}" for j in range(k)) + tuple(f"omega_{g}" for g in range(n_s))
+    labels = signals.labels(robot, inputs + extras, command=command, wheels=ground)
+    names = (("x", "y", "psi", "u", "v", "r") + signals.state_names("s", labels.get("steering"), k)
+             + signals.state_names("omega", signals.spin_labels(robot, groups, ground), n_s))  # fmt: skip
     return Dynamics(
         name="a wheeled robot on a tyre law",
+        state_kinds=("position", "position", "heading") + ("velocity",) * 3 + ("steering",) * k + ("spin",) * n_s,
+        chassis=robot.chassis,
+        # what its wheels would admit rolling without slipping (its state is xi and the spins, not z)
+        mobility=robot.mobility_matrix() if not k and not robot.n_castors else None,
         state=names,
         heading=2,
         layout=Z,
@@ -583,6 +590,8 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         saves_state=True,
         values_per_sample=11 + n_in + 7 * n_g + 2 * k + 2 * ns + (0 if motors is None else 7 * n_in) + (0 if servos is None else k),
         extras=extras,
+        labels=labels,
+        units=signals.units(inputs + extras),
         records=module.records,
         n_records=5 + 6 * n_g + ns,
         certified=("pose", "velocity", "wheel_rates") + (("steering",) if k else ()),

@@ -1,68 +1,21 @@
-"""Sphinx configuration of the wmrdyn API reference, built from the docstrings (numpydoc style).
+"""A Sphinx extension of the wmrdyn site: how the API reference reads the docstrings.
 
-Build it with ``python -m sphinx -W --keep-going -b html docs/api <out>`` (``tests/test_docs.py`` does,
-warnings as errors, so that the reference cannot go stale). The pages of the top-level names are
-generated into ``generated/`` at build time (autosummary) from the lists in ``wmrdyn.rst``; the module
-pages in ``modules/``, one per public module named ``SUBPACKAGE.MODULE.rst`` (``engine.protocol.rst``
-documents ``wmrdyn.engine.protocol``; ``symbolic.rst`` the whole ``wmrdyn.symbolic``), take their
-members from each module's ``__all__``; ``index.rst`` lists them in one toctree per subpackage.
+The docstrings write formulas as plain text (indented blocks, ``|P|^2``), which reads best in the source;
+this extension renders them as written, reports prose that numpydoc would take for a parameter, leaves
+out of a module's page what has its own page as a top-level name, and adds the ``top-level-names``
+directive. ``docs/conf.py`` loads it.
 """
 
 import importlib
 import re
-import sys
-from pathlib import Path
 
 from docutils.parsers.rst import Directive
 from docutils.statemachine import StringList
 from sphinx.util import logging
 
-# Document the checkout this file belongs to, not whatever wmrdyn happens to be installed.
-_SRC = Path(__file__).resolve().parents[2] / "src"
-if (_SRC / "wmrdyn" / "__init__.py").is_file():
-    sys.path.insert(0, str(_SRC))
-
-import wmrdyn  # noqa: E402
+import wmrdyn
 
 logger = logging.getLogger(__name__)
-
-project = "wmrdyn"
-author = "the wmrdyn authors"
-copyright = "the wmrdyn authors"
-release = version = wmrdyn.__version__
-
-extensions = [
-    "sphinx.ext.autodoc",
-    "sphinx.ext.autosummary",
-    "sphinx.ext.mathjax",
-    "numpydoc",
-]
-
-templates_path = ["_templates"]
-exclude_patterns = ["_build"]
-root_doc = "index"
-html_theme = "alabaster"
-html_static_path = []
-
-# autodoc: members in source order, no import mocking
-autodoc_member_order = "bysource"
-autodoc_typehints = "none"  # the numpydoc sections give the types (and a builtin like ``type`` in an
-# annotation would be cross-referenced to every ``.type`` property)
-autodoc_mock_imports = []
-autodoc_default_options = {"members": True}
-
-# autosummary: one page per public top-level name, written at build time into generated/
-autosummary_generate = True
-autosummary_imported_members = False
-
-# numpydoc: render the sections; members are listed by autodoc (no extra member tables, no
-# per-docstring validation)
-numpydoc_show_class_members = False
-numpydoc_class_members_toctree = False
-numpydoc_validation_checks = set()
-numpydoc_xref_param_type = False
-numpydoc_attributes_as_param_list = True
-
 
 # The numpydoc sections whose indentation is structure, not a formula
 _STRUCTURAL = {"Parameters", "Other Parameters", "Returns", "Yields", "Receives", "Raises", "Warns", "Attributes", "Methods", "See Also"}
@@ -147,7 +100,30 @@ class TopLevelNames(Directive):
         return []
 
 
+def _compile_numpydoc_template_once():
+    """numpydoc compiles its docstring template anew for every docstring and signature it renders (about
+    1400 times here, a sixth of the build's time): keep the first compile of each template instead. The
+    templates are the same files for the whole build, so the pages are the same."""
+    import numpydoc.docscrape_sphinx as scrape
+
+    if getattr(scrape.SandboxedEnvironment, "_wmrdyn_once", False):
+        return
+    compiled = {}
+
+    class OnceEnvironment(scrape.SandboxedEnvironment):
+        _wmrdyn_once = True
+
+        def get_template(self, name, *args, **kwargs):
+            if name not in compiled:
+                compiled[name] = super().get_template(name, *args, **kwargs)
+            return compiled[name]
+
+    scrape.SandboxedEnvironment = OnceEnvironment
+
+
 def setup(app):
+    _compile_numpydoc_template_once()
     app.connect("autodoc-skip-member", _skip_reexported)
     app.connect("autodoc-process-docstring", _plain_text_math, priority=400)  # numpydoc's runs at 500
     app.add_directive("top-level-names", TopLevelNames)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}
