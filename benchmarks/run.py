@@ -8,6 +8,8 @@
                                         # batch agrees with the single-robot path; writes nothing
     python benchmarks/run.py --baseline REV   # compare against REV instead of the engine before
                                         # issue 9 (benchmarks/compare.py; "none": skip that section)
+    LFDM_SOURCE=DIR python benchmarks/run.py  # LFDM's source for its section (benchmarks/lfdm.py;
+                                        # without it a full run clones it from GitHub)
 
 Speed is the median of several timed repeats after an untimed warm-up (which also excludes Numba's
 compile time), in robot-steps per second: robots x steps / wall time of the call. Exit status 1 if
@@ -38,6 +40,7 @@ import closed_loop_laws  # noqa: E402  (benchmarks/closed_loop_laws.py: the PD l
 import compare  # noqa: E402  (benchmarks/compare.py: the workloads, and the run against the engine before issue 9)
 import peers  # noqa: E402
 import skid_steer  # noqa: E402  (benchmarks/skid_steer.py: the skid-steer against MuJoCo's contacts)
+import lfdm  # noqa: E402  (benchmarks/lfdm.py: robots on tyres against LFDM's vehicle models, built from source)
 import tracking  # noqa: E402  (benchmarks/tracking.py: a Monte Carlo batch tracking a figure eight)
 import first_result  # noqa: E402  (benchmarks/first_result.py: time to the first result, cold and warm)
 import sweep as sweep_bench  # noqa: E402  (benchmarks/sweep.py: a sweep on 2 worker processes against one simulate_batch)
@@ -790,11 +793,12 @@ def main(argv=None):
         if gap is not None and twin is not None:
             gap = max(gap, twin)
     skid = skid_steer.section(smoke=args.smoke, threads_all=threads_all)
+    against_lfdm = lfdm.section(smoke=args.smoke, threads_all=threads_all)
     tracked = tracking.section(smoke=args.smoke, threads_all=threads_all)
     swept = sweep_bench.section(smoke=args.smoke) if _optional("distributed") and _optional("xarray") and _optional("zarr") else []
     firsts = first_result.section(smoke=args.smoke)
     sections = (carlike_report(size, car_single, car_batch, car_results, mj_step), closed_loop_report(size, loop_rows, loop_batch, loop_results),
-                tracked, swept, skid, firsts, against)  # fmt: skip
+                tracked, swept, skid, against_lfdm, firsts, against)  # fmt: skip
     text = report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all, time.perf_counter() - start,
                   wheeled=wheeled_report(size, wheeled_rows, gaps), first=first, sections=sections)  # fmt: skip
     print(text)

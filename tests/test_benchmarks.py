@@ -4,6 +4,7 @@ Python path of before issue 9. No timing is asserted: speed is measured by bench
 
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -27,6 +28,9 @@ def test_benchmark_smoke_run(tmp_path):
                     "## Closed loops: one robot x 300 steps, 70 robots x 40 steps",
                     "## Against the engine before issue 9", "## First run", "## Accuracy", "## Energy drift", "## Time to the first result"):
         assert heading in text
+    # LFDM built and timed (LFDM_SOURCE given, or a clone cached), or a line that says why not
+    peer = text.split("## Tyres against LFDM", 1)[1].split("\n## ", 1)[0]
+    assert "| LFDM 11-DoF (TMeasy), half-implicit Euler, C++ step loop | 1 |" in peer or "Not run: " in peer
     # the comparison ran (on the NumPy twin, in a worktree removed afterwards), or says why not
     against = text.split("## Against the engine before issue 9", 1)[1].split("\n## ", 1)[0]
     assert "| row | before [robot-steps/s] | now [robot-steps/s] | now/before |" in against or "Not run: " in against
@@ -41,3 +45,22 @@ def test_benchmark_smoke_run(tmp_path):
     if not gap.group(1).startswith("n/a"):
         assert float(gap.group(1)) <= 1e-12
     assert not list(tmp_path.glob(".bench.md.*"))  # written atomically, no leftovers
+
+
+def test_lfdm_without_cmake_and_gpp_or_its_source_says_why_and_runs_nothing(tmp_path):
+    """benchmarks/lfdm.py --smoke skips its section with a clear message: no cmake and g++ on the PATH, or a
+    --source that holds no LFDM (nothing is built, nothing cloned)."""
+    script, cache = str(ROOT / "benchmarks" / "lfdm.py"), str(tmp_path / "cache")
+    env = {k: v for k, v in os.environ.items() if k != "LFDM_SOURCE"}
+    bare = subprocess.run([sys.executable, script, "--smoke", "--cache", cache], capture_output=True, text=True,
+                          env=dict(env, PATH=str(tmp_path)), timeout=120)  # fmt: skip
+    assert bare.returncode == 0, bare.stderr
+    assert "Not run: cmake and g++ not found: building LFDM needs cmake and g++" in bare.stdout
+    if shutil.which("cmake") and shutil.which("g++"):
+        empty = tmp_path / "empty"
+        empty.mkdir()
+        run = subprocess.run([sys.executable, script, "--smoke", "--source", str(empty), "--cache", cache], capture_output=True, text=True,
+                             env=env, timeout=120)  # fmt: skip
+        assert run.returncode == 0, run.stderr
+        assert f"Not run: {empty.resolve()} (from --source) holds no LFDM source" in run.stdout
+    assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").glob("build-*"))
