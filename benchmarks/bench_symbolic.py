@@ -1,6 +1,6 @@
 """Speed of the symbolic layer: derivation times (cold SymPy cache) and generated code vs hand-written models.
 
-    PYTHONPATH=src python benchmarks/bench_symbolic.py [--batch N]
+PYTHONPATH=src python benchmarks/bench_symbolic.py [--batch N]
 """
 
 from __future__ import annotations

@@ -36,8 +36,16 @@ NAMES = ("mass", "x_bc", "y_bc", "inertia", "inertia_about_body")
 WORDS = {"mass": "m", "x_bc": "x_bc", "y_bc": "y_bc", "inertia": "I_cz", "inertia_about_body": "I_bz"}
 THETA = ("m", "m x_bc", "m y_bc", "I_B")
 WINDOWS = (0.07, 0.11, 0.15, 0.25, 0.31, 0.41, 0.51)
-STRESS = ((3e-3, None, 5), (1e-2, None, 5), (3e-2, None, 5), (1e-2, 0.51, 5), (1e-1, 0.51, 5), (1e-2, 0.07, 5),
-          (1e-2, 0.07, 3), (3e-2, 0.07, 3))  # (velocity noise, window [s] or the default, order)
+STRESS = (
+    (3e-3, None, 5),
+    (1e-2, None, 5),
+    (3e-2, None, 5),
+    (1e-2, 0.51, 5),
+    (1e-1, 0.51, 5),
+    (1e-2, 0.07, 5),
+    (1e-2, 0.07, 3),
+    (3e-2, 0.07, 3),
+)  # (velocity noise, window [s] or the default, order)
 
 
 def clean_log() -> wmrdyn.Trajectory:
@@ -111,7 +119,9 @@ def main(argv=None) -> int:
     centroid = np.hypot(err["x_bc"], err["y_bc"])
     print("| quantity | largest error over the logs | rms error | mean reported stderr |")
     print("| --- | --- | --- | --- |")
-    print(f"| m | {np.max(np.abs(err['mass'])) / 12 * 100:.3f} % | {np.sqrt(np.mean(err['mass'] ** 2)) / 12 * 100:.3f} % | {se['mass'].mean() / 12 * 100:.3f} % |")
+    print(
+        f"| m | {np.max(np.abs(err['mass'])) / 12 * 100:.3f} % | {np.sqrt(np.mean(err['mass'] ** 2)) / 12 * 100:.3f} % | {se['mass'].mean() / 12 * 100:.3f} % |"
+    )
     print(f"| centroid (distance) | {centroid.max() * 1e3:.3f} mm | {np.sqrt(np.mean(centroid**2)) * 1e3:.3f} mm | "
           f"x {se['x_bc'].mean() * 1e3:.3f} mm, y {se['y_bc'].mean() * 1e3:.3f} mm |")  # fmt: skip
     for k in ("inertia", "inertia_about_body"):
@@ -134,9 +144,13 @@ def main(argv=None) -> int:
     for name, s in rows.items():
         cover = np.mean(np.abs(theta - theta_true) <= 1.96 * s, axis=0)
         scatter = np.max(s.std(axis=0) / s.mean(axis=0))
-        print(f"| {name} | " + " | ".join(f"{x:.2f}" for x in s.mean(axis=0) / spread) + f" | {scatter * 100:.0f} % | {cover.min() * 100:.1f} % |")
+        print(
+            f"| {name} | "
+            + " | ".join(f"{x:.2f}" for x in s.mean(axis=0) / spread)
+            + f" | {scatter * 100:.0f} % | {cover.min() * 100:.1f} % |"
+        )
     plain = theta - np.array([f.bias_correction for f in fits])
-    print(f"| least squares without the correction: bias / spread | "
+    print("| least squares without the correction: bias / spread | "
           + " | ".join(f"{x:+.2f}" for x in (plain.mean(axis=0) - theta_true) / spread) + " | | "
           f"{np.min(np.mean(np.abs(plain - theta_true) <= 1.96 * mine, axis=0)) * 100:.1f} % |")  # fmt: skip
 
@@ -199,8 +213,13 @@ def coverage_figure(fits, est, se, true, path: Path) -> Path:
         covered += d @ np.linalg.solve(C, d) <= 5.991464547107979  # chi-square(2) 95 %
         if i < 20:
             L = np.linalg.cholesky(C) * math.sqrt(5.991464547107979)
-            e = (L @ np.array([np.cos(angle), np.sin(angle)])).T + [f.parameters["x_bc"] - true["x_bc"], f.parameters["y_bc"] - true["y_bc"]]
-            ax.plot(e[:, 0] * 1e3, e[:, 1] * 1e3, lw=0.4, color="C1", alpha=0.6, label="reported 95 % ellipses (20 logs)" if i == 0 else None)
+            e = (L @ np.array([np.cos(angle), np.sin(angle)])).T + [
+                f.parameters["x_bc"] - true["x_bc"],
+                f.parameters["y_bc"] - true["y_bc"],
+            ]
+            ax.plot(
+                e[:, 0] * 1e3, e[:, 1] * 1e3, lw=0.4, color="C1", alpha=0.6, label="reported 95 % ellipses (20 logs)" if i == 0 else None
+            )
     ax.plot(0, 0, "k+", ms=12, mew=2, label="truth")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set(xlabel="x_bc error [mm]", ylabel="y_bc error [mm]",

@@ -341,7 +341,11 @@ def _rows(src, exes, smoke, size, threads_all) -> list[str]:
         "models' stable-step estimate, whose warning the benchmark silences.",
         "",
         f"The machine's load average (1 min) was {load[0]:.1f} at the start and {load[1]:.1f} at the end, on {os.cpu_count()} logical CPUs"
-        + ("." if max(load) < 0.5 * (os.cpu_count() or 1) else ": other work shared the cores, so every row is slower than on an idle machine, the 2-thread row most."),
+        + (
+            "."
+            if max(load) < 0.5 * (os.cpu_count() or 1)
+            else ": other work shared the cores, so every row is slower than on an idle machine, the 2-thread row most."
+        ),
         "",
         "How comparable the two are:",
         "",
@@ -405,7 +409,11 @@ def main(argv=None) -> int:
     print("\n".join(lines))
     if args.write:
         if not args.smoke:
-            lines = lines + ["This section was run on its own (`python benchmarks/lfdm.py --source DIR --write`), later than", "the rest of the page, on the same machine.", ""]
+            lines = lines + [
+                "This section was run on its own (`python benchmarks/lfdm.py --source DIR --write`), later than",
+                "the rest of the page, on the same machine.",
+                "",
+            ]
         write(lines)
         print("\nwrote docs/benchmarks.md", file=sys.stderr)
     return 0

@@ -69,8 +69,10 @@ def speed(n: int = 1000, duration: float = 0.5) -> list[str]:
         stable = robot(law).dynamics(None, batch=False).options["stable_step"]
         rates = []
         for method, h in (("rk4", 1e-3 / np.ceil(1e-3 / stable)), ("ros2", 1e-3)):
+
             def run():
                 wmrdyn.simulate_batch(r, duration=duration, dt=h, method=method, save_every=0, wheel_torques=TORQUES, progress=False)
+
             run()  # the compile or the cache load
             wall = min(_timed(run) for _ in range(3))
             rates.append((n * duration / h / wall, duration / wall))

@@ -62,12 +62,34 @@ FULL = "wmrdyn simulate_batch, compiled, full trajectory"
 FINAL = "wmrdyn simulate_batch, compiled, final state only"
 
 SIZES = {
-    "full": dict(robots=1000, steps=1000, single_steps=10_000, repeats=7, slow_repeats=3, pin_robots=10,
-                 drift_steps=1_000_000, drift_every=1000, wheeled_python_robots=3, first_runs=3,
-                 legacy_steps=2000, compare_rounds=5),  # fmt: skip
-    "smoke": dict(robots=70, steps=40, single_steps=300, repeats=1, slow_repeats=1, pin_robots=2,
-                  drift_steps=3000, drift_every=100, wheeled_python_robots=2, first_runs=0,
-                  legacy_steps=300, compare_rounds=1),  # fmt: skip
+    "full": dict(
+        robots=1000,
+        steps=1000,
+        single_steps=10_000,
+        repeats=7,
+        slow_repeats=3,
+        pin_robots=10,
+        drift_steps=1_000_000,
+        drift_every=1000,
+        wheeled_python_robots=3,
+        first_runs=3,
+        legacy_steps=2000,
+        compare_rounds=5,
+    ),  # fmt: skip
+    "smoke": dict(
+        robots=70,
+        steps=40,
+        single_steps=300,
+        repeats=1,
+        slow_repeats=1,
+        pin_robots=2,
+        drift_steps=3000,
+        drift_every=100,
+        wheeled_python_robots=2,
+        first_runs=0,
+        legacy_steps=300,
+        compare_rounds=1,
+    ),  # fmt: skip
 }
 
 
@@ -140,6 +162,7 @@ def speed_batch(size, threads_all):
         for threads in sorted({1, threads_all}):
             datas = [mujoco.MjData(model) for _ in range(threads)]
             if threads == 1:
+
                 def call():
                     return rollout.rollout(model, datas[0], state0, control, nstep=steps)
 
@@ -279,7 +302,9 @@ def speed_wheeled(size, threads_all):
             return [legacy_python_path(one, duration, DT, xi0[i], torques[i]) for i, one in enumerate(singles)]
 
         sec, out = timed(python_path, R_slow)
-        rows.append((kind, f"single-robot Python path of before issue 9, one robot at a time, {kind} ({n_py} of the robots)", 1, n_py * steps / sec))
+        rows.append(
+            (kind, f"single-robot Python path of before issue 9, one robot at a time, {kind} ({n_py} of the robots)", 1, n_py * steps / sec)
+        )
         results[kind, "python"] = out
     return rows, results
 
@@ -361,7 +386,9 @@ def speed_carlike(size, threads_all):
         return [legacy_python_path(r, batch_steps * DT, DT, xi0s[i], torques[i], rates[i]) for i, r in enumerate(singles)]
 
     sec, out = timed(python_path, R_slow)
-    batch.append((f"single-robot Python path of before issue 9, one robot at a time, car-like ({n_py} of the robots)", 1, n_py * batch_steps / sec))
+    batch.append(
+        (f"single-robot Python path of before issue 9, one robot at a time, car-like ({n_py} of the robots)", 1, n_py * batch_steps / sec)
+    )
     full = runs.get(1, runs["numpy"])
     results["batch gap"] = max(max(float(np.max(np.abs(full.pose[i] - Y[:, :3]))), float(np.max(np.abs(full.velocity[i] - Y[:, 3:6]))))
                                for i, Y in enumerate(out))  # fmt: skip
@@ -383,7 +410,7 @@ def carlike_report(size, single, batch, results, mj_step):
         "",
         "A car-like robot (`wmrdyn.CarLike`: rear-wheel drive, Ackermann steering, R = 0.06 m, wheelbase 0.5 m, half",
         "track 0.2 m, wheel mass 0.5 kg, spin inertia 2e-3 kg m^2, yaw inertia 1e-3 kg m^2) with constant wheel torques",
-        f"and a constant steering rate, RK4 at dt = 1e-3 s: one robot on the lecture's rigid body as chassis (torques",
+        "and a constant steering rate, RK4 at dt = 1e-3 s: one robot on the lecture's rigid body as chassis (torques",
         f"{tuple(CAR_TORQUES.tolist())} N m, steering rate {CAR_STEERING_RATE} rad/s), and a batch with per-robot chassis, torques and",
         "steering rates. The compiled kernel integrates the steering states and solves the KKT system as scalar",
         "arithmetic specialized to the layout; the single-robot Python path of before issue 9 (`legacy_python_path`,",
@@ -412,8 +439,10 @@ def carlike_report(size, single, batch, results, mj_step):
     best = max((r for name, _, r in batch if "compiled" in name), default=None)
     this_run = []
     if compiled and mj_step:
-        this_run.append(f"one robot {compiled / mj_step:.1f}x MuJoCo's step loop with every sample and its recorded fields, "
-                        f"{sparse / mj_step:.1f}x saving every 100th step, {final / mj_step:.1f}x keeping the final state")
+        this_run.append(
+            f"one robot {compiled / mj_step:.1f}x MuJoCo's step loop with every sample and its recorded fields, "
+            f"{sparse / mj_step:.1f}x saving every 100th step, {final / mj_step:.1f}x keeping the final state"
+        )
     if best:
         this_run.append(f"the batch up to {best / legacy_batch:.0f}x the Python path")
     twin = results["twin gap"]
@@ -422,7 +451,9 @@ def carlike_report(size, single, batch, results, mj_step):
         ("This run: " + ", ".join(this_run) + ". " if this_run else "")
         + f"Final pose of the one robot, |wmrdyn.simulate - Python path| after {min(size['single_steps'], size['legacy_steps'])} steps: "
         f"{results['single gap']:.1e} (must be <= 1e-9); |batch - Python path| over the poses and velocities of the robots run"
-        f" both ways: {results['batch gap']:.1e}; |compiled - NumPy twin|: " + ("n/a (Numba missing)" if twin is None else f"{twin:.1e}") + ".",
+        f" both ways: {results['batch gap']:.1e}; |compiled - NumPy twin|: "
+        + ("n/a (Numba missing)" if twin is None else f"{twin:.1e}")
+        + ".",
         "",
     ]
     return L
@@ -459,7 +490,13 @@ def speed_closed_loop(size, threads_all):
         for threads in sorted({1, threads_all}):
             sec, _ = timed(lambda: wmrdyn.simulate_batch(fleet, duration=batch_steps * DT, dt=DT, velocity=XI0, tau=controller, save_every=save_every,
                                                          threads=threads, progress=False, backend="numba"), R)  # fmt: skip
-            batch.append((f"wmrdyn simulate_batch, {N} robots, tau numba.njit f(t, pose, velocity, i) with per-robot gains, {label}", threads, work / sec))
+            batch.append(
+                (
+                    f"wmrdyn simulate_batch, {N} robots, tau numba.njit f(t, pose, velocity, i) with per-robot gains, {label}",
+                    threads,
+                    work / sec,
+                )
+            )
     return rows, batch, results
 
 
@@ -472,7 +509,7 @@ def closed_loop_report(size, rows, batch, results):
         "The rigid body under a PD controller, tau(t, pose, velocity) = (2 (1 - u), -v, 0.5 (0.3 - psi) - 0.2 r),",
         "RK4 at dt = 1e-3 s: as a plain Python function through `wmrdyn.simulate` (which runs it on the NumPy path,",
         "once per RK4 stage), and as the same function under `numba.njit` through `wmrdyn.simulate(...,",
-        "backend=\"numba\")`, where it is compiled into the kernel (a closed loop; the warm-up call excludes the",
+        'backend="numba")`, where it is compiled into the kernel (a closed loop; the warm-up call excludes the',
         "compile, or the load from the disk cache: the laws live in `benchmarks/closed_loop_laws.py`). The batch rows run a per-robot-gain controller",
         "f(t, pose, velocity, i) (robot i's speed gain 1 + i / 1000) through `simulate_batch`. Target: compiled >= 100x",
         "the Python callable.",
@@ -605,7 +642,8 @@ def first_run_report(cold, warm, compile_s):
         f"| cold (empty cache) | {cold:.2f} | {cold / warm:.2f}x |",
         f"| warm (kernel cached), median | {warm:.2f} | 1x |",
         f"| (compiling the rigid-body kernel, what a job that waits pays once) | {compile_s:.1f} | |"
-        if np.isfinite(compile_s) else "| (compile not timed in this run) | n/a | |",
+        if np.isfinite(compile_s)
+        else "| (compile not timed in this run) | n/a | |",
         "",
     ]
 
@@ -743,7 +781,7 @@ def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all,
         "",
         "The default integrator runs RK4 on the centroid's position and velocity in the inertial frame",
         "(with psi and r), where torque-free motion is linear and RK4 exact, and sums its updates with Kahan",
-        "compensation; the body-frame RK4 is the lecture's state (eta, xi), `coordinates=\"body\"`.",
+        'compensation; the body-frame RK4 is the lecture\'s state (eta, xi), `coordinates="body"`.',
         "",
         "## Energy drift",
         "",
@@ -760,7 +798,8 @@ def report(size, batch_rows, single_rows, acc, ref_gap, drift, gap, threads_all,
         "## Agreement of the two wmrdyn paths",
         "",
         "Largest |compiled - NumPy| over the poses and velocities of the runs above: "
-        + ("n/a (Numba missing)" if gap is None else f"{gap:.1e}") + ".",
+        + ("n/a (Numba missing)" if gap is None else f"{gap:.1e}")
+        + ".",
         "",
     ]
     return "\n".join(L)
@@ -770,8 +809,11 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--smoke", action="store_true", help="a tiny run that checks the script and path agreement")
     parser.add_argument("--out", type=Path, default=None, help="where to write the report (default docs/benchmarks.md; none for --smoke)")
-    parser.add_argument("--baseline", default=compare.BASELINE,
-                        help=f"the revision of the section against the engine before issue 9 (default {compare.BASELINE}; none: skip it)")
+    parser.add_argument(
+        "--baseline",
+        default=compare.BASELINE,
+        help=f"the revision of the section against the engine before issue 9 (default {compare.BASELINE}; none: skip it)",
+    )
     args = parser.parse_args(argv)
     size = SIZES["smoke" if args.smoke else "full"]
     threads_all = max_threads()

@@ -25,7 +25,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 M, I, R, A, B, W_M, W_I, MU = 20.0, 1.0, 0.1, 0.25, 0.3, 0.5, 0.01, 0.6
 DT_OURS, DT_ROS2, DT_MUJOCO = 4e-4, 1e-3, 1e-3
-SIZES = {"full": dict(duration=1.0, robots=1000, mujoco_robots=1000, repeats=2), "smoke": dict(duration=0.02, robots=4, mujoco_robots=2, repeats=1)}
+SIZES = {
+    "full": dict(duration=1.0, robots=1000, mujoco_robots=1000, repeats=2),
+    "smoke": dict(duration=0.02, robots=4, mujoco_robots=2, repeats=1),
+}
 
 
 def mjcf(dt: float = DT_MUJOCO) -> str:
@@ -71,7 +74,9 @@ def ours_robot(n: int = 1, combined: bool = True):
 def ours(duration: float, n: int, save_every: int = 0, threads=None, backend="numba", method="rk4", combined=True):
     import wmrdyn
 
-    table = wmrdyn.InputTable([0.0, 0.2 - 1e-9, 0.2, max(duration, 0.2 + 1e-9)], [[3.0, 3.0], [3.0, 3.0], [-2.0, 6.0], [-2.0, 6.0]], name="wheel_torques")
+    table = wmrdyn.InputTable(
+        [0.0, 0.2 - 1e-9, 0.2, max(duration, 0.2 + 1e-9)], [[3.0, 3.0], [3.0, 3.0], [-2.0, 6.0], [-2.0, 6.0]], name="wheel_torques"
+    )
     dt = DT_ROS2 if method == "ros2" else DT_OURS
     return wmrdyn.simulate_batch(ours_robot(n, combined), duration=duration, dt=dt, wheel_torques=table, save_every=save_every,
                                  threads=threads, backend=backend, method=method, progress=False)  # fmt: skip
@@ -121,12 +126,36 @@ def section(smoke: bool = False, threads_all: int = 1) -> list[str]:
     for threads in sorted({1, threads_all}):
         th = threads if backend == "numba" else None
         wall = min(_timed(lambda: ours(duration, N, threads=th, backend=backend)) for _ in range(size["repeats"]))
-        rows.append((f"wmrdyn simulate_batch, {N} skid-steers, Coulomb tyres, RK4 dt = {DT_OURS:g} s, final state only", threads, N * duration / wall, DT_OURS))
+        rows.append(
+            (
+                f"wmrdyn simulate_batch, {N} skid-steers, Coulomb tyres, RK4 dt = {DT_OURS:g} s, final state only",
+                threads,
+                N * duration / wall,
+                DT_OURS,
+            )
+        )
         wall = min(_timed(lambda: ours(duration, N, threads=th, backend=backend, method="ros2")) for _ in range(size["repeats"]))
-        rows.append((f"wmrdyn simulate_batch, {N} skid-steers, Coulomb tyres, ROS2 dt = {DT_ROS2:g} s, final state only", threads, N * duration / wall, DT_ROS2))
+        rows.append(
+            (
+                f"wmrdyn simulate_batch, {N} skid-steers, Coulomb tyres, ROS2 dt = {DT_ROS2:g} s, final state only",
+                threads,
+                N * duration / wall,
+                DT_ROS2,
+            )
+        )
         wall_m = min(mujoco_run(duration, Nm, threads)[0] for _ in range(size["repeats"]))
-        rows.append((f"mujoco.rollout, {Nm} skid-steers, cylinder wheels, implicitfast dt = {DT_MUJOCO:g} s", threads, Nm * duration / wall_m, DT_MUJOCO))
-    L += ["| contender | threads | simulated robot-seconds per second | robot-steps per second | vs mujoco.rollout, same threads |", "| --- | --- | --- | --- | --- |"]
+        rows.append(
+            (
+                f"mujoco.rollout, {Nm} skid-steers, cylinder wheels, implicitfast dt = {DT_MUJOCO:g} s",
+                threads,
+                Nm * duration / wall_m,
+                DT_MUJOCO,
+            )
+        )
+    L += [
+        "| contender | threads | simulated robot-seconds per second | robot-steps per second | vs mujoco.rollout, same threads |",
+        "| --- | --- | --- | --- | --- |",
+    ]
     base = {t: v for name, t, v, _ in rows if name.startswith("mujoco")}
     for name, t, v, dt in rows:
         L.append(f"| {name} | {t} | {v:.3g} | {v / dt:.3g} | {v / base[t]:.3g}x |")

@@ -65,7 +65,9 @@ def measure(d, client, repeats: int, threads: int = 2) -> dict:
             wmrdyn.sweep(d, folder / f"run{r}.zarr", client=client)
             swept.append(time.perf_counter() - t0)
             ds = xr.open_zarr(folder / f"run{r}.zarr")
-            equal &= bool(np.array_equal(ds.final_pose.values, ref.pose[:, -1]) and np.array_equal(ds.final_velocity.values, ref.velocity[:, -1]))
+            equal &= bool(
+                np.array_equal(ds.final_pose.values, ref.pose[:, -1]) and np.array_equal(ds.final_velocity.values, ref.velocity[:, -1])
+            )
             del ref, ds
     finally:
         shutil.rmtree(folder, ignore_errors=True)
@@ -79,11 +81,16 @@ def section(smoke: bool = False) -> list[str]:
     import distributed
 
     size = SIZES["smoke" if smoke else "full"]
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+    )
     client = distributed.Client(cluster)
     rows = []
     try:
-        for path_samples, label in ((100, "summaries (final state, energy, path length of 100 chords)"), (0, "final state only (path_samples = 0)")):
+        for path_samples, label in (
+            (100, "summaries (final state, energy, path length of 100 chords)"),
+            (0, "final state only (path_samples = 0)"),
+        ):
             d = design(size["robots"], size["duration"], path_samples)
             steps = d.groups[0].n_steps
             m = measure(d, client, size["repeats"])

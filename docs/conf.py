@@ -61,11 +61,11 @@ myst_fence_as_directive = ["math"]  # GitHub's ```math blocks (equations.md)
 sphinx_gallery_conf = {
     "examples_dirs": str(HERE.parent / "examples"),
     "gallery_dirs": str(HERE / "auto_examples"),
-    "filename_pattern": r"/plot_",          # run every example (each is a plot_*.py)
+    "filename_pattern": r"/plot_",  # run every example (each is a plot_*.py)
     "within_subsection_order": "gallery_order.ExampleOrder",  # _ext/gallery_order.py
     "download_all_examples": False,
     "remove_config_comments": True,
-    "abort_on_example_error": True,         # an example that fails fails the build
+    "abort_on_example_error": True,  # an example that fails fails the build
     "reset_modules": ("matplotlib",),
     "show_memory": False,
     "show_signature": False,

@@ -15,12 +15,12 @@ import wmrdyn
 
 N = 1000
 rng = np.random.default_rng(1)
-robots = wmrdyn.RigidBody(mass=rng.uniform(8, 16, N), inertia=rng.uniform(0.4, 1.0, N),
-                          centroid=rng.uniform(-0.2, 0.2, (N, 2)))
+robots = wmrdyn.RigidBody(mass=rng.uniform(8, 16, N), inertia=rng.uniform(0.4, 1.0, N), centroid=rng.uniform(-0.2, 0.2, (N, 2)))
 # one call for all of them; backend="numpy" runs the kernels' NumPy twin (the same numbers), which is
 # quick for a job this small: leave it out and large jobs run in the compiled kernels
-batch = wmrdyn.simulate_batch(robots, duration=3.0, dt=1e-2, velocity=(0.5, 0.0, 0.0), tau=(2.0, 0.0, 0.0),
-                              save_every=5, backend="numpy", progress=False)
+batch = wmrdyn.simulate_batch(
+    robots, duration=3.0, dt=1e-2, velocity=(0.5, 0.0, 0.0), tau=(2.0, 0.0, 0.0), save_every=5, backend="numpy", progress=False
+)
 print(batch.pose.shape)  # (N, K, 3): robots, saved samples, (x, y, psi)
 
 fig, (ax, ax_final) = plt.subplots(1, 2, figsize=(10, 4.2))

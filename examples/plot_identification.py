@@ -16,14 +16,14 @@ import numpy as np
 import wmrdyn
 from wmrdyn.identification import identify, multisine
 
-truth = wmrdyn.RigidBody(12.0, 0.4, (0.08, -0.03))                  # the robot to be recovered
-tau = multisine(20.0, [10.0, 10.0, 0.6], offset=[3.0, 0.0, 0.0])    # F_x, F_y [N], M_z [N m]: rich enough to excite it all
+truth = wmrdyn.RigidBody(12.0, 0.4, (0.08, -0.03))  # the robot to be recovered
+tau = multisine(20.0, [10.0, 10.0, 0.6], offset=[3.0, 0.0, 0.0])  # F_x, F_y [N], M_z [N m]: rich enough to excite it all
 # backend="numpy": the kernels' NumPy twin, the same numbers without a compile
-log = wmrdyn.simulate(truth, duration=20.0, dt=2e-3, save_every=5, tau=tau, velocity=(0.5, 0.0, 0.2),
-                      backend="numpy", progress=False)
+log = wmrdyn.simulate(truth, duration=20.0, dt=2e-3, save_every=5, tau=tau, velocity=(0.5, 0.0, 0.2), backend="numpy", progress=False)
 rng = np.random.default_rng(1)
-noisy = wmrdyn.Trajectory(log.t, log.pose, log.velocity + 1e-3 * rng.standard_normal(log.velocity.shape),
-                          log.tau, log.kinetic_energy)              # white noise of 1e-3 on u, v, r
+noisy = wmrdyn.Trajectory(
+    log.t, log.pose, log.velocity + 1e-3 * rng.standard_normal(log.velocity.shape), log.tau, log.kinetic_energy
+)  # white noise of 1e-3 on u, v, r
 
 fit = identify(noisy)
 print(fit.summary())
@@ -39,6 +39,5 @@ names = list(true_values)
 z = [(fit.parameters[n] - true_values[n]) / fit.stderr[n] for n in names]
 ax_err.errorbar(z, range(len(names)), xerr=1.96, fmt="o", capsize=3)
 ax_err.axvline(0.0, color="grey", lw=0.5)
-ax_err.set(yticks=range(len(names)), yticklabels=names, xlabel="(estimate - truth) / standard error",
-           title="95 % intervals")
+ax_err.set(yticks=range(len(names)), yticklabels=names, xlabel="(estimate - truth) / standard error", title="95 % intervals")
 fig.tight_layout()

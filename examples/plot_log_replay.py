@@ -17,20 +17,22 @@ import wmrdyn
 
 
 def drive(chassis):
-    return wmrdyn.DifferentialDrive(chassis, wheel_radius=0.08, half_track=0.2, wheel_mass=0.6,
-                                    wheel_spin_inertia=0.004)
+    return wmrdyn.DifferentialDrive(chassis, wheel_radius=0.08, half_track=0.2, wheel_mass=0.6, wheel_spin_inertia=0.004)
 
 
 robot = drive(wmrdyn.RigidBody(10.0, 0.3, (0.06, 0.0)))
 times = np.linspace(0.0, 8.0, 9)
 torques = np.column_stack([0.12 + 0.1 * np.sin(times), 0.12 + 0.1 * np.cos(0.7 * times)])  # [left, right] N m
 # backend="numpy": the kernels' NumPy twin, the same numbers without a compile
-run = wmrdyn.simulate(robot, duration=8.0, dt=2e-3, wheel_torques=(times, torques), save_every=5,
-                      backend="numpy", progress=False)
+run = wmrdyn.simulate(robot, duration=8.0, dt=2e-3, wheel_torques=(times, torques), save_every=5, backend="numpy", progress=False)
 rng = np.random.default_rng(0)
-log = wmrdyn.Log.from_arrays(run.t, pose=run.pose + 1e-3 * rng.standard_normal(run.pose.shape),
-                             velocity=run.velocity + 1e-3 * rng.standard_normal(run.velocity.shape),
-                             wheel_torques=run.extra["wheel_torques"], source="a simulated run")
+log = wmrdyn.Log.from_arrays(
+    run.t,
+    pose=run.pose + 1e-3 * rng.standard_normal(run.pose.shape),
+    velocity=run.velocity + 1e-3 * rng.standard_normal(run.velocity.shape),
+    wheel_torques=run.extra["wheel_torques"],
+    source="a simulated run",
+)
 
 models = {"its own parameters": robot, "20 % heavier, centroid 3 cm off": drive(wmrdyn.RigidBody(12.0, 0.3, (0.03, 0.0)))}
 replays = {name: wmrdyn.replay(log, model, max_step=5e-3, backend="numpy") for name, model in models.items()}

@@ -19,26 +19,27 @@ from wmrdyn.control import linearize, state_equations
 
 chassis = wmrdyn.RigidBody(10.0, 0.5, (0.1, 0.0))
 robot = wmrdyn.DifferentialDrive(chassis, wheel_radius=0.1, half_track=0.3, wheel_spin_inertia=0.01)
-eq = state_equations(robot)                      # x: the pose, then the mobility coordinates
+eq = state_equations(robot)  # x: the pose, then the mobility coordinates
 print(eq.states)
 
-speed = 1.0                                      # m/s along the x axis
+speed = 1.0  # m/s along the x axis
 A, B = linearize(robot, velocity=(speed, 0.0, 0.0))
-B_w = B[:, eq.input_slice("wheel_torques")]      # the columns of the two wheel torques
+B_w = B[:, eq.input_slice("wheel_torques")]  # the columns of the two wheel torques
 Q, R = np.diag([10.0, 10.0, 10.0, 1.0, 1.0]), np.diag([1.0, 1.0])
 K = np.linalg.solve(R, B_w.T @ solve_continuous_are(A, B_w, Q, R))
 print("closed-loop poles [1/s]:", np.round(np.linalg.eigvals(A - B_w @ K), 3))
 
-x_ref0 = eq.state(velocity=(speed, 0.0, 0.0))    # the reference state at t = 0
+x_ref0 = eq.state(velocity=(speed, 0.0, 0.0))  # the reference state at t = 0
 
 
 def wheel_torques(t, pose, velocity):
     error = eq.state(pose, velocity) - (x_ref0 + [speed * t, 0.0, 0.0, 0.0, 0.0])
-    return -K @ error                            # [left, right] N m
+    return -K @ error  # [left, right] N m
 
 
-traj = wmrdyn.simulate(robot, duration=10.0, dt=0.01, pose=(0.0, 0.5, 0.3), velocity=(speed, 0.0, 0.0),
-                       wheel_torques=wheel_torques, progress=False)
+traj = wmrdyn.simulate(
+    robot, duration=10.0, dt=0.01, pose=(0.0, 0.5, 0.3), velocity=(speed, 0.0, 0.0), wheel_torques=wheel_torques, progress=False
+)
 print("final pose:", np.round(traj.pose[-1], 6))
 
 fig, (ax, ax_torque) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)

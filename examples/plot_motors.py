@@ -19,15 +19,18 @@ import wmrdyn
 
 def robot(**limit):
     motor = wmrdyn.DCMotor.from_datasheet(12.0, 2.0, 20.0, stall_current=10.0, output=True, gear_ratio=20.0, **limit)
-    return wmrdyn.DifferentialDrive(wmrdyn.RigidBody(10.0, 0.3), wheel_radius=0.08, half_track=0.2, wheel_mass=0.5,
-                                    wheel_spin_inertia=2e-3, actuators=motor)
+    return wmrdyn.DifferentialDrive(
+        wmrdyn.RigidBody(10.0, 0.3), wheel_radius=0.08, half_track=0.2, wheel_mass=0.5, wheel_spin_inertia=2e-3, actuators=motor
+    )
 
 
 volts = ([0.0, 1.0, 1.001, 2.0], [[12.0, 12.0], [12.0, 12.0], [6.0, 12.0], [6.0, 12.0]])  # [left, right] [V]
 # backend="numpy": the kernels' NumPy twin, the same numbers without a compile
-runs = {name: wmrdyn.simulate(model, duration=2.0, dt=1e-3, wheel_voltages=volts, backend="numpy", progress=False)
-        for name, model in {"no current limit": robot(), "4 A current limit": robot(current_limit=4.0)}.items()}
-print(robot(current_limit=4.0).actuators[0])   # k_t, R and k_e from the datasheet
+runs = {
+    name: wmrdyn.simulate(model, duration=2.0, dt=1e-3, wheel_voltages=volts, backend="numpy", progress=False)
+    for name, model in {"no current limit": robot(), "4 A current limit": robot(current_limit=4.0)}.items()
+}
+print(robot(current_limit=4.0).actuators[0])  # k_t, R and k_e from the datasheet
 
 fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharex=True)
 for name, traj in runs.items():

@@ -13,8 +13,7 @@ import wmrdyn
 
 robot = wmrdyn.RigidBody(mass=12.0, inertia=0.7, centroid=(0.15, -0.08))  # kg, kg m^2, m
 # backend="numpy": the NumPy twin of the compiled kernel, the same numbers without a compile
-traj = wmrdyn.simulate(robot, duration=10.0, dt=1e-3, velocity=(0.8, -0.3, 2.0), tau=(1.0, 0.0, 0.2),
-                       save_every=10, backend="numpy")
+traj = wmrdyn.simulate(robot, duration=10.0, dt=1e-3, velocity=(0.8, -0.3, 2.0), tau=(1.0, 0.0, 0.2), save_every=10, backend="numpy")
 
 fig, (ax, ax_energy) = plt.subplots(1, 2, figsize=(9, 4))
 ax.plot(traj.pose[:, 0], traj.pose[:, 1])

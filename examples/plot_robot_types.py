@@ -19,35 +19,90 @@ import wmrdyn
 run = dict(backend="numpy", progress=False)
 
 rigid = wmrdyn.RigidBody(mass=12.0, inertia=0.7, centroid=(0.15, -0.08))
-drive = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(8.0, 0.25, (0.08, 0.0)), wheel_radius=0.06, half_track=0.18,
-                                 wheel_mass=0.4, wheel_spin_inertia=7.2e-4)
-mecanum = wmrdyn.Mecanum(wmrdyn.RigidBody(15.0, 0.6, (0.01, 0.0)), wheel_radius=0.05, half_length=0.2,
-                         half_width=0.17, wheel_mass=0.6, wheel_spin_inertia=7.5e-4, wheel_yaw_inertia=4e-4)
-omni = wmrdyn.Omni3(wmrdyn.RigidBody(6.0, 0.15), wheel_radius=0.04, radius=0.15, wheel_mass=0.3,
-                    wheel_spin_inertia=2.4e-4, wheel_yaw_inertia=1.2e-4)
-car = wmrdyn.CarLike(wmrdyn.RigidBody(25.0, 1.2, (0.3, 0.0)), wheel_radius=0.08, wheelbase=0.6, half_track=0.22,
-                     wheel_mass=0.8, wheel_spin_inertia=2.6e-3, wheel_yaw_inertia=1.3e-3)
-custom = wmrdyn.WheeledRobot(wmrdyn.RigidBody(5.0, 0.12, (0.05, 0.0)), [
-    wmrdyn.FixedWheel((0.0, 0.15), 0.0, 0.05, mass=0.3, spin_inertia=3.75e-4, driven=True),
-    wmrdyn.FixedWheel((0.0, -0.15), 0.0, 0.05, mass=0.3, spin_inertia=3.75e-4, driven=True),
-    wmrdyn.CastorWheel((0.2, 0.0), 0.0, 0.02, offset=0.03),
-])
-skid = wmrdyn.SkidSteer(wmrdyn.RigidBody(20.0, 1.0), wheel_radius=0.1, half_length=0.25, half_track=0.3,
-                        wheel_mass=0.5, wheel_spin_inertia=0.01, cg_height=0.15,
-                        ground=wmrdyn.Coulomb(friction=0.6, slip_speed=0.01))
+drive = wmrdyn.DifferentialDrive(
+    wmrdyn.RigidBody(8.0, 0.25, (0.08, 0.0)), wheel_radius=0.06, half_track=0.18, wheel_mass=0.4, wheel_spin_inertia=7.2e-4
+)
+mecanum = wmrdyn.Mecanum(
+    wmrdyn.RigidBody(15.0, 0.6, (0.01, 0.0)),
+    wheel_radius=0.05,
+    half_length=0.2,
+    half_width=0.17,
+    wheel_mass=0.6,
+    wheel_spin_inertia=7.5e-4,
+    wheel_yaw_inertia=4e-4,
+)
+omni = wmrdyn.Omni3(
+    wmrdyn.RigidBody(6.0, 0.15), wheel_radius=0.04, radius=0.15, wheel_mass=0.3, wheel_spin_inertia=2.4e-4, wheel_yaw_inertia=1.2e-4
+)
+car = wmrdyn.CarLike(
+    wmrdyn.RigidBody(25.0, 1.2, (0.3, 0.0)),
+    wheel_radius=0.08,
+    wheelbase=0.6,
+    half_track=0.22,
+    wheel_mass=0.8,
+    wheel_spin_inertia=2.6e-3,
+    wheel_yaw_inertia=1.3e-3,
+)
+custom = wmrdyn.WheeledRobot(
+    wmrdyn.RigidBody(5.0, 0.12, (0.05, 0.0)),
+    [
+        wmrdyn.FixedWheel((0.0, 0.15), 0.0, 0.05, mass=0.3, spin_inertia=3.75e-4, driven=True),
+        wmrdyn.FixedWheel((0.0, -0.15), 0.0, 0.05, mass=0.3, spin_inertia=3.75e-4, driven=True),
+        wmrdyn.CastorWheel((0.2, 0.0), 0.0, 0.02, offset=0.03),
+    ],
+)
+skid = wmrdyn.SkidSteer(
+    wmrdyn.RigidBody(20.0, 1.0),
+    wheel_radius=0.1,
+    half_length=0.25,
+    half_track=0.3,
+    wheel_mass=0.5,
+    wheel_spin_inertia=0.01,
+    cg_height=0.15,
+    ground=wmrdyn.Coulomb(friction=0.6, slip_speed=0.01),
+)
 
 runs = {
     "rigid body": (rigid, wmrdyn.simulate(rigid, duration=3.0, dt=1e-2, velocity=(0.8, -0.3, 2.0), tau=(1.0, 0.0, 0.2), **run)),
     "differential drive": (drive, wmrdyn.simulate(drive, duration=5.0, dt=5e-3, wheel_torques=(0.3, 0.25), **run)),
-    "mecanum": (mecanum, wmrdyn.simulate(mecanum, duration=5.0, dt=5e-3, **run,
-                                         wheel_torques=([0.0, 2.0, 2.5, 5.0], [[-0.1, 0.1, 0.1, -0.1]] * 2 + [[0.08, 0.1, 0.08, 0.1]] * 2))),
+    "mecanum": (
+        mecanum,
+        wmrdyn.simulate(
+            mecanum,
+            duration=5.0,
+            dt=5e-3,
+            **run,
+            wheel_torques=([0.0, 2.0, 2.5, 5.0], [[-0.1, 0.1, 0.1, -0.1]] * 2 + [[0.08, 0.1, 0.08, 0.1]] * 2),
+        ),
+    ),
     "omni3": (omni, wmrdyn.simulate(omni, duration=4.0, dt=5e-3, velocity=(0.3, 0.0, 0.0), wheel_torques=(0.05, -0.02, 0.0), **run)),
-    "car-like": (car, wmrdyn.simulate(car, duration=6.0, dt=5e-3, velocity=(0.5, 0.0, 0.0), **run,
-                                      wheel_torques=([0.0, 1.0, 2.0, 3.0, 4.0], [[0.3, 0.3], [0.3, 0.3], [0.1, 0.1], [0.1, 0.1], [0.2, 0.2]]),
-                                      steering_rates=([0.0, 1.0, 2.0, 3.0, 4.0], [[0.0], [0.3], [0.0], [-0.3], [0.0]]))),
-    "custom (castor)": (custom, wmrdyn.simulate(custom, duration=5.0, dt=5e-3, velocity=(0.2, 0.0, 0.0), wheel_torques=(0.03, 0.04), **run)),
-    "skid-steer (Coulomb)": (skid, wmrdyn.simulate(skid, duration=2.0, dt=2e-3, method="ros2", **run,
-                                                   wheel_torques=([0.0, 0.5, 0.55, 2.0], [[3.0, 3.0], [3.0, 3.0], [-2.0, 6.0], [-2.0, 6.0]]))),
+    "car-like": (
+        car,
+        wmrdyn.simulate(
+            car,
+            duration=6.0,
+            dt=5e-3,
+            velocity=(0.5, 0.0, 0.0),
+            **run,
+            wheel_torques=([0.0, 1.0, 2.0, 3.0, 4.0], [[0.3, 0.3], [0.3, 0.3], [0.1, 0.1], [0.1, 0.1], [0.2, 0.2]]),
+            steering_rates=([0.0, 1.0, 2.0, 3.0, 4.0], [[0.0], [0.3], [0.0], [-0.3], [0.0]]),
+        ),
+    ),
+    "custom (castor)": (
+        custom,
+        wmrdyn.simulate(custom, duration=5.0, dt=5e-3, velocity=(0.2, 0.0, 0.0), wheel_torques=(0.03, 0.04), **run),
+    ),
+    "skid-steer (Coulomb)": (
+        skid,
+        wmrdyn.simulate(
+            skid,
+            duration=2.0,
+            dt=2e-3,
+            method="ros2",
+            **run,
+            wheel_torques=([0.0, 0.5, 0.55, 2.0], [[3.0, 3.0], [3.0, 3.0], [-2.0, 6.0], [-2.0, 6.0]]),
+        ),
+    ),
 }
 
 

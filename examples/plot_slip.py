@@ -21,8 +21,9 @@ torques = (0.3, 0.2)  # [left, right] N m: a right turn
 run = dict(duration=2.0, dt=2e-3, wheel_torques=torques, backend="numpy", progress=False)
 
 ideal = wmrdyn.simulate(wmrdyn.DifferentialDrive(chassis, **geometry), **run)
-on_tyres = {C: wmrdyn.simulate(wmrdyn.DifferentialDrive(chassis, **geometry, ground=wmrdyn.LinearTyre(C, C)), **run)
-            for C in (3.0, 10.0, 30.0)}
+on_tyres = {
+    C: wmrdyn.simulate(wmrdyn.DifferentialDrive(chassis, **geometry, ground=wmrdyn.LinearTyre(C, C)), **run) for C in (3.0, 10.0, 30.0)
+}
 
 fig, (ax, ax_slip, ax_loss) = plt.subplots(1, 3, figsize=(12, 3.8))
 ax.plot(ideal.pose[:, 0], ideal.pose[:, 1], "k--", label="ideal rolling")

@@ -24,11 +24,11 @@ import xarray as xr
 import wmrdyn
 from wmrdyn.io.scenario import template, tomllib
 
-design = tomllib.loads(template("rigid-body"))     # the default scenario, as a dict
-design["simulation"].update(duration=2.0, dt=0.005)   # short, and RK4 at 5 ms is ample here
+design = tomllib.loads(template("rigid-body"))  # the default scenario, as a dict
+design["simulation"].update(duration=2.0, dt=0.005)  # short, and RK4 at 5 ms is ample here
 design["sweep"] = {
-    "robot.centroid[0]": {"linspace": [-0.2, 0.2, 9]},           # x_bc [m]: one entry of a vector key
-    "initial.velocity[2]": {"linspace": [0.0, 3.0, 7]},          # r [rad/s]
+    "robot.centroid[0]": {"linspace": [-0.2, 0.2, 9]},  # x_bc [m]: one entry of a vector key
+    "initial.velocity[2]": {"linspace": [0.0, 3.0, 7]},  # r [rad/s]
 }
 
 store = Path(tempfile.mkdtemp()) / "centroid.zarr"
@@ -37,7 +37,7 @@ with distributed.Client(processes=False, n_workers=1, threads_per_worker=1, dash
 print(run)
 
 ds = xr.open_zarr(store)
-print(list(ds.data_vars))                        # final_pose, final_velocity, ..., done, checksum
+print(list(ds.data_vars))  # final_pose, final_velocity, ..., done, checksum
 grid = ds.set_index(sample=["robot.centroid[0]", "initial.velocity[2]"]).unstack("sample")
 y = grid.final_pose.sel(pose_component="y")
 y.attrs.update(long_name="final y", units="m")

@@ -21,10 +21,11 @@ nominal = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(10.0, 0.5, (0.0, 0.0)), **ge
 heavier = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(13.0, 0.65, (0.0, 0.0)), **geometry)
 on_tyres = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(10.0, 0.5, (0.0, 0.0)), **geometry, ground=wmrdyn.LinearTyre(10.0, 10.0))
 
-path = FigureEight(size=2.0, period=20.0)        # lobes of 2 m, once round in 20 s
-controller = Tracking(nominal, path)             # default gains k = (2, 8, 4), kv = 10
-start = dict(pose=(0.0, 0.2, 0.0), duration=10.0, save_every=2, progress=False,
-             backend="numpy")  # the kernels' NumPy twin: the compiled loop's numbers, without its compile
+path = FigureEight(size=2.0, period=20.0)  # lobes of 2 m, once round in 20 s
+controller = Tracking(nominal, path)  # default gains k = (2, 8, 4), kv = 10
+start = dict(
+    pose=(0.0, 0.2, 0.0), duration=10.0, save_every=2, progress=False, backend="numpy"
+)  # the kernels' NumPy twin: the compiled loop's numbers, without its compile
 runs = {
     "nominal": wmrdyn.simulate(nominal, dt=1e-2, wheel_torques=controller, **start),
     "30 % heavier": wmrdyn.simulate(heavier, dt=1e-2, wheel_torques=controller, **start),

@@ -112,7 +112,9 @@ def messages(rec: Recording, types, ros1=False, child_frame="base_footprint", to
     o = rec.odom
     for k, stamp in enumerate(o.get("t", ())):
         px, py, yaw = o["pose"][k]
-        pose = T["geometry_msgs/msg/Pose"](position=P(x=px, y=py, z=0.0), orientation=Q(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2)))
+        pose = T["geometry_msgs/msg/Pose"](
+            position=P(x=px, y=py, z=0.0), orientation=Q(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+        )
         tw = Tw(linear=V3(x=o["twist"][k, 0], y=o["twist"][k, 1], z=0.0), angular=V3(x=0.0, y=0.0, z=o["twist"][k, 2]))
         msg = T["nav_msgs/msg/Odometry"](
             header=_header(T, ros1, stamp, "odom", k), child_frame_id=child_frame,

@@ -37,6 +37,7 @@ def pytest_collection_modifyitems(config, items):
         if item.nodeid.split("[", 1)[0] in names or item.nodeid in names:
             item.add_marker(pytest.mark.slow)
 
+
 _TIMINGS: list[tuple[str, float]] = []
 
 
@@ -95,7 +96,10 @@ def assert_latex_compiles(tmp_path):
             (tmp_path / "eq.tex").write_text(doc)
             res = subprocess.run(
                 ["pdflatex", "-interaction=nonstopmode", "-halt-on-error", "eq.tex"],
-                cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                cwd=tmp_path,
+                capture_output=True,
+                text=True,
+                timeout=120,
             )
             assert res.returncode == 0, res.stdout[-3000:]
         parser = MathTextParser("path")

@@ -25,10 +25,13 @@ def _watch_kernels(monkeypatch, record, watch_threads=False):
 
     def watched_compiled(*a, **kw):
         kernel = compiled(*a, **kw)
-        return lambda *args, threads=None: (record(args[6], threads=threads) if watch_threads else record(args[6])) or kernel(*args, threads=threads)
+        return lambda *args, threads=None: (
+            (record(args[6], threads=threads) if watch_threads else record(args[6])) or kernel(*args, threads=threads)
+        )
 
     monkeypatch.setattr(K, "compiled", watched_compiled)
     monkeypatch.setattr(K, "advance_numpy", lambda dyn, *args, **kw: record(args[6]) or numpy_twin(dyn, *args, **kw))
+
 
 BODY = wmrdyn.RigidBody(12.0, 0.7, (0.15, -0.08))
 XI0 = np.array([0.8, -0.3, 2.0])

@@ -23,10 +23,18 @@ def test_benchmark_smoke_run(tmp_path):
     assert run.returncode == 0, run.stderr
     text = out.read_text(encoding="utf-8")
     assert text.strip() == run.stdout.strip()
-    for heading in ("## 70 robots x 40 steps", "## One robot x 300 steps", "## Wheeled robots: 70 robots x 40 steps",
-                    "## Car-like robots: one robot x 300 steps, 70 robots x 40 steps",
-                    "## Closed loops: one robot x 300 steps, 70 robots x 40 steps",
-                    "## Against the engine before issue 9", "## First run", "## Accuracy", "## Energy drift", "## Time to the first result"):
+    for heading in (
+        "## 70 robots x 40 steps",
+        "## One robot x 300 steps",
+        "## Wheeled robots: 70 robots x 40 steps",
+        "## Car-like robots: one robot x 300 steps, 70 robots x 40 steps",
+        "## Closed loops: one robot x 300 steps, 70 robots x 40 steps",
+        "## Against the engine before issue 9",
+        "## First run",
+        "## Accuracy",
+        "## Energy drift",
+        "## Time to the first result",
+    ):
         assert heading in text
     # LFDM built and timed (LFDM_SOURCE given, or a clone cached), or a line that says why not
     peer = text.split("## Tyres against LFDM", 1)[1].split("\n## ", 1)[0]

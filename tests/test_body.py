@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 from hypothesis import given, settings
-from hypothesis import strategies as st
 
 import wmrdyn
 from strategies import angles, bodies, forces, vectors
@@ -43,9 +42,7 @@ def test_matrix_form_equals_newton_euler_equations(body, xi, xi_dot):
     m, I, (xb, yb) = float(body.mass), float(body.inertia), body.centroid
     expected = lecture_newton_euler(m, I, xb, yb, xi, xi_dot)
     np.testing.assert_allclose(body.inverse_dynamics(xi, xi_dot), expected, rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(
-        lecture_D(m, I, xb, yb) @ xi_dot + lecture_n(m, xb, yb, xi), expected, rtol=1e-12, atol=1e-9
-    )
+    np.testing.assert_allclose(lecture_D(m, I, xb, yb) @ xi_dot + lecture_n(m, xb, yb, xi), expected, rtol=1e-12, atol=1e-9)
 
 
 @PROPS
@@ -74,9 +71,7 @@ def test_inverse_of_forward_dynamics_is_identity(body, xi, tau):
     xi_dot = body.forward_dynamics(xi, tau)
     np.testing.assert_allclose(body.inverse_dynamics(xi, xi_dot), tau, rtol=1e-10, atol=1e-9)
     # the closed-form solve against a general linear solver
-    np.testing.assert_allclose(
-        xi_dot, np.linalg.solve(body.inertia_matrix(), tau - body.nonlinear_forces(xi)), rtol=1e-8, atol=1e-8
-    )
+    np.testing.assert_allclose(xi_dot, np.linalg.solve(body.inertia_matrix(), tau - body.nonlinear_forces(xi)), rtol=1e-8, atol=1e-8)
 
 
 @PROPS
@@ -87,9 +82,7 @@ def test_centroid_acceleration_parts(body, xi, xi_dot):
     np.testing.assert_allclose(parts.slip, [ud, vd])
     np.testing.assert_allclose(parts.tangential, np.cross([0, 0, rd], [xb, yb, 0])[:2], atol=1e-15)
     np.testing.assert_allclose(parts.coriolis, np.cross([0, 0, r], [u, v, 0])[:2], atol=1e-15)
-    np.testing.assert_allclose(
-        parts.centripetal, np.cross([0, 0, r], np.cross([0, 0, r], [xb, yb, 0]))[:2], atol=1e-12
-    )
+    np.testing.assert_allclose(parts.centripetal, np.cross([0, 0, r], np.cross([0, 0, r], [xb, yb, 0]))[:2], atol=1e-12)
     a = body.centroid_acceleration(xi, xi_dot)
     np.testing.assert_allclose(a, [ud - v * r - xb * r**2 - yb * rd, vd + u * r - yb * r**2 + xb * rd], atol=1e-12)
     # Newton's equation: F = m a_C

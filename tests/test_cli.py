@@ -54,7 +54,7 @@ BAD = [
     ("inertia = 0.7", "inertia = 'big'", "[robot] inertia"),
     ("centroid = [0.15, -0.08]", "centroid = [0.15, -0.08]\nwheels = 4", "[robot] wheels: unknown key"),
     ("dt = 0.001", "", "[simulation] dt: missing key"),
-    ('method = "rk4"', 'method = 4', "[simulation] method"),
+    ('method = "rk4"', "method = 4", "[simulation] method"),
     ("[initial]", "[initial\n", "not valid TOML"),
 ]
 

@@ -32,8 +32,7 @@ def test_both_reports_agreement(capsys, spatial):
     code, out, _ = run(capsys, "--method", "both", *spatial)
     assert code == 0
     assert "Newton-Euler" in out and "Lagrange-Euler" in out
-    assert out.rstrip().endswith("Newton-Euler and Lagrange-Euler agree: D and n are identical "
-                                 "(their difference expands to zero)")
+    assert out.rstrip().endswith("Newton-Euler and Lagrange-Euler agree: D and n are identical (their difference expands to zero)")
 
 
 def test_both_exits_1_when_the_derivations_disagree(capsys, monkeypatch):
@@ -54,23 +53,29 @@ def test_both_exits_1_when_the_derivations_disagree(capsys, monkeypatch):
 def test_steps_are_printed_with_the_lecture_names(capsys):
     code, out, _ = run(capsys, "--steps")
     assert code == 0
-    names = ["position of C", "velocity of C in B", "acceleration of C in B", "slip acceleration",
-             "tangential acceleration", "Coriolis acceleration", "centripetal acceleration",
-             "Newton's equation", "Euler's axiom"]
+    names = [
+        "position of C",
+        "velocity of C in B",
+        "acceleration of C in B",
+        "slip acceleration",
+        "tangential acceleration",
+        "Coriolis acceleration",
+        "centripetal acceleration",
+        "Newton's equation",
+        "Euler's axiom",
+    ]
     positions = [out.index(f". {n}:") for n in names]
     assert positions == sorted(positions)
     code, out, _ = run(capsys, "--method", "lagrange-euler", "--steps")
     assert "kinetic energy: T =" in out and "generalized forces: Q =" in out
 
 
-@pytest.mark.parametrize("argv", [["--method", "both", "--steps"], ["--spatial", "--method", "both"]],
-                         ids=["planar-steps", "spatial"])
+@pytest.mark.parametrize("argv", [["--method", "both", "--steps"], ["--spatial", "--method", "both"]], ids=["planar-steps", "spatial"])
 def test_latex_output_compiles(capsys, argv, assert_latex_compiles):
     code, out, _ = run(capsys, "--format", "latex", *argv)
     assert code == 0
     assert out.count(r"\begin{align*}") == 2
-    assert out.rstrip().endswith("% Newton-Euler and Lagrange-Euler agree: D and n are identical "
-                                 "(their difference expands to zero)")
+    assert out.rstrip().endswith("% Newton-Euler and Lagrange-Euler agree: D and n are identical (their difference expands to zero)")
     assert_latex_compiles(out)
 
 
@@ -96,8 +101,9 @@ def test_bad_option_is_a_usage_error(capsys):
 
 
 def test_as_a_subprocess_and_import_wmrdyn_stays_free_of_sympy():
-    res = subprocess.run([sys.executable, "-m", "wmrdyn", "derive", "--spatial", "--method", "both"],
-                         capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [sys.executable, "-m", "wmrdyn", "derive", "--spatial", "--method", "both"], capture_output=True, text=True, timeout=120
+    )
     assert res.returncode == 0, res.stderr
     assert "agree" in res.stdout.splitlines()[-1]
     probe = "import sys, wmrdyn, wmrdyn.io.cli; print('sympy' in sys.modules)"

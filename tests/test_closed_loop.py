@@ -55,8 +55,12 @@ def test_the_robot_index_gives_each_robot_its_own_gain():
     robot = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(np.linspace(8.0, 12.0, N), 0.5, (0.05, 0.0)), 0.07, 0.21, wheel_spin_inertia=0.01)
     batch = wmrdyn.simulate_batch(robot, duration=2.0, dt=1e-3, velocity=(0.1, 0.0, 0.0), wheel_torques=speed_hold, progress=False)
     for i in (0, 3, 5):
-        alone = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(np.linspace(8.0, 12.0, N)[i], 0.5, (0.05, 0.0)), 0.07, 0.21, wheel_spin_inertia=0.01)
-        one = wmrdyn.simulate(alone, duration=2.0, dt=1e-3, velocity=(0.1, 0.0, 0.0), wheel_torques=lambda t, p, v, i=i: speed_hold_python(t, p, v, i))
+        alone = wmrdyn.DifferentialDrive(
+            wmrdyn.RigidBody(np.linspace(8.0, 12.0, N)[i], 0.5, (0.05, 0.0)), 0.07, 0.21, wheel_spin_inertia=0.01
+        )
+        one = wmrdyn.simulate(
+            alone, duration=2.0, dt=1e-3, velocity=(0.1, 0.0, 0.0), wheel_torques=lambda t, p, v, i=i: speed_hold_python(t, p, v, i)
+        )
         np.testing.assert_allclose(batch.pose[i], one.pose, rtol=0, atol=1e-12)
         np.testing.assert_allclose(batch.extra["wheel_torques"][i], one.extra["wheel_torques"], rtol=0, atol=1e-12)
     assert not np.allclose(batch.pose[0], batch.pose[5])

@@ -2,7 +2,6 @@
 python-control's linearize, a hand derivation), batched, discretized exactly; the python-control and
 CasADi bridges reproduce wmrdyn.simulate; docs/control.md's example runs."""
 
-import importlib
 import inspect
 import re
 import subprocess
@@ -199,7 +198,9 @@ def test_a_batch_of_wheeled_robots_is_each_alone_and_shares_one_program():
     A, B = linearize(robots, POSE, (1.0, 0.0, 0.4), wheel_torques=(0.5, -0.2))
     assert A.shape == (3, 5, 5) and B.shape == (3, 5, 5)
     for i in range(3):
-        one = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(chassis.mass[i], chassis.inertia[i], chassis.centroid[i]), 0.1, 0.3, wheel_spin_inertia=0.01)
+        one = wmrdyn.DifferentialDrive(
+            wmrdyn.RigidBody(chassis.mass[i], chassis.inertia[i], chassis.centroid[i]), 0.1, 0.3, wheel_spin_inertia=0.01
+        )
         Ai, Bi = linearize(one, POSE, (1.0, 0.0, 0.4), wheel_torques=(0.5, -0.2))
         np.testing.assert_allclose(A[i], Ai, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(B[i], Bi, rtol=1e-12, atol=1e-12)

@@ -149,7 +149,9 @@ def test_a_list_of_controllers_gives_each_robot_its_own_gains_and_reference():
 
 
 def test_a_batch_of_pids_starts_each_robot_from_its_own_state():
-    ctrls = [VelocityPID(DRIVE, (0.5, 0.0, 0.1), kp=[5.0, 0.0, 1.0], ki=[1.0, 0.0, 0.5], initial=[0.1 * i, 0.0, -0.05 * i]) for i in range(3)]
+    ctrls = [
+        VelocityPID(DRIVE, (0.5, 0.0, 0.1), kp=[5.0, 0.0, 1.0], ki=[1.0, 0.0, 0.5], initial=[0.1 * i, 0.0, -0.05 * i]) for i in range(3)
+    ]
     run = dict(RUN)
     run.pop("pose")
     batch = wmrdyn.simulate_batch(DRIVE, wheel_torques=ctrls, **run)

@@ -143,8 +143,17 @@ def test_every_example_is_a_gallery_example():
 
 
 def test_the_reference_lists_every_public_module():
-    assert {"engine.protocol", "engine.kernel", "engine.simulate", "model.body", "model.body_dynamics",
-            "wheeled.robot_dynamics", "wheeled.fixed_dynamics", "wheeled.steered_dynamics", "symbolic"} <= set(API_MODULES)
+    assert {
+        "engine.protocol",
+        "engine.kernel",
+        "engine.simulate",
+        "model.body",
+        "model.body_dynamics",
+        "wheeled.robot_dynamics",
+        "wheeled.fixed_dynamics",
+        "wheeled.steered_dynamics",
+        "symbolic",
+    } <= set(API_MODULES)
     index = (DOCS / "api" / "index.rst").read_text(encoding="utf-8")
     listed = re.findall(r"^\s+modules/([\w.]+)\s*$", index, flags=re.M)
     assert sorted(listed) == API_MODULES, "a new public module needs a page in docs/api/modules/, listed in index.rst"
@@ -152,13 +161,13 @@ def test_the_reference_lists_every_public_module():
     assert pages == API_MODULES, "docs/api/modules/ should hold one page per public module, and no other"
     # the index groups the pages by subpackage, one toctree each, captioned with the subpackage's name
     grouped = []
-    for caption, body in re.findall(r"^\.\. toctree::\n(?:[ ]+:\w+:.*\n)*?[ ]+:caption: (.*)\n(?:[ ]+:\w+:.*\n)*((?:\n|[ ]+\S.*\n)*)",
-                                    index, flags=re.M):
+    for caption, body in re.findall(
+        r"^\.\. toctree::\n(?:[ ]+:\w+:.*\n)*?[ ]+:caption: (.*)\n(?:[ ]+:\w+:.*\n)*((?:\n|[ ]+\S.*\n)*)", index, flags=re.M
+    ):
         for module in re.findall(r"^[ ]+modules/([\w.]+)[ ]*$", body, flags=re.M):
             assert caption.startswith(f"wmrdyn.{module.split('.')[0]}:"), f"modules/{module} is listed under {caption!r}"
             grouped.append(module)
     assert sorted(grouped) == API_MODULES, "every module page belongs in its subpackage's toctree"
-
 
 
 # -- the guides' examples -------------------------------------------------------------------------------

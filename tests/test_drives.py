@@ -23,9 +23,18 @@ pos = lambda lo, hi: st.floats(lo, hi, **finite)  # noqa: E731
 
 @settings(max_examples=50, deadline=None)
 @given(
-    m_c=pos(1, 40), I_c=pos(0.05, 3), d=pos(-0.3, 0.3), R=pos(0.03, 0.2), L=pos(0.1, 0.5),
-    m_w=pos(0, 3), I_w=pos(0, 0.05), I_yaw=pos(0, 0.02),
-    v=pos(-2, 2), omega=pos(-3, 3), tau_L=pos(-5, 5), tau_R=pos(-5, 5),
+    m_c=pos(1, 40),
+    I_c=pos(0.05, 3),
+    d=pos(-0.3, 0.3),
+    R=pos(0.03, 0.2),
+    L=pos(0.1, 0.5),
+    m_w=pos(0, 3),
+    I_w=pos(0, 0.05),
+    I_yaw=pos(0, 0.02),
+    v=pos(-2, 2),
+    omega=pos(-3, 3),
+    tau_L=pos(-5, 5),
+    tau_R=pos(-5, 5),
 )
 def test_differential_drive_reduces_to_the_dhaouadi_hatab_model(m_c, I_c, d, R, L, m_w, I_w, I_yaw, v, omega, tau_L, tau_R):
     robot = wmrdyn.DifferentialDrive(
@@ -42,9 +51,18 @@ def test_differential_drive_reduces_to_the_dhaouadi_hatab_model(m_c, I_c, d, R, 
 
 @settings(max_examples=50, deadline=None)
 @given(
-    m_c=pos(1, 40), I_c=pos(0.05, 3), R=pos(0.03, 0.2), a=pos(0.1, 0.5), b=pos(0.1, 0.5),
-    m_w=pos(0, 3), I_w=pos(0, 0.05), I_yaw=pos(0, 0.02),
-    u=pos(-2, 2), v=pos(-2, 2), r=pos(-3, 3), tau=st.lists(pos(-5, 5), min_size=4, max_size=4),
+    m_c=pos(1, 40),
+    I_c=pos(0.05, 3),
+    R=pos(0.03, 0.2),
+    a=pos(0.1, 0.5),
+    b=pos(0.1, 0.5),
+    m_w=pos(0, 3),
+    I_w=pos(0, 0.05),
+    I_yaw=pos(0, 0.02),
+    u=pos(-2, 2),
+    v=pos(-2, 2),
+    r=pos(-3, 3),
+    tau=st.lists(pos(-5, 5), min_size=4, max_size=4),
 )
 def test_mecanum_with_its_centroid_at_the_centre(m_c, I_c, R, a, b, m_w, I_w, I_yaw, u, v, r, tau):
     robot = wmrdyn.Mecanum(wmrdyn.RigidBody(m_c, I_c), R, a, b, wheel_mass=m_w, wheel_spin_inertia=I_w, wheel_yaw_inertia=I_yaw)
@@ -126,12 +144,28 @@ def test_car_like_bicycle_kinematics_and_ackermann_geometry(delta):
 
 @settings(max_examples=50, deadline=None)
 @given(
-    m_c=pos(5, 40), I_c=pos(0.2, 3), x_c=pos(0, 0.6), y_c=pos(-0.1, 0.1), R=pos(0.04, 0.15),
-    Lb=pos(0.3, 1.0), t=pos(0.1, 0.4), m_w=pos(0, 3), I_w=pos(0, 0.05), I_yaw=pos(0, 0.02),
-    delta=pos(-0.6, 0.6), delta_dot=pos(-1, 1), u=pos(-2, 2), tau_L=pos(-3, 3), tau_R=pos(-3, 3),
+    m_c=pos(5, 40),
+    I_c=pos(0.2, 3),
+    x_c=pos(0, 0.6),
+    y_c=pos(-0.1, 0.1),
+    R=pos(0.04, 0.15),
+    Lb=pos(0.3, 1.0),
+    t=pos(0.1, 0.4),
+    m_w=pos(0, 3),
+    I_w=pos(0, 0.05),
+    I_yaw=pos(0, 0.02),
+    delta=pos(-0.6, 0.6),
+    delta_dot=pos(-1, 1),
+    u=pos(-2, 2),
+    tau_L=pos(-3, 3),
+    tau_R=pos(-3, 3),
 )
-def test_car_like_reduces_to_its_one_degree_of_freedom_model(m_c, I_c, x_c, y_c, R, Lb, t, m_w, I_w, I_yaw, delta, delta_dot, u, tau_L, tau_R):
-    robot = wmrdyn.CarLike(wmrdyn.RigidBody(m_c, I_c, (x_c, y_c)), R, Lb, t, wheel_mass=m_w, wheel_spin_inertia=I_w, wheel_yaw_inertia=I_yaw)
+def test_car_like_reduces_to_its_one_degree_of_freedom_model(
+    m_c, I_c, x_c, y_c, R, Lb, t, m_w, I_w, I_yaw, delta, delta_dot, u, tau_L, tau_R
+):
+    robot = wmrdyn.CarLike(
+        wmrdyn.RigidBody(m_c, I_c, (x_c, y_c)), R, Lb, t, wheel_mass=m_w, wheel_spin_inertia=I_w, wheel_yaw_inertia=I_yaw
+    )
     k = np.tan(delta) / Lb  # r = k u
     dk = 1 / (Lb * np.cos(delta) ** 2)
     # T = 1/2 M(delta) u^2: body (about the rear axle centre B) plus the four wheel spins, whose centre

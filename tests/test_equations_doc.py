@@ -10,8 +10,18 @@ from wmrdyn.model import body_dynamics
 from wmrdyn.wheeled.fixed_dynamics import reduced_dynamics
 
 RNG = np.random.default_rng(20240611)
-CASES = [(RNG.uniform(2, 20), RNG.uniform(0.1, 2), RNG.uniform(-0.3, 0.3, 2), RNG.uniform(-2, 2, 3), RNG.uniform(-3, 3, 3),
-          RNG.uniform(-4, 4), RNG.uniform(-3, 3, 3)) for _ in range(5)]
+CASES = [
+    (
+        RNG.uniform(2, 20),
+        RNG.uniform(0.1, 2),
+        RNG.uniform(-0.3, 0.3, 2),
+        RNG.uniform(-2, 2, 3),
+        RNG.uniform(-3, 3, 3),
+        RNG.uniform(-4, 4),
+        RNG.uniform(-3, 3, 3),
+    )
+    for _ in range(5)
+]
 S3 = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
 
 
@@ -50,9 +60,11 @@ def test_3_centroid_acceleration(case):
     np.testing.assert_allclose(a, [ud - v * r - xb * r**2 - yb * rd, vd + u * r - yb * r**2 + xb * rd])
     # a_C = R^T p_C_ddot, with p_C_dot = R(psi) (u - r y_bc, v + r x_bc): differentiate along the motion
     h = 1e-5
+
     def p_C_dot(t):
         x = xi + t * xi_dot
         return rot(psi + r * t + 0.5 * rd * t * t) @ np.array([x[0] - x[2] * yb, x[1] + x[2] * xb])
+
     np.testing.assert_allclose(rot(psi).T @ (p_C_dot(h) - p_C_dot(-h)) / (2 * h), a, rtol=1e-7, atol=1e-7)
 
 
@@ -65,8 +77,11 @@ def test_4_newton_euler_and_the_matrix_form(case):
     np.testing.assert_allclose([Fx, Fy, Mz], [m * ax, m * ay, I * rd + m * (xb * ay - yb * ax)])
     np.testing.assert_allclose(
         [Fx, Fy, Mz],
-        [m * (ud - v * r - xb * r**2 - yb * rd), m * (vd + u * r - yb * r**2 + xb * rd),
-         (I + m * (xb**2 + yb**2)) * rd + m * (xb * (vd + u * r) - yb * (ud - v * r))],
+        [
+            m * (ud - v * r - xb * r**2 - yb * rd),
+            m * (vd + u * r - yb * r**2 + xb * rd),
+            (I + m * (xb**2 + yb**2)) * rd + m * (xb * (vd + u * r) - yb * (ud - v * r)),
+        ],
     )
     I_bz = I + m * (xb**2 + yb**2)
     D = np.array([[m, 0, -m * yb], [0, m, m * xb], [-m * yb, m * xb, I_bz]])
@@ -275,8 +290,11 @@ def test_10_4_and_10_5_constrained_dynamics_and_power():
 
 @pytest.mark.parametrize("preset", ["differential-drive", "mecanum"])
 def test_10_6_mobility_coordinates(preset):
-    robot = (wmrdyn.DifferentialDrive(CHASSIS, 0.06, 0.2, **OPTS) if preset == "differential-drive"
-             else wmrdyn.Mecanum(CHASSIS, 0.05, 0.2, 0.15, **OPTS))
+    robot = (
+        wmrdyn.DifferentialDrive(CHASSIS, 0.06, 0.2, **OPTS)
+        if preset == "differential-drive"
+        else wmrdyn.Mecanum(CHASSIS, 0.05, 0.2, 0.15, **OPTS)
+    )
     S, M_r, G = reduced_dynamics(robot)
     D_w = robot.inertia_matrix()
     np.testing.assert_allclose(M_r, S.T @ D_w @ S)

@@ -53,7 +53,7 @@ def _python(code: str, env: dict, cwd: Path) -> tuple[list, str, str]:
     done = subprocess.run([sys.executable, "-c", _SPY + code], env=env, cwd=cwd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     line = next(ln for ln in done.stdout.splitlines() if ln.startswith("CHOSEN="))
-    return json.loads(line[len("CHOSEN="):]), done.stdout, done.stderr
+    return json.loads(line[len("CHOSEN=") :]), done.stdout, done.stderr
 
 
 def _cached_kernels(cache: Path) -> list[str]:
@@ -124,12 +124,15 @@ def test_warm_up_compiles_the_signature_the_simulators_use(tmp_path):
     done = subprocess.run([sys.executable, "-c", _COMMAND, *names], env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert len(_cached_kernels(cache)) == 2
-    code = SMALL + """
+    code = (
+        SMALL
+        + """
 robot = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(8.0, 0.25, (0.08, 0.0)), wheel_radius=0.06, half_track=0.18,
                                  wheel_mass=0.4, wheel_spin_inertia=7.2e-4)
 wmrdyn.simulate(robot, duration=1.0, dt=1e-3, velocity=(0.3, 0.0, 0.1), wheel_torques=[0.3, 0.25])
 wmrdyn.simulate_batch(robot, duration=0.1, dt=1e-3, wheel_torques=np.array([[[0.3, 0.25]]] * 101), save_every=10)
 """
+    )
     chosen, _, err = _python(code, env, tmp_path)
     assert chosen == [[RIGID, "numba"], [FIXED, "numba"], [FIXED, "numba"]]
     assert len(_cached_kernels(cache)) == 2 and err == ""
@@ -176,5 +179,5 @@ def test_processes_that_need_one_kernel_at_once_compile_it_once(tmp_path):
                               stderr=subprocess.PIPE, text=True) for k in range(2)]  # fmt: skip
     outs = [p.communicate(timeout=600) for p in procs]
     assert all(p.returncode == 0 for p in procs), [err for _, err in outs]
-    counts = [json.loads(next(ln for ln in out.splitlines() if ln.startswith("COMPILED="))[len("COMPILED="):]) for out, _ in outs]
+    counts = [json.loads(next(ln for ln in out.splitlines() if ln.startswith("COMPILED="))[len("COMPILED=") :]) for out, _ in outs]
     assert sorted(c.count("advance") for c in counts) == [0, 1], counts

@@ -131,7 +131,10 @@ def test_save_every_out_of_range_is_one_line(save_every):
 
 
 def test_save_every_longer_than_the_run_keeps_the_first_and_last_samples():
-    for run in (wmrdyn.simulate_batch(BODY, duration=1.0, dt=1e-3, save_every=2**40), wmrdyn.simulate(BODY, duration=1.0, dt=1e-3, save_every=2**53)):
+    for run in (
+        wmrdyn.simulate_batch(BODY, duration=1.0, dt=1e-3, save_every=2**40),
+        wmrdyn.simulate(BODY, duration=1.0, dt=1e-3, save_every=2**53),
+    ):
         np.testing.assert_array_equal(run.t, [0.0, 1.0])
 
 
@@ -189,7 +192,10 @@ def test_an_overflowing_kinetic_energy_is_a_divergence_at_its_first_sample(run, 
     # the default scenario's velocity and tau on a body of 1e-300 kg: T = 1/2 m |v_C|^2 overflows
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        with pytest.raises(FloatingPointError, match=rf"^the simulation diverged: kinetic_energy is not finite at t = {first} s \(finite at t = 0 s\); try a smaller dt") as err:
+        with pytest.raises(
+            FloatingPointError,
+            match=rf"^the simulation diverged: kinetic_energy is not finite at t = {first} s \(finite at t = 0 s\); try a smaller dt",
+        ) as err:
             run(wmrdyn.RigidBody(mass=1e-300, inertia=1e-300), save_every=save_every)
     assert "robots" not in one_line(err)  # one robot
 
@@ -198,7 +204,10 @@ def test_an_overflowing_kinetic_energy_is_a_divergence_at_its_first_sample(run, 
 def test_an_initial_state_that_overflows_is_named(run):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        with pytest.raises(FloatingPointError, match=r"kinetic_energy is not finite at t = 0 s \(the initial state\); check the parameters and the initial state$") as err:
+        with pytest.raises(
+            FloatingPointError,
+            match=r"kinetic_energy is not finite at t = 0 s \(the initial state\); check the parameters and the initial state$",
+        ) as err:
             run(wmrdyn.RigidBody(mass=12, inertia=1e308))
     one_line(err)
 
@@ -207,7 +216,9 @@ def test_an_initial_state_that_overflows_is_named(run):
 def test_the_python_paths_report_a_state_that_blows_up(run):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        with pytest.raises(FloatingPointError, match=r"^the simulation diverged: \w+ is not finite at t = [\d.]+ s \(finite at t = [\d.]+ s\)") as err:
+        with pytest.raises(
+            FloatingPointError, match=r"^the simulation diverged: \w+ is not finite at t = [\d.]+ s \(finite at t = [\d.]+ s\)"
+        ) as err:
             run(wmrdyn.RigidBody(mass=1e-300, inertia=1e-300, centroid=(1.0, 0.0)), coordinates="body")
     one_line(err)
 
@@ -223,8 +234,12 @@ def test_a_batch_names_the_robots_that_diverged(backend):
 
 def test_a_state_that_blows_up_is_reported_at_the_first_bad_sample():
     # explicit Euler on the body-frame state with a huge step blows up within a few steps
-    with pytest.raises(FloatingPointError, match=r"diverged: (pose|velocity|kinetic_energy) is not finite at t = (\d+) s \(finite at t = (\d+) s\)") as err:
-        wmrdyn.simulate_batch(BODY, duration=3000.0, dt=30.0, velocity=(50.0, 50.0, 50.0), tau=(1e3, 1e3, 1e3), method="euler", coordinates="body")
+    with pytest.raises(
+        FloatingPointError, match=r"diverged: (pose|velocity|kinetic_energy) is not finite at t = (\d+) s \(finite at t = (\d+) s\)"
+    ) as err:
+        wmrdyn.simulate_batch(
+            BODY, duration=3000.0, dt=30.0, velocity=(50.0, 50.0, 50.0), tau=(1e3, 1e3, 1e3), method="euler", coordinates="body"
+        )
     t_bad = float(re.search(r"at t = (\d+) s", str(err.value)).group(1))
     assert 0 < t_bad < 3000
 
@@ -244,7 +259,9 @@ def test_wheeled_paths_report_divergence(run, backend, make):
     robot = make(wmrdyn.RigidBody(1e-300, 1e-300))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        with pytest.raises(FloatingPointError, match=r"^the simulation diverged: \w+ is not finite at t = 0\.0\d s \(finite at t = 0\.0\d s\)") as err:
+        with pytest.raises(
+            FloatingPointError, match=r"^the simulation diverged: \w+ is not finite at t = 0\.0\d s \(finite at t = 0\.0\d s\)"
+        ) as err:
             run(robot, backend)
     assert "robots" not in one_line(err)
 
@@ -270,10 +287,14 @@ def test_a_wheeled_batch_names_the_robots():
         (lambda: wmrdyn.Mecanum(chassis(), 0.05, 0.2, 1e200), r"^half_width: 1e\+200 is too large"),
         (lambda: wmrdyn.Omni3(chassis(), 0.05, 1e200), r"^radius: 1e\+200 is too large"),
         (lambda: wmrdyn.CarLike(chassis(), 0.05, 1e200, 0.2), r"^wheelbase: 1e\+200 is too large"),
-        (lambda: wmrdyn.WheeledRobot(chassis(), [wmrdyn.FixedWheel((0, 1e200), 0, 0.05), wmrdyn.FixedWheel((0, -1), 0, 0.05)]),
-         r"^wheels\[0\]\.position\[1\]: 1e\+200 is too large"),
-        (lambda: wmrdyn.WheeledRobot(chassis(), [wmrdyn.FixedWheel((0, 1), 0, 0.05), wmrdyn.CastorWheel((1, 0), 0, 0.05, 1e-320)]),
-         r"^wheels\[1\]\.offset: 1e-320 is too small"),
+        (
+            lambda: wmrdyn.WheeledRobot(chassis(), [wmrdyn.FixedWheel((0, 1e200), 0, 0.05), wmrdyn.FixedWheel((0, -1), 0, 0.05)]),
+            r"^wheels\[0\]\.position\[1\]: 1e\+200 is too large",
+        ),
+        (
+            lambda: wmrdyn.WheeledRobot(chassis(), [wmrdyn.FixedWheel((0, 1), 0, 0.05), wmrdyn.CastorWheel((1, 0), 0, 0.05, 1e-320)]),
+            r"^wheels\[1\]\.offset: 1e-320 is too small",
+        ),
         (lambda: diff_drive(wmrdyn.RigidBody(1e308, 1.0, (1e10, 0.0))), r"^chassis, wheels: .*overflows float64"),
     ],
 )
@@ -293,9 +314,21 @@ def test_ordinary_wheel_parameters_still_build():
 # -- 6. strings, bools, dates, objects and complex values are not numbers -------------------------------
 
 NOT_NUMBERS = [
-    "12", b"1", True, np.bool_(False), np.datetime64("2020-01-01"), datetime.datetime(2020, 1, 1), np.timedelta64(1, "s"),
-    np.array(["1", "2", "3"]), np.array([1.0, 2.0, 3.0], dtype=object), np.array([1 + 2j, 0, 0]), 1 + 0j, None,
-    [True, 0, 0], [1, "2", 3], [[0, 0, 0], [False, 0, 0]],
+    "12",
+    b"1",
+    True,
+    np.bool_(False),
+    np.datetime64("2020-01-01"),
+    datetime.datetime(2020, 1, 1),
+    np.timedelta64(1, "s"),
+    np.array(["1", "2", "3"]),
+    np.array([1.0, 2.0, 3.0], dtype=object),
+    np.array([1 + 2j, 0, 0]),
+    1 + 0j,
+    None,
+    [True, 0, 0],
+    [1, "2", 3],
+    [[0, 0, 0], [False, 0, 0]],
 ]
 
 
@@ -430,7 +463,10 @@ def test_wheeled_dynamics_over_the_full_float_range(m, inertia, R, L, spin, xi, 
 
 
 def test_an_overflow_names_the_function_and_the_arguments():
-    with pytest.raises(FloatingPointError, match=r"^forward_dynamics: the result overflows float64 .* xi = \[1e\+300, 1e\+300, 1e\+300\], tau = \[0, 0, 0\] of RigidBody") as err:
+    with pytest.raises(
+        FloatingPointError,
+        match=r"^forward_dynamics: the result overflows float64 .* xi = \[1e\+300, 1e\+300, 1e\+300\], tau = \[0, 0, 0\] of RigidBody",
+    ) as err:
         wmrdyn.RigidBody(1e10, 1.0, (1.0, 1.0)).forward_dynamics([1e300] * 3, [0, 0, 0])
     one_line(err)
     with pytest.raises(FloatingPointError, match=r"^kinetic_energy: "):
@@ -504,7 +540,9 @@ def _old_rigid_run(body, duration, dt, table, method, coords, backend):
 @pytest.mark.parametrize("method, coordinates", [("rk4", "centroidal"), ("rk4", "body"), ("euler", "body")])
 def test_chunked_tables_give_the_numbers_of_the_whole_table_to_the_bit(monkeypatch, backend, method, coordinates):
     monkeypatch.setattr(batch, "_CHUNK_TABLE_STEPS", 37)
-    run = wmrdyn.simulate_batch(BODY, duration=12.3, dt=1e-2, velocity=XI0, tau=TABLE, method=method, coordinates=coordinates, backend=backend)
+    run = wmrdyn.simulate_batch(
+        BODY, duration=12.3, dt=1e-2, velocity=XI0, tau=TABLE, method=method, coordinates=coordinates, backend=backend
+    )
     old = _old_rigid_run(BODY, 12.3, 1e-2, TABLE, kernels.METHODS[method], coordinates, backend)
     for new, ref in zip((run.pose[0, 1:], run.velocity[0, 1:], run.kinetic_energy[0, 1:]), old):
         np.testing.assert_array_equal(new, ref)
@@ -592,7 +630,9 @@ def _decimated(full, index):
 
 
 def _fields(traj):
-    return {f: getattr(traj, f) for f in ("t", "pose", "velocity", "tau", "kinetic_energy")} | {f"extra/{k}": v for k, v in traj.extra.items()}
+    return {f: getattr(traj, f) for f in ("t", "pose", "velocity", "tau", "kinetic_energy")} | {
+        f"extra/{k}": v for k, v in traj.extra.items()
+    }
 
 
 SAVE_CASES = {
@@ -704,7 +744,9 @@ def test_in_a_batch_the_message_names_the_first_robot_that_breaks_them():
     with pytest.raises(ValueError) as err:
         wmrdyn.simulate_batch(robots, duration=1.0, dt=0.1, velocity=[(0.5, 0.0, 0.2), (0.5, 0.1, 0.2), (0.0, 0.3, 0.0)])
     text = one_line(err)
-    assert text.startswith("velocity: robot 1's initial velocity (0.5, 0.1, 0.2) breaks the no-slip constraints of wheel 0 (left), wheel 1 (right)")
+    assert text.startswith(
+        "velocity: robot 1's initial velocity (0.5, 0.1, 0.2) breaks the no-slip constraints of wheel 0 (left), wheel 1 (right)"
+    )
     assert text.endswith("the nearest admissible velocity is [0.5, 0.0, 0.2] (2 of the 3 robots break it: [1, 2])")
 
 
@@ -735,7 +777,9 @@ def test_an_object_array_of_python_ints_is_numbers_and_of_anything_else_a_type_e
 
 def test_a_final_state_only_divergence_says_it_does_not_know_when():
     bodies = wmrdyn.RigidBody([5e-324, 12.0], [5e-324, 1.0])
-    with pytest.raises(FloatingPointError, match=r"not finite by t = 1 s \(only the final state was kept: save_every > 0 shows when\) for robots \[0\]"):
+    with pytest.raises(
+        FloatingPointError, match=r"not finite by t = 1 s \(only the final state was kept: save_every > 0 shows when\) for robots \[0\]"
+    ):
         wmrdyn.simulate_batch(bodies, duration=1.0, dt=1e-2, tau=(1.0, 0.0, 0.0), save_every=0)
     with pytest.raises(FloatingPointError, match=r"at t = 0.01 s \(finite at t = 0 s\)"):
         wmrdyn.simulate_batch(bodies, duration=1.0, dt=1e-2, tau=(1.0, 0.0, 0.0), save_every=1)

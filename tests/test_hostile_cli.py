@@ -424,8 +424,17 @@ def test_huge_lists_are_never_echoed_whole(tmp_path, capsys):
     zeros = ", ".join(["0.0"] * 10**6)
     cases = [
         ("tau = [1.0, 0.0, 0.2]", f'tau = [{zeros}, "x"]', "[input] tau: expected a list of 3 numbers"),
-        ("tau = [1.0, 0.0, 0.2]", "times = [" + ", ".join(map(str, range(10**5))) + "]\ntau = [" + ", ".join(["[0.0, 0.0, 0.0]"] * 50000) + ', [0.0, "x", 0.0]' + ", [0.0, 0.0, 0.0]" * 49999 + "]",
-         "[input] tau[50000][1]: expected a number, got 'x'"),  # fmt: skip
+        (
+            "tau = [1.0, 0.0, 0.2]",
+            "times = ["
+            + ", ".join(map(str, range(10**5)))
+            + "]\ntau = ["
+            + ", ".join(["[0.0, 0.0, 0.0]"] * 50000)
+            + ', [0.0, "x", 0.0]'
+            + ", [0.0, 0.0, 0.0]" * 49999
+            + "]",
+            "[input] tau[50000][1]: expected a number, got 'x'",
+        ),  # fmt: skip
         ("mass = 12.0", 'mass = "' + "heavy " * 10**5 + '"', "[robot] mass: expected a number"),
     ]
     for old, new, words in cases:
@@ -468,9 +477,11 @@ def test_huge_numbers_are_refused_naming_the_real_field(tmp_path, capsys, no_sim
 
 @pytest.mark.parametrize(
     "name, old, new",
-    [("custom", "velocity = [0.2, 0.0, 0.0]", "velocity = [1e11, 0.0, 0.0]"),
-     ("differential-drive", "velocity = [0.0, 0.0, 0.0]", "velocity = [1e11, 0.0, 0.0]"),
-     ("rigid-body", 'method = "rk4"', 'method = "rk45"\nrtol = 1e-3')],  # fmt: skip
+    [
+        ("custom", "velocity = [0.2, 0.0, 0.0]", "velocity = [1e11, 0.0, 0.0]"),
+        ("differential-drive", "velocity = [0.0, 0.0, 0.0]", "velocity = [1e11, 0.0, 0.0]"),
+        ("rigid-body", 'method = "rk4"', 'method = "rk45"\nrtol = 1e-3'),
+    ],  # fmt: skip
 )
 def test_numpy_warnings_never_reach_stderr(tmp_path, name, old, new):
     proc = run_cli("simulate", short_scenario(tmp_path, name, replace=[(old, new)]), "--out", tmp_path / "o")
@@ -519,7 +530,11 @@ def test_summary_says_which_input_was_applied(tmp_path, capsys):
     table = "times = [0.0, 1.0, 2.0, 4.0, 5.0, 6.0]"
     torques = "wheel_torques = [[0.3, 0.3], [0.3, 0.3], [0.1, 0.25], [0.1, 0.25], [-0.2, -0.2], [-0.2, -0.2]]"
     cases = [
-        (dd, [(table + "\n" + torques, "tau = [1.0, 0.0, 0.2]")], "input:        no wheel torques; external force tau = [1, 0, 0.2] N, N, N m"),
+        (
+            dd,
+            [(table + "\n" + torques, "tau = [1.0, 0.0, 0.2]")],
+            "input:        no wheel torques; external force tau = [1, 0, 0.2] N, N, N m",
+        ),
         (dd, [("[input]\n", ""), (table + "\n" + torques + "\n", "")], "input:        no wheel torques\n"),
         (dd, [(table + "\n" + torques, "wheel_torques = [0.1, 0.2]")], "input:        wheel torques = [0.1, 0.2] N m (constant)\n"),
         (dd, [], "input:        wheel torques [N m] (table of 6 rows, t = 0 to 6 s)\n"),
@@ -612,7 +627,11 @@ def test_a_long_run_thinned_writes_a_small_csv(tmp_path, capsys):
 def test_scenario_list_names_every_template(capsys):
     assert main(["scenario", "--list"]) == 0
     names = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
-    assert names == ["rigid-body", "differential-drive", "mecanum", "omni3", "car-like", "skid-steer", "custom", "turtlebot3", "husky"] == list(TEMPLATES)
+    assert (
+        names
+        == ["rigid-body", "differential-drive", "mecanum", "omni3", "car-like", "skid-steer", "custom", "turtlebot3", "husky"]
+        == list(TEMPLATES)
+    )
 
 
 @pytest.mark.parametrize("name", list(TEMPLATES))

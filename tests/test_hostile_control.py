@@ -129,7 +129,9 @@ def test_a_controller_whose_output_overflows_raises():
 
 def test_linearize_names_the_operating_point_whose_batch_does_not_fit():
     batch = wmrdyn.RigidBody(np.full(5, 2.0), np.full(5, 0.3))
-    with pytest.raises(ValueError, match=r"^pose: batch shape \(2,\) \(an array of shape \(2, 3\)\) does not broadcast with the model's batch of 5 robots"):
+    with pytest.raises(
+        ValueError, match=r"^pose: batch shape \(2,\) \(an array of shape \(2, 3\)\) does not broadcast with the model's batch of 5 robots"
+    ):
         linearize(batch, pose=np.zeros((2, 3)))
     with pytest.raises(ValueError, match=r"^tau: batch shape \(4,\)"):
         linearize(batch, tau=np.zeros((4, 3)))
@@ -155,7 +157,9 @@ def test_to_nlsys_names_a_bad_name():
 def test_tracking_error_names_the_argument_whose_shape_does_not_fit():
     ctrl = Tracking(DRIVE, FigureEight())
     t = np.linspace(0.0, 1.0, 4)
-    with pytest.raises(ValueError, match=r"^pose: expected shape \(\.\.\., 4, 3\), one pose at each of the 4 times of t, got shape \(5, 3\)"):
+    with pytest.raises(
+        ValueError, match=r"^pose: expected shape \(\.\.\., 4, 3\), one pose at each of the 4 times of t, got shape \(5, 3\)"
+    ):
         ctrl.tracking_error(t, np.zeros((5, 3)))
     with pytest.raises(ValueError, match=r"^pose: expected an array of shape \(\.\.\., 3\), got shape \(4, 2\)"):
         ctrl.tracking_error(t, np.zeros((4, 2)))

@@ -144,7 +144,9 @@ def test_the_presets_bound_cg_height_and_gravity(options, message):
 
 
 def test_the_bounds_are_inclusive():
-    robot = wmrdyn.SkidSteer(CHASSIS, 0.05, 0.2, 0.15, wheel_spin_inertia=0.002, ground=LinearTyre(12.0, 9.0), cg_height=1e12, gravity=1e-12)
+    robot = wmrdyn.SkidSteer(
+        CHASSIS, 0.05, 0.2, 0.15, wheel_spin_inertia=0.002, ground=LinearTyre(12.0, 9.0), cg_height=1e12, gravity=1e-12
+    )
     assert robot.cg_height == 1e12 and robot.gravity == 1e-12
     assert LinearTyre(1e12, 1e-12, 1e12, min_speed=1e-12).longitudinal_stiffness == 1e12
     assert MagicFormula(1e-12, 1e-12, 1e12, -1e12, lateral=(1e12, 1.9, 1e-12, 1.0)).E == -1e12
@@ -257,14 +259,26 @@ REPRODUCTIONS = [
     ("B", MAGIC.replace("B = 10.0", "B = 5e-324"), "", "differential-drive", 2, r"\[ground\] B: expected a number from 1e-12"),
     # the skid-steer on a peak factor of 1e12: ROS2's matrix has a zero pivot in the first step (it divided by
     # zero under the CLI's floating-point traps, and was blamed on dt)
-    ("D", MAGIC.replace("D = 1.0", "D = 1e12"), "", "skid-steer", 1,
-     r": the simulation diverged: pose is not finite at t = 0\.001 s \(finite at t = 0 s\); \[ground\] D = 1e\+12 makes the model "
-     r"stiff \(a stable explicit step of \S+ s against \[simulation\] dt = 0\.001 s\), beyond what \[simulation\] method = \"ros2\" "
-     r"follows here: use a smaller \[ground\] D, or a \[simulation\] dt nearer \S+ s$"),
-    ("stiffness-rk4", LINEAR.replace("= 9.0", "= 1e6"), 'method = "rk4"', "differential-drive", 2,
-     r"\[simulation\] dt = 0\.001 s is longer than \S+ s, the stable step of an explicit method on the stiffness that "
-     r"\[ground\] cornering_stiffness = 1e\+06 gives: use \[simulation\] method = \"ros2\", a \[simulation\] dt below \S+ s "
-     r"or a smaller \[ground\] cornering_stiffness$"),
+    (
+        "D",
+        MAGIC.replace("D = 1.0", "D = 1e12"),
+        "",
+        "skid-steer",
+        1,
+        r": the simulation diverged: pose is not finite at t = 0\.001 s \(finite at t = 0 s\); \[ground\] D = 1e\+12 makes the model "
+        r"stiff \(a stable explicit step of \S+ s against \[simulation\] dt = 0\.001 s\), beyond what \[simulation\] method = \"ros2\" "
+        r"follows here: use a smaller \[ground\] D, or a \[simulation\] dt nearer \S+ s$",
+    ),
+    (
+        "stiffness-rk4",
+        LINEAR.replace("= 9.0", "= 1e6"),
+        'method = "rk4"',
+        "differential-drive",
+        2,
+        r"\[simulation\] dt = 0\.001 s is longer than \S+ s, the stable step of an explicit method on the stiffness that "
+        r"\[ground\] cornering_stiffness = 1e\+06 gives: use \[simulation\] method = \"ros2\", a \[simulation\] dt below \S+ s "
+        r"or a smaller \[ground\] cornering_stiffness$",
+    ),
 ]
 
 
@@ -363,16 +377,25 @@ def diagnosis(**changes):
 
 def test_a_step_below_the_stable_step_is_not_blamed():
     text = divergence_advice(diagnosis(stable_step=0.05))
-    assert text == "dt = 0.001 s is already below the 0.05 s stable explicit step of the model, so a smaller dt is unlikely to help: check the parameters and inputs"
+    assert (
+        text
+        == "dt = 0.001 s is already below the 0.05 s stable explicit step of the model, so a smaller dt is unlikely to help: check the parameters and inputs"
+    )
     assert divergence_advice(diagnosis(stable_step=0.05, stepping="implicit")) == text
 
 
 def test_the_advice_names_the_stiffness_or_the_step():
-    assert divergence_advice(diagnosis(parameter=None)) == "dt = 0.001 s is longer than 1e-05 s, the stable step of an explicit method on this model: use method='ros2' or a dt below 1e-05 s"
+    assert (
+        divergence_advice(diagnosis(parameter=None))
+        == "dt = 0.001 s is longer than 1e-05 s, the stable step of an explicit method on this model: use method='ros2' or a dt below 1e-05 s"
+    )
     assert divergence_advice(diagnosis(stepping="implicit", parameter="slip_speed", value=1e-12, change="larger")) == (
         "slip_speed = 1e-12 makes the model stiff (a stable explicit step of 1e-05 s against dt = 0.001 s), beyond what "
         "method='ros2' follows here: use a larger slip_speed, or a dt nearer 1e-05 s")  # fmt: skip
-    assert divergence_advice(diagnosis(stepping="adaptive")) == "cornering_stiffness = 1e+06 makes the model stiff (its stable explicit step is 1e-05 s): use a smaller cornering_stiffness"
+    assert (
+        divergence_advice(diagnosis(stepping="adaptive"))
+        == "cornering_stiffness = 1e+06 makes the model stiff (its stable explicit step is 1e-05 s): use a smaller cornering_stiffness"
+    )
     assert divergence_advice(diagnosis(stepping="adaptive", parameter=None)) is None
     assert divergence_advice(diagnosis(stable_step=None)) is None  # a model without an estimate: the old advice
 

@@ -153,7 +153,10 @@ def test_a_noisy_log_that_rolls_is_not_refused(dd, sigma):
     # and a slip of a few times the noise, on one sample, is one
     bad = noisy(log, 2, sigma).velocity.copy()
     bad[300, 1] += 20 * sigma + 0.01
-    with pytest.raises(ValueError, match=r"log.velocity: the velocity .* in sample 300 .* breaks the no-slip constraints.* among the 1 of 1001 samples that break it"):
+    with pytest.raises(
+        ValueError,
+        match=r"log.velocity: the velocity .* in sample 300 .* breaks the no-slip constraints.* among the 1 of 1001 samples that break it",
+    ):
         identify(dataclasses.replace(log, velocity=bad), robot=robot, mass=float(robot.body.mass))
 
 
@@ -244,8 +247,10 @@ def test_a_scenario_without_a_simulation_table_gives_the_robot(dd, dd_toml, tmp_
     assert "I_s (each wheel)" in out and "0.004" in out
     # a rigid body's [robot] alone: identified as a rigid body
     rigid_toml = tmp_path / "body.toml"
-    rigid_toml.write_text('[robot]\nmass = 12.0\ninertia = 0.4\ncentroid = [0.08, -0.03]\n', encoding="utf-8")
-    plain = write_csv(tmp_path / "log.csv", COLUMNS, table_of(noisy(simulate(BODY, multisine(10.0, [10.0, 10.0, 0.6], offset=[3.0, 0.0, 0.0])), 1)))
+    rigid_toml.write_text("[robot]\nmass = 12.0\ninertia = 0.4\ncentroid = [0.08, -0.03]\n", encoding="utf-8")
+    plain = write_csv(
+        tmp_path / "log.csv", COLUMNS, table_of(noisy(simulate(BODY, multisine(10.0, [10.0, 10.0, 0.6], offset=[3.0, 0.0, 0.0])), 1))
+    )
     code, out, err = cli(capsys, "identify", plain, "--scenario", rigid_toml)
     assert code == 0 and "I_s" not in out, err
     # what the robot needs is still checked, in the file's words

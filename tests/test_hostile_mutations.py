@@ -115,19 +115,51 @@ def _drive_on(ground: dict) -> dict:  # a differential drive on tyres: its centr
 
 SCENARIOS = {
     "skid-coulomb": lambda: _base("skid-steer", duration=0.02),
-    "dd-linear": lambda: _drive_on({"model": "linear", "longitudinal_stiffness": 2000.0, "cornering_stiffness": 2000.0,
-                                    "friction": 0.8, "min_speed": 0.1}),  # fmt: skip
-    "dd-magic": lambda: _drive_on({"model": "magic-formula", "B": 10.0, "C": 1.9, "D": 1.0, "E": 0.97,
-                                   "lateral": [8.0, 1.3, 0.9, -0.5], "min_speed": 0.1}),  # fmt: skip
+    "dd-linear": lambda: _drive_on(
+        {"model": "linear", "longitudinal_stiffness": 2000.0, "cornering_stiffness": 2000.0, "friction": 0.8, "min_speed": 0.1}
+    ),  # fmt: skip
+    "dd-magic": lambda: _drive_on(
+        {"model": "magic-formula", "B": 10.0, "C": 1.9, "D": 1.0, "E": 0.97, "lateral": [8.0, 1.3, 0.9, -0.5], "min_speed": 0.1}
+    ),  # fmt: skip
     "dd": lambda: _base("differential-drive", duration=0.05),
-    "tracking": lambda: _controlled("differential-drive", {"type": "tracking", "k": [2.0, 8.0, 4.0], "kv": 10.0,
-                                    "reference": {"type": "figure-eight", "centre": [0.0, 0.0], "size": 2.0, "period": 20.0}}, duration=0.05),  # fmt: skip
-    "tracking-line": lambda: _controlled("differential-drive", {"type": "tracking", "reference": {"type": "line", "start": [0.0, 0.0],
-                                         "heading": 0.0, "speed": 0.5}}, duration=0.05),  # fmt: skip
-    "computed-torque": lambda: _controlled("mecanum", {"type": "computed-torque", "kp": [4.0, 4.0, 9.0], "kd": [4.0, 4.0, 6.0],
-                                           "reference": {"type": "circle", "centre": [0.0, 0.0], "radius": 1.0, "speed": 0.5, "phase": 0.0}}, duration=0.05),  # fmt: skip
-    "velocity-pid": lambda: _controlled("rigid-body", {"type": "velocity-pid", "kp": [30.0, 30.0, 6.0], "ki": [60.0, 60.0, 12.0],
-                                        "kd": [0.0, 0.0, 0.0], "derivative_bandwidth": 50.0, "velocity": [0.5, 0.0, 0.4], "feedforward": False}, duration=0.05),  # fmt: skip
+    "tracking": lambda: _controlled(
+        "differential-drive",
+        {
+            "type": "tracking",
+            "k": [2.0, 8.0, 4.0],
+            "kv": 10.0,
+            "reference": {"type": "figure-eight", "centre": [0.0, 0.0], "size": 2.0, "period": 20.0},
+        },
+        duration=0.05,
+    ),  # fmt: skip
+    "tracking-line": lambda: _controlled(
+        "differential-drive",
+        {"type": "tracking", "reference": {"type": "line", "start": [0.0, 0.0], "heading": 0.0, "speed": 0.5}},
+        duration=0.05,
+    ),  # fmt: skip
+    "computed-torque": lambda: _controlled(
+        "mecanum",
+        {
+            "type": "computed-torque",
+            "kp": [4.0, 4.0, 9.0],
+            "kd": [4.0, 4.0, 6.0],
+            "reference": {"type": "circle", "centre": [0.0, 0.0], "radius": 1.0, "speed": 0.5, "phase": 0.0},
+        },
+        duration=0.05,
+    ),  # fmt: skip
+    "velocity-pid": lambda: _controlled(
+        "rigid-body",
+        {
+            "type": "velocity-pid",
+            "kp": [30.0, 30.0, 6.0],
+            "ki": [60.0, 60.0, 12.0],
+            "kd": [0.0, 0.0, 0.0],
+            "derivative_bandwidth": 50.0,
+            "velocity": [0.5, 0.0, 0.4],
+            "feedforward": False,
+        },
+        duration=0.05,
+    ),  # fmt: skip
 }
 
 # (scenario, table path, key, entry index or None): the fields mutated
@@ -249,7 +281,11 @@ SWEEP_FIELDS = [
     *[("random", "initial.velocity[1]", ("geomspace", i)) for i in range(3)],
 ]  # fmt: skip
 SWEEP_EXTRA = [  # values beyond the scalars: sizes at and past the limits
-    ("2**21", 2**21), ("2**24", 2**24), ("2**63", 2**63 - 1), ("-2**63", -(2**63)), ("1.5", 1.5),
+    ("2**21", 2**21),
+    ("2**24", 2**24),
+    ("2**63", 2**63 - 1),
+    ("-2**63", -(2**63)),
+    ("1.5", 1.5),
 ]
 
 
@@ -593,29 +629,62 @@ def _simulate(**kw):
 
 # name -> (the call with one argument replaced, the arguments replaced, the check of a result)
 API = {
-    "simulate": (_simulate, ["duration", "dt", "pose", "velocity", "tau", "method", "rtol", "atol", "save_every", "coordinates",
-                             "backend", "progress"], _simulated),  # fmt: skip
-    "simulate-drive": (lambda **kw: wmrdyn.simulate(DRIVE, **{**dict(duration=0.02, dt=1e-3, wheel_torques=(0.3, 0.2), backend="numpy",
-                                                                       progress=False), **kw}),
-                       ["wheel_torques", "velocity"], _simulated),  # fmt: skip
-    "LinearTyre": (lambda **kw: wmrdyn.LinearTyre(**{**dict(longitudinal_stiffness=12.0, cornering_stiffness=9.0, friction=0.8), **kw}),
-                   ["longitudinal_stiffness", "cornering_stiffness", "friction", "min_speed"], _tyre),  # fmt: skip
-    "MagicFormula": (lambda **kw: wmrdyn.MagicFormula(**{**dict(B=10.0, C=1.9, D=1.0, E=0.97), **kw}), ["B", "C", "D", "E", "lateral", "min_speed"], _tyre),
+    "simulate": (
+        _simulate,
+        ["duration", "dt", "pose", "velocity", "tau", "method", "rtol", "atol", "save_every", "coordinates", "backend", "progress"],
+        _simulated,
+    ),  # fmt: skip
+    "simulate-drive": (
+        lambda **kw: wmrdyn.simulate(
+            DRIVE, **{**dict(duration=0.02, dt=1e-3, wheel_torques=(0.3, 0.2), backend="numpy", progress=False), **kw}
+        ),
+        ["wheel_torques", "velocity"],
+        _simulated,
+    ),  # fmt: skip
+    "LinearTyre": (
+        lambda **kw: wmrdyn.LinearTyre(**{**dict(longitudinal_stiffness=12.0, cornering_stiffness=9.0, friction=0.8), **kw}),
+        ["longitudinal_stiffness", "cornering_stiffness", "friction", "min_speed"],
+        _tyre,
+    ),  # fmt: skip
+    "MagicFormula": (
+        lambda **kw: wmrdyn.MagicFormula(**{**dict(B=10.0, C=1.9, D=1.0, E=0.97), **kw}),
+        ["B", "C", "D", "E", "lateral", "min_speed"],
+        _tyre,
+    ),
     "Coulomb": (lambda **kw: wmrdyn.Coulomb(**{**dict(friction=0.7), **kw}), ["friction", "slip_speed", "combined"], _tyre),
-    "Tracking": (lambda **kw: _control().Tracking(**{**dict(model=DRIVE, reference=_control().FigureEight()), **kw}),
-                 ["model", "reference", "k", "kv"], _controller),  # fmt: skip
-    "VelocityPID": (lambda **kw: _control().VelocityPID(**{**dict(model=BODY, reference=(0.5, 0.0, 0.2), kp=3.0, ki=1.0), **kw}),
-                    ["model", "reference", "kp", "ki", "kd", "derivative_bandwidth", "feedforward", "initial"], _controller),  # fmt: skip
-    "ComputedTorque": (lambda **kw: _control().ComputedTorque(**{**dict(model=BODY, reference=_control().Circle()), **kw}),
-                       ["model", "reference", "kp", "kd"], _controller),  # fmt: skip
+    "Tracking": (
+        lambda **kw: _control().Tracking(**{**dict(model=DRIVE, reference=_control().FigureEight()), **kw}),
+        ["model", "reference", "k", "kv"],
+        _controller,
+    ),  # fmt: skip
+    "VelocityPID": (
+        lambda **kw: _control().VelocityPID(**{**dict(model=BODY, reference=(0.5, 0.0, 0.2), kp=3.0, ki=1.0), **kw}),
+        ["model", "reference", "kp", "ki", "kd", "derivative_bandwidth", "feedforward", "initial"],
+        _controller,
+    ),  # fmt: skip
+    "ComputedTorque": (
+        lambda **kw: _control().ComputedTorque(**{**dict(model=BODY, reference=_control().Circle()), **kw}),
+        ["model", "reference", "kp", "kd"],
+        _controller,
+    ),  # fmt: skip
     "Circle": (lambda **kw: _control().Circle(**kw), ["centre", "radius", "speed", "phase"], _reference),
     "FigureEight": (lambda **kw: _control().FigureEight(**kw), ["centre", "size", "period"], _reference),
     "Line": (lambda **kw: _control().Line(**kw), ["start", "heading", "speed"], _reference),
-    "linearize": (lambda **kw: _control().linearize(**{**dict(model=BODY, pose=POSE, velocity=VELOCITY, tau=(1.0, 0.0, 0.0)), **kw}),
-                  ["model", "pose", "velocity", "tau", "dt"], _finite),  # fmt: skip
-    "linearize-drive": (lambda **kw: _control().linearize(**{**dict(model=DRIVE, velocity=(0.4, 0.0, 0.1), wheel_torques=(0.1, 0.2)), **kw}),
-                        ["wheel_torques", "velocity", "dt"], _finite),  # fmt: skip
-    "discretize": (lambda **kw: _control().discretize(**{**dict(A=-np.eye(3), B=np.ones((3, 1)), dt=0.01), **kw}), ["A", "B", "dt"], _finite),
+    "linearize": (
+        lambda **kw: _control().linearize(**{**dict(model=BODY, pose=POSE, velocity=VELOCITY, tau=(1.0, 0.0, 0.0)), **kw}),
+        ["model", "pose", "velocity", "tau", "dt"],
+        _finite,
+    ),  # fmt: skip
+    "linearize-drive": (
+        lambda **kw: _control().linearize(**{**dict(model=DRIVE, velocity=(0.4, 0.0, 0.1), wheel_torques=(0.1, 0.2)), **kw}),
+        ["wheel_torques", "velocity", "dt"],
+        _finite,
+    ),  # fmt: skip
+    "discretize": (
+        lambda **kw: _control().discretize(**{**dict(A=-np.eye(3), B=np.ones((3, 1)), dt=0.01), **kw}),
+        ["A", "B", "dt"],
+        _finite,
+    ),
 }
 
 API_MUTANTS = [
@@ -636,7 +705,7 @@ STATE_MUTANTS = [
 @pytest.mark.parametrize("name, arg, value", API_MUTANTS)
 def test_an_api_argument_mutant_is_refused_naming_it_or_finite(name, arg, value):
     call, _, check = API[name]
-    value = value.copy() if isinstance(value, np.ndarray) else copy.deepcopy(value) if not type(value) is object else value
+    value = value.copy() if isinstance(value, np.ndarray) else copy.deepcopy(value) if type(value) is not object else value
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         try:

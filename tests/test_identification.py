@@ -231,7 +231,9 @@ def test_a_noise_free_log_is_held_to_its_forces_not_to_its_rounding(clean):
 def test_a_noise_free_log_still_shows_a_model_error(clean, friction):
     # viscous friction the model lacks, down to residuals of 0.2 % of the forces
     rubbing = dataclasses.replace(clean, tau=clean.tau + friction * clean.velocity * [1.0, 1.0, 0.0])
-    with pytest.warns(IdentificationWarning, match=r"the F_[xy] residuals are .* times as large \(rms\) as 0.1% of the force's rms, .* friction"):
+    with pytest.warns(
+        IdentificationWarning, match=r"the F_[xy] residuals are .* times as large \(rms\) as 0.1% of the force's rms, .* friction"
+    ):
         fit = identify(rubbing)
     assert fit.misfit > 2 and fit.misfit_basis == "resolution"
 
@@ -305,7 +307,9 @@ def test_a_mecanum_platform_gives_the_spin_inertia_without_help():
 
 
 @pytest.mark.filterwarnings("ignore::wmrdyn.identification.IdentificationWarning")  # noise-free: the filters' own error
-@pytest.mark.parametrize("torques", ["wheel_torques_0,wheel_torques_1", "wheel_torques_left,wheel_torques_right"])  # numbered, or named by the wheels
+@pytest.mark.parametrize(
+    "torques", ["wheel_torques_0,wheel_torques_1", "wheel_torques_left,wheel_torques_right"]
+)  # numbered, or named by the wheels
 def test_a_wheeled_csv_of_wheel_torques(dd_log, tmp_path, torques):
     dd, log = dd_log
     path = tmp_path / "dd.csv"
@@ -401,7 +405,9 @@ def test_a_log_that_does_not_excite_is_refused(tmp_path):
     # a constant push straight ahead through the centroid: u grows, r stays 0, so nothing shows x_bc or I_B
     centred = wmrdyn.RigidBody(12.0, 0.4)
     push = rigid_log(centred, duration=2.0, tau=[5.0, 0.0, 0.0], velocity=(0.0, 0.0, 0.0))
-    with pytest.raises(ValueError, match=r"tau: the log does not excite .*m_x_bc, I_B enter only in a combination.* the input tau is constant"):
+    with pytest.raises(
+        ValueError, match=r"tau: the log does not excite .*m_x_bc, I_B enter only in a combination.* the input tau is constant"
+    ):
         identify(push)
 
 
@@ -487,7 +493,11 @@ def test_cli_a_wheeled_log_with_its_scenario(dd_log, tmp_path, capsys):
     from wmrdyn.io.scenario import template
 
     dd, log = dd_log
-    toml = template("differential-drive").replace("wheel_radius = 0.06 ", "wheel_radius = 0.08 ").replace("half_track = 0.18 ", "half_track = 0.2 ")
+    toml = (
+        template("differential-drive")
+        .replace("wheel_radius = 0.06 ", "wheel_radius = 0.08 ")
+        .replace("half_track = 0.18 ", "half_track = 0.2 ")
+    )
     (tmp_path / "dd.toml").write_text(toml)
     log.to_csv(tmp_path / "dd.csv")
     args = ["identify", str(tmp_path / "dd.csv"), "--scenario", str(tmp_path / "dd.toml")]

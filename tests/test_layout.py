@@ -70,7 +70,7 @@ def test_there_is_no_import_circle():
             if nxt == "wmrdyn":  # the package's __init__ gathers the public names; nothing below imports it back
                 continue
             if state.get(nxt) == "open":
-                raise AssertionError("import circle: " + " -> ".join(stack[stack.index(nxt):] + [nxt]))
+                raise AssertionError("import circle: " + " -> ".join(stack[stack.index(nxt) :] + [nxt]))
             if nxt not in state:
                 visit(nxt)
         stack.pop()
@@ -123,8 +123,15 @@ def test_the_layers_above_ask_a_models_description_not_its_class(name):
     so that a model of the user's passes where it states what is needed."""
     asked = set()
     for node in ast.walk(ast.parse(MODULES[name].read_text())):
-        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in ("isinstance", "issubclass") and len(node.args) == 2:
-            asked |= {n.id for n in ast.walk(node.args[1]) if isinstance(n, ast.Name)} | {n.attr for n in ast.walk(node.args[1]) if isinstance(n, ast.Attribute)}
+        if (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Name)
+            and node.func.id in ("isinstance", "issubclass")
+            and len(node.args) == 2
+        ):
+            asked |= {n.id for n in ast.walk(node.args[1]) if isinstance(n, ast.Name)} | {
+                n.attr for n in ast.walk(node.args[1]) if isinstance(n, ast.Attribute)
+            }
     assert not asked & MODEL_CLASSES, f"{name} asks isinstance(..., {sorted(asked & MODEL_CLASSES)})"
 
 

@@ -58,15 +58,13 @@ def test_from_arrays_needs_no_placeholders_and_is_immutable():
 
 def test_csv_and_dataframe_read_the_same_log(run, tmp_path):
     traj = bf.simulate(2.0)
-    path = traj.to_csv(tmp_path / "run.csv") or tmp_path / "run.csv"
-    log = wmrdyn.Log.from_csv(tmp_path / "run.csv")
+    log = wmrdyn.Log.from_csv(traj.to_csv(tmp_path / "run.csv"))
     ref = wmrdyn.Log.from_trajectory(traj)
     for name in ("pose", "velocity", "wheel_torques", "wheel_rates"):
         np.testing.assert_allclose(getattr(log, name), getattr(ref, name), rtol=1e-12, err_msg=name)
     pd = pytest.importorskip("pandas")
     frame = pd.read_csv(tmp_path / "run.csv")
     np.testing.assert_array_equal(wmrdyn.Log.from_dataframe(frame).wheel_torques, log.wheel_torques)
-
 
 
 def test_a_csv_whose_columns_name_the_wheels_reads_as_the_numbered_one(tmp_path):

@@ -54,7 +54,9 @@ def test_a_batch_of_unicycles_is_each_one_alone(backend):
 def test_both_backends_give_the_same_numbers_and_a_table_input_works():
     times = np.array([0.0, 1.0, 2.0])
     table = wmrdyn.InputTable(times, np.array([[0.0, 0.0], [1.0, 0.4], [0.5, -0.2]]), name="commands")
-    runs = [wmrdyn.simulate_batch(LaggedUnicycle([0.3, 0.4], 0.5), duration=T, dt=1e-2, commands=table, backend=b) for b in ("numpy", "numba")]
+    runs = [
+        wmrdyn.simulate_batch(LaggedUnicycle([0.3, 0.4], 0.5), duration=T, dt=1e-2, commands=table, backend=b) for b in ("numpy", "numba")
+    ]
     np.testing.assert_array_equal(runs[0].pose, runs[1].pose)
     np.testing.assert_array_equal(runs[0].velocity, runs[1].velocity)
 
@@ -94,11 +96,17 @@ def test_the_unicycle_is_refused_naming_what_its_description_lacks():
 
     unicycle = LaggedUnicycle(0.3, 0.5)
     log = wmrdyn.simulate(unicycle, duration=2.0, dt=1e-2, commands=CMD, backend="numpy")
-    with pytest.raises(ValueError, match=r"^robot: identification takes .*it states no admissible velocities xi = S z "
-                                         r"\(Dynamics\.mobility\) and no mobility coordinates \(Dynamics\.state_kinds\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"^robot: identification takes .*it states no admissible velocities xi = S z "
+        r"\(Dynamics\.mobility\) and no mobility coordinates \(Dynamics\.state_kinds\)",
+    ):
         identify(log, robot=unicycle)
-    with pytest.raises(TypeError, match=r"^model: a controller is designed on a model's D_w and n\(xi\), which a lagged unicycle "
-                                        r"\(LaggedUnicycle\) does not state: it has no chassis \(Dynamics.chassis\), no inertia_matrix\(\)"):
+    with pytest.raises(
+        TypeError,
+        match=r"^model: a controller is designed on a model's D_w and n\(xi\), which a lagged unicycle "
+        r"\(LaggedUnicycle\) does not state: it has no chassis \(Dynamics.chassis\), no inertia_matrix\(\)",
+    ):
         Tracking(unicycle, Line())
 
 

@@ -94,7 +94,9 @@ def test_the_energy_balance_closes_to_the_quadrature_error(ground):
         residuals.append(abs(supplied - lost - tyres - dT) / supplied)
         # at every sample the motor's power splits: V i = R i^2 + P_f + w omega
         omega = e["wheel_rates"][:, :2]
-        np.testing.assert_allclose(e["electrical_power"], e["copper_losses"] + e["friction_losses"] + e["motor_torques"] * omega, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(
+            e["electrical_power"], e["copper_losses"] + e["friction_losses"] + e["motor_torques"] * omega, rtol=1e-10, atol=1e-12
+        )
     assert residuals[1] < 1e-4 and residuals[1] < 0.4 * residuals[0]
 
 
@@ -103,25 +105,33 @@ def test_a_car_with_motors_on_ideal_rolling_closes_the_energy_balance():
     on a circle at a fixed steering angle (the constraint forces do no work): int V i dt = Delta T + losses,
     the residual shrinking as h^2; V i = R i^2 + P_f + w omega at every sample, omega the recorded wheel rate."""
     motor = _motor(viscous_friction=1e-5, coulomb_friction=2e-3, friction_speed=5.0)
-    car = wmrdyn.CarLike(RigidBody(10.0, 0.5, (0.2, 0.0)), 0.06, 0.5, 0.2, wheel_mass=0.3, wheel_spin_inertia=1e-3, wheel_yaw_inertia=2e-4, actuators=motor)
+    car = wmrdyn.CarLike(
+        RigidBody(10.0, 0.5, (0.2, 0.0)), 0.06, 0.5, 0.2, wheel_mass=0.3, wheel_spin_inertia=1e-3, wheel_yaw_inertia=2e-4, actuators=motor
+    )
     volts = wmrdyn.InputTable([0.0, 0.2, 0.4, 0.6], [[12.0, 6.0], [12.0, 6.0], [-8.0, 3.0], [-8.0, 3.0]])
     residuals = []
     for save_every in (8, 4):
-        tr = wmrdyn.simulate(car, duration=0.6, dt=1e-4, wheel_voltages=volts, steering=[0.3], save_every=save_every, backend="numpy", progress=False)
+        tr = wmrdyn.simulate(
+            car, duration=0.6, dt=1e-4, wheel_voltages=volts, steering=[0.3], save_every=save_every, backend="numpy", progress=False
+        )
         e = tr.extra
         supplied = _trapezoid(tr.t, e["electrical_power"].sum(-1))
         lost = _trapezoid(tr.t, (e["copper_losses"] + e["friction_losses"]).sum(-1))
         dT = tr.kinetic_energy[-1] - tr.kinetic_energy[0]
         residuals.append(abs(supplied - lost - dT) / dT)
         omega = e["wheel_rates"][:, :2]
-        np.testing.assert_allclose(e["electrical_power"], e["copper_losses"] + e["friction_losses"] + e["motor_torques"] * omega, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(
+            e["electrical_power"], e["copper_losses"] + e["friction_losses"] + e["motor_torques"] * omega, rtol=1e-10, atol=1e-12
+        )
         # the rear wheels roll: R omega = u -+ t r
         np.testing.assert_allclose(0.06 * omega, tr.velocity[:, :1] + np.array([-0.2, 0.2]) * tr.velocity[:, 2:3], rtol=1e-9, atol=1e-12)
         np.testing.assert_array_equal(e["wheel_torques"], e["motor_torques"])
     assert abs(tr.velocity[-1, 2]) > 0.01  # it turned
     assert residuals[1] < 1e-3 and residuals[1] < 0.4 * residuals[0]
     # a castor drive on ideal rolling (the steered path) takes motors too
-    castor = DifferentialDrive(RigidBody(4.0, 0.08, (0.1, 0.0)), R_W, L_W, castor=(0.2, 0.0), castor_radius=0.02, castor_offset=0.03, actuators=motor, **WHEEL)
+    castor = DifferentialDrive(
+        RigidBody(4.0, 0.08, (0.1, 0.0)), R_W, L_W, castor=(0.2, 0.0), castor_radius=0.02, castor_offset=0.03, actuators=motor, **WHEEL
+    )
     tr = wmrdyn.simulate(castor, duration=0.05, dt=1e-3, wheel_voltages=[12.0, 10.0], backend="numpy", progress=False)
     assert tr.velocity[-1, 0] > 0 and "motor_currents" in tr.extra
 
@@ -142,7 +152,9 @@ def test_the_turtlebot3_template_never_exceeds_the_real_stall_torque():
 
 
 def test_duty_and_voltage_are_the_same_motor():
-    robots = {kind: DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=_motor(input=kind), **WHEEL) for kind in ("voltage", "duty")}
+    robots = {
+        kind: DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=_motor(input=kind), **WHEEL) for kind in ("voltage", "duty")
+    }
     kw = dict(duration=0.05, dt=1e-3, backend="numpy", progress=False)
     a = wmrdyn.simulate(robots["voltage"], wheel_voltages=[6.0, 30.0], **kw)  # 30 V is clipped to the 12 V supply
     b = wmrdyn.simulate(robots["duty"], duty=[0.5, 1.7], **kw)
@@ -159,10 +171,14 @@ def test_a_batch_of_stall_torques_equals_single_runs():
     batch = wmrdyn.simulate_batch(DifferentialDrive(chassis, R_W, L_W, actuators=motors, **WHEEL), duration=0.05, dt=1e-3,
                                   wheel_voltages=[12.0, 10.0], backend="numpy", progress=False)  # fmt: skip
     for j, s in enumerate(stall):
-        one = DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=DCMotor.from_datasheet(12.0, s, 30.0, gear_ratio=10.0, efficiency=0.9), **WHEEL)
+        one = DifferentialDrive(
+            RigidBody(4.0, 0.08), R_W, L_W, actuators=DCMotor.from_datasheet(12.0, s, 30.0, gear_ratio=10.0, efficiency=0.9), **WHEEL
+        )
         single = wmrdyn.simulate(one, duration=0.05, dt=1e-3, wheel_voltages=[12.0, 10.0], backend="numpy", progress=False)
         np.testing.assert_allclose(batch.pose[j], single.pose, rtol=1e-13, atol=1e-15)
-        np.testing.assert_allclose(batch.extra["motor_torques"][j, 0, 0], 0.9 * 10.0 * s, rtol=1e-12)  # at rest: eta N times the shaft's stall torque
+        np.testing.assert_allclose(
+            batch.extra["motor_torques"][j, 0, 0], 0.9 * 10.0 * s, rtol=1e-12
+        )  # at rest: eta N times the shaft's stall torque
 
 
 @pytest.mark.parametrize(
@@ -198,7 +214,14 @@ def test_refusals_of_what_is_not_modelled_and_of_mismatched_motors():
     with pytest.raises(ValueError, match=r"actuators: a batch of motors must match the chassis' batch shape \(\)"):
         DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=DCMotor(np.array([0.02, 0.03]), 1.0, 12.0))
     with pytest.raises(ValueError, match="wheel_voltages: this robot has no DC motors"):
-        wmrdyn.simulate(DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W), duration=0.01, dt=1e-3, wheel_voltages=[1.0, 1.0], backend="numpy", progress=False)
+        wmrdyn.simulate(
+            DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W),
+            duration=0.01,
+            dt=1e-3,
+            wheel_voltages=[1.0, 1.0],
+            backend="numpy",
+            progress=False,
+        )
 
 
 _SCENARIO = """
@@ -225,7 +248,9 @@ dt = 0.001
 
 
 def test_the_actuators_table_of_a_scenario():
-    text = _SCENARIO.format(actuators="voltage = 12.0\nstall_torque = 2.0\nno_load_speed = 20.0\ngear_ratio = 10.0", input="wheel_voltages = [12.0, 12.0]")
+    text = _SCENARIO.format(
+        actuators="voltage = 12.0\nstall_torque = 2.0\nno_load_speed = 20.0\ngear_ratio = 10.0", input="wheel_voltages = [12.0, 12.0]"
+    )
     scenario = parse_scenario(tomllib.loads(text))
     np.testing.assert_allclose(scenario.robot.actuators[0].stall_torque, 10.0 * 2.0, rtol=1e-12)  # at the wheel: N times the shaft's
     assert scenario.simulation_options()["wheel_voltages"].value.tolist() == [12.0, 12.0]
@@ -233,13 +258,17 @@ def test_the_actuators_table_of_a_scenario():
         "voltage = 12.0\nstall_torque = 2.0\nno_load_speed = 20.0\nbrushes = 2": r"\[actuators\] brushes: unknown key",
         "torque_constant = 0.02\nresistance = 1.0": r"\[actuators\] voltage_limit: missing key",
         "torque_constant = 0.02\nresistance = 1.0\nvoltage_limit = 12.0\nefficiency = 2.0": r"\[actuators\] efficiency: expected a value in \(0, 1\]",
-        "torque_constant = 0.02\nresistance = 1.0\nvoltage_limit = 12.0\ninput = \"amps\"": r"\[actuators\] input: expected one of",
+        'torque_constant = 0.02\nresistance = 1.0\nvoltage_limit = 12.0\ninput = "amps"': r"\[actuators\] input: expected one of",
     }
     for table, message in bad.items():
         with pytest.raises(ScenarioError, match=message):
             parse_scenario(tomllib.loads(_SCENARIO.format(actuators=table, input="wheel_voltages = [1.0, 1.0]")))
     with pytest.raises(ScenarioError, match=r"\[input\] wheel_torques: this robot does not take wheel_torques"):
-        parse_scenario(tomllib.loads(_SCENARIO.format(actuators="voltage = 12.0\nstall_torque = 2.0\nno_load_speed = 20.0", input="wheel_torques = [1.0, 1.0]")))
+        parse_scenario(
+            tomllib.loads(
+                _SCENARIO.format(actuators="voltage = 12.0\nstall_torque = 2.0\nno_load_speed = 20.0", input="wheel_torques = [1.0, 1.0]")
+            )
+        )
 
 
 @pytest.mark.slow

@@ -153,7 +153,9 @@ def test_a_near_constant_signal_has_no_offset_and_sensible_limits():
     assert 0.45 < lo < 0.48 and 0.52 < hi < 0.55  # +-5 % about 0.5, not zoomed in on 1e-10
     assert len({label.get_text() for label in yaw.get_yticklabels()}) > 2  # ticks that tell values apart
     energy = next(ax for ax in fig.axes if ax.get_ylabel() == "energy [J]")
-    assert energy.get_ylim()[0] == pytest.approx(-1.1) and energy.get_ylim()[1] > 1.0  # zero but for rounding: [-1, 1] and room for the legend
+    assert (
+        energy.get_ylim()[0] == pytest.approx(-1.1) and energy.get_ylim()[1] > 1.0
+    )  # zero but for rounding: [-1, 1] and room for the legend
 
 
 def test_no_legend_covers_a_curve_on_the_skid_steer():
@@ -179,7 +181,9 @@ def test_no_legend_covers_a_curve_on_the_skid_steer():
 
 def test_a_batch_plots_every_robots_path_and_velocity():
     robot = _drive()
-    batch = wmrdyn.simulate_batch(robot, duration=0.2, dt=0.01, wheel_torques=[[0.2, 0.3], [0.3, 0.2], [0.1, 0.1]], backend="numpy", progress=False)
+    batch = wmrdyn.simulate_batch(
+        robot, duration=0.2, dt=0.01, wheel_torques=[[0.2, 0.3], [0.3, 0.2], [0.1, 0.1]], backend="numpy", progress=False
+    )
     fig = batch.plot(model=robot)
     assert [ax.get_ylabel() for ax in fig.axes] == ["y [m]", "u [m/s]", "v [m/s]", "r [rad/s]"]
     paths = [line for line in fig.axes[0].get_lines() if line.get_label().startswith("robot")]

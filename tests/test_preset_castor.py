@@ -147,7 +147,10 @@ def test_repr_and_ideal_rolling_keep_the_castors():
         (dict(castor=(0.3, 0.0), castor_radius=-0.02), r"^castor_radius: expected a value > 0"),
         (dict(castor=(0.3, 0.0), castor_offset=0.0), r"^castor_offset: expected a value > 0"),
         (dict(castor=(0.3, 0.0), castor_offset=1e-320), r"^castor_offset: 1e-320 is too small: .* for wheel 2 \(castor\)$"),
-        (dict(castor=(-0.3, 0.0), ground=TYRE), r"^ground: the centroid lies outside the support polygon; wheel 2 \(castor\) would carry -"),
+        (
+            dict(castor=(-0.3, 0.0), ground=TYRE),
+            r"^ground: the centroid lies outside the support polygon; wheel 2 \(castor\) would carry -",
+        ),
     ],
 )
 def test_bad_castor_arguments_are_refused_in_one_line(kw, message):

@@ -103,8 +103,16 @@ def test_castor_wheel_rates_follow_their_angle():
 
 @pytest.mark.parametrize(
     "kind, expected",
-    [("differential-drive", (2, 0)), ("car-like", (1, 1)), ("omni3", (3, 0)), ("mecanum", (3, 0)),
-     ("castor-drive", (2, 0)), ("tricycle", (1, 1)), ("two-steer", (1, 2)), ("steer-omni", (2, 1))],
+    [
+        ("differential-drive", (2, 0)),
+        ("car-like", (1, 1)),
+        ("omni3", (3, 0)),
+        ("mecanum", (3, 0)),
+        ("castor-drive", (2, 0)),
+        ("tricycle", (1, 1)),
+        ("two-steer", (1, 2)),
+        ("steer-omni", (2, 1)),
+    ],
 )
 def test_types(kind, expected):
     robot = make(kind, wmrdyn.RigidBody(10.0, 0.5))
@@ -208,7 +216,12 @@ def test_lateral_ground_forces_give_the_centroid_its_acceleration(data):
     # Newton for the whole robot of the "differential-drive" and "castor-drive" kinds, wheels without
     # spin inertia: the ground's lateral forces are the only lateral forces, F_y = m a_cy.
     body = data.draw(chassis())
-    robot = make(data.draw(st.sampled_from(["differential-drive", "castor-drive"])), body, 0.06, dict(wheel_mass=data.draw(st.floats(0, 2, **finite))))
+    robot = make(
+        data.draw(st.sampled_from(["differential-drive", "castor-drive"])),
+        body,
+        0.06,
+        dict(wheel_mass=data.draw(st.floats(0, 2, **finite))),
+    )
     xi, w, _, _, _ = data.draw(states(robot))
     xi_dot = robot.forward_dynamics(xi, w)
     lam = robot.constraint_forces(xi, w)
@@ -225,11 +238,13 @@ def test_inverse_dynamics_inverts_forward_dynamics(data):
     xi, w, s, s_dot, tau = data.draw(states(robot))
     xi_dot = robot.forward_dynamics(xi, w, steering=s, steering_rates=s_dot, tau=tau)
     w_back = robot.inverse_dynamics(xi, xi_dot, steering=s, steering_rates=s_dot, tau=tau)
-    np.testing.assert_allclose(robot.forward_dynamics(xi, w_back, steering=s, steering_rates=s_dot, tau=tau), xi_dot, atol=1e-8 * (1 + np.abs(xi_dot).max()))
+    np.testing.assert_allclose(
+        robot.forward_dynamics(xi, w_back, steering=s, steering_rates=s_dot, tau=tau), xi_dot, atol=1e-8 * (1 + np.abs(xi_dot).max())
+    )
     # least norm: w_back has no component in the torques that produce no admissible force
     SB = robot.mobility_matrix(s).T @ robot.input_matrix(s)
     _, sv, Vt = np.linalg.svd(SB)
-    null = Vt[np.sum(sv > 1e-9 * sv.max()):]
+    null = Vt[np.sum(sv > 1e-9 * sv.max()) :]
     np.testing.assert_allclose(null @ w_back, 0.0, atol=1e-8 * (1 + np.abs(w).max()))
     if robot.n_inputs == robot.degree_of_mobility:
         np.testing.assert_allclose(w_back, w, rtol=1e-8, atol=1e-8)
@@ -246,8 +261,12 @@ def test_everything_batches_over_states():
     lam = robot.constraint_forces(xi, w, steering=s, steering_rates=s_dot)
     assert xi_dot.shape == (4, 5, 3) and lam.shape == (4, 5, 4)
     for idx in [(0, 0), (3, 4), (2, 1)]:
-        np.testing.assert_allclose(xi_dot[idx], robot.forward_dynamics(xi[idx], w[idx], steering=s[idx], steering_rates=s_dot[idx]), rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(lam[idx], robot.constraint_forces(xi[idx], w[idx], steering=s[idx], steering_rates=s_dot[idx]), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            xi_dot[idx], robot.forward_dynamics(xi[idx], w[idx], steering=s[idx], steering_rates=s_dot[idx]), rtol=1e-12, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            lam[idx], robot.constraint_forces(xi[idx], w[idx], steering=s[idx], steering_rates=s_dot[idx]), rtol=1e-12, atol=1e-12
+        )
     assert robot.inverse_dynamics(xi, xi_dot, steering=s, steering_rates=s_dot).shape == (4, 5, 2)
     assert robot.kinetic_energy(xi, s).shape == (4, 5)
     assert robot.wheel_rates(xi, s).shape == (4, 5, 4)
@@ -282,7 +301,6 @@ def test_draw_footprint_draws_the_outline_and_every_wheel():
 
 
 @settings(max_examples=30, deadline=None)
-
 def _beta_ddot(robot, s, s_dot, h=1e-6):
     """The steered wheels' beta_ddot = (d^2 beta/ds^2)[s_dot, s_dot] at s_ddot = 0, by differences."""
     return (robot.linkage.jacobian(s + h * s_dot) - robot.linkage.jacobian(s - h * s_dot)) @ s_dot / (2 * h)
@@ -313,6 +331,7 @@ def test_spin_inertias_add_no_velocity_terms_on_admissible_motions(data):
         H_dot = (robot.wheel_rate_matrix(s + h * s_dot) - robot.wheel_rate_matrix(s - h * s_dot)) / (2 * h)
         I_w = np.array([w.spin_inertia for w in robot.wheels])
         off = xi + np.array([0.0, 0.3, 0.0])
-        expected = (robot.body.nonlinear_forces(off) + robot.wheel_rate_matrix(s).T @ (I_w * (H_dot @ off))
-                    + _steering_reaction(robot, s, s_dot))
+        expected = (
+            robot.body.nonlinear_forces(off) + robot.wheel_rate_matrix(s).T @ (I_w * (H_dot @ off)) + _steering_reaction(robot, s, s_dot)
+        )
         np.testing.assert_allclose(robot.nonlinear_forces(off, s, s_dot), expected, rtol=1e-6, atol=1e-6)

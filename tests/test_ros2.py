@@ -55,8 +55,12 @@ def test_the_fused_step_converges_at_order_two_on_the_constant_force_closed_form
     t_end = 2.0
     errors = {}
     for dt in (4e-3, 2e-3):
-        got = wmrdyn.simulate(body, duration=t_end, dt=dt, pose=pose0, velocity=vel0, tau=tau, method="ros2", backend=BACKEND, progress=False)
-        twin = wmrdyn.simulate(body, duration=t_end, dt=dt, pose=pose0, velocity=vel0, tau=tau, method="ros2", backend="numpy", progress=False)
+        got = wmrdyn.simulate(
+            body, duration=t_end, dt=dt, pose=pose0, velocity=vel0, tau=tau, method="ros2", backend=BACKEND, progress=False
+        )
+        twin = wmrdyn.simulate(
+            body, duration=t_end, dt=dt, pose=pose0, velocity=vel0, tau=tau, method="ros2", backend="numpy", progress=False
+        )
         np.testing.assert_allclose(got.pose, twin.pose, rtol=0, atol=1e-11)
         pose, vel = constant_force_motion(body, got.t, pose0, vel0, tau)
         errors[dt] = max(np.max(np.abs(got.pose - pose)), np.max(np.abs(got.velocity - vel)))

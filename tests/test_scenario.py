@@ -64,7 +64,10 @@ def test_coordinates():
     s = parse_scenario(tomllib.loads(GOOD.replace('method = "rk4"', 'method = "rk4"\ncoordinates = "body"')))
     assert s.simulation_options()["coordinates"] == "body"
     assert "coordinates" not in parse_scenario(tomllib.loads(GOOD)).simulation_options()
-    with pytest.raises(ScenarioError, match=r"\[simulation\] coordinates: expected one of 'body', 'centroidal'|\[simulation\] coordinates: expected one of 'centroidal', 'body'"):
+    with pytest.raises(
+        ScenarioError,
+        match=r"\[simulation\] coordinates: expected one of 'body', 'centroidal'|\[simulation\] coordinates: expected one of 'centroidal', 'body'",
+    ):
         parse_scenario(tomllib.loads(GOOD.replace('method = "rk4"', 'coordinates = "polar"')))
 
 
@@ -94,7 +97,7 @@ BAD = [
     ("duration = 10.0\n", "", "[simulation] duration: missing key"),
     ("dt = 0.001", "dt = 20.0", "[simulation] dt: expected a step no longer than duration"),
     ('method = "rk4"', 'method = "verlet"', "[simulation] method: expected one of"),
-    ('method = "rk4"', 'method = "rk4"\nrtol = 1e-6', "[simulation] rtol: only method = \"rk45\" or \"radau\" takes tolerances"),
+    ('method = "rk4"', 'method = "rk4"\nrtol = 1e-6', '[simulation] rtol: only method = "rk45" or "radau" takes tolerances'),
     ("[simulation]", "[extras]\nx = 1\n[simulation]", "[extras]: unknown table"),
 ]
 
@@ -125,7 +128,9 @@ def test_file_errors(tmp_path):
 
 def test_template_is_the_default():
     assert "# kg" in DEFAULT_SCENARIO_TOML  # it is commented
-    assert parse_scenario(tomllib.loads(DEFAULT_SCENARIO_TOML)).simulation_options().keys() == default_scenario().simulation_options().keys()
+    assert (
+        parse_scenario(tomllib.loads(DEFAULT_SCENARIO_TOML)).simulation_options().keys() == default_scenario().simulation_options().keys()
+    )
 
 
 @pytest.mark.parametrize("duration, dt", [(10.0, 0.001), (1.0, 0.3), (0.5, 0.5), (6.0, 0.005), (1.0, 1e-3 / 3), (7.3, 0.1)])

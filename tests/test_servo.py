@@ -162,7 +162,11 @@ def test_the_servo_table_of_a_scenario():
         (_CAR["type"], "time_constant = 0.05\nstiffness = 2.0", "steering_commands = [0.1]"): r"\[actuators.servo\] stiffness: unknown key",
         (_CAR["type"], "rate_limit = 2.0", "steering_commands = [0.1]"): r"\[actuators.servo\] time_constant: missing key",
         (_CAR["type"], "time_constant = -0.05", "steering_commands = [0.1]"): r"\[actuators.servo\] time_constant: expected",
-        (_CAR["type"], "time_constant = 0.05", "steering_rates = [0.1]"): r"\[input\] steering_rates: this robot does not take steering_rates",
+        (
+            _CAR["type"],
+            "time_constant = 0.05",
+            "steering_rates = [0.1]",
+        ): r"\[input\] steering_rates: this robot does not take steering_rates",
         ("differential-drive", "time_constant = 0.05", ""): r"\[actuators.servo\]: a steering servo needs a robot with steering",
     }
     for (kind, table, inputs), message in bad.items():
@@ -180,7 +184,15 @@ def test_compiled_equals_the_numpy_twin(ground):
     car = CarLike(RigidBody(np.array([10.0, 12.0]), 0.5, (0.2, 0.0)), 0.06, 0.5, 0.2, **WHEEL, actuators=motor, ground=ground,
                   servo=SteeringServo(np.array([0.05, 0.08]), R_MAX, angle_limit=0.5))  # fmt: skip
     commands = wmrdyn.InputTable([0.0, 0.1, 0.2], [[0.0], [0.6], [-0.2]])
-    kw = dict(duration=0.2, dt=1e-4, wheel_voltages=[12.0, 10.0], steering_commands=commands, velocity=[0.5, 0.0, 0.0], save_every=20, progress=False)
+    kw = dict(
+        duration=0.2,
+        dt=1e-4,
+        wheel_voltages=[12.0, 10.0],
+        steering_commands=commands,
+        velocity=[0.5, 0.0, 0.0],
+        save_every=20,
+        progress=False,
+    )
     a = wmrdyn.simulate_batch(car, backend="numpy", **kw)
     b = wmrdyn.simulate_batch(car, backend="numba", **kw)
     np.testing.assert_allclose(b.pose, a.pose, rtol=1e-12, atol=1e-12)

@@ -42,15 +42,16 @@ def test_rk45_torque_free_matches_closed_form(body):
 
 def test_euler_converges_at_first_order(body):
     # In the lecture's body-frame state; in centroidal coordinates torque-free motion is exact even for Euler.
-    errors = [position_error(wmrdyn.simulate(body, duration=2.0, dt=dt, velocity=XI0, method="euler", coordinates="body"), body)
-              for dt in (4e-3, 2e-3, 1e-3)]
+    errors = [
+        position_error(wmrdyn.simulate(body, duration=2.0, dt=dt, velocity=XI0, method="euler", coordinates="body"), body)
+        for dt in (4e-3, 2e-3, 1e-3)
+    ]
     ratios = np.array(errors[:-1]) / np.array(errors[1:])
     np.testing.assert_allclose(ratios, 2.0, rtol=0.05)
 
 
 def test_rk4_converges_at_fourth_order(body):
-    errors = [position_error(wmrdyn.simulate(body, duration=2.0, dt=dt, velocity=XI0, coordinates="body"), body)
-              for dt in (4e-2, 2e-2)]
+    errors = [position_error(wmrdyn.simulate(body, duration=2.0, dt=dt, velocity=XI0, coordinates="body"), body) for dt in (4e-2, 2e-2)]
     assert 14 < errors[0] / errors[1] < 18
 
 

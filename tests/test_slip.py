@@ -75,7 +75,9 @@ def _reference_rate(robot, y, u):
 
 
 @pytest.mark.parametrize("name", ["differential drive", "mecanum", "car-like"])
-@pytest.mark.parametrize("law", [LinearTyre(12.0, 9.0, friction=0.9), MagicFormula(10, 1.9, 1.0, 0.97, lateral=(8, 1.3, 0.9, -0.5)), Coulomb(0.8)])
+@pytest.mark.parametrize(
+    "law", [LinearTyre(12.0, 9.0, friction=0.9), MagicFormula(10, 1.9, 1.0, 0.97, lateral=(8, 1.3, 0.9, -0.5)), Coulomb(0.8)]
+)
 def test_the_rate_is_the_forces_on_the_body_and_the_wheels(name, law):
     robot = _robots(law)[name]
     Z, P = sl.layout(robot), sl.parameters(robot)
@@ -100,7 +102,9 @@ def test_stiffening_tyres_converge_to_ideal_rolling(name):
     ideal = _robots(None)[name]
     robot = _robots(None)[name]
     chassis = RigidBody(np.full(3, robot.chassis.mass), np.full(3, robot.chassis.inertia), np.broadcast_to(robot.chassis.centroid, (3, 2)))
-    slipping = type(robot)(chassis, *[getattr(robot, p) for p in robot._params[:-3]], ground=LinearTyre(stiff, stiff, min_speed=0.01), **OPTS)
+    slipping = type(robot)(
+        chassis, *[getattr(robot, p) for p in robot._params[:-3]], ground=LinearTyre(stiff, stiff, min_speed=0.01), **OPTS
+    )
     S = ideal.mobility_matrix()
     xi0 = S @ (S.T @ np.array([0.6, 0.1, 0.5]))
     w = 0.05 * np.arange(1, ideal.n_inputs + 1)
@@ -121,8 +125,11 @@ def test_single_track_steady_state_yaw_gain_and_understeer_gradient():
     m, lf, lr = 20.0, 0.3, 0.5
     L = lf + lr
     wheel = dict(mass=0.0, spin_inertia=1e-3)
-    robot = WheeledRobot(RigidBody(m, 1.5), [FixedWheel((-lr, 0.0), 0.0, 0.1, **wheel), SteerableWheel((lf, 0.0), 0.0, 0.1, driven=False, **wheel)],
-                         ground=[LinearTyre(20.0, 9.0), LinearTyre(20.0, 6.0)])  # fmt: skip  (rear, front: understeer)
+    robot = WheeledRobot(
+        RigidBody(m, 1.5),
+        [FixedWheel((-lr, 0.0), 0.0, 0.1, **wheel), SteerableWheel((lf, 0.0), 0.0, 0.1, driven=False, **wheel)],
+        ground=[LinearTyre(20.0, 9.0), LinearTyre(20.0, 6.0)],
+    )  # fmt: skip  (rear, front: understeer)
     g = robot.gravity
     Fzr, Fzf = m * g * lf / L, m * g * lr / L
     np.testing.assert_allclose(sl.normal_loads(robot)[0], [Fzr, Fzf], rtol=1e-12)
@@ -133,6 +140,7 @@ def test_single_track_steady_state_yaw_gain_and_understeer_gradient():
     delta = 0.005
     gains = []
     for speed in (1.0, 3.0):
+
         def residual(x):
             v, r, wr, wf, fx = x
             y = (0.0, 0.0, 0.0, speed, v, r, delta, wr, wf)
@@ -157,7 +165,9 @@ def test_single_track_steady_state_yaw_gain_and_understeer_gradient():
         assert r / delta == pytest.approx(u / (L + K_us * u**2), rel=1e-4)
 
 
-@pytest.mark.parametrize("law", [LinearTyre(15.0, 12.0, friction=0.8), MagicFormula(10, 1.9, 0.9, 0.97), Coulomb(0.7)], ids=["linear", "mf", "coulomb"])
+@pytest.mark.parametrize(
+    "law", [LinearTyre(15.0, 12.0, friction=0.8), MagicFormula(10, 1.9, 0.9, 0.97), Coulomb(0.7)], ids=["linear", "mf", "coulomb"]
+)
 def test_power_balance_and_dissipation_never_negative(law):
     robot = _robots(law)["car-like"]
     res = wmrdyn.simulate(robot, duration=1.0, dt=2e-5, velocity=(0.5, 0.0, 0.0), wheel_torques=(0.4, 0.3), steering_rates=[0.3],
@@ -297,7 +307,9 @@ def test_the_command_line_runs_a_robot_on_a_tyre_law_and_closes_its_energy_balan
 
     path = tmp_path / "slip.toml"
     path.write_text(SLIP_SCENARIO.format(ground='model = "linear"\nlongitudinal_stiffness = 12.0\ncornering_stiffness = 9.0'))
-    proc = subprocess.run([sys.executable, "-m", "wmrdyn", "simulate", str(path), "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "wmrdyn", "simulate", str(path), "--out", str(tmp_path / "out")], capture_output=True, text=True
+    )
     assert proc.returncode == 0, proc.stderr
     line = next(x for x in proc.stdout.splitlines() if x.startswith("energy:"))
     assert "dissipated by the tyres" in line
@@ -453,6 +465,7 @@ def test_turning_in_place_takes_the_torque_of_coulomb_friction(combined):
     module = sl.specialized(Z)
     expected = R * mu * m * g * a / (2 * (np.hypot(a, b) if combined else b))
     for r in (0.5, 2.0):
+
         def residual(x):
             T, wL = x
             d = module.rate(Z, P, (0.0, 0.0, 0.0, 0.0, 0.0, r, wL, -wL), (-T, T, 0.0, 0.0, 0.0), (0.0,) * 5, 1.0, 0.0)

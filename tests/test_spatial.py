@@ -122,8 +122,7 @@ def test_batched_parameters_and_states():
     for k in range(5):
         single = SpatialRigidBody(body.mass[k], body.inertia[k], body.centroid[k])
         np.testing.assert_allclose(nu_dot[:, k], single.forward_dynamics(nu[:, k], tau[:, k]), rtol=1e-13, atol=1e-13)
-        np.testing.assert_allclose(body.nonlinear_forces(nu)[:, k], single.nonlinear_forces(nu[:, k]),
-                                   rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(body.nonlinear_forces(nu)[:, k], single.nonlinear_forces(nu[:, k]), rtol=1e-13, atol=1e-13)
         np.testing.assert_allclose(body.kinetic_energy(nu)[:, k], single.kinetic_energy(nu[:, k]), rtol=1e-13)
     # one body, many states
     one = random_body(rng)
@@ -152,8 +151,7 @@ def test_planar_restriction_equals_RigidBody():
     nu[:, rows], nu_dot[:, rows] = xi, xi_dot
     # n: algebraically identical (proved symbolically in test_symbolic.py), evaluated in another order
     np.testing.assert_allclose(body.nonlinear_forces(nu)[:, rows], planar.nonlinear_forces(xi), rtol=1e-14, atol=1e-14)
-    np.testing.assert_allclose(body.inverse_dynamics(nu, nu_dot)[:, rows], planar.inverse_dynamics(xi, xi_dot),
-                               rtol=1e-14, atol=1e-13)
+    np.testing.assert_allclose(body.inverse_dynamics(nu, nu_dot)[:, rows], planar.inverse_dynamics(xi, xi_dot), rtol=1e-14, atol=1e-13)
     np.testing.assert_allclose(body.kinetic_energy(nu), planar.kinetic_energy(xi), rtol=1e-14)
 
 

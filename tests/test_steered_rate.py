@@ -31,25 +31,37 @@ def _robots() -> dict:
     car = dict(wheel_mass=1.5, wheel_spin_inertia=0.03, wheel_yaw_inertia=0.02)
     return {
         "car-like": wmrdyn.CarLike(CHASSIS, 0.15, 0.9, 0.35, **car),
-        "tricycle": WheeledRobot(CHASSIS, [
-            FixedWheel((0.0, 0.22), 0.0, 0.1, driven=False, **W),
-            FixedWheel((0.0, -0.22), 0.0, 0.1, driven=False, **W),
-            SteerableWheel((0.6, 0.0), 0.0, 0.12, **W),
-        ]),
-        "two-steer": WheeledRobot(CHASSIS, [
-            SteerableWheel((0.3, 0.05), 0.1, 0.08, **W),
-            SteerableWheel((-0.3, -0.05), -0.2, 0.09, **W),
-        ]),
-        "two-steer-castor": WheeledRobot(CHASSIS, [
-            SteerableWheel((0.3, 0.05), 0.1, 0.08, **W),
-            SteerableWheel((-0.3, -0.05), -0.2, 0.09, driven=False, **W),
-            CastorWheel((0.0, 0.25), 0.0, 0.03, 0.03),
-        ]),
-        "castor-drive": WheeledRobot(CHASSIS, [
-            FixedWheel((0.02, 0.2), 0.0, 0.07, **W),
-            FixedWheel((0.02, -0.2), 0.0, 0.07, **W),
-            CastorWheel((-0.25, 0.01), 0.3, 0.03, 0.04),
-        ]),
+        "tricycle": WheeledRobot(
+            CHASSIS,
+            [
+                FixedWheel((0.0, 0.22), 0.0, 0.1, driven=False, **W),
+                FixedWheel((0.0, -0.22), 0.0, 0.1, driven=False, **W),
+                SteerableWheel((0.6, 0.0), 0.0, 0.12, **W),
+            ],
+        ),
+        "two-steer": WheeledRobot(
+            CHASSIS,
+            [
+                SteerableWheel((0.3, 0.05), 0.1, 0.08, **W),
+                SteerableWheel((-0.3, -0.05), -0.2, 0.09, **W),
+            ],
+        ),
+        "two-steer-castor": WheeledRobot(
+            CHASSIS,
+            [
+                SteerableWheel((0.3, 0.05), 0.1, 0.08, **W),
+                SteerableWheel((-0.3, -0.05), -0.2, 0.09, driven=False, **W),
+                CastorWheel((0.0, 0.25), 0.0, 0.03, 0.03),
+            ],
+        ),
+        "castor-drive": WheeledRobot(
+            CHASSIS,
+            [
+                FixedWheel((0.02, 0.2), 0.0, 0.07, **W),
+                FixedWheel((0.02, -0.2), 0.0, 0.07, **W),
+                CastorWheel((-0.25, 0.01), 0.3, 0.03, 0.04),
+            ],
+        ),
         "car-like-batch": wmrdyn.CarLike(body5, 0.15, 0.9, 0.35, **car),
     }
 
@@ -266,7 +278,14 @@ def test_the_rate_specialized_to_a_layout_gives_the_same_numbers(name):
     case = _case(name, seed=2)
     fast = sd.specialized(case["Z"]).rate
     P = tuple(case["P"][:, j] for j in range(case["P"].shape[1]))
-    y = case["y"] + np.concatenate([np.zeros((case["y"].shape[0], 3)), 1e-3 * np.ones((case["y"].shape[0], 3)), np.zeros((case["y"].shape[0], case["y"].shape[1] - 6))], axis=1)
+    y = case["y"] + np.concatenate(
+        [
+            np.zeros((case["y"].shape[0], 3)),
+            1e-3 * np.ones((case["y"].shape[0], 3)),
+            np.zeros((case["y"].shape[0], case["y"].shape[1] - 6)),
+        ],
+        axis=1,
+    )
     args = (tuple(y.T), tuple(case["u"].T), tuple(case["du"].T), np.cos(y[:, 2]), np.sin(y[:, 2]))
     for a, b in zip(sd.rate(case["Z"], P, *args), fast(case["Z"], P, *args)):
         np.testing.assert_array_equal(a, b)

@@ -198,7 +198,7 @@ def test_energy_balance_with_the_steering_work(robot):
     # the steering torques are I_yaw (r_dot + beta_ddot) from the independent reference
     k = 700
     xi, delta = tr.velocity[k], s[k, 0]
-    d_ddot = (-0.5 - 0.8)  # the table's slope on [0, 1]
+    d_ddot = -0.5 - 0.8  # the table's slope on [0, 1]
     v = _reference_state(xi, 0.0, delta)
     r_dot = _reference_vdot(np.zeros(3), v, delta, s_dot[k, 0], d_ddot, [1.0, 0.5])[2]
     expect = [I_YAW * (r_dot + LINK[j][1](delta) * d_ddot + LINK[j][2](delta) * s_dot[k, 0] ** 2) for j in (0, 1)]

@@ -210,7 +210,17 @@ def reference_runs(ref):
 def test_trajectory_agrees_with_pinocchio(robot, ref, reference_runs, api, backend, steering):
     xi0, runs = reference_runs
     rate, slope, given = INPUTS[steering]
-    kw = dict(duration=DURATION, dt=DT, pose=POSE0, velocity=xi0, wheel_torques=W, steering=[S0], steering_rates=given, method="rk4", backend=backend)
+    kw = dict(
+        duration=DURATION,
+        dt=DT,
+        pose=POSE0,
+        velocity=xi0,
+        wheel_torques=W,
+        steering=[S0],
+        steering_rates=given,
+        method="rk4",
+        backend=backend,
+    )
     if api == "simulate":
         tr = wmrdyn.simulate(robot, **kw)
         pose, xi, s, torques = tr.pose, tr.velocity, tr.extra["steering"], tr.extra["steering_torques"]

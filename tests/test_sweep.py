@@ -21,7 +21,7 @@ pytest.importorskip("zarr")
 
 import wmrdyn  # noqa: E402
 from wmrdyn.io.scenario import template, tomllib  # noqa: E402
-from wmrdyn.io.sweep import SweepError, parse_sweep, run_chunk, sweep  # noqa: E402
+from wmrdyn.io.sweep import SweepError, parse_sweep, sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = tomllib.loads(template("rigid-body"))
@@ -187,7 +187,7 @@ def test_grouped_samples_run_in_batches_of_their_own(client, tmp_path):
     ds = xr.open_zarr(tmp_path / "g.zarr")
     for g, G in enumerate(d.groups):
         ref = reference_group(d, g)
-        assert np.array_equal(ds.final_pose.values[G.start:G.stop], ref)
+        assert np.array_equal(ds.final_pose.values[G.start : G.stop], ref)
     assert ds["simulation.dt"].values.tolist() == [1e-3] * 3 + [2e-3] * 3 and ds["simulation.dt"].attrs["units"] == "s"
 
 
@@ -252,7 +252,9 @@ def test_the_lock(tmp_path):
     holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
     try:
         (tmp_path / "l.zarr.lock").write_text(f"{socket.gethostname()} {holder.pid}\n")
-        with pytest.raises(SweepError, match=rf"another sweep is writing into it .* held by pid {holder.pid} on host {re.escape(socket.gethostname())}"):
+        with pytest.raises(
+            SweepError, match=rf"another sweep is writing into it .* held by pid {holder.pid} on host {re.escape(socket.gethostname())}"
+        ):
             sweep(d, store, workers=1)
         assert not store.exists()
     finally:
@@ -328,7 +330,9 @@ def test_cli_end_to_end(tmp_path, capsys):
     bad = _toml(tmp_path / "bad.toml", '"robot.mass" = { uniform = [8, 10] }\n')
     assert main(["sweep", str(bad), "--out", str(tmp_path / "b.zarr")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith(f'wmrdyn sweep: error: {bad}: [sweep] "robot.mass": {{ uniform = ... }} is a distribution') and err.count("\n") == 1
+    assert (
+        err.startswith(f'wmrdyn sweep: error: {bad}: [sweep] "robot.mass": {{ uniform = ... }} is a distribution') and err.count("\n") == 1
+    )
     assert not (tmp_path / "b.zarr").exists()
 
 

@@ -264,7 +264,9 @@ def test_a_chunk_too_large_for_a_worker_is_refused_and_the_value_offered_fits():
     # 2001 saved samples per robot (save_every = 1 over 2000 steps): 256 kB a robot, 2096 robots per 512 MiB
     table = {"design": "random", "samples": 3000, "robot.mass": {"uniform": [8.0, 9.0]}, "save_every": 1, "chunk_size": 3000}
     text = _refused(table, duration=2.0)
-    assert text.startswith("[sweep] chunk_size: a chunk of 3000 robots holds about 733 MiB") and f"{MAX_CHUNK_BYTES // 2**20} MiB" in text, text
+    assert (
+        text.startswith("[sweep] chunk_size: a chunk of 3000 robots holds about 733 MiB") and f"{MAX_CHUNK_BYTES // 2**20} MiB" in text
+    ), text
     assert parse_sweep(file(dict(table, chunk_size=_fits(text)), duration=2.0)).chunk_size == _fits(text) == 2048
     # beyond the sweep's samples: one chunk of the samples there are, its Zarr chunk no larger
     d = parse_sweep(file(dict(TABLE, chunk_size=16777216)))
@@ -282,7 +284,9 @@ def test_a_huge_chunk_size_writes_chunks_of_the_samples_there_are(client, tmp_pa
 def test_too_many_or_too_small_chunks_are_refused_and_the_value_offered_fits():
     table = {"design": "random", "samples": 300, "robot.mass": {"uniform": [8.0, 9.0]}, "chunk_size": 1}
     text = _refused(table)
-    assert text.startswith(f"[sweep] chunk_size: 1 cuts the 300 samples into 300 chunks of fewer robots than a block of the kernels ({MIN_CHUNK})")
+    assert text.startswith(
+        f"[sweep] chunk_size: 1 cuts the 300 samples into 300 chunks of fewer robots than a block of the kernels ({MIN_CHUNK})"
+    )
     assert f"the limit of {SMALL_CHUNKS} such chunks" in text and _fits(text) == MIN_CHUNK
     assert parse_sweep(file(dict(table, chunk_size=_fits(text)))).n_chunks == 10
     assert parse_sweep(file(dict(table, samples=12, chunk_size=1))).n_chunks == 12  # a few small chunks are fine

@@ -122,9 +122,11 @@ def test_mass_matrix_is_symmetric_and_its_schur_complement_is_I_cz(derived):
 # -- the power principle --------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("key", [("newton-euler", False), ("lagrange-euler", False),
-                                 ("newton-euler", True), ("lagrange-euler", True)],
-                         ids=["NE-planar", "LE-planar", "NE-spatial", "LE-spatial"])
+@pytest.mark.parametrize(
+    "key",
+    [("newton-euler", False), ("lagrange-euler", False), ("newton-euler", True), ("lagrange-euler", True)],
+    ids=["NE-planar", "LE-planar", "NE-spatial", "LE-spatial"],
+)
 def test_n_does_no_work(derived, key):
     eom = derived[key]
     assert eom.power_of_n() == 0
@@ -139,8 +141,7 @@ def test_kinetic_energy_of_lagrange_is_half_xi_D_xi(derived):
         T_step = next(s for s in le.steps if s.name == "kinetic energy").rhs
         if not spatial:
             # T in inertial coordinates; with eta_dot = J(psi) xi it is 1/2 xi^T D xi.
-            psi, x_dot, y_dot, psi_dot = (next(s for s in T_step.free_symbols if s.name == n)
-                                          for n in ("psi", "x_dot", "y_dot", "psi_dot"))
+            psi, x_dot, y_dot, psi_dot = (next(s for s in T_step.free_symbols if s.name == n) for n in ("psi", "x_dot", "y_dot", "psi_dot"))
             c, s = sp.cos(psi), sp.sin(psi)
             T_step = trig_reduce(T_step.subs({x_dot: c * u - s * v, y_dot: s * u + c * v, psi_dot: r}), [psi])
         assert sp.expand(T_step - le.kinetic_energy()) == 0
@@ -172,9 +173,19 @@ def test_spatial_special_case_centroid_at_origin(derived):
 
 # -- the steps carry the lecture's names ----------------------------------------------------------
 
-LECTURE_STEPS = ["position of C", "velocity of C", "velocity of C in B", "acceleration of C in B",
-                 "slip acceleration", "tangential acceleration", "Coriolis acceleration",
-                 "centripetal acceleration", "Newton's equation", "Euler's axiom", "equations of motion"]
+LECTURE_STEPS = [
+    "position of C",
+    "velocity of C",
+    "velocity of C in B",
+    "acceleration of C in B",
+    "slip acceleration",
+    "tangential acceleration",
+    "Coriolis acceleration",
+    "centripetal acceleration",
+    "Newton's equation",
+    "Euler's axiom",
+    "equations of motion",
+]
 
 
 @pytest.mark.parametrize("spatial", [False, True], ids=["planar", "spatial"])
@@ -184,8 +195,7 @@ def test_newton_euler_steps_follow_the_lecture(derived, spatial):
     positions = [names.index(n) for n in LECTURE_STEPS]
     assert positions == sorted(positions)
     step = {s.name: s.rhs for s in eom.steps}
-    parts = sum((sp.Matrix(step[f"{k} acceleration"]) for k in ("slip", "tangential", "Coriolis", "centripetal")),
-                sp.zeros(3, 1))
+    parts = sum((sp.Matrix(step[f"{k} acceleration"]) for k in ("slip", "tangential", "Coriolis", "centripetal")), sp.zeros(3, 1))
     assert (parts - sp.Matrix(step["acceleration of C in B"])).applyfunc(sp.expand).is_zero_matrix
     if not spatial:
         assert list(step["tangential acceleration"]) == [-r_dot * y_bc, r_dot * x_bc, 0]
@@ -223,9 +233,11 @@ def test_text_shows_the_lecture_form(derived):
         assert f". {name}:" in text
 
 
-@pytest.mark.parametrize("key", [("newton-euler", False), ("lagrange-euler", False),
-                                 ("newton-euler", True), ("lagrange-euler", True)],
-                         ids=["NE-planar", "LE-planar", "NE-spatial", "LE-spatial"])
+@pytest.mark.parametrize(
+    "key",
+    [("newton-euler", False), ("lagrange-euler", False), ("newton-euler", True), ("lagrange-euler", True)],
+    ids=["NE-planar", "LE-planar", "NE-spatial", "LE-spatial"],
+)
 def test_latex_compiles(derived, key, assert_latex_compiles):
     eom = derived[key].simplify()
     tex = eom.latex(steps=True)
@@ -237,8 +249,7 @@ def test_latex_compiles(derived, key, assert_latex_compiles):
 
 
 def _random_planar(rng, shape):
-    return (rng.uniform(0.5, 5, shape), rng.uniform(0.1, 2, shape), rng.normal(size=shape + (2,)),
-            rng.normal(size=shape + (3,)))
+    return (rng.uniform(0.5, 5, shape), rng.uniform(0.1, 2, shape), rng.normal(size=shape + (2,)), rng.normal(size=shape + (3,)))
 
 
 @pytest.mark.parametrize("method", ["newton-euler", "lagrange-euler"])

@@ -29,8 +29,14 @@ def test_csv_round_trip_is_exact(traj, tmp_path):
 
 def test_extra_columns_round_trip(traj, tmp_path):
     T = len(traj)
-    rich = wmrdyn.Trajectory(traj.t, traj.pose, traj.velocity, traj.tau, traj.kinetic_energy,
-                             extra={"wheel_rate": np.random.default_rng(0).normal(size=(T, 4)), "beta": np.linspace(0, 1, T) / 3})
+    rich = wmrdyn.Trajectory(
+        traj.t,
+        traj.pose,
+        traj.velocity,
+        traj.tau,
+        traj.kinetic_energy,
+        extra={"wheel_rate": np.random.default_rng(0).normal(size=(T, 4)), "beta": np.linspace(0, 1, T) / 3},
+    )
     path = rich.to_csv(tmp_path / "rich.csv")
     assert path.read_text().splitlines()[0].endswith("wheel_rate_0,wheel_rate_1,wheel_rate_2,wheel_rate_3,beta")
     assert_same(rich, wmrdyn.Trajectory.from_csv(path))
@@ -128,7 +134,12 @@ def test_old_numbered_files_read_as_before(tmp_path):
     path = tmp_path / "old.csv"
     np.savetxt(path, np.arange(T * 17, dtype=float).reshape(T, 17), delimiter=",", header=cols, comments="", fmt="%.17g")
     back = wmrdyn.Trajectory.from_csv(path)
-    assert {k: v.shape for k, v in back.extra.items()} == {"wheel_torques": (T, 2), "wheel_rates": (T, 2), "steering": (T, 1), "input_power": (T,)}
+    assert {k: v.shape for k, v in back.extra.items()} == {
+        "wheel_torques": (T, 2),
+        "wheel_rates": (T, 2),
+        "steering": (T, 1),
+        "input_power": (T,),
+    }
     assert back.labels == {}
     np.testing.assert_array_equal(back.extra["wheel_rates"][:, 1], np.arange(T) * 17 + 14)
 
@@ -139,19 +150,26 @@ def test_a_signal_of_one_entry_keeps_its_number(tmp_path):
     traj = wmrdyn.Trajectory(t, z, z, z, t, extra={"castor_angles": t[:, None], "wheel_rates": np.ones((4, 2))},
                              labels={"castor_angles": ("castor",), "wheel_rates": ("left", "right")})  # fmt: skip
     names, _ = traj.columns()
-    assert names[11:] == ["castor_angles_0", "wheel_rates_left", "wheel_rates_right"]  # castor_angles_castor would read as one value per sample
+    assert names[11:] == [
+        "castor_angles_0",
+        "wheel_rates_left",
+        "wheel_rates_right",
+    ]  # castor_angles_castor would read as one value per sample
     back = wmrdyn.Trajectory.from_csv(traj.to_csv(tmp_path / "c.csv"))
     assert back.extra["castor_angles"].shape == (4, 1) and back.labels == {"wheel_rates": ("left", "right")}
 
 
-@pytest.mark.parametrize("labels, message", [
-    ({"nope": ("a", "b")}, "labels\\['nope'\\]: no extra of that name"),
-    ({"w": ("a",)}, "1 names for the 2 entries"),
-    ({"w": ("a", "a")}, "repeat one"),
-    ({"w": ("a", "front left")}, "'front left' is not a name"),
-    ({"w": ("a", "0")}, "'0' is not a name"),
-    ({"s": ("a",)}, "one value per sample"),
-])
+@pytest.mark.parametrize(
+    "labels, message",
+    [
+        ({"nope": ("a", "b")}, "labels\\['nope'\\]: no extra of that name"),
+        ({"w": ("a",)}, "1 names for the 2 entries"),
+        ({"w": ("a", "a")}, "repeat one"),
+        ({"w": ("a", "front left")}, "'front left' is not a name"),
+        ({"w": ("a", "0")}, "'0' is not a name"),
+        ({"s": ("a",)}, "one value per sample"),
+    ],
+)
 def test_labels_are_checked(labels, message):
     t = np.linspace(0.0, 1.0, 3)
     z = np.zeros((3, 3))
@@ -179,7 +197,10 @@ def test_xarray_round_trip_is_exact_with_units_and_names(named):
     back = wmrdyn.Trajectory.from_xarray(ds)
     assert_same_names(traj, back)
     for name in ("t", "pose", "velocity", "tau", "kinetic_energy"):  # bit for bit, dtype included
-        assert getattr(back, name).dtype == getattr(traj, name).dtype and getattr(back, name).tobytes() == np.ascontiguousarray(getattr(traj, name)).tobytes()
+        assert (
+            getattr(back, name).dtype == getattr(traj, name).dtype
+            and getattr(back, name).tobytes() == np.ascontiguousarray(getattr(traj, name)).tobytes()
+        )
     for name, arr in traj.extra.items():
         assert back.extra[name].tobytes() == np.ascontiguousarray(arr).tobytes(), name
     # dimensions in another order read the same; a batch is not one robot

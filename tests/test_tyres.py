@@ -167,7 +167,9 @@ def test_per_axis_coulomb_saturates_each_axis_on_its_own():
         np.testing.assert_allclose(law.forces(k, a, 100.0, 2.0), iso.forces(k, a, 100.0, 2.0), rtol=1e-15)
     mixed = Coulomb(0.7, 0.02, combined=np.array([True, False]))
     Fx, Fy = mixed.forces(-1.0, np.arctan(0.5), 100.0, speed=10.0)
-    np.testing.assert_allclose(Fx, [iso.forces(-1.0, np.arctan(0.5), 100.0, 10.0)[0], law.forces(-1.0, np.arctan(0.5), 100.0, 10.0)[0]], rtol=1e-15)
+    np.testing.assert_allclose(
+        Fx, [iso.forces(-1.0, np.arctan(0.5), 100.0, 10.0)[0], law.forces(-1.0, np.arctan(0.5), 100.0, 10.0)[0]], rtol=1e-15
+    )
     assert law.combined.shape == () and not law.combined and iso.combined
 
 

@@ -204,7 +204,9 @@ def test_the_shipped_turtlebot3_like_file():
 
 def test_kinds_urdf_cannot_say_come_by_joint_name():
     text, joints = random_urdf(1)
-    robot = from_urdf(text, wheels={joints[0]: {"kind": "swedish", "roller_angle": math.pi / 4}, joints[1]: {"radius": 0.3, "driven": False}})
+    robot = from_urdf(
+        text, wheels={joints[0]: {"kind": "swedish", "roller_angle": math.pi / 4}, joints[1]: {"radius": 0.3, "driven": False}}
+    )
     assert isinstance(robot.wheels[0], SwedishWheel) and robot.wheels[0].roller_angle == math.pi / 4
     assert robot.wheels[1].radius == 0.3 and not robot.wheels[1].driven
     base = from_urdf(text)
@@ -216,7 +218,9 @@ def test_kinds_urdf_cannot_say_come_by_joint_name():
 
 def test_a_joint_named_that_is_not_there_is_refused_with_the_joints_that_are():
     text, joints = random_urdf(2)
-    with pytest.raises(ValueError, match=r"wheels: no joint 'front_left_wheel_joint' in <string> \(its joints: plate0_joint, plate1_joint, wheel0_joint"):
+    with pytest.raises(
+        ValueError, match=r"wheels: no joint 'front_left_wheel_joint' in <string> \(its joints: plate0_joint, plate1_joint, wheel0_joint"
+    ):
         from_urdf(text, wheels={"front_left_wheel_joint": {"kind": "swedish", "roller_angle": 0.5}})
     with pytest.raises(ValueError, match=r"wheels: joint 'plate0_joint' is not a wheel"):
         from_urdf(text, wheels={"plate0_joint": {"radius": 0.1}})
@@ -231,7 +235,9 @@ def test_a_joint_named_that_is_not_there_is_refused_with_the_joints_that_are():
 
 
 def test_a_continuous_joint_without_a_radius_is_named():
-    text = "\n".join(['<robot name="r">', _body("base", 5.0), _body("w", 0.5), _wheel_joint("w_joint", "base", "w", "0 0.2 0.1"), "</robot>"])
+    text = "\n".join(
+        ['<robot name="r">', _body("base", 5.0), _body("w", 0.5), _wheel_joint("w_joint", "base", "w", "0 0.2 0.1"), "</robot>"]
+    )
     with pytest.raises(ValueError, match=r"joint 'w_joint': .* give it, wheels=\{'w_joint': \{'radius': R\}\}"):
         from_urdf(text)
     assert from_urdf(text, wheels={"w_joint": {"radius": 0.1}}).wheels[0].radius == 0.1
@@ -240,7 +246,10 @@ def test_a_continuous_joint_without_a_radius_is_named():
 def test_describe_reports_what_was_read():
     report = from_urdf(TURTLEBOT3).describe()
     assert "type (2, 0): degree of mobility 2, degree of steerability 0" in report
-    assert re.search(r"wheel 0 \(wheel_left_joint\): fixed at \(0, 0\.08\) m, rolling direction 0 deg, radius 0\.033 m, mass 0\.0285 kg, spin inertia 1\.5518e-05", report)
+    assert re.search(
+        r"wheel 0 \(wheel_left_joint\): fixed at \(0, 0\.08\) m, rolling direction 0 deg, radius 0\.033 m, mass 0\.0285 kg, spin inertia 1\.5518e-05",
+        report,
+    )
     assert "caster_back_link: sphere of radius 0.006 m at (-0.081, 0) m in B, mass 0.005 kg" in report
     assert "imu_link: no <inertial>: massless" in report and "base_footprint: no <inertial>" in report
     assert re.search(r"composite: mass 1\.001 kg, centroid \(-?[0-9.e-]+, [0-9.e-]+\) m in B, yaw inertia", report)
@@ -288,11 +297,17 @@ def test_a_scenario_urdf_path_is_relative_to_the_scenario_file(tmp_path, monkeyp
 @pytest.mark.parametrize(
     "extra, message",
     [
-        ('type = "differential-drive"', r"\[robot\] type: unknown key \(expected one of: base_link, cg_height, coupled, gravity, urdf, wheels\)"),
-        ("[robot.wheels.front_wheel]\nradius = 0.1", r"\[robot\] urdf: wheels: no joint 'front_wheel' in .* \(its joints: base_joint, wheel_left_joint"),
+        (
+            'type = "differential-drive"',
+            r"\[robot\] type: unknown key \(expected one of: base_link, cg_height, coupled, gravity, urdf, wheels\)",
+        ),
+        (
+            "[robot.wheels.front_wheel]\nradius = 0.1",
+            r"\[robot\] urdf: wheels: no joint 'front_wheel' in .* \(its joints: base_joint, wheel_left_joint",
+        ),
         ("[robot.wheels.wheel_left_joint]\nroller = 0.1", r"\[robot\] urdf: wheels\['wheel_left_joint'\]: unknown key 'roller'"),
         ('[robot.wheels.wheel_left_joint]\nkind = "omni"', r"\[robot.wheels.wheel_left_joint\] kind: "),
-        ('base_link = 3', r"\[robot\] base_link: expected a link name"),
+        ("base_link = 3", r"\[robot\] base_link: expected a link name"),
     ],
 )
 def test_scenario_urdf_errors_are_one_clear_line(tmp_path, extra, message):
@@ -325,11 +340,17 @@ HUSKY = "package://wmrdyn/data/robots/husky.urdf.xacro"
 
 def test_the_shipped_husky_like_xacro(tmp_path):
     pytest.importorskip("xacrodoc")
-    robot = from_urdf(HUSKY, coupled=[["front_left_wheel", "rear_left_wheel"], ["front_right_wheel", "rear_right_wheel"]],
-                      ground=wmrdyn.Coulomb(0.6), wheels={"rear_left_wheel": {"driven": False}, "rear_right_wheel": {"driven": False}})
+    robot = from_urdf(
+        HUSKY,
+        coupled=[["front_left_wheel", "rear_left_wheel"], ["front_right_wheel", "rear_right_wheel"]],
+        ground=wmrdyn.Coulomb(0.6),
+        wheels={"rear_left_wheel": {"driven": False}, "rear_right_wheel": {"driven": False}},
+    )
     assert robot.joints == ("front_left_wheel", "front_right_wheel", "rear_left_wheel", "rear_right_wheel")
     assert robot.coupled == ((0, 2), (1, 3))
-    assert [w.position for w in robot.wheels] == pytest.approx([(0.256, 0.2854), (0.256, -0.2854), (-0.256, 0.2854), (-0.256, -0.2854)], abs=1e-12)
+    assert [w.position for w in robot.wheels] == pytest.approx(
+        [(0.256, 0.2854), (0.256, -0.2854), (-0.256, 0.2854), (-0.256, -0.2854)], abs=1e-12
+    )
     assert all(w.radius == pytest.approx(0.1651, abs=1e-12) and w.mass == pytest.approx(2.637) for w in robot.wheels)
     assert float(robot.body.mass) == pytest.approx(39.5 + 4 * 2.637, abs=1e-12)
     # the expanded file against Pinocchio too

@@ -33,6 +33,8 @@ BACKENDS = ["numpy"] + (["numba"] if HAVE_NUMBA else [])
 def uses_reduced_kernel(robot) -> bool:
     """Whether the engine runs ``robot`` on the mobility-coordinate model of fixed geometry."""
     return robot.dynamics().rate is reduced_rate
+
+
 OPTS = dict(wheel_mass=0.4, wheel_spin_inertia=3e-3, wheel_yaw_inertia=1e-3)
 FIXED = ("differential-drive", "mecanum", "omni3", "fixed-swedish", "pivot")
 STEERED = ("car-like", "castor-drive")

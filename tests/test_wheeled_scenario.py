@@ -93,7 +93,11 @@ def test_the_energy_line_of_a_steered_robot_counts_the_steering_work(tmp_path, c
     path.write_text(text + "\n")
     assert main(["simulate", str(path), "--out", str(tmp_path), "--no-plot"]) == 0
     line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("energy:"))
-    numbers = [float(w.rstrip(",")) for w in line.replace("(difference", "").split() if w.rstrip(",)").replace(".", "").replace("e-", "").replace("-", "").isdigit()]
+    numbers = [
+        float(w.rstrip(","))
+        for w in line.replace("(difference", "").split()
+        if w.rstrip(",)").replace(".", "").replace("e-", "").replace("-", "").isdigit()
+    ]
     dT, work, steer, diff = numbers[-4:]
     traj = wmrdyn.Trajectory.from_csv(tmp_path / "trajectory.csv")
     beta_dot = np.gradient(traj.extra["steering_angles"], traj.t, axis=0)  # independent of the robot's linkage code
@@ -112,7 +116,9 @@ def test_the_energy_line_of_a_steered_robot_counts_the_steering_work(tmp_path, c
 def test_an_example_runs_as_a_subprocess(tmp_path):
     done = subprocess.run(
         [sys.executable, "-m", "wmrdyn", "simulate", str(EXAMPLES / "car-like.toml"), "--out", str(tmp_path), "--no-plot", "-q"],
-        capture_output=True, text=True, check=False,
+        capture_output=True,
+        text=True,
+        check=False,
     )
     assert done.returncode == 0, done.stderr
     header = (tmp_path / "trajectory.csv").read_text().splitlines()[0]
@@ -120,7 +126,7 @@ def test_an_example_runs_as_a_subprocess(tmp_path):
 
 
 def test_every_preset_type_and_its_parameters():
-    common = 'mass = 10.0\ninertia = 0.5\ncentroid = [0.0, 0.0]\nwheel_radius = 0.05\nwheel_mass = 0.3\nwheel_spin_inertia = 1e-3\nwheel_yaw_inertia = 5e-4\n'
+    common = "mass = 10.0\ninertia = 0.5\ncentroid = [0.0, 0.0]\nwheel_radius = 0.05\nwheel_mass = 0.3\nwheel_spin_inertia = 1e-3\nwheel_yaw_inertia = 5e-4\n"
     sim = "[simulation]\nduration = 0.1\ndt = 0.01\n"
     cases = {
         "differential-drive": ("half_track = 0.2", wmrdyn.DifferentialDrive, dict(half_track=0.2)),
@@ -200,13 +206,17 @@ def test_constant_and_tabulated_wheel_torques():
     [
         ("half_length = 0.2", "", r"^\[robot\] half_length: unknown key \(expected one of: .*half_track"),
         ("wheel_mass = -1.0", "", r"^\[robot\] wheel_mass: expected a value >= 0, got -1.0"),
-        ("wheel_spin_inertia = \"big\"", "", r"^\[robot\] wheel_spin_inertia: expected a number"),
+        ('wheel_spin_inertia = "big"', "", r"^\[robot\] wheel_spin_inertia: expected a number"),
         ("", "[input]\nwheel_torques = [0.1, 0.2, 0.3]\n", r"^\[input\] wheel_torques: expected a list of 2 numbers"),
         ("", "[input]\nsteering_rates = [0.1]\n", r"^\[input\] steering_rates: only a robot with steerable wheels"),
         ("", "[initial]\nsteering = [0.1]\n", r"^\[initial\] steering: only a robot with steerable wheels"),
         ("", "[input]\ntimes = [0.0, 1.0]\nwheel_torques = [[0.1, 0.2]]\n", r"^\[input\] wheel_torques: expected 2 rows"),
         ("", "[input]\ntimes = [0.0, 1.0]\n", r"^\[input\] wheel_torques: missing key"),
-        ("", "[[wheels]]\nkind = \"fixed\"\nposition = [0.0, 0.1]\nradius = 0.05\n", r"^\[\[wheels\]\]: a wheel list goes with \[robot\] type = \"rigid-body\""),
+        (
+            "",
+            '[[wheels]]\nkind = "fixed"\nposition = [0.0, 0.1]\nradius = 0.05\n',
+            r"^\[\[wheels\]\]: a wheel list goes with \[robot\] type = \"rigid-body\"",
+        ),
     ],
 )
 def test_errors_name_the_table_and_the_key(robot, rest, message):
@@ -215,7 +225,7 @@ def test_errors_name_the_table_and_the_key(robot, rest, message):
 
 
 def test_missing_or_bad_preset_sizes():
-    head = '[robot]\nmass = 1.0\ninertia = 1.0\ncentroid = [0.0, 0.0]\n'
+    head = "[robot]\nmass = 1.0\ninertia = 1.0\ncentroid = [0.0, 0.0]\n"
     sim = "[simulation]\nduration = 1.0\ndt = 0.1\n"
     with pytest.raises(ScenarioError, match=r"^\[robot\] half_track: missing key"):
         _parse(head + 'type = "differential-drive"\nwheel_radius = 0.05\n' + sim)
@@ -223,18 +233,33 @@ def test_missing_or_bad_preset_sizes():
         _parse(head + 'type = "car-like"\nwheel_radius = 0.05\nwheelbase = -0.6\nhalf_track = 0.2\n' + sim)
 
 
-BODY = '[robot]\nmass = 5.0\ninertia = 0.2\ncentroid = [0.0, 0.0]\n[simulation]\nduration = 1.0\ndt = 0.1\n'
+BODY = "[robot]\nmass = 5.0\ninertia = 0.2\ncentroid = [0.0, 0.0]\n[simulation]\nduration = 1.0\ndt = 0.1\n"
 
 
 @pytest.mark.parametrize(
     "wheels, message",
     [
-        ('[[wheels]]\nkind = "rolling"\nposition = [0.0, 0.1]\nradius = 0.05\n', r"^\[wheels\[0\]\] kind: expected one of 'fixed', 'steerable', 'swedish', 'castor', got 'rolling'"),
-        ('[[wheels]]\nkind = "fixed"\nposition = [0.0, 0.1]\nradius = 0.05\n[[wheels]]\nkind = "castor"\nposition = [0.0, 0.1]\nradius = 0.05\n', r"^\[wheels\[1\]\] offset: missing key"),
-        ('[[wheels]]\nkind = "castor"\nposition = [0.0, 0.1]\nradius = 0.05\noffset = 0.02\nmass = 1.0\n', r"^\[wheels\[0\]\] mass: unknown key"),
+        (
+            '[[wheels]]\nkind = "rolling"\nposition = [0.0, 0.1]\nradius = 0.05\n',
+            r"^\[wheels\[0\]\] kind: expected one of 'fixed', 'steerable', 'swedish', 'castor', got 'rolling'",
+        ),
+        (
+            '[[wheels]]\nkind = "fixed"\nposition = [0.0, 0.1]\nradius = 0.05\n[[wheels]]\nkind = "castor"\nposition = [0.0, 0.1]\nradius = 0.05\n',
+            r"^\[wheels\[1\]\] offset: missing key",
+        ),
+        (
+            '[[wheels]]\nkind = "castor"\nposition = [0.0, 0.1]\nradius = 0.05\noffset = 0.02\nmass = 1.0\n',
+            r"^\[wheels\[0\]\] mass: unknown key",
+        ),
         ('[[wheels]]\nkind = "fixed"\nposition = [0.0, 0.1]\nradius = 0.0\n', r"^\[wheels\[0\]\] radius: expected a value > 0, got 0.0"),
-        ('[[wheels]]\nkind = "swedish"\nposition = [0.0, 0.1]\nradius = 0.05\nroller_angle = 1.6\n', r"^\[wheels\[0\]\] roller_angle: expected \|gamma\| < pi/2"),
-        ('[[wheels]]\nkind = "fixed"\nposition = [0.0, 0.1]\nradius = 0.05\ndriven = 1\n', r"^\[wheels\[0\]\] driven: expected true or false"),
+        (
+            '[[wheels]]\nkind = "swedish"\nposition = [0.0, 0.1]\nradius = 0.05\nroller_angle = 1.6\n',
+            r"^\[wheels\[0\]\] roller_angle: expected \|gamma\| < pi/2",
+        ),
+        (
+            '[[wheels]]\nkind = "fixed"\nposition = [0.0, 0.1]\nradius = 0.05\ndriven = 1\n',
+            r"^\[wheels\[0\]\] driven: expected true or false",
+        ),
         ('[[wheels]]\nkind = "fixed"\nposition = [0.0]\nradius = 0.05\n', r"^\[wheels\[0\]\] position: expected a list of 2 numbers"),
         (
             '[[wheels]]\nkind = "fixed"\nposition = [0.0, 0.2]\nradius = 0.05\n[[wheels]]\nkind = "fixed"\nposition = [0.4, 0.0]\norientation = 1.5707963\nradius = 0.05\n'

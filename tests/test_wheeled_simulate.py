@@ -270,7 +270,9 @@ def test_simulate_dispatches_to_the_wheeled_simulation():
     # ... a callable input takes the NumPy twin of those kernels, the same steps
     w = lambda t, pose, xi: np.array([0.1, 0.2, 0.3])
     d = wmrdyn.simulate(robot, duration=0.1, dt=0.01, wheel_torques=w)
-    np.testing.assert_array_equal(d.pose, wmrdyn.simulate(robot, duration=0.1, dt=0.01, wheel_torques=(0.1, 0.2, 0.3), backend="numpy").pose)
+    np.testing.assert_array_equal(
+        d.pose, wmrdyn.simulate(robot, duration=0.1, dt=0.01, wheel_torques=(0.1, 0.2, 0.3), backend="numpy").pose
+    )
     np.testing.assert_allclose(d.pose, b.pose, rtol=0, atol=1e-14)
     np.testing.assert_allclose(d.velocity, b.velocity, rtol=0, atol=1e-13)
     # an extra force tau on the body is allowed and counted in the power

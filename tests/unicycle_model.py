@@ -33,7 +33,9 @@ class LaggedUnicycle:
     """Lags T_v, T_w [s] > 0, mass m [kg] and yaw inertia I [kg m^2]: scalars, or arrays of N robots."""
 
     def __init__(self, T_v, T_w, mass=1.0, inertia=1.0):
-        self.params = np.stack(np.broadcast_arrays(1 / np.asarray(T_v, float), 1 / np.asarray(T_w, float), mass, inertia), -1).reshape(-1, 4)
+        self.params = np.stack(np.broadcast_arrays(1 / np.asarray(T_v, float), 1 / np.asarray(T_w, float), mass, inertia), -1).reshape(
+            -1, 4
+        )
 
     def dynamics(self, coordinates=None, *, batch=True, **options):
         P = self.params
@@ -52,6 +54,18 @@ class LaggedUnicycle:
             moment = P[:, None, 3] * (cmd[..., 1] - w) * P[:, None, 1]
             return {"tau": np.stack([force, 0 * v, moment], -1), "kinetic_energy": samples[..., 6], "extra": {"commands": cmd}}
 
-        return Dynamics(name="a lagged unicycle", state=("x", "y", "psi", "v", "w"), heading=2, layout=(), params=P,
-                        inputs=(("commands", 2),), start=start, rate=rate, saved=saved, observe=observe,
-                        finish=finish, n_saved=7, values_per_sample=18)
+        return Dynamics(
+            name="a lagged unicycle",
+            state=("x", "y", "psi", "v", "w"),
+            heading=2,
+            layout=(),
+            params=P,
+            inputs=(("commands", 2),),
+            start=start,
+            rate=rate,
+            saved=saved,
+            observe=observe,
+            finish=finish,
+            n_saved=7,
+            values_per_sample=18,
+        )

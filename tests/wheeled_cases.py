@@ -55,7 +55,9 @@ def wheel_options(draw):
 def make(kind: str, body, R=0.07, opts=None) -> WheeledRobot:
     """One robot of each kind; ``opts`` are the preset wheel keywords."""
     opts = opts or {}
-    w = dict(mass=opts.get("wheel_mass", 0.0), spin_inertia=opts.get("wheel_spin_inertia", 0.0), yaw_inertia=opts.get("wheel_yaw_inertia", 0.0))
+    w = dict(
+        mass=opts.get("wheel_mass", 0.0), spin_inertia=opts.get("wheel_spin_inertia", 0.0), yaw_inertia=opts.get("wheel_yaw_inertia", 0.0)
+    )
     if kind == "differential-drive":
         return wmrdyn.DifferentialDrive(body, R, 0.21, **opts)
     if kind == "mecanum":
@@ -65,13 +67,36 @@ def make(kind: str, body, R=0.07, opts=None) -> WheeledRobot:
     if kind == "car-like":
         return wmrdyn.CarLike(body, R, 0.55, 0.2, **opts)
     if kind == "castor-drive":  # (2, 0): two fixed driven wheels and a castor
-        return WheeledRobot(body, [FixedWheel((0.02, 0.2), 0.0, R, **w), FixedWheel((0.02, -0.2), 0.0, R, **w), CastorWheel((-0.25, 0.01), 0.3, 0.03, 0.04)])
+        return WheeledRobot(
+            body, [FixedWheel((0.02, 0.2), 0.0, R, **w), FixedWheel((0.02, -0.2), 0.0, R, **w), CastorWheel((-0.25, 0.01), 0.3, 0.03, 0.04)]
+        )
     if kind == "tricycle":  # (1, 1): two fixed passive rear wheels, a driven steerable front wheel
-        return WheeledRobot(body, [FixedWheel((0.0, 0.2), 0.0, R, driven=False, **w), FixedWheel((0.0, -0.2), 0.0, R, driven=False, **w), SteerableWheel((0.5, 0.0), 0.0, R, **w)])
+        return WheeledRobot(
+            body,
+            [
+                FixedWheel((0.0, 0.2), 0.0, R, driven=False, **w),
+                FixedWheel((0.0, -0.2), 0.0, R, driven=False, **w),
+                SteerableWheel((0.5, 0.0), 0.0, R, **w),
+            ],
+        )
     if kind == "two-steer":  # (1, 2): two driven steerable wheels and a castor
-        return WheeledRobot(body, [SteerableWheel((0.3, 0.05), 0.1, R, **w), SteerableWheel((-0.3, -0.05), -0.2, R, **w), CastorWheel((0.0, 0.25), 0.0, 0.03, 0.03)])
+        return WheeledRobot(
+            body,
+            [
+                SteerableWheel((0.3, 0.05), 0.1, R, **w),
+                SteerableWheel((-0.3, -0.05), -0.2, R, **w),
+                CastorWheel((0.0, 0.25), 0.0, 0.03, 0.03),
+            ],
+        )
     if kind == "steer-omni":  # (2, 1): a driven steerable wheel and two driven omni wheels
-        return WheeledRobot(body, [SteerableWheel((0.3, 0.0), 0.0, R, **w), SwedishWheel((-0.2, 0.2), 0.4, R, 0.0, **w), SwedishWheel((-0.2, -0.2), -0.4, R, 0.3, **w)])
+        return WheeledRobot(
+            body,
+            [
+                SteerableWheel((0.3, 0.0), 0.0, R, **w),
+                SwedishWheel((-0.2, 0.2), 0.4, R, 0.0, **w),
+                SwedishWheel((-0.2, -0.2), -0.4, R, 0.3, **w),
+            ],
+        )
     raise KeyError(kind)
 
 

@@ -42,11 +42,23 @@ def _plain_text_math(app, what, name, obj, options, lines):
         nxt = lines[i + 1] if i + 1 < len(lines) else ""
         if line.strip() and nxt.strip() and set(nxt.strip()) == {"-"} and not line[0].isspace():
             section = line.strip()
-        elif section in _NAMED and line.strip() and not line[0].isspace() and set(line.strip()) != {"-"} \
-                and not _PARAM_LINE.match(line) and (name, line) not in _WARNED:
+        elif (
+            section in _NAMED
+            and line.strip()
+            and not line[0].isspace()
+            and set(line.strip()) != {"-"}
+            and not _PARAM_LINE.match(line)
+            and (name, line) not in _WARNED
+        ):
             _WARNED.add((name, line))  # a docstring is read once per page that shows it
-            logger.warning("%s: prose in its %s section would be rendered as a parameter (move it to a Notes "
-                           "section): %r", name, section, line[:60], type="wmrdyn", subtype="docstring")
+            logger.warning(
+                "%s: prose in its %s section would be rendered as a parameter (move it to a Notes section): %r",
+                name,
+                section,
+                line[:60],
+                type="wmrdyn",
+                subtype="docstring",
+            )
         if block and line.strip() and not line[0].isspace():
             block = False
         if not block and section not in _STRUCTURAL and i > 0 and not prev.strip() and line.strip():

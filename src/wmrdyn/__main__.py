@@ -1,3 +1,4 @@
 from .io.cli import main
 import sys
+
 sys.exit(main())

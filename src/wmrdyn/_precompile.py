@@ -54,6 +54,7 @@ def compile_now(models=None) -> dict[str, float]:
 KERNELS = tuple(("rigid body (centroidal)", "rigid body (body)", "differential drive", "mecanum", "omni3", "car-like"))
 """The built-in models whose kernels ``compile_now()`` compiles."""
 
+
 def main(argv: list[str]) -> int:
     """The command line of the background compile and of ahead-of-time compiling (see the module)."""
     lock = os.environ.get("WMRDYN_COMPILE_LOCK")

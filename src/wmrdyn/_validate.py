@@ -74,8 +74,9 @@ def _show(value) -> str:
         elif arr.ndim == 0:
             text = repr(arr.item())
         else:
-            text = np.array2string(arr, threshold=6, edgeitems=2, separator=", ", max_line_width=10**9,
-                                   formatter={"float_kind": lambda x: f"{x:.6g}"})
+            text = np.array2string(
+                arr, threshold=6, edgeitems=2, separator=", ", max_line_width=10**9, formatter={"float_kind": lambda x: f"{x:.6g}"}
+            )
             if arr.ndim > 1 or arr.size > 6:
                 text = f"{text} (shape {arr.shape})"
     except Exception:  # noqa: BLE001 - a repr that fails (an int of 5000 digits) still gives a message
@@ -155,7 +156,9 @@ def as_float_array(name: str, value) -> np.ndarray:
     if isinstance(value, (bool, np.bool_)):
         raise ArgumentTypeError(f"{name}: expected a number, got a bool ({value!r})")
     if isinstance(value, (str, bytes, bytearray, memoryview)):
-        raise ArgumentTypeError(f"{name}: expected a number or an array of numbers, got {_KIND_NAMES['U' if isinstance(value, str) else 'S']} {_show(value)}")
+        raise ArgumentTypeError(
+            f"{name}: expected a number or an array of numbers, got {_KIND_NAMES['U' if isinstance(value, str) else 'S']} {_show(value)}"
+        )
     try:
         arr = np.asarray(value)
     except (TypeError, ValueError, OverflowError):
@@ -168,11 +171,15 @@ def as_float_array(name: str, value) -> np.ndarray:
                 float(big)
             except OverflowError:
                 digits = int(big.bit_length() * math.log10(2)) + 1
-                raise ValueError(f"{name}: expected a float64 number (at most about 1.8e308), got an integer of about {digits} digits") from None
+                raise ValueError(
+                    f"{name}: expected a float64 number (at most about 1.8e308), got an integer of about {digits} digits"
+                ) from None
             return arr.astype(np.float64)
         raise ArgumentTypeError(f"{name}: expected a number or an array of numbers, got {_show(value)} ({type(value).__name__})")
     if kind not in "iuf":
-        raise ArgumentTypeError(f"{name}: expected a number or an array of numbers, got {_KIND_NAMES.get(kind, arr.dtype.name)} {_show(value)}")
+        raise ArgumentTypeError(
+            f"{name}: expected a number or an array of numbers, got {_KIND_NAMES.get(kind, arr.dtype.name)} {_show(value)}"
+        )
     if isinstance(value, (list, tuple)) and _has_bool(value):
         raise ArgumentTypeError(f"{name}: expected numbers, got a bool among them: {_clip(repr(value))}")
     return np.asarray(arr, dtype=np.float64)
@@ -525,6 +532,4 @@ def check_saved(t: np.ndarray, fields: Mapping[str, np.ndarray], *, batch: bool,
     who = ""
     if robots is not None:
         who = f" for robots {robots[:10].tolist()}" + (f" and {robots.size - 10} more" if robots.size > 10 else "")
-    raise FloatingPointError(
-        f"the simulation diverged: {name} is not finite {when}{who}; {hint}"
-    )
+    raise FloatingPointError(f"the simulation diverged: {name} is not finite {when}{who}; {hint}")

@@ -37,5 +37,20 @@ from .linearization import discretize, linearize
 from .references import Circle, FigureEight, Line, TableReference
 from .state_space import StateEquations, state_equations
 
-__all__ = ["linearize", "discretize", "state_equations", "StateEquations", "to_nlsys", "to_casadi", "parameters",
-           "ComputedTorque", "Tracking", "VelocityPID", "ideal_rolling", "Line", "Circle", "FigureEight", "TableReference"]
+__all__ = [
+    "linearize",
+    "discretize",
+    "state_equations",
+    "StateEquations",
+    "to_nlsys",
+    "to_casadi",
+    "parameters",
+    "ComputedTorque",
+    "Tracking",
+    "VelocityPID",
+    "ideal_rolling",
+    "Line",
+    "Circle",
+    "FigureEight",
+    "TableReference",
+]

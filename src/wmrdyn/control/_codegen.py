@@ -25,8 +25,16 @@ from itertools import count
 import numpy as np
 import sympy as sp
 
-__all__ = ["Program", "GeneratedEquations", "jacobian_program", "python_source", "compile_source", "generated",
-           "NUMPY_FUNCTIONS", "casadi_functions"]
+__all__ = [
+    "Program",
+    "GeneratedEquations",
+    "jacobian_program",
+    "python_source",
+    "compile_source",
+    "generated",
+    "NUMPY_FUNCTIONS",
+    "casadi_functions",
+]
 
 _serial = count()
 _CACHE: dict = {}

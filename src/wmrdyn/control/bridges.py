@@ -87,6 +87,7 @@ def _parameter_map(model):
     """values of :func:`parameters` (a tuple, in its order) -> the model's parameter row (a tuple of floats)."""
     body = _chassis(model)
     if body is model:  # a rigid body: its row (m, 1/m, 1/I_cz, x_bc, y_bc, I_cz) directly
+
         def row(v):
             m, I, xb, yb = v
             check.positive("m", m)
@@ -95,6 +96,7 @@ def _parameter_map(model):
 
         return row
     if body is not None:  # rebuilt on the changed chassis
+
         def row(v):
             m, I, xb, yb = v
             try:
@@ -158,7 +160,9 @@ def to_nlsys(model, *, outputs="state", name=None):
     """
     ct = _require("control", "wmrdyn.control.to_nlsys")
     if name is not None and not isinstance(name, str):
-        raise TypeError(f"name: expected a string (the system's name in python-control) or None, got {check._show(name)} ({type(name).__name__})")
+        raise TypeError(
+            f"name: expected a string (the system's name in python-control) or None, got {check._show(name)} ({type(name).__name__})"
+        )
     if name is not None and not name.strip():
         raise ValueError(f"name: expected a non-empty name, got {name!r}")
     if not isinstance(outputs, str) or outputs not in _OUTPUTS:

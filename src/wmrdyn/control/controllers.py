@@ -130,7 +130,9 @@ def model_terms(model) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
             Q[:, j, k] = Q[:, k, j] = 0.5 * (n(E[j] + E[k]) - n(E[j]) - n(E[k]))
     probe = np.array([0.3, -0.7, 1.1])
     if not np.allclose(np.einsum("j,ijk,k->i", probe, Q, probe), n(probe), rtol=1e-12, atol=1e-12):
-        raise ValueError("model: its velocity terms n(xi) are not a quadratic form in xi (steered wheels?); a controller takes fixed wheels")
+        raise ValueError(
+            "model: its velocity terms n(xi) are not a quadratic form in xi (steered wheels?); a controller takes fixed wheels"
+        )
     command = _command(model)
     if command != "tau":  # a wheeled robot: its wheel torques, or its motors' commands, through B
         if not callable(getattr(model, "input_matrix", None)):
@@ -296,7 +298,9 @@ class _FollowsPath:
             raise ValueError(f"t: expected times of shape (K,), got shape {t.shape}")
         pose = check.vector("pose", pose, 3)
         if t.ndim == 1 and (pose.ndim < 2 or pose.shape[-2] != t.shape[0]):
-            raise ValueError(f"pose: expected shape (..., {t.shape[0]}, 3), one pose at each of the {t.shape[0]} times of t, got shape {pose.shape}")
+            raise ValueError(
+                f"pose: expected shape (..., {t.shape[0]}, 3), one pose at each of the {t.shape[0]} times of t, got shape {pose.shape}"
+            )
         x, y = self.reference.at(t)[:2]
         return np.hypot(pose[..., 0] - x, pose[..., 1] - y)
 
@@ -460,7 +464,9 @@ class VelocityPID(_Controller):
         else:
             xi_r = check.finite("reference", self.reference)
             if xi_r.shape != (3,):
-                raise ValueError(f"reference: expected a Reference or a constant body velocity (u, v, r) of shape (3,), got shape {xi_r.shape}")
+                raise ValueError(
+                    f"reference: expected a Reference or a constant body velocity (u, v, r) of shape (3,), got shape {xi_r.shape}"
+                )
         object.__setattr__(self, "_velocity", xi_r)
         for name in ("kp", "ki", "kd"):
             object.__setattr__(self, name, _nonnegative_gains(name, getattr(self, name), 3))

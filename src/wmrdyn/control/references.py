@@ -108,7 +108,9 @@ class Line(Reference):
         object.__setattr__(self, "heading", _number("heading", self.heading))
         speed = _number("speed", self.speed)
         if abs(speed) < SMALLEST:  # 0, or a speed so small that the law divides by it into inf
-            raise ValueError(f"speed: a line reference needs a speed != 0 (its heading is its tangent's), of magnitude at least {SMALLEST:g}, got {speed!r}")
+            raise ValueError(
+                f"speed: a line reference needs a speed != 0 (its heading is its tangent's), of magnitude at least {SMALLEST:g}, got {speed!r}"
+            )
         object.__setattr__(self, "speed", speed)
 
     def _params(self):

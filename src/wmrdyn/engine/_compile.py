@@ -40,7 +40,6 @@ _announced: set[str] = set()
 _spawned: set[str] = set()
 
 
-
 def is_compiled(kernel, args) -> bool:
     """Whether ``kernel`` (a :class:`~wmrdyn.engine.kernel.Kernel`) has a compiled version for ``args``, in
     memory or in its disk cache.
@@ -200,5 +199,3 @@ def _compile_file(source: str, warm: str) -> float:
 
 _COMMAND = "import sys; from wmrdyn._precompile import main; sys.exit(main(sys.argv[1:]))"
 """What the background compile runs: ``python -c _COMMAND KERNEL_FILE ARGS_FILE`` (see :mod:`wmrdyn._precompile`)."""
-
-

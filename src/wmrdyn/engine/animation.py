@@ -224,6 +224,7 @@ class View:
 
     def comment(self) -> str:
         """The view as text, for a GIF's comment: ``wmrdyn view xlim=a,b ylim=c,d size=w,h box=l,t,w,h``."""
+
         def join(values):
             return ",".join(repr(float(v)) if isinstance(v, float) else str(v) for v in values)
 
@@ -242,7 +243,7 @@ class View:
             text = text.decode("ascii", "replace")
         if not text.startswith(_COMMENT + " "):
             raise ValueError(f"text: expected a comment starting with {_COMMENT!r}, got {text[:40]!r}")
-        fields = dict(item.split("=", 1) for item in text[len(_COMMENT) + 1:].split())
+        fields = dict(item.split("=", 1) for item in text[len(_COMMENT) + 1 :].split())
         return cls(
             xlim=tuple(float(v) for v in fields["xlim"].split(",")),
             ylim=tuple(float(v) for v in fields["ylim"].split(",")),
@@ -440,7 +441,7 @@ def _background(robots, view: View, title: str):
     palette = (image.getpalette() or [])[: 3 * _N_BACKGROUND]
     palette += [0] * (3 * _N_BACKGROUND - len(palette))
     for j in range(_N_BACKGROUND):  # keep B's colour for B alone
-        if tuple(palette[3 * j: 3 * j + 3]) == B_COLOUR:
+        if tuple(palette[3 * j : 3 * j + 3]) == B_COLOUR:
             palette[3 * j + 1] = 1
     palette += [c for colour in _PALETTE for c in colour]
     palette += [0] * (768 - len(palette))
@@ -482,7 +483,7 @@ def _frames(robots, plan: _Plan, title: str, progress=None):
     for k, t in enumerate(times):
         for i, r in enumerate(robots):
             upto = int(np.searchsorted(r.t, t, side="right"))
-            points = np.concatenate([at[i][max(k - 1, 0)][None], where[i][last[i]:upto], at[i][k][None]])
+            points = np.concatenate([at[i][max(k - 1, 0)][None], where[i][last[i] : upto], at[i][k][None]])
             last[i] = upto
             trace.line([tuple(p) for p in points], fill=_TRACE + i % len(_TRACE_COLOURS), width=2)
         frame = canvas.copy()
@@ -509,7 +510,7 @@ def _draw_robot(draw, fp, pose, view: View) -> None:
     for mark in fp.marks:
         draw.line(px(mark), fill=_MARK, width=1)
     draw.polygon(px(fp.outline), outline=_CHASSIS, width=2)
-    (c, r), = view.to_pixels(_to_world(fp.centroid[None], pose))
+    ((c, r),) = view.to_pixels(_to_world(fp.centroid[None], pose))
     draw.ellipse((c - 3, r - 3, c + 3, r + 3), outline=_CHASSIS, width=1)
 
 
@@ -536,7 +537,9 @@ def check_output(path, fps: float) -> str:
     if suffix not in FORMATS:
         raise ValueError(f"path: expected a file ending in .gif or .mp4, got {str(path)[:200]!r}")
     if suffix == ".mp4" and shutil.which("ffmpeg") is None:
-        raise ValueError(f"path: writing {Path(path).name} (MP4) needs ffmpeg on the PATH, and there is none; install ffmpeg, or write a .gif")
+        raise ValueError(
+            f"path: writing {Path(path).name} (MP4) needs ffmpeg on the PATH, and there is none; install ffmpeg, or write a .gif"
+        )
     if suffix == ".gif" and float(fps) > GIF_MAX_FPS:
         raise ValueError(f"fps: a GIF plays at most {GIF_MAX_FPS:g} frames/s (its delays are in 1/100 s), got {float(fps):g}; "
                          "use fps <= 50, or write an .mp4")  # fmt: skip

@@ -53,9 +53,7 @@ class InputTable:
         if np.any(np.diff(times) <= 0):
             raise ValueError(f"{name} times: expected strictly increasing times, got {times.tolist()}")
         if values.ndim != 2 or values.shape[0] != times.size:
-            raise ValueError(
-                f"{name} values: expected shape ({times.size}, n) to match {times.size} times, got {values.shape}"
-            )
+            raise ValueError(f"{name} values: expected shape ({times.size}, n) to match {times.size} times, got {values.shape}")
         object.__setattr__(self, "times", check.frozen(times))
         object.__setattr__(self, "values", check.frozen(values))
 
@@ -159,7 +157,9 @@ class Compiled:
             n_args = 3 + (self.states > 0)
         plain = 3 + (self.states > 0)
         if n_args not in (plain, plain + 1):
-            takes = "(t, pose, velocity, z) or (t, pose, velocity, z, i)" if self.states else "(t, pose, velocity) or (t, pose, velocity, i)"
+            takes = (
+                "(t, pose, velocity, z) or (t, pose, velocity, z, i)" if self.states else "(t, pose, velocity) or (t, pose, velocity, i)"
+            )
             raise ValueError(f"{name}: a compiled input takes {takes}, got {n_args} arguments")
         self.indexed = n_args == plain + 1
         z0 = np.zeros(self.states) if initial is None else check.finite(f"{name} initial state", initial)
@@ -178,7 +178,9 @@ class Compiled:
         got = fn(*args, i) if self.indexed else fn(*args)
         out = check.as_float_array(f"{self.name} (the value the compiled function returned at t={t})", got)
         if out.shape != (self.size + self.states,):
-            raise ValueError(f"{self.name}: the compiled function returned shape {out.shape} at t={t}, expected ({self.size + self.states},)")
+            raise ValueError(
+                f"{self.name}: the compiled function returned shape {out.shape} at t={t}, expected ({self.size + self.states},)"
+            )
         return out
 
     def check(self, pose, velocity) -> None:
@@ -255,7 +257,9 @@ def _law_input(value, name: str, size: int) -> Law:
     laws = [item.as_law() for item in items]
     kinds = {(law, getattr(item, "size", size), int(getattr(item, "n_states", 0))) for item, (law, _) in zip(items, laws)}
     if len(kinds) > 1:
-        raise ValueError(f"{name}: a batch of controllers must be of one kind (the same law, input size and states), got {len(kinds)} kinds")
+        raise ValueError(
+            f"{name}: a batch of controllers must be of one kind (the same law, input size and states), got {len(kinds)} kinds"
+        )
     law = laws[0][0]
     rows = [np.asarray(row, dtype=float).reshape(-1) for _, row in laws]
     width = max(row.size for row in rows)
@@ -401,7 +405,9 @@ def run_input(name: str, value, size: int, n_steps: int, dt: float, duration: fl
         function = _law_input(value, name, size)
         return RunInput(name, size, function=function, plan=plan)
     if hasattr(value, "as_compiled"):  # a controller object: its compiled law (and its states, if it has any)
-        function = Compiled(value.as_compiled(), name, size, states=getattr(value, "n_states", 0), initial=getattr(value, "initial_state", None))
+        function = Compiled(
+            value.as_compiled(), name, size, states=getattr(value, "n_states", 0), initial=getattr(value, "initial_state", None)
+        )
         return RunInput(name, size, function=function, plan=plan)
     if is_compiled_function(value):
         return RunInput(name, size, function=Compiled(value, name, size), plan=plan)

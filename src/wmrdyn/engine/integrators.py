@@ -271,7 +271,9 @@ def get_integrator(method: str | Integrator, **options) -> Integrator:
         if arr.ndim != 0:
             raise ValueError(f"{key}: expected one number > 0, got shape {arr.shape}")
         if key == "rtol" and arr < _SMALLEST_RTOL:  # SciPy's solvers would warn and raise it to this
-            raise ValueError(f"rtol: expected a value >= {_SMALLEST_RTOL:.3g} (100 machine epsilons: no solver resolves less), got {float(arr)!r}")
+            raise ValueError(
+                f"rtol: expected a value >= {_SMALLEST_RTOL:.3g} (100 machine epsilons: no solver resolves less), got {float(arr)!r}"
+            )
         options[key] = float(arr)
     return cls(**options)
 

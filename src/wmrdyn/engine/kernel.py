@@ -55,8 +55,21 @@ from .integrators import ROS2_EPS, ROS2_GAMMA
 from . import scalar
 from .protocol import HAVE_NUMBA, Dynamics, generated_module, numba, register_jitable
 
-__all__ = ["EULER", "RK4", "ROS2", "METHODS", "BLOCK", "Kernel", "advance_numpy", "closed_argument", "closed_source", "compiled", "kernel_source",
-           "max_threads", "stiff_states"]
+__all__ = [
+    "EULER",
+    "RK4",
+    "ROS2",
+    "METHODS",
+    "BLOCK",
+    "Kernel",
+    "advance_numpy",
+    "closed_argument",
+    "closed_source",
+    "compiled",
+    "kernel_source",
+    "max_threads",
+    "stiff_states",
+]
 
 EULER, RK4, ROS2 = 0, 1, 2
 METHODS = {"euler": EULER, "rk4": RK4, "ros2": ROS2}
@@ -525,8 +538,7 @@ def _function_path(fn) -> tuple[str, str]:
     module, name = fn.__module__, fn.__qualname__
     if "<" in name or module in (None, "__main__"):
         raise ValueError(
-            f"{getattr(fn, '__name__', fn)!r}: a model's function must be defined at the top level of an "
-            "importable module to be compiled"
+            f"{getattr(fn, '__name__', fn)!r}: a model's function must be defined at the top level of an importable module to be compiled"
         )
     return module, name
 
@@ -653,8 +665,12 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         out = []
         if H >= 0:
             out.append(f"    d{knew} = {a} * {kold}[{H}]")
-            out += ["    if exact:", f"        {cvar}, {svar} = np.cos(y[{H}] + d{knew}), np.sin(y[{H}] + d{knew})",
-                    "    else:", f"        {cvar}, {svar} = _turned(c1, s1, d{knew})"]
+            out += [
+                "    if exact:",
+                f"        {cvar}, {svar} = np.cos(y[{H}] + d{knew}), np.sin(y[{H}] + d{knew})",
+                "    else:",
+                f"        {cvar}, {svar} = _turned(c1, s1, d{knew})",
+            ]
             ys[H] = f"y[{H}] + d{knew}"
             out.append(f"    y{knew} = ({g(ys)},)")
         else:
@@ -666,7 +682,10 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
 
     # one step's increment: RK4 (or Euler, method 0), the stages turned by their small angles, or with
     # cos and sin of every stage's heading (exact: the fallback for a large stage angle)
-    lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def _increment(method, exact, P, c1, s1, y, U1, U2, U4, du, h{cargs}):"]
+    lines += [
+        "@numba.njit(inline='always', fastmath=False, error_model='numpy')",
+        f"def _increment(method, exact, P, c1, s1, y, U1, U2, U4, du, h{cargs}):",
+    ]
     if H >= 0:
         lines += ["    if exact:", f"        c1, s1 = np.cos(y[{H}]), np.sin(y[{H}])"]
     targs = f", t, i, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
@@ -737,55 +756,59 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     sig = "params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final, out, s0, k0, dt, sums"
     csig = (", " + g(ctrl)) if closed else ""
     for suffix in ("", "_implicit"):
-        lines += [
-            f"@numba.njit(nogil=True, cache={cacheable}, fastmath=False, error_model='numpy')",
-            f"def advance{suffix}(b0, b1, {sig}{csig}):",
-            "    N = state.shape[0]",
-            "    for b in range(b0, b1):",
-            f"        lo = np.int64(b) * {B}",
-            f"        _block{suffix}(lo, min(N, lo + {B}), {sig}{csig})",
-            "",
-            "@numba.njit(fastmath=False, error_model='numpy')",
-            f"def _block{suffix}(lo, hi, {sig}{csig}):",
-            "    L = hi - lo",
-            # runtime values where a constant gains nothing: a constant argument is a literal type to
-            # Numba, and each literal compiles the callee once more. The step keeps its literals (0,
-            # False): they let the block's loop vectorize, 3.6x faster for 1000 differential drives
-            "    zero = np.int64(lo - lo)",
-            "    no = L < 0",
-            "    yes = L > 0",
-            "    last = nodes.shape[1] - 1",
-            "    table = nodes.shape[0] > 1",
-            "    averaged = mids.shape[0] == 0",
-            "    prow = params.shape[0] - 1",
-            f"    W = np.zeros({rows * B})",
-            "    pb = np.empty(3)",
-            "    vb = np.empty(3)",
-            f"    zb = np.empty(({max(len(closed), 1)}, {max([entry[3] for entry in closed] + [1])}))",
-            f"    ob = np.empty(({max(len(closed), 1)}, {max([entry[1] + entry[3] for entry in closed] + [1])}))",
-            f"    PA = np.empty((L, {max(p, 1)}))",
-        ] + ([f"    M = np.empty(({max(ms, 1)}, {ms + 2}))"] if suffix else []) + [
-            "    for j in range(L):",
-            "        i = lo + j",
-            f"        for q in range({n}):",
-            f"            W[q * {B} + j] = state[i, q]",
-            f"            W[({oC} + q) * {B} + j] = comp[i, q]",
-            f"        for q in range({p}):",
-            f"            W[({oP} + q) * {B} + j] = params[min(i, prow), q]",
-            "            PA[j, q] = params[min(i, prow), q]",
-            "        _load(W, j, nodes, mids, zero, min(i, last), no, averaged, h)",
-            "    _cos_sin(W, L)",
-            "    until_save = save_every",
-            "    slot = s0",
-            f"    S = np.empty((L, {HELD}, {max(n_out, 1)}))",
-            "    held = zero",
-            "    for k in range(n_steps):",
-            "        hk = h_last if k == n_steps - 1 else h",
-            "        t = (k0 + k) * dt",
-            "        if table:",
-            "            for j in range(L):",
-            "                _load(W, j, nodes, mids, k, min(lo + j, last), yes, averaged, hk)",
-        ]
+        lines += (
+            [
+                f"@numba.njit(nogil=True, cache={cacheable}, fastmath=False, error_model='numpy')",
+                f"def advance{suffix}(b0, b1, {sig}{csig}):",
+                "    N = state.shape[0]",
+                "    for b in range(b0, b1):",
+                f"        lo = np.int64(b) * {B}",
+                f"        _block{suffix}(lo, min(N, lo + {B}), {sig}{csig})",
+                "",
+                "@numba.njit(fastmath=False, error_model='numpy')",
+                f"def _block{suffix}(lo, hi, {sig}{csig}):",
+                "    L = hi - lo",
+                # runtime values where a constant gains nothing: a constant argument is a literal type to
+                # Numba, and each literal compiles the callee once more. The step keeps its literals (0,
+                # False): they let the block's loop vectorize, 3.6x faster for 1000 differential drives
+                "    zero = np.int64(lo - lo)",
+                "    no = L < 0",
+                "    yes = L > 0",
+                "    last = nodes.shape[1] - 1",
+                "    table = nodes.shape[0] > 1",
+                "    averaged = mids.shape[0] == 0",
+                "    prow = params.shape[0] - 1",
+                f"    W = np.zeros({rows * B})",
+                "    pb = np.empty(3)",
+                "    vb = np.empty(3)",
+                f"    zb = np.empty(({max(len(closed), 1)}, {max([entry[3] for entry in closed] + [1])}))",
+                f"    ob = np.empty(({max(len(closed), 1)}, {max([entry[1] + entry[3] for entry in closed] + [1])}))",
+                f"    PA = np.empty((L, {max(p, 1)}))",
+            ]
+            + ([f"    M = np.empty(({max(ms, 1)}, {ms + 2}))"] if suffix else [])
+            + [
+                "    for j in range(L):",
+                "        i = lo + j",
+                f"        for q in range({n}):",
+                f"            W[q * {B} + j] = state[i, q]",
+                f"            W[({oC} + q) * {B} + j] = comp[i, q]",
+                f"        for q in range({p}):",
+                f"            W[({oP} + q) * {B} + j] = params[min(i, prow), q]",
+                "            PA[j, q] = params[min(i, prow), q]",
+                "        _load(W, j, nodes, mids, zero, min(i, last), no, averaged, h)",
+                "    _cos_sin(W, L)",
+                "    until_save = save_every",
+                "    slot = s0",
+                f"    S = np.empty((L, {HELD}, {max(n_out, 1)}))",
+                "    held = zero",
+                "    for k in range(n_steps):",
+                "        hk = h_last if k == n_steps - 1 else h",
+                "        t = (k0 + k) * dt",
+                "        if table:",
+                "            for j in range(L):",
+                "                _load(W, j, nodes, mids, k, min(lo + j, last), yes, averaged, hk)",
+            ]
+        )
         if suffix:
             lines.append(f"        _steps_implicit(W, L, hk, t, lo, pb, vb, zb, ob, PA, M{csig})")
         else:
@@ -843,7 +866,11 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     lines.append(f"        d = _increment(method, exact, P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U2, U4, du, hk{targs})")
     lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
     lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
-    lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _steps_implicit(W, L, hk, t, lo, pb, vb, zb, ob, PA, M{csig}):", "    for j in range(L):"]
+    lines += [
+        "@numba.njit(fastmath=False, error_model='numpy')",
+        f"def _steps_implicit(W, L, hk, t, lo, pb, vb, zb, ob, PA, M{csig}):",
+        "    for j in range(L):",
+    ]
     lines += lane
     lines.append(f"        d = _ros2(P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U4, du, hk, M, t{targs})")
     lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
@@ -932,27 +959,31 @@ def _records_source(dyn: Dynamics, n_out: int, p: int) -> list[str]:
 
     prow = "params[pr]" if dyn.options.get("array_params") else (
         "(" + g(f"params[pr, {q}]" for q in range(p)) + ("," if p == 1 else "") + ")" if p else "()")  # fmt: skip
-    return [
-        "@numba.njit(nogil=True, cache=True, fastmath=False, error_model='numpy')",
-        "def record_range(b0, b1, params, samples, U, dU, out):",
-        "    prow = params.shape[0] - 1",
-        "    urow, ucol = U.shape[0] - 1, U.shape[1] - 1",
-        "    drow, dcol = dU.shape[0] - 1, dU.shape[1] - 1",
-        "    K = samples.shape[1]",
-        "    for b in range(b0, b1):  # robot-samples b0 to b1 - 1, robot by robot (one robot's samples may be split)",
-        "        r = np.int64(b) // K",
-        "        j = np.int64(b) - r * K",
-        "        ur, dr = min(r, urow), min(r, drow)",
-        "        pr = min(r, prow)",
-        "        uj, dj = min(j, ucol), min(j, dcol)",
-        f"        P = {prow}",
-        f"        x = _m_records(Z, P, {tup('samples', 'r', n_out)}, {tup('U', 'ur', m, 'uj')}, {tup('dU', 'dr', m, 'dj')})",
-    ] + [f"        out[r, j, {q}] = x[{q}]" for q in range(R)] + [
-        "",
-        "def warm_records():",
-        f"    record_range(0, 1, np.ones((1, {max(p, 1)})), np.ones((1, 1, {n_out})), np.zeros((1, 1, {m})), np.zeros((1, 1, {m})), np.empty((1, 1, {R})))",
-        "",
-    ]
+    return (
+        [
+            "@numba.njit(nogil=True, cache=True, fastmath=False, error_model='numpy')",
+            "def record_range(b0, b1, params, samples, U, dU, out):",
+            "    prow = params.shape[0] - 1",
+            "    urow, ucol = U.shape[0] - 1, U.shape[1] - 1",
+            "    drow, dcol = dU.shape[0] - 1, dU.shape[1] - 1",
+            "    K = samples.shape[1]",
+            "    for b in range(b0, b1):  # robot-samples b0 to b1 - 1, robot by robot (one robot's samples may be split)",
+            "        r = np.int64(b) // K",
+            "        j = np.int64(b) - r * K",
+            "        ur, dr = min(r, urow), min(r, drow)",
+            "        pr = min(r, prow)",
+            "        uj, dj = min(j, ucol), min(j, dcol)",
+            f"        P = {prow}",
+            f"        x = _m_records(Z, P, {tup('samples', 'r', n_out)}, {tup('U', 'ur', m, 'uj')}, {tup('dU', 'dr', m, 'dj')})",
+        ]
+        + [f"        out[r, j, {q}] = x[{q}]" for q in range(R)]
+        + [
+            "",
+            "def warm_records():",
+            f"    record_range(0, 1, np.ones((1, {max(p, 1)})), np.ones((1, 1, {n_out})), np.zeros((1, 1, {m})), np.zeros((1, 1, {m})), np.empty((1, 1, {R})))",
+            "",
+        ]
+    )
 
 
 def records(dyn: Dynamics, params, samples, U, dU, *, compiled: bool, threads: int | None = None) -> np.ndarray:
@@ -1035,7 +1066,6 @@ if HAVE_NUMBA:
                 v = fn(t[j], pb, vb, r)
                 for a in range(out.shape[2]):
                     out[r, j, a] = v[a]
-
 
     def _states_loop(indexed):
         @numba.njit(error_model="numpy")
@@ -1152,7 +1182,9 @@ def evaluate(function, t, pose, velocity, z=None) -> np.ndarray:
     fn = getattr(function, "fn", None)
     states = getattr(function, "states", 0)
     source = closed_source(function) if HAVE_NUMBA and getattr(function, "indexed", None) is not None else None
-    if source is not None and (source[0] == "call" or N * Kn > _PYTHON_SAMPLES):  # imported by name: a small generated module, cached on disk
+    if source is not None and (
+        source[0] == "call" or N * Kn > _PYTHON_SAMPLES
+    ):  # imported by name: a small generated module, cached on disk
         module = generated_module("wmrdyn_evaluate", _evaluator_source(source, function.size, states, bool(function.indexed)))
         zs = np.ascontiguousarray(z if states else np.zeros((N, Kn, 0)), dtype=np.float64)
         C = closed_argument(function, source)

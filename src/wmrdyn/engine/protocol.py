@@ -80,7 +80,18 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Dynamics", "STATE_KINDS", "Footprint", "KernelCost", "HAVE_NUMBA", "register_jitable", "selector", "numba", "generated_module", "kernel_folder"]
+__all__ = [
+    "Dynamics",
+    "STATE_KINDS",
+    "Footprint",
+    "KernelCost",
+    "HAVE_NUMBA",
+    "register_jitable",
+    "selector",
+    "numba",
+    "generated_module",
+    "kernel_folder",
+]
 
 _DISABLED = os.environ.get("WMRDYN_DISABLE_NUMBA", "").strip().lower() not in ("", "0", "false", "no")
 

@@ -39,7 +39,7 @@ from .integrators import RK4 as _RK4
 from .integrators import ROS2 as _ROS2
 from .integrators import Euler as _Euler
 from .integrators import INTEGRATORS, Integrator, get_integrator
-from .protocol import HAVE_NUMBA, Dynamics, numba
+from .protocol import HAVE_NUMBA, Dynamics
 from .trajectory import BatchTrajectory, Trajectory
 
 __all__ = ["simulate", "simulate_batch", "resolve_method", "time_grid", "BACKENDS"]
@@ -114,7 +114,8 @@ def _step_times(index: np.ndarray, dt: float, n_steps: int, duration: float) -> 
 def _save_every(save_every, *, least: int = 0) -> int:
     """``save_every`` as an int >= ``least``, or a ``ValueError`` naming it."""
     if (
-        isinstance(save_every, (bool, np.bool_)) or not isinstance(save_every, (int, np.integer))
+        isinstance(save_every, (bool, np.bool_))
+        or not isinstance(save_every, (int, np.integer))
         or not least <= save_every <= check.MAX_STEPS
     ):
         raise ValueError(f"save_every: expected an integer from {least} to 2**53, got {check._show(save_every)}")
@@ -392,8 +393,7 @@ def describe(model, coordinates=None, *, batch=True, **options) -> Dynamics:
     describe_ = getattr(model, "dynamics", None)
     if not callable(describe_):
         raise TypeError(
-            f"model: expected a model (a RigidBody, a WheeledRobot, or an object with a dynamics() method), "
-            f"got {type(model).__name__}"
+            f"model: expected a model (a RigidBody, a WheeledRobot, or an object with a dynamics() method), got {type(model).__name__}"
         )
     dyn = describe_(coordinates, batch=batch, **options)
     if not isinstance(dyn, Dynamics):
@@ -473,9 +473,7 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
     for name, size in dyn.initial:
         if name in values:
             initial[name] = _state_input(name, values[name], size)
-    inputs = [
-        run_input(name, values.get(name, np.zeros(size)), size, n_steps, dt, duration) for name, size in dyn.inputs
-    ]
+    inputs = [run_input(name, values.get(name, np.zeros(size)), size, n_steps, dt, duration) for name, size in dyn.inputs]
     python = [entry.name for entry in inputs if entry.path == "python"]
     if batch and python:
         raise ValueError(f"{python[0]}: simulate_batch takes a constant, a table or a numba.njit function; "
@@ -678,8 +676,14 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     # every function for the NumPy twin: a compiled one by its own function (it takes the index), a
     # Python callable through its checks
     controllers = K.Controllers(
-        (first, e.size, e.function.fn if getattr(e.function, "indexed", False) or _states(e) else e.function, getattr(e.function, "indexed", False), _states(e),
-         getattr(e.function, "on_floats", None))  # fmt: skip
+        (
+            first,
+            e.size,
+            e.function.fn if getattr(e.function, "indexed", False) or _states(e) else e.function,
+            getattr(e.function, "indexed", False),
+            _states(e),
+            getattr(e.function, "on_floats", None),
+        )  # fmt: skip
         for first, e in functions_at
     )
     advance, ran_compiled = None, False
@@ -795,7 +799,9 @@ def _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, dura
     return Y[-1]
 
 
-def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled, advice=None, threads=None) -> BatchTrajectory:
+def _finish(
+    dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, batch, ran_compiled, advice=None, threads=None
+) -> BatchTrajectory:
     """The trajectory of a run from its samples: the model's ``records`` (compiled where the run was)
     and ``finish``, then every field checked finite (but those the model certifies, made of the
     samples alone, when the samples' sums are finite)."""
@@ -819,7 +825,13 @@ def _finish(dyn, params, t, index, out, inputs, sums, N, n_steps, dt, duration, 
                 fields = dyn.finish(t, out, at, slopes)
             else:
                 U, dU = (_input_rows([d[entry.name] for entry in inputs], N, len(t)) for d in (at, slopes))
-                fields = dyn.finish(t, out, at, slopes, K.records(dyn, params, out, U, dU, compiled=ran_compiled and N * len(t) > K.NUMPY_RECORDS, threads=threads))
+                fields = dyn.finish(
+                    t,
+                    out,
+                    at,
+                    slopes,
+                    K.records(dyn, params, out, U, dU, compiled=ran_compiled and N * len(t) > K.NUMPY_RECORDS, threads=threads),
+                )
         except np.linalg.LinAlgError:  # a solve on a state of infinities
             check.check_saved(t, {"pose": pose, "velocity": velocity}, batch=True, hint=advice)
             raise

@@ -129,10 +129,10 @@ def _grouped(header: list[str]) -> tuple[dict, dict, set]:
 def _html_table(kind: str, rows: list[tuple[str, str, str, str]], head: list[tuple[str, str]]) -> str:
     """A small HTML table for notebooks: a head of (what, value) and one row per field."""
     esc = html.escape
-    top = "".join(f"<tr><th style='text-align:left'>{esc(k)}</th><td style='text-align:left' colspan='3'>{esc(v)}</td></tr>" for k, v in head)
-    body = "".join(
-        "<tr>" + "".join(f"<td style='text-align:left'>{esc(c)}</td>" for c in row) + "</tr>" for row in rows
+    top = "".join(
+        f"<tr><th style='text-align:left'>{esc(k)}</th><td style='text-align:left' colspan='3'>{esc(v)}</td></tr>" for k, v in head
     )
+    body = "".join("<tr>" + "".join(f"<td style='text-align:left'>{esc(c)}</td>" for c in row) + "</tr>" for row in rows)
     fields = "<tr><th style='text-align:left'>field</th><th style='text-align:left'>shape</th><th style='text-align:left'>unit</th><th style='text-align:left'>entries</th></tr>"
     return f"<div><strong>{esc(kind)}</strong><table>{top}{fields}{body}</table></div>"
 
@@ -204,7 +204,9 @@ def _dataset(traj, lead: tuple[str, ...]):
     for name, arr in traj.extra.items():
         dim = f"{name}_component"
         if name in data or name in coords or dim in coords:
-            raise ValueError(f"extra[{name!r}]: its name is taken by a variable of the trajectory's Dataset ({', '.join([*coords, *data])})")
+            raise ValueError(
+                f"extra[{name!r}]: its name is taken by a variable of the trajectory's Dataset ({', '.join([*coords, *data])})"
+            )
         arr = np.asarray(arr)
         attrs = {"long_name": name.replace("_", " ")}
         if name in traj.units:
@@ -225,7 +227,9 @@ def _from_dataset(cls, dataset, lead: tuple[str, ...]) -> dict:
     if not isinstance(dataset, xr.Dataset):
         raise TypeError(f"dataset: expected an xarray Dataset (what to_xarray() gives), got {check._show(dataset)}")
     if "robot" in dataset.dims and not lead:
-        raise ValueError("dataset: it has a robot dimension (a batch): read it with BatchTrajectory.from_xarray, or select one robot, dataset.isel(robot=i)")
+        raise ValueError(
+            "dataset: it has a robot dimension (a batch): read it with BatchTrajectory.from_xarray, or select one robot, dataset.isel(robot=i)"
+        )
     if lead and "robot" not in dataset.dims:
         raise ValueError("dataset: it has no robot dimension (one robot): read it with Trajectory.from_xarray")
     if "time" not in dataset.coords:
@@ -233,7 +237,9 @@ def _from_dataset(cls, dataset, lead: tuple[str, ...]) -> dict:
     base = [name for name, *_ in _VARIABLES]
     missing = [name for name in base if name not in dataset.data_vars]
     if missing:
-        raise ValueError(f"dataset: no variable{'s' if len(missing) > 1 else ''} {', '.join(missing)} (a trajectory's to_xarray() has {', '.join(base)})")
+        raise ValueError(
+            f"dataset: no variable{'s' if len(missing) > 1 else ''} {', '.join(missing)} (a trajectory's to_xarray() has {', '.join(base)})"
+        )
     dims = (*lead, "time")
 
     def values(name):
@@ -588,9 +594,9 @@ class Trajectory:
         """
         with np.load(path) as data:
             fields = {name: data[name] for name in _FIELDS}
-            extra = {k[len("extra/"):]: data[k] for k in data.files if k.startswith("extra/")}
-            labels = {k[len("labels/"):]: tuple(str(n) for n in data[k]) for k in data.files if k.startswith("labels/")}
-            units = {k[len("units/"):]: str(data[k]) for k in data.files if k.startswith("units/")}
+            extra = {k[len("extra/") :]: data[k] for k in data.files if k.startswith("extra/")}
+            labels = {k[len("labels/") :]: tuple(str(n) for n in data[k]) for k in data.files if k.startswith("labels/")}
+            units = {k[len("units/") :]: str(data[k]) for k in data.files if k.startswith("units/")}
         return cls(**fields, extra=extra, labels=labels, units=units)
 
 
@@ -825,7 +831,7 @@ class BatchTrajectory:
             The file to read.
         """
         with np.load(path) as data:
-            extra = {key[len(_EXTRA_PREFIX):]: data[key] for key in data.files if key.startswith(_EXTRA_PREFIX)}
-            labels = {key[len(_LABELS_PREFIX):]: tuple(str(n) for n in data[key]) for key in data.files if key.startswith(_LABELS_PREFIX)}
-            units = {key[len(_UNITS_PREFIX):]: str(data[key]) for key in data.files if key.startswith(_UNITS_PREFIX)}
+            extra = {key[len(_EXTRA_PREFIX) :]: data[key] for key in data.files if key.startswith(_EXTRA_PREFIX)}
+            labels = {key[len(_LABELS_PREFIX) :]: tuple(str(n) for n in data[key]) for key in data.files if key.startswith(_LABELS_PREFIX)}
+            units = {key[len(_UNITS_PREFIX) :]: str(data[key]) for key in data.files if key.startswith(_UNITS_PREFIX)}
             return cls(**{name: data[name] for name in _FIELDS}, extra=extra, labels=labels, units=units)

@@ -25,6 +25,7 @@ MESSAGE_TYPES = {
 }
 """The message types each role takes (ROS 2 names; a ROS 1 bag's ``nav_msgs/Odometry`` is the same type)."""
 
+
 @dataclass
 class _Stream:
     """One topic's messages: their stamps and values (rows)."""
@@ -179,7 +180,7 @@ def _read_topic(reader, conns, role, frames, wheels) -> _Stream:
     stamps = np.asarray(stamps, dtype=np.int64)  # [ns]; made seconds from the odometry's first stamp by read_bag
     if role == "joints":  # a field left empty in every message is not logged; one left empty in some is refused below
         n = len(names)
-        empty = [np.isnan(arr[:, j * n:(j + 1) * n]).all() for j in range(3)]
+        empty = [np.isnan(arr[:, j * n : (j + 1) * n]).all() for j in range(3)]
         arr = np.where(np.repeat(empty, n)[None, :], 0.0, arr)
     bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
     if bad.size:
@@ -190,7 +191,7 @@ def _read_topic(reader, conns, role, frames, wheels) -> _Stream:
         values = {"pose": pose, "velocity": arr[:, 3:]}
     elif role == "joints":
         keys = ("wheel_angles", "wheel_rates", "wheel_torques")
-        values = {key: arr[:, j * n:(j + 1) * n] for j, key in enumerate(keys) if not empty[j]}
+        values = {key: arr[:, j * n : (j + 1) * n] for j, key in enumerate(keys) if not empty[j]}
     elif role == "command":
         values = {"command": arr}
     else:
@@ -274,4 +275,6 @@ def _check_time(stream: _Stream, t0: float) -> None:
         raise ValueError(f"topic {stream.topic}: time {what} at t = {1e-9 * (stream.stamps[k + 1] - t0):.6g} s (message {k + 1}: "
                          f"stamp {1e-9 * stream.stamps[k + 1]:.9f} s after {1e-9 * stream.stamps[k]:.9f} s)")  # fmt: skip
     if stream.stamps.size < 2 and not stream.hold:
-        raise ValueError(f"topic {stream.topic}: only one message (at t = {1e-9 * (stream.stamps[0] - t0):.6g} s); a log needs a run of them")
+        raise ValueError(
+            f"topic {stream.topic}: only one message (at t = {1e-9 * (stream.stamps[0] - t0):.6g} s); a log needs a run of them"
+        )

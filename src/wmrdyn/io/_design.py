@@ -38,8 +38,20 @@ import numpy as np
 from .._suggest import did_you_mean
 from .scenario import LARGEST, SMALLEST, ScenarioError, build_robot, parse_scenario, short
 
-__all__ = ["SweepError", "SweepDesign", "Group", "parse_sweep", "PER_ROBOT", "SETTINGS", "MAX_SAMPLES", "MAX_GROUPS",
-           "MAX_CHUNK_BYTES", "MAX_CHUNKS", "MIN_CHUNK", "SMALL_CHUNKS"]
+__all__ = [
+    "SweepError",
+    "SweepDesign",
+    "Group",
+    "parse_sweep",
+    "PER_ROBOT",
+    "SETTINGS",
+    "MAX_SAMPLES",
+    "MAX_GROUPS",
+    "MAX_CHUNK_BYTES",
+    "MAX_CHUNKS",
+    "MIN_CHUNK",
+    "SMALL_CHUNKS",
+]
 
 MAX_SAMPLES = 2**21
 """The most samples in one sweep (2,097,152): every sample's values are held in memory by the client and
@@ -355,7 +367,7 @@ def _axis(key, spec) -> Axis:
                          f"e.g. \"robot.mass\"){did_you_mean(key, SETTINGS)}")  # fmt: skip
     m = _KEY.match(key)
     if m is None:
-        raise _err(key, 'expected a scenario key: TABLE.KEY, TABLE.KEY[i] for one entry of a vector, or wheels.I.KEY')
+        raise _err(key, "expected a scenario key: TABLE.KEY, TABLE.KEY[i] for one entry of a vector, or wheels.I.KEY")
     path, index = tuple(m.group(1).split(".")), (None if m.group(2) is None else int(m.group(2)))
     base = ".".join(path)
     tables = ("robot", "wheels", "ground", "actuators", "initial", "input", "simulation")
@@ -396,12 +408,17 @@ def _choices(axis: Axis, random: bool):
     forms = ", ".join(f"{{ {f} = [...] }}" for f in _RANGES + (_DISTRIBUTIONS if random else ()))
     if not isinstance(spec, dict) or len(spec) != 1:
         raise _err(key, f"expected a list of values or one of {forms}, got {short(spec)}")
-    (form, args), = spec.items()
+    ((form, args),) = spec.items()
     if form in _DISTRIBUTIONS:
         if not random:
-            raise _err(key, f"{{ {form} = ... }} is a distribution, which needs design = \"random\" (a grid takes a list or {', '.join(_RANGES)})")
+            raise _err(
+                key, f'{{ {form} = ... }} is a distribution, which needs design = "random" (a grid takes a list or {", ".join(_RANGES)})'
+            )
         if not axis.per_robot:
-            raise _err(key, f"{{ {form} = ... }}: this key groups the samples (it changes the structure or the time grid); it takes a list or a range, not a distribution")
+            raise _err(
+                key,
+                f"{{ {form} = ... }}: this key groups the samples (it changes the structure or the time grid); it takes a list or a range, not a distribution",
+            )
         if not isinstance(args, list) or len(args) != 2:
             raise _err(key, f"{{ {form} = [a, b] }}: expected two entries, got {short(args)}")
         a, b = (_numbers(key, f"{{ {form} }}", x) for x in args)
@@ -445,7 +462,9 @@ def _per_robot_array(axis: Axis, values, shape: tuple, where: str, what: str = "
         items = list(values)
         bad = next((v for v in items if np.shape(v) != shape), items[0])
         want = "a number" if not shape else f"a list of {shape[0]} numbers"
-        raise _err(axis.key, f"expected each value {want}, got {short(np.asarray(bad).tolist() if isinstance(bad, np.ndarray) else bad)}{where}")
+        raise _err(
+            axis.key, f"expected each value {want}, got {short(np.asarray(bad).tolist() if isinstance(bad, np.ndarray) else bad)}{where}"
+        )
     with np.errstate(all="ignore"):
         low = SMALLEST if axis.base in _SIZES and axis.index is None else -LARGEST
         broken = ~np.isfinite(arr) | (arr > LARGEST) | (arr < low)
@@ -491,7 +510,7 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
         raise SweepError("[sweep]: missing table" if table is None else f"[sweep]: expected a table, got {short(table)}")
     for name, value in table.items():
         if name in ("robot", "wheels", "ground", "actuators", "initial", "input", "simulation") and isinstance(value, dict):
-            raise SweepError(f"[sweep] {name}: a scenario key goes in quotes, as one key: \"{name}.KEY\" = ... (not {name}.KEY = ...)")
+            raise SweepError(f'[sweep] {name}: a scenario key goes in quotes, as one key: "{name}.KEY" = ... (not {name}.KEY = ...)')
     sim = data.get("simulation") if isinstance(data.get("simulation"), dict) else {}
     if "save_every" in sim:
         raise SweepError("[simulation] save_every: a sweep keeps summaries; for trajectories set [sweep] save_every")
@@ -500,13 +519,20 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
         raise SweepError(f"[sweep] design: expected one of 'grid', 'random', got {short(design)}")
     random = design == "random"
     if random and "samples" not in table:
-        raise SweepError("[sweep] samples: missing key (design = \"random\" draws this many samples)")
+        raise SweepError('[sweep] samples: missing key (design = "random" draws this many samples)')
     for name in ("samples", "seed"):
         if not random and name in table:
-            raise SweepError(f"[sweep] {name}: only design = \"random\" takes {name} (a grid runs every combination)")
-    if "samples" in table and isinstance(table["samples"], int) and not isinstance(table["samples"], bool) and table["samples"] > MAX_SAMPLES:
-        raise SweepError(f"[sweep] samples: at most {MAX_SAMPLES} (every sample's values are held in memory; run a larger "
-                         f"study as several sweeps of other seeds), got {table['samples']}: e.g. samples = {MAX_SAMPLES} fits")
+            raise SweepError(f'[sweep] {name}: only design = "random" takes {name} (a grid runs every combination)')
+    if (
+        "samples" in table
+        and isinstance(table["samples"], int)
+        and not isinstance(table["samples"], bool)
+        and table["samples"] > MAX_SAMPLES
+    ):
+        raise SweepError(
+            f"[sweep] samples: at most {MAX_SAMPLES} (every sample's values are held in memory; run a larger "
+            f"study as several sweeps of other seeds), got {table['samples']}: e.g. samples = {MAX_SAMPLES} fits"
+        )
     samples = _int_setting(table, "samples", 0, 1)
     seed = _int_setting(table, "seed", 0, 0, 2**63 - 1)
     save_every = _int_setting(table, "save_every", 0, 1, 2**53)
@@ -518,7 +544,7 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
     for axis in axes:
         for other in seen.values():
             if other.base == axis.base and (other.index is None or axis.index is None or other.index == axis.index):
-                raise _err(axis.key, f"overlaps \"{other.key}\": sweep a vector whole or its entries, not both")
+                raise _err(axis.key, f'overlaps "{other.key}": sweep a vector whole or its entries, not both')
         seen[axis.key] = axis
     choices = {axis.key: _choices(axis, random) for axis in axes}
     base = {k: v for k, v in data.items() if k != "sweep"}
@@ -554,7 +580,9 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
         rank = np.argsort(np.argsort(first))
         gid = rank[inverse.reshape(-1)]
         if len(first) > MAX_GROUPS:
-            raise SweepError(f"[sweep]: the grouping keys ({', '.join(a.key for a in grouping)}) make {len(first)} groups, more than {MAX_GROUPS}")
+            raise SweepError(
+                f"[sweep]: the grouping keys ({', '.join(a.key for a in grouping)}) make {len(first)} groups, more than {MAX_GROUPS}"
+            )
         perm = np.argsort(gid, kind="stable")
         if random:
             index = {k: v[perm] for k, v in index.items()}
@@ -578,7 +606,9 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
         where = f" (with {shown})" if values else ""
         for axis in robots:
             if axis.path[0] == "input" and isinstance(group_data.get("input"), dict) and "times" in group_data["input"]:
-                raise _err(axis.key, f"varies per robot only as a constant input, but the scenario's [input] is a table ([input] times){where}")
+                raise _err(
+                    axis.key, f"varies per robot only as a constant input, but the scenario's [input] is a table ([input] times){where}"
+                )
         probe = copy.deepcopy(group_data)
         for axis in robots:  # the first sample's values, so that the scenario's own checks see them
             value = drawn[axis.key][start] if axis.key in drawn else choices[axis.key][int(index[axis.key][start])]
@@ -590,12 +620,16 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
             head = f"[sweep] {shown}: " if values else (f'[sweep] "{named.key}" (its first sample): ' if named is not None else "")
             raise SweepError(f"{head}{exc}") from None
         if scenario.method not in BATCH_METHODS:
-            where_ = f'[sweep] {shown}: ' if "simulation.method" in values else ""
-            raise SweepError(f"{where_}[simulation] method: a sweep runs simulate_batch, which takes {', '.join(map(repr, BATCH_METHODS))}, got {short(scenario.method)}")
+            where_ = f"[sweep] {shown}: " if "simulation.method" in values else ""
+            raise SweepError(
+                f"{where_}[simulation] method: a sweep runs simulate_batch, which takes {', '.join(map(repr, BATCH_METHODS))}, got {short(scenario.method)}"
+            )
         groups.append(Group(data=group_data, values=values, start=start, stop=stop, n_steps=scenario.n_steps))
         _check_robot_keys(robots, scenario, group_data, where)
     if save_every and len({(G.data["simulation"]["duration"], G.data["simulation"]["dt"]) for G in groups}) > 1:
-        raise SweepError("[sweep] save_every: full trajectories need one time grid, but the sweep varies [simulation] duration or dt (keep summaries, or run one sweep per grid)")
+        raise SweepError(
+            "[sweep] save_every: full trajectories need one time grid, but the sweep varies [simulation] duration or dt (keep summaries, or run one sweep per grid)"
+        )
 
     # every sample's values, checked
     values = {}
@@ -613,9 +647,18 @@ def parse_sweep(data: dict, *, source: str = "<string>") -> SweepDesign:
         if axis.per_robot:
             raw = _per_robot_array(axis, raw, _shape(axis, groups, base), f" (drawn from {short(axis.spec)})" if axis.key in drawn else "")
         values[axis.key] = raw
-    max_k = max(_samples_kept(G.n_steps, save_every or (max(1, math.ceil(G.n_steps / path_samples)) if path_samples else 0)) for G in groups)
+    max_k = max(
+        _samples_kept(G.n_steps, save_every or (max(1, math.ceil(G.n_steps / path_samples)) if path_samples else 0)) for G in groups
+    )
     chunk_size = _chunk_size(table, n, max_k, save_every)
-    settings = {"design": design, "samples": samples, "seed": seed, "chunk_size": chunk_size, "save_every": save_every, "path_samples": path_samples}
+    settings = {
+        "design": design,
+        "samples": samples,
+        "seed": seed,
+        "chunk_size": chunk_size,
+        "save_every": save_every,
+        "path_samples": path_samples,
+    }
     canonical = _canonical(data, axes, settings)
     design_ = SweepDesign(
         source=source, axes=axes, values=values, groups=tuple(groups), n_samples=n, chunk_size=chunk_size, save_every=save_every,
@@ -644,9 +687,11 @@ def _chunk_size(table: dict, n: int, kept: int, save_every: int) -> int:
     if fewest > largest:
         what = f"save_every = {save_every}" if save_every else "path_samples"
         if largest == 0:
-            raise SweepError(f"[sweep] {'save_every' if save_every else 'path_samples'}: one robot keeps {kept} samples "
-                             f"({kept * _BYTES_PER_SAMPLE / 2**20:.0f} MiB), more than a chunk may hold "
-                             f"({MAX_CHUNK_BYTES // 2**20} MiB); keep fewer samples per robot ({what})")
+            raise SweepError(
+                f"[sweep] {'save_every' if save_every else 'path_samples'}: one robot keeps {kept} samples "
+                f"({kept * _BYTES_PER_SAMPLE / 2**20:.0f} MiB), more than a chunk may hold "
+                f"({MAX_CHUNK_BYTES // 2**20} MiB); keep fewer samples per robot ({what})"
+            )
         raise SweepError(
             f"[sweep] {'save_every' if save_every else 'samples'}: {n} samples of {kept} saved samples each do not fit in "
             f"{MAX_CHUNKS} chunks of at most {MAX_CHUNK_BYTES // 2**20} MiB ({kept * _BYTES_PER_SAMPLE} bytes per robot, "
@@ -669,12 +714,16 @@ def _chunk_size(table: dict, n: int, kept: int, save_every: int) -> int:
         )
     chunks = -(-n // value)
     if chunks > MAX_CHUNKS:
-        raise SweepError(f"[sweep] chunk_size: {value} cuts the {n} samples into {chunks} chunks, more than the limit of "
-                         f"{MAX_CHUNKS} (each writes its own files): chunk_size = {low} fits")
+        raise SweepError(
+            f"[sweep] chunk_size: {value} cuts the {n} samples into {chunks} chunks, more than the limit of "
+            f"{MAX_CHUNKS} (each writes its own files): chunk_size = {low} fits"
+        )
     if value < MIN_CHUNK and chunks > SMALL_CHUNKS:
-        raise SweepError(f"[sweep] chunk_size: {value} cuts the {n} samples into {chunks} chunks of fewer robots than a block of "
-                         f"the kernels ({MIN_CHUNK}), more than the limit of {SMALL_CHUNKS} such chunks (each a task and files "
-                         f"of its own): chunk_size = {low} fits")
+        raise SweepError(
+            f"[sweep] chunk_size: {value} cuts the {n} samples into {chunks} chunks of fewer robots than a block of "
+            f"the kernels ({MIN_CHUNK}), more than the limit of {SMALL_CHUNKS} such chunks (each a task and files "
+            f"of its own): chunk_size = {low} fits"
+        )
     return value
 
 
@@ -695,7 +744,14 @@ def _shape(axis: Axis, groups, base) -> tuple:
     if axis.index is not None:
         return ()
     sizes = {len(v) for G in groups for v in [_get(G.data, axis.path, axis.base)] if isinstance(v, list)}
-    fixed = {"robot.mass": (), "robot.inertia": (), "robot.centroid": (2,), "initial.pose": (3,), "initial.velocity": (3,), "input.tau": (3,)}
+    fixed = {
+        "robot.mass": (),
+        "robot.inertia": (),
+        "robot.centroid": (2,),
+        "initial.pose": (3,),
+        "initial.velocity": (3,),
+        "input.tau": (3,),
+    }
     if axis.base in fixed:
         return fixed[axis.base]
     if len(sizes) != 1:
@@ -715,7 +771,9 @@ def _check_robot_keys(robots, scenario, data: dict, where: str) -> None:
             if name not in inputs:
                 raise _err(axis.key, f"this robot takes no {name}{where}")
             if "times" in data.get("input", {}):
-                raise _err(axis.key, f"varies per robot only as a constant input, but the scenario's [input] is a table ([input] times){where}")
+                raise _err(
+                    axis.key, f"varies per robot only as a constant input, but the scenario's [input] is a table ([input] times){where}"
+                )
         if table == "initial" and name not in ("pose", "velocity") and name not in initial:
             raise _err(axis.key, f"this robot takes no initial {name}{where}")
 

@@ -519,7 +519,7 @@ def inspect_store(path: Path, design: SweepDesign | None = None, *, label: str =
         for k in np.flatnonzero(done).tolist():
             for name in metas:
                 try:
-                    values = np.asarray(group[name][k * rows:(k + 1) * rows])
+                    values = np.asarray(group[name][k * rows : (k + 1) * rows])
                 except Exception:
                     damaged[k] = f"{name} cannot be decoded"
                     break

@@ -115,7 +115,9 @@ def _add_simulate(sub) -> None:
     p.add_argument("--save-every", type=_save_every_option, metavar="N",
                    help="keep every Nth step's sample (and the last) in the output; overrides [simulation] save_every")  # fmt: skip
     p.add_argument("--no-plot", action="store_true", help="write the CSV only")
-    p.add_argument("--animate", action="store_true", help="also write DIR/trajectory.gif, the robot moving (with the CSV and plot: all or none)")
+    p.add_argument(
+        "--animate", action="store_true", help="also write DIR/trajectory.gif, the robot moving (with the CSV and plot: all or none)"
+    )
     _add_frame_options(p, " (with --animate)")
     p.add_argument("-q", "--quiet", action="store_true", help="print no summary")
     p.set_defaults(run=_run_simulate, parser=p)
@@ -151,7 +153,7 @@ def _api_message(exc: BaseException) -> str | None:
     first = [name.split()[0] if name else "" for name in names]
     if not all(name in _API_FIELDS for name in first):
         return None
-    fields = ", ".join(_API_FIELDS[f] + name[len(f):] for f, name in zip(first, names))
+    fields = ", ".join(_API_FIELDS[f] + name[len(f) :] for f, name in zip(first, names))
     return f"{fields}: {rest}"
 
 
@@ -403,7 +405,9 @@ def _run_simulate(args) -> int:
     scenario = _load(args)
     save_every, given = _save_every(args, scenario)
     if not args.animate and (args.fps is not None or args.speed is not None):
-        raise UsageError(f"{'--fps' if args.fps is not None else '--speed'}: only with --animate (wmrdyn animate writes an animation alone)")
+        raise UsageError(
+            f"{'--fps' if args.fps is not None else '--speed'}: only with --animate (wmrdyn animate writes an animation alone)"
+        )
     clock, frames = _frame_clock(args, scenario, Path("trajectory.gif"), "--animate") if args.animate else (None, 0)
     names = ["trajectory.csv"] + ([] if args.no_plot else ["trajectory.png"]) + (["trajectory.gif"] if args.animate else [])
     need = _check_csv_size(scenario, save_every, given) + (0 if args.no_plot else _PNG_BYTES) + frames * _GIF_FRAME_BYTES
@@ -749,7 +753,9 @@ def _add_identify(sub) -> None:
         "wheel radius and track of a differential drive.",
     )
     p.add_argument("log", type=Path, help="the log (CSV, or a ROS bag)")
-    p.add_argument("--plot", type=Path, metavar="FIT.png", help="write the fit (logged and fitted forces, residuals) to this PNG, PDF or SVG")
+    p.add_argument(
+        "--plot", type=Path, metavar="FIT.png", help="write the fit (logged and fitted forces, residuals) to this PNG, PDF or SVG"
+    )
     p.add_argument("--window", type=_positive_option, metavar="SECONDS",
                    help="the Savitzky-Golay window [s] (default 0.25 s, at least 2 polyorder + 1 samples)")  # fmt: skip
     p.add_argument("--polyorder", type=_polyorder_option, default=5, metavar="N", help="the Savitzky-Golay polynomial order (default 5)")
@@ -873,7 +879,9 @@ def _scenario_robot(path: Path):
             except ScenarioError as exc:
                 raise ScenarioError(f"{path}: {exc}") from None
             except np.linalg.LinAlgError:  # (a ValueError) D + H^T I_w H, numerically singular
-                raise ScenarioError(f"{path}: [robot]: the robot's inertia matrix cannot be inverted (singular to machine precision)") from None
+                raise ScenarioError(
+                    f"{path}: [robot]: the robot's inertia matrix cannot be inverted (singular to machine precision)"
+                ) from None
             except ValueError as exc:  # a model's own validation names its field
                 raise ScenarioError(f"{path}: [robot] {exc}") from None
     except ScenarioError as exc:
@@ -910,7 +918,7 @@ def _run_identify(args) -> int:
         for name, option in (("window", "--window"), ("mass", "--mass"), ("polyorder", "--polyorder"),
                              ("wheel_spin_inertia", "--wheel-spin-inertia")):  # fmt: skip
             if text.startswith(f"{name}: "):
-                text = f"{option} {text[len(name) + 2:]}"
+                text = f"{option} {text[len(name) + 2 :]}"
         if text.startswith("robot: "):
             text = f"{'--scenario ' + str(args.scenario) if args.scenario is not None else '--robot ' + str(args.robot)}: {text}"
         for api, option in (("give robot=", "give --scenario FILE.toml"), ("give mass=", "give --mass"),
@@ -952,7 +960,13 @@ def _add_replay(sub) -> None:
     )
     p.add_argument("log", type=Path, help="the log: a bag (.mcap, .db3, .bag, or a rosbag2 folder) or a CSV")
     p.add_argument("--out", type=Path, metavar="DIR", help="write replay.png (the overlay) and drift.csv (the table) into DIR")
-    p.add_argument("--horizons", type=_positive_option, nargs="+", metavar="SECONDS", help="the horizons [s] (default 1 5; the whole run is always added)")
+    p.add_argument(
+        "--horizons",
+        type=_positive_option,
+        nargs="+",
+        metavar="SECONDS",
+        help="the horizons [s] (default 1 5; the whole run is always added)",
+    )
     _add_log_options(p)
     p.set_defaults(run=_run_replay, parser=p)
 

@@ -285,17 +285,19 @@ class Log:
             values[name] = cols[0] if name == "yaw_rate" else np.stack(cols, axis=-1)
         wheel_names = None
         for name in _WHEELED:
-            found = sorted((int(k[len(name) + 1:]), k) for k in columns if re.fullmatch(rf"{name}_\d+", k))
+            found = sorted((int(k[len(name) + 1 :]), k) for k in columns if re.fullmatch(rf"{name}_\d+", k))
             if found:
                 if [j for j, _ in found] != list(range(len(found))):
-                    raise ValueError(f"{source}: columns {name}_0, {name}_1, ... expected in sequence, got {', '.join(k for _, k in found)}")
+                    raise ValueError(
+                        f"{source}: columns {name}_0, {name}_1, ... expected in sequence, got {', '.join(k for _, k in found)}"
+                    )
                 values[name] = np.stack([np.asarray(columns[k], dtype=float) for _, k in found], axis=-1)
                 continue
             # named by the wheels (a trajectory's CSV of a robot with names: wheel_torques_left, wheel_rates_front-left)
             named = [k for k in columns if re.fullmatch(rf"{name}_[A-Za-z][A-Za-z0-9_-]*", k)]
             if named:
                 values[name] = np.stack([np.asarray(columns[k], dtype=float) for k in named], axis=-1)
-                wheel_names = wheel_names or tuple(k[len(name) + 1:].replace("-", "_") for k in named)
+                wheel_names = wheel_names or tuple(k[len(name) + 1 :].replace("-", "_") for k in named)
         if wheel_names is not None and all(values[n].shape[-1] == len(wheel_names) for n in _WHEELED if n in values):
             values["wheel_names"] = wheel_names
         try:
@@ -332,7 +334,9 @@ class Log:
         except (ValueError, UnicodeDecodeError) as exc:
             raise ValueError(f"{path}: not a CSV table of numbers ({check._clip(str(exc))})") from None
         if table.shape[0] < 2 or table.shape[1] != len(header):
-            raise ValueError(f"{path}: expected a header and at least 2 rows of {len(header)} numbers, got {table.shape[0]} rows of {table.shape[1]}")
+            raise ValueError(
+                f"{path}: expected a header and at least 2 rows of {len(header)} numbers, got {table.shape[0]} rows of {table.shape[1]}"
+            )
         return cls.from_columns({name: table[:, j] for j, name in enumerate(header)}, str(path))
 
     @classmethod

@@ -100,7 +100,10 @@ class Replay:
 
     def summary(self) -> str:
         """A line on the run and the drift table."""
-        return f"replayed {self.source} ({self.t.size} samples over {self.t[-1] - self.t[0]:.6g} s) under the logged {self.inputs}:\n" + self.table()
+        return (
+            f"replayed {self.source} ({self.t.size} samples over {self.t[-1] - self.t[0]:.6g} s) under the logged {self.inputs}:\n"
+            + self.table()
+        )
 
     def to_csv(self, path) -> Path:
         """Write the drift table as CSV (header ``horizon,windows,position_rms,...``); returns the path.
@@ -168,9 +171,13 @@ def _inputs(log, robot):
             raise ValueError(f"{log.source}: voltages: the robot has DC motors, replayed under the logged voltages, which the log lacks")
         return "wheel_voltages", np.asarray(log.voltages)
     if command != "wheel_torques":
-        raise ValueError(f"robot: a robot is replayed under its logged tau, wheel torques or voltages; {type(robot).__name__} takes {command}")
+        raise ValueError(
+            f"robot: a robot is replayed under its logged tau, wheel torques or voltages; {type(robot).__name__} takes {command}"
+        )
     if log.wheel_torques is None:
-        raise ValueError(f"{log.source}: wheel_torques: the robot is replayed under the logged wheel torques (efforts), which the log lacks")
+        raise ValueError(
+            f"{log.source}: wheel_torques: the robot is replayed under the logged wheel torques (efforts), which the log lacks"
+        )
     return "wheel_torques", np.asarray(log.wheel_torques)
 
 
@@ -229,7 +236,7 @@ def replay(log, robot, *, horizons=DEFAULT_HORIZONS, method: str = "rk4", max_st
 
     def run(k0: int, k1: int):
         """Simulate samples k0..k1 from the logged state at k0: (pose, velocity), shape (k1 - k0 + 1, 3)."""
-        table = InputTable(t[k0:k1 + 1] - t[k0], values[k0:k1 + 1], name=name)
+        table = InputTable(t[k0 : k1 + 1] - t[k0], values[k0 : k1 + 1], name=name)
         traj = simulate(robot, duration=t[k1] - t[k0], dt=step / sub, save_every=sub, pose=pose[k0],
                         velocity=_admissible(robot, xi[k0]), method=method, backend=backend, progress=False, **{name: table})  # fmt: skip
         n = k1 - k0 + 1
@@ -247,9 +254,9 @@ def replay(log, robot, *, horizons=DEFAULT_HORIZONS, method: str = "rk4", max_st
             p, v = run(k0, k0 + n)
             if h is None:
                 whole = (p, v)
-            dp = p - pose[k0:k0 + n + 1]
+            dp = p - pose[k0 : k0 + n + 1]
             ends.append((math.hypot(dp[-1, 0], dp[-1, 1]), abs(float(_wrap(dp[-1, 2])))))
-            dv = v - xi[k0:k0 + n + 1]
+            dv = v - xi[k0 : k0 + n + 1]
             errs_v.append(np.hypot(dv[:, 0], dv[:, 1]))
             errs_r.append(dv[:, 2])
         e = np.asarray(ends)

@@ -208,10 +208,25 @@ class Scenario:
         ``save_every`` is among them only where the scenario sets it.
         """
         options = dict(
-            duration=self.duration, dt=self.dt, pose=self.pose, velocity=self.velocity, tau=self.tau,
-            method=self.method, rtol=self.rtol, atol=self.atol,
+            duration=self.duration,
+            dt=self.dt,
+            pose=self.pose,
+            velocity=self.velocity,
+            tau=self.tau,
+            method=self.method,
+            rtol=self.rtol,
+            atol=self.atol,
         )
-        for name in ("wheel_torques", "wheel_voltages", "duty", "steering", "steering_rates", "steering_commands", "coordinates", "save_every"):
+        for name in (
+            "wheel_torques",
+            "wheel_voltages",
+            "duty",
+            "steering",
+            "steering_rates",
+            "steering_commands",
+            "coordinates",
+            "save_every",
+        ):
             if getattr(self, name) is not None:
                 options[name] = getattr(self, name)
         if self.controller is not None:
@@ -335,7 +350,9 @@ def _matrix(table: str, key: str, value, width: int) -> np.ndarray:
 
 def _string(table: str, key: str, value, choices) -> str:
     if not isinstance(value, str) or value not in choices:
-        raise ScenarioError(f"{_where(table, key)}: expected one of {', '.join(map(repr, choices))}, got {short(value)}{did_you_mean(value, choices)}")
+        raise ScenarioError(
+            f"{_where(table, key)}: expected one of {', '.join(map(repr, choices))}, got {short(value)}{did_you_mean(value, choices)}"
+        )
     return value
 
 
@@ -414,7 +431,9 @@ def _wheel(index: int, entry):
     kind = _string(table, "kind", entry.get("kind"), tuple(_WHEEL_KEYS))
     required, optional = _WHEEL_KEYS[kind]
     _keys(table, entry, required | {"kind"}, optional)
-    args = {key: _number(table, key, entry[key]) for key in sorted(required | optional) if key in entry and key not in ("position", "driven")}
+    args = {
+        key: _number(table, key, entry[key]) for key in sorted(required | optional) if key in entry and key not in ("position", "driven")
+    }
     for key in _WHEEL_SIZES & set(args):
         if 0 < args[key] < SMALLEST:
             raise ScenarioError(f"[{table}] {key}: expected a number from {SMALLEST:g} to {LARGEST:g} (SI units), got {short(args[key])}")
@@ -473,13 +492,21 @@ def _preset(cls, geometry: tuple[str, ...], extra: tuple[set, Callable[[dict], d
 
     def parse(robot: dict, wheels: list | None = None, ground=None, chassis=None, actuators=None, servo=None):
         if wheels is not None:
-            raise ScenarioError(f"[[wheels]]: a wheel list goes with [robot] type = \"rigid-body\", not {short(robot['type'])}")
+            raise ScenarioError(f'[[wheels]]: a wheel list goes with [robot] type = "rigid-body", not {short(robot["type"])}')
         _keys("robot", robot, _CHASSIS | {"type", "wheel_radius"} | set(geometry), _WHEEL_PARAMETERS | {"cg_height", "gravity"} | keys)
         sizes = [_number("robot", key, robot[key], size=True) for key in ("wheel_radius",) + geometry]
         options = {key: _number("robot", key, robot[key]) for key in sorted(_WHEEL_PARAMETERS) if key in robot}
         if servo is not None:  # (only a preset with steering takes one)
             options["servo"] = servo
-        return cls(_chassis(robot) if chassis is None else chassis, *sizes, **options, **read(robot), ground=ground, actuators=actuators, **_support(robot))
+        return cls(
+            _chassis(robot) if chassis is None else chassis,
+            *sizes,
+            **options,
+            **read(robot),
+            ground=ground,
+            actuators=actuators,
+            **_support(robot),
+        )
 
     parse.__doc__ = f"[robot] type = {cls.__name__}: chassis, wheel_radius, {', '.join(geometry)}."
     return parse
@@ -546,7 +573,9 @@ def _urdf_robot(robot: dict, wheels: list | None, ground, chassis=None, actuator
     joint name, ``[robot.wheels.JOINT]`` tables of the keys of :data:`wmrdyn.io.urdf_robot.WHEEL_OVERRIDES`."""
     _keys("robot", robot, {"urdf"}, {"base_link", "wheels", "cg_height", "gravity", "coupled"})
     if wheels is not None:
-        raise ScenarioError("[[wheels]]: a wheel list does not go with [robot] urdf; change a wheel by its joint name, [robot.wheels.JOINT]")
+        raise ScenarioError(
+            "[[wheels]]: a wheel list does not go with [robot] urdf; change a wheel by its joint name, [robot.wheels.JOINT]"
+        )
     source = robot["urdf"]
     if not isinstance(source, str) or not source.strip():
         raise ScenarioError(f"[robot] urdf: expected the path of a URDF or xacro file, got {short(source)}")
@@ -598,7 +627,9 @@ def _robot(data: dict, chassis=None):
     robot = _table(data, "robot")
     actuators, servo = _actuators(data), _servo(data)
     if servo is not None and ("urdf" in robot or robot.get("type", "rigid-body") not in ("car-like", "rigid-body")):
-        raise ScenarioError("[actuators.servo]: a steering servo needs a robot with steering ([robot] type = \"car-like\", or steerable [[wheels]])")
+        raise ScenarioError(
+            '[actuators.servo]: a steering servo needs a robot with steering ([robot] type = "car-like", or steerable [[wheels]])'
+        )
     if servo is not None and "urdf" not in robot and robot.get("type", "rigid-body") == "rigid-body" and data.get("wheels") is None:
         raise ScenarioError("[actuators.servo]: a steering servo turns steerable wheels ([[wheels]] under a rigid body)")
     if "urdf" in robot:
@@ -613,10 +644,12 @@ def _robot(data: dict, chassis=None):
     if actuators is not None and kind == "rigid-body" and wheels is None:
         raise ScenarioError("[actuators]: motors drive wheels (a preset [robot] type, or [[wheels]] under a rigid body)")
     try:
-        return ROBOT_TYPES[kind](robot, wheels, ground, chassis=chassis, actuators=actuators, **({"servo": servo} if servo is not None else {}))
+        return ROBOT_TYPES[kind](
+            robot, wheels, ground, chassis=chassis, actuators=actuators, **({"servo": servo} if servo is not None else {})
+        )
     except ScenarioError as exc:
         if servo is not None and str(exc).startswith("[[wheels]] servo: "):
-            raise ScenarioError(f"[actuators.servo] {str(exc)[len('[[wheels]] servo: '):]}") from None
+            raise ScenarioError(f"[actuators.servo] {str(exc)[len('[[wheels]] servo: ') :]}") from None
         raise
     except NotImplementedError as exc:
         raise ScenarioError(f"[actuators] {exc}") from None
@@ -667,7 +700,9 @@ def _servo(data: dict):
     if table is None:
         return None
     if not isinstance(table, dict):
-        raise ScenarioError(f"[actuators] servo: expected a table [actuators.servo] of time_constant, rate_limit, angle_limit, got {short(table)}")
+        raise ScenarioError(
+            f"[actuators] servo: expected a table [actuators.servo] of time_constant, rate_limit, angle_limit, got {short(table)}"
+        )
     _keys("actuators.servo", table, {"time_constant"}, {"rate_limit", "angle_limit"})
     args = {key: _number("actuators.servo", key, value, size=True) for key, value in table.items()}
     try:
@@ -719,7 +754,10 @@ def _input(data: dict, robot) -> dict:
                        else "it has no [actuators] motors, its input is wheel_torques")  # fmt: skip
                 raise ScenarioError(f"[input] {key}: this robot does not take {key}: {why}")
     command = command or "wheel_torques"
-    for key, what in (("wheel_torques", "a robot on wheels (a preset type, or [[wheels]] under a rigid body)"), ("steering_rates", "a robot with steerable wheels")):
+    for key, what in (
+        ("wheel_torques", "a robot on wheels (a preset type, or [[wheels]] under a rigid body)"),
+        ("steering_rates", "a robot with steerable wheels"),
+    ):
         if key in table and key not in sizes:
             raise ScenarioError(f"[input] {key}: only {what} takes {key}; this [robot] type = {short(_robot_type(data))} has none")
     _keys("input", table, set(), set(sizes) | {"times"})
@@ -817,7 +855,9 @@ def _controller(data: dict):
     elif constant:
         args["reference"] = tuple(_numbers("controller", "velocity", table.get("velocity", [0.0, 0.0, 0.0]), 3))
     else:
-        raise ScenarioError(f"[controller.reference]: missing table (a {kind} controller follows a path: type = {', '.join(map(repr, _REFERENCE_KEYS))})")
+        raise ScenarioError(
+            f"[controller.reference]: missing table (a {kind} controller follows a path: type = {', '.join(map(repr, _REFERENCE_KEYS))})"
+        )
     if "feedforward" in table:
         if not isinstance(table["feedforward"], bool):
             raise ScenarioError(f"[controller] feedforward: expected true or false, got {short(table['feedforward'])}")
@@ -831,6 +871,7 @@ def _controller(data: dict):
 
 
 # -- checks of the whole: admissible initial velocity, support polygon --------------------------------
+
 
 def _vector(values) -> str:
     return short([float(f"{v:.6g}") + 0.0 for v in np.asarray(values, dtype=float).ravel()])
@@ -925,7 +966,9 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     initial = _table(data, "initial", required=False)
     n_steer = dict(describe(robot).initial).get("steering", 0)  # the steering states the robot takes
     if "steering" in initial and not n_steer:
-        raise ScenarioError(f"[initial] steering: only a robot with steerable wheels takes a steering state; this [robot] type = {short(_robot_type(data))} has none")
+        raise ScenarioError(
+            f"[initial] steering: only a robot with steerable wheels takes a steering state; this [robot] type = {short(_robot_type(data))} has none"
+        )
     _keys("initial", initial, set(), {"pose", "velocity"} | ({"steering"} if n_steer else set()))
     pose = _numbers("initial", "pose", initial.get("pose", [0.0, 0.0, 0.0]), 3)
     velocity = _numbers("initial", "velocity", initial.get("velocity", [0.0, 0.0, 0.0]), 3)
@@ -946,7 +989,9 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
     method = _string("simulation", "method", sim.get("method", "auto"), ("auto", *INTEGRATORS))
     tol = {k: _number("simulation", k, sim[k], positive=True) for k in ("rtol", "atol") if k in sim}
     if tol and method not in ("rk45", "radau"):
-        raise ScenarioError(f"[simulation] {next(iter(tol))}: only method = \"rk45\" or \"radau\" takes tolerances, got method = {short(method)}")
+        raise ScenarioError(
+            f'[simulation] {next(iter(tol))}: only method = "rk45" or "radau" takes tolerances, got method = {short(method)}'
+        )
     save_every = _integer("simulation", "save_every", sim["save_every"], minimum=1) if "save_every" in sim else None
     coordinates = None
     if "coordinates" in sim:
@@ -954,18 +999,40 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
 
         coordinates = _string("simulation", "coordinates", sim["coordinates"], tuple(COORDINATES))
         if describe(robot).chassis is not robot:  # a model that is its own chassis: a rigid body
-            raise ScenarioError("[simulation] coordinates: only a rigid-body robot takes coordinates (a wheeled robot integrates eta and xi)")
+            raise ScenarioError(
+                "[simulation] coordinates: only a rigid-body robot takes coordinates (a wheeled robot integrates eta and xi)"
+            )
     signals = _input(data, robot)
-    inputs = tuple(key for key in ("tau", "wheel_torques", "wheel_voltages", "duty", "steering_rates", "steering_commands") if key in _table(data, "input", required=False))
+    inputs = tuple(
+        key
+        for key in ("tau", "wheel_torques", "wheel_voltages", "duty", "steering_rates", "steering_commands")
+        if key in _table(data, "input", required=False)
+    )
     controller = _controller(data) if "controller" in data else None
     if controller is not None and controller.input_name in inputs:
         raise ScenarioError(f"[input] {controller.input_name}: the [controller] computes {controller.input_name}; remove one of the two")
     return Scenario(
-        robot=robot, pose=pose, velocity=velocity, tau=signals["tau"], duration=duration, dt=dt,
-        method=method, rtol=tol.get("rtol"), atol=tol.get("atol"), source=source,
-        wheel_torques=signals.get("wheel_torques"), wheel_voltages=signals.get("wheel_voltages"), duty=signals.get("duty"), steering=steering, steering_rates=signals.get("steering_rates"),
+        robot=robot,
+        pose=pose,
+        velocity=velocity,
+        tau=signals["tau"],
+        duration=duration,
+        dt=dt,
+        method=method,
+        rtol=tol.get("rtol"),
+        atol=tol.get("atol"),
+        source=source,
+        wheel_torques=signals.get("wheel_torques"),
+        wheel_voltages=signals.get("wheel_voltages"),
+        duty=signals.get("duty"),
+        steering=steering,
+        steering_rates=signals.get("steering_rates"),
         steering_commands=signals.get("steering_commands"),
-        coordinates=coordinates, save_every=save_every, inputs=inputs, warnings=tuple(_tipping(robot)), controller=controller,
+        coordinates=coordinates,
+        save_every=save_every,
+        inputs=inputs,
+        warnings=tuple(_tipping(robot)),
+        controller=controller,
     )
 
 
@@ -984,7 +1051,9 @@ def _check_file(path: Path, info: os.stat_result) -> None:
     if not stat.S_ISREG(info.st_mode):
         raise ScenarioError(f"{path}: not a scenario file: expected a regular file, got {_kind_of(info.st_mode)}")
     if info.st_size > MAX_SCENARIO_BYTES:
-        raise ScenarioError(f"{path}: too large for a scenario file ({info.st_size / 2**20:.1f} MiB; at most {MAX_SCENARIO_BYTES // 2**20} MiB)")
+        raise ScenarioError(
+            f"{path}: too large for a scenario file ({info.st_size / 2**20:.1f} MiB; at most {MAX_SCENARIO_BYTES // 2**20} MiB)"
+        )
 
 
 def read_scenario_text(path) -> str:

@@ -150,7 +150,7 @@ def resolve(source, folder=None) -> Path:
     """
     text = os.fspath(source)
     if text.startswith(PACKAGE_PREFIX):
-        return Path(str(resources.files("wmrdyn").joinpath(text[len(PACKAGE_PREFIX):])))
+        return Path(str(resources.files("wmrdyn").joinpath(text[len(PACKAGE_PREFIX) :])))
     if text.startswith("package://"):
         raise ValueError(f"source: only package://wmrdyn/... is resolved without ROS, got {text!r}; give the file's path")
     path = Path(text).expanduser()
@@ -192,8 +192,11 @@ def read_urdf(source) -> Description:
     quiet.setLevel(logging.CRITICAL + 1)  # its warnings would be lines of their own; what matters is reported
     try:
         urdf = yourdfpy.URDF.load(
-            io.BytesIO(data), build_scene_graph=False, build_collision_scene_graph=False,
-            load_meshes=False, load_collision_meshes=False,
+            io.BytesIO(data),
+            build_scene_graph=False,
+            build_collision_scene_graph=False,
+            load_meshes=False,
+            load_collision_meshes=False,
         )
     except Exception as exc:  # yourdfpy's own (a missing attribute, a number that is none)
         raise ValueError(f"{where}: not a readable URDF ({_reason(exc)})") from None
@@ -209,7 +212,9 @@ def read_urdf(source) -> Description:
     children = {j.child for j in joints}
     roots = [name for name in links if name not in children]
     if len(roots) != 1:
-        raise ValueError(f"{where}: expected one root link (a link that is no joint's child), got {len(roots)}: {', '.join(roots) or 'none'}")
+        raise ValueError(
+            f"{where}: expected one root link (a link that is no joint's child), got {len(roots)}: {', '.join(roots) or 'none'}"
+        )
     return Description(name=str(robot.name), links=links, joints=joints, root=roots[0], source=where)
 
 
@@ -279,6 +284,10 @@ def _joint(joint, where: str) -> Joint:
     if joint.type not in ("fixed", "floating", "planar") and not (np.isfinite(norm) and norm > 0):
         raise ValueError(f"{where}: joint {joint.name!r}: axis must be a nonzero vector, got {axis.tolist()}")
     return Joint(
-        name=joint.name, type=joint.type, parent=joint.parent, child=joint.child, origin=_matrix(joint.origin),
+        name=joint.name,
+        type=joint.type,
+        parent=joint.parent,
+        child=joint.child,
+        origin=_matrix(joint.origin),
         axis=axis / norm if norm > 0 else axis,
     )

@@ -163,7 +163,9 @@ class UrdfRobot(WheeledRobot):
         if self.supports:
             lines.append("supports (frictionless: they carry load and no constraint; their mass is in the chassis):")
             for s in self.supports:
-                lines.append(f"  {s.name}: sphere of radius {s.radius:.6g} m at ({s.position[0]:.6g}, {s.position[1]:.6g}) m in B, mass {s.mass:.6g} kg")
+                lines.append(
+                    f"  {s.name}: sphere of radius {s.radius:.6g} m at ({s.position[0]:.6g}, {s.position[1]:.6g}) m in B, mass {s.mass:.6g} kg"
+                )
         else:
             lines.append("supports: none")
         if self.ignored:
@@ -263,9 +265,7 @@ def build_robot(description: Description, *, base_link=None, wheels=None, ground
     used = {w.joint for w in found} | {w.pivot for w in found if w.pivot}
     for name, value in overrides.items():
         if value is not None and name not in used:
-            raise ValueError(
-                f"wheels: joint {name!r} is not a wheel of {d.source} (its wheel joints: {', '.join(sorted(used)) or 'none'})"
-            )
+            raise ValueError(f"wheels: joint {name!r} is not a wheel of {d.source} (its wheel joints: {', '.join(sorted(used)) or 'none'})")
 
     # the wheels: kinds and fields after the overrides; castors and supports put their mass in the chassis
     final, joints, supports = [], [], []
@@ -301,7 +301,9 @@ def build_robot(description: Description, *, base_link=None, wheels=None, ground
         joints.append(label)
     supports += _fixed_supports(tree, found)
     if not final:
-        raise ValueError(f"{d.source}: no wheels found (a wheel is a continuous or revolute joint with a horizontal axis in the frame of {base!r})")
+        raise ValueError(
+            f"{d.source}: no wheels found (a wheel is a continuous or revolute joint with a horizontal axis in the frame of {base!r})"
+        )
     if ground is not None:  # on a tyre law a support carries its share of the weight: a massless castor, a
         for s in supports:  # frictionless support at its pivot there (its mass stays in the chassis)
             size = max(s.radius, 1e-3)
@@ -522,7 +524,9 @@ def _spec(label: str, w: _Found, value) -> dict:
         raise ValueError(f"wheels[{label!r}] kind: expected one of {', '.join(WHEEL_OVERRIDES)}, got {kind!r}")
     for key in value:
         if key != "kind" and key not in WHEEL_OVERRIDES[kind]:
-            raise ValueError(f"wheels[{label!r}]: unknown key {key!r} for a {kind} wheel (expected: {', '.join(WHEEL_OVERRIDES[kind]) or 'none'})")
+            raise ValueError(
+                f"wheels[{label!r}]: unknown key {key!r} for a {kind} wheel (expected: {', '.join(WHEEL_OVERRIDES[kind]) or 'none'})"
+            )
     if kind == "castor" and w.kind != "castor" and "offset" not in value:
         raise ValueError(f"wheels[{label!r}] offset: a castor needs its offset [m]; the file's wheel is on no pivot")
     if kind == "swedish" and "roller_angle" not in value:

@@ -81,10 +81,7 @@ class RigidBody:
         try:
             np.broadcast_shapes(m.shape, I.shape, P.shape[:-1])
         except ValueError:
-            raise ValueError(
-                f"mass, inertia, centroid: batch shapes {m.shape}, {I.shape} and {P.shape[:-1]} "
-                "do not broadcast"
-            ) from None
+            raise ValueError(f"mass, inertia, centroid: batch shapes {m.shape}, {I.shape} and {P.shape[:-1]} do not broadcast") from None
         object.__setattr__(self, "mass", check.frozen(m))
         object.__setattr__(self, "inertia", check.frozen(I))
         object.__setattr__(self, "centroid", check.frozen(P))
@@ -147,7 +144,9 @@ class RigidBody:
         from ..engine.protocol import Footprint
 
         if self.batch_shape != ():
-            raise ValueError(f"footprint: expected one body, got a batch of shape {self.batch_shape}; draw each robot with a body of its own")
+            raise ValueError(
+                f"footprint: expected one body, got a batch of shape {self.batch_shape}; draw each robot with a body of its own"
+            )
         a = float(np.sqrt(6.0 * self.inertia / self.mass))
         c = np.array(self.centroid, dtype=float)
         square = c + 0.5 * a * np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
@@ -274,9 +273,7 @@ class RigidBody:
     def _D_times(self, a: np.ndarray) -> np.ndarray:
         m, xb, yb = self.mass, self.x_bc, self.y_bc
         a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2]
-        return _stack3(
-            m * (a1 - yb * a3), m * (a2 + xb * a3), m * (xb * a2 - yb * a1) + self.inertia_about_body * a3
-        )
+        return _stack3(m * (a1 - yb * a3), m * (a2 + xb * a3), m * (xb * a2 - yb * a1) + self.inertia_about_body * a3)
 
     @check.finite_result("xi", "xi_dot")
     def centroid_acceleration_terms(self, xi, xi_dot) -> CentroidAcceleration:

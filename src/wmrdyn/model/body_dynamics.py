@@ -139,7 +139,9 @@ def rigid_body_dynamics(body, coordinates=None, *, batch=True, **options) -> Dyn
         raise ValueError(f"coordinates: expected one of {sorted(COORDINATES)}, got {check._show(coordinates)}")
     if len(body.batch_shape) > 1:
         raise ValueError(f"model: expected parameters of shape () or (N,), got batch shape {body.batch_shape}")
-    m, I, xb, yb = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float)) for a in (body.mass, body.inertia, body.x_bc, body.y_bc)))
+    m, I, xb, yb = np.broadcast_arrays(
+        *(np.atleast_1d(np.asarray(a, dtype=float)) for a in (body.mass, body.inertia, body.x_bc, body.y_bc))
+    )
     with np.errstate(all="ignore"):  # a body too light for 1/m to be finite diverges, and is reported so
         params = np.stack([m, 1.0 / m, 1.0 / I, xb, yb, I], axis=-1)
     centroidal = coordinates == "centroidal"

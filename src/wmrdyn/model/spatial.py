@@ -53,9 +53,7 @@ def _centroidal_tensor(value) -> np.ndarray:
         np.linalg.cholesky(I)
     except np.linalg.LinAlgError:
         low = np.min(np.linalg.eigvalsh(I))
-        raise ValueError(
-            f"inertia: expected a positive definite tensor, got one with eigenvalue {low!r}: {check._show(I)}"
-        ) from None
+        raise ValueError(f"inertia: expected a positive definite tensor, got one with eigenvalue {low!r}: {check._show(I)}") from None
     return I
 
 
@@ -91,8 +89,7 @@ class SpatialRigidBody:
             np.broadcast_shapes(m.shape, I.shape[:-2], P.shape[:-1])
         except ValueError:
             raise ValueError(
-                f"mass, inertia, centroid: batch shapes {m.shape}, {I.shape[:-2]} and {P.shape[:-1]} "
-                "do not broadcast"
+                f"mass, inertia, centroid: batch shapes {m.shape}, {I.shape[:-2]} and {P.shape[:-1]} do not broadcast"
             ) from None
         object.__setattr__(self, "mass", check.frozen(m))
         object.__setattr__(self, "inertia", check.frozen(I))
@@ -102,10 +99,7 @@ class SpatialRigidBody:
 
     def __repr__(self) -> str:
         if self.batch_shape == ():
-            return (
-                f"SpatialRigidBody(mass={self.mass.item()!r}, inertia={self.inertia.tolist()}, "
-                f"centroid={tuple(self.centroid.tolist())})"
-            )
+            return f"SpatialRigidBody(mass={self.mass.item()!r}, inertia={self.inertia.tolist()}, centroid={tuple(self.centroid.tolist())})"
         return f"SpatialRigidBody(batch_shape={self.batch_shape})"
 
     # -- parameters ----------------------------------------------------------------------------------

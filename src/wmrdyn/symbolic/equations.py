@@ -235,9 +235,7 @@ class EquationsOfMotion:
 
     def _check_same_variables(self, other):
         if self.velocity != other.velocity or self.acceleration != other.acceleration:
-            raise ValueError(
-                f"other: expected equations in {self.velocity}, got equations in {other.velocity}"
-            )
+            raise ValueError(f"other: expected equations in {self.velocity}, got equations in {other.velocity}")
 
     def subs(self, values: dict) -> EquationsOfMotion:
         """The equations with parameters replaced, e.g. ``{x_bc: 0, y_bc: 0}`` (steps substituted too).
@@ -290,9 +288,13 @@ class EquationsOfMotion:
         extra = (D.free_symbols | n.free_symbols) - set(planar.parameters) - set(planar.velocity)
         if extra:
             raise ValueError(f"planar restriction still depends on {sorted(map(str, extra))}")
-        restriction = Step("planar restriction", "(w, p, q)", sp.ImmutableMatrix([0, 0, 0]), r"(w, p, q)",
-                           "rows and columns (u, v, r) of the 6-DOF equations; z_bc, I_cx, I_cy, I_cxy, "
-                           "I_cxz, I_cyz drop out")
+        restriction = Step(
+            "planar restriction",
+            "(w, p, q)",
+            sp.ImmutableMatrix([0, 0, 0]),
+            r"(w, p, q)",
+            "rows and columns (u, v, r) of the 6-DOF equations; z_bc, I_cx, I_cy, I_cxy, I_cxz, I_cyz drop out",
+        )
         return EquationsOfMotion(D, n, planar, self.method, False, (*self.steps, restriction), self.seconds)
 
     # -- renderings -----------------------------------------------------------------------------------

@@ -88,14 +88,18 @@ def _planar() -> EquationsOfMotion:
 
     # T = 1/2 m |P_C_dot|^2 + 1/2 I_cz psi_dot^2: no potential energy in the plane.
     T = sp.expand((m * (P_C_dot.T * P_C_dot)[0, 0] + I_cz * psi.diff(t) ** 2) / 2)
-    steps.append(Step("kinetic energy", "T", alg.trig_reduce(freeze(T), angles), "T",
-                      "1/2 m |P_C_dot|^2 + 1/2 I_cz psi_dot^2"))
+    steps.append(Step("kinetic energy", "T", alg.trig_reduce(freeze(T), angles), "T", "1/2 m |P_C_dot|^2 + 1/2 I_cz psi_dot^2"))
 
     lagrange = sp.Matrix([sp.diff(T.diff(qd), t) - T.diff(qi) for qi, qd in zip(q, q_dot)])
-    steps.append(Step("Lagrange's equations", "d/dt(dT/dq_dot) - dT/dq",
-                      freeze(lagrange).applyfunc(lambda e: alg.trig_reduce(e, angles)),
-                      r"\frac{d}{dt}\frac{\partial T}{\partial \dot{q}} - \frac{\partial T}{\partial q}",
-                      "= Q, q = eta = (x, y, psi)"))
+    steps.append(
+        Step(
+            "Lagrange's equations",
+            "d/dt(dT/dq_dot) - dT/dq",
+            freeze(lagrange).applyfunc(lambda e: alg.trig_reduce(e, angles)),
+            r"\frac{d}{dt}\frac{\partial T}{\partial \dot{q}} - \frac{\partial T}{\partial q}",
+            "= Q, q = eta = (x, y, psi)",
+        )
+    )
     J = alg.rotation_z(psi)
     steps.append(Step("generalized forces", "Q", freeze(J * tau), "Q", "Q = J(psi) tau (virtual power xi^T tau)"))
 
@@ -104,8 +108,7 @@ def _planar() -> EquationsOfMotion:
     q_dot_body = J * xi
     q_ddot_body = q_dot_body.diff(t).subs(psi.diff(t), r)
     to_body = {**dict(zip(q.diff(t, 2), q_ddot_body)), **dict(zip(q_dot, q_dot_body))}
-    steps.append(Step("body velocities", "q_ddot", freeze(q_ddot_body), r"\ddot{q}",
-                      "q_dot = J xi, q_ddot = J xi_dot + J_dot xi"))
+    steps.append(Step("body velocities", "q_ddot", freeze(q_ddot_body), r"\ddot{q}", "q_dot = J xi, q_ddot = J xi_dot + J_dot xi"))
     lhs = freeze((J.T * lagrange.xreplace(to_body))).applyfunc(lambda e: alg.trig_reduce(e, angles))
     _check("independence of the heading", not any(e.has(sym.pose[2]) for e in lhs), lhs)
     steps.append(Step("equations of motion", "tau", lhs, r"\tau", "J^T (Lagrange's equations) = J^T J tau"))
@@ -136,10 +139,10 @@ def _spatial() -> EquationsOfMotion:
     R = alg.rotation_zyx(phi, theta, psi)
     W = sp.diag(R.T, alg.euler_rates_to_body(phi, theta))
     W_inv = sp.diag(R, alg.body_to_euler_rates(phi, theta))
-    _check("W^-1 W = 1", alg.is_zero_matrix((W_inv * W).applyfunc(lambda e: alg.trig_reduce(e, angles)) - sp.eye(6)),
-           W_inv * W)
-    steps.append(Step("inertial coordinates", "nu", W * q_dot, r"\nu",
-                      "nu = W(q) q_dot, W = blockdiag(R^T, T^-1), q = (x, y, z, phi, theta, psi)"))
+    _check("W^-1 W = 1", alg.is_zero_matrix((W_inv * W).applyfunc(lambda e: alg.trig_reduce(e, angles)) - sp.eye(6)), W_inv * W)
+    steps.append(
+        Step("inertial coordinates", "nu", W * q_dot, r"\nu", "nu = W(q) q_dot, W = blockdiag(R^T, T^-1), q = (x, y, z, phi, theta, psi)")
+    )
     tau = sp.Matrix(sym.force)
     steps.append(Step("generalized forces", "Q", W.T * tau, "Q", "Q = W^T tau (virtual power nu^T tau)"))
 
@@ -148,22 +151,34 @@ def _spatial() -> EquationsOfMotion:
     #   W^T tau = d/dt(W^T pi) - (d(W q_dot)/dq)^T pi
     #   tau = pi_dot + K pi,  K = W^-T (W_dot^T - (d(W q_dot)/dq)^T)  at q_dot = W^-1 nu
     pi = sp.Matrix([T_B.diff(s) for s in sym.velocity])
-    steps.append(Step("body momenta", "dT/dnu", pi, r"\frac{\partial T}{\partial \nu}",
-                      "linear momentum and angular momentum about B, in B axes"))
-    steps.append(Step("Lagrange's equations", "d/dt(dT/dq_dot) - dT/dq",
-                      sp.MatrixSymbol("W^T", 6, 6) * sp.MatrixSymbol("pi_dot", 6, 1)
-                      + (sp.MatrixSymbol("W_dot^T", 6, 6) - sp.MatrixSymbol("(d(W q_dot)/dq)^T", 6, 6))
-                      * sp.MatrixSymbol("pi", 6, 1),
-                      r"\frac{d}{dt}\frac{\partial T}{\partial \dot{q}} - \frac{\partial T}{\partial q}",
-                      "= Q, with dT/dq_dot = W^T pi and dT/dq = (d(W q_dot)/dq)^T pi",
-                      r"W^T \dot{\pi} + \left(\dot{W}^T - \left(\frac{\partial (W \dot{q})}{\partial q}\right)^T\right)"
-                      r" \pi"))
+    steps.append(
+        Step("body momenta", "dT/dnu", pi, r"\frac{\partial T}{\partial \nu}", "linear momentum and angular momentum about B, in B axes")
+    )
+    steps.append(
+        Step(
+            "Lagrange's equations",
+            "d/dt(dT/dq_dot) - dT/dq",
+            sp.MatrixSymbol("W^T", 6, 6) * sp.MatrixSymbol("pi_dot", 6, 1)
+            + (sp.MatrixSymbol("W_dot^T", 6, 6) - sp.MatrixSymbol("(d(W q_dot)/dq)^T", 6, 6)) * sp.MatrixSymbol("pi", 6, 1),
+            r"\frac{d}{dt}\frac{\partial T}{\partial \dot{q}} - \frac{\partial T}{\partial q}",
+            "= Q, with dT/dq_dot = W^T pi and dT/dq = (d(W q_dot)/dq)^T pi",
+            r"W^T \dot{\pi} + \left(\dot{W}^T - \left(\frac{\partial (W \dot{q})}{\partial q}\right)^T\right)"
+            r" \pi",
+        )
+    )
     W_dot = sum((W.diff(qk) * qdk for qk, qdk in zip(q, q_dot)), sp.zeros(6, 6))
     K = W_inv.T * (W_dot.T - (W * q_dot).jacobian(q).T)
     K = K.xreplace(dict(zip(q_dot, W_inv * nu))).applyfunc(lambda e: alg.trig_reduce(e, angles))
     _check("independence of the pose", not K.has(*sym.pose), K)
-    steps.append(Step("Lagrange's equations in body velocities", "K(nu)", K, "K(\\nu)",
-                      "W^-T (W_dot^T - (d(W q_dot)/dq)^T): Kirchhoff's [[S(omega), 0], [S(v), S(omega)]]"))
+    steps.append(
+        Step(
+            "Lagrange's equations in body velocities",
+            "K(nu)",
+            K,
+            "K(\\nu)",
+            "W^-T (W_dot^T - (d(W q_dot)/dq)^T): Kirchhoff's [[S(omega), 0], [S(v), S(omega)]]",
+        )
+    )
 
     fn = alg.time_functions(sym.velocity)
     pi_dot = alg.freeze_time(pi.xreplace(fn).diff(t), fn, dict(zip(sym.velocity, sym.acceleration)))

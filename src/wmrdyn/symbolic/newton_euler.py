@@ -68,8 +68,7 @@ _SPLIT_LHS = {
 
 def _split_steps(split, freeze):
     return [
-        Step(f"{name} acceleration", _SPLIT_LHS[name][0], freeze(term), _SPLIT_LHS[name][1],
-             "part of a_C (lecture eq. 4-6)")
+        Step(f"{name} acceleration", _SPLIT_LHS[name][0], freeze(term), _SPLIT_LHS[name][1], "part of a_C (lecture eq. 4-6)")
         for name, term in split.items()
     ]
 
@@ -118,9 +117,7 @@ def _planar() -> EquationsOfMotion:
     steps.append(Step("rotation rate", "R_dot", freeze(alg.skew(omega_I) * R), r"\dot{R}", "R_dot = S(omega) R"))
 
     P_C_dot = P_C.diff(t)
-    steps.append(
-        Step("velocity of C", "P_C_dot", freeze(P_C_dot), r"{}^{I}\dot{P}_C", "P_B_dot + R_dot P, P_dot = 0 (eq. 2)")
-    )
+    steps.append(Step("velocity of C", "P_C_dot", freeze(P_C_dot), r"{}^{I}\dot{P}_C", "P_B_dot + R_dot P, P_dot = 0 (eq. 2)"))
 
     # eta_dot = J(psi) xi: the body velocities enter.
     J = R  # planar: J(psi) is R(psi) with the heading row
@@ -130,15 +127,11 @@ def _planar() -> EquationsOfMotion:
 
     P_C_dot = P_C_dot.subs(kinematics)
     v_C = to_body(R.T * P_C_dot)
-    steps.append(
-        Step("velocity of C in B", "v_C", v_C, r"{}^{B}v_C", "R^T P_C_dot = v_B + omega_B x P (lecture eq. 3)")
-    )
+    steps.append(Step("velocity of C in B", "v_C", v_C, r"{}^{B}v_C", "R^T P_C_dot = v_B + omega_B x P (lecture eq. 3)"))
 
     P_C_ddot = P_C_dot.diff(t).subs(kinematics)
     a_C = to_body(R.T * P_C_ddot)
-    steps.append(
-        Step("acceleration of C in B", "a_C", a_C, r"{}^{B}a_C", "R^T P_C_ddot (lecture eq. 5)")
-    )
+    steps.append(Step("acceleration of C in B", "a_C", a_C, r"{}^{B}a_C", "R^T P_C_ddot (lecture eq. 5)"))
 
     omega_B, v_B = sp.Matrix([0, 0, r]), sp.Matrix([u, v, 0])
     split = _acceleration_split(v_B.diff(t), omega_B.diff(t), omega_B, v_B, P)
@@ -180,17 +173,31 @@ def _spatial() -> EquationsOfMotion:
     S_omega, v_Bm = sp.MatrixSymbol("S(omega_B)", 3, 3), sp.MatrixSymbol("v_B", 3, 1)
     steps = [
         Step("position of C", "P_C", P_Bm + Rm * Pm, r"{}^{I}P_C", "P fixed in B; R rotates B into I"),
-        Step("rotation rate", "R_dot", Rm * S_omega, r"\dot{R}",
-             "R_dot = R S(omega_B) = S(omega_I) R, omega_B in B axes", r"R\, S(\omega_B)"),
-        Step("velocity of C", "P_C_dot", Rm * (v_Bm + S_omega * Pm), r"{}^{I}\dot{P}_C",
-             "P_B_dot = R v_B, R_dot P = R (omega_B x P) (lecture eq. 3)", r"R\,(v_B + \omega_B \times P)"),
+        Step(
+            "rotation rate", "R_dot", Rm * S_omega, r"\dot{R}", "R_dot = R S(omega_B) = S(omega_I) R, omega_B in B axes", r"R\, S(\omega_B)"
+        ),
+        Step(
+            "velocity of C",
+            "P_C_dot",
+            Rm * (v_Bm + S_omega * Pm),
+            r"{}^{I}\dot{P}_C",
+            "P_B_dot = R v_B, R_dot P = R (omega_B x P) (lecture eq. 3)",
+            r"R\,(v_B + \omega_B \times P)",
+        ),
     ]
     v_C = v_B + alg.cross(omega_B, P)
     steps.append(Step("velocity of C in B", "v_C", freeze(v_C), r"{}^{B}v_C", "v_B + omega_B x P"))
 
     a_C = body_rate(v_C)
-    steps.append(Step("acceleration of C in B", "a_C", freeze(a_C).applyfunc(sp.expand), r"{}^{B}a_C",
-                      "R^T P_C_ddot = d/dt v_C + omega_B x v_C (lecture eq. 4-5)"))
+    steps.append(
+        Step(
+            "acceleration of C in B",
+            "a_C",
+            freeze(a_C).applyfunc(sp.expand),
+            r"{}^{B}a_C",
+            "R^T P_C_ddot = d/dt v_C + omega_B x v_C (lecture eq. 4-5)",
+        )
+    )
     split = _acceleration_split(v_B.diff(t), omega_B.diff(t), omega_B, v_B, P)
     _check_zero("a_C = slip + tangential + Coriolis + centripetal", a_C - sum(split.values(), sp.zeros(3, 1)))
     steps += _split_steps(split, freeze)
@@ -203,8 +210,7 @@ def _spatial() -> EquationsOfMotion:
     steps.append(Step("angular momentum about C", "H_C", freeze(H_C), "H_C", "I_C omega_B, in B axes"))
     M_C = body_rate(H_C)  # Euler's axiom about the centroid: M_C = d/dt H_C
     M_B = M_C + alg.cross(P, F)  # moved to B: the inertia force at C adds its moment P x F
-    steps.append(Step("Euler's axiom", "M_B", freeze(M_B).applyfunc(sp.expand), "M_B",
-                      "I_C alpha_B + omega_B x (I_C omega_B) + m P x a_C"))
+    steps.append(Step("Euler's axiom", "M_B", freeze(M_B).applyfunc(sp.expand), "M_B", "I_C alpha_B + omega_B x (I_C omega_B) + m P x a_C"))
 
     # The lecture's eq. 1 writes the same moment with the inertia about B (parallel-axis theorem).
     I_B = I_C + m * ((P.T * P)[0, 0] * sp.eye(3) - P * P.T)
@@ -213,8 +219,15 @@ def _spatial() -> EquationsOfMotion:
     a_B = v_B.diff(t)
     M_B_eq1 = I_B * alpha_B + alg.cross(omega_B, I_B * omega_B) + m * alg.cross(P, a_B + alg.cross(omega_B, v_B))
     _check_zero("Euler's axiom in the form of lecture eq. 1", M_B - M_B_eq1)
-    steps.append(Step("Euler's axiom about B (lecture eq. 1)", "M_B", freeze(M_B_eq1), "M_B",
-                      "I_B alpha_B + omega_B x (I_B omega_B) + m P x (a_B + omega_B x v_B), the same"))
+    steps.append(
+        Step(
+            "Euler's axiom about B (lecture eq. 1)",
+            "M_B",
+            freeze(M_B_eq1),
+            "M_B",
+            "I_B alpha_B + omega_B x (I_B omega_B) + m P x (a_B + omega_B x v_B), the same",
+        )
+    )
 
     lhs = freeze(sp.Matrix.vstack(F, M_B)).applyfunc(sp.expand)
     steps.append(Step("equations of motion", "tau", lhs, r"\tau", "(F, M_B), before the matrix split"))

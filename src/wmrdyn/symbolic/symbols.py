@@ -101,5 +101,3 @@ def centroidal_inertia(symbols: SymbolSet) -> sp.Matrix:
             [names["I_cxz"], names["I_cyz"], names["I_cz"]],
         ]
     )
-
-

@@ -215,12 +215,33 @@ class Mecanum(_Preset):
     _wheel_names = ("front_left", "front_right", "rear_left", "rear_right")
     _field_names = {**_WHEEL_FIELDS, "position": ("half_length", "half_width")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, half_length, half_width, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY, actuators=None):
+    def __init__(
+        self,
+        chassis: RigidBody,
+        wheel_radius,
+        half_length,
+        half_width,
+        *,
+        wheel_mass=0.0,
+        wheel_spin_inertia=0.0,
+        wheel_yaw_inertia=0.0,
+        ground=None,
+        cg_height=0.0,
+        gravity=GRAVITY,
+        actuators=None,
+    ):
         R = _positive("wheel_radius", wheel_radius)
         a = _positive("half_length", half_length)
         b = _positive("half_width", half_width)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
-        self._keep(wheel_radius=R, half_length=a, half_width=b, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
+        self._keep(
+            wheel_radius=R,
+            half_length=a,
+            half_width=b,
+            wheel_mass=opts["mass"],
+            wheel_spin_inertia=opts["spin_inertia"],
+            wheel_yaw_inertia=opts["yaw_inertia"],
+        )
         q = np.pi / 4
         layout = [((a, b), -q), ((a, -b), q), ((-a, b), q), ((-a, -b), -q)]
         wheels = [SwedishWheel(p, 0.0, R, gamma, **opts) for p, gamma in layout]
@@ -261,11 +282,30 @@ class Omni3(_Preset):
     _params = ("wheel_radius", "radius", "wheel_mass", "wheel_spin_inertia", "wheel_yaw_inertia")
     _field_names = {**_WHEEL_FIELDS, "position": ("radius", "radius")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, radius, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY, actuators=None):
+    def __init__(
+        self,
+        chassis: RigidBody,
+        wheel_radius,
+        radius,
+        *,
+        wheel_mass=0.0,
+        wheel_spin_inertia=0.0,
+        wheel_yaw_inertia=0.0,
+        ground=None,
+        cg_height=0.0,
+        gravity=GRAVITY,
+        actuators=None,
+    ):
         R = _positive("wheel_radius", wheel_radius)
         rho = _positive("radius", radius)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
-        self._keep(wheel_radius=R, radius=rho, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
+        self._keep(
+            wheel_radius=R,
+            radius=rho,
+            wheel_mass=opts["mass"],
+            wheel_spin_inertia=opts["spin_inertia"],
+            wheel_yaw_inertia=opts["yaw_inertia"],
+        )
         wheels = []
         for i in range(3):
             theta = 2 * np.pi * i / 3
@@ -315,19 +355,50 @@ class CarLike(_Preset):
     _wheel_names = ("rear_left", "rear_right", "front_left", "front_right")
     _field_names = {**_WHEEL_FIELDS, "position": ("wheelbase", "half_track")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, wheelbase, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY, actuators=None, servo=None):
+    def __init__(
+        self,
+        chassis: RigidBody,
+        wheel_radius,
+        wheelbase,
+        half_track,
+        *,
+        wheel_mass=0.0,
+        wheel_spin_inertia=0.0,
+        wheel_yaw_inertia=0.0,
+        ground=None,
+        cg_height=0.0,
+        gravity=GRAVITY,
+        actuators=None,
+        servo=None,
+    ):
         R = _positive("wheel_radius", wheel_radius)
         L = _positive("wheelbase", wheelbase)
         t = _positive("half_track", half_track)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
-        self._keep(wheel_radius=R, wheelbase=L, half_track=t, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
+        self._keep(
+            wheel_radius=R,
+            wheelbase=L,
+            half_track=t,
+            wheel_mass=opts["mass"],
+            wheel_spin_inertia=opts["spin_inertia"],
+            wheel_yaw_inertia=opts["yaw_inertia"],
+        )
         wheels = [
             FixedWheel((0.0, t), 0.0, R, **opts),
             FixedWheel((0.0, -t), 0.0, R, **opts),
             SteerableWheel((L, t), 0.0, R, driven=False, **opts),
             SteerableWheel((L, -t), 0.0, R, driven=False, **opts),
         ]
-        super().__init__(chassis, wheels, linkage=AckermannSteering(L, t), ground=ground, cg_height=cg_height, gravity=gravity, actuators=actuators, servo=servo)
+        super().__init__(
+            chassis,
+            wheels,
+            linkage=AckermannSteering(L, t),
+            ground=ground,
+            cg_height=cg_height,
+            gravity=gravity,
+            actuators=actuators,
+            servo=servo,
+        )
 
 
 class SkidSteer(_Preset):
@@ -369,7 +440,21 @@ class SkidSteer(_Preset):
     _input_names = ("left", "right")  # each torque drives one side's pair
     _field_names = {**_WHEEL_FIELDS, "position": ("half_length", "half_track")}
 
-    def __init__(self, chassis: RigidBody, wheel_radius, half_length, half_track, *, wheel_mass=0.0, wheel_spin_inertia=0.0, wheel_yaw_inertia=0.0, ground=None, cg_height=0.0, gravity=GRAVITY, actuators=None):
+    def __init__(
+        self,
+        chassis: RigidBody,
+        wheel_radius,
+        half_length,
+        half_track,
+        *,
+        wheel_mass=0.0,
+        wheel_spin_inertia=0.0,
+        wheel_yaw_inertia=0.0,
+        ground=None,
+        cg_height=0.0,
+        gravity=GRAVITY,
+        actuators=None,
+    ):
         if ground is None:
             raise ValueError(
                 "ground: a skid-steer turns only by slipping (with ideal rolling its fixed wheels at +-half_length allow "
@@ -379,10 +464,19 @@ class SkidSteer(_Preset):
         a = _positive("half_length", half_length)
         b = _positive("half_track", half_track)
         opts = _wheel_options(wheel_mass, wheel_spin_inertia, wheel_yaw_inertia)
-        self._keep(wheel_radius=R, half_length=a, half_track=b, wheel_mass=opts["mass"], wheel_spin_inertia=opts["spin_inertia"], wheel_yaw_inertia=opts["yaw_inertia"])
+        self._keep(
+            wheel_radius=R,
+            half_length=a,
+            half_track=b,
+            wheel_mass=opts["mass"],
+            wheel_spin_inertia=opts["spin_inertia"],
+            wheel_yaw_inertia=opts["yaw_inertia"],
+        )
         wheels = [FixedWheel((a, b), 0.0, R, **opts), FixedWheel((a, -b), 0.0, R, **opts),
                   FixedWheel((-a, b), 0.0, R, driven=False, **opts), FixedWheel((-a, -b), 0.0, R, driven=False, **opts)]  # fmt: skip
-        super().__init__(chassis, wheels, ground=ground, cg_height=cg_height, gravity=gravity, actuators=actuators, coupled=[(0, 2), (1, 3)])
+        super().__init__(
+            chassis, wheels, ground=ground, cg_height=cg_height, gravity=gravity, actuators=actuators, coupled=[(0, 2), (1, 3)]
+        )
 
     def ideal_rolling(self) -> DifferentialDrive:
         """The skid-steer's equivalent :class:`DifferentialDrive`: on ideal rolling its four fixed wheels

@@ -78,7 +78,9 @@ def reduced_dynamics(robot):
         S^T B: the reduced generalized force of unit wheel torques [1/m, 1/m, 1].
     """
     if robot.steering_size:
-        raise ValueError(f"robot: the reduction to constant mobility coordinates needs fixed geometry, got {robot.steering_size} steering states")
+        raise ValueError(
+            f"robot: the reduction to constant mobility coordinates needs fixed geometry, got {robot.steering_size} steering states"
+        )
     S = robot.mobility_matrix()
     D = robot._fixed_terms.D
     return S, S.T @ D @ S, S.T @ robot.input_matrix()
@@ -277,7 +279,13 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
     options = {"cost": COST, "refuse": refuse, "project_shared": True}
     if motors is None:
         command = None
-        layout, inputs, rate, project, n_kernel = (robot.n_inputs, robot.n_wheels), (("wheel_torques", robot.n_inputs), ("tau", 3)), reduced_rate, reduced_project, 3
+        layout, inputs, rate, project, n_kernel = (
+            (robot.n_inputs, robot.n_wheels),
+            (("wheel_torques", robot.n_inputs), ("tau", 3)),
+            reduced_rate,
+            reduced_project,
+            3,
+        )
         motor_extras = ()
     else:
         command = motors[0].input_name
@@ -286,8 +294,10 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         motor_extras = ((command, robot.n_inputs),) + tuple((name, robot.n_inputs) for name in MOTOR_EXTRAS)
         values += len(motor_extras) * robot.n_inputs
         options = {"cost": COST, "refuse": refuse, "stable_step": _motor_stable_step(robot, S, H, motors, N)}
-    extras = motor_extras + (("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels)) + (
-        (("constraint_forces", robot.n_constraints),) if record_lambda else ()
+    extras = (
+        motor_extras
+        + (("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels))
+        + ((("constraint_forces", robot.n_constraints),) if record_lambda else ())
     )
     return Dynamics(
         name="a wheeled robot of fixed geometry (mobility coordinates)",

@@ -148,10 +148,16 @@ class DCMotor:
             raise ValueError(f"efficiency: expected a value in (0, 1], got {check._show(values['efficiency'])}")
         limit = None if current_limit is None else _field("current_limit", current_limit, "size")
         scalars = {}
-        for name, value, kind in (("inductance", inductance, "nonnegative"), ("gear_ratio", gear_ratio, "size"), ("rotor_inertia", rotor_inertia, "nonnegative")):
+        for name, value, kind in (
+            ("inductance", inductance, "nonnegative"),
+            ("gear_ratio", gear_ratio, "size"),
+            ("rotor_inertia", rotor_inertia, "nonnegative"),
+        ):
             arr = _field(name, value, kind)
             if arr.ndim:
-                raise ValueError(f"{name}: expected one number (it enters the robot's mass matrix or state, the same for every robot), got shape {arr.shape}")
+                raise ValueError(
+                    f"{name}: expected one number (it enters the robot's mass matrix or state, the same for every robot), got shape {arr.shape}"
+                )
             scalars[name] = float(arr)
         if scalars["inductance"] > 0:
             raise NotImplementedError(
@@ -164,7 +170,9 @@ class DCMotor:
         try:
             np.broadcast_shapes(*(a.shape for a in arrays))
         except ValueError:
-            shapes = ", ".join(f"{n} {a.shape}" for n, a in list(values.items()) + ([("current_limit", limit)] if limit is not None else []))
+            shapes = ", ".join(
+                f"{n} {a.shape}" for n, a in list(values.items()) + ([("current_limit", limit)] if limit is not None else [])
+            )
             raise ValueError(f"DCMotor: the parameters' batch shapes do not broadcast: {shapes}") from None
         for name, value in values.items():
             set_(self, name, check.frozen(value))
@@ -174,7 +182,9 @@ class DCMotor:
         set_(self, "input", input)
 
     @classmethod
-    def from_datasheet(cls, voltage, stall_torque, no_load_speed, *, stall_current=None, output=False, gear_ratio=1.0, efficiency=1.0, **options) -> "DCMotor":
+    def from_datasheet(
+        cls, voltage, stall_torque, no_load_speed, *, stall_current=None, output=False, gear_ratio=1.0, efficiency=1.0, **options
+    ) -> "DCMotor":
         """The motor of a datasheet's torque-speed line at its rated voltage (L = 0, no friction).
 
         stall torque tau_s = k_t V / R and no-load speed omega_nl = V / k_e. With the stall current
@@ -252,7 +262,16 @@ class DCMotor:
         """The largest d w / d omega in magnitude [N m s/rad] at the wheel: eta N^2 (k_t k_e / R + b + tau_c / omega_eps),
         the back EMF's and the friction's damping of the wheel's spin (for the stable step)."""
         N = self.gear_ratio
-        return self.efficiency * N * N * (self.torque_constant * self.back_emf_constant / self.resistance + self.viscous_friction + self.coulomb_friction / self.friction_speed)
+        return (
+            self.efficiency
+            * N
+            * N
+            * (
+                self.torque_constant * self.back_emf_constant / self.resistance
+                + self.viscous_friction
+                + self.coulomb_friction / self.friction_speed
+            )
+        )
 
     def parameters(self) -> np.ndarray:
         """The motor's entries of P, shape (..., :data:`MOTOR_PARAMETERS`) (see :func:`motor_torque`)."""
@@ -328,7 +347,10 @@ def motor_records(motors, P_motors: np.ndarray, commands: np.ndarray, omega: np.
     the motors' P (N, n_motors * MOTOR_PARAMETERS)."""
     n = len(motors)
     Nr, K = omega.shape[:2]
-    out = {name: np.empty((Nr, K, n)) for name in ("motor_voltages", "motor_currents", "motor_torques", "electrical_power", "copper_losses", "friction_losses")}
+    out = {
+        name: np.empty((Nr, K, n))
+        for name in ("motor_voltages", "motor_currents", "motor_torques", "electrical_power", "copper_losses", "friction_losses")
+    }
     commands = np.broadcast_to(commands, (Nr, K, n))
     for j in range(n):
         Pj = P_motors[:, MOTOR_PARAMETERS * j : MOTOR_PARAMETERS * (j + 1)]

@@ -168,7 +168,19 @@ class WheeledRobot:
         For a layout that cannot move: degree of mobility 0.
     """
 
-    def __init__(self, chassis: RigidBody, wheels: Sequence, *, linkage=None, ground=None, gravity=GRAVITY, cg_height=0.0, coupled=(), actuators=None, servo=None):
+    def __init__(
+        self,
+        chassis: RigidBody,
+        wheels: Sequence,
+        *,
+        linkage=None,
+        ground=None,
+        gravity=GRAVITY,
+        cg_height=0.0,
+        coupled=(),
+        actuators=None,
+        servo=None,
+    ):
         if not isinstance(chassis, RigidBody):
             raise TypeError(f"chassis: expected a RigidBody, got {type(chassis).__name__}")
         wheels = tuple(wheels)
@@ -254,7 +266,9 @@ class WheeledRobot:
     _wheel_names: tuple[str, ...] = ()  # e.g. ("left", "right")
     _field_names: dict = {}  # field -> argument name, "position" -> (name of |x|, name of |y|)
     # what the message says to do when the wheels cannot carry the centroid on a tyre law
-    _support_advice = "add a CastorWheel (on a tyre law it carries load as a frictionless support) or move the centroid onto the wheels' line"
+    _support_advice = (
+        "add a CastorWheel (on a tyre law it carries load as a frictionless support) or move the centroid onto the wheels' line"
+    )
 
     def dynamics(self, coordinates=None, *, batch=True, constraint_forces=False):
         """This robot as a model of the engine (:mod:`wmrdyn.engine.protocol`): see :mod:`wmrdyn.wheeled.robot_dynamics`.
@@ -318,7 +332,9 @@ class WheeledRobot:
         gives the same preset with the same arguments; a skid-steer its equivalent differential drive."""
         if self.ground is None:
             return self
-        return WheeledRobot(self.chassis, self.wheels, linkage=self.linkage, gravity=self.gravity, actuators=self.actuators, servo=self.servo)
+        return WheeledRobot(
+            self.chassis, self.wheels, linkage=self.linkage, gravity=self.gravity, actuators=self.actuators, servo=self.servo
+        )
 
     def with_chassis(self, chassis: RigidBody) -> "WheeledRobot":
         """The same robot on another chassis: its wheels, linkage, ground, gravity, CG height, coupled
@@ -408,10 +424,7 @@ class WheeledRobot:
         rank_s = max(_rank(self._rows(s)[2][steer_rows]) for s in samples) if steer_rows else 0
         ds = min(rank_s, k)
         if dm == 0:
-            hint = (
-                " for any steering angles: steer the wheels through a linkage that keeps one centre of rotation"
-                if k else ""
-            )
+            hint = " for any steering angles: steer the wheels through a linkage that keeps one centre of rotation" if k else ""
             raise ValueError(
                 "wheels: this layout cannot move: the no-slip rows of its fixed and steerable wheels have rank 3, "
                 f"so A xi = 0 leaves only xi = 0 (degree of mobility 0){hint}"
@@ -634,7 +647,7 @@ class WheeledRobot:
         if A.shape[-2] == 0:
             return np.broadcast_to(np.eye(3), A.shape[:-2] + (3, 3)).copy()
         _, _, Vt = np.linalg.svd(A, full_matrices=True)
-        return np.swapaxes(Vt[..., 3 - dm:, :], -1, -2)
+        return np.swapaxes(Vt[..., 3 - dm :, :], -1, -2)
 
     # -- dynamics ------------------------------------------------------------------------------------
 
@@ -711,7 +724,9 @@ class WheeledRobot:
         return xi, w, s, s_dot, tau, s_ddot
 
     @check.finite_result("xi", "wheel_torques", "steering", "steering_rates", "tau", "steering_accelerations")
-    def forward_dynamics(self, xi, wheel_torques=None, *, steering=None, steering_rates=None, tau=None, steering_accelerations=None) -> np.ndarray:
+    def forward_dynamics(
+        self, xi, wheel_torques=None, *, steering=None, steering_rates=None, tau=None, steering_accelerations=None
+    ) -> np.ndarray:
         """xi_dot [m/s^2, m/s^2, rad/s^2], shape (...,3): the admissible acceleration under the wheel torques.
 
         Solves D_w xi_dot + n_w(xi) = B w + tau + A^T lambda with A xi_dot + A_dot xi = 0. ``xi`` should
@@ -736,7 +751,9 @@ class WheeledRobot:
         return self._accelerations(*self._check_state(xi, wheel_torques, steering, steering_rates, tau, steering_accelerations))[0]
 
     @check.finite_result("xi", "wheel_torques", "steering", "steering_rates", "tau", "steering_accelerations")
-    def constraint_forces(self, xi, wheel_torques=None, *, steering=None, steering_rates=None, tau=None, steering_accelerations=None) -> np.ndarray:
+    def constraint_forces(
+        self, xi, wheel_torques=None, *, steering=None, steering_rates=None, tau=None, steering_accelerations=None
+    ) -> np.ndarray:
         """lambda [N], shape (..., n_constraints): the lateral ground forces that hold A xi = 0.
 
         lambda_j acts on wheel ``constrained_wheels[j]`` along its axle n (to the wheel's left). Their
@@ -853,7 +870,9 @@ class WheeledRobot:
         from ..engine.protocol import Footprint
 
         if self.body.batch_shape != ():
-            raise ValueError(f"footprint: expected one robot, got a batch of shape {self.body.batch_shape}; draw each robot with a model of its own")
+            raise ValueError(
+                f"footprint: expected one robot, got a batch of shape {self.body.batch_shape}; draw each robot with a model of its own"
+            )
         beta = self.steering_angles(steering)
         c = self._castor(castor)
 
@@ -977,14 +996,20 @@ class WheeledRobot:
                          f"{'driven' if w.driven else 'not driven'}")  # fmt: skip
             lines.append(text)
         for j, motor in enumerate(self.actuators or ()):
-            lines.append(f"  motor of {self._wheel_label(self._driven[j])}: {motor!r}, stall torque {_fmt(np.ravel(motor.stall_torque))} N m and "
-                         f"no-load speed {_fmt(np.ravel(motor.no_load_speed))} rad/s at the wheel, rotor inertia at the wheel {motor.reflected_inertia:.6g} kg m^2")
+            lines.append(
+                f"  motor of {self._wheel_label(self._driven[j])}: {motor!r}, stall torque {_fmt(np.ravel(motor.stall_torque))} N m and "
+                f"no-load speed {_fmt(np.ravel(motor.no_load_speed))} rad/s at the wheel, rotor inertia at the wheel {motor.reflected_inertia:.6g} kg m^2"
+            )
         for label, body in (("chassis", self.chassis), ("composite", self.body)):
             m, I, P = (np.asarray(getattr(body, name)) for name in ("mass", "inertia", "centroid"))
             if m.ndim == 0:
-                lines.append(f"{label + ':':<9} mass {float(m):.6g} kg, centroid {_fmt(P)} m in B, yaw inertia {float(I):.6g} kg m^2 about the centroid")
+                lines.append(
+                    f"{label + ':':<9} mass {float(m):.6g} kg, centroid {_fmt(P)} m in B, yaw inertia {float(I):.6g} kg m^2 about the centroid"
+                )
             else:
-                lines.append(f"{label + ':':<9} a batch of {m.size} robots: mass {m.tolist()} kg, centroid {P.tolist()} m, yaw inertia {I.tolist()} kg m^2")
+                lines.append(
+                    f"{label + ':':<9} a batch of {m.size} robots: mass {m.tolist()} kg, centroid {P.tolist()} m, yaw inertia {I.tolist()} kg m^2"
+                )
         lines += self._describe_tail()
         return "\n".join(lines) + "\n"
 
@@ -1081,9 +1106,7 @@ def _check_wheel_sizes(robot: WheeledRobot) -> None:
                 continue
             field, coordinate, _, adjective = max(factors, key=lambda f: f[2])
             name, value = robot._parameter(i, field, coordinate)
-            raise ValueError(
-                f"{name}: {check._show(value)} is too {adjective}: {what} overflows float64 for {robot._wheel_label(i)}"
-            )
+            raise ValueError(f"{name}: {check._show(value)} is too {adjective}: {what} overflows float64 for {robot._wheel_label(i)}")
 
 
 def _check_admissible(robot: WheeledRobot, xi, s, *, per_robot: bool = False) -> None:
@@ -1147,7 +1170,9 @@ def _coupled(robot, coupled) -> tuple:
                 raise ValueError(f"coupled: wheel {i} is in two groups")
             seen.add(i)
         if sum(1 for i in group if robot.wheels[i].driven) > 1:
-            raise ValueError(f"coupled: the group {group} has more than one driven wheel; one motor drives a group (set driven=False on the others)")
+            raise ValueError(
+                f"coupled: the group {group} has more than one driven wheel; one motor drives a group (set driven=False on the others)"
+            )
     return groups
 
 

@@ -80,8 +80,10 @@ def robot_dynamics(robot, coordinates=None, *, batch=True, constraint_forces=Fal
         if servos is None and name == SERVO_INPUT:
             return ValueError(f"{name}: this robot has no steering servo (give servo=...); its steering input is steering_rates [rad/s]")
         if motors is not None and name in ("wheel_torques", "wheel_voltages", "duty"):
-            return ValueError(f"{name}: this robot's wheels are driven by its DC motors (actuators=), whose input is "
-                              f"{motors[0].input_name} ({'[V]' if motors[0].input == 'voltage' else 'in [-1, 1] of the supply'})")
+            return ValueError(
+                f"{name}: this robot's wheels are driven by its DC motors (actuators=), whose input is "
+                f"{motors[0].input_name} ({'[V]' if motors[0].input == 'voltage' else 'in [-1, 1] of the supply'})"
+            )
         if motors is None and name in ("wheel_voltages", "duty"):
             return ValueError(f"{name}: this robot has no DC motors (give actuators=...); its input is wheel_torques [N m]")
         return _refuse_other(name, value)
@@ -109,8 +111,10 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         n_records = 4 + robot.n_constraints + len(robot._steerable) + len(robot._inertial)
     except NotImplementedError:  # a linkage of the user's: the robot's own NumPy solve
         if robot.actuators is not None:
-            raise NotImplementedError(f"actuators: DC motors on a steering linkage of the user's ({type(robot.linkage).__name__}) "
-                                      "on ideal rolling are not implemented") from None
+            raise NotImplementedError(
+                f"actuators: DC motors on a steering linkage of the user's ({type(robot.linkage).__name__}) "
+                "on ideal rolling are not implemented"
+            ) from None
         layout, params, compiled = (), np.zeros((N, 0)), False
         rate, aux_rate = _numpy_rate(robot), _numpy_aux_rate(robot)
         records, n_records = None, 0
@@ -149,7 +153,9 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
             s_dot = np.broadcast_to(inputs["steering_rates"], (N_, K, k)) if k else np.zeros((N_, K, 0))
             s_ddot = np.broadcast_to(slopes["steering_rates"], (N_, K, k)) if k else None
         else:  # the servos' rates at the samples
-            s_dot = servo_steering_rates(params[:, servo_at : servo_at + SERVO_PARAMETERS * k], inputs[SERVO_INPUT], samples[:, :, 6 : 6 + k])
+            s_dot = servo_steering_rates(
+                params[:, servo_at : servo_at + SERVO_PARAMETERS * k], inputs[SERVO_INPUT], samples[:, :, 6 : 6 + k]
+            )
             s_ddot = None  # (the records hold what needs it)
             extra[SERVO_INPUT] = np.broadcast_to(inputs[SERVO_INPUT], (N_, K, k))
         extra.update({"wheel_torques": w, "wheel_rates": np.empty((N_, K, robot.n_wheels))})
@@ -208,10 +214,14 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         actuator_extras += ((SERVO_INPUT, k),)
         options["stable_step"] = min(options.get("stable_step", np.inf), servo_stable_step(servos, N))
     values += sum(size for _, size in actuator_extras)
-    extras = actuator_extras + (("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels)) + (
-        ((("constraint_forces", robot.n_constraints),) if record_lambda else ())
-        + ((("steering", k), ("steering_rates", k), ("steering_angles", n_s), ("steering_torques", n_s)) if k else ())
-        + ((("castor_angles", nc),) if nc else ())
+    extras = (
+        actuator_extras
+        + (("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels))
+        + (
+            ((("constraint_forces", robot.n_constraints),) if record_lambda else ())
+            + ((("steering", k), ("steering_rates", k), ("steering_angles", n_s), ("steering_torques", n_s)) if k else ())
+            + ((("castor_angles", nc),) if nc else ())
+        )
     )
     labels = signals.labels(robot, inputs + extras, command=command)
     state = (("x", "y", "psi", "u", "v", "r") + signals.state_names("s", labels.get("steering"), k)

@@ -119,8 +119,16 @@ def layout(robot) -> tuple[int, ...]:
     ground = _ground_wheels(robot)
     groups = spin_groups(robot)
     spin = {j: g for g, members in enumerate(groups) for j in members}
-    Z = [robot.n_inputs, robot.steering_size, len(ground), int(robot.cg_height > 0), len(groups), _linkage_kind(robot), len(robot._steerable),
-         int(robot.actuators is not None)]
+    Z = [
+        robot.n_inputs,
+        robot.steering_size,
+        len(ground),
+        int(robot.cg_height > 0),
+        len(groups),
+        _linkage_kind(robot),
+        len(robot._steerable),
+        int(robot.actuators is not None),
+    ]
     for j, i in enumerate(ground):
         col = robot._steerable.index(i) if i in robot._steerable else -1
         driven = [ground[q] for q in groups[spin[j]] if ground[q] in robot._driven]  # the group's motor
@@ -264,7 +272,6 @@ def parameters(robot) -> np.ndarray:
         P[:, 4], P[:, 5] = link.wheelbase, link.half_track
     P[:, 6 : 6 + ns] = robot._yaw
     for j, i in enumerate(ground):
-        w = robot.wheels[i]
         base = 6 + ns + WHEEL_PARAMETERS * j
         g = robot._alpha[i] + robot._rate_offset[i]
         # the spin inertia with the rotor's N^2 J_r where a motor drives the wheel (robot._spin)
@@ -339,8 +346,10 @@ def specialized(Z: tuple):
 
 def specialized_source(Z: tuple) -> str:
     """The Python source of :func:`specialized`'s module."""
-    imports = ("from wmrdyn.wheeled.slip_dynamics import body_solve, contact\nfrom wmrdyn.wheeled.steered_dynamics import _beta, _beta_at\n"
-               "from wmrdyn.wheeled.motors import motor_torque\nfrom wmrdyn.wheeled.servo import servo_rate")
+    imports = (
+        "from wmrdyn.wheeled.slip_dynamics import body_solve, contact\nfrom wmrdyn.wheeled.steered_dynamics import _beta, _beta_at\n"
+        "from wmrdyn.wheeled.motors import motor_torque\nfrom wmrdyn.wheeled.servo import servo_rate"
+    )
     return generated_source("wmrdyn.wheeled.slip_dynamics.specialized", Z, imports, _lines)
 
 
@@ -458,7 +467,9 @@ def check_ground(robot, ground) -> TyreLaw | None:
     elif isinstance(ground, TyreLaw):
         laws = (ground,)
     else:
-        raise TypeError(f"ground: expected None (ideal rolling), a tyre law (LinearTyre, MagicFormula, Coulomb) or one per wheel, got {check._show(ground)}")
+        raise TypeError(
+            f"ground: expected None (ideal rolling), a tyre law (LinearTyre, MagicFormula, Coulomb) or one per wheel, got {check._show(ground)}"
+        )
     for i, w in enumerate(robot.wheels):
         if not w.is_castor and not w.spin_inertia > 0:
             raise ValueError(
@@ -523,22 +534,29 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         if motors is None:
             w = np.broadcast_to(inputs["wheel_torques"], (N_, K, n_in))
         else:
-            rec = motor_records(motors, params[:, 6 + ns + WHEEL_PARAMETERS * n_g : 6 + ns + WHEEL_PARAMETERS * n_g + MOTOR_PARAMETERS * n_in], inputs[command], samples[:, :, [6 + k + g for g in driven_spin]])
+            rec = motor_records(
+                motors,
+                params[:, 6 + ns + WHEEL_PARAMETERS * n_g : 6 + ns + WHEEL_PARAMETERS * n_g + MOTOR_PARAMETERS * n_in],
+                inputs[command],
+                samples[:, :, [6 + k + g for g in driven_spin]],
+            )
             w = rec["motor_torques"]
             extra[command] = np.broadcast_to(inputs[command], (N_, K, n_in))
             extra.update(rec)
         per_wheel = records[:, :, 4 : 4 + 6 * n_g].reshape(N_, K, n_g, 6)
-        extra.update({
-            "wheel_torques": w,
-            "wheel_rates": samples[:, :, [6 + k + g for g in of_wheel]],
-            "slip_ratios": per_wheel[..., 0],
-            "slip_angles": per_wheel[..., 1],
-            "longitudinal_forces": per_wheel[..., 2],
-            "lateral_forces": per_wheel[..., 3],
-            "normal_loads": per_wheel[..., 4],
-            "tyre_dissipation": per_wheel[..., 5],
-            "input_power": records[:, :, -1],
-        })
+        extra.update(
+            {
+                "wheel_torques": w,
+                "wheel_rates": samples[:, :, [6 + k + g for g in of_wheel]],
+                "slip_ratios": per_wheel[..., 0],
+                "slip_angles": per_wheel[..., 1],
+                "longitudinal_forces": per_wheel[..., 2],
+                "lateral_forces": per_wheel[..., 3],
+                "normal_loads": per_wheel[..., 4],
+                "tyre_dissipation": per_wheel[..., 5],
+                "input_power": records[:, :, -1],
+            }
+        )
         if k:
             extra["steering"] = np.ascontiguousarray(samples[:, :, 6 : 6 + k])
             if servos is None:
@@ -551,7 +569,15 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
             extra["steering_torques"] = records[:, :, 4 + 6 * n_g : 4 + 6 * n_g + ns]
         return {"tau": records[:, :, 0:3], "kinetic_energy": records[:, :, 3], "extra": extra}
 
-    wheel_fields = ("wheel_rates", "slip_ratios", "slip_angles", "longitudinal_forces", "lateral_forces", "normal_loads", "tyre_dissipation")
+    wheel_fields = (
+        "wheel_rates",
+        "slip_ratios",
+        "slip_angles",
+        "longitudinal_forces",
+        "lateral_forces",
+        "normal_loads",
+        "tyre_dissipation",
+    )
     extras = (("wheel_torques", n_in),) + tuple((name, n_g) for name in wheel_fields) + (("input_power", 1),)
     if motors is not None:
         extras = ((command, n_in),) + tuple((name, n_in) for name in MOTOR_EXTRAS) + extras

@@ -482,7 +482,9 @@ def _solve_lines(Z: tuple, *, records: bool) -> list[str]:
             if motors is None:
                 L.append(f"    w = u[{torque[j]}]")
             else:  # the motor's torque at the wheel's rate h . xi (ideal rolling)
-                L.append(f"    w, i_, V_ = motor_torque(P, {motors + MOTOR_PARAMETERS * torque[j]}, u[{torque[j]}], h0 * vu + h1 * vv + h2 * vr)")
+                L.append(
+                    f"    w, i_, V_ = motor_torque(P, {motors + MOTOR_PARAMETERS * torque[j]}, u[{torque[j]}], h0 * vu + h1 * vv + h2 * vr)"
+                )
             L += ["    f0 = f0 + h0 * w", "    f1 = f1 + h1 * w", "    f2 = f2 + h2 * w"]
             if records:
                 L += ["    t0 = t0 + h0 * w", "    t1 = t1 + h1 * w", "    t2 = t2 + h2 * w"]
@@ -557,7 +559,10 @@ def _steering_lines(Z: tuple, n_in: int, k: int, kind: int, ns: int, servos) -> 
     each state's servo, s_dot and s_ddot as sr{q}, sa{q}."""
     if servos is None:
         return [f"    cb{b}, sb{b}, bd{b}, bdd{b} = _beta(Z, P, y, u, du, {b}, sd, cd)" for b in range(ns)]
-    L = [f"    sr{q}, sa{q} = servo_rate(P, {servos + SERVO_PARAMETERS * q}, u[{n_in + 3 + q}], du[{n_in + 3 + q}], y[{6 + q}])" for q in range(k)]
+    L = [
+        f"    sr{q}, sa{q} = servo_rate(P, {servos + SERVO_PARAMETERS * q}, u[{n_in + 3 + q}], du[{n_in + 3 + q}], y[{6 + q}])"
+        for q in range(k)
+    ]
     for b in range(ns):
         q = 0 if kind == 1 else b
         L.append(f"    cb{b}, sb{b}, bd{b}, bdd{b} = _beta_at(Z, P, y, sr{q}, sa{q}, {b}, sd, cd)")

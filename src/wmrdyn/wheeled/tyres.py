@@ -225,7 +225,11 @@ def _broadcastable(law: TyreLaw, **arrays) -> None:
             np.broadcast_shapes(*(s for _, s in seen), shape)
         except ValueError:
             clash = next((other for other in seen if not _broadcasts(other[1], shape)), None)
-            against = f"{clash[0]}, shape {clash[1]}" if clash else f"the broadcast shape {np.broadcast_shapes(*(s for _, s in seen))} of {', '.join(n for n, _ in seen)}"
+            against = (
+                f"{clash[0]}, shape {clash[1]}"
+                if clash
+                else f"the broadcast shape {np.broadcast_shapes(*(s for _, s in seen))} of {', '.join(n for n, _ in seen)}"
+            )
             raise ValueError(f"{name}: shape {shape} does not broadcast with {against}") from None
         seen.append((name, shape))
 
@@ -379,7 +383,9 @@ def _magic_coefficients(prefix, B, C, D, E):
     B = check.bounded_size(prefix + "B", B)
     C = check.bounded_size(prefix + "C", C)
     if np.any(C >= 2.0):
-        raise ValueError(f"{prefix}C: expected a shape factor 0 < C < 2 (a force that never reverses against its slip), got {check._show(C)}")
+        raise ValueError(
+            f"{prefix}C: expected a shape factor 0 < C < 2 (a force that never reverses against its slip), got {check._show(C)}"
+        )
     D = check.bounded_size(prefix + "D", D)
     E = check.bounded(prefix + "E", E)
     if np.any(E > 1.0):
