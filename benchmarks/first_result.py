@@ -103,7 +103,9 @@ def cases(smoke: bool) -> list[tuple[str, str]]:
     mecanum_on = _with_simulation(template("mecanum"), method="ros2", dt=1e-3)
     rows += [(f"mecanum on {law}", mecanum_on + _ground(law)) for law in ("linear", "magic-formula", "coulomb")]
     # a differential drive on tyres needs its centroid on the axle (the preset has no castor)
-    drive_on = _with_simulation(template("differential-drive"), method="ros2", dt=1e-3).replace("centroid = [0.08, 0.0]", "centroid = [0.0, 0.0]")
+    drive_on = _with_simulation(template("differential-drive"), method="ros2", dt=1e-3).replace(
+        "centroid = [0.08, 0.0]", "centroid = [0.0, 0.0]"
+    )
     rows += [("differential drive on linear", drive_on + _ground("linear")),
              ("car-like on magic-formula", _with_simulation(template("car-like"), method="ros2", dt=1e-3) + _ground("magic-formula")),
              ("skid-steer on coulomb", template("skid-steer"))]  # fmt: skip
@@ -154,7 +156,12 @@ def _wait_for_background(before: float, limit: float = 600.0) -> float:
 
 def _env(folder: Path) -> dict:
     # the background compile as a user has it by default (the test suite turns it off for itself)
-    return dict(os.environ, WMRDYN_KERNEL_DIR=str(folder), WMRDYN_BACKGROUND_COMPILE="1", PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]))
+    return dict(
+        os.environ,
+        WMRDYN_KERNEL_DIR=str(folder),
+        WMRDYN_BACKGROUND_COMPILE="1",
+        PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]),
+    )
 
 
 def _cli(path: Path, env: dict, out: Path) -> float:
@@ -169,15 +176,16 @@ def _python(path: Path, variant: Path, env: dict) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def measure(label: str, text: str, work: Path) -> dict:
-    """The row of one case (see the module)."""
+def measure(label: str, text: str, work: Path, *, one_folder: bool = False) -> dict:
+    """The row of one case (see the module). ``one_folder`` (the smoke run): the Python rows use the
+    CLI's kernel folder, so that the kernel compiles once (their cold run is then warm)."""
     work.mkdir(parents=True, exist_ok=True)
     path, variant = work / "scenario.toml", work / "variant.toml"
     path.write_text(text, encoding="utf-8")
     variant.write_text(_variant(text), encoding="utf-8")
     row = {"label": label}
     for kind in ("cli", "python"):
-        folder = work / f"kernels-{kind}"
+        folder = work / f"kernels-{'cli' if one_folder else kind}"
         env = _env(folder)
         before = time.time()
         t_cold = _cli(path, env, work / "out") if kind == "cli" else _python(path, variant, env)["first"]
@@ -198,7 +206,7 @@ def report(rows: list[dict]) -> list[str]:
         "## Time to the first result",
         "",
         "`python benchmarks/first_result.py`: what a user waits for, in fresh processes. *cold*: an empty kernel",
-        "folder (a new machine, or a new library version), `backend=\"auto\"`: a job small enough for the NumPy",
+        'folder (a new machine, or a new library version), `backend="auto"`: a job small enough for the NumPy',
         "twin runs there while a detached process compiles the kernel; *compile*: how long that detached",
         "compile took (what a job too large for the twin waits, once per machine); *warm*: a new process",
         "with the kernel cached; *again*: the same structure with new inputs (a controller: new gains and",
@@ -222,7 +230,7 @@ def section(smoke: bool = False, *, start: int = 0, before=()) -> list[str]:
         for k, (label, text) in enumerate(cases(smoke)):
             if k < start:
                 continue
-            rows.append(measure(label, text, Path(tmp) / f"case{k}"))
+            rows.append(measure(label, text, Path(tmp) / f"case{k}", one_folder=smoke))
             print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
     return report(rows)
 

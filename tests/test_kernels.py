@@ -227,7 +227,9 @@ def test_generated_modules_belong_to_one_version_of_the_library(tmp_path, monkey
     monkeypatch.setattr(protocol, "_LIBRARY_STAMP", ["another-version"])
     second = protocol.generated_module("wmrdyn_test_stamp", source)
     assert second.__name__ != first.__name__ and second.VALUE == 1
-    assert sorted(p.name for p in tmp_path.glob("wmrdyn_test_stamp_*.py")) == sorted([Path(first.__file__).name, Path(second.__file__).name])
+    assert sorted(p.name for p in tmp_path.glob("wmrdyn_test_stamp_*.py")) == sorted(
+        [Path(first.__file__).name, Path(second.__file__).name]
+    )
 
 
 def test_the_kernel_folder_drops_other_versions_modules_after_a_week(tmp_path, monkeypatch):
@@ -273,7 +275,10 @@ def test_the_compiled_records_equal_the_numpy_records(robot, monkeypatch):
     if robot == "car-like":
         model, inputs = wmrdyn.CarLike(body, 0.06, 0.5, 0.2, **w), dict(wheel_torques=[0.2, 0.3], steering_rates=[0.3])
     else:
-        model, inputs = wmrdyn.Mecanum(body, 0.06, 0.25, 0.2, ground=wmrdyn.LinearTyre(2e3, 2e3), **w), dict(wheel_torques=[0.2, 0.3, -0.1, 0.1])
+        model, inputs = (
+            wmrdyn.Mecanum(body, 0.06, 0.25, 0.2, ground=wmrdyn.LinearTyre(2e3, 2e3), **w),
+            dict(wheel_torques=[0.2, 0.3, -0.1, 0.1]),
+        )
     velocity = [[0.2, 0.0, 0.0], [0.5, 0.0, 0.0]] if robot == "car-like" else [[0.2, 0.0, 0.1], [0.5, 0.0, -0.2]]
     run = dict(duration=0.05, dt=1e-3, backend="numba", progress=False, method="ros2", velocity=velocity, **inputs)
     small = wmrdyn.simulate_batch(model, **run)
@@ -291,12 +296,12 @@ import sys, warnings
 import numpy as np
 import numba, wmrdyn
 warnings.simplefilter("ignore")
-body = wmrdyn.RigidBody(10.0, 0.5, (0.0, 0.0))
-drive = wmrdyn.DifferentialDrive(body, 0.06, 0.2, ground=wmrdyn.MagicFormula(10.0, 1.9, 1.0, 0.97), wheel_mass=0.5, wheel_spin_inertia=2e-3)
-v = np.column_stack([np.linspace(0.2, 2.0, 40), np.zeros(40), np.linspace(-1.0, 1.0, 40)])
-run = wmrdyn.simulate_batch(drive, duration=0.3, dt=1e-3, velocity=v, wheel_torques=[0.3, -0.2], method="ros2", backend="numba",
-                            progress=False)
-np.save(sys.argv[1], np.concatenate([run.pose.ravel(), run.velocity.ravel(), run.extra["slip_angles"].ravel()]))
+body = wmrdyn.RigidBody(12.0, 0.6, (0.1, -0.05))
+v = np.column_stack([np.linspace(0.2, 2.0, 40), np.zeros(40), np.linspace(-70.0, 70.0, 40)])
+tau = wmrdyn.InputTable([0.0, 0.1, 0.3], [[1.0, -2.0, 0.5], [3.0, 1.0, -1.0], [0.0, 0.5, 2.0]])
+runs = [wmrdyn.simulate_batch(body, duration=0.3, dt=1e-2, velocity=v, tau=tau, method=m, backend="numba", progress=False)
+        for m in ("rk4", "ros2")]
+np.save(sys.argv[1], np.concatenate([x for run in runs for x in (run.pose.ravel(), run.velocity.ravel())]))
 print(int(numba.config.OPT))
 """
 
@@ -305,10 +310,13 @@ print(int(numba.config.OPT))
 @pytest.mark.parametrize("level", ["3"])
 def test_the_kernels_at_numbas_default_optimization_level_give_the_suites_numbers_to_the_bit(level, tmp_path):
     # the suite compiles at NUMBA_OPT=1 (tests/conftest.py); users' kernels are compiled at Numba's
-    # default 3. The same kernel (a differential drive on a magic-formula law under ROS2: the tyre
-    # arithmetic's atan, sin and sqrt, the Jacobian by forward differences, the pivoted LU) at both
-    # levels, in fresh processes, gives identical bits. Level 1's is test_ros2.py's kernel (the law's
-    # kind is a parameter), already in the suite's kernel folder: only level 3's compiles here
+    # default 3. The same kernels at both levels, in fresh processes, give identical bits: the rigid
+    # body's under RK4 (its stages in SIMD lanes at level 3, which level 1 does not vectorize; cos and
+    # sin of the heading, the series-turned stages and, at yaw rates up to 70 rad/s, the exact-heading
+    # fallback; a table's slopes) and under ROS2 (the Jacobian by forward differences, the pivoted LU).
+    # Level 1's are in the suite's kernel folder already (test_ros2.py, test_batch.py): only level 3's
+    # compile here, the cheapest kernels that hold these paths (a tyre law's adds its arithmetic, which
+    # no level vectorizes, for several times the compile)
     import os
     import subprocess
     import sys

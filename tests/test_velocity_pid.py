@@ -52,8 +52,9 @@ def _yaw_error(ctrl, gains, dt, **kw):
     return np.abs(0.8 - res.velocity[:, 2] - _yaw_closed_form(res.t, 0.8, *gains)).max()
 
 
-@pytest.mark.parametrize("law", ["PI", "PID"])
-@pytest.mark.parametrize("backend", ["numba", "numpy"])
+# the compiled kernel with the controller's states is proven on PID (its six states hold PI's three and
+# the filter's); PI's own kernel would compile for another 20 s to prove the same code with fewer states
+@pytest.mark.parametrize(("law", "backend"), [("PI", "numpy"), ("PID", "numpy"), ("PID", "numba")])
 def test_the_yaw_error_follows_the_closed_loops_closed_form(law, backend):
     ctrl, gains = _pid(law)
     assert ctrl.n_states == (6 if law == "PID" else 3)
@@ -104,7 +105,9 @@ def test_a_batch_equals_single_runs_and_the_kernel_equals_the_twin_and_the_pytho
         np.testing.assert_array_equal(one.pose, batch.pose[i])
         np.testing.assert_array_equal(one.extra["controller_state"], batch.extra["controller_state"][i])
         np.testing.assert_allclose(one.tau, batch.tau[i], rtol=0, atol=1e-12)
-    adaptive = wmrdyn.simulate(wmrdyn.RigidBody(4.0, 0.5, (0.05, -0.02)), method="rk45", rtol=1e-10, atol=1e-12, **{**kw, "save_every": 100})
+    adaptive = wmrdyn.simulate(
+        wmrdyn.RigidBody(4.0, 0.5, (0.05, -0.02)), method="rk45", rtol=1e-10, atol=1e-12, **{**kw, "save_every": 100}
+    )
     np.testing.assert_allclose(adaptive.pose, batch.pose[1], rtol=0, atol=1e-7)
     np.testing.assert_allclose(adaptive.extra["controller_state"], batch.extra["controller_state"][1], rtol=0, atol=1e-7)
     # the recorded input is the law at the saved state, its own states included
