@@ -357,6 +357,36 @@ def test_a_signal_that_lands_in_a_finalizer_is_not_lost():
     assert caught.value.signum == signal.SIGTERM and time.monotonic() < end
 
 
+def test_a_signal_that_another_thread_receives_waits_for_the_deferred_calls():
+    # the main thread blocks the signals for a few calls (a temporary file created and noted, the files
+    # renamed); a process with other threads (a kernel's pool) gets a signal delivered to one of those,
+    # and Python runs the handler in the main thread at its next bytecode: it must wait for the block's end
+    import threading
+
+    from wmrdyn._files import _signals_deferred
+    from wmrdyn.io.cli import Interrupted, _signals_raise
+
+    go, sent = threading.Event(), threading.Event()
+
+    def pool_thread():  # made before the block, so that it does not inherit the block's mask
+        go.wait()
+        signal.raise_signal(signal.SIGTERM)  # delivered to this thread, which does not block it
+        sent.set()
+
+    other = threading.Thread(target=pool_thread, daemon=True)
+    other.start()
+    done = []
+    with pytest.raises(Interrupted) as caught:
+        with _signals_raise():
+            with _signals_deferred():
+                go.set()
+                assert sent.wait(30)
+                time.sleep(0.05)  # bytecodes and calls: where the handler ran before it asked whether to wait
+                done.append("the block's calls")
+    other.join(30)
+    assert caught.value.signum == signal.SIGTERM and done == ["the block's calls"]
+
+
 def test_main_restores_the_signal_handlers(tmp_path):
     before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     assert main(["simulate", str(short_scenario(tmp_path)), "--out", str(tmp_path / "o"), "-q", "--no-plot"]) == 0

@@ -36,18 +36,46 @@ _lock = threading.Lock()
 _DEFERRED = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
 
 
+# the main thread's open _signals_deferred blocks, and the signals that a handler deferred meanwhile
+_deferral: dict = {"depth": 0, "pending": []}
+
+
+def deferred_signal(signum: int) -> bool:
+    """For a Python signal handler (which runs in the main thread): True while a deferring block runs
+    there, with ``signum`` noted, to be raised again when the block ends (the handler then returns
+    without acting); False otherwise."""
+    if _deferral["depth"]:
+        _deferral["pending"].append(signum)
+        return True
+    return False
+
+
 @contextlib.contextmanager
 def _signals_deferred():
     """Hold SIGINT, SIGTERM and SIGHUP back for a few system calls (creating a temporary file and
-    noting it, renaming the files), so that an interrupt comes before or after them, not between."""
-    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+    noting it, renaming the files), so that an interrupt comes before or after them, not between.
+
+    Blocking them in the main thread (``pthread_sigmask``) is not enough where the process has other
+    threads (a kernel's thread pool, a progress bar): the kernel delivers a process's signal to a thread
+    that does not block it, and Python then runs the handler in the main thread at its next bytecode,
+    inside the block. So the handlers ask :func:`deferred_signal` too, and a signal they deferred is
+    raised again here, once the block's calls are done."""
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, _DEFERRED)
+    masked = hasattr(signal, "pthread_sigmask")
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _DEFERRED) if masked else None
+    _deferral["depth"] += 1
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        _deferral["depth"] -= 1
+        if masked:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        if not _deferral["depth"] and _deferral["pending"]:
+            signum = _deferral["pending"][0]
+            _deferral["pending"].clear()
+            signal.raise_signal(signum)  # its handler runs now, after the block's calls
 
 
 def _key(path: Path) -> str:

@@ -26,6 +26,7 @@ import warnings
 from pathlib import Path
 
 from .. import __version__
+from .._files import deferred_signal
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
 
@@ -1167,7 +1168,7 @@ def _signals_raise():
 
     def handler(signum, frame):
         handled.set()
-        if not state["active"] or state["raised"]:
+        if not state["active"] or state["raised"] or deferred_signal(signum):  # deferred: raised again at a block's end
             return
         if state["in_hook"]:  # it came back while the hook below still runs: the sender sends it once more
             state["missed"] = True
