@@ -50,6 +50,11 @@ from wmrdyn.engine import _compile  # noqa: E402
 from wmrdyn.engine.integrators import RK4  # noqa: E402
 from wmrdyn.engine.kernel import max_threads  # noqa: E402
 from wmrdyn.engine.protocol import HAVE_NUMBA, numba  # noqa: E402
+
+# the wheeled, car-like and closed-loop rows' compiled path: off in a smoke run (main), whose point is the
+# script; those kernels' agreement with the twin is the tests' own (test_wheeled_batch, test_kernels,
+# test_closed_loop), and compiling them took about 40 s of the smoke's 100 s
+WHEELED_COMPILED = {"on": HAVE_NUMBA, "why": "Numba missing"}
 from wmrdyn.engine.simulate import time_grid  # noqa: E402
 from wmrdyn.model.closed_form import constant_force_motion, torque_free_motion  # noqa: E402
 
@@ -285,7 +290,7 @@ def speed_wheeled(size, threads_all):
             return lambda: wmrdyn.simulate_batch(robot, duration=duration, dt=DT, velocity=xi0, wheel_torques=torques, save_every=save_every,
                                                  threads=threads, progress=False, backend=backend)  # fmt: skip
 
-        if HAVE_NUMBA:
+        if WHEELED_COMPILED["on"]:
             for threads in sorted({1, threads_all}):
                 sec, out = timed(ours(threads, 1), R)
                 rows.append((kind, f"wmrdyn simulate_batch, {kind}, compiled, full trajectory", threads, work / sec))
@@ -348,7 +353,7 @@ def speed_carlike(size, threads_all):
         return lambda: wmrdyn.simulate(robot, duration=n * DT, dt=DT, velocity=xi0, wheel_torques=CAR_TORQUES, steering_rates=rate,
                                        save_every=save_every, progress=False, backend=backend)  # fmt: skip
 
-    if HAVE_NUMBA:
+    if WHEELED_COMPILED["on"]:
         sec, _ = timed(one(steps, "numba"), R)
         single.append(("wmrdyn.simulate, car-like, compiled", 1, steps / sec))
         sec, _ = timed(one(steps, "numba", 100), R)
@@ -361,7 +366,7 @@ def speed_carlike(size, threads_all):
     single.append(("wmrdyn.simulate, car-like, NumPy twin", 1, steps / sec))
     sec, legacy = timed(lambda: legacy_python_path(robot, n_legacy * DT, DT, xi0, CAR_TORQUES, rate), R_slow)
     single.append((f"single-robot Python path of before issue 9, car-like ({n_legacy} steps)", 1, n_legacy / sec))
-    check = one(n_legacy, "numba" if HAVE_NUMBA else "numpy")()
+    check = one(n_legacy, "numba" if WHEELED_COMPILED["on"] else "numpy")()
     results["single gap"] = float(np.max(np.abs(check.pose[-1] - legacy[-1, :3])))
 
     fleet, xi0s, torques = wheeled_fleet("car-like", N)
@@ -373,7 +378,7 @@ def speed_carlike(size, threads_all):
 
     work = N * batch_steps
     runs = {}
-    if HAVE_NUMBA:
+    if WHEELED_COMPILED["on"]:
         for save_every, label in ((1, "full trajectory"), (0, "final state only")):
             for threads in sorted({1, threads_all}):
                 sec, runs[save_every] = timed(ours(threads, save_every), R, slow=R_slow)
@@ -452,7 +457,7 @@ def carlike_report(size, single, batch, results, mj_step):
         + f"Final pose of the one robot, |wmrdyn.simulate - Python path| after {min(size['single_steps'], size['legacy_steps'])} steps: "
         f"{results['single gap']:.1e} (must be <= 1e-9); |batch - Python path| over the poses and velocities of the robots run"
         f" both ways: {results['batch gap']:.1e}; |compiled - NumPy twin|: "
-        + ("n/a (Numba missing)" if twin is None else f"{twin:.1e}")
+        + (f"n/a ({WHEELED_COMPILED['why']})" if twin is None else f"{twin:.1e}")
         + ".",
         "",
     ]
@@ -478,7 +483,7 @@ def speed_closed_loop(size, threads_all):
     sec, python = timed(one(pd_controller, "auto"), R_slow)
     rows.append(("wmrdyn.simulate, tau a Python callable (the NumPy path)", 1, steps / sec))
     results["gap"] = None
-    if not HAVE_NUMBA:
+    if not WHEELED_COMPILED["on"]:
         return rows, batch, results
     sec, compiled = timed(one(closed_loop_laws.pd_controller_compiled, "numba"), R)
     rows.append(("wmrdyn.simulate, tau the same function under numba.njit (compiled into the kernel)", 1, steps / sec))
@@ -521,7 +526,7 @@ def closed_loop_report(size, rows, batch, results):
         L.append(f"| {name} | {threads} | {_fmt_rate(rate)} | {_times(rate / python)} |")
     gap = results["gap"]
     if gap is None:
-        L += ["", "Compiled controllers: n/a (Numba missing).", ""]
+        L += ["", f"Compiled controllers: n/a ({WHEELED_COMPILED['why']}).", ""]
         return L
     best = max(r for _, _, r in batch)
     L += [
@@ -708,7 +713,7 @@ def wheeled_report(size, rows, gaps):
     L += [
         "",
         "Largest |batch - single-robot path| over the poses and velocities of the robots run both ways: "
-        f"{single:.1e}; |compiled - NumPy twin|: " + ("n/a (Numba missing)" if twin is None else f"{twin:.1e}") + ".",
+        f"{single:.1e}; |compiled - NumPy twin|: " + (f"n/a ({WHEELED_COMPILED['why']})" if twin is None else f"{twin:.1e}") + ".",
         "",
     ]
     return L
@@ -816,6 +821,8 @@ def main(argv=None):
     )
     args = parser.parse_args(argv)
     size = SIZES["smoke" if args.smoke else "full"]
+    if args.smoke:
+        WHEELED_COMPILED.update(on=False, why="the smoke run takes the NumPy twin for these rows")
     threads_all = max_threads()
     start = time.perf_counter()
     batch_rows, batch_results = speed_batch(size, threads_all)
