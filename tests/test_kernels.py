@@ -331,3 +331,19 @@ def test_the_kernels_at_numbas_default_optimization_level_give_the_suites_number
         out[opt] = np.load(tmp_path / f"o{opt}.npy")
     assert np.all(np.isfinite(out["1"])) and out["1"].size > 1000
     assert np.array_equal(out["1"], out[level])
+
+
+def test_the_kernels_thread_pool_lets_its_old_threads_go_and_leaves_signals_to_the_main_thread():
+    import signal
+    import threading
+
+    from wmrdyn.engine import kernel as K
+
+    small = K._pool(1)
+    assert small.submit(threading.get_ident).result() != threading.get_ident()
+    big = K._pool(max(2, K._POOL[0][1] + 1))
+    assert big is not small and small._shutdown  # the smaller pool's threads end once idle
+    assert K._pool(1) is big  # a pool large enough serves
+    if hasattr(signal, "pthread_sigmask"):
+        blocked = big.submit(signal.pthread_sigmask, signal.SIG_BLOCK, []).result()
+        assert {signal.SIGINT, signal.SIGTERM} <= set(blocked)

@@ -47,6 +47,7 @@ import importlib
 import inspect
 import math
 import os
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -1274,6 +1275,18 @@ _POOL: list = []
 
 
 def _pool(workers: int):
+    """The executor of at least ``workers`` threads: made anew in a forked child (the parent's threads are
+    not there), or replaced, its threads let go, where more are asked for."""
     if not _POOL or _POOL[0][0] != os.getpid() or _POOL[0][1] < workers:
-        _POOL[:] = [(os.getpid(), workers, concurrent.futures.ThreadPoolExecutor(max_workers=workers, thread_name_prefix="wmrdyn-kernel"))]
+        if _POOL and _POOL[0][0] == os.getpid():
+            _POOL[0][2].shutdown(wait=False)
+        executor = concurrent.futures.ThreadPoolExecutor(max_workers=workers, thread_name_prefix="wmrdyn-kernel", initializer=_quiet_thread)
+        _POOL[:] = [(os.getpid(), workers, executor)]
     return _POOL[0][2]
+
+
+def _quiet_thread() -> None:
+    """A pool thread blocks SIGINT, SIGTERM and SIGHUP, so that the kernel delivers a signal to the process
+    to the main thread, where Python handles it (and where a program may hold it back for a few calls)."""
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)])
