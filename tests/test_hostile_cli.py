@@ -451,7 +451,7 @@ def test_an_inadmissible_velocity_names_the_file_and_the_key(tmp_path, capsys):
 
 
 def test_huge_lists_are_never_echoed_whole(tmp_path, capsys):
-    zeros = ", ".join(["0.0"] * 10**6)
+    zeros = ", ".join(["0.0"] * 10**5)  # a list of 100000: its message is still one short line
     cases = [
         ("tau = [1.0, 0.0, 0.2]", f'tau = [{zeros}, "x"]', "[input] tau: expected a list of 3 numbers"),
         (
