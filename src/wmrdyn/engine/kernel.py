@@ -565,6 +565,50 @@ def _tuple(items) -> str:
     return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
 
 
+_SIG = "params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final, out, s0, k0, dt, sums"
+"""The arguments of a kernel's ``run``, ``advance`` and ``_block`` (after ``b0, b1`` or ``lo, hi``)."""
+
+
+class _Frame:
+    """The sizes of a kernel of ``dyn`` with the closed loops ``closed``, and the rows of its block's work
+    array W (entry q of lane j is ``W[q * B + j]``): the state y (n), its Kahan corrections (n), the
+    step's increment (n), the largest stage angle (1), cos and sin of the heading (2), the inputs at the
+    step's start, middle and end (3 m), their slope (m) and the parameters (p); what every piece of
+    :func:`kernel_source` reads."""
+
+    def __init__(self, dyn: Dynamics, closed: tuple):
+        nm, H, p, core = dyn.size, dyn.heading, dyn.parameter_shape[1], dyn.core
+        m = dyn.input_size if closed else dyn.kernel_input_size  # the columns of the nodes
+        mr = dyn.kernel_input_size  # the rate's inputs
+        nz = sum(entry[3] for entry in closed)  # the controllers' states, after the model's in y
+        n = nm + nz
+        n_model_out = (nm if dyn.saves_state else 0) + dyn.n_saved
+        n_out = n_model_out + nz  # a sample: the model's values, then the controllers' states
+        self.nm, self.H, self.p, self.core, self.m, self.mr, self.nz, self.n = nm, H, p, core, m, mr, nz, n
+        self.n_model_out, self.n_out = n_model_out, n_out
+        oY, oC, oD, oT, oCS, oF = 0, n, 2 * n, 3 * n, 3 * n + 1, 3 * n + 3
+        oDU = oF + 3 * m
+        oP = oDU + m
+        self.oY, self.oC, self.oD, self.oT, self.oCS, self.oF, self.oDU, self.oP = oY, oC, oD, oT, oCS, oF, oDU, oP
+        self.n_rows = oP + p
+        self.closed = closed
+        self.ctrl = [f"g{a}" for a in range(len(closed))]
+        self.cargs = (", t, i, pb, vb, zb, ob, " + ", ".join(self.ctrl)) if closed else ""
+        self.csig = (", " + ", ".join(self.ctrl)) if closed else ""
+        # ROS2's Jacobian block: the model's stiff states, and a controller's own states (a fast
+        # derivative filter, a large integral gain)
+        self.stiff = stiff_states(dyn) + tuple(range(nm, n))
+        self.Z = repr(tuple(int(z) for z in dyn.layout))
+        self.ym = "ym" if nz else "y"  # the model's own states: the tuple's name in the generated functions
+        self.prow_code = "PA[j]" if dyn.options.get("array_params") else self.tup(oP, p)  # lane j's parameters
+        self.cacheable = all(entry[4] is not None for entry in closed)  # a function passed as an argument is compiled per process
+
+    def tup(self, offset, count):
+        """The source of the tuple of W's rows offset .. offset + count - 1 of lane j."""
+        B = BLOCK
+        return "(" + ", ".join(f"W[{(offset + q) * B} + j]" for q in range(count)) + ("," if count == 1 else "") + ")" if count else "()"
+
+
 def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     """The Python source of the compiled kernel of ``dyn`` (see the module).
 
@@ -572,14 +616,38 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     user's input vector, ``states`` the number of the controller's own states (0 for a static law) and
     ``source`` how the kernel reaches it (:func:`closed_source`: imported by name, or None: passed as an
     argument, which makes the kernel uncacheable).
+
+    The source is written in named pieces, each a function of the model and its :class:`_Frame`: the
+    imports and constants (:func:`_header_source`), the whole derivative and a stage's inputs
+    (:func:`_rate_source`), Euler's and RK4's increment (:func:`_increment_source`), ROS2's step
+    (:func:`_ros2_source`), the drivers of the blocks (:func:`_driver_source`), the steps of a block's
+    lanes (:func:`_steps_source`), its loads and saves (:func:`_io_source`), the runner and the records
+    (:func:`_records_source`).
     """
-    nm, H, p, core = dyn.size, dyn.heading, dyn.parameter_shape[1], dyn.core
-    m = dyn.input_size if closed else dyn.kernel_input_size  # the columns of the nodes
-    mr = dyn.kernel_input_size  # the rate's inputs
-    nz = sum(entry[3] for entry in closed)  # the controllers' states, after the model's in y
-    n = nm + nz
-    n_model_out = (nm if dyn.saves_state else 0) + dyn.n_saved
-    n_out = n_model_out + nz  # a sample: the model's values, then the controllers' states
+    k = _Frame(dyn, closed)
+    lines = []
+    for piece in (_header_source, _rate_source, _increment_source, _ros2_source, _driver_source, _steps_source, _io_source):
+        lines += piece(dyn, k)
+    p, n_model_out = k.p, k.n_model_out
+    B, csig = BLOCK, k.csig
+    sig = _SIG
+    lines += [
+        "",
+        f"def run({sig}{csig}):",
+        '    """The kernel of the method on every robot, in this thread: advance_implicit for ROS2 (method 2), advance otherwise."""',
+        f"    (advance_implicit if method == {ROS2} else advance)(0, (state.shape[0] + {B - 1}) // {B}, {sig}{csig})",
+        "",
+    ]
+    if dyn.records is not None:
+        lines += _records_source(dyn, n_model_out, p)
+    return "\n".join(lines) + "\n"
+
+
+def _header_source(dyn: Dynamics, k: "_Frame") -> list[str]:
+    """The module's docstring and imports: the model's functions and the closed loops' laws, each with a
+    hash of its source file (a changed model makes a new kernel); Z and B."""
+    B, closed, Z = BLOCK, k.closed, k.Z
+    lines = []
     fns = {"rate": dyn.rate, "saved": dyn.saved, "observe": dyn.observe}
     if dyn.aux_rate is not None:
         fns["aux_rate"] = dyn.aux_rate
@@ -589,7 +657,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
         fns["aux_saved"] = dyn.aux_saved
     if dyn.records is not None:
         fns["records"] = dyn.records
-    lines = [
+    lines += [
         f'"""Generated by wmrdyn.engine.kernel for {dyn.name}: do not edit."""',
         "import numpy as np",
         "import numba",
@@ -609,19 +677,17 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             head, _, tail = name.partition(".")
             lines.append(f"from {module} import {head} as _c{a}" + (f"\n_c{a} = _c{a}.{tail}" if tail else ""))
             stamps.append(f"# closed loop {a} ({kind}): {module}.{name} {stamp}")
-    cacheable = all(entry[4] is not None for entry in closed)  # a function passed as an argument is compiled per process
     lines += stamps
-    B, SMALL, HELD = BLOCK, _SMALL, _HELD
-    oY, oC, oD, oT, oCS, oF = 0, n, 2 * n, 3 * n, 3 * n + 1, 3 * n + 3
-    oDU = oF + 3 * m
-    oP = oDU + m
-    rows = oP + p
-    g = ", ".join
-    Z = repr(tuple(int(z) for z in dyn.layout))
     lines += [f"Z = {Z}", f"B = {B}", ""]
-    ctrl = [f"g{a}" for a in range(len(closed))]
-    cargs = (", t, i, pb, vb, zb, ob, " + g(ctrl)) if closed else ""
+    return lines
 
+
+def _rate_source(dyn: Dynamics, k: "_Frame") -> list[str]:
+    """``_f(P, y, u, du, c, s)``, the whole derivative, and ``_u(P, y, c, s, U, ...)``, the rate's inputs
+    at a stage (the closed loops' laws evaluated at the stage's pose and velocity)."""
+    nm, core, m, mr, nz, g, closed, cargs = k.nm, k.core, k.m, k.mr, k.nz, ", ".join, k.closed, k.cargs
+    ym = k.ym
+    lines = []
     # the whole derivative
     # (with controller states: the model sees its own states and inputs, the states' rates come last in u)
     lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", "def _f(P, y, u, du, c, s):"]
@@ -658,6 +724,15 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     else:
         lines.append("    return U")
     lines.append("")
+
+    return lines
+
+
+def _increment_source(dyn: Dynamics, k: "_Frame") -> list[str]:
+    """``_increment``: one step's increment of Euler or RK4, its stages turned by their small angles or,
+    with ``exact``, with cos and sin of every stage's heading."""
+    H, n, g, closed, ctrl, cargs = k.H, k.n, ", ".join, k.closed, k.ctrl, k.cargs
+    lines = []
 
     # one step's increment, and the same with cos and sin of every stage's heading
     def stage(knew, kold, a, Uname, ts, cvar, svar):
@@ -702,10 +777,17 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     dys = [f"h6 * (k1[{q}] + 2.0 * k2[{q}] + 2.0 * k3[{q}] + k4[{q}])" for q in range(n)]
     lines += [f"    return ({g(dys)}, {turn})", ""]
 
+    return lines
+
+
+def _ros2_source(dyn: Dynamics, k: "_Frame") -> list[str]:
+    """``_ros2``: one ROS2 step, a Jacobian block by forward differences, one pivoted LU, two stages
+    (see the module)."""
+    H, m, n, g, closed, ctrl, cargs, stiff = k.H, k.m, k.n, ", ".join, k.closed, k.ctrl, k.cargs, k.stiff
+    ms = len(k.stiff)
+    lines = []
     # ROS2: one Jacobian block by forward differences, one pivoted LU, two stages (see the module);
     # a controller's own states are in the block too (a fast derivative filter, a large integral gain)
-    stiff = stiff_states(dyn) + tuple(range(nm, n))
-    ms = len(stiff)
     lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def _ros2(P, c1, s1, y, U1, U4, du, h, M, tn{cargs}):"]
     targs = f", t, i, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
     lines += [f"    u1 = _u(P, y, c1, s1, U1{targs})", "    k1 = _f(P, y, u1, du, c1, s1)", f"    gh = {ROS2_GAMMA!r} * h"]
@@ -749,13 +831,17 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     lines.append(f"    K2 = ({g(K2)},)")
     lines += [f"    return ({g(f'h * (1.5 * K1[{q}] + 0.5 * K2[{q}])' for q in range(n))}, 0.0 * h)", ""]
 
-    def tup(offset, count):
-        return "(" + g(f"W[{(offset + q) * B} + j]" for q in range(count)) + ("," if count == 1 else "") + ")" if count else "()"
+    return lines
 
+
+def _driver_source(dyn: Dynamics, k: "_Frame") -> list[str]:
+    """``advance`` and ``advance_implicit`` (the blocks b0 .. b1 - 1) and their ``_block`` drivers."""
+    H, p, n, n_out, oC, oD, oT, oP = k.H, k.p, k.n, k.n_out, k.oC, k.oD, k.oT, k.oP
+    rows, B, SMALL, HELD, closed, csig, ms, cacheable = k.n_rows, BLOCK, _SMALL, _HELD, k.closed, k.csig, len(k.stiff), k.cacheable
+    lines = []
     # the drivers and their blocks: the explicit methods' (euler, rk4) and ROS2's, each compiled when
     # first called, so that a run of one does not compile the other
-    sig = "params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final, out, s0, k0, dt, sums"
-    csig = (", " + g(ctrl)) if closed else ""
+    sig = _SIG
     for suffix in ("", "_implicit"):
         lines += (
             [
@@ -846,6 +932,16 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
             f"            comp[lo + j, q] = W[({oC} + q) * {B} + j]",
             "",
         ]
+    return lines
+
+
+def _steps_source(dyn: Dynamics, k: "_Frame") -> list[str]:
+    """``_steps`` and ``_steps_implicit``: the step of every lane of a block, a loop with the model's
+    arithmetic inlined."""
+    p, m, n, oY, oD, oT, oCS, oF = k.p, k.m, k.n, k.oY, k.oD, k.oT, k.oCS, k.oF
+    oDU, oP, B, g, closed, ctrl, csig, tup = k.oDU, k.oP, BLOCK, ", ".join, k.closed, k.ctrl, k.csig, k.tup
+    prow_code = k.prow_code
+    lines = []
     # the step of every lane: a loop over the block with the model's arithmetic inlined
     targs = f", t, lo + j, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
     prow_code = "PA[j]" if dyn.options.get("array_params") else tup(oP, p)
@@ -876,6 +972,14 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     lines.append(f"        d = _ros2(P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U4, du, hk, M, t{targs})")
     lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
     lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
+    return lines
+
+
+def _io_source(dyn: Dynamics, k: "_Frame") -> list[str]:
+    """``_load``, ``_cos_sin``, ``_save`` and ``_flush``: a block's inputs, headings and saved values."""
+    nm, H, m, nz, n, n_model_out, n_out, oY = k.nm, k.H, k.m, k.nz, k.n, k.n_model_out, k.n_out, k.oY
+    oCS, oF, oDU, B, tup, ym, prow_code = k.oCS, k.oF, k.oDU, BLOCK, k.tup, k.ym, k.prow_code
+    lines = []
     # inputs into the block: start, half step, end and the slope over the step
     lines += [
         "@numba.njit(fastmath=False, error_model='numpy')",
@@ -936,16 +1040,7 @@ def kernel_source(dyn: Dynamics, closed: tuple = ()) -> str:
     if not n_out:
         lines += ["            pass"]
     lines += [f"        sums[lo + j] += {' + '.join(f'a{q}' for q in range(n_out)) or '0.0'}", ""]
-    lines += [
-        "",
-        f"def run({sig}{csig}):",
-        '    """The kernel of the method on every robot, in this thread: advance_implicit for ROS2 (method 2), advance otherwise."""',
-        f"    (advance_implicit if method == {ROS2} else advance)(0, (state.shape[0] + {B - 1}) // {B}, {sig}{csig})",
-        "",
-    ]
-    if dyn.records is not None:
-        lines += _records_source(dyn, n_model_out, p)
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def _records_source(dyn: Dynamics, n_out: int, p: int) -> list[str]:
