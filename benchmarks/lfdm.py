@@ -264,12 +264,8 @@ def section(smoke: bool = False, threads_all: int = 2, *, source=None, cache=Non
         cache.mkdir(parents=True, exist_ok=True)
         src = find_source(source, cache, network=not smoke)
         exes = build(src, cache)
-    except (Unavailable, OSError, subprocess.SubprocessError) as err:
-        print(f"warning: LFDM did not run: {err}", file=sys.stderr)
-        return L + [f"Not run: {err}.", ""]
-    try:
         return L + _rows(src, exes, smoke, size, threads_all)
-    except Unavailable as err:
+    except (Unavailable, OSError, subprocess.SubprocessError) as err:
         print(f"warning: LFDM did not run: {err}", file=sys.stderr)
         return L + [f"Not run: {err}.", ""]
 

@@ -50,13 +50,13 @@ from wmrdyn.engine import _compile  # noqa: E402
 from wmrdyn.engine.integrators import RK4  # noqa: E402
 from wmrdyn.engine.kernel import max_threads  # noqa: E402
 from wmrdyn.engine.protocol import HAVE_NUMBA, numba  # noqa: E402
+from wmrdyn.engine.simulate import time_grid  # noqa: E402
+from wmrdyn.model.closed_form import constant_force_motion, torque_free_motion  # noqa: E402
 
 # the wheeled, car-like and closed-loop rows' compiled path: off in a smoke run (main), whose point is the
 # script; those kernels' agreement with the twin is the tests' own (test_wheeled_batch, test_kernels,
 # test_closed_loop), and compiling them took about 40 s of the smoke's 100 s
 WHEELED_COMPILED = {"on": HAVE_NUMBA, "why": "Numba missing"}
-from wmrdyn.engine.simulate import time_grid  # noqa: E402
-from wmrdyn.model.closed_form import constant_force_motion, torque_free_motion  # noqa: E402
 
 BODY = compare.body()  # m = 12 kg, I_cz = 0.7 kg m^2, centroid (0.15, -0.08) m
 XI0 = compare.XI0
@@ -466,9 +466,7 @@ def carlike_report(size, single, batch, results, mj_step):
 
 # -- closed loops: a controller compiled into the kernel ------------------------------------------
 
-GAINS = closed_loop_laws.GAINS
 pd_controller = closed_loop_laws.pd_controller
-pd_controller_per_robot = closed_loop_laws.pd_controller_per_robot
 assert closed_loop_laws.ROBOTS == SIZES["full"]["robots"]
 
 

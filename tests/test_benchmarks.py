@@ -38,7 +38,8 @@ def test_benchmark_smoke_run(tmp_path):
         assert heading in text
     # LFDM built and timed (LFDM_SOURCE given, or a clone cached), or a line that says why not
     peer = text.split("## Tyres against LFDM", 1)[1].split("\n## ", 1)[0]
-    assert "| LFDM 11-DoF (TMeasy), half-implicit Euler, C++ step loop | 1 |" in peer or "Not run: " in peer
+    row = "| LFDM 11-DoF (TMeasy), half-implicit Euler, C++ step loop | 1 |"
+    assert row in peer if os.environ.get("LFDM_SOURCE") else (row in peer or "Not run: " in peer)  # given its source, it runs
     # the comparison ran (on the NumPy twin, in a worktree removed afterwards), or says why not
     against = text.split("## Against the engine before issue 9", 1)[1].split("\n## ", 1)[0]
     assert "| row | before [robot-steps/s] | now [robot-steps/s] | now/before |" in against or "Not run: " in against

@@ -46,17 +46,6 @@ def test_vector_env_is_native_and_has_the_single_spaces(env_id):
     assert venv.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.NEXT_STEP
 
 
-def _drive(step, reset, n_envs, n_steps, seed, actions):
-    """Observations, rewards, terminations, truncations and successes of n_steps, with NEXT_STEP resets."""
-    out = []
-    obs, info = reset(seed)
-    out.append((obs, None, None, None, info["randomization"]))
-    for k in range(n_steps):
-        obs, reward, term, trunc, info = step(actions[k])
-        out.append((obs, reward, term, trunc, info.get("randomization")))
-    return out
-
-
 @pytest.mark.parametrize("env_id", IDS)
 def test_vector_equals_single_environments_step_for_step(env_id):
     """Environment i of a vector seeded s is a single environment seeded s + i: observations, rewards,

@@ -52,6 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import _DEFERRED  # the signals a program holds back (SIGINT, SIGTERM, SIGHUP)
 from .integrators import ROS2_EPS, ROS2_GAMMA
 from . import scalar
 from .protocol import HAVE_NUMBA, Dynamics, generated_module, numba, register_jitable
@@ -938,13 +939,12 @@ def _driver_source(dyn: Dynamics, k: "_Frame") -> list[str]:
 def _steps_source(dyn: Dynamics, k: "_Frame") -> list[str]:
     """``_steps`` and ``_steps_implicit``: the step of every lane of a block, a loop with the model's
     arithmetic inlined."""
-    p, m, n, oY, oD, oT, oCS, oF = k.p, k.m, k.n, k.oY, k.oD, k.oT, k.oCS, k.oF
-    oDU, oP, B, g, closed, ctrl, csig, tup = k.oDU, k.oP, BLOCK, ", ".join, k.closed, k.ctrl, k.csig, k.tup
+    m, n, oY, oD, oT, oCS, oF = k.m, k.n, k.oY, k.oD, k.oT, k.oCS, k.oF
+    oDU, B, g, closed, ctrl, csig, tup = k.oDU, BLOCK, ", ".join, k.closed, k.ctrl, k.csig, k.tup
     prow_code = k.prow_code
     lines = []
     # the step of every lane: a loop over the block with the model's arithmetic inlined
     targs = f", t, lo + j, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
-    prow_code = "PA[j]" if dyn.options.get("array_params") else tup(oP, p)
     lane = [
         f"        P = {prow_code}",
         f"        y = {tup(oY, n)}",
@@ -1347,7 +1347,8 @@ class Kernel:
             self.dispatcher(0, n, *args)
             return
         edges = [n * a // T for a in range(T + 1)]
-        futures = [_pool(T - 1).submit(self.dispatcher, edges[a], edges[a + 1], *args) for a in range(1, T)]
+        pool = _pool(T - 1)
+        futures = [pool.submit(self.dispatcher, edges[a], edges[a + 1], *args) for a in range(1, T)]
         interrupted = None
         try:
             self.dispatcher(edges[0], edges[1], *args)
@@ -1384,4 +1385,4 @@ def _quiet_thread() -> None:
     """A pool thread blocks SIGINT, SIGTERM and SIGHUP, so that the kernel delivers a signal to the process
     to the main thread, where Python handles it (and where a program may hold it back for a few calls)."""
     if hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_BLOCK, [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)])
+        signal.pthread_sigmask(signal.SIG_BLOCK, _DEFERRED)

@@ -40,7 +40,7 @@ from .integrators import ROS2 as _ROS2
 from .integrators import Euler as _Euler
 from .integrators import INTEGRATORS, Integrator, get_integrator
 from .protocol import HAVE_NUMBA, Dynamics
-from .trajectory import BatchTrajectory, Trajectory
+from .trajectory import BatchTrajectory, Trajectory, described_signals
 
 __all__ = ["simulate", "simulate_batch", "resolve_method", "time_grid", "BACKENDS"]
 
@@ -843,10 +843,7 @@ def _finish(
     if z.shape[2]:
         extra = {**extra, "controller_state": z}
     check.check_saved(t, {**fields, **extra}, batch=True, certified=certified, hint=advice)
-    # the names and units the model gives its extras' entries (the wheels'), for those present
-    labels = {name: tuple(names) for name, names in dict(dyn.labels or {}).items()
-              if name in extra and np.ndim(extra[name]) == 3 and np.shape(extra[name])[2] == len(names)}  # fmt: skip
-    units = {name: unit for name, unit in dict(dyn.units or {}).items() if name in extra}
+    labels, units = described_signals(dyn, extra, batch=True)  # the names and units the model gives its extras' entries
     return BatchTrajectory(t=t, extra=extra, labels=labels, units=units, **fields)
 
 

@@ -77,7 +77,12 @@ def _described(model, extra, batch: bool) -> tuple[dict, dict]:
     describe = getattr(model, "dynamics", None)
     if describe is None:
         raise TypeError(f"model: expected a model (an object with a dynamics method), got {check._show(model)}")
-    dyn = describe(None, batch=batch)
+    return described_signals(describe(None, batch=batch), extra, batch=batch)
+
+
+def described_signals(dyn, extra, *, batch: bool) -> tuple[dict, dict]:
+    """The labels and units that the description ``dyn`` gives, for the extras present in ``extra`` (a
+    label only where the extra has one entry per name; ``batch``: the extras' samples follow a robot axis)."""
     lead = 2 if batch else 1
     labels = {name: tuple(names) for name, names in dict(getattr(dyn, "labels", {}) or {}).items()
               if name in extra and np.ndim(extra[name]) == lead + 1 and np.shape(extra[name])[-1] == len(names)}  # fmt: skip

@@ -77,10 +77,9 @@ def _read_recorded(log, robot) -> _Log:
         data = _checked_log(log.t, log.velocity, log.wheel_torques @ B.T, log.source)
         return dataclasses.replace(data, forces="wheel_torques")
     if log.tau is None:
-        what = "wheel_torques (with robot=)" if robot is None and log.wheel_torques is not None else "tau or wheel_torques"
         if robot is None and log.wheel_torques is not None:
             raise ValueError(f"{log.source}: the log records wheel_torques, a wheeled robot's log: give robot=")
-        raise ValueError(f"{log.source}: the log has no forces ({what}), which identification needs")
+        raise ValueError(f"{log.source}: the log has no forces (tau or wheel_torques), which identification needs")
     return _checked_log(log.t, log.velocity, log.tau, log.source)
 
 

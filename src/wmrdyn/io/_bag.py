@@ -65,23 +65,15 @@ def read_bag(path: Path, topics, frames, wheels) -> tuple[dict[str, _Stream], fl
         raise ValueError(f"topics: unknown role {unknown[0]!r} (expected some of {', '.join(ROLES)})")
     frames = _checked_frames(frames)
     AnyReader, store = _rosbags()
+    paths = _bag_paths(path)
     try:
-        reader = AnyReader(_bag_paths(path), default_typestore=store)
+        reader = AnyReader(paths, default_typestore=store)
         reader.open()
-    except ValueError:
-        raise
     except Exception as exc:  # rosbags' own errors (not a bag, a damaged index, an unknown storage)
         raise ValueError(f"{path}: cannot read it as a ROS bag ({type(exc).__name__}: {str(exc)[:200]})") from None
     try:
         chosen = _choose_topics(reader, topics, path)
-        t0 = None
-        streams = {}
-        for role in ROLES:
-            if role not in chosen:
-                continue
-            conns = chosen[role]
-            rows = _read_topic(reader, conns, role, frames, wheels)
-            streams[role] = rows
+        streams = {role: _read_topic(reader, chosen[role], role, frames, wheels) for role in ROLES if role in chosen}
         t0 = int(streams["odometry"].stamps[0])
         for s in streams.values():
             _check_time(s, t0)
@@ -184,7 +176,9 @@ def _read_topic(reader, conns, role, frames, wheels) -> _Stream:
         arr = np.where(np.repeat(empty, n)[None, :], 0.0, arr)
     bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
     if bad.size:
-        raise ValueError(f"topic {topic}: a non-finite value at t = {stamps[bad[0]] - stamps[0]:.6g} s (message {bad[0]}), {bad.size} such")
+        raise ValueError(
+            f"topic {topic}: a non-finite value at t = {1e-9 * (stamps[bad[0]] - stamps[0]):.6g} s (message {bad[0]}), {bad.size} such"
+        )
     if role == "odometry":
         pose = arr[:, :3].copy()
         pose[:, 2] = np.unwrap(pose[:, 2])
@@ -248,7 +242,7 @@ def _words(name: str) -> set[str]:
 
 def _joints(msg, names, index, where):
     present = list(msg.name)
-    if present[: len(present)] and [present[k] if k < len(present) else None for k in index] != list(names):
+    if present and [present[k] if k < len(present) else None for k in index] != list(names):
         try:
             index = [present.index(n) for n in names]
         except ValueError:

@@ -981,11 +981,11 @@ def _run_replay(args) -> int:
         raise UsageError(f"--out {args.out}: not a folder")
     robot = _log_robot(args)
     from .log import Log
-    from .replay import replay
+    from .replay import DEFAULT_HORIZONS, replay
 
     try:
         log = _read_bag_log(args.log, args, robot) if _is_bag(args.log) else Log.from_csv(args.log)
-        horizons = tuple(args.horizons or (1.0, 5.0)) + (None,)
+        horizons = tuple(args.horizons) + (None,) if args.horizons else DEFAULT_HORIZONS
         with _numerics():
             result = replay(log, robot, horizons=horizons)
     except (ValueError, TypeError) as exc:

@@ -227,9 +227,10 @@ def replay(log, robot, *, horizons=DEFAULT_HORIZONS, method: str = "rk4", max_st
         raise ValueError(f"{log.source}: pose, velocity: a replay compares them with the model's, and the log lacks "
                          f"{'pose' if log.pose is None else 'velocity'}")  # fmt: skip
     t = np.asarray(log.t)
-    step = float(np.median(np.diff(t)))
-    if np.max(np.abs(np.diff(t) - step)) > 1e-3 * step:
-        raise ValueError(f"{log.source}: t: a replay needs a uniform grid (steps from {np.diff(t).min():.6g} to {np.diff(t).max():.6g} s)")
+    steps = np.diff(t)
+    step = float(np.median(steps))
+    if np.max(np.abs(steps - step)) > 1e-3 * step:
+        raise ValueError(f"{log.source}: t: a replay needs a uniform grid (steps from {steps.min():.6g} to {steps.max():.6g} s)")
     name, values = _inputs(log, robot)
     sub = max(1, int(math.ceil(step / float(max_step) - 1e-9)))
     pose, xi = np.asarray(log.pose), np.asarray(log.velocity)

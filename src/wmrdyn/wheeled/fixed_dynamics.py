@@ -254,8 +254,7 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         if motors is None:
             w = inputs["wheel_torques"]
         else:  # the motors' torques at the samples, from the commands and the driven wheels' rates
-            P_all = params_once()
-            rec = motor_records(motors, P_all[:, 15 + shared.size :], inputs[command], samples[:, :, [7 + i for i in robot._driven]])
+            rec = motor_records(motors, motor_parameters(motors, N), inputs[command], samples[:, :, [7 + i for i in robot._driven]])
             w = rec["motor_torques"]
             extra[command] = np.broadcast_to(inputs[command], (N_, K, robot.n_inputs))
             extra.update(rec)
@@ -269,13 +268,6 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         return {"tau": applied, "kinetic_energy": samples[:, :, 6], "extra": extra}
 
     values = 10 + 7 + robot.n_inputs + robot.n_wheels + (robot.n_constraints if record_lambda else 0)
-    cached = []
-
-    def params_once():
-        if not cached:
-            cached.append(params())
-        return cached[0]
-
     options = {"cost": COST, "refuse": refuse, "project_shared": True}
     if motors is None:
         command = None

@@ -28,6 +28,7 @@ import numpy as np
 
 from .. import _validate as check
 from ..engine.protocol import register_jitable
+from .motors import _NO_LIMIT  # a limit that is not given (the clip's bound)
 
 __all__ = ["SteeringServo", "SERVO_PARAMETERS", "servo_rate", "INPUT"]
 
@@ -36,8 +37,6 @@ SERVO_PARAMETERS = 3
 
 INPUT = "steering_commands"
 """The name of a robot's input with a servo (one entry per steering state) [rad]."""
-
-_NO_LIMIT = np.finfo(np.float64).max  # a limit that is not given (the clip's bound)
 
 
 @register_jitable(inline="always")

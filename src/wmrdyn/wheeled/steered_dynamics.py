@@ -160,7 +160,6 @@ def parameters(robot) -> np.ndarray:
         extra.append(motor_parameters(robot.actuators, N))
     if robot.servo is not None:
         extra.append(servo_parameters(robot.servo, N))
-    N = max([N] + [e.shape[0] for e in extra])
     P = np.empty((N, 4 + len(shared) + sum(e.shape[1] for e in extra)))
     for j, c in enumerate(cols):
         P[:, j] = c
