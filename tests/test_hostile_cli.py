@@ -356,6 +356,39 @@ def test_a_signal_that_lands_in_a_finalizer_is_not_lost():
                 time.sleep(0.01)
     assert caught.value.signum == signal.SIGTERM and time.monotonic() < end
 
+_IN_THE_COMPILER = """
+import signal, sys
+from pathlib import Path
+from numba.core.compiler_lock import global_compiler_lock
+from wmrdyn._files import atomic_path
+from wmrdyn.io.cli import Interrupted, _signals_raise
+
+target = Path(sys.argv[1])
+try:
+    with _signals_raise("wmrdyn simulate"):
+        with atomic_path(target) as tmp:
+            tmp.write_text("half written")
+            print(tmp.name, flush=True)
+            with global_compiler_lock:  # what Numba holds while it compiles or loads a kernel
+                signal.raise_signal(signal.SIGTERM)
+                print("the compile went on", flush=True)
+except Interrupted:
+    print("unwound through the compiler", flush=True)
+"""
+
+
+def test_a_signal_inside_numbas_compiler_ends_the_process_without_unwinding(tmp_path):
+    # an exception unwinding through LLVM's half-built objects made their finalizers free memory twice
+    # (CI: "free(): double free detected in tcache 2", status -6 instead of 143, after the report)
+    target = tmp_path / "trajectory.csv"
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    proc = subprocess.run([sys.executable, "-c", _IN_THE_COMPILER, str(target)], env=env, capture_output=True, text=True, timeout=120,
+                          preexec_fn=_default_signals)  # fmt: skip
+    temporary = proc.stdout.splitlines()[0]
+    assert temporary.startswith(".trajectory.csv.")
+    assert (proc.returncode, proc.stdout.splitlines()[1:], _said(proc.stderr)) == (143, [], ["wmrdyn simulate: interrupted (SIGTERM)"])
+    assert list(tmp_path.iterdir()) == []  # the temporary file removed, the target never made
+
 
 def test_a_signal_that_another_thread_receives_waits_for_the_deferred_calls():
     # the main thread blocks the signals for a few calls (a temporary file created and noted, the files

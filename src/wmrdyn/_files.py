@@ -23,7 +23,7 @@ import signal
 import threading
 from pathlib import Path
 
-__all__ = ["atomic_path", "atomic_paths"]
+__all__ = ["atomic_path", "atomic_paths", "remove_temporaries"]
 
 _MODE = 0o666  # less the umask, like open(path, "w")
 _ATTEMPTS = 100
@@ -102,6 +102,13 @@ def _remove(paths) -> None:
     for tmp in paths:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+
+
+def remove_temporaries() -> None:
+    """Remove the temporary file of every open :func:`atomic_paths` block, for a process that ends at
+    once (``os._exit``), where the blocks' own cleanup does not run. The targets are left as they are:
+    a block's renames run with the signals held back, so none is half done."""
+    _remove(list(_active))
 
 
 def _commit(pairs) -> None:

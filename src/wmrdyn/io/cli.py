@@ -26,7 +26,7 @@ import warnings
 from pathlib import Path
 
 from .. import __version__
-from .._files import deferred_signal
+from .._files import deferred_signal, remove_temporaries
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
 
@@ -1155,14 +1155,43 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _in_compiler() -> bool:
+    """Whether this thread is inside Numba's compiler (compiling a function, or loading one from the disk
+    cache), where an exception raised by a signal handler would unwind through LLVM's half-built objects:
+    their finalizers then free memory twice, and the process crashes at exit ("double free detected")."""
+    lock = sys.modules.get("numba.core.compiler_lock")
+    try:
+        return lock is not None and bool(lock.global_compiler_lock.is_locked())
+    except Exception:  # private Numba API: where it changes, signals raise as everywhere else
+        return False
+
+
+def _end_now(name: str, signum: int) -> None:
+    """End the process at once, for a signal inside Numba's compiler: report it, remove the temporary
+    files of the blocks being written, and exit with 128 + ``signum`` without unwinding (``os._exit``)."""
+    with contextlib.suppress(Exception):
+        print(f"{name}: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+    with contextlib.suppress(Exception):
+        remove_temporaries()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(128 + int(signum))
+
+
 @contextlib.contextmanager
-def _signals_raise():
+def _signals_raise(name: str = "wmrdyn"):
     """While the command runs, SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted`: the cleanup
     of the files being written runs, whichever comes. A second signal while that exception unwinds is
     ignored, so the cleanup finishes. Signals the caller ignores (``nohup``) stay ignored; the
     previous handlers come back at the end. A signal that lands in a finalizer (a ``__del__``, a weakref
     callback: Python reports an exception raised there as "ignored" and goes on) is delivered again once
-    the finalizer has returned, so it is never lost."""
+    the finalizer has returned, so it is never lost.
+
+    A signal that comes while Numba compiles a kernel (or loads one from its disk cache) in this thread
+    ends the process at once, with the same report (``name: interrupted (SIGTERM)``), the same status and
+    no temporary file left (:func:`_end_now`): an exception must not unwind through the compiler's
+    native objects, and waiting for the compile to finish would take seconds."""
     state = {"active": True, "raised": False, "in_hook": False, "missed": False}
     handled = threading.Event()  # set by every run of the handler (the sender of a signal again waits for it)
 
@@ -1170,6 +1199,8 @@ def _signals_raise():
         handled.set()
         if not state["active"] or state["raised"] or deferred_signal(signum):  # deferred: raised again at a block's end
             return
+        if _in_compiler():
+            _end_now(name, signum)
         if state["in_hook"]:  # it came back while the hook below still runs: the sender sends it once more
             state["missed"] = True
             return
@@ -1201,8 +1232,8 @@ def _signals_raise():
 
     previous = {}
     if threading.current_thread() is threading.main_thread():
-        for name in _SIGNALS:
-            number = getattr(signal, name, None)
+        for signal_name in _SIGNALS:
+            number = getattr(signal, signal_name, None)
             if number is None or signal.getsignal(number) is signal.SIG_IGN:
                 continue
             try:
@@ -1258,7 +1289,7 @@ def main(argv=None) -> int:
     """
     name = _command_name(argv)  # for a signal that comes before the arguments are parsed
     try:
-        with _signals_raise():  # first: the imports that follow (NumPy, Numba, the models) take seconds
+        with _signals_raise(name):  # first: the imports that follow (NumPy, Numba, the models) take seconds
             parser = build_parser()
             args = _parse(parser, argv)  # --help, --version and usage errors raise SystemExit, as argparse does
             if getattr(args, "run", None) is None:
