@@ -356,6 +356,7 @@ def test_a_signal_that_lands_in_a_finalizer_is_not_lost():
                 time.sleep(0.01)
     assert caught.value.signum == signal.SIGTERM and time.monotonic() < end
 
+
 _IN_THE_COMPILER = """
 import signal, sys
 from pathlib import Path
