@@ -232,7 +232,9 @@ def test_an_interrupted_sweep_resumes_with_the_same_call(client, tmp_path):
     with pytest.raises(KeyboardInterrupt):
         sweep(d, store, client=client, on_chunk=stop_after_two)
     assert not (tmp_path / "i.zarr.lock").exists()
-    while any(client.processing().values()):  # a cancelled task already running on a shared cluster finishes
+    # a cancelled task already running on a worker finishes (a thread is not stopped) and writes its chunk:
+    # the scheduler forgets it at once, so ask the workers, whose count holds it until its thread returns
+    while any(client.run(lambda dask_worker: dask_worker.state.executing_count).values()):
         time.sleep(0.05)
     first = np.flatnonzero(xr.open_zarr(store).done.values == 1).tolist()
     assert len(first) >= 2
