@@ -1,6 +1,7 @@
 """The Gymnasium environments (wmrdyn.envs): Gymnasium's checker passes on each single environment, the
 vector environment equals N single environments step for step, autoreset is NEXT_STEP, seeding and
-randomization follow the documented convention, each baseline reaches its goal, and ``import wmrdyn``
+randomization follow the documented convention, each baseline reaches its goal, the cross-entropy
+method learns GoToPose on a small budget, ``render_mode="rgb_array"`` draws frames, and ``import wmrdyn``
 loads no Gymnasium. Everything runs on the NumPy twin (the same numbers as the kernels) except one slow
 test of the compiled path."""
 
@@ -28,8 +29,10 @@ def vector(env_id, n, **kwargs):
 
 @pytest.mark.parametrize("env_id", IDS)
 def test_gymnasium_checker_passes(env_id):
+    """The checker, its render checks included (it makes the environment again with each declared mode)."""
     env = single(env_id)
-    check_env(env.unwrapped, skip_render_check=True)
+    check_env(env.unwrapped)
+    check_env(single(env_id, render_mode="rgb_array").unwrapped)
     assert isinstance(env.unwrapped, E.WheeledEnv)
     task = env.unwrapped.task
     assert env.observation_space.shape == (len(task.observation_names),)
@@ -168,6 +171,84 @@ def test_import_wmrdyn_loads_no_gymnasium():
     code = "import sys, wmrdyn; wmrdyn.simulate_batch; print('gymnasium' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+    code = "import sys, wmrdyn.envs; print('matplotlib' in sys.modules)"  # only a first frame loads it
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_a_rendered_frame_shows_the_robot_moving(env_id):
+    """rgb_array: a frame (400, 400, 3) of uint8 that changes as the robot moves; the vector gives a tuple
+    of N such frames, environment i's drawn as the single environment seeded s + i draws it."""
+    env = single(env_id, render_mode="rgb_array")
+    assert "rgb_array" in env.metadata["render_modes"] and env.metadata["render_fps"] == 20
+    policy = E.baseline(env_id)
+    obs, _ = env.reset(seed=4)
+    first = env.render()
+    assert isinstance(first, np.ndarray) and first.shape == (400, 400, 3) and first.dtype == np.uint8
+    for _ in range(10):
+        obs, *_ = env.step(policy(obs))
+    moved = env.render()
+    assert moved.shape == first.shape and np.mean(np.any(moved != first, axis=-1)) > 0.002
+    venv = vector(env_id, 2, render_mode="rgb_array")
+    venv.reset(seed=3)
+    frames = venv.render()
+    assert isinstance(frames, tuple) and len(frames) == 2
+    env.reset(seed=4)
+    np.testing.assert_array_equal(frames[1], env.render())
+    assert not np.array_equal(frames[0], frames[1])
+    env.close(), venv.close()
+
+
+def test_render_modes_are_checked():
+    with pytest.raises(ValueError, match="render_mode: expected None or one of \\['rgb_array'\\], got 'human'"):
+        E.GoToPoseEnv(render_mode="human")
+    env = E.GoToPoseEnv(backend="numpy")
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode=None"):
+        assert env.render() is None
+    with pytest.raises(RuntimeError, match="reset"):
+        E.SkidTurnVectorEnv(2, backend="numpy", render_mode="rgb_array").render()
+
+
+def test_cross_entropy_learns_go_to_pose_on_a_small_budget():
+    """The learning example's method on a small budget (24 candidates x 4 episodes x 8 iterations, 10 to
+    17 s on the twin): the learned linear policy reaches the goal in at least 90 of 100 held-out episodes,
+    where the untrained one (theta = 0, the curve's first mean) reaches none."""
+    from wmrdyn.envs import learning
+
+    result = E.cross_entropy("wmrdyn/GoToPose-v0", population=24, episodes=4, iterations=8, seed=0, backend="numpy")
+    curve = result.curve
+    assert curve.mean_return.shape == curve.success_rate.shape == (8,)
+    assert curve.mean_return[0] == 0 and curve.success_rate[0] == 0  # the first mean stands still
+    assert curve.elite_return[-1] > curve.elite_return[0] and np.all(np.diff(curve.env_steps) > 0)
+    assert result.policy.weights.shape == (len(learning.GO_TO_POSE_FEATURES), 2)
+    np.testing.assert_array_equal(result.policy.parameters, result.mean)
+    learned = E.evaluate(result.policy, episodes=100, backend="numpy")  # seeds 10^6 to 10^6 + 99: held out
+    untrained = E.evaluate(E.LinearPolicy(np.zeros((5, 2)), np.zeros(2), E.go_to_pose_features), episodes=100, backend="numpy")
+    assert untrained.success_rate == 0.0
+    assert learned.success_rate >= 0.9, f"the learned policy reached the goal in {learned.success.sum()} of 100 episodes"
+    assert learned.mean_return > untrained.mean_return + 15
+
+
+def test_cross_entropy_is_reproducible_and_checks_its_arguments():
+    runs = [E.cross_entropy(population=4, episodes=1, iterations=2, seed=7, backend="numpy") for _ in range(2)]
+    np.testing.assert_array_equal(runs[0].mean, runs[1].mean)
+    np.testing.assert_array_equal(runs[0].curve.mean_return, runs[1].curve.mean_return)
+    policy = runs[0].policy
+    assert policy(np.zeros(9)).shape == (2,) and np.all(np.abs(policy(np.ones((3, 9)))) <= 1)
+    bad = {"population": 1, "episodes": 0, "iterations": 2.5, "elite_fraction": 0.0, "initial_std": -1.0, "seed": -1}
+    for name, value in bad.items():
+        with pytest.raises(ValueError, match=f"^{name}: expected .* got {value!r}"):
+            E.cross_entropy(**{name: value}, backend="numpy")
+    with pytest.raises(ValueError, match="env: expected a registered id"):
+        E.cross_entropy("wmrdyn/GoToPoze-v0")
+    with pytest.raises(ValueError, match="features: expected an array"):
+        E.cross_entropy(features=lambda obs: obs[:, 0], population=2, episodes=1, backend="numpy")
+    with pytest.raises(ValueError, match="env: expected a vector environment of 6"):
+        E.cross_entropy(vector("wmrdyn/GoToPose-v0", 4), population=3, episodes=2)
+    with pytest.raises(ValueError, match="bias: expected"):
+        E.LinearPolicy(np.zeros((5, 2)), np.zeros(3))
 
 
 def test_bad_arguments_are_named():

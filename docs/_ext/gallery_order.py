@@ -14,6 +14,7 @@ ORDER = (
     "plot_log_replay.py",
     "plot_sweep.py",
     "plot_envs.py",
+    "plot_learning.py",
 )
 
 

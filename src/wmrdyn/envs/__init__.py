@@ -10,7 +10,9 @@ Importing it registers the tasks with Gymnasium:
 ``gymnasium.make(id)`` gives the single environment; ``gymnasium.make_vec(id, num_envs,
 vectorization_mode="vector_entry_point")`` the native vector environment, which steps all of them in
 one ``simulate_batch`` call (:mod:`~wmrdyn.envs.core`). The baseline controllers are in
-:mod:`~wmrdyn.envs.baselines`. See ``docs/envs.md``.
+:mod:`~wmrdyn.envs.baselines`; the cross-entropy method on a linear policy, which learns GoToPose with no
+deep-learning dependency, in :mod:`~wmrdyn.envs.learning`. ``render_mode="rgb_array"`` draws frames
+with Matplotlib. See ``docs/envs.md``.
 """
 
 try:
@@ -24,11 +26,13 @@ from .path_tracking import PathTrackingEnv, PathTrackingVectorEnv
 from .skid_turn import SkidTurnEnv, SkidTurnVectorEnv
 from .baselines import GoToPoseBaseline, PurePursuit, SkidTurnBaseline, baseline
 from .randomization import Uniform
+from .learning import LinearPolicy, cross_entropy, evaluate, go_to_pose_features
 
 __all__ = [
     "ENV_IDS", "Task", "Batch", "WheeledEnv", "WheeledVectorEnv", "Uniform",
     "GoToPoseEnv", "GoToPoseVectorEnv", "PathTrackingEnv", "PathTrackingVectorEnv", "SkidTurnEnv", "SkidTurnVectorEnv",
     "GoToPoseBaseline", "PurePursuit", "SkidTurnBaseline", "baseline",
+    "LinearPolicy", "cross_entropy", "evaluate", "go_to_pose_features",
 ]  # fmt: skip
 
 ENV_IDS = {

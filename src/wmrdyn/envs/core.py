@@ -99,6 +99,14 @@ class Task:
         ``action``; it may add the task's quantities to ``new``."""
         raise NotImplementedError
 
+    def scene(self, state: dict, episode: dict, i: int) -> dict:
+        """What a rendered frame of environment ``i`` shows besides the robot, in I [m]: ``"view"``
+        ((x_min, x_max), (y_min, y_max)), and where the task has them ``"goal"`` (a pose (3,) [m, m, rad],
+        drawn as the robot's faint outline), ``"path"`` (a polyline (n, 2)), ``"rings"`` (pairs (centre
+        (2,), radius): tolerances) and ``"points"`` (k, 2). By default a 4 m square around the robot."""
+        x, y = state["pose"][i, :2]
+        return {"view": ((x - 2.0, x + 2.0), (y - 2.0, y + 2.0))}
+
 
 def _rows(dicts: list[dict]) -> dict:
     return {k: np.array([d[k] for d in dicts], dtype=float) for k in dicts[0]}
@@ -183,13 +191,54 @@ class Batch:
         return np.asarray(reward, dtype=float), np.asarray(terminated, dtype=bool), np.asarray(success, dtype=bool)
 
 
+RENDER_MODES = ("rgb_array",)
+
+
+def _render_mode(render_mode):
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ValueError(f"render_mode: expected None or one of {list(RENDER_MODES)}, got {render_mode!r}")
+    return render_mode
+
+
+def _metadata(cls_metadata: dict, task: Task) -> dict:
+    return {**cls_metadata, "render_fps": 1.0 / (task.dt * task.steps_per_action)}
+
+
+class _Rendering:
+    """The frames of ``render_mode="rgb_array"`` (``wmrdyn.envs._render``; Matplotlib loads on the first)."""
+
+    render_size: tuple = (400, 400)
+    """A frame's (width, height) [pixels], each from 64 to 4096; the next ``render()`` draws at a new value."""
+
+    _renderer = None
+
+    def _frame(self, i: int) -> np.ndarray:
+        from . import _render
+
+        batch, task = self.batch, self.task
+        if not batch.state:
+            raise RuntimeError("render: call reset() first")
+        if self._renderer is None or self._renderer.size != tuple(self.render_size):
+            self._renderer = _render.Renderer(self.render_size)
+        fp = _render.footprint(task, batch.params, batch.state, i)
+        t = batch.steps[i] * task.dt * task.steps_per_action
+        title = f"{type(task).__name__.removesuffix('Task')}   t = {t:.2f} s"
+        return self._renderer.frame(task.scene(batch.state, batch.episode, i), fp, batch.state["pose"][i], title)
+
+    def _no_mode(self) -> None:
+        gymnasium.logger.warn("render: the environment was made with render_mode=None; pass render_mode='rgb_array'")
+
+    def _close_renderer(self) -> None:
+        self._renderer = None
+
+
 def _spaces(task: Task):
     action = spaces.Box(-1.0, 1.0, shape=(len(task.action_names),), dtype=np.float64)
     observation = spaces.Box(-np.inf, np.inf, shape=(len(task.observation_names),), dtype=np.float64)
     return observation, action
 
 
-class WheeledEnv(gymnasium.Env):
+class WheeledEnv(_Rendering, gymnasium.Env):
     """A single environment of a task: a :class:`Batch` of one.
 
     Parameters
@@ -202,18 +251,19 @@ class WheeledEnv(gymnasium.Env):
         every reset.
     backend : {"auto", "numba", "numpy"}
         The engine's backend (default ``"auto"``); ``"numpy"`` gives the same numbers without compiling.
-    render_mode : None
-        Rendering is not implemented; only None is taken.
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: :meth:`render` returns the current frame, an array (height, width, 3) of uint8
+        (``render_size``, default 400 x 400 pixels), drawn with Matplotlib (``docs/envs.md``).
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 20.0}
 
     def __init__(self, task: Task, *, randomize=None, backend: str = "auto", render_mode=None):
-        if render_mode is not None:
-            raise ValueError(f"render_mode: only None is implemented, got {render_mode!r}")
+        self.render_mode = _render_mode(render_mode)
         self.task = task
         self.batch = Batch(task, 1, randomize, backend)
         self.observation_space, self.action_space = _spaces(task)
+        self.metadata = _metadata(type(self).metadata, task)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode: draw the parameters and the episode from the environment's generator
@@ -230,8 +280,20 @@ class WheeledEnv(gymnasium.Env):
         truncated = bool(self.batch.steps[0] >= self.task.max_steps) and not terminated[0]
         return self.batch.observe()[0], float(reward[0]), bool(terminated[0]), truncated, {"is_success": bool(success[0])}
 
+    def render(self):
+        """The current frame (height, width, 3) uint8 under ``render_mode="rgb_array"``: the robot's outline
+        at its pose, the goal or the path, in the plane (I, metres); None (with a warning) without a mode."""
+        if self.render_mode is None:
+            return self._no_mode()
+        return self._frame(0)
 
-class WheeledVectorEnv(VectorEnv):
+    def close(self):
+        """Release the figure that rendering holds."""
+        self._close_renderer()
+        super().close()
+
+
+class WheeledVectorEnv(_Rendering, VectorEnv):
     """N environments of a task stepped together: one ``simulate_batch`` call per step for all of them.
 
     Autoreset is Gymnasium's default, NEXT_STEP: the step after an environment ends resets it and
@@ -249,16 +311,17 @@ class WheeledVectorEnv(VectorEnv):
         As for :class:`WheeledEnv`; each environment draws its own row at each of its resets.
     backend : {"auto", "numba", "numpy"}
         The engine's backend (default ``"auto"``).
-    render_mode : None
-        Rendering is not implemented; only None is taken.
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: :meth:`render` returns a tuple of N frames, one per environment (Gymnasium's
+        convention for a vector environment), each as :class:`WheeledEnv` draws it.
     """
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 20.0, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, task: Task, num_envs: int = 1, *, randomize=None, backend: str = "auto", render_mode=None):
-        if render_mode is not None:
-            raise ValueError(f"render_mode: only None is implemented, got {render_mode!r}")
+        self.render_mode = _render_mode(render_mode)
         self.task = task
+        self.metadata = _metadata(type(self).metadata, task)
         self.batch = Batch(task, num_envs, randomize, backend)
         self.num_envs = self.batch.n
         self.single_observation_space, self.single_action_space = _spaces(task)
@@ -283,15 +346,15 @@ class WheeledVectorEnv(VectorEnv):
         return info
 
     def reset(self, *, seed: int | list | None = None, options: dict | None = None):
-        """Reset every environment. ``seed``: an int s (environment i seeded s + i), a list of N seeds,
+        """Reset every environment. ``seed``: an int s (environment i seeded s + i), a list (or array) of N seeds,
         or None (fresh entropy the first time, else each environment's generator goes on); ``options``
         is not used. Returns (observations (N, d), info)."""
         if seed is not None:
-            seeds = list(seed) if isinstance(seed, (list, tuple)) else [int(seed) + i for i in range(self.num_envs)]
+            seeds = list(seed) if isinstance(seed, (list, tuple, np.ndarray)) else [int(seed) + i for i in range(self.num_envs)]
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed: expected {self.num_envs} seeds, got {len(seeds)}")
             super().reset(seed=int(seeds[0]))
-            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+            self._rngs = [seeding.np_random(int(s))[0] for s in seeds]
         elif self._rngs is None:
             self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         rows = np.arange(self.num_envs)
@@ -312,3 +375,15 @@ class WheeledVectorEnv(VectorEnv):
         self.batch.steps[hold] = 0
         self._autoreset = terminated | truncated
         return self.batch.observe(), reward, terminated, truncated, self._info(success, rows, params)
+
+    def render(self):
+        """The current frames under ``render_mode="rgb_array"``: a tuple of N arrays (height, width, 3) of
+        uint8, environment i's at i (each frame takes a few tens of milliseconds: render a few
+        environments); None (with a warning) without a mode."""
+        if self.render_mode is None:
+            return self._no_mode()
+        return tuple(self._frame(i) for i in range(self.num_envs))
+
+    def close_extras(self, **kwargs):
+        """Release the figure that rendering holds."""
+        self._close_renderer()

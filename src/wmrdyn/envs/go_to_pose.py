@@ -80,6 +80,14 @@ class GoToPoseTask(Task):
         reward = new["potential"] - old["potential"] - 0.01 * np.sum(action**2, axis=1) + 10.0 * success - 10.0 * failure
         return reward, success | failure, success
 
+    def scene(self, state, episode, i):
+        """The goal pose, its 0.1 m tolerance and the start (the origin), in a square around both."""
+        goal = episode["goal"][i]
+        half = max(0.5 * float(np.hypot(goal[0], goal[1])) + 0.6, 1.2)
+        cx, cy = 0.5 * goal[0], 0.5 * goal[1]
+        return {"view": ((cx - half, cx + half), (cy - half, cy + half)), "goal": goal, "rings": [(goal[:2], 0.1)],
+                "points": [(0.0, 0.0)]}  # fmt: skip
+
 
 def _errors(state, episode):
     """The goal's position in B (n, 2) [m] and the heading error (n,) [rad]."""
@@ -104,8 +112,8 @@ class GoToPoseEnv(WheeledEnv):
         ``motor_resistance``, ``supply_voltage``).
     backend : {"auto", "numba", "numpy"}
         The engine's backend.
-    render_mode : None
-        Only None.
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: ``render()`` draws the robot and the task's scene (see :meth:`~wmrdyn.envs.core.Task.scene`).
     """
 
     def __init__(self, *, randomize=None, backend: str = "auto", render_mode=None):
@@ -123,8 +131,8 @@ class GoToPoseVectorEnv(WheeledVectorEnv):
         As for :class:`GoToPoseEnv`.
     backend : {"auto", "numba", "numpy"}
         The engine's backend.
-    render_mode : None
-        Only None.
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: ``render()`` draws the robot and the task's scene (see :meth:`~wmrdyn.envs.core.Task.scene`).
     """
 
     def __init__(self, num_envs: int = 1, *, randomize=None, backend: str = "auto", render_mode=None):

@@ -139,6 +139,15 @@ class PathTrackingTask(Task):
         reward = new["path_x"] - old["path_x"] - (np.abs(e) + 0.2 * speed_error) * period + 5.0 * success - 5.0 * failure
         return reward, success | failure, success
 
+    def scene(self, state, episode, i):
+        """The path from x = 0 to 20 m and its look-ahead points, in a 6 m square that follows the car."""
+        A, lam = episode["amplitude"][i], episode["wavelength"][i]
+        x = np.linspace(0.0, PATH_LENGTH, 801)
+        ahead = state["path_x"][i] + np.array(LOOK_AHEAD)
+        px, py = state["pose"][i, :2]
+        return {"view": ((px - 3.0, px + 3.0), (py - 3.0, py + 3.0)), "path": np.column_stack([x, _path(x, A, lam)[0]]),
+                "points": np.column_stack([ahead, _path(ahead, A, lam)[0]])}  # fmt: skip
+
 
 def _errors(state, episode):
     """The cross-track error (n,) [m] (left of the path positive) and the heading error (n,) [rad]."""
@@ -159,8 +168,8 @@ class PathTrackingEnv(WheeledEnv):
         ``cornering_stiffness``).
     backend : {"auto", "numba", "numpy"}
         The engine's backend.
-    render_mode : None
-        Only None.
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: ``render()`` draws the robot and the task's scene (see :meth:`~wmrdyn.envs.core.Task.scene`).
     """
 
     def __init__(self, *, randomize=None, backend: str = "auto", render_mode=None):
@@ -178,8 +187,8 @@ class PathTrackingVectorEnv(WheeledVectorEnv):
         As for :class:`PathTrackingEnv`.
     backend : {"auto", "numba", "numpy"}
         The engine's backend.
-    render_mode : None
-        Only None.
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: ``render()`` draws the robot and the task's scene (see :meth:`~wmrdyn.envs.core.Task.scene`).
     """
 
     def __init__(self, num_envs: int = 1, *, randomize=None, backend: str = "auto", render_mode=None):

@@ -56,7 +56,7 @@ class SkidTurnTask(Task):
         return {"heading": heading, "goal": wrap_angle(heading + turn)}
 
     def robot(self, params):
-        chassis = RigidBody(params["mass"], params["inertia"], np.zeros((len(params["mass"]), 2)))
+        chassis = RigidBody(params["mass"], params["inertia"], np.zeros(np.shape(params["mass"]) + (2,)))
         return SkidSteer(chassis, WHEEL_RADIUS, HALF_LENGTH, HALF_TRACK, wheel_mass=0.5, wheel_spin_inertia=0.02,
                          ground=Coulomb(params["friction"], slip_speed=0.05))  # fmt: skip
 
@@ -89,6 +89,11 @@ class SkidTurnTask(Task):
         reward = new["potential"] - old["potential"] - 0.01 * np.sum(action**2, axis=1) + 5.0 * success - 5.0 * failure
         return reward, success | failure, success
 
+    def scene(self, state, episode, i):
+        """The goal heading at the start (the origin), the drift's 0.2 m tolerance and 1 m limit."""
+        return {"view": ((-1.3, 1.3), (-1.3, 1.3)), "goal": (0.0, 0.0, episode["goal"][i]),
+                "rings": [((0.0, 0.0), 0.2), ((0.0, 0.0), 1.0)]}  # fmt: skip
+
 
 def _errors(state, episode):
     """The heading error (n,) [rad] and the start position in B (n, 2) [m]."""
@@ -111,8 +116,8 @@ class SkidTurnEnv(WheeledEnv):
         Ranges replacing the defaults, by parameter name (``mass``, ``inertia``, ``friction``).
     backend : {"auto", "numba", "numpy"}
         The engine's backend.
-    render_mode : None
-        Only None.
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: ``render()`` draws the robot and the task's scene (see :meth:`~wmrdyn.envs.core.Task.scene`).
     """
 
     def __init__(self, *, randomize=None, backend: str = "auto", render_mode=None):
@@ -130,8 +135,8 @@ class SkidTurnVectorEnv(WheeledVectorEnv):
         As for :class:`SkidTurnEnv`.
     backend : {"auto", "numba", "numpy"}
         The engine's backend.
-    render_mode : None
-        Only None.
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: ``render()`` draws the robot and the task's scene (see :meth:`~wmrdyn.envs.core.Task.scene`).
     """
 
     def __init__(self, num_envs: int = 1, *, randomize=None, backend: str = "auto", render_mode=None):
