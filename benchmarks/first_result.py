@@ -154,12 +154,12 @@ def _wait_for_background(before: float, limit: float = 600.0) -> float:
     raise RuntimeError("a background compile ran past its limit")
 
 
-def _env(folder: Path) -> dict:
+def _env(folder: Path, background: bool = True) -> dict:
     # the background compile as a user has it by default (the test suite turns it off for itself)
     return dict(
         os.environ,
         WMRDYN_KERNEL_DIR=str(folder),
-        WMRDYN_BACKGROUND_COMPILE="1",
+        WMRDYN_BACKGROUND_COMPILE="1" if background else "0",
         PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]),
     )
 
@@ -178,7 +178,8 @@ def _python(path: Path, variant: Path, env: dict) -> dict:
 
 def measure(label: str, text: str, work: Path, *, one_folder: bool = False) -> dict:
     """The row of one case (see the module). ``one_folder`` (the smoke run): the Python rows use the
-    CLI's kernel folder, so that the kernel compiles once (their cold run is then warm)."""
+    CLI's kernel folder, and no background compile starts (every run takes the NumPy twin; the compile
+    column is n/a): the smoke checks the script, and the suite's own tests time no compile."""
     work.mkdir(parents=True, exist_ok=True)
     path, variant = work / "scenario.toml", work / "variant.toml"
     path.write_text(text, encoding="utf-8")
@@ -186,19 +187,23 @@ def measure(label: str, text: str, work: Path, *, one_folder: bool = False) -> d
     row = {"label": label}
     for kind in ("cli", "python"):
         folder = work / f"kernels-{'cli' if one_folder else kind}"
-        env = _env(folder)
+        env = _env(folder, background=not one_folder)
         before = time.time()
         t_cold = _cli(path, env, work / "out") if kind == "cli" else _python(path, variant, env)["first"]
         ended = time.time()
-        done = _wait_for_background(before)
+        done = ended if one_folder else _wait_for_background(before)
         row[f"{kind} cold"] = t_cold
-        row[f"{kind} compile"] = done - ended
+        row[f"{kind} compile"] = float("nan") if one_folder else done - ended
         if kind == "cli":
             row["cli warm"] = min(_cli(path, env, work / "out") for _ in range(2))
         else:
             warm = _python(path, variant, env)
             row["python warm"], row["python again"] = warm["first"], warm["again"]
     return row
+
+
+def _seconds(value: float) -> str:
+    return "n/a" if value != value else f"{value:.1f}"
 
 
 def report(rows: list[dict]) -> list[str]:
@@ -217,7 +222,7 @@ def report(rows: list[dict]) -> list[str]:
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
-        L.append(f"| {r['label']} | {r['cli cold']:.2f} | {r['cli warm']:.2f} | {r['cli compile']:.1f} | {r['python cold']:.2f} | "
+        L.append(f"| {r['label']} | {r['cli cold']:.2f} | {r['cli warm']:.2f} | {_seconds(r['cli compile'])} | {r['python cold']:.2f} | "
                  f"{r['python warm']:.3f} | {r['python again']:.3f} |")  # fmt: skip
     return L + [""]
 

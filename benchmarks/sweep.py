@@ -44,25 +44,26 @@ def _median(values):
     return sorted(values)[len(values) // 2]
 
 
-def measure(d, client, repeats: int, threads: int = 2) -> dict:
-    """(seconds of the single batch, seconds of the sweep, whether they agree bit for bit), best of ``repeats``."""
+def measure(d, client, repeats: int, threads: int = 2, backend: str = "numba") -> dict:
+    """(seconds of the single batch, seconds of the sweep, whether they agree bit for bit), best of ``repeats``,
+    both on ``backend`` (the smoke run takes the NumPy twin: it checks the script, and compiles nothing)."""
     import xarray as xr
 
     import wmrdyn
 
-    model, kwargs = d.batch(0, backend="numba", progress=False, threads=threads)
+    model, kwargs = d.batch(0, backend=backend, progress=False, threads=threads)
     wmrdyn.simulate_batch(model, **dict(kwargs, duration=kwargs["dt"]))  # compiled before
     single, swept, equal = [], [], True
     folder = Path(tempfile.mkdtemp(prefix="wmrdyn-sweep-bench-"))
     try:
         warm = design(4 * d.chunk_size, 0.01, d.path_samples)  # the same kernel, little work
-        wmrdyn.sweep(warm, folder / "warm.zarr", client=client)  # each worker's kernel loaded
+        wmrdyn.sweep(warm, folder / "warm.zarr", client=client, backend=backend)  # each worker's kernel loaded
         for r in range(repeats):
             t0 = time.perf_counter()
             ref = wmrdyn.simulate_batch(model, **kwargs)
             single.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            wmrdyn.sweep(d, folder / f"run{r}.zarr", client=client)
+            wmrdyn.sweep(d, folder / f"run{r}.zarr", client=client, backend=backend)
             swept.append(time.perf_counter() - t0)
             ds = xr.open_zarr(folder / f"run{r}.zarr")
             equal &= bool(
@@ -93,7 +94,7 @@ def section(smoke: bool = False) -> list[str]:
         ):
             d = design(size["robots"], size["duration"], path_samples)
             steps = d.groups[0].n_steps
-            m = measure(d, client, size["repeats"])
+            m = measure(d, client, size["repeats"], backend="numpy" if smoke else "numba")
             rows.append((label, d, steps, m))
     finally:
         client.close()
@@ -104,7 +105,7 @@ def section(smoke: bool = False) -> list[str]:
         "`wmrdyn.sweep` on a LocalCluster of 2 worker processes of 1 thread each, into a Zarr store (from the call",
         "to the closed store; the cluster started and the workers' kernels loaded before), against one",
         "`simulate_batch` over the same design with 2 threads and the same saved samples (benchmarks/sweep.py).",
-        "Best of the repeats.",
+        "Best of the repeats." + (" (Smoke run: both on the NumPy twin.)" if smoke else ""),
         "",
         "| what is kept | chunk | single batch [robot-steps/s] | sweep [robot-steps/s] | sweep / single | bit for bit |",
         "| --- | --- | --- | --- | --- | --- |",
