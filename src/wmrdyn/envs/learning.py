@@ -261,9 +261,8 @@ def _vector(env, n: int, backend: str, randomize):
     """The vector environment of ``n`` rows: made from an id, or ``env`` itself where it has ``n``."""
     if isinstance(env, str):
         if env not in gymnasium.registry:
-            from . import ENV_IDS
-
-            raise ValueError(f"env: expected a registered id such as {sorted(ENV_IDS)}, got {env!r}")
+            ours = sorted(k for k in gymnasium.registry if k.startswith("wmrdyn/"))
+            raise ValueError(f"env: expected a registered id such as {ours}, got {env!r}")
         return gymnasium.make_vec(env, num_envs=n, vectorization_mode="vector_entry_point", backend=backend, randomize=randomize)
     if not isinstance(env, gymnasium.vector.VectorEnv):
         raise ValueError(f"env: expected an id or a gymnasium VectorEnv, got {type(env).__name__}")
