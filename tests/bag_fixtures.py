@@ -6,16 +6,23 @@ A differential drive is simulated at 1 ms; its drivers publish, each on its own 
   offset), its twist with white noise;
 - ``/joint_states`` (sensor_msgs/JointState) at 200 Hz, stamped ``offset`` s after the odometry (a time
   offset between topics), wheel angles and rates with noise, efforts exact (the commanded torques);
-- ``/imu`` (sensor_msgs/Imu) at 200 Hz, yaw rate with noise; ``/cmd_vel`` (geometry_msgs/Twist) at 10 Hz;
+- ``/imu`` (sensor_msgs/Imu) at 200 Hz, yaw rate with noise; ``/cmd_vel`` (geometry_msgs/Twist) at 10 Hz
+  (the run's commands where it has them, :func:`simulate_controlled`; else its velocity);
 
 and a share of the messages is dropped.
+
+:func:`simulate_controlled` is a run under a velocity PID that follows a profile of commands, each held for
+a while: one simulation per command, with the controller's own constant reference and its states carried
+on (the public API alone, independent of :func:`wmrdyn.replay`'s own way of doing it).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -44,6 +51,52 @@ def simulate(duration=12.0, seed=1, dd=None):
     dd = robot() if dd is None else dd
     torques = multisine(duration, [0.6, 0.6], offset=[0.1, 0.1], name="wheel_torques", seed=seed)
     return wmrdyn.simulate(dd, duration=duration, dt=1e-3, wheel_torques=torques, backend="numpy", progress=False)
+
+
+GAINS = dict(kp=(30.0, 30.0, 3.0), ki=(20.0, 20.0, 2.0), kd=(0.3, 0.3, 0.03), derivative_bandwidth=30.0)
+"""The velocity PID of :func:`simulate_controlled` (a bandwidth of about 2.5 rad/s on u and r)."""
+
+
+def velocity_pid(model=None, **gains):
+    """The fixtures' velocity PID, designed on ``model`` (default the fixture robot)."""
+    from wmrdyn.control import VelocityPID
+
+    return VelocityPID(model=robot() if model is None else model, **{**GAINS, **gains})
+
+
+def command_profile(duration, seed=2, hold=0.5):
+    """Commands (u [m/s], 0, r [rad/s]), each held for ``hold`` s: (K, 3), u in [0.2, 0.8], r in [-1, 1]."""
+    rng = np.random.default_rng(seed)
+    n = int(round(duration / hold))
+    return np.column_stack([rng.uniform(0.2, 0.8, n), np.zeros(n), rng.uniform(-1.0, 1.0, n)])
+
+
+def simulate_controlled(duration=6.0, seed=2, dd=None, controller=None, hold=0.5, dt=1e-3, backend="numpy"):
+    """A run of ``dd`` (default the fixture robot) under ``controller`` (default :func:`velocity_pid` on it) following
+    :func:`command_profile`, sampled every ``dt``: a namespace with ``t``, ``pose``, ``velocity``, ``extra`` (the
+    trajectory's, concatenated) and ``command`` (T, 3), the command in force at each sample (a sample at a change
+    has the new one)."""
+    dd = robot() if dd is None else dd
+    pid = velocity_pid(dd) if controller is None else controller
+    cmds = command_profile(duration, seed, hold)
+    steps = int(round(hold / dt))
+    pose, velocity, z = np.zeros(3), np.zeros(3), pid.initial_state
+    parts = []
+    for k, cmd in enumerate(cmds):
+        law = dataclasses.replace(pid, reference=tuple(float(c) for c in cmd), initial=z)
+        traj = wmrdyn.simulate(dd, duration=hold, dt=dt, pose=pose, velocity=velocity, backend=backend, progress=False,
+                               **{pid.input_name: law})  # fmt: skip
+        keep = slice(0 if k == 0 else 1, steps + 1)
+        parts.append((traj.t[keep] + k * hold, traj.pose[keep], traj.velocity[keep],
+                      {key: v[keep] for key, v in traj.extra.items() if np.ndim(v) == 2 and len(v) == steps + 1},
+                      np.repeat(cmd[None], steps + (k == 0), axis=0)))  # fmt: skip
+        pose, velocity = traj.pose[-1], traj.velocity[-1]
+        z = traj.extra["controller_state"][-1] if pid.n_states else z
+    extra = {key: np.concatenate([p[3][key] for p in parts]) for key in parts[0][3]}
+    command = np.concatenate([p[4] for p in parts])
+    command[steps : len(cmds) * steps : steps] = cmds[1:]  # a sample at a change has the new command (the hold starts there)
+    return SimpleNamespace(t=np.concatenate([p[0] for p in parts]), pose=np.concatenate([p[1] for p in parts]),
+                           velocity=np.concatenate([p[2] for p in parts]), extra=extra, command=command)  # fmt: skip
 
 
 @dataclass
@@ -85,7 +138,8 @@ def record(run, *, noise=1e-3, wheel_noise=1e-3, offset=0.004, drop=0.01, seed=0
     k = keep(np.flatnonzero(ms % 5 == 2))
     rec.imu = dict(t=start + t[k], yaw_rate=r[k] + noise * rng.standard_normal(k.size))
     k = np.flatnonzero(ms % 100 == 0)
-    rec.cmd = dict(t=start + t[k], twist=np.column_stack([u[k], v[k], r[k]]))
+    commanded = getattr(run, "command", None)
+    rec.cmd = dict(t=start + t[k], twist=commanded[k] if commanded is not None else np.column_stack([u[k], v[k], r[k]]))
     return rec
 
 
@@ -144,9 +198,9 @@ def messages(rec: Recording, types, ros1=False, child_frame="base_footprint", to
     return out
 
 
-def write(path: Path, rec: Recording, *, kind="mcap", empty=(), stamps_ns=None, **options) -> Path:
+def write(path: Path, rec: Recording, *, kind="mcap", empty=(), stamps_ns=None, compress=False, **options) -> Path:
     """Write ``rec`` to a bag at ``path``: ``kind`` "mcap" or "sqlite3" (rosbag2) or "ros1"; topics in
-    ``empty`` are declared with no messages."""
+    ``empty`` are declared with no messages; ``compress``: a rosbag2's storage file compressed whole (zstd)."""
     from rosbags.typesys import Stores, get_typestore
 
     ros1 = kind == "ros1"
@@ -160,6 +214,10 @@ def write(path: Path, rec: Recording, *, kind="mcap", empty=(), stamps_ns=None, 
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3)
+        if compress:
+            from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+
+            writer.set_compression(CompressionMode.FILE, CompressionFormat.ZSTD)
     with writer:
         conns = {}
         for topic, msgtype, _, _ in msgs:

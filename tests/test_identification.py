@@ -321,6 +321,126 @@ def test_a_wheeled_csv_of_wheel_torques(dd_log, tmp_path, torques):
     np.testing.assert_allclose(fit.theta, ref.theta, rtol=1e-9)
 
 
+# -- DC motors: the torque constant and the friction with the inertia, R and k_e from the voltages ------------
+
+
+MOTOR = dict(torque_constant=0.05, resistance=1.5, back_emf_constant=0.055, viscous_friction=2e-4, coulomb_friction=8e-3)
+
+
+def motor_drive(**changes):
+    motor = wmrdyn.DCMotor(MOTOR["torque_constant"], MOTOR["resistance"], 24.0, back_emf_constant=MOTOR["back_emf_constant"],
+                           gear_ratio=20.0, efficiency=0.9, viscous_friction=MOTOR["viscous_friction"],
+                           coulomb_friction=MOTOR["coulomb_friction"], friction_speed=2.0, **changes)  # fmt: skip
+    return wmrdyn.DifferentialDrive(wmrdyn.RigidBody(10.0, 0.3, (0.06, 0.02)), 0.08, 0.2, wheel_mass=0.6, wheel_spin_inertia=0.004,
+                                    wheel_yaw_inertia=0.002, actuators=motor)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def motor_log():
+    """10 s under multisine voltages that keep the wheels turning forward (the smooth Coulomb law away from its
+    switch), the table at 0.1 ms (smooth to the filters), from near the steady speed; its first 0.5 s left out."""
+    dd = motor_drive()
+    volts = multisine(10.0, [3.0, 3.0], offset=[8.0, 8.0], name="wheel_voltages", seed=3, dt=1e-4)
+    traj = wmrdyn.simulate(dd, duration=10.0, dt=1e-3, save_every=10, wheel_voltages=volts, velocity=(0.55, 0.0, 0.0),
+                           backend="numpy", progress=False)  # fmt: skip
+    return dd, wmrdyn.Log.from_trajectory(traj).window(0.5, 10.0)
+
+
+def motor_truth(dd):
+    return {**{k: v for k, v in truth(dd.body).items() if k != "mass"}, **MOTOR}
+
+
+def test_a_noise_free_log_of_currents_and_voltages_gives_the_motors_and_the_inertia(motor_log):
+    dd, log = motor_log
+    assert log.currents is not None and log.voltages is not None
+    fit = identify(log, robot=dd, mass=float(dd.body.mass), wheel_spin_inertia=0.004, window=0.1)
+    assert fit.theta_names[-3:] == ("k_t", "b", "tau_c") and fit.motors is not None
+    for name, value in motor_truth(dd).items():
+        assert fit.parameters[name] == pytest.approx(value, rel=1e-6), name
+    assert fit.motors.nominal == MOTOR and fit.motors.efficiency == (0.9, 0.9) and fit.motors.gear_ratio == (20.0, 20.0)
+    assert "k_t (motors)" in fit.summary() and "(nominal 0.05, " in fit.motors.summary()
+    # the wheel torques the currents give are what moved it: the logged ones fit the same body
+    torques = identify(log, robot=dd, mass=float(dd.body.mass), wheel_spin_inertia=0.004, window=0.1, motors=False)
+    assert torques.motors is None and "torque_constant" not in torques.parameters
+    np.testing.assert_allclose(fit.tau, torques.tau, rtol=1e-5, atol=1e-5 * np.abs(torques.tau).max())
+
+
+def test_the_motors_standard_errors_hold_the_truth_over_40_noise_draws(motor_log):
+    # white noise on the velocity (1e-3), the currents (1e-2 A of about 0.75 A rms) and the voltages (5 mV): each
+    # 95 % interval holds the truth in 34 to 40 of the 40 draws (measured: 37 to 40), and 90 % of all of them
+    dd, clean = motor_log
+    true = motor_truth(dd)
+    hits = dict.fromkeys(true, 0)
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        log = dataclasses.replace(clean, velocity=clean.velocity + SIGMA * rng.standard_normal(clean.velocity.shape),
+                                  currents=clean.currents + 1e-2 * rng.standard_normal(clean.currents.shape),
+                                  voltages=clean.voltages + 5e-3 * rng.standard_normal(clean.voltages.shape), wheel_rates=None)  # fmt: skip
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", IdentificationWarning)  # none expected: the noise explains the residuals
+            fit = identify(log, robot=dd, mass=float(dd.body.mass), wheel_spin_inertia=0.004)
+        interval = fit.interval(0.95)
+        for name, value in true.items():
+            hits[name] += interval[name][0] <= value <= interval[name][1]
+    assert all(h >= 34 for h in hits.values()), hits
+    assert sum(hits.values()) >= 0.9 * 40 * len(hits), hits
+
+
+def test_the_motors_need_their_scale_and_their_currents(motor_log):
+    dd, log = motor_log
+    with pytest.raises(ValueError, match=r"mass, wheel_spin_inertia: the forces come from the motors' currents .* got mass: give both"):
+        identify(log, robot=dd, mass=float(dd.body.mass))
+    plain = differential_drive()
+    with pytest.raises(ValueError, match=r"robot: the log's currents are fitted to the robot's DC motors \(actuators=\), which it lacks"):
+        identify(log, robot=plain, mass=11.2, wheel_spin_inertia=0.004, motors=True)
+    assert identify(log, robot=plain, mass=11.2, wheel_spin_inertia=0.004, window=0.1).motors is None  # no motors: the torques
+    with pytest.raises(ValueError, match="motors: the motors' constants are estimated from a wmrdyn.Log with currents"):
+        identify(dataclasses.replace(log, currents=None), robot=dd, mass=11.2, motors=True)
+    with pytest.raises(TypeError, match="motors: expected True, False or None"):
+        identify(log, robot=dd, mass=11.2, motors="yes")
+    with pytest.raises(ValueError, match="currents: zero throughout"):
+        identify(dataclasses.replace(log, currents=np.zeros_like(log.currents)), robot=dd, mass=11.2, wheel_spin_inertia=0.004)
+    with pytest.raises(ValueError, match=r"currents: the estimate has a torque constant k_t = -0\.05"):
+        identify(dataclasses.replace(log, currents=-log.currents, voltages=None), robot=dd, mass=11.2, wheel_spin_inertia=0.004,
+                 window=0.1)  # fmt: skip
+    # R and k_e come from the voltages: without them, k_t and the friction alone
+    fit = identify(dataclasses.replace(log, voltages=None), robot=dd, mass=11.2, wheel_spin_inertia=0.004, window=0.1)
+    assert "resistance" not in fit.parameters and fit.parameters["torque_constant"] == pytest.approx(0.05, rel=1e-6)
+
+
+def test_cli_a_csv_of_currents_and_voltages_gives_the_motors(motor_log, tmp_path, capsys):
+    from wmrdyn.io.scenario import template
+
+    dd, log = motor_log
+    rng = np.random.default_rng(5)
+    columns = {"t": log.t, "u": log.velocity[:, 0] + SIGMA * rng.standard_normal(log.t.size), "r": log.velocity[:, 2]
+               + SIGMA * rng.standard_normal(log.t.size)}  # fmt: skip
+    for j, side in enumerate(("left", "right")):
+        columns[f"motor_currents_{side}"] = log.currents[:, j] + 1e-2 * rng.standard_normal(log.t.size)
+        columns[f"motor_voltages_{side}"] = log.voltages[:, j]
+    path = tmp_path / "run.csv"
+    np.savetxt(path, np.column_stack(list(columns.values())), delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
+    toml = (template("differential-drive").replace("wheel_radius = 0.06 ", "wheel_radius = 0.08 ").replace("half_track = 0.18 ", "half_track = 0.2 ")
+            + "\n[actuators]\ntorque_constant = 0.05\nresistance = 1.5\nvoltage_limit = 24.0\ngear_ratio = 20.0\nefficiency = 0.9\n"
+            "friction_speed = 2.0\n")  # fmt: skip
+    (tmp_path / "dd.toml").write_text(toml)
+    args = ["identify", str(path), "--scenario", str(tmp_path / "dd.toml"), "--mass", "11.2"]
+    assert main(args) == 2
+    assert "give both --mass (weighed) and --wheel-spin-inertia" in capsys.readouterr().err
+    assert main([*args, "--wheel-spin-inertia", "0.004"]) == 0
+    out = capsys.readouterr().out
+    for word in (
+        "k_t (motors)",
+        "b (motors, at the shaft)",
+        "tau_c (motors, at the shaft)",
+        "R (motors, electrical)",
+        "k_e (motors, electrical)",
+    ):
+        assert word in out, word
+    assert main([*args, "--no-motors"]) == 2  # no wheel torques in the file: nothing to fit without the motors
+    assert "wheel_torques" in capsys.readouterr().err
+
+
 # -- the result --------------------------------------------------------------------------------------------
 
 

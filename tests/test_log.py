@@ -207,3 +207,42 @@ def test_identify_from_bags_is_calibrated_over_noise_draws(run, tmp_path):
             hits[name] += low_high[name][0] <= value <= low_high[name][1]
     assert all(h >= 16 for h in hits.values()), hits
     assert sum(hits.values()) >= 0.88 * 20 * len(hits), hits
+
+
+# -- the example bag that ships with the package -----------------------------------------------------------
+
+
+def _example_script():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "tools" / "make_example_bag.py"
+    spec = importlib.util.spec_from_file_location("make_example_bag", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_example_bag_ships_reads_and_is_what_its_script_writes(tmp_path):
+    from wmrdyn.io.log import EXAMPLE_FRAMES, example_bag
+
+    path = example_bag()
+    assert sum(f.stat().st_size for f in path.iterdir()) < 300_000
+    script = _example_script()
+    assert script.FRAMES == EXAMPLE_FRAMES and script.TARGET == path
+    dd = bf.robot()
+    log = wmrdyn.Log.from_bag(path, frames=EXAMPLE_FRAMES, robot=dd)
+    assert log.streams() == ("pose", "velocity", "wheel_angles", "wheel_rates", "wheel_torques", "yaw_rate")
+    assert log.wheel_names == bf.WHEEL_JOINTS and log.duration == pytest.approx(8.0, abs=0.05)
+    # its content is the seeded simulation's: the odometry's twist within its noise of the run's, B's pose to 1 mm
+    run = bf.simulate(script.DURATION, seed=1)
+    pose, xi, w = truth_at(run, log)
+    assert np.std(log.velocity - xi, axis=0) == pytest.approx([1e-3] * 3, rel=0.2) and np.max(np.abs(log.pose - pose)) < 1e-3
+    assert np.max(np.abs(log.wheel_torques - w)) < 1e-3
+    # and the script writes it again: the same log (the same bytes for the same rosbags and zstd)
+    again = wmrdyn.Log.from_bag(script.write(tmp_path / "example"), frames=EXAMPLE_FRAMES, robot=dd)
+    for name in log.streams():
+        np.testing.assert_allclose(getattr(again, name), getattr(log, name), rtol=1e-12, atol=1e-12, err_msg=name)
+    fit = identify(log, robot=dd, mass=float(dd.body.mass))
+    for name, value in {**TRUE, "inertia": float(dd.body.inertia)}.items():
+        assert abs(fit.parameters[name] - value) < 4 * fit.stderr[name], name

@@ -64,18 +64,25 @@ constrained optimum lies on the boundary, where no body exists (m = 0 or I_cz = 
 :func:`identify` refuses the log with a ``ValueError`` that shows the estimate, rather than
 returning a degenerate body with meaningless standard errors.
 
+**DC motors.** Where the robot has DC motors (``actuators=``) and the log their currents, the wheel
+torques are w = eta N (k_t i - b N omega - tau_c s(N omega)), linear in the torque constant and the
+friction: three more columns of the same regressor, estimated jointly with theta (one of m and I_s given
+fixes the scale, both for a differential drive), and with the voltages, V = R i + k_e N omega gives the
+resistance and the back-EMF constant in a second least-squares step (:mod:`.motors`).
+
 The subpackage's modules, in the order of the work: ``excitation`` (an input that excites every
 parameter), ``regressor`` (Y, and the rows a model's log is fitted to), ``logs`` (reading and checking
 a log), ``filters`` (the Savitzky-Golay filters and the noise estimate), ``estimate`` (:func:`identify`:
 the corrected least squares and its covariance), ``checks`` (what a log must show, refused in its
-words), ``result`` (:class:`Identification`) and ``geometry`` (:func:`wheel_geometry`, from the
-kinematics alone).
+words), ``result`` (:class:`Identification`), ``geometry`` (:func:`wheel_geometry`, from the
+kinematics alone) and ``motors`` (the DC motors' columns and the electrical step, :class:`MotorEstimate`).
 """
 
 from .estimate import identify
 from .excitation import MULTISINE_FREQUENCIES, multisine
 from .filters import DEFAULT_POLYORDER, DEFAULT_WINDOW
 from .geometry import WheelGeometry, wheel_geometry
+from .motors import MotorEstimate
 from .regressor import THETA, inertial_parameters, regressor
 from .result import POOR_EXCITATION, Identification, IdentificationWarning
 
@@ -88,6 +95,7 @@ __all__ = [
     "multisine",
     "wheel_geometry",
     "WheelGeometry",
+    "MotorEstimate",
     "MULTISINE_FREQUENCIES",
     "THETA",
     "DEFAULT_WINDOW",

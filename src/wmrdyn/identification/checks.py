@@ -29,6 +29,11 @@ def _check_excitation(data: _Log, eqs: _Equations) -> None:
             f"{data.source}: velocity: constant throughout (the input tau is {what}): nothing accelerates, so the log "
             "determines no inertia; log a motion under a varying input (e.g. a sum of sinusoids on each of F_x, F_y, M_z)"
         )
+    if data.currents is not None:  # the motors' torques come from their currents (tau is 0)
+        if not np.any(data.currents):
+            raise ValueError(f"{data.source}: currents: zero throughout, while the velocity changes: no motor drives the robot, so "
+                             "the log determines neither the inertia nor the motors' constants; log the currents that moved it")  # fmt: skip
+        return
     if not np.any(data.tau @ eqs.project):
         along = "" if eqs.spin is None or np.any(data.tau) else " along the directions the robot can move (the rest the wheels hold)"
         raise ValueError(
@@ -91,6 +96,10 @@ _COLUMNS = {
             "(a varying M_z, or the wheels driven apart)"),
     "I_s": ("I_s (the wheels' spin inertia)", "H^T H xi_dot", "the wheels' spin never accelerates: speed the robot up and slow it "
             "down, or give wheel_spin_inertia="),
+    "k_t": ("k_t (the motors' torque constant)", "-Sigma^T B eta N i", "the currents hardly vary: drive the motors with a varying voltage"),
+    "b": ("b (the motors' viscous friction)", "Sigma^T B eta N^2 omega", "the wheels' speed hardly varies: drive them at varying speeds"),
+    "tau_c": ("tau_c (the motors' Coulomb friction)", "Sigma^T B eta N s(N omega)", "the wheels' speed hardly varies: drive them at "
+              "varying speeds, forward and back"),
 }  # fmt: skip
 
 
@@ -173,6 +182,12 @@ def _check_physical(data: _Log, eqs: _Equations, params, theta, names, known) ->
             "the constrained optimum would lie where no body exists (m = 0 or I_cz = 0): the log does not determine the "
             "parameters (too little excitation, too much noise, or forces the model lacks)"
             + (f"; the mass is given (m = {params['mass']:.6g} kg): check mass=" if 0 in known else "")
+        )
+    if "torque_constant" in params and not params["torque_constant"] > 0:
+        raise ValueError(
+            f"{data.source}: currents: the estimate has a torque constant k_t = {params['torque_constant']:.6g} N m/A <= 0 (theta: "
+            f"{shown}): the currents do not drive the motion as the robot's motors would (check their sign, one per driven wheel "
+            "in the robot's order, and the gear ratios)"
         )
     if "wheel_spin_inertia" in params and params["wheel_spin_inertia"] < 0:
         I_s = params["wheel_spin_inertia"]

@@ -16,6 +16,7 @@ from .checks import _RANK_DEFICIENT, _check_excitation, _check_identifiable, _ch
 from .filters import DEFAULT_POLYORDER, DEFAULT_WINDOW, _lag_sum, _noise_variance, _window_samples
 from .geometry import WheelGeometry, _coaxial, wheel_geometry
 from .logs import _VELOCITY_COLUMNS, _is_log, _Log, _read_log
+from .motors import NAMES as _MOTOR_NAMES, MotorEstimate, electrical, motor_terms
 from .regressor import THETA, _RIGID, _Equations, equations
 from .result import _RESOLUTION, _UNITS, _WORDS, POOR_EXCITATION, Identification, IdentificationWarning
 
@@ -40,8 +41,10 @@ def _known_values(mass, wheel_spin_inertia, eqs: _Equations) -> dict[int, float]
     return known
 
 
-def identify(log, *, window=None, polyorder: int = DEFAULT_POLYORDER, robot=None, mass=None, wheel_spin_inertia=None) -> Identification:
-    """Estimate m, the centroid (x_bc, y_bc) and the yaw inertia (and a wheel's spin inertia) from a log.
+def identify(log, *, window=None, polyorder: int = DEFAULT_POLYORDER, robot=None, mass=None, wheel_spin_inertia=None,
+             motors: bool | None = None) -> Identification:  # fmt: skip
+    """Estimate m, the centroid (x_bc, y_bc) and the yaw inertia (and a wheel's spin inertia, and a robot's DC
+    motors' constants and friction) from a log.
 
     Least squares on tau = Y(xi, xi_dot) theta (:func:`regressor`) over the log's samples, with the
     velocity smoothed and differentiated by Savitzky-Golay filters, the errors-in-variables bias of
@@ -84,12 +87,26 @@ def identify(log, *, window=None, polyorder: int = DEFAULT_POLYORDER, robot=None
         m + 2 I_s / R^2 and I_B + 2 L^2 I_s / R^2, since it cannot move sideways.
     wheel_spin_inertia : float, optional
         I_s [kg m^2] of each wheel about its axle, where known (with ``robot``).
+    motors : bool, optional
+        Estimate the robot's DC motors (``actuators=``) from the log's ``currents`` [A] (a
+        :class:`~wmrdyn.Log`, one column per driven wheel): the torque constant k_t and the viscous and
+        Coulomb friction b, tau_c at the shaft, jointly with the inertial parameters, from the wheel
+        torques the currents give, w = eta N (k_t i - b N omega - tau_c s(N omega)) (the efficiency eta,
+        gear ratio N and friction speed of the robot's motors known; one motor type on every driven
+        wheel); and where the log has ``voltages`` [V] (the applied ones), the resistance R and the
+        back-EMF constant k_e from V = R i + k_e N omega, a second least-squares step
+        (:mod:`wmrdyn.identification.motors`). The forces then come from the currents alone (logged
+        wheel torques are not used), and ``mass`` or ``wheel_spin_inertia`` must be given: the currents
+        fix the parameters only up to a common scale. Default (None): where the robot has motors and the
+        log currents; False: never (the logged wheel torques, as without motors).
 
     Returns
     -------
     Identification
         ``.body``, ``.parameters``, ``.stderr``, ``.theta``, ``.covariance``, ``.condition_number``,
-        the smoothed signals and the fit.
+        the smoothed signals and the fit; with motors, ``.motors`` (:class:`~wmrdyn.identification.motors.MotorEstimate`)
+        and their estimates in ``.parameters`` (``torque_constant``, ``viscous_friction``,
+        ``coulomb_friction``, ``resistance``, ``back_emf_constant``).
 
     Raises
     ------
@@ -101,7 +118,8 @@ def identify(log, *, window=None, polyorder: int = DEFAULT_POLYORDER, robot=None
         that does not excite the robot (the regressor's rank falls short: the message says which
         parameters are not determined; or a parameter's column carries no more than its noise: the
         message names it and the motion that would excite it), or an estimate that is not a physical
-        body (m <= 0 or I_cz <= 0, or I_s < 0).
+        body (m <= 0 or I_cz <= 0, or I_s < 0) or motor (k_t, R or k_e <= 0); with motors, a robot without
+        them, a log without currents, or neither ``mass`` nor ``wheel_spin_inertia`` given.
 
     Warns
     -----
@@ -119,7 +137,10 @@ def identify(log, *, window=None, polyorder: int = DEFAULT_POLYORDER, robot=None
     eqs = equations(robot)
     if eqs is _RIGID:  # a rigid body given as the robot: its log is a rigid body's
         robot = None
-    data = _read_log(log, robot)
+    use_motors = _use_motors(log, robot, motors)
+    if use_motors:
+        eqs = dataclasses.replace(eqs, motors=motor_terms(robot, eqs.project))
+    data = _read_log(log, robot, use_motors)
     known = _known_values(mass, wheel_spin_inertia, eqs)
     T = data.t.size
     if T < 2:
@@ -141,6 +162,21 @@ def identify(log, *, window=None, polyorder: int = DEFAULT_POLYORDER, robot=None
     return result
 
 
+def _use_motors(log, robot, motors) -> bool:
+    """Whether the log's currents drive the fit through the robot's DC motors (see :func:`identify`'s ``motors``)."""
+    if motors is not None and not isinstance(motors, (bool, np.bool_)):
+        raise TypeError(f"motors: expected True, False or None, got {check._show(motors)}")
+    has = robot is not None and _is_log(log) and getattr(log, "currents", None) is not None
+    if motors is None:
+        return has and bool(getattr(robot, "actuators", None))
+    if motors and robot is None:
+        raise ValueError("motors: the motors' constants are estimated for a robot with DC motors: give robot= (with actuators=)")
+    if motors and not has:
+        raise ValueError("motors: the motors' constants are estimated from a wmrdyn.Log with currents (Log.from_csv reads the "
+                         "columns currents_0, ... or motor_currents_...), which this log is not or lacks")  # fmt: skip
+    return bool(motors)
+
+
 def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dict[int, float]) -> Identification:
     from scipy.signal import savgol_coeffs, savgol_filter
 
@@ -154,7 +190,8 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
     tau = data.tau[used] @ eqs.project
     S = _noise_variance(data.xi)  # (3,) velocity noise variances
     S_tau = _noise_variance(data.tau @ eqs.project)
-    Y = eqs.regressor(xs, xd)  # (K, R, P)
+    currents = None if data.currents is None else data.currents[used]
+    Y = eqs.regressor(xs, xd, currents)  # (K, R, P)
     Jx, Jd, Cq = eqs.jacobians(xs), eqs.rate_jacobians(), eqs.curvatures()
     K, R, P = Y.shape
     names = eqs.names
@@ -165,6 +202,16 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
     Ysum = Y.sum(axis=0)
     C2 += Ysum.T @ EdY + EdY.T @ Ysum
     C1 = EdY.T @ tau.sum(axis=0)
+    Cs = eqs.sample_curvatures(xs)  # the motors' Coulomb column: a curvature of its own at each sample
+    if Cs is not None:
+        EdYk = 0.5 * np.einsum("c,kcrp->krp", S * s00, Cs)
+        C2 += np.einsum("kra,krb->ab", Y, EdYk) + np.einsum("kra,krb->ab", EdYk, Y)
+        C1 = C1 + np.einsum("krp,kr->p", EdYk, tau)
+    var_i = None
+    if currents is not None:  # the currents' white noise in the column of k_t
+        var_i = _noise_variance(data.currents)
+        kt = eqs.body_columns
+        C2[kt, kt] += K * eqs.motors.current_terms(var_i, 1.0)[0]
     A = Y.reshape(-1, P)
     H0, g0 = A.T @ A, A.T @ tau.reshape(-1)
     Hc, gc = H0 - C2, g0 - C1
@@ -172,6 +219,8 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
     free = np.array([i for i in range(P) if i not in known], dtype=int)
     fixed = np.array(sorted(known), dtype=int)
     theta_known = np.array([known[i] for i in fixed])
+    if eqs.motors is not None:
+        _check_scale(data, eqs, A, fixed, theta_known)
     cond, null = _conditioning(A[:, free])
     if cond > _RANK_DEFICIENT:
         _refuse_rank(data, eqs, cond, [names[i] for i in free], null)
@@ -200,6 +249,10 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
     for j in range(w):
         G[j : j + K] += c0[j] * A0 + c1[j] * A1
     M1 = np.einsum("mac,c,mbc->ab", G, S, G) + np.einsum("kra,r,krb->ab", Yf, S_tau, Yf)
+    S_row = np.zeros((R, R))  # the rows' white noise from the currents, at the estimated k_t
+    if var_i is not None:
+        S_row = eqs.motors.current_terms(var_i, float(theta[eqs.body_columns]))[1]
+        M1 += np.einsum("kra,rs,ksb->ab", Yf, S_row, Yf)
     # the leading second-order term: q_a = sum_k delta1_k^T P_a delta1_k, delta1 the derivative noise
     Pq = np.einsum("cra,rd->acd", Jd[:, :, free], Dm)
     Pq = 0.5 * (Pq + np.swapaxes(Pq, 1, 2))
@@ -215,13 +268,15 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
     second_order = float(np.max(share, initial=0.0))
 
     # the residuals the noise model predicts: Var(r_k) = sum_c S_c (N_kc^2 |c0|^2 + D_c^2 |c1|^2) + S_tau
-    expected = np.mean(np.einsum("krc,c->kr", N**2, S * s00), axis=0) + (Dm**2) @ (S * s11) + S_tau
+    expected = np.mean(np.einsum("krc,c->kr", N**2, S * s00), axis=0) + (Dm**2) @ (S * s11) + S_tau + np.diag(S_row)
     observed = np.mean((tau - Y @ theta) ** 2, axis=0)
+    nb = eqs.body_columns
+    forces = tau - Y[:, :, nb:] @ theta[nb:]  # with motors: the force their estimated torques make (tau is 0)
     # a log with (next to) no noise, as a simulated one, leaves nothing for the noise to explain: its
     # "noise" is the integrator's and the rounding's, and its residuals are the filters' own error (at
     # an input's kinks above all), which a ratio against that noise would make look enormous. The
     # residuals are held to the larger of the noise's prediction and _RESOLUTION of the force's rms.
-    floor = (_RESOLUTION**2) * np.mean(tau**2, axis=0)
+    floor = (_RESOLUTION**2) * np.mean(forces**2, axis=0)
     basis = np.maximum(expected, floor)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(observed > 0, observed / basis, 1.0)
@@ -265,12 +320,43 @@ def _estimate(data: _Log, eqs: _Equations, w: int, p: int, dt: float, known: dic
         t=check.frozen(data.t[used]),
         xi=check.frozen(xs),
         xi_dot=check.frozen(xd),
-        tau=check.frozen(tau),
-        tau_fit=check.frozen(Y @ theta),
+        tau=check.frozen(forces),
+        tau_fit=check.frozen(Y[:, :, :nb] @ theta[:nb]),
         source=data.source,
     )
+    if eqs.motors is not None:
+        result = _with_motors(result, data, eqs, used, xs, S, c0, var_i)
     _warn(result)
     return result
+
+
+def _check_scale(data: _Log, eqs: _Equations, A: np.ndarray, fixed: np.ndarray, theta_known: np.ndarray) -> None:
+    """With the forces from the motors' currents the rows are homogeneous: theta is determined up to its scale, and up
+    to the combinations of the inertial columns that no log separates (a differential drive's m and I_s). The given
+    values must fix both: their rows of [theta, those combinations] must have full rank."""
+    nb = eqs.body_columns
+    body = A[:, :nb]
+    norms = np.linalg.norm(body, axis=0)
+    norms = np.where(norms > 0, norms, 1.0)
+    _, sv, Vt = np.linalg.svd(body / norms, full_matrices=False)
+    null = (Vt[sv < _RANK_DEFICIENT**-1 * sv[0]] / norms).T  # (nb, d): the combinations no log of this robot separates
+    need = 1 + null.shape[1]
+    columns = np.column_stack([theta_known] + ([null[fixed]] if null.size else []))  # (the given are inertial: fixed < nb)
+    if columns.shape[0] and np.linalg.matrix_rank(columns / np.maximum(np.abs(columns).max(axis=0), 1e-300), tol=1e-9) == need:
+        return
+    names = {0: "mass", len(THETA): "wheel_spin_inertia"}
+    given = ", ".join(names[i] for i in fixed) or "nothing"
+    extra = ""
+    if null.size:
+        extra = (f", and {null.shape[1]} combination{'s' if null.shape[1] > 1 else ''} of the inertial parameters more that no log of "
+                 "this robot separates (a differential drive cannot move sideways: its rows hold m and I_s only as m + 2 I_s / R^2 "
+                 "and I_B + 2 L^2 I_s / R^2)")  # fmt: skip
+    raise ValueError(
+        f"{data.source}: mass, wheel_spin_inertia: the forces come from the motors' currents through their torque constant, so the "
+        f"log fixes the parameters only up to a common scale (k_t and every inertia together){extra}; {need} value"
+        f"{'s' if need > 1 else ''} must be given, got {given}: give "
+        + ("both mass= (weighed) and wheel_spin_inertia=" if need > 1 else "mass= (weighed) or wheel_spin_inertia=")
+    )
 
 
 def _conditioning(A: np.ndarray) -> tuple[float, np.ndarray]:
@@ -297,11 +383,11 @@ def _derived(theta: np.ndarray, eqs: _Equations) -> tuple[dict[str, float], np.n
         [(mx**2 + my**2) / m**2, -2 * mx / m, -2 * my / m, 1.0],
         [0.0, 0.0, 0.0, 1.0],
     ]
-    grad = np.zeros((len(rows) + (P > 4), P))
+    grad = np.zeros((len(rows) + P - 4, P))
     grad[: len(rows), :4] = rows
-    if P > 4:
-        values["wheel_spin_inertia"] = theta[4]
-        grad[-1, 4] = 1.0
+    for j, name in enumerate(eqs.names[4:]):  # I_s and the motors' parameters are theta's own entries
+        values[{"I_s": "wheel_spin_inertia", **_MOTOR_NAMES}[name]] = theta[4 + j]
+        grad[len(rows) + j, 4 + j] = 1.0
     return values, grad
 
 
@@ -323,7 +409,14 @@ def _warn(result: Identification) -> None:
             f"{_NOISY_REGRESSOR:.0%}), so its errors-in-variables correction is large and the estimate rests on the noise "
             "model (white velocity noise of the size estimated); a wider window, or more excitation, lowers it",
             IdentificationWarning, stacklevel=3)  # fmt: skip
-    for name in ("mass", "inertia", "inertia_about_body", "wheel_spin_inertia"):
+    motors = result.motors
+    if motors is not None and motors.electrical_misfit > _MISFIT:
+        warnings.warn(
+            f"the electrical residuals V - R i - k_e N omega are {math.sqrt(motors.electrical_misfit):.3g} times as large (rms) as the "
+            "noise explains: the motors do something V = R i + k_e N omega misses (a current limit that binds, an inductance, "
+            "voltages that are not the applied ones), and the standard errors of R and k_e do not cover it",
+            IdentificationWarning, stacklevel=3)  # fmt: skip
+    for name in ("mass", "inertia", "inertia_about_body", "wheel_spin_inertia", "torque_constant", "resistance", "back_emf_constant"):
         if name in result.parameters and name not in result.known and result.stderr[name] > _LARGE_STDERR * abs(result.parameters[name]):
             warnings.warn(
                 f"{_WORDS[name]} = {result.parameters[name]:.6g} +- {result.stderr[name]:.2g} {_UNITS[name]}: the log hardly "
@@ -335,3 +428,30 @@ def _with_geometry(result: Identification, geo: WheelGeometry) -> Identification
     params = {**result.parameters, "wheel_radius": geo.radius, "track": geo.track}
     errs = {**result.stderr, **geo.stderr}
     return dataclasses.replace(result, parameters=MappingProxyType(params), stderr=MappingProxyType(errs), wheel_geometry=geo)
+
+
+def _with_motors(result: Identification, data: _Log, eqs: _Equations, used: slice, xs, S, c0, var_i) -> Identification:
+    """The motors' estimate: k_t, b, tau_c from the joint fit, and (with voltages) R, k_e from the electrical step."""
+    motors = eqs.motors
+    names = ("torque_constant", "viscous_friction", "coulomb_friction")
+    params = {n: result.parameters[n] for n in names}
+    errs = {n: result.stderr[n] for n in names}
+    el = None
+    if data.voltages is not None and motors.inductance > 0:
+        warnings.warn(f"the robot's motors have an inductance (L = {motors.inductance:.3g} H): the electrical step takes "
+                      "V = R i + k_e N omega (L = 0), so R and k_e are not estimated", IdentificationWarning, stacklevel=3)  # fmt: skip
+    elif data.voltages is not None:
+        el = electrical(data.currents[used], data.voltages[used], motors.speeds(xs), S, float(c0 @ c0), c0, data.t.size, motors,
+                        data.source)  # fmt: skip
+        se = np.sqrt(np.maximum(np.diag(el.covariance), 0.0))
+        params.update(resistance=float(el.theta[0]), back_emf_constant=float(el.theta[1]))
+        errs.update(resistance=float(se[0]), back_emf_constant=float(se[1]))
+    estimate = MotorEstimate(
+        parameters=MappingProxyType(params), stderr=MappingProxyType(errs), nominal=motors.nominal,
+        efficiency=tuple(float(g / n) for g, n in zip(motors.gain, motors.ratio)), gear_ratio=tuple(float(n) for n in motors.ratio),
+        electrical_covariance=None if el is None else el.covariance, electrical_residual=None if el is None else el.residual,
+        electrical_misfit=math.nan if el is None else el.misfit, electrical_condition_number=math.nan if el is None else el.condition_number,
+        current_noise=check.frozen(np.sqrt(var_i)), voltage_noise=None if el is None else el.voltage_noise,
+    )  # fmt: skip
+    return dataclasses.replace(result, parameters=MappingProxyType({**result.parameters, **params}),
+                               stderr=MappingProxyType({**result.stderr, **errs}), motors=estimate)  # fmt: skip

@@ -32,9 +32,11 @@ class _Log:
     csv: bool = False  # read from a CSV file: its fields are columns, its samples rows (counted from 1)
     has_v: bool = True  # v was logged (a wheeled robot's CSV may leave it out: 0)
     forces: str = "tau"  # the field(s) that gave tau, as the messages name them
+    currents: np.ndarray | None = None  # (T, n): the motors' currents, where they drive the fit (tau is then 0)
+    voltages: np.ndarray | None = None  # (T, n): the motors' voltages, for the electrical step
 
 
-def _read_log(log, robot) -> _Log:
+def _read_log(log, robot, motors: bool = False) -> _Log:
     if isinstance(log, Trajectory):
         if robot is None and "wheel_torques" in log.extra:
             raise ValueError(
@@ -45,7 +47,7 @@ def _read_log(log, robot) -> _Log:
     if isinstance(log, (str, Path)):
         return _read_csv(Path(log), robot)
     if _is_log(log):
-        return _read_recorded(log, robot)
+        return _read_recorded(log, robot, motors)
     raise TypeError(
         f"log: expected a Trajectory or the path of a CSV file (or a wmrdyn.Log), got {check._show(log)} ({type(log).__name__})"
     )
@@ -65,10 +67,23 @@ def _is_log(log) -> bool:
     return all(hasattr(log, name) for name in ("t", "velocity", "tau", "wheel_torques", "wheel_rates", "streams", "source"))
 
 
-def _read_recorded(log, robot) -> _Log:
-    """A Log's velocity and forces: its tau, or for a wheeled robot its wheel torques through B (tau = B w)."""
+def _read_recorded(log, robot, motors: bool = False) -> _Log:
+    """A Log's velocity and forces: its tau, or for a wheeled robot its wheel torques through B (tau = B w), or
+    (``motors``) its motors' currents, which the motors' columns take (tau 0), and voltages."""
     if log.velocity is None:
         raise ValueError(f"{log.source}: velocity: the log has no body velocity (odometry), which identification needs")
+    if motors:
+        B = _input_matrix(robot)
+        if log.currents.shape[1] != B.shape[1]:
+            raise ValueError(f"{log.source}: currents: {log.currents.shape[1]} motors in the log ({', '.join(log.wheel_names)}), "
+                             f"but the robot has {B.shape[1]} driven wheels")  # fmt: skip
+        data = _checked_log(log.t, log.velocity, np.zeros((log.t.size, 3)), log.source)
+        for name in ("currents", "voltages"):
+            values = getattr(log, name)
+            if values is not None:
+                _check_bound(f"{log.source}.{name}", values, log.t, "sample", 0)
+        return dataclasses.replace(data, forces="currents", currents=np.asarray(log.currents, dtype=float),
+                                   voltages=None if log.voltages is None else np.asarray(log.voltages, dtype=float))  # fmt: skip
     if robot is not None and log.wheel_torques is not None:
         B = _input_matrix(robot)
         if log.wheel_torques.shape[1] != B.shape[1]:

@@ -114,41 +114,70 @@ class _Equations:
     """The equations a log is fitted to: rows P^T (Y(xi, xi_dot) theta_body [+ H^T H xi_dot I_s]) = P^T tau.
 
     ``project`` (3, R) selects the rows (the identity for a rigid body, the mobility basis Sigma of a
-    wheeled robot), ``spin`` (3, 3) is H^T H (None without wheels).
+    wheeled robot), ``spin`` (3, 3) is H^T H (None without wheels). ``motors`` (the DC motors of
+    :mod:`wmrdyn.identification.motors`, where the log's currents drive the fit) adds the columns of
+    (k_t, b, tau_c), which take the logged currents; tau is then 0 (the motors' torques are in the columns).
     """
 
     project: np.ndarray
     rows: tuple[str, ...]
     units: tuple[str, ...]
     spin: np.ndarray | None = None
+    motors: object = None
 
     @property
     def names(self) -> tuple[str, ...]:
-        return THETA + (("I_s",) if self.spin is not None else ())
+        from .motors import MOTOR_THETA
 
-    def regressor(self, xi, xi_dot) -> np.ndarray:
+        return THETA + (("I_s",) if self.spin is not None else ()) + (MOTOR_THETA if self.motors is not None else ())
+
+    @property
+    def body_columns(self) -> int:
+        """The columns of the inertial parameters (theta and I_s), before the motors'."""
+        return len(THETA) + (self.spin is not None)
+
+    def regressor(self, xi, xi_dot, currents=None) -> np.ndarray:
         Y = _body_regressor(xi, xi_dot)
         if self.spin is not None:  # D_w = D + I_s H^T H: the column of I_s is H^T H xi_dot
             Y = np.concatenate([Y, (xi_dot @ self.spin.T)[..., :, None]], axis=-1)
-        return np.einsum("ir,...ip->...rp", self.project, Y)
+        Y = np.einsum("ir,...ip->...rp", self.project, Y)
+        if self.motors is not None:
+            Y = np.concatenate([Y, self.motors.columns(xi, currents)], axis=-1)
+        return Y
 
     def jacobians(self, xi) -> np.ndarray:
         J = _body_jacobians(xi)
         if self.spin is not None:
             J = np.concatenate([J, np.zeros(J.shape[:-1] + (1,))], axis=-1)
-        return np.einsum("ir,kcip->kcrp", self.project, J)
+        J = np.einsum("ir,kcip->kcrp", self.project, J)
+        if self.motors is not None:
+            J = np.concatenate([J, self.motors.jacobians(xi)], axis=-1)
+        return J
 
     def rate_jacobians(self) -> np.ndarray:
         J = _body_rate_jacobians()
         if self.spin is not None:
             J = np.concatenate([J, self.spin.T[:, :, None]], axis=-1)  # d(H^T H xi_dot)_i / d xi_dot_c
-        return np.einsum("ir,cip->crp", self.project, J)
+        J = np.einsum("ir,cip->crp", self.project, J)
+        if self.motors is not None:  # the motors' columns take no acceleration
+            J = np.concatenate([J, np.zeros(J.shape[:-1] + (3,))], axis=-1)
+        return J
 
     def curvatures(self) -> np.ndarray:
         C = _body_curvatures()
         if self.spin is not None:
             C = np.concatenate([C, np.zeros(C.shape[:-1] + (1,))], axis=-1)
-        return np.einsum("ir,cip->crp", self.project, C)
+        C = np.einsum("ir,cip->crp", self.project, C)
+        if self.motors is not None:  # (their own, which change from sample to sample: sample_curvatures)
+            C = np.concatenate([C, np.zeros(C.shape[:-1] + (3,))], axis=-1)
+        return C
+
+    def sample_curvatures(self, xi):
+        """The curvatures that change from sample to sample (K, 3, R, P): the motors' Coulomb column; None without."""
+        if self.motors is None:
+            return None
+        C = self.motors.curvatures(xi)
+        return np.concatenate([np.zeros(C.shape[:-1] + (self.body_columns,)), C], axis=-1)
 
 
 _RIGID = _Equations(project=np.eye(3), rows=_ROW_NAMES, units=_ROW_UNITS)

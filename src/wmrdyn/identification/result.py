@@ -25,7 +25,8 @@ class IdentificationWarning(UserWarning):
 
 
 _UNITS = {"mass": "kg", "x_bc": "m", "y_bc": "m", "inertia": "kg m^2", "inertia_about_body": "kg m^2", "wheel_spin_inertia": "kg m^2",
-          "wheel_radius": "m", "track": "m"}  # fmt: skip
+          "wheel_radius": "m", "track": "m", "torque_constant": "N m/A", "viscous_friction": "N m s/rad", "coulomb_friction": "N m",
+          "resistance": "ohm", "back_emf_constant": "V s/rad"}  # fmt: skip
 _WORDS = {
     "mass": "m",
     "x_bc": "x_bc",
@@ -35,6 +36,11 @@ _WORDS = {
     "wheel_spin_inertia": "I_s (each wheel)",
     "wheel_radius": "R (effective, kinematics)",
     "track": "2 L (effective, kinematics)",
+    "torque_constant": "k_t (motors)",
+    "viscous_friction": "b (motors, at the shaft)",
+    "coulomb_friction": "tau_c (motors, at the shaft)",
+    "resistance": "R (motors, electrical)",
+    "back_emf_constant": "k_e (motors, electrical)",
 }
 
 
@@ -53,15 +59,19 @@ class Identification:
     parameters : mapping of str to float
         The estimates by name: ``mass`` [kg], ``x_bc``, ``y_bc`` [m], ``inertia`` (I_cz, about C)
         and ``inertia_about_body`` (I_bz = I_B, about B) [kg m^2], and for a wheeled robot
-        ``wheel_spin_inertia`` (I_s of each wheel about its axle) [kg m^2].
+        ``wheel_spin_inertia`` (I_s of each wheel about its axle, the rotors' N^2 J_r included) [kg m^2];
+        with motors (:attr:`motors`) ``torque_constant`` [N m/A], ``viscous_friction`` [N m s/rad],
+        ``coulomb_friction`` [N m] (at the shaft) and, where the log has voltages, ``resistance`` [ohm] and
+        ``back_emf_constant`` [V s/rad].
     stderr : mapping of str to float
         Their standard errors, same names and units (0 for a parameter given as known), from
         :attr:`covariance` by the delta method (x_bc = theta_1 / theta_0, I_cz = theta_3 -
         (theta_1^2 + theta_2^2) / theta_0).
     theta : ndarray, shape (p,)
-        The linear parameters (m, m x_bc, m y_bc, I_B[, I_s]), named by :attr:`theta_names`.
+        The linear parameters (m, m x_bc, m y_bc, I_B[, I_s][, k_t, b, tau_c]), named by :attr:`theta_names`.
     theta_names : tuple of str
-        ``("m", "m_x_bc", "m_y_bc", "I_B")``, and ``"I_s"`` for a wheeled robot.
+        ``("m", "m_x_bc", "m_y_bc", "I_B")``, and ``"I_s"`` for a wheeled robot, and ``"k_t", "b", "tau_c"``
+        where the motors' currents drive the fit.
     covariance : ndarray, shape (p, p)
         Cov(theta), first order in the noise plus the leading second-order term (see the module
         docstring); rows and columns of known parameters are zero.
@@ -116,15 +126,20 @@ class Identification:
     xi_dot : ndarray, shape (K, 3)
         Its Savitzky-Golay derivative (u_dot, v_dot [m/s^2], r_dot [rad/s^2]).
     tau : ndarray, shape (K, R)
-        The logged generalized force, by :attr:`rows`.
+        The logged generalized force, by :attr:`rows` (with motors: the one their currents give at the
+        estimated k_t, b, tau_c).
     tau_fit : ndarray, shape (K, R)
-        Y(xi, xi_dot) theta: the force the estimate predicts.
+        Y(xi, xi_dot) theta: the force the estimate predicts (of the inertial parameters).
     source : str
         Where the log came from (its path, or ``"log"`` for a Trajectory).
     wheel_geometry : WheelGeometry or None
         For a :class:`~wmrdyn.Log` of a differential drive with wheel rates (or angles): the effective
         wheel radius and track from its kinematics (:func:`wheel_geometry`), also in :attr:`parameters`
         as ``wheel_radius`` and ``track`` [m].
+    motors : MotorEstimate or None
+        Where the log's currents drove the fit through the robot's DC motors: their constants and friction
+        against the nominal values, the electrical step's covariance and residuals, the currents' noise
+        (:class:`~wmrdyn.identification.motors.MotorEstimate`).
     """
 
     body: RigidBody
@@ -154,6 +169,7 @@ class Identification:
     source: str = "log"
     wheel_geometry: object = None  # a WheelGeometry (its module imports this one)
     misfit_basis: str = "noise"
+    motors: object = None  # a MotorEstimate (its module imports this one)
 
     @property
     def residuals(self) -> np.ndarray:
@@ -190,6 +206,13 @@ class Identification:
         vel = ", ".join(f"{k} {self.noise[k]:.2g}" for k in _VELOCITY_COLUMNS)
         force = ", ".join(f"{k} {self.noise[k]:.2g}" for k in self.rows)
         lines.append(f"  noise (std, estimated): velocity {vel} [m/s, m/s, rad/s]; force {force}")
+        if self.motors is not None:
+            m = self.motors
+            lines.append(f"  motors: eta = {', '.join(f'{e:.6g}' for e in m.efficiency)} and N = {', '.join(f'{n:.6g}' for n in m.gear_ratio)} "
+                         "taken as the robot's; currents' noise (std, estimated) "
+                         + ", ".join(f"{v:.2g}" for v in m.current_noise) + " A"
+                         + ("" if m.electrical_residual is None else "; electrical rms residual "
+                            + ", ".join(f"{v:.3g}" for v in m.electrical_residual) + " V"))  # fmt: skip
         rms = np.sqrt(np.mean(self.residuals**2, axis=0))
         lines.append("  rms residual: " + ", ".join(f"{k} {v:.3g} {u}" for k, v, u in zip(self.rows, rms, self.units))
                      + (f" ({math.sqrt(self.misfit):.3g} times what the noise explains, in {self.misfit_row})" if self.misfit_basis == "noise"

@@ -751,7 +751,9 @@ def _add_identify(sub) -> None:
         "with Savitzky-Golay derivatives, and print each as value +- standard error with the regressor's condition "
         "number. The log is a CSV with a header naming t, u, v, r and Fx, Fy, Mz (as wmrdyn simulate writes it), or a ROS bag "
         "(.mcap, .db3, .bag, or a rosbag2 folder: odometry, joint states; docs/logs.md), which also gives the effective "
-        "wheel radius and track of a differential drive.",
+        "wheel radius and track of a differential drive. For a robot with DC motors ([actuators]) and a CSV with the motors' "
+        "currents (currents_0, ... or motor_currents_...; and voltages), it also estimates the torque constant, the "
+        "friction, the resistance and the back-EMF constant.",
     )
     p.add_argument("log", type=Path, help="the log (CSV, or a ROS bag)")
     p.add_argument(
@@ -765,9 +767,21 @@ def _add_identify(sub) -> None:
                    help="with --scenario: each wheel's spin inertia about its axle where it is known")  # fmt: skip
     p.add_argument("--scenario", type=Path, metavar="FILE.toml",
                    help="for a wheeled robot's log: the scenario file of the robot (its wheel geometry is used, not its masses; "
-                   "only [robot], [[wheels]] and [ground] are read)")  # fmt: skip
+                   "only [robot], [[wheels]], [ground] and [actuators] are read)")  # fmt: skip
+    p.add_argument("--no-motors", action="store_true",
+                   help="for a robot with DC motors: fit the logged wheel torques, not the motors' currents (no motor estimates)")  # fmt: skip
     _add_log_options(p)
     p.set_defaults(run=_run_identify, parser=p)
+
+
+def _has_currents(path: Path) -> bool:
+    """Whether a CSV log's header names motor currents (``currents_...`` or ``motor_currents_...``)."""
+    try:
+        with open(path, encoding="utf-8-sig") as fh:
+            header = fh.readline(1 << 16).split(",")
+    except (OSError, UnicodeDecodeError):
+        return False  # (identify reads it again, and says what is wrong)
+    return any(n.strip().startswith(("currents_", "motor_currents_")) for n in header)
 
 
 # -- logs: ROS bags as well as CSV (wmrdyn identify, wmrdyn replay) -------------------------------------------
@@ -905,19 +919,24 @@ def _run_identify(args) -> int:
     robot = _log_robot(args)
     robot = None if is_body(robot) else robot  # a rigid body's scenario: the rigid body's equations
     log = _read_bag_log(args.log, args, robot) if _is_bag(args.log) else args.log
+    motors = False if args.no_motors else None
     import numpy as np
 
     try:
+        if not _is_bag(args.log) and not args.no_motors and getattr(robot, "actuators", None) and _has_currents(args.log):
+            from .log import Log
+
+            log = Log.from_csv(args.log)  # the motors' currents and voltages, which identify's own CSV reader does not take
         with _numerics(), warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentificationWarning)
             result = identify(log, window=args.window, polyorder=args.polyorder, robot=robot, mass=args.mass,
-                              wheel_spin_inertia=args.wheel_spin_inertia)  # fmt: skip
+                              wheel_spin_inertia=args.wheel_spin_inertia, motors=motors)  # fmt: skip
     except np.linalg.LinAlgError as exc:  # (a ValueError, but not the user's)
         raise RunError(f"{args.log}: the least-squares solve failed ({_one_line(exc)})") from None
     except (ValueError, TypeError) as exc:  # the API names its argument: give the option instead
         text = _one_line(exc, 600)
         for name, option in (("window", "--window"), ("mass", "--mass"), ("polyorder", "--polyorder"),
-                             ("wheel_spin_inertia", "--wheel-spin-inertia")):  # fmt: skip
+                             ("wheel_spin_inertia", "--wheel-spin-inertia"), ("motors", "--no-motors")):  # fmt: skip
             if text.startswith(f"{name}: "):
                 text = f"{option} {text[len(name) + 2 :]}"
         if text.startswith("robot: "):
@@ -925,7 +944,8 @@ def _run_identify(args) -> int:
         for api, option in (("give robot=", "give --scenario FILE.toml"), ("give mass=", "give --mass"),
                             ("or wheel_spin_inertia=", "or --wheel-spin-inertia"), ("check mass=", "check --mass"),
                             ("give wheel_spin_inertia=", "give --wheel-spin-inertia"), ("without robot=", "without --scenario"),
-                            (", window = ", ", --window ")):  # fmt: skip
+                            (", window = ", ", --window "), ("both mass= (weighed) and wheel_spin_inertia=",
+                             "both --mass (weighed) and --wheel-spin-inertia"), ("mass= (weighed)", "--mass (weighed)")):  # fmt: skip
             text = text.replace(api, option)
         raise UsageError(text) from None
     except (ArithmeticError, RuntimeWarning) as exc:
@@ -955,7 +975,8 @@ def _add_replay(sub) -> None:
         "replay",
         help="drive the model with a log's inputs from its logged states, and report the drift",
         description="Replay a log (a ROS bag: rosbag2 with sqlite3 or MCAP storage, or ROS 1; or a CSV) through the "
-        "model of --robot, open loop under the logged wheel torques (or voltages, for a robot with motors), started "
+        "model of --robot, open loop under the logged wheel torques (or voltages, for a robot with motors), or with "
+        "--inputs command under the logged commands through the velocity controller of a [controller] table, started "
         "from the logged state at the start of each window of 1 s, 5 s and the whole run; print the position, "
         "heading and velocity errors (docs/logs.md), and with --out write the overlay and the table.",
     )
@@ -968,8 +989,42 @@ def _add_replay(sub) -> None:
         metavar="SECONDS",
         help="the horizons [s] (default 1 5; the whole run is always added)",
     )
+    p.add_argument("--inputs", choices=("tau", "wheel_torques", "wheel_voltages", "command"),
+                   help="what drives the model (default: the logged input the robot takes, open loop; with --controller, "
+                   "command): command replays the logged commands (cmd_vel) through a velocity controller")  # fmt: skip
+    p.add_argument("--controller", type=Path, metavar="FILE.toml",
+                   help="with --inputs command: a scenario file whose [controller] table (type = \"velocity-pid\", its gains) "
+                   "is the robot's velocity controller, designed on its [robot] (default: the --robot file)")  # fmt: skip
     _add_log_options(p)
     p.set_defaults(run=_run_replay, parser=p)
+
+
+def _replay_controller(args):
+    """The velocity controller of --controller (or the --robot file): its [controller] table on its [robot] (that of
+    the --robot file where it has none)."""
+    from .scenario import ScenarioError, _controller, read_toml
+
+    path = args.controller
+    if path is None and args.robot.endswith(".toml"):
+        path = Path(args.robot)
+    if path is None:
+        raise UsageError("--inputs command: the velocity controller comes from a [controller] table: give --controller FILE.toml")
+    try:
+        with _numerics():
+            data = read_toml(path)
+            if "controller" not in data:
+                raise ScenarioError(f'{path}: no [controller] table: --inputs command replays the logged commands through the '
+                                    'velocity controller: add [controller] type = "velocity-pid" with its gains kp, ki, kd')  # fmt: skip
+            if "robot" not in data and args.robot.endswith(".toml"):  # the controller designed on the --robot file's robot
+                data = {**{k: v for k, v in read_toml(Path(args.robot)).items() if k in ("robot", "wheels", "ground", "actuators")}, **data}
+            try:
+                return _controller(data)
+            except ScenarioError as exc:
+                raise ScenarioError(f"{path}: {exc}") from None
+    except ScenarioError as exc:
+        raise UsageError(_one_line(exc, 400)) from None
+    except ArithmeticError as exc:
+        raise UsageError(f"{path}: a number in the scenario is out of range ({_one_line(exc)})") from None
 
 
 def _run_replay(args) -> int:
@@ -979,7 +1034,11 @@ def _run_replay(args) -> int:
         raise UsageError(f"{args.log}: no such file")
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out}: not a folder")
+    if args.controller is not None and args.inputs not in (None, "command"):
+        raise UsageError(f"--controller: given with --inputs {args.inputs}, which drives the model open loop; give --inputs command")
     robot = _log_robot(args)
+    inputs = "command" if args.controller is not None else args.inputs
+    controller = _replay_controller(args) if inputs == "command" else None
     from .log import Log
     from .replay import DEFAULT_HORIZONS, replay
 
@@ -987,9 +1046,13 @@ def _run_replay(args) -> int:
         log = _read_bag_log(args.log, args, robot) if _is_bag(args.log) else Log.from_csv(args.log)
         horizons = tuple(args.horizons) + (None,) if args.horizons else DEFAULT_HORIZONS
         with _numerics():
-            result = replay(log, robot, horizons=horizons)
+            result = replay(log, robot, inputs=inputs, controller=controller, horizons=horizons)
     except (ValueError, TypeError) as exc:
-        raise UsageError(_one_line(exc, 600)) from None
+        text = _one_line(exc, 600)
+        for api, option in (("inputs='command'", "--inputs command"), ("controller=wmrdyn.control.VelocityPID(model, kp=..., ki=..., kd=...)",
+                            "--controller FILE.toml"), ("inputs=", "--inputs "), ("controller: ", "--controller: ")):  # fmt: skip
+            text = text.replace(api, option)
+        raise UsageError(text) from None
     except (ArithmeticError, FloatingPointError) as exc:
         raise RunError(f"{args.log}: the replay failed ({_one_line(exc)})") from None
     print(result.summary())

@@ -44,7 +44,10 @@ import numpy as np
 from .. import _validate as check
 from ._bag import MESSAGE_TYPES, ROLES, read_bag
 
-__all__ = ["Log", "Gap", "ROLES", "MESSAGE_TYPES"]
+__all__ = ["Log", "Gap", "ROLES", "MESSAGE_TYPES", "example_bag", "EXAMPLE_FRAMES"]
+
+EXAMPLE_FRAMES = {"base_footprint": (-0.08, -0.02, 0.0)}
+"""The pose (x [m], y [m], yaw [rad]) of B in the odometry child frame of :func:`example_bag`: its ``frames=``."""
 
 _GAP = 1.5  # a step over this many median steps is a gap
 _WHEELED = ("wheel_angles", "wheel_rates", "wheel_torques", "voltages", "currents")
@@ -59,6 +62,10 @@ _ARRAYS = {  # field: (columns per sample, or None for one per wheel; unit)
     "currents": (None, "A"),
     "command": (3, "u [m/s], v [m/s], r [rad/s]"),
     "yaw_rate": (0, "rad/s"),
+}
+_ALIASES = {  # a per-wheel field: its columns' prefixes, first found first (a trajectory's CSV names the motors' signals)
+    "voltages": ("voltages", "motor_voltages", "wheel_voltages"),
+    "currents": ("currents", "motor_currents"),
 }
 _CSV = {  # field: its CSV columns (a per-wheel field: its prefix)
     "pose": ("x", "y", "psi"),
@@ -247,8 +254,10 @@ class Log:
             rates = extra.get("wheel_rates")
             if rates is not None and rates.shape[1] == values["wheel_torques"].shape[1]:
                 values["wheel_rates"] = rates
-            for name, key in (("voltages", "wheel_voltages"), ("currents", "motor_currents")):
-                if key in extra and extra[key].shape[1] == values["wheel_torques"].shape[1]:
+            # the applied voltages (after the supply's clip), as a driver reports them; else the commanded ones
+            for name, keys in (("voltages", ("motor_voltages", "wheel_voltages")), ("currents", ("motor_currents",))):
+                key = next((k for k in keys if k in extra and extra[k].shape[1] == values["wheel_torques"].shape[1]), None)
+                if key is not None:
                     values[name] = extra[key]
             names = getattr(trajectory, "labels", {}).get("wheel_torques")  # the robot's names (Trajectory.labelled)
             if names:
@@ -285,19 +294,22 @@ class Log:
             values[name] = cols[0] if name == "yaw_rate" else np.stack(cols, axis=-1)
         wheel_names = None
         for name in _WHEELED:
-            found = sorted((int(k[len(name) + 1 :]), k) for k in columns if re.fullmatch(rf"{name}_\d+", k))
+            prefix = next(
+                (p for p in _ALIASES.get(name, (name,)) if any(re.fullmatch(rf"{p}_[A-Za-z0-9][A-Za-z0-9_-]*", k) for k in columns)), name
+            )
+            found = sorted((int(k[len(prefix) + 1 :]), k) for k in columns if re.fullmatch(rf"{prefix}_\d+", k))
             if found:
                 if [j for j, _ in found] != list(range(len(found))):
                     raise ValueError(
-                        f"{source}: columns {name}_0, {name}_1, ... expected in sequence, got {', '.join(k for _, k in found)}"
+                        f"{source}: columns {prefix}_0, {prefix}_1, ... expected in sequence, got {', '.join(k for _, k in found)}"
                     )
                 values[name] = np.stack([np.asarray(columns[k], dtype=float) for _, k in found], axis=-1)
                 continue
             # named by the wheels (a trajectory's CSV of a robot with names: wheel_torques_left, wheel_rates_front-left)
-            named = [k for k in columns if re.fullmatch(rf"{name}_[A-Za-z][A-Za-z0-9_-]*", k)]
+            named = [k for k in columns if re.fullmatch(rf"{prefix}_[A-Za-z][A-Za-z0-9_-]*", k)]
             if named:
                 values[name] = np.stack([np.asarray(columns[k], dtype=float) for k in named], axis=-1)
-                wheel_names = wheel_names or tuple(k[len(name) + 1 :].replace("-", "_") for k in named)
+                wheel_names = wheel_names or tuple(k[len(prefix) + 1 :].replace("-", "_") for k in named)
         if wheel_names is not None and all(values[n].shape[-1] == len(wheel_names) for n in _WHEELED if n in values):
             values["wheel_names"] = wheel_names
         try:
@@ -313,7 +325,9 @@ class Log:
         ``currents_0, ...`` (or named by the wheels, in the wheels' order: ``wheel_torques_left,
         wheel_torques_right``, an underscore of a name written as a hyphen or not: the names become
         :attr:`wheel_names`); ``cmd_u, cmd_v, cmd_r``; ``yaw_rate``. Other columns are ignored (a
-        trajectory's CSV, written by ``wmrdyn simulate``, reads as a log).
+        trajectory's CSV, written by ``wmrdyn simulate``, reads as a log: its ``motor_voltages_...`` and
+        ``motor_currents_...`` columns are the voltages and currents where it has no ``voltages_...`` and
+        ``currents_...``).
 
         Parameters
         ----------
@@ -403,6 +417,28 @@ class Log:
             rate = float(check.positive("rate", rate))
         streams, start = read_bag(Path(path), topics or {}, frames, _wheel_names(robot, wheels))
         return _resample(streams, start, str(path), yaw_rate, rate)
+
+
+def example_bag() -> Path:
+    """The example ROS bag that ships with wmrdyn: the path of its rosbag2 folder (MCAP storage, compressed whole
+    with zstd, 212 kB), for :meth:`Log.from_bag` with ``frames=EXAMPLE_FRAMES``.
+
+    An 8 s run of a differential drive, ``DifferentialDrive(RigidBody(10.0, 0.3, (0.06, 0.02)), 0.08, 0.2,
+    wheel_mass=0.6, wheel_spin_inertia=0.004, wheel_yaw_inertia=0.002)``, under multisine wheel torques,
+    simulated and recorded as its drivers would: ``/odom`` at 100 Hz in ``base_footprint`` (0.08 m ahead of B
+    and 0.02 m to its left, :data:`EXAMPLE_FRAMES`), its twist with white noise of 1e-3 m/s and rad/s;
+    ``/joint_states`` at 200 Hz stamped 4 ms after it (``wheel_left_joint``, ``wheel_right_joint``: angles
+    and rates with noise, efforts exact); ``/imu`` at 200 Hz; 1 % of the messages dropped. It is written by
+    ``tools/make_example_bag.py`` from seeded draws.
+
+    >>> log = Log.from_bag(example_bag(), frames=EXAMPLE_FRAMES)  # doctest: +SKIP
+    """
+    from importlib.resources import files
+
+    path = Path(str(files("wmrdyn") / "data" / "bags" / "example"))
+    if not (path / "metadata.yaml").is_file():
+        raise FileNotFoundError(f"{path}: the example bag is not installed with this copy of wmrdyn (tools/make_example_bag.py writes it)")
+    return path
 
 
 def _wheel_names(robot, wheels) -> tuple[str, ...] | None:
