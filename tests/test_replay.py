@@ -170,3 +170,22 @@ def test_the_cli_replays_by_commands_through_the_files_controller(controlled, tm
     assert main(["replay", str(path), "--robot", str(tmp_path / "bare.toml"), "--inputs", "command"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "[controller]" in err
+
+
+def test_the_cli_checks_its_output_folder_before_replaying(tmp_path, capsys):
+    # a folder that cannot take the files fails at once, before the log is read or the model run
+    from wmrdyn.io.cli import main
+
+    log = tmp_path / "run.csv"
+    log.write_text("not read: the output is checked first\n")
+    (tmp_path / "dd.toml").write_text('[robot]\ntype = "differential-drive"\nmass = 10.0\ninertia = 0.3\ncentroid = [0.06, 0.02]\n'
+                                      "wheel_radius = 0.08\nhalf_track = 0.2\n")  # fmt: skip
+    (tmp_path / "file").write_text("x")
+    args = ["replay", str(log), "--robot", str(tmp_path / "dd.toml"), "--out"]
+    assert main(args + [str(tmp_path / "file")]) == 2
+    assert "--out " in capsys.readouterr().err
+    taken = tmp_path / "taken"
+    (taken / "drift.csv").mkdir(parents=True)
+    assert main(args + [str(taken)]) == 2
+    err = capsys.readouterr().err
+    assert "drift.csv is a folder" in err and sorted(p.name for p in taken.iterdir()) == ["drift.csv"]

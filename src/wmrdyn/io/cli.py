@@ -1032,13 +1032,13 @@ def _run_replay(args) -> int:
         raise UsageError("--robot FILE is needed: the model to replay (a scenario .toml or a .urdf)")
     if not args.log.exists():
         raise UsageError(f"{args.log}: no such file")
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise UsageError(f"--out {args.out}: not a folder")
     if args.controller is not None and args.inputs not in (None, "command"):
         raise UsageError(f"--controller: given with --inputs {args.inputs}, which drives the model open loop; give --inputs command")
     robot = _log_robot(args)
     inputs = "command" if args.controller is not None else args.inputs
     controller = _replay_controller(args) if inputs == "command" else None
+    # made and checked before the replay, as for simulate: a folder that cannot take the files fails first
+    folder = None if args.out is None else _OutputFolder(str(args.out), _REPLAY_FILES, _PNG_BYTES + (1 << 16))
     from .log import Log
     from .replay import DEFAULT_HORIZONS, replay
 
@@ -1056,18 +1056,25 @@ def _run_replay(args) -> int:
     except (ArithmeticError, FloatingPointError) as exc:
         raise RunError(f"{args.log}: the replay failed ({_one_line(exc)})") from None
     print(result.summary())
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
+    if folder is not None:
+        from .._files import atomic_paths
+
+        written = [folder.path / name for name in _REPLAY_FILES]
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                written = [result.plot(args.out / "replay.png"), result.to_csv(args.out / "drift.csv")]
+            with atomic_paths(*written) as temps:  # both files or neither
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    result.plot(temps[0])
+                result.to_csv(temps[1])
         except OSError as exc:
-            raise RunError(f"--out {args.out}: cannot write ({exc.strerror or _one_line(exc)})") from None
+            raise RunError(f"--out {args.out}: cannot write ({exc.strerror or _one_line(exc)}); nothing was written") from None
         except ImportError as exc:
             raise RunError(_one_line(exc)) from None
         print("wrote: " + ", ".join(map(str, written)))
     return EXIT_OK
+
+
+_REPLAY_FILES = ("replay.png", "drift.csv")  # what wmrdyn replay --out writes
 
 
 # -- wmrdyn sweep ------------------------------------------------------------------------------------
