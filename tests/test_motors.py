@@ -10,10 +10,17 @@
 - bad parameters refused, naming the field; a batch of stall torques = single runs;
 - compiled kernels = the NumPy twin, once per family (ideal rolling, tyre law);
 - a car-like robot (steering on ideal rolling, the KKT solve): the same energy balance, its motors' torques
-  at the wheel rates that the body velocity and the steering angle set, and its castor-drive sibling runs.
+  at the wheel rates that the body velocity and the steering angle set, and its castor-drive sibling runs;
+- with an inductance L > 0 (the current a state): a differential drive driving straight under a constant
+  voltage follows the matrix exponential of its two coupled linear ODEs (scipy's expm, not the integrator)
+  to 1e-9; as L -> 0 the run converges to the L = 0 model's, in proportion to L; the energy balance counts
+  the magnetic energy 1/2 L i^2; the stall current and the current limit hold at steady state, the limit at
+  every sample; duty = voltage; ``[actuators] inductance``; a controller's quasi-static command holds its speed.
 """
 
 from __future__ import annotations
+
+import re
 
 import numpy as np
 import pytest
@@ -24,6 +31,7 @@ from wmrdyn.engine.protocol import HAVE_NUMBA
 import tomllib
 
 from wmrdyn.io.scenario import ScenarioError, parse_scenario, template
+from wmrdyn.engine.simulate import describe
 
 R_W, L_W = 0.05, 0.2
 WHEEL = dict(wheel_mass=0.3, wheel_spin_inertia=1e-3)
@@ -203,8 +211,17 @@ def test_bad_motor_parameters_are_refused_naming_the_field(kwargs, message):
 
 
 def test_refusals_of_what_is_not_modelled_and_of_mismatched_motors():
-    with pytest.raises(NotImplementedError, match="inductance: a motor with L > 0"):
-        DCMotor(0.02, 1.0, 12.0, inductance=1e-3)
+    with pytest.raises(ValueError, match="inductance: expected a value >= 0, got -0.001"):
+        DCMotor(0.02, 1.0, 12.0, inductance=-1e-3)
+    with pytest.raises(ValueError, match=r"inductance: expected 0 .* or values from 1e-12 to 1e\+12 H .*, got \[0, 0.001\]"):
+        DCMotor(0.02, 1.0, 12.0, inductance=[0.0, 1e-3])
+    with pytest.raises(ValueError, match=r"actuators: the motors of a robot are all L = 0 or all L > 0 .*got inductance \[0.0, 0.001\] H"):
+        DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=[_motor(), _motor(inductance=1e-3)])
+    with pytest.raises(ValueError, match=r"motor_currents: expected initial currents within the motors' current limits \[2.0, 2.0\] A"):
+        inductive = DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=_motor(inductance=1e-3, current_limit=2.0), **WHEEL)
+        wmrdyn.simulate(
+            inductive, duration=0.01, dt=1e-4, wheel_voltages=[1.0, 1.0], motor_currents=[3.0, 0.0], backend="numpy", progress=False
+        )
     with pytest.raises(ValueError, match=r"actuators: expected one DCMotor per driven wheel \(2\), got 3"):
         DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=[_motor()] * 3)
     with pytest.raises(TypeError, match=r"actuators\[1\]: expected a DCMotor"):
@@ -271,15 +288,160 @@ def test_the_actuators_table_of_a_scenario():
         )
 
 
+# -- the inductance: the current a state ----------------------------------------------------------------
+
+
+def _straight(L, b=0.0):
+    """The straight run of a differential drive as a linear system in (x, u, i, 1) (both motors alike): with
+    omega = u / R_w and the wheel torque w = eta N (k_t i - b N omega),
+    m_eff u_dot = 2 w / R_w and L di/dt = V - R i - k_e N u / R_w, by hand (m_eff as in the L = 0 test)."""
+    V, kt, ke, R, N, eta = 9.0, 0.025, 0.03, 1.5, 20.0, 0.8
+    m_eff = 4.0 + 2 * 0.3 + 2 * (1e-3 + N * N * 2e-6) / R_W**2
+    A = np.zeros((4, 4))
+    A[0, 1] = 1.0
+    A[1, 1], A[1, 2] = -2 * eta * N * N * b / (R_W**2 * m_eff), 2 * eta * N * kt / (R_W * m_eff)
+    A[2, 1], A[2, 2], A[2, 3] = -ke * N / (L * R_W), -R / L, V / L
+    return A, V
+
+
+@pytest.mark.parametrize("L", [5e-3, 5e-2], ids=["over-damped", "under-damped"])
+def test_with_inductance_a_constant_voltage_follows_the_matrix_exponential(L):
+    """Two coupled linear ODEs of constant coefficients: (x, u, i)(t) = expm(A t) (x, u, i, 1)(0), scipy's
+    matrix exponential, independent of the integrator. L = 5e-2 H makes the spin-up oscillate (complex
+    eigenvalues), 5e-3 H not; viscous friction at the shaft."""
+    from scipy.linalg import expm
+
+    b = 2e-5
+    A, V = _straight(L, b)
+    robot = DifferentialDrive(RigidBody(4.0, 0.08, (0.05, 0.0)), R_W, L_W, actuators=_motor(inductance=L, viscous_friction=b), **WHEEL)
+    modes = np.linalg.eigvals(A[1:3, 1:3])
+    assert (np.abs(modes.imag).max() > 1.0) == (L == 5e-2)
+    tr = wmrdyn.simulate(robot, duration=0.25, dt=5e-5, wheel_voltages=[V, V], save_every=10, method="rk4", backend="numpy", progress=False)
+    exact = np.array([expm(A * t) @ np.array([0.0, 0.0, 0.0, 1.0]) for t in tr.t])
+    u_scale, i_scale = R_W * V / (0.03 * 20.0), V / 1.5
+    np.testing.assert_allclose(tr.velocity[:, 0], exact[:, 1], rtol=0, atol=1e-9 * u_scale)
+    np.testing.assert_allclose(tr.pose[:, 0], exact[:, 0], rtol=0, atol=1e-9 * u_scale * 0.25)
+    np.testing.assert_allclose(tr.extra["motor_currents"], np.repeat(exact[:, 2:3], 2, axis=1), rtol=0, atol=1e-9 * i_scale)
+    np.testing.assert_allclose(tr.velocity[:, 1:], 0.0, atol=1e-12)
+    np.testing.assert_allclose(tr.extra["magnetic_energy"], 0.5 * L * tr.extra["motor_currents"] ** 2, rtol=1e-14)
+    dyn = describe(robot)
+    assert dyn.state[6:] == ("i_left", "i_right") and dyn.state_kinds[6:] == ("own", "own")
+    # RK4's bound on the electromechanical modes, past which the default method is ROS2
+    assert dyn.options["stable_step"] == pytest.approx(wmrdyn.wheeled.motors.rk4_stable_step(np.linalg.eigvals(A[1:3, 1:3])), rel=0.2)
+
+
+def test_as_the_inductance_vanishes_the_run_converges_to_the_l0_model():
+    """The current lags the L = 0 motor's by L / R: the difference in the motion and the current shrinks in
+    proportion to L (a current limit that binds, friction, a table of voltages)."""
+    kw = dict(current_limit=3.0, viscous_friction=1e-5, coulomb_friction=2e-3, friction_speed=5.0)
+    volts = wmrdyn.InputTable([0.0, 0.01, 0.02], [[12.0, 6.0], [-8.0, 3.0], [-8.0, 3.0]])
+    run = dict(duration=0.02, wheel_voltages=volts, method="rk4", backend="numpy", progress=False)
+    ref = wmrdyn.simulate(DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=_motor(**kw), **WHEEL), dt=1e-5, save_every=10, **run)
+    errors = []
+    for tau in (1e-4, 1e-5):  # L / R [s]
+        robot = DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=_motor(inductance=1.5 * tau, **kw), **WHEEL)
+        tr = wmrdyn.simulate(robot, dt=tau / 10, save_every=round(1e-4 / (tau / 10)), **run)  # samples every 1e-4 s
+        np.testing.assert_allclose(tr.t, ref.t, rtol=1e-12)
+        errors.append(
+            (np.max(np.abs(tr.velocity - ref.velocity)), np.max(np.abs(tr.extra["motor_currents"] - ref.extra["motor_currents"])[10:]))
+        )
+    assert errors[0][0] < 1e-2 * np.max(np.abs(ref.velocity))
+    for coarse, fine in zip(*errors):
+        assert fine < 0.15 * coarse  # about a tenth: in proportion to L
+
+
+@pytest.mark.parametrize("ground", [None, LinearTyre(10.0, 8.0)], ids=["ideal rolling", "tyre law"])
+def test_with_inductance_the_energy_balance_counts_the_magnetic_energy(ground):
+    """int V i dt = Delta T + Delta (1/2 L i^2) + int (R i^2 + P_f) dt (+ int P_tyre dt): the magnetic energy
+    left at the end is far above the quadrature's residual, which shrinks as h^2."""
+    motor = _motor(inductance=2e-2, viscous_friction=1e-5, coulomb_friction=2e-3, friction_speed=5.0)
+    robot = DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=motor, ground=ground, **WHEEL)
+    volts = wmrdyn.InputTable([0.0, 0.2, 0.4, 0.6], [[12.0, 6.0], [12.0, 6.0], [-8.0, 3.0], [-8.0, 3.0]])
+    residuals = []
+    for save_every in (8, 4):  # (ending just after the reversal, with large currents)
+        tr = wmrdyn.simulate(robot, duration=0.42, dt=1e-4, wheel_voltages=volts, save_every=save_every, backend="numpy", progress=False)
+        e = tr.extra
+        supplied = _trapezoid(tr.t, e["electrical_power"].sum(-1))
+        lost = _trapezoid(tr.t, (e["copper_losses"] + e["friction_losses"]).sum(-1))
+        tyres = _trapezoid(tr.t, e["tyre_dissipation"].sum(-1)) if ground is not None else 0.0
+        dT = tr.kinetic_energy[-1] - tr.kinetic_energy[0]
+        dE = e["magnetic_energy"][-1].sum() - e["magnetic_energy"][0].sum()
+        residuals.append(abs(supplied - lost - tyres - dT - dE) / supplied)
+    assert residuals[1] < 1e-4 and residuals[1] < 0.4 * residuals[0]
+    assert abs(dE) / supplied > 20 * residuals[0]  # the magnetic energy counts
+
+
+def test_with_inductance_the_car_closes_the_energy_balance():
+    """Steering on ideal rolling: the motors' currents are states after the steering state (the KKT path)."""
+    motor = _motor(inductance=2e-2, viscous_friction=1e-5)
+    car = wmrdyn.CarLike(RigidBody(10.0, 0.5, (0.2, 0.0)), 0.06, 0.5, 0.2, wheel_mass=0.3, wheel_spin_inertia=1e-3, actuators=motor)
+    volts = wmrdyn.InputTable([0.0, 0.2, 0.4, 0.6], [[12.0, 6.0], [12.0, 6.0], [-8.0, 3.0], [-8.0, 3.0]])
+    residuals = []
+    for save_every in (8, 4):
+        tr = wmrdyn.simulate(car, duration=0.42, dt=1e-4, wheel_voltages=volts, steering=[0.3], save_every=save_every, backend="numpy",
+                             progress=False)  # fmt: skip
+        e = tr.extra
+        supplied = _trapezoid(tr.t, e["electrical_power"].sum(-1))
+        lost = _trapezoid(tr.t, (e["copper_losses"] + e["friction_losses"]).sum(-1))
+        dE = e["magnetic_energy"][-1].sum() - e["magnetic_energy"][0].sum()
+        dT = tr.kinetic_energy[-1] - tr.kinetic_energy[0]
+        residuals.append(abs(supplied - lost - dT - dE) / supplied)
+    assert describe(car).state[-2:] == ("i_rear_left", "i_rear_right")
+    assert residuals[1] < 1e-4 and residuals[1] < 0.4 * residuals[0]
+    assert abs(dE) / supplied > 20 * residuals[0]
+
+
+@pytest.mark.parametrize("limit", [None, 2.5])
+def test_with_inductance_a_held_robot_settles_at_the_stall_current(limit):
+    """After 30 L / R the current of a held robot is V / R (or the limit), and it never passes the limit."""
+    motor = _motor(current_limit=limit, inductance=1e-3)
+    robot = DifferentialDrive(RigidBody(1e12, 1e11), R_W, L_W, actuators=motor, **WHEEL)
+    tr = wmrdyn.simulate(robot, duration=0.02, dt=1e-4, wheel_voltages=[12.0, -12.0], backend="numpy", progress=False)
+    i_stall = 12.0 / 1.5 if limit is None else limit
+    np.testing.assert_allclose(tr.extra["motor_currents"][-1], [i_stall, -i_stall], rtol=1e-9)
+    np.testing.assert_allclose(tr.extra["motor_torques"][-1], [motor.stall_torque, -motor.stall_torque], rtol=1e-9)
+    assert np.all(np.abs(tr.extra["motor_currents"]) <= i_stall * (1 + 1e-14))
+    assert np.all(np.diff(tr.extra["motor_currents"][:, 0]) > 0)  # a lag: it rises to the stall current
+
+
+def test_with_inductance_duty_and_voltage_are_the_same_motor():
+    robots = {kind: DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=_motor(input=kind, inductance=1e-3), **WHEEL)
+              for kind in ("voltage", "duty")}  # fmt: skip
+    kw = dict(duration=0.05, dt=1e-4, backend="numpy", progress=False)
+    a = wmrdyn.simulate(robots["voltage"], wheel_voltages=[6.0, 30.0], **kw)
+    b = wmrdyn.simulate(robots["duty"], duty=[0.5, 1.7], **kw)
+    np.testing.assert_allclose(a.pose, b.pose, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(a.extra["motor_currents"], b.extra["motor_currents"], rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(b.extra["motor_voltages"][-1], [6.0, 12.0], rtol=1e-15)
+
+
+def test_the_actuators_table_takes_an_inductance():
+    text = _SCENARIO.format(actuators="torque_constant = 0.025\nresistance = 1.5\nvoltage_limit = 12.0\ninductance = 1e-3",
+                            input="wheel_voltages = [12.0, 12.0]")  # fmt: skip
+    scenario = parse_scenario(tomllib.loads(text))
+    assert float(scenario.robot.actuators[0].inductance) == 1e-3 and scenario.robot.actuators[0].inductive
+    options = scenario.simulation_options()
+    options.update(backend="numpy", progress=False)
+    tr = wmrdyn.simulate(scenario.robot, **options)
+    same = DifferentialDrive(RigidBody(4.0, 0.08), 0.05, 0.2, wheel_mass=0.3, wheel_spin_inertia=0.001,
+                             actuators=DCMotor(0.025, 1.5, 12.0, inductance=1e-3))  # fmt: skip
+    by_hand = wmrdyn.simulate(same, duration=0.01, dt=0.001, wheel_voltages=[12.0, 12.0], backend="numpy", progress=False)
+    np.testing.assert_array_equal(tr.extra["motor_currents"], by_hand.extra["motor_currents"])
+    assert 0 < tr.extra["motor_currents"][1, 0] < tr.extra["motor_currents"][-1, 0] < 12.0 / 1.5  # the lag
+    with pytest.raises(ScenarioError, match=r"\[actuators\] inductance: expected a value >= 0"):
+        parse_scenario(tomllib.loads(_SCENARIO.format(actuators="torque_constant = 0.025\nresistance = 1.5\nvoltage_limit = 12.0\n"
+                                                                "inductance = -1.0", input="wheel_voltages = [1.0, 1.0]")))  # fmt: skip
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(not HAVE_NUMBA, reason="needs Numba")
 @pytest.mark.parametrize("ground", [None], ids=["ideal rolling"])
 def test_compiled_equals_the_numpy_twin(ground):
     """The compiled kernel of the fixed family with motors: a table of voltages, friction, a current limit,
-    two robots. (Motors on a tyre law are compiled, with a servo, in tests/test_servo.py: every new
-    kernel structure costs the suite a compile.)"""
+    an inductance (the currents states), two robots. (Motors on a tyre law are compiled, with a servo, in
+    tests/test_servo.py: every new kernel structure costs the suite a compile.)"""
     motor = DCMotor(np.array([0.025, 0.03]), 1.5, 12.0, gear_ratio=20.0, efficiency=0.8, rotor_inertia=2e-6, viscous_friction=1e-5,
-                    coulomb_friction=2e-3, current_limit=4.0)  # fmt: skip
+                    coulomb_friction=2e-3, current_limit=4.0, inductance=np.array([1e-3, 2e-3]))  # fmt: skip
     robot = DifferentialDrive(RigidBody(np.array([4.0, 5.0]), 0.08, (0.0, 0.0)), R_W, L_W, actuators=motor, ground=ground, **WHEEL)
     volts = wmrdyn.InputTable([0.0, 0.1, 0.2], [[12.0, 6.0], [-12.0, 3.0], [5.0, 5.0]])
     kw = dict(duration=0.2, dt=2e-4, wheel_voltages=volts, save_every=10, progress=False)
@@ -287,7 +449,7 @@ def test_compiled_equals_the_numpy_twin(ground):
     b = wmrdyn.simulate_batch(robot, backend="numba", **kw)
     np.testing.assert_allclose(b.pose, a.pose, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(b.velocity, a.velocity, rtol=1e-12, atol=1e-12)
-    for name in ("motor_currents", "motor_torques", "electrical_power"):
+    for name in ("motor_currents", "motor_torques", "electrical_power", "magnetic_energy"):
         np.testing.assert_allclose(b.extra[name], a.extra[name], rtol=1e-12, atol=1e-12)
 
 
@@ -355,3 +517,32 @@ def test_a_controller_refuses_a_batch_of_motors_naming_it():
     robot = DifferentialDrive(RigidBody(np.array([4.0, 5.0]), 0.08, (0.05, 0.0)), R_W, L_W, actuators=motors, **WHEEL)
     with pytest.raises(ValueError, match="model: a controller"):
         VelocityPID(robot, (0.3, 0.0, 0.0))
+
+
+def test_a_velocity_pid_on_motors_with_inductance_holds_its_speed():
+    """The law's command is the quasi-static inverse of the motor (the L = 0 law): with L > 0 the current
+    reaches what it asks for after the lag L / R, a fraction of a millisecond, and the loop holds its speed."""
+    from wmrdyn.control import VelocityPID
+
+    motor = _motor(viscous_friction=2e-5, coulomb_friction=1e-3, friction_speed=0.5, inductance=1e-3)
+    robot = DifferentialDrive(RigidBody(4.0, 0.08, (0.05, 0.0)), R_W, L_W, actuators=motor, **WHEEL)
+    ctrl = VelocityPID(robot, (0.3, 0.0, 0.0), kp=[8.0, 0.0, 1.0])
+    assert ctrl.input_name == "wheel_voltages"
+    run = wmrdyn.simulate(robot, duration=5.0, dt=1e-3, wheel_voltages=ctrl, backend="numpy", progress=False)
+    assert abs(run.velocity[-1, 0] - 0.3) < 1e-3 < abs(run.velocity[1000, 0] - 0.3) and abs(run.velocity[-1, 2]) < 1e-3
+
+
+def test_the_command_lines_energy_line_counts_the_magnetic_energy(tmp_path, capsys):
+    # wmrdyn simulate's balance: electrical energy = Delta T + Delta E_L + copper and friction losses
+    from wmrdyn.io.cli import main
+
+    text = _SCENARIO.format(actuators="torque_constant = 0.025\nresistance = 1.5\nvoltage_limit = 12.0\ninductance = 1e-3",
+                            input="wheel_voltages = [12.0, 6.0]").replace("dt = 0.001", "dt = 5e-5")  # fmt: skip
+    (tmp_path / "s.toml").write_text(text)
+    assert main(["simulate", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"), "--no-plot"]) == 0
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("energy:"))
+    numbers = dict(re.findall(r"(T\(end\) - T\(0\)|electrical energy|magnetic energy stored|difference)(?: =)? (-?[\d.e+-]+) J", line))
+    stored, supplied = float(numbers["magnetic energy stored"]), float(numbers["electrical energy"])
+    assert stored > 1e-3 * supplied > 0  # the windings hold a share of what the supply gave, 1/2 L i^2
+    # with it counted, the line balances to the trapezoid rule's error on the 0.67 ms rise of the current
+    assert abs(float(numbers["difference"])) < 0.01 * stored, line

@@ -509,11 +509,15 @@ def _print_summary(scenario, traj, written, save_every: int = 1) -> None:
         supplied = _integral(traj.t, e["electrical_power"].sum(axis=-1))
         losses = _integral(traj.t, (e["copper_losses"] + e["friction_losses"]).sum(axis=-1))
         tyres = _integral(traj.t, e["tyre_dissipation"].sum(axis=-1)) if "tyre_dissipation" in e else 0.0
+        # the energy in the windings' inductance (motors with L > 0: the current a state), 1/2 L i^2
+        magnetic = float((e["magnetic_energy"][-1] - e["magnetic_energy"][0]).sum()) if "magnetic_energy" in e else 0.0
+        stored = f", magnetic energy stored = {magnetic:.9g} J" if "magnetic_energy" in e else ""
         # the work of a constant external force tau besides the wheels (a table's is not counted here)
         f = getattr(scenario.tau, "value", None)
         external = _integral(traj.t, traj.velocity @ np.asarray(f, dtype=float)) if f is not None and np.any(f) else 0.0
+        difference = dT + magnetic - supplied - external + losses + tyres
         print(f"energy:       T(end) - T(0) = {dT:.9g} J, electrical energy = {supplied:.9g} J, copper and friction losses = {losses:.9g} J, "
-              f"dissipated by the tyres = {tyres:.9g} J (difference {dT - supplied - external + losses + tyres:.3g} J){basis}")  # fmt: skip
+              f"dissipated by the tyres = {tyres:.9g} J{stored} (difference {difference:.3g} J){basis}")  # fmt: skip
         return _print_written(written)
     if "tyre_dissipation" in traj.extra:  # wheels that slip: the power put in less what the tyres dissipate
         lost = _integral(traj.t, traj.extra["tyre_dissipation"].sum(axis=-1))

@@ -37,9 +37,10 @@ driven wheel: its constants (``torque_constant``, ``resistance``, ``voltage_limi
 ``back_emf_constant``) or its datasheet (``voltage``, ``stall_torque``, ``no_load_speed`` [rad/s], optionally
 ``stall_current`` and ``output = true`` for figures at the gear's output), and ``gear_ratio``,
 ``efficiency``, ``rotor_inertia``, ``viscous_friction``, ``coulomb_friction``, ``friction_speed``,
-``current_limit``, ``input = "voltage" | "duty"``; ``[input]`` then gives ``wheel_voltages`` [V] or
-``duty`` instead of ``wheel_torques``. Its ``[actuators.servo]`` subtable (``time_constant`` [s], and optionally
-``rate_limit`` [rad/s] and ``angle_limit`` [rad]) puts a steering servo
+``current_limit``, ``inductance`` [H] (> 0: each motor's current a state), ``input = "voltage" | "duty"``;
+``[input]`` then gives ``wheel_voltages`` [V] or ``duty`` instead of ``wheel_torques``. Its
+``[actuators.servo]`` subtable (``time_constant`` [s], or ``natural_frequency`` [rad/s] and ``damping`` for a
+second-order servo, and optionally ``rate_limit`` [rad/s] and ``angle_limit`` [rad]) puts a steering servo
 (:class:`~wmrdyn.wheeled.servo.SteeringServo`) on every steering state of a robot with steering; ``[input]``
 then gives ``steering_commands`` [rad] instead of ``steering_rates``.
 """
@@ -691,7 +692,7 @@ def _actuators(data: dict):
         raise ScenarioError(f"[actuators] {exc}") from None
 
 
-_SERVO_KEYS = {"time_constant": "[s]", "rate_limit": "[rad/s]", "angle_limit": "[rad]"}
+_SERVO_KEYS = {"time_constant": "[s]", "natural_frequency": "[rad/s]", "damping": "", "rate_limit": "[rad/s]", "angle_limit": "[rad]"}
 
 
 def _servo(data: dict):
@@ -701,13 +702,17 @@ def _servo(data: dict):
         return None
     if not isinstance(table, dict):
         raise ScenarioError(
-            f"[actuators] servo: expected a table [actuators.servo] of time_constant, rate_limit, angle_limit, got {short(table)}"
+            f"[actuators] servo: expected a table [actuators.servo] of time_constant (or natural_frequency and damping), rate_limit, "
+            f"angle_limit, got {short(table)}"
         )
-    _keys("actuators.servo", table, {"time_constant"}, {"rate_limit", "angle_limit"})
+    # a first-order lag (time_constant) or a second-order servo (natural_frequency and damping)
+    second = bool({"natural_frequency", "damping"} & set(table)) and "time_constant" not in table
+    lag = {"natural_frequency", "damping"} if second else {"time_constant"}
+    _keys("actuators.servo", table, lag, {"time_constant", "natural_frequency", "damping", "rate_limit", "angle_limit"} - lag)
     args = {key: _number("actuators.servo", key, value, size=True) for key, value in table.items()}
     try:
-        return SteeringServo(args.pop("time_constant"), **args)
-    except ValueError as exc:
+        return SteeringServo(**args)
+    except (TypeError, ValueError) as exc:
         raise ScenarioError(f"[actuators.servo] {exc}") from None
 
 

@@ -40,6 +40,11 @@ q is formed inside the rate (:func:`motor_rate`) from the user's commands (volts
 driven wheels' rates (H S)_j z, and nothing is projected ahead: Z = (n_inputs, n_wheels, 1, then the
 wheel index of each driven wheel), and P ends with :data:`~wmrdyn.wheeled.motors.MOTOR_PARAMETERS`
 entries per motor. The rotors' reflected inertias are in the wheels' spin inertias, so in M_r and T.
+
+With motors of inductance L > 0 each motor's winding current is a state after z: y = (x, y, psi, z_0,
+z_1, z_2, i_0 .. i_(n-1)), Z[2] = 2, P ends with the n inductances after the motors' blocks, the torques
+come from the current states (:func:`inductive_rate`) and the currents' rates from
+:func:`current_rate_of`; the samples save the currents after the wheel rates.
 """
 
 from __future__ import annotations
@@ -48,7 +53,8 @@ import numpy as np
 
 from ..engine.protocol import Dynamics, KernelCost, register_jitable
 from . import signals
-from .motors import MOTOR_EXTRAS, MOTOR_PARAMETERS, motor_parameters, motor_records, motor_stable_rates, motor_torque
+from .motors import (MOTOR_PARAMETERS, current_rate, current_torque, inductances, inductive_stable_step, initial_currents,
+                     motor_extras, motor_parameters, motor_records, motor_stable_rates, motor_torque)  # fmt: skip
 
 __all__ = ["reduced_dynamics", "fixed_dynamics", "reduced_rate"]
 
@@ -142,6 +148,47 @@ def motor_rate(Z, P, y, u, du, c, s):
 
 
 @register_jitable
+def inductive_rate(Z, P, y, u, du, c, s):
+    """dy/dt[:6] as :func:`motor_rate` for motors of L > 0: each torque w_j from its current state
+    y[6 + j] (:func:`~wmrdyn.wheeled.motors.current_torque`) at its wheel's rate (H S)_j . z."""
+    n, nw = Z[0], Z[1]
+    z0, z1, z2 = y[3], y[4], y[5]
+    t0, t1, t2 = u[n], u[n + 1], u[n + 2]
+    q0 = P[15] * t0 + P[18] * t1 + P[21] * t2
+    q1 = P[16] * t0 + P[19] * t1 + P[22] * t2
+    q2 = P[17] * t0 + P[20] * t1 + P[23] * t2
+    motors = _G + 3 * n + 3 * nw
+    for j in range(n):
+        row = _G + 3 * n + 3 * Z[3 + j]
+        omega = P[row] * z0 + P[row + 1] * z1 + P[row + 2] * z2
+        w = current_torque(P, motors + MOTOR_PARAMETERS * j, y[6 + j], omega)
+        q0 = q0 + P[_G + j] * w
+        q1 = q1 + P[_G + n + j] * w
+        q2 = q2 + P[_G + 2 * n + j] * w
+    return reduced_rate(Z, P, y, (q0, q1, q2), du, c, s)
+
+
+@register_jitable
+def current_rate_of(Z, P, y, u, du, c, s, i):
+    """y_dot[i], i >= 6: di_j/dt [A/s] of motor j = i - 6 (:func:`~wmrdyn.wheeled.motors.current_rate`), under
+    its command u[j] at its wheel's rate (H S)_j . z, its inductance at P[the motors' end + j]."""
+    n, nw = Z[0], Z[1]
+    j = i - 6
+    row = _G + 3 * n + 3 * Z[3 + j]
+    omega = P[row] * y[3] + P[row + 1] * y[4] + P[row + 2] * y[5]
+    motors = _G + 3 * n + 3 * nw
+    return current_rate(P, motors + MOTOR_PARAMETERS * j, P[motors + MOTOR_PARAMETERS * n + j], u[j], omega, y[i])
+
+
+@register_jitable
+def inductive_saved(Z, P, y, c, s, i):
+    """Saved value i >= 7: the wheel rates (:func:`reduced_wheel_rate`), then the motors' currents [A]."""
+    if i < 7 + Z[1]:
+        return reduced_wheel_rate(Z, P, y, c, s, i)
+    return y[6 + (i - 7 - Z[1])]
+
+
+@register_jitable
 def reduced_project(Z, P, w):
     """q = G w + S^T tau from the user's inputs (w_0 .. w_(n-1), tau_x, tau_y, tau_z), n = Z[0]."""
     n = Z[0]
@@ -219,7 +266,9 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
     Gp[:dm] = S.T @ B
     shared = np.concatenate([Sp.reshape(9), Gp.reshape(-1), (H @ Sp).reshape(-1)])
     motors = robot.actuators
-    n_motor = 0 if motors is None else MOTOR_PARAMETERS * len(motors)
+    inductive = motors is not None and motors[0].inductive  # a current state per motor
+    n_cur = robot.n_inputs if inductive else 0
+    n_motor = 0 if motors is None else MOTOR_PARAMETERS * len(motors) + n_cur
     width = 15 + shared.size + n_motor
 
     def params():  # N rows: built once the run's size is known to fit
@@ -236,13 +285,19 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         P[:, 9:15] = Mp[:, upper[0], upper[1]]
         P[:, 15 : 15 + shared.size] = shared
         if motors is not None:
-            P[:, 15 + shared.size :] = motor_parameters(motors, N)
+            P[:, 15 + shared.size : width - n_cur] = motor_parameters(motors, N)
+        if inductive:
+            P[:, width - n_cur :] = inductances(motors, N)
         return P
 
     def start(values):
         eta, xi = values["pose"], values["velocity"]
         robot._check_admissible(xi, np.zeros(xi.shape[:-1] + (0,)), per_robot=xi.ndim == 2 and xi.shape[0] > 1)
-        return np.concatenate(np.broadcast_arrays(eta, xi @ Sp), axis=-1)
+        if not inductive:
+            return np.concatenate(np.broadcast_arrays(eta, xi @ Sp), axis=-1)
+        parts = (eta, xi @ Sp, initial_currents(motors, values, N))
+        Nr = max(x.shape[0] if x.ndim == 2 else 1 for x in parts)
+        return np.concatenate([np.broadcast_to(x, (Nr, x.shape[-1])) for x in parts], axis=-1)
 
     record_lambda = (constraint_forces or not batch) and robot.n_constraints > 0
 
@@ -254,12 +309,15 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         if motors is None:
             w = inputs["wheel_torques"]
         else:  # the motors' torques at the samples, from the commands and the driven wheels' rates
-            rec = motor_records(motors, motor_parameters(motors, N), inputs[command], samples[:, :, [7 + i for i in robot._driven]])
+            currents = samples[:, :, 7 + robot.n_wheels : 7 + robot.n_wheels + n_cur] if inductive else None
+            rec = motor_records(
+                motors, motor_parameters(motors, N), inputs[command], samples[:, :, [7 + i for i in robot._driven]], currents
+            )
             w = rec["motor_torques"]
             extra[command] = np.broadcast_to(inputs[command], (N_, K, robot.n_inputs))
             extra.update(rec)
         applied = np.broadcast_to(_matvec(w, B.T) + f, (N_, K, 3))  # tau = B w + tau_ext
-        extra.update({"wheel_torques": np.broadcast_to(w, (N_, K, robot.n_inputs)), "wheel_rates": samples[:, :, 7:]})
+        extra.update({"wheel_torques": np.broadcast_to(w, (N_, K, robot.n_inputs)), "wheel_rates": samples[:, :, 7 : 7 + robot.n_wheels]})
         if record_lambda:
             # lambda after the fact, with the robot's own KKT solve (samples first, robots second)
             wb, fb = (np.swapaxes(np.broadcast_to(x, (N_, K, x.shape[2])), 0, 1) for x in (w, f))
@@ -278,26 +336,46 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
             reduced_project,
             3,
         )
-        motor_extras = ()
     else:
         command = motors[0].input_name
-        layout = (robot.n_inputs, robot.n_wheels, 1) + tuple(robot._driven)
-        inputs, rate, project, n_kernel = ((command, robot.n_inputs), ("tau", 3)), motor_rate, None, None
-        motor_extras = ((command, robot.n_inputs),) + tuple((name, robot.n_inputs) for name in MOTOR_EXTRAS)
-        values += len(motor_extras) * robot.n_inputs
-        options = {"cost": COST, "refuse": refuse, "stable_step": _motor_stable_step(robot, S, H, motors, N)}
+        layout = (robot.n_inputs, robot.n_wheels, 2 if inductive else 1) + tuple(robot._driven)
+        inputs, rate, project, n_kernel = ((command, robot.n_inputs), ("tau", 3)), inductive_rate if inductive else motor_rate, None, None
+        actuator_extras = ((command, robot.n_inputs),) + tuple((name, robot.n_inputs) for name in motor_extras(motors))
+        values += len(actuator_extras) * robot.n_inputs + n_cur
+        step = inductive_stable_step(_reduced_mass(robot, S, N), (H @ S)[list(robot._driven)], motors, N) if inductive else None
+        options = {"cost": COST, "refuse": refuse, "stable_step": step if inductive else _motor_stable_step(robot, S, H, motors, N)}
+    if motors is None:
+        actuator_extras = ()
     extras = (
-        motor_extras
+        actuator_extras
         + (("wheel_torques", robot.n_inputs), ("wheel_rates", robot.n_wheels))
         + ((("constraint_forces", robot.n_constraints),) if record_lambda else ())
     )
+    labels = signals.labels(robot, inputs + extras, command=command or "wheel_torques")
+    if inductive:  # the currents: states after z, their rates by current_rate_of, saved after the wheel rates
+        currents = dict(
+            state=("x", "y", "psi", "z_0", "z_1", "z_2") + signals.state_names("i", labels.get("motor_currents"), n_cur),
+            initial=(("motor_currents", n_cur),),
+            aux_rate=current_rate_of,
+            n_core=6,
+            n_saved=7 + robot.n_wheels + n_cur,
+            aux_saved=inductive_saved,
+            saved_names=tuple(f"motor_currents[{j}]" for j in range(n_cur)),
+        )
+    else:
+        currents = dict(
+            state=("x", "y", "psi", "z_0", "z_1", "z_2"), n_saved=7 + robot.n_wheels, aux_saved=reduced_wheel_rate, saved_names=()
+        )
     return Dynamics(
         name="a wheeled robot of fixed geometry (mobility coordinates)",
         # the padding coordinates z_dm .. z_2 stay 0: no states of the robot
-        state_kinds=("position", "position", "heading") + ("mobility",) * dm + ("unused",) * (3 - dm),
+        state_kinds=("position", "position", "heading") + ("mobility",) * dm + ("unused",) * (3 - dm) + ("own",) * n_cur,
         chassis=robot.chassis,
         mobility=S,
-        state=("x", "y", "psi", "z_0", "z_1", "z_2"),
+        state=currents.pop("state"),
+        initial=currents.pop("initial", ()),
+        aux_rate=currents.pop("aux_rate", None),
+        n_core=currents.pop("n_core", None),
         heading=2,
         layout=layout,
         params=params,
@@ -310,15 +388,17 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         project=project,
         n_kernel_inputs=n_kernel,
         finish=finish,
-        n_saved=7 + robot.n_wheels,
+        n_saved=currents["n_saved"],
         n_saved_core=7,
-        aux_saved=reduced_wheel_rate,
-        saved_names=("x", "y", "psi", "u", "v", "r", "kinetic_energy") + tuple(f"wheel_rates[{j}]" for j in range(robot.n_wheels)),
+        aux_saved=currents["aux_saved"],
+        saved_names=("x", "y", "psi", "u", "v", "r", "kinetic_energy")
+        + tuple(f"wheel_rates[{j}]" for j in range(robot.n_wheels))
+        + currents["saved_names"],
         certified=("pose", "velocity", "kinetic_energy", "wheel_rates"),
         values_per_sample=values,
         extras=extras,
         options=options,
-        labels=signals.labels(robot, inputs + extras, command=command or "wheel_torques"),
+        labels=labels,
         units=signals.units(inputs + extras),
     )
 
@@ -335,6 +415,11 @@ def _motor_stable_step(robot, S, H, motors, N) -> float:
         lam = np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, C))), axis=-1)
     worst = float(np.max(lam)) if lam.size else 0.0
     return 2.78 / worst if worst > 0 else float("inf")
+
+
+def _reduced_mass(robot, S, N) -> np.ndarray:
+    """M_r = S^T D_w S of the N robots, shape (N, k, k)."""
+    return np.broadcast_to(S.T @ robot._fixed_terms.D @ S, (N,) + (S.shape[1],) * 2)
 
 
 def _matvec(x, M):

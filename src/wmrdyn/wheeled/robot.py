@@ -125,13 +125,15 @@ class WheeledRobot:
         wheel, or one per driven wheel in their order. With motors the robot's input is
         ``wheel_voltages`` [V] (or ``duty`` in [-1, 1], the motors' ``input``) instead of
         ``wheel_torques``, each rotor's N^2 J_r adds to its wheel's spin inertia, and the trajectory
-        records the motors' currents, torques and powers. Every layout takes them, on ideal rolling and
-        on a tyre law. None (the default): the wheel torques are the input.
+        records the motors' currents, torques and powers. Motors with an inductance L > 0 add their
+        currents to the state (initial value ``motor_currents`` [A], default 0). Every layout takes them,
+        on ideal rolling and on a tyre law. None (the default): the wheel torques are the input.
     servo : SteeringServo, sequence of SteeringServo or None
         The steering servos (:mod:`wmrdyn.wheeled.servo`), one for every steering state or one per
         steering state: the input is then ``steering_commands`` [rad], the commanded steering states,
-        which each state follows with a first-order lag and a rate limit, instead of ``steering_rates``.
-        None (the default): the steering rates are the input.
+        which each state follows with a first-order lag (or a second-order servo, whose steering rates
+        become states) and a rate limit, instead of ``steering_rates``. None (the default): the steering
+        rates are the input.
 
     Attributes
     ----------

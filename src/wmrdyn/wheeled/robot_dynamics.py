@@ -26,8 +26,8 @@ from ._algebra import _mtv
 from .wheels import _rolling
 from . import signals
 from .fixed_dynamics import fixed_dynamics
-from .motors import MOTOR_EXTRAS, MOTOR_PARAMETERS, motor_records, motor_stable_rates
-from .servo import INPUT as SERVO_INPUT, SERVO_PARAMETERS, servo_stable_step, servo_steering_rates
+from .motors import MOTOR_PARAMETERS, inductive_stable_step, initial_currents, motor_extras, motor_records, motor_stable_rates
+from .servo import INPUT as SERVO_INPUT, servo_stable_step, servo_steering_rates, servo_width
 from .slip_dynamics import slip_dynamics
 from .steered_dynamics import nothing_saved, state_observe
 
@@ -102,6 +102,11 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
 
     k, nc = robot.steering_size, robot.n_castors
     N = int(np.prod(robot.body.batch_shape)) if robot.body.batch_shape else 1
+    motors, servos = robot.actuators, robot.servo
+    # states after the castors: a second-order servo's steering rates, then the currents of motors of L > 0
+    k2 = k if servos is not None and servos[0].order == 2 else 0
+    n_cur = robot.n_inputs if motors is not None and motors[0].inductive else 0
+    at_rates, at_currents = 6 + k + nc, 6 + k + nc + k2
     try:
         layout, params = sd.layout(robot), sd.parameters(robot)
         # the rate written out for this layout: the same numbers as sd.rate, several times faster compiled;
@@ -126,11 +131,14 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         Nr = max(x.shape[0] if x.ndim == 2 else 1 for x in (eta, xi, s0))
         xi_b, s_b = np.broadcast_to(xi, (Nr, 3)), np.broadcast_to(s0, (Nr, k))
         robot._check_admissible(xi_b if Nr > 1 else xi_b[0], s_b if Nr > 1 else s_b[0], per_robot=per_robot and Nr > 1)
-        parts = [np.broadcast_to(x, (Nr, x.shape[-1])) for x in (eta, xi, s0)] + [np.zeros((Nr, nc))]
+        parts = [np.broadcast_to(x, (Nr, x.shape[-1])) for x in (eta, xi, s0)] + [np.zeros((Nr, nc + k2))]
+        if n_cur:  # the motors' initial currents
+            i0 = initial_currents(motors, values, N)
+            Nr = max(Nr, i0.shape[0] if i0.ndim == 2 else 1)
+            parts = [np.broadcast_to(x, (Nr, x.shape[-1])) for x in parts] + [np.broadcast_to(i0, (Nr, n_cur))]
         return np.concatenate(parts, axis=-1)
 
     record_lambda = (constraint_forces or not batch) and robot.n_constraints > 0
-    motors, servos = robot.actuators, robot.servo
     command = "wheel_torques" if motors is None else motors[0].input_name
     steer = "steering_rates" if servos is None else SERVO_INPUT
     n_s, n_in = len(robot._steerable), robot.n_inputs
@@ -144,7 +152,10 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
             w = np.broadcast_to(inputs["wheel_torques"], (N_, K, n_in))
         else:  # the motors' torques at the samples, from the commands and the driven wheels' rates (the records')
             rates_at = [4 + robot.n_constraints + n_s + robot._inertial.index(i) for i in robot._driven]
-            rec = motor_records(motors, params[:, motor_at : motor_at + MOTOR_PARAMETERS * n_in], inputs[command], records[:, :, rates_at])
+            currents = samples[:, :, at_currents : at_currents + n_cur] if n_cur else None
+            rec = motor_records(
+                motors, params[:, motor_at : motor_at + MOTOR_PARAMETERS * n_in], inputs[command], records[:, :, rates_at], currents
+            )
             w = rec["motor_torques"]
             extra[command] = np.broadcast_to(inputs[command], (N_, K, n_in))
             extra.update(rec)
@@ -152,9 +163,13 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         if servos is None:
             s_dot = np.broadcast_to(inputs["steering_rates"], (N_, K, k)) if k else np.zeros((N_, K, 0))
             s_ddot = np.broadcast_to(slopes["steering_rates"], (N_, K, k)) if k else None
+        elif k2:  # the second-order servos' rates: states
+            s_dot = np.ascontiguousarray(samples[:, :, at_rates : at_rates + k])
+            s_ddot = None
+            extra[SERVO_INPUT] = np.broadcast_to(inputs[SERVO_INPUT], (N_, K, k))
         else:  # the servos' rates at the samples
             s_dot = servo_steering_rates(
-                params[:, servo_at : servo_at + SERVO_PARAMETERS * k], inputs[SERVO_INPUT], samples[:, :, 6 : 6 + k]
+                params[:, servo_at : servo_at + servo_width(servos) * k], inputs[SERVO_INPUT], samples[:, :, 6 : 6 + k]
             )
             s_ddot = None  # (the records hold what needs it)
             extra[SERVO_INPUT] = np.broadcast_to(inputs[SERVO_INPUT], (N_, K, k))
@@ -208,7 +223,7 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
     actuator_extras = ()
     options = {"cost": COST, "refuse": refuse}
     if motors is not None:
-        actuator_extras += ((command, n_in),) + tuple((name, n_in) for name in MOTOR_EXTRAS)
+        actuator_extras += ((command, n_in),) + tuple((name, n_in) for name in motor_extras(motors))
         options["stable_step"] = _motor_stable_step(robot, motors, N)
     if servos is not None:
         actuator_extras += ((SERVO_INPUT, k),)
@@ -225,17 +240,22 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
     )
     labels = signals.labels(robot, inputs + extras, command=command)
     state = (("x", "y", "psi", "u", "v", "r") + signals.state_names("s", labels.get("steering"), k)
-             + signals.state_names("castor", labels.get("castor_angles"), nc))  # fmt: skip
+             + signals.state_names("castor", labels.get("castor_angles"), nc)
+             + signals.state_names("s_dot", labels.get("steering"), k2) + signals.state_names("i", labels.get("motor_currents"), n_cur))  # fmt: skip
     return Dynamics(
         name="a wheeled robot with steering or castors",
-        state_kinds=("position", "position", "heading") + ("velocity",) * 3 + ("steering",) * k + ("castor",) * nc,
+        state_kinds=("position", "position", "heading")
+        + ("velocity",) * 3
+        + ("steering",) * k
+        + ("castor",) * nc
+        + ("own",) * (k2 + n_cur),
         chassis=robot.chassis,  # (its mobility depends on the steering and castor states: not stated)
         state=state,
         heading=2,
         layout=layout,
         params=params,
         inputs=inputs,
-        initial=(("steering", k),) if k else (),
+        initial=((("steering", k),) if k else ()) + ((("motor_currents", n_cur),) if n_cur else ()),
         start=start,
         rate=rate,
         aux_rate=aux_rate,
@@ -262,7 +282,8 @@ def _motor_stable_step(robot, motors, N) -> float:
     state (castors at 0): 2.78 / lambda, lambda the largest eigenvalue of M_r^-1 C with M_r = S^T D_w S and
     C = sum_j c_j (H S)_j^T (H S)_j over the driven wheels (as for fixed layouts), c_j the motor's damping of
     its wheel's spin (:attr:`~wmrdyn.wheeled.motors.DCMotor.damping`), for the robot of the batch with the
-    shortest step."""
+    shortest step. With L > 0, the bound of :func:`~wmrdyn.wheeled.motors.inductive_stable_step` on the same
+    M_r and rows."""
     s0 = np.zeros(robot.steering_size)
     S = robot.mobility_matrix(s0 if robot.steering_size else None)
     H = robot.wheel_rate_matrix(s0 if robot.steering_size else None)
@@ -270,6 +291,8 @@ def _motor_stable_step(robot, motors, N) -> float:
     HS = (H @ S)[list(robot._driven)]
     D = np.broadcast_to(robot.inertia_matrix(s0 if robot.steering_size else None), (N, 3, 3))
     M = S.T @ D @ S
+    if motors[0].inductive:
+        return inductive_stable_step(M, HS, motors, N)
     C = np.einsum("nj,ja,jb->nab", c, HS, HS)
     with np.errstate(all="ignore"):
         lam = np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, C))), axis=-1)

@@ -45,6 +45,7 @@ UNITS = {
     "electrical_power": "W",
     "copper_losses": "W",
     "friction_losses": "W",
+    "magnetic_energy": "J",
 }
 """The unit of each signal a wheeled robot takes or records (``"1"``: a ratio)."""
 
@@ -116,7 +117,7 @@ def labels(robot, signals, *, command: str = "wheel_torques", wheels=None) -> di
     known = {
         command: per_input,
         "wheel_torques": per_input,
-        **{name: per_input for name in MOTOR_EXTRAS},
+        **{name: per_input for name in MOTOR_EXTRAS + ("magnetic_energy",)},
         "wheel_rates": per_wheel,
         "constraint_forces": wheel_labels(robot, robot._constrained),
         "steering": steering,

@@ -37,12 +37,15 @@ tyre j dissipates (:func:`~wmrdyn.wheeled.tyres.dissipated_power`).
 State y = (x, y, psi, u, v, r, s_0 .. s_{k-1}, omega_0 .. omega_{n_s-1}) (pose of B in I, xi in B, the
 steering states, the spin rates [rad/s]: one per ground wheel (every wheel but the castors, in wheel
 order), or one per group of wheels geared together (``coupled=``: a skid-steer's side), whose spin obeys
-(sum I_j) omega_dot = w - sum_j R_e,j F_x,j over its wheels). Inputs u = (w_0 .. w_{n_in-1}, tau_x, tau_y, tau_z, sdot_0 .. sdot_{k-1}), as for ideal rolling.
+(sum I_j) omega_dot = w - sum_j R_e,j F_x,j over its wheels), then with second-order steering servos the
+steering rates s_dot_0 .. s_dot_{k-1}, then with motors of L > 0 the motors' currents i_0 .. i_{n_in-1}
+[A]. Inputs u = (w_0 .. w_{n_in-1}, tau_x, tau_y, tau_z, sdot_0 .. sdot_{k-1}), as for ideal rolling.
 
 Layout Z: Z[0] n_in, Z[1] k, Z[2] n_g, Z[3] 1 with load transfer (h > 0), Z[4] the spin states, Z[5]
-linkage (0 independent, 1 Ackermann), Z[6] ns steerable wheels, Z[7] 1 with DC motors (``actuators=``), then four per ground wheel
-j: Z[8 + 4 j] its steering column (or -1), Z[9 + 4 j] its spin's wheel-torque index (or -1), Z[10 + 4 j]
-1 for a Swedish wheel, Z[11 + 4 j] its spin state; last, Z[8 + 4 n_g] 1 with steering servos (``servo=``).
+linkage (0 independent, 1 Ackermann), Z[6] ns steerable wheels, Z[7] 1 with DC motors (``actuators=``), 2 with
+motors of L > 0, then four per ground wheel j: Z[8 + 4 j] its steering column (or -1), Z[9 + 4 j] its
+spin's wheel-torque index (or -1), Z[10 + 4 j] 1 for a Swedish wheel, Z[11 + 4 j] its spin state; last,
+Z[8 + 4 n_g] 1 with steering servos (``servo=``), 2 with second-order ones.
 
 Parameters P, one row per robot: P[0..3] m, D_02, D_12, D_22 of the composite body; P[4], P[5] the
 Ackermann wheelbase and half track (0 otherwise); P[6 + i] I_yaw of steerable wheel i; then
@@ -53,9 +56,13 @@ their tyre laws share one compiled kernel (a new law compiles nothing). With DC 
 :data:`~wmrdyn.wheeled.motors.MOTOR_PARAMETERS` entries per driven wheel, the input's first n_in entries
 are the motors' commands (volts or duties), and each driven spin's torque is the motor's at that spin's
 rate (:func:`~wmrdyn.wheeled.motors.motor_torque`); the rotors' N^2 J_r are in the spin inertias I_j.
-With steering servos P ends with :data:`~wmrdyn.wheeled.servo.SERVO_PARAMETERS` entries per steering
-state, the steering inputs are the commanded steering states, and s_dot, s_ddot are the servos'
-(:func:`~wmrdyn.wheeled.servo.servo_rate`).
+With L > 0 the motors' n_in inductances follow their blocks, the torque is the current state's
+(:func:`~wmrdyn.wheeled.motors.current_torque`) and the current's rate
+:func:`~wmrdyn.wheeled.motors.current_rate` at its spin's rate. With steering servos P ends with
+:data:`~wmrdyn.wheeled.servo.SERVO_PARAMETERS` entries per steering state
+(:data:`~wmrdyn.wheeled.servo.SECOND_ORDER_PARAMETERS` for second-order servos), the steering inputs are
+the commanded steering states, and s_dot, s_ddot are the servos' (:func:`~wmrdyn.wheeled.servo.servo_rate`;
+for second-order servos s_dot the state and s_ddot :func:`~wmrdyn.wheeled.servo.servo_acceleration`).
 """
 
 from __future__ import annotations
@@ -65,10 +72,11 @@ import numpy as np
 from .. import _validate as check
 from ..engine.protocol import Dynamics, KernelCost, register_jitable, selector
 from . import signals
-from .steered_dynamics import _beta, _solve3, generated_source, nothing_saved, state_observe, _steering_lines
-from .servo import INPUT as SERVO_INPUT, SERVO_PARAMETERS, servo_parameters, servo_stable_step, servo_steering_rates
+from .steered_dynamics import _actuator_imports, _beta, _solve3, generated_source, nothing_saved, state_observe, _steering_lines
+from .servo import INPUT as SERVO_INPUT, servo_order, servo_parameters, servo_stable_step, servo_steering_rates, servo_width
 from .steering import AckermannSteering, IndependentSteering
-from .motors import MOTOR_EXTRAS, MOTOR_PARAMETERS, motor_parameters, motor_records, motor_stable_rates
+from .motors import (MOTOR_PARAMETERS, inductances, initial_currents, motor_extras, motor_kind, motor_parameters, motor_records,
+                     motor_stable_rates, rk4_stable_step)  # fmt: skip
 from .tyres import N_TYRE_PARAMETERS, TyreLaw, contact_velocity, slip, tyre_forces
 
 __all__ = ["layout", "parameters", "normal_loads", "stable_step", "specialized", "slip_dynamics", "WHEEL_PARAMETERS"]
@@ -127,14 +135,14 @@ def layout(robot) -> tuple[int, ...]:
         len(groups),
         _linkage_kind(robot),
         len(robot._steerable),
-        int(robot.actuators is not None),
+        motor_kind(robot.actuators),
     ]
     for j, i in enumerate(ground):
         col = robot._steerable.index(i) if i in robot._steerable else -1
         driven = [ground[q] for q in groups[spin[j]] if ground[q] in robot._driven]  # the group's motor
         torque = robot._driven.index(driven[0]) if driven else -1
         Z += [col, torque, int(robot.wheels[i].kind == "swedish"), spin[j]]
-    Z.append(int(robot.servo is not None))
+    Z.append(servo_order(robot.servo))
     return tuple(int(z) for z in Z)
 
 
@@ -264,8 +272,8 @@ def parameters(robot) -> np.ndarray:
     ns = len(robot._steerable)
     motors, servos = robot.actuators, robot.servo
     width = 6 + ns + WHEEL_PARAMETERS * len(ground)
-    n_motor = 0 if motors is None else MOTOR_PARAMETERS * len(motors)
-    P = np.zeros((N, width + n_motor + (0 if servos is None else SERVO_PARAMETERS * len(servos))))
+    n_motor = 0 if motors is None else (MOTOR_PARAMETERS + (motor_kind(motors) == 2)) * len(motors)  # (and the inductances)
+    P = np.zeros((N, width + n_motor + (0 if servos is None else servo_width(servos) * len(servos))))
     P[:, 0], P[:, 1], P[:, 2], P[:, 3] = m, -m * yb, m * xb, IB
     link = robot.linkage
     if isinstance(link, AckermannSteering):
@@ -281,7 +289,9 @@ def parameters(robot) -> np.ndarray:
         P[:, base + 7 + N_TYRE_PARAMETERS : base + 9 + N_TYRE_PARAMETERS] = robot.cg_height * transfer[j]
         P[:, base + _KIND] = _law(robot, j).kind
     if motors is not None:
-        P[:, width : width + n_motor] = motor_parameters(motors, N)
+        P[:, width : width + MOTOR_PARAMETERS * len(motors)] = motor_parameters(motors, N)
+        if motor_kind(motors) == 2:
+            P[:, width + MOTOR_PARAMETERS * len(motors) : width + n_motor] = inductances(motors, N)
     if servos is not None:
         P[:, width + n_motor :] = servo_parameters(servos, N)
     return np.ascontiguousarray(P)
@@ -349,7 +359,9 @@ def specialized_source(Z: tuple) -> str:
     imports = (
         "from wmrdyn.wheeled.slip_dynamics import body_solve, contact\nfrom wmrdyn.wheeled.steered_dynamics import _beta, _beta_at\n"
         "from wmrdyn.wheeled.motors import motor_torque\nfrom wmrdyn.wheeled.servo import servo_rate"
-    )
+    ) + _actuator_imports(Z[7], Z[8 + 4 * Z[2]])
+    if Z[7] == 2:
+        imports += "\nfrom wmrdyn.wheeled.motors import current_rate"
     return generated_source("wmrdyn.wheeled.slip_dynamics.specialized", Z, imports, _lines)
 
 
@@ -399,8 +411,11 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
         "    f2 = t2 - vr * (d12 * vu - d02 * vv)",
     ]
     motors = 6 + ns + WHEEL_PARAMETERS * n_g
-    servos = motors + MOTOR_PARAMETERS * n_in * Z[7] if Z[8 + 4 * n_g] else None
-    L += _steering_lines(Z, n_in, k, kind, ns, servos)
+    servos = motors + (MOTOR_PARAMETERS + (Z[7] == 2)) * n_in * min(Z[7], 1) if Z[8 + 4 * n_g] else None
+    # the states after the spins: a second-order servo's steering rates, then the currents (L > 0)
+    k2 = k if Z[8 + 4 * n_g] == 2 else 0
+    rates, currents = 6 + k + Z[4], 6 + k + Z[4] + k2
+    L += _steering_lines(Z, n_in, k, kind, ns, servos, rates if k2 else None)
     for i in range(ns):  # the steering reaction: -sum_i I_yaw,i beta_ddot_i about z
         L.append(f"    f2 = f2 - P[{6 + i}] * bdd{i}")
     L.append("    a0, a1, a2 = body_solve(P, f0, f1, f2)")
@@ -411,6 +426,9 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
             continue
         if Z[7] == 1:
             L.append(f"    wm{g}, im{g}, vm{g} = motor_torque(P, {motors + MOTOR_PARAMETERS * torque}, u[{torque}], y[{6 + k + g}])")
+            torques[g] = f"wm{g}"
+        elif Z[7] == 2:  # the torque of the motor's current state
+            L.append(f"    wm{g} = current_torque(P, {motors + MOTOR_PARAMETERS * torque}, y[{currents + torque}], y[{6 + k + g}])")
             torques[g] = f"wm{g}"
         else:
             torques[g] = f"u[{torque}]"
@@ -424,6 +442,11 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
             spins.append(f"({w} - ({drag})) / ({inertia})")
         steer = [f"u[{n_in + 3 + q}] + z" if servos is None else f"sr{q}" for q in range(k)]
         out = ["c * vu - s * vv", "s * vu + c * vv", "vr", "a0", "a1", "a2"] + steer + spins
+        out += [f"sa{q}" for q in range(k2)]  # a second-order servo's s_ddot
+        if Z[7] == 2:  # each motor's di/dt at its spin's rate
+            spin_of = {Z[9 + 4 * members[0]]: g for g, members in enumerate(_members(Z)) if Z[9 + 4 * members[0]] >= 0}
+            out += [f"current_rate(P, {motors + MOTOR_PARAMETERS * j}, P[{motors + MOTOR_PARAMETERS * n_in + j}], u[{j}], "
+                    f"y[{6 + k + spin_of[j]}], y[{currents + j}])" for j in range(n_in)]  # fmt: skip
         return L + ["    return (" + ", ".join(out) + ",)"]
     # T = 1/2 xi^T D xi + 1/2 sum I_j omega_j^2 + sum_i I_yaw,i (r beta_dot_i + 1/2 beta_dot_i^2)
     L.append("    T = 0.5 * (m * (vu * vu + vv * vv) + 2.0 * vr * (d02 * vu + d12 * vv) + P[3] * vr * vr)")
@@ -502,6 +525,11 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
     groups = spin_groups(robot)
     n_s = len(groups)
     of_wheel = [next(g for g, members in enumerate(groups) if j in members) for j in range(n_g)]
+    motors, servos = robot.actuators, robot.servo
+    # states after the spins: a second-order servo's steering rates, then the currents of motors of L > 0
+    k2 = k if servo_order(servos) == 2 else 0
+    n_cur = n_in if motor_kind(motors) == 2 else 0
+    at_rates, at_currents = 6 + k + n_s, 6 + k + n_s + k2
 
     def start(values):
         eta, xi = values["pose"], values["velocity"]
@@ -520,9 +548,13 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
                 c, s = np.cos(theta), np.sin(theta)
                 vx, _ = contact_velocity(robot._X[i], robot._Y[i], c, s, xi[:, 0], xi[:, 1], xi[:, 2])
                 omega[:, g] = vx / robot._rate_scale[i]
-        return np.concatenate([eta, xi, s0, omega], axis=-1)
+        parts = [eta, xi, s0, omega, np.zeros((Nr, k2))]
+        if n_cur:  # the motors' initial currents
+            i0 = initial_currents(motors, values, params.shape[0])
+            Nr = max(Nr, i0.shape[0] if i0.ndim == 2 else 1)
+            parts = [np.broadcast_to(x, (Nr, x.shape[-1])) for x in parts] + [np.broadcast_to(i0, (Nr, n_cur))]
+        return np.concatenate(parts, axis=-1)
 
-    motors, servos = robot.actuators, robot.servo
     command = "wheel_torques" if motors is None else motors[0].input_name
     steer = "steering_rates" if servos is None else SERVO_INPUT
     # the spin state of each driven wheel (its motor turns it)
@@ -539,6 +571,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
                 params[:, 6 + ns + WHEEL_PARAMETERS * n_g : 6 + ns + WHEEL_PARAMETERS * n_g + MOTOR_PARAMETERS * n_in],
                 inputs[command],
                 samples[:, :, [6 + k + g for g in driven_spin]],
+                samples[:, :, at_currents : at_currents + n_cur] if n_cur else None,
             )
             w = rec["motor_torques"]
             extra[command] = np.broadcast_to(inputs[command], (N_, K, n_in))
@@ -561,8 +594,11 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
             extra["steering"] = np.ascontiguousarray(samples[:, :, 6 : 6 + k])
             if servos is None:
                 extra["steering_rates"] = np.broadcast_to(inputs["steering_rates"], (N_, K, k))
+            elif k2:  # the second-order servos' rates: states
+                extra["steering_rates"] = np.ascontiguousarray(samples[:, :, at_rates : at_rates + k])
+                extra[SERVO_INPUT] = np.broadcast_to(inputs[SERVO_INPUT], (N_, K, k))
             else:  # the servos' rates at the samples
-                at = params.shape[1] - SERVO_PARAMETERS * k
+                at = params.shape[1] - servo_width(servos) * k
                 extra["steering_rates"] = servo_steering_rates(params[:, at:], inputs[SERVO_INPUT], samples[:, :, 6 : 6 + k])
                 extra[SERVO_INPUT] = np.broadcast_to(inputs[SERVO_INPUT], (N_, K, k))
             extra["steering_angles"] = robot.steering_angles(extra["steering"])
@@ -580,12 +616,15 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
     )
     extras = (("wheel_torques", n_in),) + tuple((name, n_g) for name in wheel_fields) + (("input_power", 1),)
     if motors is not None:
-        extras = ((command, n_in),) + tuple((name, n_in) for name in MOTOR_EXTRAS) + extras
+        extras = ((command, n_in),) + tuple((name, n_in) for name in motor_extras(motors)) + extras
         # the motors damp the spins: their fastest mode, c_j / I_g, shortens the stable step
-        rates = motor_stable_rates(motors, params.shape[0])
         inertia = np.stack([sum(params[:, 6 + ns + WHEEL_PARAMETERS * j + 5] for j in groups[g]) for g in driven_spin], axis=-1)
-        worst = float(np.max(rates / inertia))
-        step = min(step, 2.78 / worst) if worst > 0 else step
+        if n_cur:  # with L > 0 each spin and its motor's current: a mode of two states
+            step = min(step, _inductive_spin_step(motors, inertia))
+        else:
+            rates = motor_stable_rates(motors, params.shape[0])
+            worst = float(np.max(rates / inertia))
+            step = min(step, 2.78 / worst) if worst > 0 else step
     if k:
         extras += (("steering", k), ("steering_rates", k), ("steering_angles", ns), ("steering_torques", ns))
     if servos is not None:
@@ -594,10 +633,12 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
     inputs = ((command, n_in), ("tau", 3)) + (((steer, k),) if k else ())
     labels = signals.labels(robot, inputs + extras, command=command, wheels=ground)
     names = (("x", "y", "psi", "u", "v", "r") + signals.state_names("s", labels.get("steering"), k)
-             + signals.state_names("omega", signals.spin_labels(robot, groups, ground), n_s))  # fmt: skip
+             + signals.state_names("omega", signals.spin_labels(robot, groups, ground), n_s)
+             + signals.state_names("s_dot", labels.get("steering"), k2) + signals.state_names("i", labels.get("motor_currents"), n_cur))  # fmt: skip
     return Dynamics(
         name="a wheeled robot on a tyre law",
-        state_kinds=("position", "position", "heading") + ("velocity",) * 3 + ("steering",) * k + ("spin",) * n_s,
+        state_kinds=("position", "position", "heading") + ("velocity",) * 3 + ("steering",) * k + ("spin",) * n_s
+        + ("own",) * (k2 + n_cur),
         chassis=robot.chassis,
         # what its wheels would admit rolling without slipping (its state is xi and the spins, not z)
         mobility=robot.mobility_matrix() if not k and not robot.n_castors else None,
@@ -606,7 +647,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         layout=Z,
         params=params,
         inputs=inputs,
-        initial=((("steering", k),) if k else ()) + (("wheel_rates", n_s),),
+        initial=((("steering", k),) if k else ()) + (("wheel_rates", n_s),) + ((("motor_currents", n_cur),) if n_cur else ()),
         start=start,
         rate=module.rate,
         saved=nothing_saved,
@@ -614,7 +655,7 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         finish=finish,
         n_saved=0,
         saves_state=True,
-        values_per_sample=11 + n_in + 7 * n_g + 2 * k + 2 * ns + (0 if motors is None else 7 * n_in) + (0 if servos is None else k),
+        values_per_sample=11 + n_in + 7 * n_g + 2 * k + 2 * ns + (0 if motors is None else 7 * n_in) + (0 if servos is None else k) + 2 * n_cur,
         extras=extras,
         labels=labels,
         units=signals.units(inputs + extras),
@@ -625,6 +666,25 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
                  "refuse": refuse, "stable_step": step, "stiffness": culprit,
                  "selectors": tuple(6 + ns + WHEEL_PARAMETERS * j + _KIND for j in range(n_g)),
                  # the fast modes live in xi and the spins (the tyres' forces depend on the contact
-                 # velocities only): ROS2's Jacobian block
-                 "stiff": (3, 4, 5) + tuple(6 + k + g for g in range(n_s))},
+                 # velocities only) and the motors' currents (L / R): ROS2's Jacobian block
+                 "stiff": (3, 4, 5) + tuple(6 + k + g for g in range(n_s)) + tuple(range(at_currents, at_currents + n_cur))},
     )  # fmt: skip
+
+
+def _inductive_spin_step(motors, inertia: np.ndarray) -> float:
+    """The longest RK4 step [s] on each driven spin and its motor's current (L > 0), the linear modes of
+    I omega_dot = eta N k_t i - c omega, L di/dt = -R i - k_e N omega (c the friction's damping at the wheel,
+    :attr:`~wmrdyn.wheeled.motors.DCMotor.friction_damping`; the tyre's own modes are bounded apart), for
+    the robot of the batch with the shortest step; ``inertia`` (N, n_in) the spins' inertias I."""
+    N = inertia.shape[0]
+    modes = []
+    for j, m in enumerate(motors):
+        c, gain, emf, rate = (np.broadcast_to(np.asarray(v, dtype=float).reshape(-1), (N,)) for v in (
+            m.friction_damping, m.efficiency * m.gear_ratio * m.torque_constant, m.back_emf_constant * m.gear_ratio / m.inductance,
+            m.resistance / m.inductance))  # fmt: skip
+        A = np.zeros((N, 2, 2))
+        A[:, 0, 0], A[:, 0, 1] = -c / inertia[:, j], gain / inertia[:, j]
+        A[:, 1, 0], A[:, 1, 1] = -emf, -rate
+        with np.errstate(all="ignore"):
+            modes.append(np.linalg.eigvals(A))
+    return rk4_stable_step(np.concatenate(modes))

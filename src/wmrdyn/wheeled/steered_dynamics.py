@@ -21,7 +21,9 @@ a 1x1 or 2x2 system that gives the pseudo-inverse's least-norm answer, also off 
 (where b leaves the range of G). At a singular steering state, where the kept rows themselves become
 dependent, the small system is singular (the pseudo-inverse is not): this path then returns inf/NaN.
 
-State y = (x, y, psi, u, v, r, s_0 .. s_{k-1}, c_0 .. c_{nc-1}) (steering states, then castor angles).
+State y = (x, y, psi, u, v, r, s_0 .. s_{k-1}, c_0 .. c_{nc-1}) (steering states, then castor angles), then
+with second-order servos the steering rates s_dot_0 .. s_dot_{k-1}, then with motors of L > 0 the motors'
+currents i_0 .. i_{n_in-1}.
 Inputs u = (w_0 .. w_{n_in-1}, tau_x, tau_y, tau_z, sdot_0 .. sdot_{k-1}); du has u's layout, and its
 steering part is s_ddot (the rest is not read).
 
@@ -35,8 +37,8 @@ Layout Z (Python ints), with n_h inertial wheels (every wheel but the castors) a
     Z[8 + n_h + j]          the wheel-torque index of inertial wheel j, or -1 (not driven)
     Z[8 + 2 n_h + r]        the steering column turning row r of A, or -1
     Z[8 + 2 n_h + n_c + k]  the index of kept row k among the rows of A
-    Z[8 + 2 n_h + n_c + n_r]      1 with DC motors (``actuators=``), else 0
-    Z[9 + 2 n_h + n_c + n_r]      1 with steering servos (``servo=``), else 0
+    Z[8 + 2 n_h + n_c + n_r]      1 with DC motors (``actuators=``), 2 with motors of L > 0, else 0
+    Z[9 + 2 n_h + n_c + n_r]      1 with steering servos (``servo=``), 2 with second-order ones, else 0
 
 Parameters P, one row per robot (``parameters``; geometry repeated on every row):
 
@@ -48,16 +50,19 @@ Parameters P, one row per robot (``parameters``; geometry repeated on every row)
                               roller angle, else 0)
     then 4 per row of A:      X, Y, cos alpha, sin alpha of its wheel
     then 4 per castor:        X, Y, alpha, offset d
-    then, with motors, :data:`~wmrdyn.wheeled.motors.MOTOR_PARAMETERS` per driven wheel, and with servos
-    :data:`~wmrdyn.wheeled.servo.SERVO_PARAMETERS` per steering state
+    then, with motors, :data:`~wmrdyn.wheeled.motors.MOTOR_PARAMETERS` per driven wheel (and with L > 0 the
+    n_in inductances after them), and with servos :data:`~wmrdyn.wheeled.servo.SERVO_PARAMETERS` per
+    steering state (:data:`~wmrdyn.wheeled.servo.SECOND_ORDER_PARAMETERS` for second-order servos)
 
 With DC motors the first n_in inputs are the motors' commands (volts or duties) and each driven wheel's
 torque is its motor's at the wheel's rate phi_dot = h . xi, which on ideal rolling the body velocity and
 the steering angle set (:func:`~wmrdyn.wheeled.motors.motor_torque`); the rotors' N^2 J_r are in the spin
-inertias. With servos the steering inputs are the commanded steering states, and s_dot, s_ddot come from
-:func:`~wmrdyn.wheeled.servo.servo_rate` instead of the inputs. Only the specialized ``rate`` (the one
-the engine runs) and :func:`aux_rate` know motors and servos; the generic :func:`rate` takes the wheel
-torques and steering rates as inputs.
+inertias; with L > 0 the torque is the current state's (:func:`~wmrdyn.wheeled.motors.current_torque`) and
+:func:`aux_rate` gives the currents' rates. With servos the steering inputs are the commanded steering
+states, and s_dot, s_ddot come from :func:`~wmrdyn.wheeled.servo.servo_rate` instead of the inputs (for
+second-order servos s_dot is the state, s_ddot :func:`~wmrdyn.wheeled.servo.servo_acceleration`). Only the
+specialized ``rate`` (the one the engine runs) and :func:`aux_rate` know motors and servos; the generic
+:func:`rate` takes the wheel torques and steering rates as inputs.
 
 The steering angles enter as cos and sin (theta = alpha + beta by the angle-sum formulas); for the
 Ackermann linkage cos beta = X_v / sqrt(Q), sin beta = Y_v / sqrt(Q) from one sin and cos of delta.
@@ -69,8 +74,8 @@ import numpy as np
 
 from ..engine.protocol import register_jitable
 from ._algebra import _GENERIC_STEERING, _rank
-from .motors import MOTOR_PARAMETERS, motor_parameters
-from .servo import SERVO_PARAMETERS, servo_parameters, servo_rate
+from .motors import MOTOR_PARAMETERS, current_rate, inductances, motor_kind, motor_parameters
+from .servo import SECOND_ORDER_PARAMETERS, SERVO_PARAMETERS, servo_acceleration, servo_order, servo_parameters, servo_rate
 from .steering import AckermannSteering, IndependentSteering
 
 __all__ = ["layout", "parameters", "rate", "aux_rate", "kept_rows", "specialized", "specialized_source"]
@@ -125,7 +130,7 @@ def layout(robot) -> tuple[int, ...]:
     torque = [driven.index(i) if i in driven else -1 for i in inertial]
     row_col = [steerable.index(i) if i in steerable else -1 for i in robot._constrained]
     head = [robot.n_inputs, robot.steering_size, robot.n_castors, len(inertial), len(keep), kind, len(steerable), robot.n_constraints]
-    actuators = [int(robot.actuators is not None), int(robot.servo is not None)]
+    actuators = [motor_kind(robot.actuators), servo_order(robot.servo)]
     return tuple(int(z) for z in head + col + torque + row_col + list(keep) + actuators)
 
 
@@ -158,6 +163,8 @@ def parameters(robot) -> np.ndarray:
     extra = []
     if robot.actuators is not None:
         extra.append(motor_parameters(robot.actuators, N))
+        if motor_kind(robot.actuators) == 2:
+            extra.append(inductances(robot.actuators, N))
     if robot.servo is not None:
         extra.append(servo_parameters(robot.servo, N))
     P = np.empty((N, 4 + len(shared) + sum(e.shape[1] for e in extra)))
@@ -173,10 +180,14 @@ def parameters(robot) -> np.ndarray:
 
 @register_jitable
 def _actuator_bases(Z):
-    """Where the motors' and the servos' parameters start in P, for the layout Z."""
+    """Where the motors' and the servos' parameters start in P, for the layout Z (the motors' inductances,
+    with L > 0, right after the motors' blocks, at motors + MOTOR_PARAMETERS n_in)."""
     n_in, nc, n_h, n_r, ns, n_c = Z[0], Z[2], Z[3], Z[4], Z[6], Z[7]
     motors = 6 + ns + 8 * n_h + 4 * n_c + 4 * nc
-    return motors, motors + MOTOR_PARAMETERS * n_in * Z[8 + 2 * n_h + n_c + n_r]
+    kind = Z[8 + 2 * n_h + n_c + n_r]
+    if kind == 2:  # the blocks and the inductances
+        return motors, motors + (MOTOR_PARAMETERS + 1) * n_in
+    return motors, motors + MOTOR_PARAMETERS * n_in * kind
 
 
 @register_jitable
@@ -370,7 +381,11 @@ def aux_rate(Z, P, y, u, du, c, s, i):
         if Z[9 + 2 * n_h + n_c + Z[4]] == 1:  # a servo: s_dot = clip((c - s) / T, -r_max, r_max)
             b = _actuator_bases(Z)[1] + SERVO_PARAMETERS * q
             return servo_rate(P, b, u[n_in + 3 + q], du[n_in + 3 + q], y[i])[0]
+        if Z[9 + 2 * n_h + n_c + Z[4]] == 2:  # a second-order servo: s_dot is a state
+            return y[6 + k + Z[2] + q] + 0.0 * y[0]
         return u[n_in + 3 + q] + 0.0 * y[0]
+    if i >= 6 + k + Z[2]:  # the actuators' states: second-order servos' rates, the motors' currents
+        return _actuator_rate(Z, P, y, u, i)
     j = i - 6 - k
     base = 6 + ns + 8 * n_h + 4 * n_c + 4 * j
     X, Y, al, d = P[base], P[base + 1], P[base + 2], P[base + 3]
@@ -378,6 +393,44 @@ def aux_rate(Z, P, y, u, du, c, s, i):
     ct, st = np.cos(th), np.sin(th)
     # c . xi = no_slip(theta) . xi / d - r
     return (-st * y[3] + ct * y[4] + (X * ct + Y * st) * y[5]) / d - y[5]
+
+
+@register_jitable
+def _actuator_rate(Z, P, y, u, i):
+    """y_dot[i] for i >= 6 + k + nc: s_ddot of a second-order servo's steering rate state
+    (:func:`~wmrdyn.wheeled.servo.servo_acceleration`), else di/dt of a motor's current (L > 0,
+    :func:`~wmrdyn.wheeled.motors.current_rate`) at its driven wheel's rate h . xi."""
+    n_in, k, n_h, n_c = Z[0], Z[1], Z[3], Z[7]
+    flags = 8 + 2 * n_h + n_c + Z[4]
+    k2 = k if Z[flags + 1] == 2 else 0
+    q = i - 6 - k - Z[2]
+    motors, servos = _actuator_bases(Z)
+    if q < k2:
+        return servo_acceleration(P, servos + SECOND_ORDER_PARAMETERS * q, u[n_in + 3 + q], y[6 + q], y[i])
+    j = q - k2
+    return current_rate(P, motors + MOTOR_PARAMETERS * j, P[motors + MOTOR_PARAMETERS * n_in + j], u[j], _driven_rate(Z, P, y, j), y[i])
+
+
+@register_jitable
+def _driven_rate(Z, P, y, q):
+    """phi_dot = h . xi [rad/s] of the inertial wheel whose wheel torque is input q (as the rate computes it)."""
+    n_h, ns = Z[3], Z[6]
+    z = 0.0 * y[0]
+    sd, cd = z, z + 1.0
+    if Z[5] == 1:
+        sd, cd = np.sin(y[6]), np.cos(y[6])
+    omega = z
+    for j in range(n_h):
+        if Z[8 + n_h + j] == q:
+            base = 6 + ns + 8 * j
+            X, Y, cp, sn, sc = P[base], P[base + 1], P[base + 2], P[base + 3], P[base + 4]
+            col = Z[8 + j]
+            if col >= 0:  # turned by the steering angle
+                cb, sb, bd, bdd = _beta_at(Z, P, y, z, z, col, sd, cd)
+                cp, sn = cp * cb - sn * sb, sn * cb + cp * sb
+            h0, h1, h2 = cp * sc, sn * sc, (X * sn - Y * cp) * sc
+            omega = h0 * y[3] + h1 * y[4] + h2 * y[5]
+    return omega
 
 
 # -- the same rate, specialized to one layout ----------------------------------------------------------
@@ -404,7 +457,17 @@ def specialized_source(Z: tuple) -> str:
     """The Python source of :func:`specialized`'s module for the layout ``Z``: its ``rate`` and its
     ``records`` (see :func:`specialized`)."""
     imports = "from wmrdyn.wheeled.steered_dynamics import _beta, _beta_at, _solve3\nfrom wmrdyn.wheeled.motors import motor_torque\nfrom wmrdyn.wheeled.servo import servo_rate"
+    n_h, n_c, n_r = Z[3], Z[7], Z[4]
+    imports += _actuator_imports(Z[8 + 2 * n_h + n_c + n_r], Z[9 + 2 * n_h + n_c + n_r])
     return generated_source("wmrdyn.wheeled.steered_dynamics.specialized", Z, imports, _solve_lines)
+
+
+def _actuator_imports(motors: int, servos: int) -> str:
+    """The further imports of a specialized module with motors of L > 0 (``motors`` 2) or second-order
+    servos (``servos`` 2); none otherwise, so that the other layouts' modules stay as they were."""
+    return ("\nfrom wmrdyn.wheeled.motors import current_torque" if motors == 2 else "") + (
+        "\nfrom wmrdyn.wheeled.servo import servo_acceleration" if servos == 2 else ""
+    )
 
 
 def generated_source(who: str, Z: tuple, imports: str, lines) -> str:
@@ -451,8 +514,11 @@ def _solve_lines(Z: tuple, *, records: bool) -> list[str]:
         "    z = 0.0 * y[0]",
         "    sd, cd = np.sin(y[6]), np.cos(y[6])" if kind == 1 else "    sd, cd = z, z + 1.0",
     ]
-    L += _steering_lines(Z, n_in, k, kind, ns, _actuator_bases(Z)[1] if Z[9 + 2 * n_h + n_c + n_r] else None)
+    servo = Z[9 + 2 * n_h + n_c + n_r]
+    L += _steering_lines(Z, n_in, k, kind, ns, _actuator_bases(Z)[1] if servo else None, 6 + k + nc if servo == 2 else None)
     motors = _actuator_bases(Z)[0] if Z[8 + 2 * n_h + n_c + n_r] else None
+    # with L > 0 the torque is the current state's, the currents after the castors and the servos' rates
+    currents = 6 + k + nc + (k if servo == 2 else 0) if Z[8 + 2 * n_h + n_c + n_r] == 2 else None
     L += [
         "    m, d02, d12, d22 = P[0], P[1], P[2], P[3]",
         "    D00 = m + z", "    D11 = m + z", "    D01 = z", "    D02 = d02 + z", "    D12 = d12 + z", "    D22 = d22 + z",
@@ -480,6 +546,10 @@ def _solve_lines(Z: tuple, *, records: bool) -> list[str]:
         if torque[j] >= 0:
             if motors is None:
                 L.append(f"    w = u[{torque[j]}]")
+            elif currents is not None:  # the motor's torque of its current at the wheel's rate h . xi
+                L.append(
+                    f"    w = current_torque(P, {motors + MOTOR_PARAMETERS * torque[j]}, y[{currents + torque[j]}], h0 * vu + h1 * vv + h2 * vr)"
+                )
             else:  # the motor's torque at the wheel's rate h . xi (ideal rolling)
                 L.append(
                     f"    w, i_, V_ = motor_torque(P, {motors + MOTOR_PARAMETERS * torque[j]}, u[{torque[j]}], h0 * vu + h1 * vv + h2 * vr)"
@@ -552,16 +622,24 @@ def _solve_lines(Z: tuple, *, records: bool) -> list[str]:
     return L + _multiplier_lines(n_c, kept) + _record_tail(ns, n_c, n_r, n_h, "a2 + q02 * mu0 + q12 * mu1")
 
 
-def _steering_lines(Z: tuple, n_in: int, k: int, kind: int, ns: int, servos) -> list[str]:
+def _steering_lines(Z: tuple, n_in: int, k: int, kind: int, ns: int, servos, rates=None) -> list[str]:
     """The lines that give each steering column's (cos beta, sin beta, beta_dot, beta_ddot) as cb{b}, sb{b},
     bd{b}, bdd{b}: from the inputs (s_dot, s_ddot), or with servos (their parameters from P[servos]) from
-    each state's servo, s_dot and s_ddot as sr{q}, sa{q}."""
+    each state's servo, s_dot and s_ddot as sr{q}, sa{q}; second-order servos' s_dot are the states from
+    y[rates] on (``rates`` None: first-order servos)."""
     if servos is None:
         return [f"    cb{b}, sb{b}, bd{b}, bdd{b} = _beta(Z, P, y, u, du, {b}, sd, cd)" for b in range(ns)]
-    L = [
-        f"    sr{q}, sa{q} = servo_rate(P, {servos + SERVO_PARAMETERS * q}, u[{n_in + 3 + q}], du[{n_in + 3 + q}], y[{6 + q}])"
-        for q in range(k)
-    ]
+    if rates is not None:
+        L = [
+            f"    sr{q}, sa{q} = y[{rates + q}], servo_acceleration(P, {servos + SECOND_ORDER_PARAMETERS * q}, u[{n_in + 3 + q}], "
+            f"y[{6 + q}], y[{rates + q}])"
+            for q in range(k)
+        ]
+    else:
+        L = [
+            f"    sr{q}, sa{q} = servo_rate(P, {servos + SERVO_PARAMETERS * q}, u[{n_in + 3 + q}], du[{n_in + 3 + q}], y[{6 + q}])"
+            for q in range(k)
+        ]
     for b in range(ns):
         q = 0 if kind == 1 else b
         L.append(f"    cb{b}, sb{b}, bd{b}, bdd{b} = _beta_at(Z, P, y, sr{q}, sa{q}, {b}, sd, cd)")
