@@ -546,3 +546,27 @@ def test_the_command_lines_energy_line_counts_the_magnetic_energy(tmp_path, caps
     assert stored > 1e-3 * supplied > 0  # the windings hold a share of what the supply gave, 1/2 L i^2
     # with it counted, the line balances to the trapezoid rule's error on the 0.67 ms rise of the current
     assert abs(float(numbers["difference"])) < 0.01 * stored, line
+
+
+def test_a_scenario_gives_each_driven_wheel_its_own_motor():
+    one = "torque_constant = 0.025\nresistance = 1.5\nvoltage_limit = 12.0"
+    two = one.replace("0.025", "0.03")
+    text = _SCENARIO.format(actuators=f"[[actuators.motors]]\n{one}\n[[actuators.motors]]\n{two}", input="wheel_voltages = [12.0, 12.0]")
+    robot = parse_scenario(tomllib.loads(text)).robot
+    assert [float(m.torque_constant) for m in robot.actuators] == [0.025, 0.03]
+    by_hand = DifferentialDrive(RigidBody(4.0, 0.08), 0.05, 0.2, wheel_mass=0.3, wheel_spin_inertia=0.001,
+                                actuators=[DCMotor(0.025, 1.5, 12.0), DCMotor(0.03, 1.5, 12.0)])  # fmt: skip
+    kw = dict(duration=0.05, dt=1e-3, wheel_voltages=[12.0, 12.0], backend="numpy", progress=False)
+    a, b = wmrdyn.simulate(robot, **kw), wmrdyn.simulate(by_hand, **kw)
+    np.testing.assert_array_equal(a.pose, b.pose)
+    assert a.velocity[-1, 2] > 0  # the right wheel's stronger motor turns the robot to the left
+    bad = [
+        (f"[[actuators.motors]]\n{one}\n[[actuators.motors]]\n{two.replace('resistance = 1.5', 'resistance = -1.5')}",
+         r"\[actuators.motors\[1\]\] resistance"),
+        (f"gear_ratio = 2.0\n[[actuators.motors]]\n{one}", r"\[actuators\] gear_ratio: give each motor's keys in its own"),
+        (f"[[actuators.motors]]\n{one}\nvoltag_limit = 1.0", r"\[actuators.motors\[0\]\] voltag_limit: unknown key"),
+        (f"[[actuators.motors]]\n{one}", r"\[actuators\] motors: expected one \[\[actuators.motors\]\] table per driven wheel \(2\), got 1"),
+    ]  # fmt: skip
+    for actuators, message in bad:
+        with pytest.raises(ScenarioError, match=message):
+            parse_scenario(tomllib.loads(_SCENARIO.format(actuators=actuators, input="wheel_voltages = [12.0, 12.0]")))

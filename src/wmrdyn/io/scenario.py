@@ -38,7 +38,9 @@ driven wheel: its constants (``torque_constant``, ``resistance``, ``voltage_limi
 ``stall_current`` and ``output = true`` for figures at the gear's output), and ``gear_ratio``,
 ``efficiency``, ``rotor_inertia``, ``viscous_friction``, ``coulomb_friction``, ``friction_speed``,
 ``current_limit``, ``inductance`` [H] (> 0: each motor's current a state), ``input = "voltage" | "duty"``;
-``[input]`` then gives ``wheel_voltages`` [V] or ``duty`` instead of ``wheel_torques``. Its
+``[input]`` then gives ``wheel_voltages`` [V] or ``duty`` instead of ``wheel_torques``. Motors that differ
+wheel by wheel are ``[[actuators.motors]]`` tables of the same keys, one per driven wheel in the robot's
+order of its driven wheels (left, right for a differential drive). Its
 ``[actuators.servo]`` subtable (``time_constant`` [s], or ``natural_frequency`` [rad/s] and ``damping`` for a
 second-order servo, and optionally ``rate_limit`` [rad/s] and ``angle_limit`` [rad]) puts a steering servo
 (:class:`~wmrdyn.wheeled.servo.SteeringServo`) on every steering state of a robot with steering; ``[input]``
@@ -665,31 +667,45 @@ _ACTUATOR_SIZES = {"torque_constant", "resistance", "voltage_limit", "voltage", 
 
 
 def _actuators(data: dict):
-    """The [actuators] table: None, or one DCMotor for every driven wheel (its constants or its datasheet)."""
+    """The [actuators] table: None, one DCMotor for every driven wheel (its constants or its datasheet), or,
+    with ``[[actuators.motors]]``, one DCMotor per driven wheel, in the robot's order of its driven wheels."""
     table = {key: value for key, value in _table(data, "actuators", required=False).items() if key != "servo"}
     if not table:
         return None
+    if "motors" not in table:
+        return _motor("actuators", table)
+    motors = table["motors"]
+    if set(table) != {"motors"}:
+        other = sorted(set(table) - {"motors"})
+        raise ScenarioError(f"[actuators] {other[0]}: give each motor's keys in its own [[actuators.motors]] table, not beside them")
+    if not isinstance(motors, list) or not motors or not all(isinstance(m, dict) for m in motors):
+        raise ScenarioError(f"[actuators] motors: expected [[actuators.motors]] tables, one per driven wheel, got {short(motors)}")
+    return [_motor(f"actuators.motors[{k}]", m) for k, m in enumerate(motors)]
+
+
+def _motor(label: str, table: dict):
+    """One DCMotor from a table of its constants or its datasheet; errors say ``[label] key: ...``."""
     datasheet = bool(_ACTUATOR_DATASHEET & set(table))
     if datasheet:
-        _keys("actuators", table, _ACTUATOR_DATASHEET, _ACTUATOR_OPTIONS | {"stall_current", "output", "voltage_limit"})
+        _keys(label, table, _ACTUATOR_DATASHEET, _ACTUATOR_OPTIONS | {"stall_current", "output", "voltage_limit"})
     else:
-        _keys("actuators", table, _ACTUATOR_CONSTANTS, _ACTUATOR_OPTIONS)
+        _keys(label, table, _ACTUATOR_CONSTANTS, _ACTUATOR_OPTIONS)
     args = {}
     for key, value in table.items():
         if key == "input":
-            args[key] = _string("actuators", key, value, ("voltage", "duty"))
+            args[key] = _string(label, key, value, ("voltage", "duty"))
         elif key == "output":
             if not isinstance(value, bool):
-                raise ScenarioError(f"[actuators] output: expected true or false, got {short(value)}")
+                raise ScenarioError(f"[{label}] output: expected true or false, got {short(value)}")
             args[key] = value
         else:
-            args[key] = _number("actuators", key, value, size=key in _ACTUATOR_SIZES)
+            args[key] = _number(label, key, value, size=key in _ACTUATOR_SIZES)
     try:
         if datasheet:
             return DCMotor.from_datasheet(args.pop("voltage"), args.pop("stall_torque"), args.pop("no_load_speed"), **args)
         return DCMotor(args.pop("torque_constant"), args.pop("resistance"), args.pop("voltage_limit"), **args)
     except (ValueError, NotImplementedError) as exc:
-        raise ScenarioError(f"[actuators] {exc}") from None
+        raise ScenarioError(f"[{label}] {exc}") from None
 
 
 _SERVO_KEYS = {"time_constant": "[s]", "natural_frequency": "[rad/s]", "damping": "", "rate_limit": "[rad/s]", "angle_limit": "[rad]"}
@@ -966,6 +982,12 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
         ) from None
     except ValueError as exc:  # a model's own validation names its field
         where = "[actuators]" if str(exc).startswith("actuators") else "[robot]"
+        count = "actuators: expected one DCMotor per driven wheel "
+        motors = _table(data, "actuators", required=False).get("motors")
+        if motors is not None and str(exc).startswith(count):  # in the file's words
+            raise ScenarioError(
+                f"[actuators] motors: expected one [[actuators.motors]] table per driven wheel {str(exc)[len(count) :]}"
+            ) from None
         raise ScenarioError(f"{where} {exc}") from None
 
     initial = _table(data, "initial", required=False)
