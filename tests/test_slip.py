@@ -340,8 +340,10 @@ def test_load_transfer_balances_the_inertial_force_at_the_centroid(name):
     h = 0.3
     base = _robots(LinearTyre(12.0, 9.0, friction=0.9))[name]
     robot = type(base)(base.chassis, *[getattr(base, p) for p in base._params[:-3]], ground=base.ground, cg_height=h, **OPTS)
-    kw = dict(duration=1.0, dt=1e-5, velocity=(0.3, 0.0, 0.0), wheel_torques=0.3 * np.arange(1, robot.n_inputs + 1) / robot.n_inputs,
-              save_every=20, backend=BACKEND, progress=False)  # fmt: skip
+    # on the NumPy twin (the kernels' = the twin's numbers: test_kernels.py): a kernel of its own for each of
+    # the two structures would cost more than the twin's 5e4 steps
+    kw = dict(duration=0.5, dt=1e-5, velocity=(0.3, 0.0, 0.0), wheel_torques=0.3 * np.arange(1, robot.n_inputs + 1) / robot.n_inputs,
+              save_every=20, backend="numpy", progress=False)  # fmt: skip
     if robot.steering_size:
         kw["steering_rates"] = [0.4]
     res = wmrdyn.simulate(robot, **kw)
@@ -365,8 +367,9 @@ def test_load_transfer_balances_the_inertial_force_at_the_centroid(name):
     assert np.max(np.abs((Fz @ Y - (m * g * yc - h * max_[:, 1]))[inner])) < 1e-5 * scale
     assert np.max(np.abs(h * max_[inner])) > 1e-3 * scale  # the transfer is there to be seen
     # the same robot with h = 0: the static loads at every sample
-    flat = wmrdyn.simulate(base, **kw)
-    np.testing.assert_allclose(flat.extra["normal_loads"], np.broadcast_to(sl.normal_loads(base)[0], Fz.shape), rtol=1e-14)
+    flat = wmrdyn.simulate(base, **dict(kw, duration=0.1))
+    loads = flat.extra["normal_loads"]
+    np.testing.assert_allclose(loads, np.broadcast_to(sl.normal_loads(base)[0], loads.shape), rtol=1e-14)
 
 
 def test_every_preset_and_a_scenario_take_gravity():
