@@ -1,7 +1,9 @@
 """The benchmark script runs (tiny sizes) and finds the compiled and NumPy paths in agreement, a compiled
 controller in agreement with the same Python callable, and the car-like runs with the single-robot
-Python path of before issue 9. No timing is asserted: speed is measured by benchmarks/run.py, not tested."""
+Python path of before issue 9; the environments' benchmark runs. No timing is asserted: speed is measured
+by benchmarks/run.py and benchmarks/envs.py, not tested."""
 
+import importlib.util
 import os
 import re
 import shutil
@@ -73,3 +75,20 @@ def test_lfdm_without_cmake_and_gpp_or_its_source_says_why_and_runs_nothing(tmp_
         assert run.returncode == 0, run.stderr
         assert f"Not run: {empty.resolve()} (from --source) holds no LFDM source" in run.stdout
     assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").glob("build-*"))
+
+
+def test_the_environments_benchmark_runs():
+    """benchmarks/envs.py's smoke (8 environments for a few steps on the NumPy twin, in this process: a couple
+    of seconds): its two tables, the rates against SyncVectorEnv and the physics, have a row per task."""
+    pytest.importorskip("gymnasium")
+    spec = importlib.util.spec_from_file_location("benchmark_envs", ROOT / "benchmarks" / "envs.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    lines = module.section(smoke=True)
+    tables = "\n".join(lines).split("\n\n| task | ")[1:]
+    assert [t.split(" | ", 2)[:2] for t in tables] == [["physics steps per action", "vector env, N = 8 [env-steps/s]"],
+                                                        ["vector env [robot-steps/s]", "simulate_batch, one action [robot-steps/s]"]]  # fmt: skip
+    for table in tables:
+        rows = table.split("\n\n")[0].splitlines()
+        assert [row.split(" | ")[0] for row in rows[2:]] == ["| GoToPose", "| PathTracking", "| SkidTurn"]
+        assert all(row.count(" | ") == rows[0].count(" | ") + 1 for row in rows[2:])  # the header lost its "| task"

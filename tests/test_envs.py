@@ -1,9 +1,10 @@
 """The Gymnasium environments (wmrdyn.envs): Gymnasium's checker passes on each single environment, the
 vector environment equals N single environments step for step, autoreset is NEXT_STEP, seeding and
 randomization follow the documented convention, each baseline reaches its goal, the cross-entropy
-method learns GoToPose on a small budget, ``render_mode="rgb_array"`` draws frames, and ``import wmrdyn``
-loads no Gymnasium. Everything runs on the NumPy twin (the same numbers as the kernels) except one slow
-test of the compiled path."""
+method learns GoToPose on a small budget, ``render_mode="rgb_array"`` draws frames, ``import wmrdyn``
+loads no Gymnasium, and the engine's handle that steps the batch (``wmrdyn.engine._stepper.Stepper``) gives
+``simulate_batch``'s numbers to the bit. Everything runs on the NumPy twin (the same numbers as the kernels)
+except one slow test of the compiled path."""
 
 import subprocess
 import sys
@@ -262,12 +263,105 @@ def test_bad_arguments_are_named():
 
 @pytest.mark.slow
 def test_compiled_path_equals_the_twin():
-    """The one compiled run: the vector environment on the kernels gives the twin's numbers."""
+    """The one compiled run: the vector environment on the kernels gives the twin's numbers, and its
+    stepper gives simulate_batch's on the kernels, to the bit."""
     out = []
     for backend in ("numba", "numpy"):
         venv = E.GoToPoseVectorEnv(3, backend=backend)
+        calls = _compare_with_simulate_batch(venv.unwrapped.batch)
         obs, _ = venv.reset(seed=0)
         for k in range(5):
             obs, *_ = venv.step(np.full((3, 2), 0.5))
         out.append(obs)
+        assert len(calls) == 5 and calls[0].dynamics.compiled
     np.testing.assert_allclose(out[0], out[1], rtol=0, atol=1e-12)
+
+
+def _compare_with_simulate_batch(batch) -> list:
+    """Make ``batch`` check each of its steps: the stepper's run against one ``simulate_batch`` of the batch
+    model from the same values (what a step was before the stepper), every field and name to the bit.
+    Returns the list of the steppers that ran, one per call."""
+    import wmrdyn
+
+    calls, made = [], batch.stepper
+
+    def stepper():
+        handle = made()
+        if "advance" in vars(handle):  # checked already
+            return handle
+        advance = handle.advance
+
+        def checked(**values):
+            got = advance(**values)
+            task = batch.task
+            ref = wmrdyn.simulate_batch(batch.model(), duration=task.dt * task.steps_per_action, dt=task.dt, method=task.method,
+                                        save_every=0, progress=False, backend=batch.backend, **values)  # fmt: skip
+            for name in ("t", "pose", "velocity", "tau", "kinetic_energy"):
+                np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name, strict=True)
+            assert got.extra.keys() == ref.extra.keys()
+            for name in ref.extra:
+                np.testing.assert_array_equal(got.extra[name], ref.extra[name], err_msg=name, strict=True)
+            assert (got.labels, got.units) == (ref.labels, ref.units)
+            calls.append(handle)
+            return got
+
+        handle.advance = checked
+        return handle
+
+    batch.stepper = stepper
+    return calls
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_the_stepper_gives_simulate_batchs_run_to_the_bit(env_id):
+    """Each step of the vector environment is one run of the engine's handle on the batch model
+    (``Batch.stepper``), made again after each reset: every field of that run (pose, velocity, tau, kinetic
+    energy, the extras, their names) equals one ``simulate_batch`` from the same values to the bit, through
+    autoresets (new parameter rows) and a held row."""
+    n = 3
+    venv = vector(env_id, n)
+    venv.unwrapped.task.max_steps = 3
+    calls = _compare_with_simulate_batch(venv.unwrapped.batch)
+    venv.reset(seed=21)
+    actions = np.random.default_rng(3).uniform(-1, 1, (8, n, 2))
+    for a in actions:
+        _, _, term, trunc, _ = venv.step(a)
+    assert len(calls) == len(actions) and len({id(c) for c in calls}) > 1, "the stepper is made again after a reset"
+    assert len({id(c) for c in calls[:3]}) == 1, "and kept while no environment resets"
+
+
+def test_the_stepper_takes_constant_inputs_and_names_what_it_refuses():
+    """The stepper on a model of no task (a batch of rigid bodies, a last step shorter than dt) gives
+    simulate_batch's numbers; it refuses inputs that are not constants, a keyword the model does not take and
+    what simulate_batch refuses, in simulate_batch's words, and warns of a step past the stable one as it does."""
+    import wmrdyn
+    from wmrdyn.engine._stepper import Stepper
+    from wmrdyn.envs.skid_turn import SkidTurnTask
+
+    body = wmrdyn.RigidBody(np.array([10.0, 12.0]), 0.7, (0.15, -0.08))
+    stepper = Stepper(body, duration=0.05, dt=0.02, backend="numpy")  # 3 steps, the last of 0.01 s
+    tau = np.array([[1.0, 0.5, 0.2], [0.0, -1.0, 0.3]])
+    got = stepper.advance(velocity=(1.0, 0.0, 0.5), tau=tau)
+    ref = wmrdyn.simulate_batch(body, duration=0.05, dt=0.02, velocity=(1.0, 0.0, 0.5), tau=tau, save_every=0, backend="numpy")
+    np.testing.assert_array_equal(got.t, [0.05])
+    np.testing.assert_array_equal(got.pose, ref.pose, strict=True)
+    np.testing.assert_array_equal(got.kinetic_energy, ref.kinetic_energy, strict=True)
+    with pytest.raises(ValueError, match="^tau: a Stepper takes constant inputs"):
+        stepper.advance(tau=lambda t, pose, velocity: np.zeros(3))
+    with pytest.raises(ValueError, match="^tau: a Stepper takes constant inputs"):
+        stepper.advance(tau=np.zeros((4, 2, 3)))
+    with pytest.raises(TypeError, match="wheel_torques"):
+        stepper.advance(wheel_torques=np.zeros(2))
+    with pytest.raises(ValueError, match="^method"):
+        Stepper(body, duration=0.05, dt=0.02, method="rk45")
+    with pytest.raises(ValueError, match="^dt"):
+        Stepper(body, duration=0.05, dt=0.1)
+    with pytest.raises(ValueError, match="^pose: expected finite values"):
+        stepper.advance(pose=(np.nan, 0.0, 0.0))
+    # a step past the model's stable explicit step: simulate_batch's warning, once, when the stepper is made
+    skid = SkidTurnTask().robot({"mass": np.array([20.0]), "inertia": np.array([1.0]), "friction": np.array([0.3])})
+    with pytest.warns(RuntimeWarning) as caught:
+        Stepper(skid, duration=0.1, dt=0.05, method="rk4", backend="numpy")
+        wmrdyn.simulate_batch(skid, duration=0.1, dt=0.05, method="rk4", backend="numpy", save_every=0)
+    assert len(caught) == 2 and str(caught[0].message) == str(caught[1].message) and "is longer than" in str(caught[0].message)
+    assert Stepper(skid, duration=0.1, dt=0.05, backend="numpy").method == "ros2"  # what "auto" takes there

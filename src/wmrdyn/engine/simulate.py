@@ -511,19 +511,10 @@ def _run(model, *, batch, duration, dt, pose, velocity, method, rtol, atol, coor
 
     if integrator is not None and type(integrator) in (_RK4, _Euler, _ROS2):  # RK4(), Euler(), ROS2(): the engine's own steps
         integrator, method_id = None, K.METHODS[integrator.name]
-    stable = dyn.options.get("stable_step")
     stepping = "adaptive" if integrator is not None else ("implicit" if method_id == K.ROS2 else "explicit")
     diagnosis = _diagnosis(dyn, h, stepping)
-    if stepping == "explicit" and stable is not None and h > stable:
-        culprit = diagnosis["parameter"]
-        made = f" (made stiff by {culprit} = {diagnosis['value']:.3g})" if culprit else ""
-        lower = f", or a {diagnosis['change']} {culprit}" if culprit else ""
-        caution = RuntimeWarning(
-            f"dt: a step of {h:.3g} s is longer than {stable:.3g} s, the stable step of an explicit method on the "
-            f"fastest mode of {dyn.name}{made}; the run may give wrong (if finite) results: use a smaller dt, "
-            f"method='ros2' or method='radau'{lower}"
-        )  # fmt: skip
-        caution.diagnosis = diagnosis  # for the CLI, which says it in the scenario's words
+    caution = _caution(dyn, diagnosis)
+    if caution is not None:
         warnings.warn(caution, stacklevel=3)
     if integrator is not None:  # rk45, or an Integrator of the user's
         _integrate(dyn, integrator, params, state0, inputs, index, dt, n_steps, duration, progress, out)
@@ -550,6 +541,24 @@ def _diagnosis(dyn: Dynamics, h: float, stepping: str) -> dict:
     culprit = dyn.options.get("stiffness") or {}
     return {"dt": h, "stable_step": dyn.options.get("stable_step"), "stepping": stepping,
             "parameter": culprit.get("parameter"), "value": culprit.get("value"), "change": culprit.get("change")}  # fmt: skip
+
+
+def _caution(dyn: Dynamics, diagnosis: dict) -> RuntimeWarning | None:
+    """The warning of an explicit step longer than the model's stable step (None where it is not), with
+    its ``diagnosis`` attached."""
+    stable, h = diagnosis["stable_step"], diagnosis["dt"]
+    if diagnosis["stepping"] != "explicit" or stable is None or not h > stable:
+        return None
+    culprit = diagnosis["parameter"]
+    made = f" (made stiff by {culprit} = {diagnosis['value']:.3g})" if culprit else ""
+    lower = f", or a {diagnosis['change']} {culprit}" if culprit else ""
+    caution = RuntimeWarning(
+        f"dt: a step of {h:.3g} s is longer than {stable:.3g} s, the stable step of an explicit method on the "
+        f"fastest mode of {dyn.name}{made}; the run may give wrong (if finite) results: use a smaller dt, "
+        f"method='ros2' or method='radau'{lower}"
+    )  # fmt: skip
+    caution.diagnosis = diagnosis  # for the CLI, which says it in the scenario's words
+    return caution
 
 
 def divergence_advice(diagnosis: dict, *, name=lambda n: n, method=lambda m: f"method={m!r}", dt: str = "dt",

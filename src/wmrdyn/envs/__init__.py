@@ -9,7 +9,7 @@ Importing it registers the tasks with Gymnasium:
 
 ``gymnasium.make(id)`` gives the single environment; ``gymnasium.make_vec(id, num_envs,
 vectorization_mode="vector_entry_point")`` the native vector environment, which steps all of them in
-one ``simulate_batch`` call (:mod:`~wmrdyn.envs.core`). The baseline controllers are in
+one run of the engine's stepper, :class:`wmrdyn.engine._stepper.Stepper`, the same numbers as one ``simulate_batch`` call (:mod:`~wmrdyn.envs.core`). The baseline controllers are in
 :mod:`~wmrdyn.envs.baselines`; the cross-entropy method on a linear policy, which learns GoToPose with no
 deep-learning dependency, in :mod:`~wmrdyn.envs.learning`. ``render_mode="rgb_array"`` draws frames
 with Matplotlib. See ``docs/envs.md``.

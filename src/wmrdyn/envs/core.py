@@ -1,13 +1,16 @@
 """What every wmrdyn task shares: the :class:`Task` protocol, the batch of robots advanced by one
-:func:`~wmrdyn.simulate_batch` call per step (:class:`Batch`), the single environment
-(:class:`WheeledEnv`) and the native vector environment (:class:`WheeledVectorEnv`) on it.
+engine call per step (:class:`Batch`), the single environment (:class:`WheeledEnv`) and the native
+vector environment (:class:`WheeledVectorEnv`) on it.
 
 The batch holds the state of N environments as arrays, one row each: the pose and body velocity, the
 initial values that resume the model (wheel spins on a tyre law, steering states), the task's own
-quantities (its goal, its progress) and each environment's parameter row. A step is one
-``simulate_batch`` of ``steps_per_action`` physics steps from that state under the action held
-constant (zero-order hold), with ``save_every=0``: only the final state comes back, and becomes the
-next start. The single environment is the same batch with N = 1, so that the two cannot drift apart.
+quantities (its goal, its progress) and each environment's parameter row. A step runs
+``steps_per_action`` physics steps from that state under the action held constant (zero-order hold)
+and keeps only the final state, which becomes the next start: what ``simulate_batch(...,
+save_every=0)`` gives, to the bit, through a :class:`~wmrdyn.engine._stepper.Stepper` made once per
+batch model (again after a reset, which changes the parameter rows), so that a step does not pay
+``simulate_batch``'s fixed cost again. The single environment is the same batch with N = 1, so that
+the two cannot drift apart.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..engine.simulate import simulate_batch
+from ..engine._stepper import Stepper
 from .randomization import draw_parameters, parse_randomization
 
 __all__ = ["Task", "Batch", "WheeledEnv", "WheeledVectorEnv", "wrap_angle"]
@@ -113,7 +116,7 @@ def _rows(dicts: list[dict]) -> dict:
 
 
 class Batch:
-    """N environments of one task, as arrays, advanced together by one ``simulate_batch`` per step.
+    """N environments of one task, as arrays, advanced together by one engine call per step.
 
     Parameters
     ----------
@@ -124,7 +127,7 @@ class Batch:
     randomize : dict or None
         Ranges that replace the task's defaults (:func:`~wmrdyn.envs.randomization.parse_randomization`).
     backend : {"auto", "numba", "numpy"}
-        ``simulate_batch``'s backend: the compiled kernels or their NumPy twin (the same numbers).
+        The engine's backend: the compiled kernels or their NumPy twin (the same numbers).
     """
 
     def __init__(self, task: Task, num_envs: int, randomize=None, backend: str = "auto"):
@@ -139,6 +142,7 @@ class Batch:
         self.state: dict = {}
         self.steps = np.zeros(self.n, dtype=np.int64)
         self._model = None
+        self._stepper = None
 
     def draw(self, rng) -> tuple[dict, dict]:
         """One environment's (parameters, episode) from its generator ``rng``."""
@@ -157,7 +161,7 @@ class Batch:
                     target[k] = np.zeros((self.n, *v.shape[1:]))
                 target[k][rows] = v
         self.steps[rows] = 0
-        self._model = None  # the parameter rows changed
+        self._model = self._stepper = None  # the parameter rows changed
         return params
 
     def model(self):
@@ -165,6 +169,14 @@ class Batch:
         if self._model is None:
             self._model = self.task.robot(self.params)
         return self._model
+
+    def stepper(self) -> Stepper:
+        """The engine's handle on the batch model: one action's run, ready to repeat (made again after a reset)."""
+        if self._stepper is None:
+            task = self.task
+            self._stepper = Stepper(self.model(), duration=task.dt * task.steps_per_action, dt=task.dt, method=task.method,
+                                    backend=self.backend)  # fmt: skip
+        return self._stepper
 
     def observe(self) -> np.ndarray:
         """The observations (N, d)."""
@@ -176,11 +188,8 @@ class Batch:
         task = self.task
         action = np.clip(np.asarray(action, dtype=float).reshape(self.n, -1), -1.0, 1.0)
         values = {k: self.state[k] for k in task.resumed}
-        run = simulate_batch(
-            self.model(), duration=task.dt * task.steps_per_action, dt=task.dt, pose=self.state["pose"],
-            velocity=self.state["velocity"], method=task.method, save_every=0, progress=False, backend=self.backend,
-            **values, **task.inputs(action, self.params),
-        )  # fmt: skip
+        run = self.stepper().advance(pose=self.state["pose"], velocity=self.state["velocity"], **values,
+                                     **task.inputs(action, self.params))  # fmt: skip
         new = task.measure(run, self.state)
         reward, terminated, success = task.evaluate(self.state, new, self.episode, action)
         if hold is not None and hold.any():
@@ -294,7 +303,7 @@ class WheeledEnv(_Rendering, gymnasium.Env):
 
 
 class WheeledVectorEnv(_Rendering, VectorEnv):
-    """N environments of a task stepped together: one ``simulate_batch`` call per step for all of them.
+    """N environments of a task stepped together: one engine call per step for all of them (:meth:`Batch.step`).
 
     Autoreset is Gymnasium's default, NEXT_STEP: the step after an environment ends resets it and
     returns its first observation, with reward 0 and neither terminated nor truncated (its action is
