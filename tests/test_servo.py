@@ -75,15 +75,15 @@ def test_the_angle_limit_clips_the_command():
     np.testing.assert_allclose(tr.extra["steering"][:, 0], 0.3 * (1.0 - np.exp(-tr.t / T)), rtol=0, atol=1e-8)
 
 
-def test_the_energy_balance_counts_the_servos_work():
-    """Yawing front wheels (I_yaw = 0.05 kg m^2) and a table of commands: the lag, the ramp, the lock and a
-    moving command (c_dot in s_ddot) all enter the steering torques; the work balances Delta T."""
-    car = CarLike(CHASSIS, 0.06, 0.5, 0.2, wheel_mass=0.3, wheel_spin_inertia=1e-3, wheel_yaw_inertia=0.05,
-                  servo=SteeringServo(T, R_MAX, angle_limit=0.5))  # fmt: skip
+def _servo_work_residuals(servo, dt):
+    """A car with yawing front wheels (I_yaw = 0.05 kg m^2) under a table of commands (the lag, the ramp, the
+    lock and a moving command: c_dot in s_ddot), at two sample spacings: the relative residuals of
+    (work of the wheel torques) + (work of the steering torques) = Delta T, and the run."""
+    car = CarLike(CHASSIS, 0.06, 0.5, 0.2, wheel_mass=0.3, wheel_spin_inertia=1e-3, wheel_yaw_inertia=0.05, servo=servo)
     commands = wmrdyn.InputTable([0.0, 0.1, 0.3, 0.5], [[0.0], [0.4], [0.7], [-0.3]])
     residuals = []
     for save_every in (8, 4):
-        tr = wmrdyn.simulate(car, duration=0.6, dt=2.5e-5, wheel_torques=[1.0, 0.5], steering_commands=commands, velocity=[1.0, 0.0, 0.0],
+        tr = wmrdyn.simulate(car, duration=0.6, dt=dt, wheel_torques=[1.0, 0.5], steering_commands=commands, velocity=[1.0, 0.0, 0.0],
                              save_every=save_every, method="rk4", backend="numpy", progress=False)  # fmt: skip
         e = tr.extra
         beta_dot = car.steering_angle_rates(e["steering"], e["steering_rates"])
@@ -92,8 +92,14 @@ def test_the_energy_balance_counts_the_servos_work():
         dT = tr.kinetic_energy[-1] - tr.kinetic_energy[0]
         assert abs(steering) > 0.02 * dT  # the servo's work is not negligible
         residuals.append(abs(wheels + steering - dT) / dT)
-    assert np.max(np.abs(e["steering_rates"])) == pytest.approx(R_MAX, rel=1e-12)  # the limit bound
-    assert np.max(e["steering"]) <= 0.5
+    return residuals, tr
+
+
+def test_the_energy_balance_counts_the_servos_work():
+    """The first-order servo: the steering torques I_yaw (r_dot + beta_ddot), the work balances Delta T."""
+    residuals, tr = _servo_work_residuals(SteeringServo(T, R_MAX, angle_limit=0.5), 2.5e-5)
+    assert np.max(np.abs(tr.extra["steering_rates"])) == pytest.approx(R_MAX, rel=1e-12)  # the limit bound
+    assert np.max(tr.extra["steering"]) <= 0.5
     assert residuals[1] < 1e-4 and residuals[1] < 0.5 * residuals[0]
 
 
@@ -166,21 +172,9 @@ def test_a_second_order_servo_holds_its_rate_limit():
 
 def test_the_energy_balance_counts_a_second_order_servos_work():
     """As for the first-order servo: the steering torques I_yaw (r_dot + beta_ddot) with the servo's s_ddot."""
-    car = CarLike(CHASSIS, 0.06, 0.5, 0.2, wheel_mass=0.3, wheel_spin_inertia=1e-3, wheel_yaw_inertia=0.05,
-                  servo=SteeringServo(natural_frequency=W_N, damping=0.5, rate_limit=R_MAX, angle_limit=0.5))  # fmt: skip
-    commands = wmrdyn.InputTable([0.0, 0.1, 0.3, 0.5], [[0.0], [0.4], [0.7], [-0.3]])
-    residuals = []
-    for save_every in (8, 4):
-        tr = wmrdyn.simulate(car, duration=0.6, dt=1e-4, wheel_torques=[1.0, 0.5], steering_commands=commands, velocity=[1.0, 0.0, 0.0],
-                             save_every=save_every, method="rk4", backend="numpy", progress=False)  # fmt: skip
-        e = tr.extra
-        beta_dot = car.steering_angle_rates(e["steering"], e["steering_rates"])
-        wheels = _trapezoid(tr.t, np.sum(tr.tau * tr.velocity, axis=-1))
-        steering = _trapezoid(tr.t, np.sum(e["steering_torques"] * beta_dot, axis=-1))
-        dT = tr.kinetic_energy[-1] - tr.kinetic_energy[0]
-        assert abs(steering) > 0.02 * dT
-        residuals.append(abs(wheels + steering - dT) / dT)
-    assert np.max(np.abs(e["steering_rates"])) <= R_MAX * (1 + 1e-12)
+    servo = SteeringServo(natural_frequency=W_N, damping=0.5, rate_limit=R_MAX, angle_limit=0.5)
+    residuals, tr = _servo_work_residuals(servo, 1e-4)
+    assert np.max(np.abs(tr.extra["steering_rates"])) <= R_MAX * (1 + 1e-12)
     assert residuals[1] < 1e-4 and residuals[1] < 0.5 * residuals[0]
 
 
