@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -203,7 +204,7 @@ def measure(label: str, text: str, work: Path, *, one_folder: bool = False) -> d
 
 
 def _seconds(value: float) -> str:
-    return "n/a" if value != value else f"{value:.1f}"
+    return "n/a" if math.isnan(value) else f"{value:.1f}"
 
 
 def report(rows: list[dict]) -> list[str]:

@@ -273,7 +273,7 @@ def test_compiled_path_equals_the_twin():
         for k in range(5):
             obs, *_ = venv.step(np.full((3, 2), 0.5))
         out.append(obs)
-        assert len(calls) == 5 and calls[0].dynamics.compiled
+        assert len(calls) == 5 and (calls[0]._advance is not None) == (backend == "numba")  # the kernel itself ran, or the twin
     np.testing.assert_allclose(out[0], out[1], rtol=0, atol=1e-12)
 
 

@@ -385,6 +385,7 @@ def test_a_signal_inside_numbas_compiler_ends_the_process_without_unwinding(tmp_
     env = {**os.environ, "PYTHONPATH": str(SRC)}
     proc = subprocess.run([sys.executable, "-c", _IN_THE_COMPILER, str(target)], env=env, capture_output=True, text=True, timeout=120,
                           preexec_fn=_default_signals)  # fmt: skip
+    assert proc.stdout, proc.stderr  # the child got as far as its temporary file
     temporary = proc.stdout.splitlines()[0]
     assert temporary.startswith(".trajectory.csv.")
     assert (proc.returncode, proc.stdout.splitlines()[1:], _said(proc.stderr)) == (143, [], ["wmrdyn simulate: interrupted (SIGTERM)"])

@@ -350,23 +350,34 @@ def test_as_the_inductance_vanishes_the_run_converges_to_the_l0_model():
         assert fine < 0.15 * coarse  # about a tenth: in proportion to L
 
 
+_REVERSING_VOLTS = wmrdyn.InputTable([0.0, 0.2, 0.4, 0.6], [[12.0, 6.0], [12.0, 6.0], [-8.0, 3.0], [-8.0, 3.0]])
+
+
+def _magnetic_residuals(robot, **inputs):
+    """The relative residuals of int V i dt = Delta T + Delta (1/2 L i^2) + int (R i^2 + P_f) dt (+ int P_tyre dt)
+    at two sample spacings over 0.42 s of reversing voltages (ending just after the reversal, with large
+    currents), and the last run's Delta E_L and supplied energy [J]."""
+    residuals = []
+    for save_every in (8, 4):
+        tr = wmrdyn.simulate(robot, duration=0.42, dt=1e-4, wheel_voltages=_REVERSING_VOLTS, save_every=save_every, backend="numpy",
+                             progress=False, **inputs)  # fmt: skip
+        e = tr.extra
+        supplied = _trapezoid(tr.t, e["electrical_power"].sum(-1))
+        lost = _trapezoid(tr.t, (e["copper_losses"] + e["friction_losses"]).sum(-1))
+        tyres = _trapezoid(tr.t, e["tyre_dissipation"].sum(-1)) if "tyre_dissipation" in e else 0.0
+        dT = tr.kinetic_energy[-1] - tr.kinetic_energy[0]
+        dE = e["magnetic_energy"][-1].sum() - e["magnetic_energy"][0].sum()
+        residuals.append(abs(supplied - lost - tyres - dT - dE) / supplied)
+    return residuals, dE, supplied
+
+
 @pytest.mark.parametrize("ground", [None, LinearTyre(10.0, 8.0)], ids=["ideal rolling", "tyre law"])
 def test_with_inductance_the_energy_balance_counts_the_magnetic_energy(ground):
     """int V i dt = Delta T + Delta (1/2 L i^2) + int (R i^2 + P_f) dt (+ int P_tyre dt): the magnetic energy
     left at the end is far above the quadrature's residual, which shrinks as h^2."""
     motor = _motor(inductance=2e-2, viscous_friction=1e-5, coulomb_friction=2e-3, friction_speed=5.0)
     robot = DifferentialDrive(RigidBody(4.0, 0.08), R_W, L_W, actuators=motor, ground=ground, **WHEEL)
-    volts = wmrdyn.InputTable([0.0, 0.2, 0.4, 0.6], [[12.0, 6.0], [12.0, 6.0], [-8.0, 3.0], [-8.0, 3.0]])
-    residuals = []
-    for save_every in (8, 4):  # (ending just after the reversal, with large currents)
-        tr = wmrdyn.simulate(robot, duration=0.42, dt=1e-4, wheel_voltages=volts, save_every=save_every, backend="numpy", progress=False)
-        e = tr.extra
-        supplied = _trapezoid(tr.t, e["electrical_power"].sum(-1))
-        lost = _trapezoid(tr.t, (e["copper_losses"] + e["friction_losses"]).sum(-1))
-        tyres = _trapezoid(tr.t, e["tyre_dissipation"].sum(-1)) if ground is not None else 0.0
-        dT = tr.kinetic_energy[-1] - tr.kinetic_energy[0]
-        dE = e["magnetic_energy"][-1].sum() - e["magnetic_energy"][0].sum()
-        residuals.append(abs(supplied - lost - tyres - dT - dE) / supplied)
+    residuals, dE, supplied = _magnetic_residuals(robot)
     assert residuals[1] < 1e-4 and residuals[1] < 0.4 * residuals[0]
     assert abs(dE) / supplied > 20 * residuals[0]  # the magnetic energy counts
 
@@ -375,17 +386,7 @@ def test_with_inductance_the_car_closes_the_energy_balance():
     """Steering on ideal rolling: the motors' currents are states after the steering state (the KKT path)."""
     motor = _motor(inductance=2e-2, viscous_friction=1e-5)
     car = wmrdyn.CarLike(RigidBody(10.0, 0.5, (0.2, 0.0)), 0.06, 0.5, 0.2, wheel_mass=0.3, wheel_spin_inertia=1e-3, actuators=motor)
-    volts = wmrdyn.InputTable([0.0, 0.2, 0.4, 0.6], [[12.0, 6.0], [12.0, 6.0], [-8.0, 3.0], [-8.0, 3.0]])
-    residuals = []
-    for save_every in (8, 4):
-        tr = wmrdyn.simulate(car, duration=0.42, dt=1e-4, wheel_voltages=volts, steering=[0.3], save_every=save_every, backend="numpy",
-                             progress=False)  # fmt: skip
-        e = tr.extra
-        supplied = _trapezoid(tr.t, e["electrical_power"].sum(-1))
-        lost = _trapezoid(tr.t, (e["copper_losses"] + e["friction_losses"]).sum(-1))
-        dE = e["magnetic_energy"][-1].sum() - e["magnetic_energy"][0].sum()
-        dT = tr.kinetic_energy[-1] - tr.kinetic_energy[0]
-        residuals.append(abs(supplied - lost - dT - dE) / supplied)
+    residuals, dE, supplied = _magnetic_residuals(car, steering=[0.3])
     assert describe(car).state[-2:] == ("i_rear_left", "i_rear_right")
     assert residuals[1] < 1e-4 and residuals[1] < 0.4 * residuals[0]
     assert abs(dE) / supplied > 20 * residuals[0]

@@ -234,7 +234,9 @@ def test_an_interrupted_sweep_resumes_with_the_same_call(client, tmp_path):
     assert not (tmp_path / "i.zarr.lock").exists()
     # a cancelled task already running on a worker finishes (a thread is not stopped) and writes its chunk:
     # the scheduler forgets it at once, so ask the workers, whose count holds it until its thread returns
+    end = time.monotonic() + 120
     while any(client.run(lambda dask_worker: dask_worker.state.executing_count).values()):
+        assert time.monotonic() < end, "a cancelled task never finished"
         time.sleep(0.05)
     first = np.flatnonzero(xr.open_zarr(store).done.values == 1).tolist()
     assert len(first) >= 2

@@ -38,6 +38,7 @@ import numpy as np
 
 import gymnasium
 
+from .. import _validate as check
 from .core import wrap_angle
 
 __all__ = [
@@ -96,12 +97,6 @@ FEATURES = {"wmrdyn/GoToPose-v0": go_to_pose_features}
 """The default features of a task, by id (:func:`observation_features` for the others)."""
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
-
-
 @dataclass(frozen=True, eq=False)
 class LinearPolicy:
     """The linear policy a = clip(phi(o) W + b, -1, 1) on the features phi of the observation o.
@@ -131,8 +126,8 @@ class LinearPolicy:
             raise ValueError(f"bias: expected a finite array ({w.shape[1]},) for weights {w.shape}, got shape {b.shape}")
         if not callable(self.features):
             raise ValueError(f"features: expected a callable of the observations, got {self.features!r}")
-        object.__setattr__(self, "weights", _frozen(w))
-        object.__setattr__(self, "bias", _frozen(b))
+        object.__setattr__(self, "weights", check.frozen(w))
+        object.__setattr__(self, "bias", check.frozen(b))
 
     @property
     def parameters(self) -> np.ndarray:
@@ -407,7 +402,7 @@ def cross_entropy(
     for v in curve.values():
         v.setflags(write=False)
     policy = LinearPolicy.from_parameters(mean, n_features, n_actions, features)
-    return CrossEntropyResult(policy=policy, mean=_frozen(mean), std=_frozen(std), curve=LearningCurve(**curve), env_id=env_id)
+    return CrossEntropyResult(policy=policy, mean=check.frozen(mean), std=check.frozen(std), curve=LearningCurve(**curve), env_id=env_id)
 
 
 def evaluate(policy: Callable, env="wmrdyn/GoToPose-v0", *, episodes: int = 100, seed: int = HELD_OUT_SEED,
@@ -439,5 +434,5 @@ def evaluate(policy: Callable, env="wmrdyn/GoToPose-v0", *, episodes: int = 100,
         policy.reset()
     seeds = [seed + i for i in range(episodes)]
     returns, success, lengths, _ = _episodes(venv, policy, seeds)
-    return Evaluation(success_rate=float(success.mean()), mean_return=float(returns.mean()), returns=_frozen(returns),
+    return Evaluation(success_rate=float(success.mean()), mean_return=float(returns.mean()), returns=check.frozen(returns),
                       success=success, lengths=lengths, seeds=np.array(seeds))  # fmt: skip

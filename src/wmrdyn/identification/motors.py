@@ -50,6 +50,8 @@ from .. import _validate as check
 from .filters import _noise_variance
 from .result import _RESOLUTION
 
+_RANK_DEFICIENT = 1e8  # as checks._RANK_DEFICIENT (not imported: checks imports this module through regressor)
+
 __all__ = ["MotorEstimate", "MOTOR_THETA"]
 
 MOTOR_THETA = ("k_t", "b", "tau_c")
@@ -57,9 +59,6 @@ MOTOR_THETA = ("k_t", "b", "tau_c")
 
 NAMES = {"k_t": "torque_constant", "b": "viscous_friction", "tau_c": "coulomb_friction"}
 """The motors' parameters of theta by their names in :attr:`Identification.parameters` (those of :class:`DCMotor`)."""
-
-_RANK_DEFICIENT = 1e8  # condition number of the electrical regressor above which R and k_e are not determined
-_MISFIT = 2.0  # the electrical residuals' mean square over the noise's prediction above which it warns
 
 
 @dataclass(frozen=True)

@@ -510,8 +510,10 @@ def _print_summary(scenario, traj, written, save_every: int = 1) -> None:
         losses = _integral(traj.t, (e["copper_losses"] + e["friction_losses"]).sum(axis=-1))
         tyres = _integral(traj.t, e["tyre_dissipation"].sum(axis=-1)) if "tyre_dissipation" in e else 0.0
         # the energy in the windings' inductance (motors with L > 0: the current a state), 1/2 L i^2
-        magnetic = float((e["magnetic_energy"][-1] - e["magnetic_energy"][0]).sum()) if "magnetic_energy" in e else 0.0
-        stored = f", magnetic energy stored = {magnetic:.9g} J" if "magnetic_energy" in e else ""
+        magnetic, stored = 0.0, ""
+        if "magnetic_energy" in e:
+            magnetic = float((e["magnetic_energy"][-1] - e["magnetic_energy"][0]).sum())
+            stored = f", magnetic energy stored = {magnetic:.9g} J"
         # the work of a constant external force tau besides the wheels (a table's is not counted here)
         f = getattr(scenario.tau, "value", None)
         external = _integral(traj.t, traj.velocity @ np.asarray(f, dtype=float)) if f is not None and np.any(f) else 0.0

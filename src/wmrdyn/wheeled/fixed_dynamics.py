@@ -342,8 +342,9 @@ def fixed_dynamics(robot, *, batch, constraint_forces=False, refuse=None) -> Dyn
         inputs, rate, project, n_kernel = ((command, robot.n_inputs), ("tau", 3)), inductive_rate if inductive else motor_rate, None, None
         actuator_extras = ((command, robot.n_inputs),) + tuple((name, robot.n_inputs) for name in motor_extras(motors))
         values += len(actuator_extras) * robot.n_inputs + n_cur
-        step = inductive_stable_step(_reduced_mass(robot, S, N), (H @ S)[list(robot._driven)], motors, N) if inductive else None
-        options = {"cost": COST, "refuse": refuse, "stable_step": step if inductive else _motor_stable_step(robot, S, H, motors, N)}
+        step = (inductive_stable_step(_reduced_mass(robot, S, N), (H @ S)[list(robot._driven)], motors, N) if inductive
+                else _motor_stable_step(robot, S, H, motors, N))  # fmt: skip
+        options = {"cost": COST, "refuse": refuse, "stable_step": step}
     if motors is None:
         actuator_extras = ()
     extras = (
@@ -409,7 +410,7 @@ def _motor_stable_step(robot, S, H, motors, N) -> float:
     (:attr:`~wmrdyn.wheeled.motors.DCMotor.damping`), for the robot of the batch with the shortest step."""
     c = motor_stable_rates(motors, N)  # (N, n_in)
     HS = (H @ S)[list(robot._driven)]  # (n_in, k)
-    M = np.broadcast_to(S.T @ robot._fixed_terms.D @ S, (N,) + (S.shape[1],) * 2)
+    M = _reduced_mass(robot, S, N)
     C = np.einsum("nj,ja,jb->nab", c, HS, HS)
     with np.errstate(all="ignore"):
         lam = np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, C))), axis=-1)

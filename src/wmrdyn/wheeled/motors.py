@@ -498,7 +498,7 @@ def rk4_stable_step(eigenvalues) -> float:
     [1/s]: h lambda within |R(z)| <= 1, R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24, along lambda's ray
     (2.785 / |lambda| on the negative real axis, 2.828 / |lambda| on the imaginary axis). Eigenvalues at 0,
     in the right half-plane (a mode that grows of itself) or not finite set no bound; inf where none does."""
-    lam = np.ravel(np.asarray(eigenvalues, dtype=complex))
+    lam = np.unique(np.ravel(np.asarray(eigenvalues, dtype=complex)))  # a batch of equal robots: one ray each
     size = np.abs(lam)
     keep = np.isfinite(size) & (size > 0) & (lam.real <= 1e-12 * size)
     if not np.any(keep):

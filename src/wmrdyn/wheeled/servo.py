@@ -46,7 +46,7 @@ import numpy as np
 
 from .. import _validate as check
 from ..engine.protocol import register_jitable
-from .motors import _NO_LIMIT  # a limit that is not given (the clip's bound)
+from .motors import _NO_LIMIT, rk4_stable_step  # _NO_LIMIT: a limit that is not given (the clip's bound)
 
 __all__ = ["SteeringServo", "SERVO_PARAMETERS", "SECOND_ORDER_PARAMETERS", "servo_rate", "servo_acceleration", "INPUT"]
 
@@ -271,8 +271,6 @@ def servo_stable_step(servos, N: int) -> float:
     if servos[0].order == 1:
         T = min(float(np.min(s.time_constant)) for s in servos)
         return 2.78 * T
-    from .motors import rk4_stable_step
-
     modes = []
     for s in servos:
         wn, zeta = (np.ravel(np.broadcast_arrays(s.natural_frequency, s.damping)[q]).astype(complex) for q in (0, 1))
