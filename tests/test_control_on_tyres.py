@@ -43,8 +43,12 @@ def _drive(stiffness=None, chassis=CHASSIS):
 
 @functools.cache
 def _tracked(stiffness):
-    """(trajectory, tracking error) of Tracking on the drive on LinearTyre(stiffness, stiffness) (None: ideal rolling)."""
-    return _track(_drive(stiffness))
+    """(trajectory, tracking error) of Tracking on the drive on LinearTyre(stiffness, stiffness) (None: ideal rolling).
+
+    On tyres, in the compiled kernel (the one that ``test_the_compiled_kernel_runs_the_closed_loop_on_tyres_as_the_twin``
+    checks against the twin: a structure compiled once for all stiffnesses, where the twin took 4-5 s a run);
+    ideal rolling on the twin, whose kernel no other test needs."""
+    return _track(_drive(stiffness), backend="numpy" if stiffness is None or not HAVE_NUMBA else "numba")
 
 
 def _track(plant, *, duration=DURATION, backend="numpy"):

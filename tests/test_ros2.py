@@ -103,8 +103,14 @@ def test_the_default_method_is_ros2_past_the_stable_step_and_rk4_below_it():
 
     robot = _skid(Coulomb(0.6))
     stable = robot.dynamics(None, batch=False).options["stable_step"]
-    kw = dict(duration=0.3, wheel_torques=TORQUES, backend=BACKEND, progress=False)
-    for dt, expected in ((1e-3, "ros2"), (0.5 * stable, "rk4")):
+    kw = dict(wheel_torques=TORQUES, progress=False)
+    # ROS2 in the kernel the other tests here compile; RK4 below the stable step (5.7e-5 s) on the twin, for
+    # fewer steps, rather than compiling the kernel's explicit steps for this one check
+    for dt, expected, run in (
+        (1e-3, "ros2", dict(duration=0.3, backend=BACKEND)),
+        (0.5 * stable, "rk4", dict(duration=0.02, backend="numpy")),
+    ):
+        kw.update(run)
         assert resolve_method(robot, dt) == expected
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # no stable-step warning either way

@@ -108,11 +108,14 @@ def test_stiffening_tyres_converge_to_ideal_rolling(name):
     S = ideal.mobility_matrix()
     xi0 = S @ (S.T @ np.array([0.6, 0.1, 0.5]))
     w = 0.05 * np.arange(1, ideal.n_inputs + 1)
-    kw = dict(duration=0.5, dt=1e-5, velocity=xi0, wheel_torques=w, save_every=0, method="rk4")
+    kw = dict(duration=0.5, velocity=xi0, wheel_torques=w, save_every=0, progress=False)
     if ideal.steering_size:
         kw["steering_rates"] = [0.2]
-    ref = wmrdyn.simulate_batch(ideal, backend=BACKEND, progress=False, **kw)
-    got = wmrdyn.simulate_batch(slipping, backend=BACKEND, progress=False, **kw)
+    # ideal rolling is not stiff: RK4 at 1e-4 s on the twin is exact to rounding here. The tyres are, at 1000
+    # per unit load: ROS2 at 1e-5 s, whose error (order 2) is far below the smallest slip error measured; in
+    # the kernel that test_kernels' compiled records check compiles too, rather than RK4's of its own
+    ref = wmrdyn.simulate_batch(ideal, dt=1e-4, method="rk4", backend="numpy", **kw)
+    got = wmrdyn.simulate_batch(slipping, dt=1e-5, method="ros2", backend=BACKEND, **kw)
     err = np.linalg.norm(got.pose[:, -1, :2] - ref.pose[0, -1, :2], axis=-1)
     assert np.all(np.isfinite(err)) and err[0] > 1e-4, err
     assert err[1] <= 0.2 * err[0] and err[2] <= 0.2 * err[1], err
