@@ -5,6 +5,7 @@ laws) and each controller.
 
     python benchmarks/first_result.py            # every row (several minutes: each row compiles its kernels once)
     python benchmarks/first_result.py --smoke    # one row, short (checks the script)
+    python benchmarks/first_result.py --rows 6,7,8 --cli-only --repeat 3   # some rows, the command alone, medians
 
 Each row is timed in fresh processes:
 
@@ -13,7 +14,7 @@ Each row is timed in fresh processes:
   process compiles the kernel (``wmrdyn.engine._compile``);
 - **compile**: how long that detached compile took (what a job too large for the twin waits, once per
   machine and library version);
-- **warm**: a new process with the kernel folder as the cold run left it;
+- **warm**: a new process with the kernel folder as the cold run left it (the CLI's: the median of three);
 - **again**: in the warm process, the same run with new inputs, or for a controller new gains and
   another reference (a new object), which compiles nothing.
 
@@ -27,6 +28,7 @@ import argparse
 import json
 import math
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -177,16 +179,17 @@ def _python(path: Path, variant: Path, env: dict) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def measure(label: str, text: str, work: Path, *, one_folder: bool = False) -> dict:
+def measure(label: str, text: str, work: Path, *, one_folder: bool = False, kinds=("cli", "python")) -> dict:
     """The row of one case (see the module). ``one_folder`` (the smoke run): the Python rows use the
     CLI's kernel folder, and no background compile starts (every run takes the NumPy twin; the compile
-    column is n/a): the smoke checks the script, and the suite's own tests time no compile."""
+    column is n/a): the smoke checks the script, and the suite's own tests time no compile. ``kinds``:
+    ``("cli",)`` leaves the Python columns out (n/a)."""
     work.mkdir(parents=True, exist_ok=True)
     path, variant = work / "scenario.toml", work / "variant.toml"
     path.write_text(text, encoding="utf-8")
     variant.write_text(_variant(text), encoding="utf-8")
-    row = {"label": label}
-    for kind in ("cli", "python"):
+    row = {"label": label, "python cold": math.nan, "python warm": math.nan, "python again": math.nan}
+    for kind in kinds:
         folder = work / f"kernels-{'cli' if one_folder else kind}"
         env = _env(folder, background=not one_folder)
         before = time.time()
@@ -196,15 +199,25 @@ def measure(label: str, text: str, work: Path, *, one_folder: bool = False) -> d
         row[f"{kind} cold"] = t_cold
         row[f"{kind} compile"] = float("nan") if one_folder else done - ended
         if kind == "cli":
-            row["cli warm"] = min(_cli(path, env, work / "out") for _ in range(2))
+            row["cli warm"] = statistics.median(_cli(path, env, work / "out") for _ in range(3))
         else:
             warm = _python(path, variant, env)
             row["python warm"], row["python again"] = warm["first"], warm["again"]
     return row
 
 
-def _seconds(value: float) -> str:
-    return "n/a" if math.isnan(value) else f"{value:.1f}"
+def _seconds(value: float, digits: int = 1) -> str:
+    return "n/a" if math.isnan(value) else f"{value:.{digits}f}"
+
+
+def median_row(rows: list[dict]) -> dict:
+    """The median of each column over repeated measurements of one row."""
+    out = {"label": rows[0]["label"]}
+    for key in rows[0]:
+        if key != "label":
+            values = [r[key] for r in rows if not math.isnan(r[key])]
+            out[key] = statistics.median(values) if values else math.nan
+    return out
 
 
 def report(rows: list[dict]) -> list[str]:
@@ -223,22 +236,26 @@ def report(rows: list[dict]) -> list[str]:
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
-        L.append(f"| {r['label']} | {r['cli cold']:.2f} | {r['cli warm']:.2f} | {_seconds(r['cli compile'])} | {r['python cold']:.2f} | "
-                 f"{r['python warm']:.3f} | {r['python again']:.3f} |")  # fmt: skip
+        L.append(f"| {r['label']} | {r['cli cold']:.2f} | {r['cli warm']:.2f} | {_seconds(r['cli compile'])} | {_seconds(r['python cold'], 2)} | "
+                 f"{_seconds(r['python warm'], 3)} | {_seconds(r['python again'], 3)} |")  # fmt: skip
     return L + [""]
 
 
-def section(smoke: bool = False, *, start: int = 0, before=()) -> list[str]:
-    """The markdown section: the rows from ``start`` on measured now, after the rows ``before`` (dicts
-    printed by an earlier run, one JSON object a line on stderr)."""
+def section(smoke: bool = False, *, start: int = 0, before=(), rows=None, cli_only: bool = False, repeat: int = 1) -> list[str]:
+    """The markdown section: the rows from ``start`` on (or the rows of index ``rows``) measured now,
+    after the rows ``before`` (dicts printed by an earlier run, one JSON object a line on stderr);
+    ``repeat`` times each, the median of each column (each time a new empty kernel folder)."""
+    kinds = ("cli",) if cli_only else ("cli", "python")
     with tempfile.TemporaryDirectory() as tmp:
-        rows = list(before)
+        out = list(before)
         for k, (label, text) in enumerate(cases(smoke)):
-            if k < start:
+            if k < start or (rows is not None and k not in rows):
                 continue
-            rows.append(measure(label, text, Path(tmp) / f"case{k}", one_folder=smoke))
-            print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
-    return report(rows)
+            runs = [measure(label, text, Path(tmp) / f"case{k}-{i}", one_folder=smoke, kinds=kinds) for i in range(repeat)]
+            for run in runs:
+                print(json.dumps(run), file=sys.stderr, flush=True)
+            out.append(median_row(runs))
+    return report(out)
 
 
 def main(argv=None) -> int:
@@ -246,9 +263,14 @@ def main(argv=None) -> int:
     parser.add_argument("--smoke", action="store_true", help="one short row: checks the script")
     parser.add_argument("--start", type=int, default=0, help="measure the rows from this one on (default 0)")
     parser.add_argument("--before", type=Path, help="the rows before --start: the JSON lines an earlier run printed on stderr")
+    parser.add_argument(
+        "--rows", type=lambda text: {int(k) for k in text.split(",")}, help="measure only these rows (indices from 0, comma-separated)"
+    )
+    parser.add_argument("--cli-only", action="store_true", help="time the command alone (the Python columns n/a)")
+    parser.add_argument("--repeat", type=int, default=1, help="measure each row this many times, each column's median (default 1)")
     args = parser.parse_args(argv)
     before = [json.loads(line) for line in args.before.read_text().splitlines() if line.startswith("{")] if args.before else []
-    print("\n".join(section(args.smoke, start=args.start, before=before)))
+    print("\n".join(section(args.smoke, start=args.start, before=before, rows=args.rows, cli_only=args.cli_only, repeat=args.repeat)))
     return 0
 
 

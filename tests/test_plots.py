@@ -27,6 +27,11 @@ def test_four_panels_and_robot_drawn_at_recorded_steering():
 def test_saved_png(tmp_path):
     path = save_trajectory_plot(short_traj(), tmp_path / "p.png")
     assert path.read_bytes()[:4] == b"\x89PNG" and list(tmp_path.iterdir()) == [path]
+    # the format from the name's suffix, PNG without one (the temporary file's own name says nothing)
+    bare = save_trajectory_plot(short_traj(), tmp_path / "figure")
+    assert bare.read_bytes()[:4] == b"\x89PNG"
+    assert save_trajectory_plot(short_traj(), tmp_path / "p.pdf").read_bytes()[:4] == b"%PDF"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["figure", "p.pdf", "p.png"]
 
 
 def _ylabels(fig):

@@ -68,8 +68,11 @@ def save_trajectory_plot(traj: Trajectory, path, **options) -> Path:
     """
     path = Path(path)
     fig = plot_trajectory(traj, **options)
+    kind = path.suffix.lstrip(".").lower() or "png"  # the temporary file's name says nothing of the format
+    # PNG: zlib's fastest level, a file a tenth larger for a third less encoding time than its default
+    png = {"pil_kwargs": {"compress_level": 1}} if kind == "png" else {}
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
+        fig.savefig(tmp, dpi=110, format=kind, **png)
     return path
 
 
