@@ -75,7 +75,19 @@ wmrdyn.simulate_batch(robots, duration=1.0, dt=1e-3, velocity=(0.8, -0.3, 2.0), 
 """
 
 
-def test_small_jobs_take_the_numpy_twin_until_a_large_job_compiles(tmp_path):
+WARM_JOBS = """
+robot = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(8.0, 0.25, (0.08, 0.0)), wheel_radius=0.06, half_track=0.18,
+                                 wheel_mass=0.4, wheel_spin_inertia=7.2e-4)
+wmrdyn.simulate(robot, duration=1.0, dt=1e-3, velocity=(0.3, 0.0, 0.1), wheel_torques=[0.3, 0.25])
+wmrdyn.simulate_batch(robot, duration=0.1, dt=1e-3, wheel_torques=np.array([[[0.3, 0.25]]] * 101), save_every=10)
+"""
+
+
+def test_small_jobs_take_the_numpy_twin_until_a_large_job_compiles_and_a_warm_up_compiles_what_they_use(tmp_path):
+    """A small job takes the twin and compiles nothing; a large one compiles, and the small one then runs
+    compiled, to the same bits. Then ``_compile._main`` with the models' names (what ``compile_now`` runs)
+    compiles the differential drive's kernel, for the signature that its jobs use: they find it compiled
+    (one cache for both parts, so that the rigid body's kernel is compiled once)."""
     cache = tmp_path / "cache"
     env = _env(cache)
     chosen, _, err = _python(SMALL, env, tmp_path)
@@ -93,6 +105,16 @@ def test_small_jobs_take_the_numpy_twin_until_a_large_job_compiles(tmp_path):
     assert chosen == [[RIGID, "numba"]]  # now loaded from the cache
     assert err == ""
     assert (tmp_path / "small.npy").read_bytes() == first  # the same numbers to the bit on both paths
+
+    from wmrdyn.engine._compile import _COMMAND
+
+    names = ["rigid body (centroidal)", "differential drive"]
+    done = subprocess.run([sys.executable, "-c", _COMMAND, *names], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert len(_cached_kernels(cache)) == 2
+    chosen, _, err = _python(SMALL + WARM_JOBS, env, tmp_path)
+    assert chosen == [[RIGID, "numba"], [FIXED, "numba"], [FIXED, "numba"]]
+    assert len(_cached_kernels(cache)) == 2 and err == ""
 
 
 def test_a_small_job_compiles_the_kernel_in_the_background(tmp_path):
@@ -112,30 +134,6 @@ def test_a_small_job_compiles_the_kernel_in_the_background(tmp_path):
             break
         time.sleep(0.5)
     assert chosen == [[RIGID, "numba"]]
-
-
-def test_warm_up_compiles_the_signature_the_simulators_use(tmp_path):
-    """After ``_compile._main`` with the models' names (what ``compile_now`` runs), jobs find their kernels compiled."""
-    cache = tmp_path / "cache"
-    env = _env(cache)
-    from wmrdyn.engine._compile import _COMMAND
-
-    names = ["rigid body (centroidal)", "differential drive"]
-    done = subprocess.run([sys.executable, "-c", _COMMAND, *names], env=env, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    assert len(_cached_kernels(cache)) == 2
-    code = (
-        SMALL
-        + """
-robot = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(8.0, 0.25, (0.08, 0.0)), wheel_radius=0.06, half_track=0.18,
-                                 wheel_mass=0.4, wheel_spin_inertia=7.2e-4)
-wmrdyn.simulate(robot, duration=1.0, dt=1e-3, velocity=(0.3, 0.0, 0.1), wheel_torques=[0.3, 0.25])
-wmrdyn.simulate_batch(robot, duration=0.1, dt=1e-3, wheel_torques=np.array([[[0.3, 0.25]]] * 101), save_every=10)
-"""
-    )
-    chosen, _, err = _python(code, env, tmp_path)
-    assert chosen == [[RIGID, "numba"], [FIXED, "numba"], [FIXED, "numba"]]
-    assert len(_cached_kernels(cache)) == 2 and err == ""
 
 
 def test_is_compiled_answers_true_where_numbas_cache_cannot_be_read():
