@@ -105,3 +105,55 @@ def test_the_twins_one_robot_on_floats_matches_its_arrays(ground, monkeypatch):
     for field in ("pose", "velocity", "tau"):
         np.testing.assert_allclose(getattr(one, field), getattr(two, field)[0], rtol=1e-12, atol=1e-14)
     assert np.abs(one.velocity).max() > 0.01  # it moved
+
+
+def _float_runs():
+    """(model, options) of one robot on the twin, each taking another branch of the run on floats."""
+    body = wmrdyn.RigidBody(3.0, 0.2, (0.1, 0.05))
+    car = wmrdyn.CarLike(wmrdyn.RigidBody(8.0, 0.25, (0.2, 0.0)), 0.06, 0.5, 0.2, wheel_mass=0.4, wheel_spin_inertia=7.2e-4,
+                         wheel_yaw_inertia=3.6e-4)  # fmt: skip
+    table = wmrdyn.InputTable([0.0, 0.02, 0.05], [[1.0, 2.0, 0.3], [0.0, -1.0, 0.5], [0.5, 0.5, 0.5]])
+    pid = wmrdyn.control.VelocityPID(body, (1.0, 0.2, 0.5), kp=8.0, ki=10.0, kd=0.05)  # states of its own
+    return [
+        (body, dict(velocity=(0.5, 0.2, 0.7), tau=table)),  # a table: its nodes and slopes step by step
+        (body, dict(velocity=(0.5, 0.2, 600.0), tau=(1.0, 2.0, 30.0))),  # RK4's stage angles past the series': exact
+        (car, dict(velocity=(0.5, 0.0, 0.0), wheel_torques=[0.2, 0.3], steering_rates=[0.3])),  # an aux_rate
+        (body, dict(velocity=(0.5, 0.2, 0.7), tau=pid)),  # a controller, its states in ROS2's Jacobian
+    ]
+
+
+@pytest.mark.parametrize("method", ["euler", "rk4", "ros2"])
+def test_the_twins_generated_run_on_floats_is_its_loop_on_floats_to_the_bit(method, monkeypatch):
+    """The run generated per structure (kernel._floats_source, with ROS2's LU unrolled) and the twin's loop
+    on floats (kernel._advance_numpy, the same operations written once for every structure): the same bits."""
+    options = dict(duration=0.05, dt=1e-3, method=method, backend="numpy", progress=False, save_every=3)
+    for model, kw in _float_runs():
+        fast = wmrdyn.simulate(model, **options, **kw)
+        with monkeypatch.context() as m:
+            m.setattr(kernel, "_advance_floats", kernel._advance_numpy)
+            loop = wmrdyn.simulate(model, **options, **kw)
+        for field in ("t", "pose", "velocity", "tau"):
+            assert np.array_equal(getattr(fast, field), getattr(loop, field)), (method, field)
+        assert fast.extra.keys() == loop.extra.keys()
+        assert all(np.array_equal(fast.extra[k], loop.extra[k]) for k in fast.extra), method
+
+
+def test_the_run_on_floats_writes_its_saves_in_runs_and_is_made_once_per_structure(monkeypatch):
+    monkeypatch.setattr(kernel, "_FLOAT_ROWS", 7)  # saves written out every 7: runs, and a remainder
+    monkeypatch.setattr(kernel, "_FLOAT_RUNS", {})
+    body = wmrdyn.RigidBody(3.0, 0.2, (0.1, 0.05))
+    options = dict(duration=0.05, dt=1e-3, velocity=(0.5, 0.2, 0.7), method="rk4", progress=False)
+    one = wmrdyn.simulate(body, tau=(1.0, 2.0, 0.3), backend="numpy", **options)
+    again = wmrdyn.simulate(body, tau=(0.5, -1.0, 0.2), backend="numpy", **options)
+    assert len(kernel._FLOAT_RUNS) == 1  # another input of the same kind: the same run
+    two = wmrdyn.simulate_batch(body, pose=np.zeros((2, 3)), tau=(1.0, 2.0, 0.3), backend="numpy", **options)  # arrays
+    np.testing.assert_allclose(one.pose, two.pose[1], rtol=1e-13, atol=1e-15)
+    assert one.pose.shape == (51, 3) and not np.array_equal(one.pose, again.pose)
+
+
+def test_a_run_on_floats_that_diverges_is_reported_as_on_arrays():
+    """Python floats raise where NumPy's arrays give inf or nan (math.cos of an infinite heading raises
+    ValueError): the chunk runs again on arrays, and the divergence is reported in the engine's words."""
+    body = wmrdyn.RigidBody(1.0, 1e-300, (0.0, 0.0))
+    with pytest.raises(FloatingPointError, match="the simulation diverged: pose is not finite"):
+        wmrdyn.simulate(body, duration=0.05, dt=1e-3, tau=[0.0, 0.0, 1e300], backend="numpy", progress=False)

@@ -45,6 +45,7 @@ import concurrent.futures
 import hashlib
 import importlib
 import inspect
+import linecache
 import math
 import os
 import signal
@@ -353,14 +354,15 @@ def advance_numpy(dyn: Dynamics, params, state, comp, nodes, mids, method, n_ste
     """
     args = (dyn, params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final, out, s0, k0, dt, controllers, sums)
     with np.errstate(all="ignore"):  # a diverging run (an overflow, a zero pivot) is reported by the caller
-        if state.shape[0] != 1:
+        if not (state.shape[0] == 1 and params.shape[0] == 1 and nodes.shape[1] == 1):
             _advance_numpy(*args)
             return
         before = state.copy(), comp.copy(), None if sums is None else sums.copy()
         try:
-            _advance_numpy(*args)
-        except (ZeroDivisionError, OverflowError):  # Python floats raise where NumPy's give inf or nan (a state
-            state[...], comp[...] = before[0], before[1]  # that diverges): the chunk again, on arrays of one entry
+            _advance_floats(*args)  # one robot: on Python floats, by the run generated for its structure
+        except (ZeroDivisionError, OverflowError, ValueError):  # Python floats raise where NumPy's give inf or nan
+            state[...], comp[...] = before[0], before[1]  # (a state that diverges; math.cos of an infinite heading):
+            # the chunk again, on arrays of one entry
             if sums is not None:
                 sums[...] = before[2]
             _advance_numpy(*args, floats=False)
@@ -533,6 +535,250 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         _write(dyn, out, slot, P, y, cs, sums)
     state[:] = np.stack(np.broadcast_arrays(*y, np.empty(N))[:-1], axis=-1)
     comp[:] = np.stack(np.broadcast_arrays(*cc, np.empty(N))[:-1], axis=-1)
+
+
+# -- one robot on Python floats: the twin's run generated per structure ------------------------------
+#
+# The loop above, for one robot, spends most of its time on its own Python: lists and tuples built per
+# stage, closures, a branch per robot count. _floats_source writes the same run for one structure
+# (state sizes, heading, method, input kind) as one Python function with every state entry a local,
+# the model's functions called as the loop calls them, the same operations in the same order, so that
+# its numbers are the loop's to the bit (tests/test_scalar.py); it is compiled by exec once per process.
+
+_FLOAT_RUNS: dict = {}  # the structure's key -> its run on floats
+_FLOAT_ROWS = 4096  # saves held before they are written out
+
+
+def _floats_key(dyn: Dynamics, nodes, mids, method, controllers) -> tuple:
+    """What the run on floats is generated from: the model's sizes, the method and the inputs' kind."""
+    nz = controllers.states
+    table = nodes.shape[0] > 1
+    return (dyn.size + nz, dyn.size, nz, dyn.heading, dyn.core, int(method), table, table and mids.shape[0] > 0,
+            bool(controllers), dyn.project is not None, stiff_states(dyn) + tuple(range(dyn.size, dyn.size + nz)),  # a controller's own states are in W too
+            dyn.saves_state, dyn.saved_core, dyn.n_saved)  # fmt: skip
+
+
+def _floats_source(key: tuple) -> str:
+    """The source of ``run(F, Z, P, Y, C, R, RM, n_steps, h, h_last, save_every, save_final, k0, dt, du,
+    write, summing, acc)``: :func:`_advance_numpy`'s loop for one robot of the structure ``key``
+    (:func:`_floats_key`) on floats; returns (y, its corrections, the sum of the saved values)."""
+    n, nm, nz, H, core, method, table, given_mids, closed, projected, stiff, saves_state, saved_core, n_saved = key
+    g = ", ".join
+    Y = [f"y{q}" for q in range(n)]
+
+    def tup(items):
+        items = list(items)
+        return f"({g(items)},)" if items else "()"
+
+    def derivative(out, ys, U, ts, c, s, ind):
+        """Lines that set out0 ... out{n-1} to y_dot at the state ys: :func:`_derivative` with the stage's inputs."""
+        p = " " * ind
+        lines = [f"{p}yt = {tup(ys[:nm])}"]
+        u = U
+        if closed:  # the stage's inputs: the controllers at its pose and velocity, then projected
+            lines += [f"{p}o = observe(Z, P, yt, {c}, {s})",
+                      f"{p}got, zd = control({ts}, [float(o[0]), float(o[1]), float(o[2])], [float(o[3]), float(o[4]), float(o[5])], "
+                      f"{U}, [{g(ys[nm:])}])",
+                      f"{p}u = tuple(project(Z, P, tuple(got)))" if projected else f"{p}u = tuple(got)"]  # fmt: skip
+            u = "u"
+        outs = [f"{out}{q}" for q in range(n)]
+        call = f"rate(Z, P, yt, {u}, du, {c}, {s})"
+        lines.append(f"{p}{g(outs[:core])}, = {call}" if core else f"{p}{call}")
+        lines += [f"{p}{outs[q]} = aux(Z, P, yt, {u}, du, {c}, {s}, {q})" for q in range(core, nm)]
+        lines += [f"{p}{outs[nm + b]} = zd[{b}]" for b in range(nz)]
+        return lines
+
+    def heading(ys, c, s, ind):
+        return [f"{' ' * ind}{c}, {s} = " + (f"cos({ys[H]}), sin({ys[H]})" if H >= 0 else "0.0, 0.0")]
+
+    def rk4(ind, exact):
+        """RK4's increment d0 ... d{n-1} (and its largest stage angle, ``turn``, unless ``exact``)."""
+        p = " " * ind
+        lines = []
+        if exact:
+            lines += heading(Y, "c1", "s1", ind)
+        else:
+            lines.append(f"{p}c1, s1 = ch, sh")
+        lines += derivative("k1_", Y, "U1", "t", "c1", "s1", ind)
+        if method == EULER:
+            return lines + [f"{p}d{q} = hk * k1_{q}" for q in range(n)]
+        lines.append(f"{p}hh = 0.5 * hk")
+        stages = (("k1_", "hh", "U2", "t + hh"), ("k2_", "hh", "U2", "t + hh"), ("k3_", "hk", "U4", "t + hk"))
+        for i, (kold, a, U, ts) in enumerate(stages, 2):
+            ys = [f"z{q}" for q in range(n)]
+            lines += [f"{p}{ys[q]} = y{q} + {a} * {kold}{q}" for q in range(n)]
+            if H < 0:
+                lines.append(f"{p}c, s = 0.0, 0.0")
+            elif exact:
+                lines.append(f"{p}c, s = cos({ys[H]}), sin({ys[H]})")
+            else:  # turned by the stage's small angle
+                lines += [f"{p}a{i} = {a} * {kold}{H}", f"{p}{ys[H]} = y{H} + a{i}", f"{p}c, s = turned(c1, s1, a{i})"]
+            lines += derivative(f"k{i}_", ys, U, ts, "c", "s", ind)
+        lines.append(f"{p}h6 = hk / 6.0")
+        lines += [f"{p}d{q} = h6 * (k1_{q} + 2.0 * k2_{q} + 2.0 * k3_{q} + k4_{q})" for q in range(n)]
+        if H >= 0 and not exact:
+            lines.append(f"{p}turn = max(abs(a2), abs(a3), abs(a4))")
+        return lines
+
+    def lu(ms, ind):
+        """scalar.lu on the rows M, unrolled: the pivots piv0 ..., the factors' entries m{i}_{j}."""
+        p = " " * ind
+        lines = []
+        for k in range(ms):
+            lines += [f"{p}p = {k}", f"{p}best = abs(M[{k}][{k}])"]
+            for i in range(k + 1, ms):
+                lines += [f"{p}a = abs(M[{i}][{k}])", f"{p}if a > best:", f"{p}    best = a", f"{p}    p = {i}"]
+            lines += [f"{p}piv{k} = p", f"{p}if p != {k}:", f"{p}    M[{k}], M[p] = M[p], M[{k}]", f"{p}row = M[{k}]"]
+            lines.append(f"{p}inv = 1.0 / row[{k}]")
+            if k + 1 < ms:
+                lines.append(f"{p}{g(f'r{j}' for j in range(k + 1, ms))}, = row[{k + 1}:]")
+            for i in range(k + 1, ms):
+                lines += [f"{p}Mi = M[{i}]", f"{p}lk = Mi[{k}] * inv", f"{p}Mi[{k}] = lk"]
+                lines += [f"{p}Mi[{j}] = Mi[{j}] - lk * r{j}" for j in range(k + 1, ms)]
+        return lines + [f"{p}{g(f'm{i}_{j}' for j in range(ms))}, = M[{i}]" for i in range(ms)]
+
+    def solve(pre, out, ind):
+        """out = pre with its stiff entries replaced by scalar.lu_solve's, unrolled on the factors of lu()."""
+        p = " " * ind
+        ms = len(stiff)
+        lines = [f"{p}x = [{g(f'{pre}{r}' for r in stiff)}]"]
+        for k in range(ms):
+            lines += [f"{p}p = piv{k}", f"{p}if p != {k}:", f"{p}    x[{k}], x[p] = x[p], x[{k}]"]
+        lines.append(f"{p}{g(f'x{i}' for i in range(ms))}, = x")
+        for i in range(ms):
+            lines += [f"{p}x{i} = x{i} - m{i}_{j} * x{j}" for j in range(i)]
+        for i in range(ms - 1, -1, -1):
+            lines += [f"{p}x{i} = x{i} - m{i}_{j} * x{j}" for j in range(i + 1, ms)] + [f"{p}x{i} = x{i} / m{i}_{i}"]
+        return lines + [f"{p}{out}{q} = " + (f"x{stiff.index(q)}" if q in stiff else f"{pre}{q}") for q in range(n)]
+
+    def ros2(ind):
+        p = " " * ind
+        ms = len(stiff)
+        lines = [f"{p}c1, s1 = ch, sh"]
+        lines += derivative("k1_", Y, "U1", "t", "c1", "s1", ind)
+        lines.append(f"{p}gh = GAMMA * hk")
+        for a, q in enumerate(stiff):  # W by forward differences on the stiff states
+            ay = f"abs(y{q})"
+            lines += [f"{p}e = EPS * (1.0 if 1.0 > {ay} else {ay})", f"{p}yq = y{q} + e", f"{p}e = yq - y{q}"]
+            lines.append(f"{p}cq, sq = turned(c1, s1, e)" if q == H else f"{p}cq, sq = c1, s1")
+            ys = list(Y)
+            ys[q] = "yq"
+            lines += derivative(f"j{a}_", ys, "U1", "t", "cq", "sq", ind)
+            lines.append(f"{p}w{a} = gh / e")
+
+        def entry(b, a):  # M[b][a]: row r = stiff[b] of column a's difference quotient
+            r = stiff[b]
+            return f"1.0 - w{a} * (j{a}_{r} - k1_{r})" if a == b else f"-(w{a} * (j{a}_{r} - k1_{r}))"
+
+        rows = ["[" + g(entry(b, a) for a in range(ms)) + "]" for b in range(ms)]
+        lines += [f"{p}M = [{g(rows)}]"] + lu(ms, ind)
+        # gamma h f_t: the inputs' time dependence, by a forward difference
+        lines += [f"{p}e = EPS * max(1.0, abs(t))", f"{p}e = (t + e) - t"]
+        if closed:
+            lines.append(f"{p}Ue = [a + e * ((b - a) / hk) for a, b in zip(U1, U4)]")
+            lines += derivative("ft", Y, "Ue", "t + e", "c1", "s1", ind)
+        else:
+            lines.append(f"{p}if not any(x != 0.0 for x in du):")
+            lines += [f"{p}    ft{q} = k1_{q}" for q in range(n)]
+            lines += [f"{p}else:", f"{p}    ue = [a + e * b for a, b in zip(U1, du)]"]
+            lines += derivative("ft", Y, "ue", "t", "c1", "s1", ind + 4)
+        lines.append(f"{p}w = gh / e")
+        lines += [f"{p}ft{q} = w * (ft{q} - k1_{q})" for q in range(n)]
+        lines += [f"{p}r{q} = k1_{q} + ft{q}" for q in range(n)]
+        lines += solve("r", "K1_", ind)
+        lines += [f"{p}z{q} = y{q} + hk * K1_{q}" for q in range(n)]
+        Z2 = [f"z{q}" for q in range(n)]
+        lines += heading(Z2, "c2", "s2", ind)
+        lines += derivative("k2_", Z2, "U4", "t + hk", "c2", "s2", ind)
+        lines += [f"{p}r{q} = k2_{q} - 2.0 * K1_{q} - ft{q}" for q in range(n)]
+        lines += solve("r", "K2_", ind)
+        return lines + [f"{p}d{q} = hk * (1.5 * K1_{q} + 0.5 * K2_{q})" for q in range(n)]
+
+    def save(ind):
+        p = " " * ind
+        yt = tup(Y[:nm])
+        parts = ([yt] if saves_state else []) + ([f"tuple(saved(Z, P, {yt}, ch, sh))"] if saved_core else [])
+        parts.append(tup(f"aux_saved(Z, P, {yt}, ch, sh, {i})" for i in range(saved_core, n_saved)))
+        parts.append(tup(Y[nm:]))
+        return [f"{p}row = {' + '.join(parts)}", f"{p}rows.append(row)", f"{p}if summing:", f"{p}    for v in row:",
+                f"{p}        acc += v", f"{p}if len(rows) == ROWS:", f"{p}    write(rows)", f"{p}    rows = []"]  # fmt: skip
+
+    L = [
+        "def run(F, Z, P, Y, C, R, RM, n_steps, h, h_last, save_every, save_final, k0, dt, du, write, summing, acc):",
+        "    rate, aux, saved, aux_saved, observe, project, control, turned, lu, lu_solve, cos, sin = F",
+        f"    {g(Y)}, = Y",
+        f"    {g(f'cc{q}' for q in range(n))}, = C",
+        "    U1 = U2 = U4 = R[0]",
+        "    rows = []",
+    ]
+    L += heading(Y, "ch", "sh", 4)
+    L += ["    for k in range(n_steps):", "        hk = h_last if k == n_steps - 1 else h"]
+    if table:  # the step's inputs at its start, half step and end, and their slope
+        L += ["        U1, U4 = R[k], R[k + 1]"]
+        L += ["        U2 = RM[k]"] if given_mids else ["        U2 = [0.5 * (a + b) for a, b in zip(U1, U4)]"]
+        L += ["        du = [(b - a) / hk for a, b in zip(U1, U4)]"]
+        if closed and projected:
+            L += ["        du = tuple(project(Z, P, tuple(du)))"]
+    L.append("        t = (k0 + k) * dt")
+    if method == ROS2:
+        L += ros2(8)
+    else:
+        L += rk4(8, False)
+        if method == RK4 and H >= 0:  # a stage angle too large for the series: the step again, exactly
+            L.append(f"        if turn > {_SMALL!r}:")
+            L += rk4(12, True)
+    for q in range(n):  # y += d with Kahan compensation (_kahan)
+        L += [f"        v = d{q} - cc{q}", f"        w = y{q} + v", f"        cc{q} = (w - y{q}) - v", f"        y{q} = w"]
+    L += heading(Y, "ch", "sh", 8)
+    L.append("        if (k + 1) % save_every == 0:")
+    L += save(12)
+    L.append("    if save_final and n_steps % save_every != 0:")
+    L += save(8)
+    L += ["    if rows:", "        write(rows)", f"    return [{g(Y)}], [{g(f'cc{q}' for q in range(n))}], acc", ""]
+    return "\n".join(L)
+
+
+def _floats_run(key: tuple):
+    """The generated run on floats of the structure ``key``, compiled once per process."""
+    run = _FLOAT_RUNS.get(key)
+    if run is None:
+        source = _floats_source(key)
+        name = f"<wmrdyn twin on floats {key}>"
+        linecache.cache[name] = (len(source), None, source.splitlines(True), name)  # its lines in tracebacks
+        # ROS2's constants as Python floats: NumPy's float64 (ROS2_GAMMA is one) would make every value after
+        # the first step one too, the same bits at a third of the speed
+        space = {"GAMMA": float(ROS2_GAMMA), "EPS": float(ROS2_EPS), "ROWS": _FLOAT_ROWS}
+        exec(compile(source, name, "exec"), space)
+        run = _FLOAT_RUNS[key] = space["run"]
+    return run
+
+
+def _advance_floats(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_last, save_every, save_final, out, s0,
+                    k0, dt, controllers, sums):  # fmt: skip
+    """:func:`_advance_numpy` for one robot on Python floats, by its run generated for the structure."""
+    run = _floats_run(_floats_key(dyn, nodes, mids, method, controllers))
+    fl = scalar.on_floats_model(dyn)
+    Z = dyn.layout
+    P = tuple(np.asarray(params[0], dtype=float).tolist())
+    R = np.asarray(nodes[:, 0, :], dtype=float).tolist()
+    RM = np.asarray(mids[:, 0, :], dtype=float).tolist()
+    zero = [0.0 * x for x in R[0]]
+    du = (list(zero) if fl.project is None else _project(fl, P, zero)) if controllers else zero
+    slot = s0
+
+    def write(rows):
+        nonlocal slot
+        out[0, slot : slot + len(rows), : len(rows[0])] = rows
+        slot += len(rows)
+
+    F = (fl.rate, fl.aux_rate, fl.saved, fl.aux_saved, fl.observe, fl.project, controllers.values_on_floats, _turned,
+         scalar.lu, scalar.lu_solve, math.cos, math.sin)  # fmt: skip
+    y, c, acc = run(F, Z, P, np.asarray(state[0], dtype=float).tolist(), np.asarray(comp[0], dtype=float).tolist(), R, RM, n_steps, h, h_last, save_every, save_final, k0, dt,
+                    du, write, sums is not None, 0.0 if sums is None else float(sums[0]))  # fmt: skip
+    state[0] = y
+    comp[0] = c
+    if sums is not None:
+        sums[0] = acc
 
 
 def saved_values(dyn: Dynamics, P, y, c, s) -> tuple:

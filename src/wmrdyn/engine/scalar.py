@@ -23,6 +23,8 @@ import types
 
 import numpy as np
 
+from .protocol import selector
+
 __all__ = ["FLOAT_NUMPY", "on_floats", "on_floats_model", "lu", "lu_solve"]
 
 _NAN = math.nan
@@ -78,43 +80,38 @@ def _where(c, a, b):
     return np.where(c, a, b)
 
 
-def _abs(x):
-    return abs(x)  # the same for floats and arrays
-
-
 def _sign(x):
     if isinstance(x, float):
         return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else (x if x != x else 0.0))  # NaN gives NaN, -0.0 gives 0.0
     return np.sign(x)
 
 
-class _FloatNumPy:
-    """``np`` for :func:`on_floats`: float functions through ``math`` with NumPy's semantics, and
-    NumPy itself for every other name."""
-
-    pi, e, inf, nan = math.pi, math.e, math.inf, math.nan
-    sin = staticmethod(_unary(math.sin, np.sin))
-    cos = staticmethod(_unary(math.cos, np.cos))
-    tan = staticmethod(_unary(math.tan, np.tan))
-    arctan = staticmethod(_unary(math.atan, np.arctan))
-    tanh = staticmethod(_unary(math.tanh, np.tanh))
-    sqrt = staticmethod(_unary(math.sqrt, np.sqrt))
-    exp = staticmethod(_exp)
-    arctan2 = staticmethod(_arctan2)
-    maximum = staticmethod(_maximum)
-    minimum = staticmethod(_minimum)
-    abs = absolute = staticmethod(_abs)
-    sign = staticmethod(_sign)
-    where = staticmethod(_where)
-
-    def __getattr__(self, name):
-        return getattr(np, name)
+def _selector(value) -> int:
+    """:func:`~wmrdyn.engine.protocol.selector` on floats: the same integer, without its look-ups."""
+    if isinstance(value, (int, float)):
+        return int(value)
+    return selector(value)
 
 
-FLOAT_NUMPY = _FloatNumPy()
+def _numpy_name(name):
+    return getattr(np, name)
+
+
+# A module rather than an object of a class with __getattr__: its names are found by a dictionary look-up,
+# which the interpreter caches per call site, where a class's __getattr__ slows every look-up.
+FLOAT_NUMPY = types.ModuleType("FLOAT_NUMPY", "``np`` for :func:`on_floats`: float functions through ``math`` with NumPy's "
+                                               "semantics, and NumPy itself for every other name.")  # fmt: skip
+FLOAT_NUMPY.__dict__.update(
+    pi=math.pi, e=math.e, inf=math.inf, nan=math.nan,
+    sin=_unary(math.sin, np.sin), cos=_unary(math.cos, np.cos), tan=_unary(math.tan, np.tan),
+    arctan=_unary(math.atan, np.arctan), tanh=_unary(math.tanh, np.tanh), sqrt=_unary(math.sqrt, np.sqrt),
+    exp=_exp, arctan2=_arctan2, maximum=_maximum, minimum=_minimum,
+    abs=abs, absolute=abs,  # the builtin: the same for floats and arrays
+    sign=_sign, where=_where, __getattr__=_numpy_name,
+)  # fmt: skip
 """The ``np`` that :func:`on_floats` gives a function."""
 
-_COPIES: dict = {}  # function -> its copy on floats
+_COPIES: dict = {selector: _selector}  # function -> its copy on floats (or a version of its own)
 _MODULES: dict = {}  # id of a module's globals -> (the globals, their copy with np = FLOAT_NUMPY)
 
 
