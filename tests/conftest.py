@@ -13,17 +13,28 @@ on ``backend="auto"`` would otherwise start a detached compile of its model's ke
 with the tests for the cores, for a kernel that most tests never use (a test that needs a kernel
 compiles it, once for the session, through the shared kernel folder and its lock). The tests of the
 background compile itself set it in the processes they start (``tests/test_first_run.py``).
+
+The tests write Python's bytecode caches (``__pycache__``), Python's default, even where the environment
+turns them off with ``PYTHONDONTWRITEBYTECODE``: the processes the suite starts then import the package
+compiled once rather than each compiling its source again.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import pytest
 
 os.environ.setdefault("WMRDYN_BACKGROUND_COMPILE", "0")
 os.environ.setdefault("NUMBA_OPT", "1")  # before anything imports Numba, which reads it once
+# Python's bytecode caches, even where the environment turns them off (PYTHONDONTWRITEBYTECODE, as in
+# many container images): the suite starts about a hundred Python processes (the CLI, the benchmark
+# scripts, Dask's workers, fresh caches), each of which would otherwise compile the package's source
+# anew, about 0.4 s of CPU apiece
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
 
 _SLOW = Path(__file__).with_name("slow_tests.txt")
 
