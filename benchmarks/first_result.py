@@ -14,7 +14,7 @@ Each row is timed in fresh processes:
   process compiles the kernel (``wmrdyn.engine._compile``);
 - **compile**: how long that detached compile took (what a job too large for the twin waits, once per
   machine and library version);
-- **warm**: a new process with the kernel folder as the cold run left it (the CLI's: the median of three);
+- **warm**: a new process with the kernel folder as the cold run left it (the CLI's: the median of three, one in the smoke run);
 - **again**: in the warm process, the same run with new inputs, or for a controller new gains and
   another reference (a new object), which compiles nothing.
 
@@ -199,7 +199,7 @@ def measure(label: str, text: str, work: Path, *, one_folder: bool = False, kind
         row[f"{kind} cold"] = t_cold
         row[f"{kind} compile"] = float("nan") if one_folder else done - ended
         if kind == "cli":
-            row["cli warm"] = statistics.median(_cli(path, env, work / "out") for _ in range(3))
+            row["cli warm"] = statistics.median(_cli(path, env, work / "out") for _ in range(1 if one_folder else 3))  # the smoke: once
         else:
             warm = _python(path, variant, env)
             row["python warm"], row["python again"] = warm["first"], warm["again"]
