@@ -213,20 +213,23 @@ def test_render_modes_are_checked():
 
 
 def test_cross_entropy_learns_go_to_pose_on_a_small_budget():
-    """The learning example's method on a small budget (24 candidates x 4 episodes x 8 iterations, 10 to
-    17 s on the twin): the learned linear policy reaches the goal in at least 90 of 100 held-out episodes,
-    where the untrained one (theta = 0, the curve's first mean) reaches none."""
+    """The learning example's method on a small budget (24 candidates x 4 episodes x 8 iterations, 13 s on
+    the twin, 6 s in the kernel that test_compiled_path_equals_the_twin compiles, the same outcome): the
+    learned linear policy reaches the goal in at least 90 of 100 held-out episodes, where the untrained one
+    (theta = 0, the curve's first mean) reaches none."""
+    from wmrdyn.engine.protocol import HAVE_NUMBA
     from wmrdyn.envs import learning
 
-    result = E.cross_entropy("wmrdyn/GoToPose-v0", population=24, episodes=4, iterations=8, seed=0, backend="numpy")
+    backend = "numba" if HAVE_NUMBA else "numpy"
+    result = E.cross_entropy("wmrdyn/GoToPose-v0", population=24, episodes=4, iterations=8, seed=0, backend=backend)
     curve = result.curve
     assert curve.mean_return.shape == curve.success_rate.shape == (8,)
     assert curve.mean_return[0] == 0 and curve.success_rate[0] == 0  # the first mean stands still
     assert curve.elite_return[-1] > curve.elite_return[0] and np.all(np.diff(curve.env_steps) > 0)
     assert result.policy.weights.shape == (len(learning.GO_TO_POSE_FEATURES), 2)
     np.testing.assert_array_equal(result.policy.parameters, result.mean)
-    learned = E.evaluate(result.policy, episodes=100, backend="numpy")  # seeds 10^6 to 10^6 + 99: held out
-    untrained = E.evaluate(E.LinearPolicy(np.zeros((5, 2)), np.zeros(2), E.go_to_pose_features), episodes=100, backend="numpy")
+    learned = E.evaluate(result.policy, episodes=100, backend=backend)  # seeds 10^6 to 10^6 + 99: held out
+    untrained = E.evaluate(E.LinearPolicy(np.zeros((5, 2)), np.zeros(2), E.go_to_pose_features), episodes=100, backend=backend)
     assert untrained.success_rate == 0.0
     assert learned.success_rate >= 0.9, f"the learned policy reached the goal in {learned.success.sum()} of 100 episodes"
     assert learned.mean_return > untrained.mean_return + 15

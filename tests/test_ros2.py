@@ -83,7 +83,7 @@ def test_stiff_tyres_at_a_millisecond_step_agree_with_radau_at_order_two():
     stable = robot.dynamics(None, batch=False).options["stable_step"]
     assert stable < 1e-4  # the explicit methods would need dt < 7e-5 s
     kw = dict(duration=4.0, wheel_torques=TORQUES, progress=False)
-    ref = wmrdyn.simulate(robot, dt=1e-3, method="radau", rtol=1e-10, atol=1e-12, **kw)
+    ref = wmrdyn.simulate(robot, dt=1e-3, method="radau", rtol=1e-8, atol=1e-10, **kw)  # 2.5e-10 m from rtol 1e-10's
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # past the stable step, yet no warning: ROS2 is L-stable
         got = wmrdyn.simulate(robot, dt=1e-3, method="ros2", backend=BACKEND, **kw)

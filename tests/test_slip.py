@@ -112,9 +112,11 @@ def test_stiffening_tyres_converge_to_ideal_rolling(name):
     if ideal.steering_size:
         kw["steering_rates"] = [0.2]
     # ideal rolling is not stiff: RK4 at 1e-4 s on the twin is exact to rounding here (and compiles nothing);
-    # the tyres, at 1000 per unit load, are: RK4 at 1e-5 s in the kernels this module's other checks compile
+    # the tyres, at 1000 per unit load, are: at 1e-5 s, in kernels that other checks compile too (RK4's of
+    # this module's; the mecanum's ROS2, whose error of order 2 is far below the smallest slip error here,
+    # which test_kernels' compiled records check compiles)
     ref = wmrdyn.simulate_batch(ideal, dt=1e-4, method="rk4", backend="numpy", **kw)
-    got = wmrdyn.simulate_batch(slipping, dt=1e-5, method="rk4", backend=BACKEND, **kw)
+    got = wmrdyn.simulate_batch(slipping, dt=1e-5, method="ros2" if name == "mecanum" else "rk4", backend=BACKEND, **kw)
     err = np.linalg.norm(got.pose[:, -1, :2] - ref.pose[0, -1, :2], axis=-1)
     assert np.all(np.isfinite(err)) and err[0] > 1e-4, err
     assert err[1] <= 0.2 * err[0] and err[2] <= 0.2 * err[1], err
