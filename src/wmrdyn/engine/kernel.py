@@ -387,7 +387,9 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
     n = nm + nz
     N = state.shape[0]
     # one robot: Python floats, which the model's scalar arithmetic runs many times faster than arrays
-    # of one entry (the same operations; its np functions through math: scalar.on_floats)
+    # of one entry (the same operations; its np functions through math: scalar.on_floats). advance_numpy
+    # runs one robot by the run generated per structure (_advance_floats) instead: this loop on floats is
+    # the reference that run is held to, to the bit (tests/test_scalar.py)
     one = floats and N == 1 and params.shape[0] == 1 and nodes.shape[1] == 1
     if one:
         dyn = scalar.on_floats_model(dyn)
@@ -705,7 +707,7 @@ def _floats_source(key: tuple) -> str:
 
     L = [
         "def run(F, Z, P, Y, C, R, RM, n_steps, h, h_last, save_every, save_final, k0, dt, du, write, summing, acc):",
-        "    rate, aux, saved, aux_saved, observe, project, control, turned, lu, lu_solve, cos, sin = F",
+        "    rate, aux, saved, aux_saved, observe, project, control, turned, cos, sin = F",
         f"    {g(Y)}, = Y",
         f"    {g(f'cc{q}' for q in range(n))}, = C",
         "    U1 = U2 = U4 = R[0]",
@@ -771,8 +773,8 @@ def _advance_floats(dyn, params, state, comp, nodes, mids, method, n_steps, h, h
         out[0, slot : slot + len(rows), : len(rows[0])] = rows
         slot += len(rows)
 
-    F = (fl.rate, fl.aux_rate, fl.saved, fl.aux_saved, fl.observe, fl.project, controllers.values_on_floats, _turned,
-         scalar.lu, scalar.lu_solve, math.cos, math.sin)  # fmt: skip
+    # (ROS2's LU is unrolled in the run itself)
+    F = (fl.rate, fl.aux_rate, fl.saved, fl.aux_saved, fl.observe, fl.project, controllers.values_on_floats, _turned, math.cos, math.sin)
     y, c, acc = run(F, Z, P, np.asarray(state[0], dtype=float).tolist(), np.asarray(comp[0], dtype=float).tolist(), R, RM, n_steps, h, h_last, save_every, save_final, k0, dt,
                     du, write, sums is not None, 0.0 if sums is None else float(sums[0]))  # fmt: skip
     state[0] = y

@@ -782,12 +782,13 @@ def _add_identify(sub) -> None:
 
 def _has_currents(path: Path) -> bool:
     """Whether a CSV log's header names motor currents (``currents_...`` or ``motor_currents_...``)."""
+    from ..identification.logs import _read_header
+
     try:
-        with open(path, encoding="utf-8-sig") as fh:
-            header = fh.readline(1 << 16).split(",")
-    except (OSError, UnicodeDecodeError):
+        header = _read_header(path)
+    except ValueError:
         return False  # (identify reads it again, and says what is wrong)
-    return any(n.strip().startswith(("currents_", "motor_currents_")) for n in header)
+    return any(n.startswith(("currents_", "motor_currents_")) for n in header)
 
 
 # -- logs: ROS bags as well as CSV (wmrdyn identify, wmrdyn replay) -------------------------------------------
