@@ -41,6 +41,7 @@ velocity included) it observes from the plant's state.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -51,7 +52,7 @@ from ..wheeled.motors import MOTOR_PARAMETERS, motor_parameters
 from . import laws
 from .references import Reference
 
-__all__ = ["ComputedTorque", "Tracking", "VelocityPID", "model_terms", "motor_terms", "ideal_rolling"]
+__all__ = ["ComputedTorque", "Tracking", "VelocityPID", "PurePursuit", "SpeedPI", "model_terms", "motor_terms", "ideal_rolling"]
 
 
 def ideal_rolling(model):
@@ -508,3 +509,185 @@ class VelocityPID(_Controller):
         """The law in Python at time t [s], pose (x, y, psi) in I, xi in B and the controller's states z
         (default 0): the input [N m or N, N, N m], followed by z_dot where the law has states."""
         return self._evaluate(t, pose, velocity, np.zeros(self.n_states) if z is None else z)
+
+
+_STEERING_INPUTS = {"steering_commands": False, "steering_rates": True}  # the input: whether it is a rate
+
+
+def _one_value(name: str, value, *, what: str) -> float:
+    """One finite number > 0 (of ``what``, for the message), or a ValueError naming ``name``."""
+    x = check.bounded(name, check.positive(name, value))
+    if x.ndim != 0:
+        raise ValueError(f"{name}: expected one {what}, got shape {x.shape} (a controller drives one robot: give each robot its own)")
+    return float(x)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class PurePursuit(_FollowsPath, _Controller):
+    """Pure pursuit steering of a car-like robot toward the reference point ``lookahead_time`` ahead
+    (Coulter 1992), for its steering input; hold its speed with :class:`SpeedPI`.
+
+    With the target p_r(t + T) at (x_B, y_B) in B (the centre of the rear axle), the arc from B, tangent
+    to the heading, through the target has the curvature kappa = 2 y_B / (x_B^2 + y_B^2), and the
+    bicycle's steering angle on it is delta_d = atan(L kappa), clipped to +-``lock``. On a robot with a
+    steering servo (input ``steering_commands`` [rad]) the law outputs delta_d; on one whose input is
+    the steering rate (``steering_rates`` [rad/s]) it outputs k_delta (delta_d - delta_c), where delta_c, the
+    angle the rates it has commanded add up to, is its one state (``initial_steering`` at t = 0: start it
+    at the robot's own steering angle, 0 by default, and it follows that angle as the robot integrates
+    the same rates). The law needs no model of the dynamics: it drives a robot on ideal rolling or on
+    tyres alike (it does not see the slip).
+
+    Parameters
+    ----------
+    model : WheeledRobot
+        The robot (one), with one steering input (``steering_commands`` or ``steering_rates``), such as
+        a :class:`~wmrdyn.CarLike`, whose B is the centre of its rear axle.
+    reference : Reference
+        The path of B's origin in I, in time (:mod:`wmrdyn.control.references`).
+    lookahead_time : float
+        T [s] (> 0): the target is the reference's point at t + T (T |p_r'| metres ahead along it).
+    wheelbase : float, optional
+        L [m] (> 0), from the rear axle to the front; default the model's ``wheelbase``.
+    lock : float, optional
+        The largest steering angle [rad] (> 0); default the servo's ``angle_limit`` where it has one, else none.
+    steering_gain : float
+        k_delta [1/s] (> 0), the rate loop's gain on a robot steered by its rate.
+    initial_steering : float
+        delta_c at t = 0 [rad] on a robot steered by its rate (default 0).
+    """
+
+    model: object = None
+    reference: Reference = None
+    lookahead_time: float = 0.5
+    wheelbase: object = None
+    lock: object = None
+    steering_gain: float = 20.0
+    initial_steering: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "design_model", self.model)
+        if not isinstance(self.reference, Reference):
+            raise TypeError(f"reference: expected a Line, Circle, FigureEight or TableReference, got {check._show(self.reference)}")
+        steering = [(name, size) for name, size in describe(self.model).inputs if name in _STEERING_INPUTS]
+        if len(steering) != 1 or steering[0][1] != 1:
+            raise TypeError(f"model: pure pursuit steers a robot with one steering input (steering_commands or steering_rates), "
+                            f"{type(self.model).__name__} takes {[name for name, _ in describe(self.model).inputs]}")  # fmt: skip
+        name = steering[0][0]
+        rates = _STEERING_INPUTS[name]
+        object.__setattr__(self, "input_name", name)
+        object.__setattr__(self, "size", 1)
+        T = _one_value("lookahead_time", self.lookahead_time, what="time [s]")
+        wheelbase = getattr(self.model, "wheelbase", None) if self.wheelbase is None else self.wheelbase
+        if wheelbase is None:
+            raise TypeError(f"wheelbase: {type(self.model).__name__} states no wheelbase; give it [m]")
+        L = _one_value("wheelbase", wheelbase, what="length [m]")
+        lock = self.lock
+        if lock is None:
+            servos = getattr(self.model, "servo", None) or ()
+            limit = getattr(servos[0], "angle_limit", None) if servos else None
+            lock = math.inf if limit is None else limit
+        lock = math.inf if lock is math.inf else _one_value("lock", lock, what="angle [rad]")
+        k = _one_value("steering_gain", self.steering_gain, what="gain [1/s]")
+        z0 = check.finite("initial_steering", self.initial_steering)
+        if z0.ndim != 0:
+            raise ValueError(f"initial_steering: expected one angle [rad], got shape {z0.shape}")
+        for field_name, value in (("lookahead_time", T), ("wheelbase", L), ("lock", lock), ("steering_gain", k)):
+            object.__setattr__(self, field_name, value)
+        object.__setattr__(self, "initial_steering", float(z0))
+        self._set_law(laws.pure_pursuit, [L, T, lock, float(rates), k], laws.pack_reference(self.reference))
+
+    @property
+    def n_states(self) -> int:
+        """1 (the commanded angle delta_c) on a robot steered by its rate, else 0."""
+        return 1 if self.input_name == "steering_rates" else 0
+
+    @property
+    def initial_state(self) -> np.ndarray:
+        """The state at t = 0, shape (n_states,)."""
+        return np.full(self.n_states, self.initial_steering)
+
+    def __call__(self, t, pose, velocity, z=None) -> np.ndarray:
+        """The law in Python at time t [s], pose (x, y, psi) in I and xi in B: the steering angle [rad], or
+        its rate [rad/s] followed by delta_c' (with delta_c = ``z``, default ``initial_steering``)."""
+        return self._evaluate(t, pose, velocity, self.initial_state if z is None else z)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class SpeedPI(_Controller):
+    """A PI law on the forward speed u, the same output for every driven wheel: with a car-like robot's
+    :class:`PurePursuit`, it holds the reference's speed along its path.
+
+    The speed to hold is a constant ``speed``, or the speed of a ``reference`` |p_r'(t)| plus
+    k_x e_x, with e_x = (p_r - p) . (cos psi, sin psi) the reference point's lead along the heading (so
+    that the robot keeps pace with the point, not only with its speed). With e = v - u, each output is
+    clip(kp e + ki z, -limit, limit), z' = e the integral (a state, only where ki > 0), which stops while
+    the clip holds the output back (conditional integration, against wind-up).
+
+    Parameters
+    ----------
+    model : WheeledRobot
+        The robot (one): the law drives its first input, every entry alike (wheel torques [N m], or a
+        motor's voltages [V] or duty where it has DC motors: the gains' units follow).
+    reference : Reference or float
+        The path to keep pace with, or a constant speed [m/s].
+    kp : float
+        [N m s/m] (> 0).
+    ki : float
+        [N m/m] (>= 0; 0: no integral state).
+    position_gain : float
+        k_x [1/s] (>= 0), on a reference's lead.
+    limit : float, optional
+        The output's limit (> 0; default none).
+    initial : float
+        z at t = 0 [m] (default 0).
+    """
+
+    model: object = None
+    reference: object = 1.0
+    kp: float = 1.0
+    ki: float = 0.0
+    position_gain: float = 1.0
+    limit: object = None
+    initial: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "design_model", self.model)
+        name, size = describe(self.model).inputs[0] if describe(self.model).inputs else ("", 0)
+        if name in ("", "tau"):
+            raise TypeError(f"model: the speed PI drives a wheeled robot's wheels, {type(self.model).__name__} has none")
+        object.__setattr__(self, "input_name", name)
+        object.__setattr__(self, "size", int(size))
+        kp = _one_value("kp", self.kp, what="gain")
+        ki = float(_nonnegative_gains("ki", self.ki, 1)[0]) if np.ndim(self.ki) == 0 else None
+        kx = float(_nonnegative_gains("position_gain", self.position_gain, 1)[0]) if np.ndim(self.position_gain) == 0 else None
+        if ki is None or kx is None:
+            raise ValueError("ki, position_gain: expected one gain each (a controller drives one robot)")
+        limit = math.inf if self.limit is None else _one_value("limit", self.limit, what="limit")
+        if isinstance(self.reference, Reference):
+            speed, ref = 0.0, laws.pack_reference(self.reference)
+        else:
+            v = check.bounded("reference", check.finite("reference", self.reference))
+            if v.ndim != 0:
+                raise ValueError(f"reference: expected a Reference or one speed [m/s], got shape {v.shape}")
+            speed, ref = float(v), laws.pack_reference(None)
+        z0 = check.finite("initial", self.initial)
+        if z0.ndim != 0:
+            raise ValueError(f"initial: expected one value (the integral of the speed error [m]), got shape {z0.shape}")
+        for field_name, value in (("kp", kp), ("ki", ki), ("position_gain", kx), ("limit", limit), ("initial", float(z0))):
+            object.__setattr__(self, field_name, value)
+        self._set_law(laws.speed_pi, [float(size), kp, ki, kx, limit, float(ki > 0.0), speed], ref)
+
+    @property
+    def n_states(self) -> int:
+        """1 (the integral of the speed error) where ki > 0, else 0."""
+        return 1 if self.ki > 0.0 else 0
+
+    @property
+    def initial_state(self) -> np.ndarray:
+        """The state at t = 0, shape (n_states,)."""
+        return np.full(self.n_states, self.initial)
+
+    def __call__(self, t, pose, velocity, z=None) -> np.ndarray:
+        """The law in Python at time t [s], pose (x, y, psi) in I and xi in B: the outputs, followed by z'
+        where it integrates (z default ``initial``)."""
+        return self._evaluate(t, pose, velocity, self.initial_state if z is None else z)

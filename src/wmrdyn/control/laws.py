@@ -13,7 +13,8 @@ psi [rad]) in I, the body velocity xi = (u [m/s], v [m/s], r [rad/s]) in B, the 
 ``register_jitable``: Numba compiles them into the kernels, and without Numba (or on the NumPy twin)
 they run as the same Python on floats.
 
-The row begins with the model's terms (:data:`TERMS` values), at fixed offsets:
+The row of a law designed on the model's dynamics (computed torque, tracking, the velocity PID) begins
+with the model's terms (:data:`TERMS` values), at fixed offsets:
 
     D_w (3 x 3, row-major) | Q (3 x 3 x 3) | n_out | K (4 x 3, its first n_out rows used)
     | motors (0 or 1) | per output: its wheel's row of B^T (3), its motor's 11 parameters
@@ -25,6 +26,10 @@ wheel's rolling rate omega = (B^T xi)_a, V = R i + k_e N omega with i = w / (eta
 / k_t, clipped to the supply (:func:`_command`; the forward law is
 :func:`wmrdyn.wheeled.motors.motor_torque`, whose current limit still applies). A reference motion (:mod:`wmrdyn.control.references`)
 is stored as ``kind, length, parameters...`` (``kind`` -1: none) and read by :func:`reference_at`.
+
+The laws of a steered robot need no dynamics: :func:`pure_pursuit` steers toward a point of the
+reference ahead (the geometry of B on the rear axle and the wheelbase), and :func:`speed_pi` drives the
+wheels to hold a speed, so that their rows begin with their own parameters.
 """
 
 from __future__ import annotations
@@ -36,7 +41,17 @@ import numpy as np
 from ..engine.protocol import register_jitable
 from .references import _heading, _point_scalar
 
-__all__ = ["TERMS", "computed_torque", "tracking", "velocity_pid", "reference_at", "pack_terms", "pack_reference"]
+__all__ = [
+    "TERMS",
+    "computed_torque",
+    "tracking",
+    "velocity_pid",
+    "pure_pursuit",
+    "speed_pi",
+    "reference_at",
+    "pack_terms",
+    "pack_reference",
+]
 
 _D, _Q, _NOUT, _K, _M = 0, 9, 36, 37, 49
 _MOTOR = 3 + 11  # per output: the wheel's row of B^T, the motor's parameters (wmrdyn.wheeled.motors)
@@ -199,3 +214,56 @@ def velocity_pid(t, pose, velocity, z, C, out):
         q += 3
     if filtered:
         out[q], out[q + 1], out[q + 2] = wf * (e0 - zd0), wf * (e1 - zd1), wf * (e2 - zd2)
+
+
+@register_jitable
+def pure_pursuit(t, pose, velocity, z, C, out):
+    """Pure pursuit steering (:class:`~wmrdyn.control.PurePursuit`). C: wheelbase L [m], look-ahead
+    time T [s], steering lock [rad], rates (0: the output is the steering angle, 1: its rate, with the
+    angle the law commands as its one state z), the rate loop's gain [1/s], then the reference.
+
+    The target is the reference point at t + T; with (x_B, y_B) its position in B (the centre of the rear
+    axle), the circle through B tangent to the heading and through the target has the curvature
+    kappa = 2 y_B / (x_B^2 + y_B^2), and the bicycle's steering angle for it is atan(L kappa), clipped to
+    the lock (Coulter 1992)."""
+    L, T, lock, kd = C[0], C[1], C[2], C[4]
+    x, y, _, _, _, _, _, _, _, _, _ = reference_at(C, 5, t + T)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    ex, ey = x - pose[0], y - pose[1]
+    xb, yb = c * ex + s * ey, -s * ex + c * ey
+    l2 = xb * xb + yb * yb
+    kappa = 2.0 * yb / l2 if l2 > 0.0 else 0.0  # the target at B itself: straight on
+    delta = min(max(math.atan(L * kappa), -lock), lock)
+    if C[3] != 0.0:
+        rate = kd * (delta - z[0])
+        out[0] = rate
+        out[1] = rate
+    else:
+        out[0] = delta
+
+
+@register_jitable
+def speed_pi(t, pose, velocity, z, C, out):
+    """The speed PI of the driven wheels (:class:`~wmrdyn.control.SpeedPI`). C: the number of outputs n,
+    kp [N m s/m], ki [N m/m], the position gain k_x [1/s], the output's limit [N m], integral (0/1), the
+    constant speed [m/s], then the reference (kind -1: the constant speed).
+
+    The speed to hold is the reference's speed |p_r'| plus k_x e_x, e_x = (p_r - p) . (cos psi, sin psi)
+    the reference point's lead along the heading (a constant speed has none); with e = v - u, every
+    output is clip(kp e + ki z, -limit, limit), and the integral z' = e stops while the clip holds e
+    back (conditional integration, against wind-up)."""
+    n, kp, ki, kx, cap = int(C[0]), C[1], C[2], C[3], C[4]
+    if C[7] < 0.0:
+        v = C[6]
+    else:
+        x, y, dx, dy, _, _, _, _, _, _, _ = reference_at(C, 7, t)
+        lead = math.cos(pose[2]) * (x - pose[0]) + math.sin(pose[2]) * (y - pose[1])
+        v = math.sqrt(dx * dx + dy * dy) + kx * lead
+    e = v - velocity[0]
+    zi = z[0] if C[5] != 0.0 else 0.0
+    w = kp * e + ki * zi
+    wc = min(max(w, -cap), cap)
+    for a in range(n):
+        out[a] = wc
+    if C[5] != 0.0:
+        out[n] = e if (wc == w or e * w < 0.0) else 0.0
