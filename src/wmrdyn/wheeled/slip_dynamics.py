@@ -664,6 +664,10 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
         certified=("pose", "velocity", "wheel_rates") + (("steering",) if k else ()),
         options={"cost": KernelCost(compile_seconds=20.0, numpy_step_seconds=1.5e-3, numpy_robot_step_seconds=2e-5, numpy_one_step_seconds=4e-4),
                  "refuse": refuse, "stable_step": step, "stiffness": culprit,
+                 # P as an array row, not a tuple: contact, tyre_forces and body_solve are typed once per
+                 # layout's tuple lengths, not once per length of P, and the kernels compile 14-37 % faster
+                 # with the same bits and speed (docs/architecture.md; a tyre law's lanes do not vectorize)
+                 "array_params": True,
                  "selectors": tuple(6 + ns + WHEEL_PARAMETERS * j + _KIND for j in range(n_g)),
                  # the fast modes live in xi and the spins (the tyres' forces depend on the contact
                  # velocities only) and the motors' currents (L / R): ROS2's Jacobian block
