@@ -357,12 +357,32 @@ def specialized(Z: tuple):
 def specialized_source(Z: tuple) -> str:
     """The Python source of :func:`specialized`'s module."""
     imports = (
-        "from wmrdyn.wheeled.slip_dynamics import body_solve, contact\nfrom wmrdyn.wheeled.steered_dynamics import _beta, _beta_at\n"
+        "from wmrdyn.engine.protocol import selector\nfrom wmrdyn.wheeled.tyres import contact_velocity, slip, tyre_forces\n"
+        "from wmrdyn.wheeled.slip_dynamics import body_solve\nfrom wmrdyn.wheeled.steered_dynamics import _beta, _beta_at\n"
         "from wmrdyn.wheeled.motors import motor_torque\nfrom wmrdyn.wheeled.servo import servo_rate"
     ) + _actuator_imports(Z[7], Z[8 + 4 * Z[2]])
     if Z[7] == 2:
         imports += "\nfrom wmrdyn.wheeled.motors import current_rate"
     return generated_source("wmrdyn.wheeled.slip_dynamics.specialized", Z, imports, _lines)
+
+
+def _contact_lines(Z: tuple, j: int) -> list[str]:
+    """:func:`contact` of ground wheel j written out for the layout Z (its ``ct{j}, st{j}, vx{j}, vy{j},
+    tr{j}, ka{j}, al{j}, px{j}, py{j}``): the same operations, its indices constants and its branches on
+    Z taken, so that a layout without steering compiles no steering linkage and none of Z's lookups."""
+    k, ns = Z[1], Z[6]
+    b, col = 6 + ns + WHEEL_PARAMETERS * j, Z[8 + 4 * j]
+    L = [f"    X{j}, Y{j}, ct{j}, st{j} = P[{b}], P[{b + 1}], P[{b + 2}], P[{b + 3}]"]
+    if col >= 0:  # theta = alpha + beta: turn the direction by beta
+        L += [f"    cb{j}, sb{j}, bd{j}, bdd{j} = _beta(Z, P, y, u, du, {col}, sd, cd)",
+              f"    ct{j}, st{j} = ct{j} * cb{j} - st{j} * sb{j}, st{j} * cb{j} + ct{j} * sb{j}"]  # fmt: skip
+    L += [f"    vx{j}, vy{j} = contact_velocity(X{j}, Y{j}, ct{j}, st{j}, y[3], y[4], y[5])",
+          f"    tr{j} = P[{b + 4}] * y[{6 + k + Z[11 + 4 * j]}]",
+          f"    ka{j}, al{j}, vf{j} = slip(vx{j}, vy{j}, tr{j}, P[{b + 6 + N_TYRE_PARAMETERS - 1}])"]  # fmt: skip
+    if Z[10 + 4 * j] == 1:  # a Swedish wheel: the rollers leave the lateral direction free
+        L.append(f"    al{j} = 0.0 * al{j}")
+    L.append(f"    px{j}, py{j} = tyre_forces(selector(P[{b + _KIND}]), P, {b + 6}, ka{j}, al{j}, 1.0 + 0.0 * vx{j}, vf{j})")
+    return L
 
 
 def _lines(Z: tuple, *, records: bool) -> list[str]:
@@ -378,7 +398,7 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
     F0 = 6 + N_TYRE_PARAMETERS  # a wheel's static load, then h c_j, in its block
     for j in range(n_g):
         L += [
-            f"    ct{j}, st{j}, vx{j}, vy{j}, tr{j}, ka{j}, al{j}, px{j}, py{j} = contact(Z, P, y, u, du, {j}, sd, cd)",
+            *_contact_lines(Z, j),  # ct, st, vx, vy, tr, ka, al, px, py of wheel j: contact(Z, P, y, u, du, j, sd, cd)
             f"    bx{j}, by{j} = ct{j} * px{j} - st{j} * py{j}, st{j} * px{j} + ct{j} * py{j}",  # per unit load, in B
         ]
     if Z[3] == 1:  # load transfer: [I + h sum_j b_j c_j^T] (m a) = tau_xy + sum_j F0_j b_j, then F_z,j = F0_j - h c_j . (m a)
