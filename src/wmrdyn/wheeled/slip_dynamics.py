@@ -70,14 +70,14 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _validate as check
-from ..engine.protocol import Dynamics, KernelCost, register_jitable, selector
+from ..engine.protocol import Dynamics, KernelCost, register_jitable
 from . import signals
-from .steered_dynamics import _actuator_imports, _beta, _solve3, generated_source, nothing_saved, state_observe, _steering_lines
+from .steered_dynamics import _actuator_imports, _solve3, generated_source, nothing_saved, state_observe, _steering_lines
 from .servo import INPUT as SERVO_INPUT, servo_order, servo_parameters, servo_stable_step, servo_steering_rates, servo_width
 from .steering import AckermannSteering, IndependentSteering
 from .motors import (MOTOR_PARAMETERS, inductances, initial_currents, motor_extras, motor_kind, motor_parameters, motor_records,
                      motor_stable_rates, rk4_stable_step)  # fmt: skip
-from .tyres import N_TYRE_PARAMETERS, TyreLaw, contact_velocity, slip, tyre_forces
+from .tyres import N_TYRE_PARAMETERS, TyreLaw, contact_velocity
 
 __all__ = ["layout", "parameters", "normal_loads", "stable_step", "specialized", "slip_dynamics", "WHEEL_PARAMETERS"]
 
@@ -301,26 +301,6 @@ def parameters(robot) -> np.ndarray:
 
 
 @register_jitable
-def contact(Z, P, y, u, du, j, sd, cd):
-    """Ground wheel j: (c, s of its traction direction in B, v_x, v_y [m/s], tread speed [m/s], kappa,
-    alpha [rad], F_x / F_z, F_y / F_z in its axes). Every law's force is proportional to the normal load."""
-    k, ns = Z[1], Z[6]
-    base = 6 + ns + WHEEL_PARAMETERS * j
-    X, Y, ct, st = P[base], P[base + 1], P[base + 2], P[base + 3]
-    col = Z[8 + 4 * j]
-    if col >= 0:  # theta = alpha + beta: turn the direction by beta
-        cb, sb, bd, bdd = _beta(Z, P, y, u, du, col, sd, cd)
-        ct, st = ct * cb - st * sb, st * cb + ct * sb
-    vx, vy = contact_velocity(X, Y, ct, st, y[3], y[4], y[5])
-    tread = P[base + 4] * y[6 + k + Z[11 + 4 * j]]
-    kappa, alpha, vref = slip(vx, vy, tread, P[base + 6 + N_TYRE_PARAMETERS - 1])
-    if Z[10 + 4 * j] == 1:  # a Swedish wheel: the rollers leave the lateral direction free
-        alpha = 0.0 * alpha
-    fx, fy = tyre_forces(selector(P[base + _KIND]), P, base + 6, kappa, alpha, 1.0 + 0.0 * vx, vref)
-    return ct, st, vx, vy, tread, kappa, alpha, fx, fy
-
-
-@register_jitable
 def body_solve(P, f0, f1, f2):
     """xi_dot = D^-1 f, D of the composite body (m, D_02, D_12, D_22 in P[0..3]), by cofactors of D / m."""
     k_ = 1.0 / P[0]
@@ -367,9 +347,13 @@ def specialized_source(Z: tuple) -> str:
 
 
 def _contact_lines(Z: tuple, j: int) -> list[str]:
-    """:func:`contact` of ground wheel j written out for the layout Z (its ``ct{j}, st{j}, vx{j}, vy{j},
-    tr{j}, ka{j}, al{j}, px{j}, py{j}``): the same operations, its indices constants and its branches on
-    Z taken, so that a layout without steering compiles no steering linkage and none of Z's lookups."""
+    """Ground wheel j's contact, written out for the layout Z: ``ct{j}, st{j}`` (c, s of its traction
+    direction in B, turned by its steering angle beta where it steers), ``vx{j}, vy{j}`` [m/s] (the
+    contact's velocity in those axes), ``tr{j}`` [m/s] (the tread speed), ``ka{j}, al{j}`` (kappa, alpha
+    [rad]; alpha 0 on a Swedish wheel, whose rollers leave the lateral direction free) and ``px{j},
+    py{j}`` (F_x / F_z, F_y / F_z in its axes: every law's force is proportional to the normal load).
+    Its indices are constants and its branches on Z are taken here, so that a layout without steering
+    compiles no steering linkage and none of Z's lookups."""
     k, ns = Z[1], Z[6]
     b, col = 6 + ns + WHEEL_PARAMETERS * j, Z[8 + 4 * j]
     L = [f"    X{j}, Y{j}, ct{j}, st{j} = P[{b}], P[{b + 1}], P[{b + 2}], P[{b + 3}]"]
@@ -398,7 +382,7 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
     F0 = 6 + N_TYRE_PARAMETERS  # a wheel's static load, then h c_j, in its block
     for j in range(n_g):
         L += [
-            *_contact_lines(Z, j),  # ct, st, vx, vy, tr, ka, al, px, py of wheel j: contact(Z, P, y, u, du, j, sd, cd)
+            *_contact_lines(Z, j),  # ct, st, vx, vy, tr, ka, al, px, py of wheel j
             f"    bx{j}, by{j} = ct{j} * px{j} - st{j} * py{j}, st{j} * px{j} + ct{j} * py{j}",  # per unit load, in B
         ]
     if Z[3] == 1:  # load transfer: [I + h sum_j b_j c_j^T] (m a) = tau_xy + sum_j F0_j b_j, then F_z,j = F0_j - h c_j . (m a)
