@@ -137,3 +137,65 @@ def test_bad_arguments_are_refused_by_name():
         SpeedPI(CAR, math.nan)
     with pytest.raises(ValueError, match="the controller drives 1 inputs, the model takes 2"):
         wmrdyn.simulate(CAR, duration=0.01, dt=1e-3, wheel_torques=PurePursuit(CAR, CIRCLE), progress=False)
+
+
+_SCENARIO = """
+[robot]
+type = "car-like"
+mass = 10.0
+inertia = 0.4
+centroid = [0.25, 0.0]
+wheel_radius = 0.08
+wheelbase = 0.5
+half_track = 0.2
+wheel_mass = 0.3
+wheel_spin_inertia = 0.01
+
+[initial]
+pose = [0.0, -0.3, 0.2]
+velocity = [1.0, 0.0, 0.0]
+steering = [0.0]
+{input}
+[controller]
+type = "pure-pursuit"
+lookahead_time = 0.6
+kp = 20.0
+ki = 10.0
+{extra}
+[controller.reference]
+type = "circle"
+centre = [0.0, 3.0]
+radius = 3.0
+speed = 1.5
+phase = -1.5707963267948966
+
+[simulation]
+duration = 2.0
+dt = 0.002
+method = "rk4"
+"""
+
+
+def test_a_scenarios_pure_pursuit_steers_and_its_speed_pi_drives():
+    import tomllib
+
+    from wmrdyn.io.scenario import ScenarioError, parse_scenario
+
+    scenario = parse_scenario(tomllib.loads(_SCENARIO.format(input="", extra="")))
+    assert isinstance(scenario.controller, PurePursuit) and isinstance(scenario.drive, SpeedPI)
+    assert (scenario.controller.lookahead_time, scenario.drive.kp, scenario.drive.ki) == (0.6, 20.0, 10.0)
+    options = scenario.simulation_options()
+    assert options["steering_rates"] is scenario.controller and options["wheel_torques"] is scenario.drive
+    got = wmrdyn.simulate(scenario.robot, **options, backend="numpy", progress=False)
+    pp, sp = PurePursuit(CAR, CIRCLE, lookahead_time=0.6), SpeedPI(CAR, CIRCLE, kp=20.0, ki=10.0)
+    want = wmrdyn.simulate(CAR, duration=2.0, dt=2e-3, pose=(0.0, -0.3, 0.2), velocity=(1.0, 0.0, 0.0), wheel_torques=sp,
+                           steering_rates=pp, method="rk4", backend="numpy", progress=False)  # fmt: skip
+    np.testing.assert_array_equal(got.pose, want.pose)
+    bad = {("[input]\nsteering_rates = [0.1]\n", ""): r"\[input\] steering_rates: the \[controller\] computes steering_rates",
+           ("[input]\nwheel_torques = [0.1, 0.1]\n", ""): r"\[input\] wheel_torques: the \[controller\] computes wheel_torques",
+           ("", "kv = 3.0"): r"\[controller\] kv: unknown key", ("", "lookahead_time = -1.0"): r"\[controller\]",
+           ("", 'limit = "fast"'): r"\[controller\] limit"}  # fmt: skip
+    for (given, extra), message in bad.items():
+        text = _SCENARIO.format(input=given, extra=extra).replace("lookahead_time = 0.6\n", "") if "lookahead" in extra else None
+        with pytest.raises(ScenarioError, match=message):
+            parse_scenario(tomllib.loads(text or _SCENARIO.format(input=given, extra=extra)))

@@ -448,8 +448,8 @@ def _input_text(scenario) -> str:
 
     given = set(scenario.inputs)
     names = [name for name, _ in describe(scenario.robot, batch=False).inputs]
-    driven = getattr(scenario.controller, "input_name", None)
-    closed = f"from the [controller] ({type(scenario.controller).__name__})"
+    computed = {c.input_name: f"from the [controller] ({type(c).__name__})" for c in (scenario.controller, scenario.drive) if c is not None}
+    driven, closed = next(iter(computed.items()), (None, ""))
     if names == ["tau"]:
         if driven == "tau":
             return f"tau {closed}"
@@ -459,8 +459,8 @@ def _input_text(scenario) -> str:
         if name == "tau":
             continue
         words, unit, held = _INPUT_WORDS.get(name, (name, "", ""))
-        if name == driven:
-            parts.append(f"{words} {closed}")
+        if name in computed:
+            parts.append(f"{words} {computed[name]}")
         else:
             parts.append(f"{words} {_signal_text(getattr(scenario, name), unit)}" if name in given else f"no {words}{held}")
     if "tau" in given:
@@ -1025,7 +1025,7 @@ def _replay_controller(args):
             if "robot" not in data and args.robot.endswith(".toml"):  # the controller designed on the --robot file's robot
                 data = {**{k: v for k, v in read_toml(Path(args.robot)).items() if k in ("robot", "wheels", "ground", "actuators")}, **data}
             try:
-                return _controller(data)
+                return _controller(data)[0]  # (a pure pursuit's speed PI is not a velocity controller)
             except ScenarioError as exc:
                 raise ScenarioError(f"{path}: {exc}") from None
     except ScenarioError as exc:

@@ -23,10 +23,11 @@ law. On ideal rolling
 (the default) a wheeled robot's initial velocity must satisfy its wheels' no-slip constraints
 (``[initial] velocity``). A centre of mass outside the wheels' support polygon is accepted with a warning
 (:attr:`Scenario.warnings`). A ``[controller]`` table closes the loop with a controller of
-:mod:`wmrdyn.control` (``type = "computed-torque" | "tracking" | "velocity-pid"``, its gains, and a
-``[controller.reference]`` path or, for the velocity law, a constant ``velocity``), built on the
-file's robot as its model; it drives the input its type computes (``tau`` or ``wheel_torques``),
-which ``[input]`` then must not set. The commented templates that ``wmrdyn scenario --robot NAME`` prints,
+:mod:`wmrdyn.control` (``type = "computed-torque" | "tracking" | "velocity-pid" | "pure-pursuit"``, its
+gains, and a ``[controller.reference]`` path or, for the velocity law, a constant ``velocity``), built on
+the file's robot as its model; it drives the input its type computes (``tau`` or ``wheel_torques``; a
+car-like robot's pure pursuit its steering input, and its speed PI, ``kp``, ``ki``, ``position_gain``,
+``limit``, the wheel torques), which ``[input]`` then must not set. The commented templates that ``wmrdyn scenario --robot NAME`` prints,
 one per robot type, are the package's example scenarios (:data:`TEMPLATES`, :func:`template`).
 A robot may come from its description file instead: ``[robot] urdf = "robot.urdf"`` (a path relative to
 the scenario file, or ``package://wmrdyn/...`` for a shipped one; :func:`wmrdyn.io.urdf_robot.from_urdf`),
@@ -178,6 +179,9 @@ class Scenario:
     controller : object or None
         The ``[controller]`` (a controller of :mod:`wmrdyn.control` on the file's robot), which
         gives the input named by its ``input_name``; None without the table.
+    drive : object or None
+        A pure-pursuit ``[controller]``'s speed PI (:class:`wmrdyn.control.SpeedPI`), which gives the
+        driven wheels' input; None otherwise.
     warnings : tuple of str
         Things that the run accepts but the user should know, each one line naming its table and
         key (e.g. a centre of mass outside the wheels' support polygon).
@@ -204,6 +208,7 @@ class Scenario:
     inputs: tuple = ()
     warnings: tuple = field(default=())
     controller: Any = None
+    drive: Any = None
 
     def simulation_options(self) -> dict:
         """Keyword arguments for :func:`wmrdyn.simulate` (all but the model).
@@ -232,8 +237,9 @@ class Scenario:
         ):
             if getattr(self, name) is not None:
                 options[name] = getattr(self, name)
-        if self.controller is not None:
-            options[self.controller.input_name] = self.controller
+        for computed in (self.controller, self.drive):
+            if computed is not None:
+                options[computed.input_name] = computed
         return options
 
     @property
@@ -821,7 +827,10 @@ _CONTROLLER_KEYS = {  # type -> (class name, gains: name -> vector size (0 a num
     "computed-torque": ("ComputedTorque", {"kp": 3, "kd": 3}, False),
     "tracking": ("Tracking", {"k": 3, "kv": 0}, False),
     "velocity-pid": ("VelocityPID", {"kp": 3, "ki": 3, "kd": 3, "derivative_bandwidth": 0}, True),
+    "pure-pursuit": ("PurePursuit", {"lookahead_time": 0, "steering_gain": 0, "lock": 0}, False),
 }
+_DRIVE_KEYS = {"kp": 0, "ki": 0, "position_gain": 0, "limit": 0}
+"""A pure-pursuit [controller]'s speed PI on the driven wheels (:class:`wmrdyn.control.SpeedPI`): its keys."""
 _BUILT: dict = {}
 """The controllers built from [controller] tables, by their file's robot and table: one object (and so
 one compiled closed-loop kernel) per process for each, however often a scenario is parsed (a sweep
@@ -850,7 +859,8 @@ def _reference(table: dict):
 
 
 def _controller(data: dict):
-    """The [controller] table: a controller of :mod:`wmrdyn.control` whose model is the file's robot."""
+    """The [controller] table: (a controller of :mod:`wmrdyn.control` whose model is the file's robot, and
+    for ``type = "pure-pursuit"`` the :class:`~wmrdyn.control.SpeedPI` on its driven wheels, else None)."""
     import json
 
     from .. import control
@@ -860,7 +870,8 @@ def _controller(data: dict):
         raise ScenarioError(f"[controller] type: missing key (expected one of {', '.join(map(repr, _CONTROLLER_KEYS))})")
     kind = _string("controller", "type", table["type"], tuple(_CONTROLLER_KEYS))
     name, gains, constant = _CONTROLLER_KEYS[kind]
-    optional = set(gains) | {"reference"} | ({"velocity", "feedforward"} if constant else set())
+    drive = _DRIVE_KEYS if kind == "pure-pursuit" else {}
+    optional = set(gains) | set(drive) | {"reference"} | ({"velocity", "feedforward"} if constant else set())
     _keys("controller", table, {"type"}, optional)
     key = json.dumps([data.get("robot"), data.get("wheels"), data.get("ground"), table], sort_keys=True, default=str)
     if key in _BUILT:
@@ -883,8 +894,13 @@ def _controller(data: dict):
         if not isinstance(table["feedforward"], bool):
             raise ScenarioError(f"[controller] feedforward: expected true or false, got {short(table['feedforward'])}")
         args["feedforward"] = table["feedforward"]
+    drive_gains = {g: _number("controller", g, table[g]) for g in drive if g in table}
     try:
         built = getattr(control, name)(_robot(data), **args)
+        if drive:  # the speed along the same reference
+            built = (built, control.SpeedPI(_robot(data), args["reference"], **drive_gains))
+        else:
+            built = (built, None)
     except (TypeError, ValueError) as exc:
         raise ScenarioError(f"[controller] {' '.join(str(exc).split())}") from None
     _BUILT[key] = built
@@ -1035,9 +1051,10 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
         for key in ("tau", "wheel_torques", "wheel_voltages", "duty", "steering_rates", "steering_commands")
         if key in _table(data, "input", required=False)
     )
-    controller = _controller(data) if "controller" in data else None
-    if controller is not None and controller.input_name in inputs:
-        raise ScenarioError(f"[input] {controller.input_name}: the [controller] computes {controller.input_name}; remove one of the two")
+    controller, drive = _controller(data) if "controller" in data else (None, None)
+    for computed in (controller, drive):
+        if computed is not None and computed.input_name in inputs:
+            raise ScenarioError(f"[input] {computed.input_name}: the [controller] computes {computed.input_name}; remove one of the two")
     return Scenario(
         robot=robot,
         pose=pose,
@@ -1060,6 +1077,7 @@ def parse_scenario(data: dict, *, source: str = "<string>") -> Scenario:
         inputs=inputs,
         warnings=tuple(_tipping(robot)),
         controller=controller,
+        drive=drive,
     )
 
 
