@@ -586,7 +586,8 @@ class PurePursuit(_FollowsPath, _Controller):
             servos = getattr(self.model, "servo", None) or ()
             limit = getattr(servos[0], "angle_limit", None) if servos else None
             lock = math.inf if limit is None else limit
-        lock = math.inf if lock is math.inf else _one_value("lock", lock, what="angle [rad]")
+        unlimited = isinstance(lock, (int, float, np.floating)) and float(lock) == math.inf
+        lock = math.inf if unlimited else _one_value("lock", lock, what="angle [rad]")
         k = _one_value("steering_gain", self.steering_gain, what="gain [1/s]")
         z0 = check.finite("initial_steering", self.initial_steering)
         if z0.ndim != 0:
