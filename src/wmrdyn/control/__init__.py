@@ -22,7 +22,8 @@ bridges to python-control and CasADi, and controllers that run inside the compil
   states the engine integrates with the robot's, each given to ``simulate``/``simulate_batch`` as
   their input and run inside the kernels; a model on a tyre law is designed on its ideal-rolling
   counterpart, :func:`ideal_rolling` (a skid-steer's: its equivalent differential drive), and drives
-  the plant that slips; :class:`PurePursuit` and :class:`SpeedPI`, the steering and the speed of a
+  the plant that slips; :class:`PoseRegulation`, a differential drive to a goal pose (Aicardi et al.
+  1995); :class:`PurePursuit` and :class:`SpeedPI`, the steering and the speed of a
   car-like robot along a reference path (Coulter 1992), which need no model of the dynamics;
 - :class:`Line`, :class:`Circle`, :class:`FigureEight`, :class:`TableReference`
   (:mod:`wmrdyn.control.references`): the reference motions they follow.
@@ -33,7 +34,7 @@ and ``docs/controllers.md``.
 """
 
 from .bridges import parameters, to_casadi, to_nlsys
-from .controllers import ComputedTorque, PurePursuit, SpeedPI, Tracking, VelocityPID, ideal_rolling
+from .controllers import ComputedTorque, PoseRegulation, PurePursuit, SpeedPI, Tracking, VelocityPID, ideal_rolling
 from .linearization import discretize, linearize
 from .references import Circle, FigureEight, Line, TableReference
 from .state_space import StateEquations, state_equations
@@ -49,6 +50,7 @@ __all__ = [
     "ComputedTorque",
     "Tracking",
     "VelocityPID",
+    "PoseRegulation",
     "PurePursuit",
     "SpeedPI",
     "ideal_rolling",

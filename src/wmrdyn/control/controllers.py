@@ -52,7 +52,17 @@ from ..wheeled.motors import MOTOR_PARAMETERS, motor_parameters
 from . import laws
 from .references import Reference
 
-__all__ = ["ComputedTorque", "Tracking", "VelocityPID", "PurePursuit", "SpeedPI", "model_terms", "motor_terms", "ideal_rolling"]
+__all__ = [
+    "ComputedTorque",
+    "Tracking",
+    "VelocityPID",
+    "PoseRegulation",
+    "PurePursuit",
+    "SpeedPI",
+    "model_terms",
+    "motor_terms",
+    "ideal_rolling",
+]
 
 
 def ideal_rolling(model):
@@ -386,12 +396,71 @@ class Tracking(_FollowsPath, _Controller):
             raise TypeError(f"model: tracking takes a differential drive (a WheeledRobot), got {check._show(self.model)}")
         object.__setattr__(self, "k", _gains("k", self.k, 3))
         object.__setattr__(self, "kv", float(_gains("kv", self.kv, 1)[0]))
-        S = _mobility(self.design_model, "tracking")
-        if S.shape != (3, 2) or np.max(np.abs(S[1])) > 1e-12:
-            raise ValueError("model: tracking needs the admissible velocities xi = (u, 0, r) of a differential drive "
-                             f"(B on the axle), got a mobility matrix of shape {S.shape} with rows {np.round(S, 6).tolist()}")  # fmt: skip
+        _unicycle_mobility(self.design_model, "tracking")
         terms = self._terms(self.design_model)
         self._set_law(laws.tracking, terms, self.k, [self.kv], laws.pack_reference(self.reference))
+
+
+def _unicycle_mobility(model, what: str) -> None:
+    """A ValueError unless the admissible velocities of ``model`` are xi = (u, 0, r) (a differential drive, B on the axle)."""
+    S = _mobility(model, what)
+    if S.shape != (3, 2) or np.max(np.abs(S[1])) > 1e-12:
+        raise ValueError(f"model: {what} needs the admissible velocities xi = (u, 0, r) of a differential drive "
+                         f"(B on the axle), got a mobility matrix of shape {S.shape} with rows {np.round(S, 6).tolist()}")  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class PoseRegulation(_Controller):
+    """Pose regulation of a differential drive to a goal pose (Aicardi et al. 1995), with the velocity
+    loop on the dynamics as :class:`Tracking`'s.
+
+    In polar coordinates about the goal (rho [m] its distance from B, alpha [rad] its bearing in B, and
+    theta = alpha + psi - psi_g, wrapped, the same bearing in the goal's frame), the kinematic law
+
+        u_c = gamma cos(alpha) rho,   omega_c = k alpha + gamma (cos alpha sin alpha / alpha)(alpha + h theta)
+
+    makes V = (rho^2 + alpha^2 + h theta^2) / 2 fall as V' = -gamma cos^2(alpha) rho^2 - k alpha^2 on the
+    kinematics, so that the robot reaches the goal's position and heading from anywhere but the goal
+    itself (a smooth time-invariant feedback cannot, Brockett 1983: the polar coordinates are singular
+    there). The dynamics are asked for xi_dot_d = (u_c' + k_v (u_c - u), 0, omega_c' + k_v (omega_c - r))
+    with u_c' and omega_c' the law's exact time derivatives along the robot's motion (rho' = -u cos alpha,
+    alpha' = -r + u sin(alpha) / rho, theta' = u sin(alpha) / rho): w = K (D_w xi_dot_d + n(xi)). On the
+    exact model the velocity error decays as exp(-k_v t).
+
+    Parameters
+    ----------
+    model : WheeledRobot
+        The controller's model: fixed wheels whose admissible velocities are xi = (u, 0, r) (a
+        differential drive, B on the axle), its centroid anywhere; on a tyre law its ideal-rolling
+        counterpart (:func:`ideal_rolling`, ``design_model``).
+    goal : array_like (3,)
+        (x_g [m], y_g [m], psi_g [rad]) in I.
+    gamma, k, h : float
+        The kinematic law's gains [1/s, 1/s, -] (> 0; default 1, 3, 1).
+    kv : float
+        The velocity loop's rate [1/s] (> 0; default 10).
+    """
+
+    model: object = None
+    goal: object = (0.0, 0.0, 0.0)
+    gamma: float = 1.0
+    k: float = 3.0
+    h: float = 1.0
+    kv: float = 10.0
+
+    def __post_init__(self):
+        self._design()
+        goal = check.bounded("goal", check.finite("goal", self.goal))
+        if goal.shape != (3,):
+            raise ValueError(f"goal: expected the pose (x, y, psi) of shape (3,), got shape {goal.shape}")
+        if _command(self.design_model) == "tau":
+            raise TypeError(f"model: pose regulation takes a differential drive (a WheeledRobot), got {check._show(self.model)}")
+        for name in ("gamma", "k", "h", "kv"):
+            object.__setattr__(self, name, float(_gains(name, getattr(self, name), 1)[0]))
+        _unicycle_mobility(self.design_model, "pose regulation")
+        object.__setattr__(self, "goal", check.frozen(np.array(goal, dtype=float)))
+        terms = self._terms(self.design_model)
+        self._set_law(laws.pose_regulation, terms, [self.gamma, self.k, self.h, self.kv], self.goal)
 
 
 def _nonnegative_gains(name: str, value, size: int) -> np.ndarray:

@@ -46,6 +46,7 @@ __all__ = [
     "computed_torque",
     "tracking",
     "velocity_pid",
+    "pose_regulation",
     "pure_pursuit",
     "speed_pi",
     "reference_at",
@@ -214,6 +215,50 @@ def velocity_pid(t, pose, velocity, z, C, out):
         q += 3
     if filtered:
         out[q], out[q + 1], out[q + 2] = wf * (e0 - zd0), wf * (e1 - zd1), wf * (e2 - zd2)
+
+
+@register_jitable
+def _sinc2(a):
+    """(f, f') with f(a) = cos a sin a / a = sin 2a / 2a (1 at a = 0) and f' = df/da, both to rounding
+    near 0 by their series."""
+    x = 2.0 * a
+    if abs(x) < 1e-4:
+        x2 = x * x
+        return 1.0 - x2 / 6.0, 2.0 * x * (x2 / 30.0 - 1.0 / 3.0)
+    return math.sin(x) / x, 2.0 * (x * math.cos(x) - math.sin(x)) / (x * x)
+
+
+@register_jitable
+def pose_regulation(t, pose, velocity, z, C, out):
+    """Aicardi et al.'s pose regulation with the velocity loop on the dynamics
+    (:class:`~wmrdyn.control.PoseRegulation`). C: the terms, then gamma [1/s], k [1/s], h [-], k_v [1/s],
+    the goal (x [m], y [m], psi [rad]) in I.
+
+    With the goal at distance rho and bearing alpha in B, and theta = alpha + psi - psi_g (wrapped) its
+    bearing in the goal's frame, the kinematic law u_c = gamma cos(alpha) rho, omega_c = k alpha +
+    gamma (cos alpha sin alpha / alpha)(alpha + h theta), and the dynamics asked for xi_dot_d =
+    (u_c' + k_v (u_c - u), 0, omega_c' + k_v (omega_c - r)), u_c' and omega_c' along the motion
+    (rho' = -u cos alpha, alpha' = -r + u sin(alpha) / rho, theta' = u sin(alpha) / rho)."""
+    g = TERMS
+    gam, k, h, kv = C[g], C[g + 1], C[g + 2], C[g + 3]
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    u, v, r = velocity[0], velocity[1], velocity[2]
+    ex, ey = C[g + 4] - pose[0], C[g + 5] - pose[1]
+    xb, yb = c * ex + s * ey, -s * ex + c * ey
+    rho = math.sqrt(xb * xb + yb * yb)
+    alpha = math.atan2(yb, xb)
+    phi = alpha + pose[2] - C[g + 6]
+    theta = math.atan2(math.sin(phi), math.cos(phi))
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    f, df = _sinc2(alpha)
+    uc = gam * ca * rho
+    wc = k * alpha + gam * f * (alpha + h * theta)
+    q = u * sa / rho if rho > 0.0 else 0.0  # at the goal itself alpha = 0: no turn
+    da, dth = q - r, q
+    duc = gam * (ca * (-u * ca) - sa * da * rho)
+    dwc = k * da + gam * (df * da * (alpha + h * theta) + f * (da + h * dth))
+    f0, f1, f2 = _force(C, duc + kv * (uc - u), 0.0, dwc + kv * (wc - r), u, v, r)
+    _emit(C, f0, f1, f2, velocity, out)
 
 
 @register_jitable
