@@ -1,4 +1,5 @@
-"""Pose regulation of a differential drive (:class:`wmrdyn.control.PoseRegulation`, after Aicardi et al. 1995),
+"""Pose regulation of a differential drive (:class:`wmrdyn.control.PoseRegulation`, after Aicardi et al. 1995)
+and a turn in place holding a position (:class:`wmrdyn.control.TurnInPlace`),
 run inside the kernels as data, proven against what holds independently of its code:
 
 - on the exact model the velocity error (u_c - u, omega_c - r) decays as exp(-k_v t), with u_c and
@@ -6,7 +7,10 @@ run inside the kernels as data, proven against what holds independently of its c
 - once the velocity error has died out, Aicardi's Lyapunov function V = (rho^2 + alpha^2 + h theta^2) / 2
   falls along the saved trajectory, and the robot ends at the goal's position and heading;
 - the compiled kernel gives the NumPy twin's numbers to the bit, and another goal or other gains
-  compile nothing; bad arguments are refused by name.
+  compile nothing; bad arguments are refused by name;
+- a turn in place of a drive whose centroid is on its axle follows the matrix exponential of its
+  linear closed loop (heading error, yaw rate, integral; its inertia from the robot's parts), and the
+  skid-steer of ``wmrdyn/SkidTurn-v0`` on its driest and wettest ground meets the task's success.
 """
 
 from __future__ import annotations
@@ -63,6 +67,16 @@ def test_compiled_equals_the_twin_and_another_goal_compiles_nothing():
     np.testing.assert_array_equal(a.velocity, b.velocity)
     other = PoseRegulation(DRIVE, (-1.0, 2.0, -1.0), gamma=0.5, k=5.0, h=2.0, kv=8.0)
     assert _compiles(lambda: wmrdyn.simulate(DRIVE, wheel_torques=other, backend="numba", **run)) == 0
+    # the turn in place too (its kernel, with the law's state)
+    from wmrdyn.control import TurnInPlace
+
+    turn = TurnInPlace(DRIVE, heading=2.0, position=(0.3, 0.0))
+    a = wmrdyn.simulate(DRIVE, wheel_torques=turn, backend="numba", **run)
+    b = wmrdyn.simulate(DRIVE, wheel_torques=turn, backend="numpy", **run)
+    for x, y in ((a.pose, b.pose), (a.velocity, b.velocity), (a.extra["controller_state"], b.extra["controller_state"])):
+        np.testing.assert_array_equal(x, y)
+    again = TurnInPlace(DRIVE, heading=-1.0, kp=10.0, ki=0.0)
+    assert _compiles(lambda: wmrdyn.simulate(DRIVE, wheel_torques=again, backend="numba", **run)) == 0
 
 
 def test_bad_arguments_are_refused_by_name():
@@ -82,3 +96,56 @@ def test_bad_arguments_are_refused_by_name():
             PoseRegulation(DRIVE, GOAL, **{name: 0.0})
     # called from Python it is the kernels' arithmetic: at the goal, no command
     np.testing.assert_allclose(PoseRegulation(DRIVE, GOAL)(0.0, list(GOAL), [0.0, 0.0, 0.0]), [0.0, 0.0], atol=1e-12)
+
+
+# -- TurnInPlace: a heading P law, a yaw-rate PI and a hold on the position -----------------------------
+
+SPINNER = wmrdyn.DifferentialDrive(wmrdyn.RigidBody(10.0, 0.5, (0.0, 0.0)), 0.07, 0.21, wheel_mass=0.5, wheel_spin_inertia=0.01,
+                                   wheel_yaw_inertia=0.004)  # fmt: skip
+
+
+def test_a_turn_in_place_follows_its_linear_closed_loop():
+    from scipy.linalg import expm
+
+    from wmrdyn.control import TurnInPlace
+
+    # the centroid on the axle and the robot on its held position: it turns in place (u = 0), and
+    # I r' = kp (k_psi e - r) + ki z, e' = -r, z' = k_psi e - r, with I = I_c + 2 m_w b^2 + 2 I_yaw + 2 I_spin (b / R)^2
+    I = 0.5 + 2 * 0.5 * 0.21**2 + 2 * 0.004 + 2 * 0.01 * (0.21 / 0.07) ** 2
+    kpsi, kp, ki = 2.0, 3.0, 4.0
+    ctrl = TurnInPlace(SPINNER, heading=0.5, k_psi=kpsi, kp=kp, ki=ki)  # |k_psi e| <= 1 < max_rate: no clip
+    tr = wmrdyn.simulate(SPINNER, duration=6.0, dt=1e-3, wheel_torques=ctrl, backend="numpy", progress=False)
+    A = np.array([[0.0, -1.0, 0.0], [kp * kpsi / I, -kp / I, ki / I], [kpsi, -1.0, 0.0]])
+    want = np.stack([expm(A * t) @ [0.5, 0.0, 0.0] for t in tr.t[::100]])
+    got = np.column_stack([0.5 - tr.pose[::100, 2], tr.velocity[::100, 2], tr.extra["controller_state"][::100, 0]])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(tr.pose[:, :2], 0.0, atol=1e-12)  # held where it stood
+    np.testing.assert_allclose(tr.velocity[:, :2], 0.0, atol=1e-12)
+
+
+def test_a_skid_steer_on_low_friction_turns_in_place_as_skidturn_asks():
+    from wmrdyn.control import TurnInPlace
+    from wmrdyn.envs.skid_turn import SkidTurnTask
+
+    task = SkidTurnTask()
+    for friction, heading in ((0.2, -0.8), (0.5, 0.75 * math.pi)):  # the task's driest and wettest ground
+        params = {k: np.float64(v) for k, v in task.parameters.items()} | {"friction": np.float64(friction)}
+        robot = task.robot(params)  # Coulomb friction: it turns only by sliding, the law through its equivalent drive
+        ctrl = TurnInPlace(robot, heading=heading)
+        tr = wmrdyn.simulate(robot, duration=4.0, dt=2.5e-3, wheel_torques=ctrl, method="rk4", backend="numpy", progress=False)
+        e = np.angle(np.exp(1j * (heading - tr.pose[:, 2])))
+        done = (np.abs(e) < 0.1) & (np.abs(tr.velocity[:, 2]) < 0.2) & (np.hypot(tr.pose[:, 0], tr.pose[:, 1]) < 0.2)
+        assert done[tr.t > 3.0].all(), (friction, e[-1], tr.velocity[-1])  # the task's success, within 3 s of its 6
+        assert abs(e[-1]) < 0.05  # still settling (its integral finds the friction moment)
+
+
+def test_a_turn_in_place_refuses_bad_arguments_by_name():
+    from wmrdyn.control import TurnInPlace
+
+    for kwargs, message in ((dict(heading=math.nan), "heading"), (dict(heading=[0.1, 0.2]), "heading: expected one"),
+                            (dict(position=(1.0,)), "position: expected"), (dict(kp=0.0), "kp"), (dict(ki=-1.0), "ki"),
+                            (dict(max_rate=0.0), "max_rate"), (dict(initial=[0.0, 1.0]), "initial")):  # fmt: skip
+        with pytest.raises(ValueError, match=message):
+            TurnInPlace(SPINNER, **kwargs)
+    with pytest.raises(TypeError, match="model: a turn in place takes a wheeled robot"):
+        TurnInPlace(wmrdyn.RigidBody(2.0, 0.5), heading=1.0)

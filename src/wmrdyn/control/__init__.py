@@ -23,7 +23,8 @@ bridges to python-control and CasADi, and controllers that run inside the compil
   their input and run inside the kernels; a model on a tyre law is designed on its ideal-rolling
   counterpart, :func:`ideal_rolling` (a skid-steer's: its equivalent differential drive), and drives
   the plant that slips; :class:`PoseRegulation`, a differential drive to a goal pose (Aicardi et al.
-  1995); :class:`PurePursuit` and :class:`SpeedPI`, the steering and the speed of a
+  1995); :class:`TurnInPlace`, a skid-steer's or a drive's turn to a heading holding its position;
+  :class:`PurePursuit` and :class:`SpeedPI`, the steering and the speed of a
   car-like robot along a reference path (Coulter 1992), which need no model of the dynamics;
 - :class:`Line`, :class:`Circle`, :class:`FigureEight`, :class:`TableReference`
   (:mod:`wmrdyn.control.references`): the reference motions they follow.
@@ -34,7 +35,7 @@ and ``docs/controllers.md``.
 """
 
 from .bridges import parameters, to_casadi, to_nlsys
-from .controllers import ComputedTorque, PoseRegulation, PurePursuit, SpeedPI, Tracking, VelocityPID, ideal_rolling
+from .controllers import ComputedTorque, PoseRegulation, PurePursuit, TurnInPlace, SpeedPI, Tracking, VelocityPID, ideal_rolling
 from .linearization import discretize, linearize
 from .references import Circle, FigureEight, Line, TableReference
 from .state_space import StateEquations, state_equations
@@ -51,6 +52,7 @@ __all__ = [
     "Tracking",
     "VelocityPID",
     "PoseRegulation",
+    "TurnInPlace",
     "PurePursuit",
     "SpeedPI",
     "ideal_rolling",

@@ -463,6 +463,97 @@ class PoseRegulation(_Controller):
         self._set_law(laws.pose_regulation, terms, [self.gamma, self.k, self.h, self.kv], self.goal)
 
 
+@dataclass(frozen=True, eq=False, repr=False)
+class TurnInPlace(_Controller):
+    """A turn in place to a heading, holding a position: a yaw-rate PI behind a heading P law, and a
+    PD hold along the heading (a skid-steer or a differential drive).
+
+    With e_psi = psi_g - psi (wrapped) the heading error, the yaw rate asked for is
+    r_d = clip(k_psi e_psi, -max_rate, max_rate), and the generalized force in B
+
+        f = (kx e_x - ku u, 0, kp (r_d - r) + ki z),   z' = r_d - r,
+
+    e_x = (p_h - p) . (cos psi, sin psi) the held position's lead along the heading; the input is K f
+    (the wheel torques, see the module). The integral z, the law's one state, finds the moment that a
+    slipping robot's friction opposes to the turn, which the law does not know: on a
+    :class:`~wmrdyn.SkidSteer` on a tyre law it is designed on the equivalent differential drive
+    (:func:`ideal_rolling`) and turns the robot that slides.
+
+    Parameters
+    ----------
+    model : WheeledRobot
+        The controller's model: fixed wheels whose admissible velocities are xi = (u, 0, r) (a
+        differential drive, B on the axle), or a skid-steer (through its equivalent drive).
+    heading : float
+        psi_g [rad].
+    position : array_like (2,)
+        (x_h, y_h) [m] in I, where B is held (default the origin).
+    k_psi : float
+        [1/s] (> 0; default 2).
+    max_rate : float
+        The largest |r_d| [rad/s] (> 0; default 1.5).
+    kp : float
+        [N m s/rad] (> 0; default 24).
+    ki : float
+        [N m/rad] (>= 0; default 120).
+    kx, ku : float
+        The hold's gains [N/m, N s/m] (>= 0; default 200 and 100).
+    initial : float
+        z at t = 0 [rad] (default 0).
+    """
+
+    model: object = None
+    heading: float = 0.0
+    position: object = (0.0, 0.0)
+    k_psi: float = 2.0
+    max_rate: float = 1.5
+    kp: float = 24.0
+    ki: float = 120.0
+    kx: float = 200.0
+    ku: float = 100.0
+    initial: float = 0.0
+
+    def __post_init__(self):
+        self._design()
+        if _command(self.design_model) == "tau":
+            raise TypeError(f"model: a turn in place takes a wheeled robot, got {check._show(self.model)}")
+        heading = check.bounded("heading", check.finite("heading", self.heading))
+        if heading.ndim != 0:
+            raise ValueError(f"heading: expected one angle [rad], got shape {heading.shape}")
+        position = check.bounded("position", check.finite("position", self.position))
+        if position.shape != (2,):
+            raise ValueError(f"position: expected (x, y) of shape (2,), got shape {position.shape}")
+        for name in ("k_psi", "max_rate", "kp"):
+            object.__setattr__(self, name, float(_gains(name, getattr(self, name), 1)[0]))
+        for name in ("ki", "kx", "ku"):
+            object.__setattr__(self, name, float(_nonnegative_gains(name, getattr(self, name), 1)[0]))
+        z0 = check.finite("initial", self.initial)
+        if z0.ndim != 0:
+            raise ValueError(f"initial: expected one value [rad], got shape {z0.shape}")
+        object.__setattr__(self, "heading", float(heading))
+        object.__setattr__(self, "position", check.frozen(np.array(position, dtype=float)))
+        object.__setattr__(self, "initial", float(z0))
+        _unicycle_mobility(self.design_model, "a turn in place")
+        terms = self._terms(self.design_model)
+        gains = [self.k_psi, self.max_rate, self.kp, self.ki, self.kx, self.ku, self.heading]
+        self._set_law(laws.turn_in_place, terms, gains, self.position)
+
+    @property
+    def n_states(self) -> int:
+        """1: the integral of the yaw-rate error."""
+        return 1
+
+    @property
+    def initial_state(self) -> np.ndarray:
+        """The state at t = 0, shape (1,)."""
+        return np.array([self.initial])
+
+    def __call__(self, t, pose, velocity, z=None) -> np.ndarray:
+        """The law in Python at time t [s], pose (x, y, psi) in I, xi in B and its state z (default
+        ``initial``): the input, followed by z'."""
+        return self._evaluate(t, pose, velocity, self.initial_state if z is None else z)
+
+
 def _nonnegative_gains(name: str, value, size: int) -> np.ndarray:
     g = check.bounded(name, value)
     g = np.array(np.broadcast_to(g, (size,)) if g.ndim == 0 else g, dtype=float)

@@ -47,6 +47,7 @@ __all__ = [
     "tracking",
     "velocity_pid",
     "pose_regulation",
+    "turn_in_place",
     "pure_pursuit",
     "speed_pi",
     "reference_at",
@@ -259,6 +260,26 @@ def pose_regulation(t, pose, velocity, z, C, out):
     dwc = k * da + gam * (df * da * (alpha + h * theta) + f * (da + h * dth))
     f0, f1, f2 = _force(C, duc + kv * (uc - u), 0.0, dwc + kv * (wc - r), u, v, r)
     _emit(C, f0, f1, f2, velocity, out)
+
+
+@register_jitable
+def turn_in_place(t, pose, velocity, z, C, out):
+    """A turn in place to a heading with a hold on the position (:class:`~wmrdyn.control.TurnInPlace`).
+    C: the terms, then k_psi [1/s], r_max [rad/s], kp [N m s/rad], ki [N m/rad], kx [N/m], ku [N s/m],
+    the heading psi_g [rad] and the position (x_h, y_h) [m] in I to hold.
+
+    r_d = clip(k_psi e_psi, -r_max, r_max) with e_psi = psi_g - psi wrapped; the generalized force
+    f = (kx e_x - ku u, 0, kp (r_d - r) + ki z) in B, e_x the held position's lead along the heading and
+    z' = r_d - r (its one state); the input K f."""
+    g = TERMS
+    kpsi, rmax, kp, ki, kx, ku = C[g], C[g + 1], C[g + 2], C[g + 3], C[g + 4], C[g + 5]
+    d = C[g + 6] - pose[2]
+    e = math.atan2(math.sin(d), math.cos(d))
+    rd = min(max(kpsi * e, -rmax), rmax)
+    er = rd - velocity[2]
+    lead = math.cos(pose[2]) * (C[g + 7] - pose[0]) + math.sin(pose[2]) * (C[g + 8] - pose[1])
+    q = _emit(C, kx * lead - ku * velocity[0], 0.0, kp * er + ki * z[0], velocity, out)
+    out[q] = er
 
 
 @register_jitable

@@ -3,9 +3,9 @@
 Each is called as ``policy(observations) -> actions`` on arrays of shape (N, d) (or (d,) for one
 environment) and keeps what state it needs per environment (an integral), cleared by ``reset(mask)``.
 They are the scores a learned policy should beat (``docs/envs.md``). They run in Python on the
-observations, at the action rate; the laws of GoToPose and PathTracking are also controllers of
-:mod:`wmrdyn.control` compiled into the kernels (:class:`~wmrdyn.control.PoseRegulation`,
-:class:`~wmrdyn.control.PurePursuit` with :class:`~wmrdyn.control.SpeedPI`), which drive ``simulate``.
+observations, at the action rate; their laws are also controllers of :mod:`wmrdyn.control` compiled
+into the kernels (:class:`~wmrdyn.control.PoseRegulation`, :class:`~wmrdyn.control.PurePursuit` with
+:class:`~wmrdyn.control.SpeedPI`, :class:`~wmrdyn.control.TurnInPlace`), which drive ``simulate``.
 """
 
 from __future__ import annotations
