@@ -149,3 +149,52 @@ def test_a_turn_in_place_refuses_bad_arguments_by_name():
             TurnInPlace(SPINNER, **kwargs)
     with pytest.raises(TypeError, match="model: a turn in place takes a wheeled robot"):
         TurnInPlace(wmrdyn.RigidBody(2.0, 0.5), heading=1.0)
+
+
+_SCENARIO = """
+[robot]
+type = "differential-drive"
+mass = 10.0
+inertia = 0.5
+centroid = [0.1, 0.0]
+wheel_radius = 0.07
+half_track = 0.21
+wheel_mass = 0.5
+wheel_spin_inertia = 0.01
+
+[controller]
+{controller}
+
+[simulation]
+duration = 1.0
+dt = 0.002
+method = "rk4"
+"""
+
+
+def test_scenario_files_take_both_and_the_figure_marks_the_goal():
+    import tomllib
+
+    from wmrdyn.control import TurnInPlace
+    from wmrdyn.engine.plotting import reference_points
+    from wmrdyn.io.scenario import ScenarioError, parse_scenario
+
+    def parsed(controller):
+        return parse_scenario(tomllib.loads(_SCENARIO.format(controller=controller)))
+
+    s = parsed('type = "pose-regulation"\ngoal = [1.5, 1.0, 1.5707963267948966]\nkv = 12.0')
+    assert isinstance(s.controller, PoseRegulation) and s.controller.kv == 12.0 and s.drive is None
+    got = wmrdyn.simulate(s.robot, **s.simulation_options(), backend="numpy", progress=False)
+    want = wmrdyn.simulate(DRIVE, duration=1.0, dt=2e-3, method="rk4", wheel_torques=PoseRegulation(DRIVE, GOAL, kv=12.0),
+                           backend="numpy", progress=False)  # fmt: skip
+    np.testing.assert_array_equal(got.pose, want.pose)
+    np.testing.assert_array_equal(reference_points(s.controller, got.t), [[1.5, 1.0]])  # drawn as the goal
+    t = parsed('type = "turn-in-place"\nheading = 2.0\nposition = [0.5, -0.5]\nki = 0.0')
+    assert isinstance(t.controller, TurnInPlace) and t.controller.heading == 2.0 and t.controller.ki == 0.0
+    np.testing.assert_array_equal(reference_points(t.controller, got.t), [[0.5, -0.5]])
+    for text, message in (('type = "pose-regulation"\nkv = 3.0', r"\[controller\] goal: missing key"),
+                          ('type = "turn-in-place"', r"\[controller\] heading: missing key"),
+                          ('type = "pose-regulation"\ngoal = [1.0, 2.0]', r"\[controller\] goal"),
+                          ('type = "turn-in-place"\nheading = 1.0\nreference = 2', r"\[controller\] reference: unknown key")):  # fmt: skip
+        with pytest.raises(ScenarioError, match=message):
+            parsed(text)

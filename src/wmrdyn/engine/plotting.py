@@ -143,15 +143,17 @@ def reference_points(reference, t) -> np.ndarray | None:
         A reference path (an object with ``at(t)`` giving x and y first, such as
         :class:`~wmrdyn.control.references.Circle`), a controller that follows one (its
         ``reference``, where it has ``tracking_error``: ``Tracking``, ``ComputedTorque``; a velocity
-        law's reference is not a path and draws nothing), or points of shape (n, 2) [m] in I.
+        law's reference is not a path and draws nothing; one that goes to a place draws that point:
+        ``PoseRegulation``'s goal, ``TurnInPlace``'s held position), or points of shape (n, 2) [m] in I.
     t : array_like, shape (K,)
         The trajectory's sample times [s]: a path is drawn over their span.
     """
     if reference is None:
         return None
-    if not hasattr(reference, "at") and hasattr(reference, "reference"):
-        if not hasattr(reference, "tracking_error"):  # a velocity law: its reference is not a place
-            return None
+    if not hasattr(reference, "at") and hasattr(reference, "as_law"):  # a controller
+        if not hasattr(reference, "tracking_error"):  # a goal (a point), or a velocity law's reference (not a place)
+            place = getattr(reference, "goal", getattr(reference, "position", None))
+            return None if place is None else np.asarray(place, dtype=float)[:2].reshape(1, 2)
         reference = reference.reference
     if hasattr(reference, "at"):
         t = np.asarray(t, dtype=float)
@@ -293,7 +295,9 @@ def _path_panel(ax, traj_pose, heading_marks, points, title="Path of B in I") ->
     """The path of B with heading arrows, start and end, and the reference (``points``) where given."""
     x, y, psi = traj_pose.T
     n = len(x)
-    if points is not None:
+    if points is not None and len(points) == 1:  # a controller's goal, a point
+        ax.plot(points[:, 0], points[:, 1], ls="none", marker="x", ms=9, mew=2.0, color="0.3", label="goal")
+    elif points is not None:
         ax.plot(points[:, 0], points[:, 1], lw=1.0, ls="--", color="0.45", label="reference")
     keep = np.unique(np.concatenate([_envelope(n, x), _envelope(n, y)]))
     ax.plot(x[keep], y[keep], lw=1.2, color="C0", label="path of B")

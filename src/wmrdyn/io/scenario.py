@@ -23,8 +23,9 @@ law. On ideal rolling
 (the default) a wheeled robot's initial velocity must satisfy its wheels' no-slip constraints
 (``[initial] velocity``). A centre of mass outside the wheels' support polygon is accepted with a warning
 (:attr:`Scenario.warnings`). A ``[controller]`` table closes the loop with a controller of
-:mod:`wmrdyn.control` (``type = "computed-torque" | "tracking" | "velocity-pid" | "pure-pursuit"``, its
-gains, and a ``[controller.reference]`` path or, for the velocity law, a constant ``velocity``), built on
+:mod:`wmrdyn.control` (``type = "computed-torque" | "tracking" | "velocity-pid" | "pure-pursuit" |
+"pose-regulation" | "turn-in-place"``, its gains, and a ``[controller.reference]`` path or, for the
+velocity law, a constant ``velocity``; the last two a ``goal`` pose or a ``heading`` instead), built on
 the file's robot as its model; it drives the input its type computes (``tau`` or ``wheel_torques``; a
 car-like robot's pure pursuit its steering input, and its speed PI, ``kp``, ``ki``, ``position_gain``,
 ``limit``, the wheel torques), which ``[input]`` then must not set. The commented templates that ``wmrdyn scenario --robot NAME`` prints,
@@ -828,7 +829,11 @@ _CONTROLLER_KEYS = {  # type -> (class name, gains: name -> vector size (0 a num
     "tracking": ("Tracking", {"k": 3, "kv": 0}, False),
     "velocity-pid": ("VelocityPID", {"kp": 3, "ki": 3, "kd": 3, "derivative_bandwidth": 0}, True),
     "pure-pursuit": ("PurePursuit", {"lookahead_time": 0, "steering_gain": 0, "lock": 0}, False),
+    "pose-regulation": ("PoseRegulation", {"goal": 3, "gamma": 0, "k": 0, "h": 0, "kv": 0}, False),
+    "turn-in-place": ("TurnInPlace", {"heading": 0, "position": 2, "k_psi": 0, "max_rate": 0, "kp": 0, "ki": 0, "kx": 0, "ku": 0}, False),
 }
+_GOALS = {"pose-regulation": "goal", "turn-in-place": "heading"}
+"""The controllers that go to a goal of their own (a key of theirs, required) instead of following a reference."""
 _DRIVE_KEYS = {"kp": 0, "ki": 0, "position_gain": 0, "limit": 0}
 """A pure-pursuit [controller]'s speed PI on the driven wheels (:class:`wmrdyn.control.SpeedPI`): its keys."""
 _BUILT: dict = {}
@@ -871,13 +876,16 @@ def _controller(data: dict):
     kind = _string("controller", "type", table["type"], tuple(_CONTROLLER_KEYS))
     name, gains, constant = _CONTROLLER_KEYS[kind]
     drive = _DRIVE_KEYS if kind == "pure-pursuit" else {}
-    optional = set(gains) | set(drive) | {"reference"} | ({"velocity", "feedforward"} if constant else set())
+    optional = set(gains) | set(drive) | ({"reference"} if kind not in _GOALS else set()) | ({"velocity", "feedforward"} if constant else set())
     _keys("controller", table, {"type"}, optional)
     key = json.dumps([data.get("robot"), data.get("wheels"), data.get("ground"), table], sort_keys=True, default=str)
     if key in _BUILT:
         return _BUILT[key]
     args = {g: _gain("controller", g, table[g], size) for g, size in gains.items() if g in table}
-    if "reference" in table:
+    if kind in _GOALS:
+        if _GOALS[kind] not in table:
+            raise ScenarioError(f"[controller] {_GOALS[kind]}: missing key (a {kind} controller goes to it)")
+    elif "reference" in table:
         if constant and "velocity" in table:
             raise ScenarioError("[controller] velocity: give a constant velocity or a [controller.reference] path, not both")
         reference = table["reference"]
