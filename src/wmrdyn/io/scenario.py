@@ -876,7 +876,9 @@ def _controller(data: dict):
     kind = _string("controller", "type", table["type"], tuple(_CONTROLLER_KEYS))
     name, gains, constant = _CONTROLLER_KEYS[kind]
     drive = _DRIVE_KEYS if kind == "pure-pursuit" else {}
-    optional = set(gains) | set(drive) | ({"reference"} if kind not in _GOALS else set()) | ({"velocity", "feedforward"} if constant else set())
+    optional = (
+        set(gains) | set(drive) | ({"reference"} if kind not in _GOALS else set()) | ({"velocity", "feedforward"} if constant else set())
+    )
     _keys("controller", table, {"type"}, optional)
     key = json.dumps([data.get("robot"), data.get("wheels"), data.get("ground"), table], sort_keys=True, default=str)
     if key in _BUILT:
