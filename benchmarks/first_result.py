@@ -69,6 +69,31 @@ kp = [30.0, 30.0, 6.0]
 ki = [60.0, 60.0, 12.0]
 velocity = [0.5, 0.0, 0.4]
 """
+PURE_PURSUIT = """
+[controller]
+type = "pure-pursuit"
+lookahead_time = 0.5
+kp = 20.0
+ki = 10.0
+
+[controller.reference]
+type = "circle"
+centre = [0.0, 2.0]
+radius = 2.0
+speed = 0.8
+phase = -1.5707963267948966
+"""
+POSE_REGULATION = """
+[controller]
+type = "pose-regulation"
+goal = [1.5, 1.0, 1.5707963267948966]
+kv = 10.0
+"""
+TURN_IN_PLACE = """
+[controller]
+type = "turn-in-place"
+heading = 2.0
+"""
 
 
 def _ground(law: str) -> str:
@@ -114,7 +139,10 @@ def cases(smoke: bool) -> list[tuple[str, str]]:
              ("skid-steer on coulomb", template("skid-steer"))]  # fmt: skip
     rows += [("differential drive + tracking", _without_input(template("differential-drive")) + TRACKING),
              ("mecanum + computed torque", _without_input(template("mecanum")) + COMPUTED_TORQUE),
-             ("rigid body + velocity PID", _without_input(template("rigid-body")) + PID)]  # fmt: skip
+             ("rigid body + velocity PID", _without_input(template("rigid-body")) + PID),
+             ("car-like + pure pursuit", _without_input(template("car-like")) + PURE_PURSUIT),
+             ("differential drive + pose regulation", _without_input(template("differential-drive")) + POSE_REGULATION),
+             ("skid-steer on coulomb + turn in place", _without_input(template("skid-steer")) + TURN_IN_PLACE)]  # fmt: skip
     if smoke:
         rows = [rows[0]]
         rows = [(label, _with_simulation(text, duration=0.2)) for label, text in rows]
@@ -143,7 +171,8 @@ def _variant(text: str) -> str:
     """The same structure with other inputs, or other gains and another reference size."""
     return (text.replace("kv = 10.0", "kv = 14.0").replace("size = 2.0", "size = 3.0").replace("kp = [4.0, 4.0, 9.0]", "kp = [5.0, 5.0, 8.0]")
             .replace("radius = 1.0", "radius = 1.5").replace("velocity = [0.5, 0.0, 0.4]", "velocity = [0.3, 0.0, 0.2]")
-            .replace("0.3, 0.3", "0.35, 0.3").replace("[3.0, 3.0]", "[3.5, 3.0]"))  # fmt: skip
+            .replace("0.3, 0.3", "0.35, 0.3").replace("[3.0, 3.0]", "[3.5, 3.0]").replace("lookahead_time = 0.5", "lookahead_time = 0.6")
+            .replace("radius = 2.0", "radius = 2.5").replace("heading = 2.0", "heading = 1.5").replace("goal = [1.5, 1.0", "goal = [1.0, 1.5"))  # fmt: skip
 
 
 def _wait_for_background(before: float, limit: float = 600.0) -> float:
