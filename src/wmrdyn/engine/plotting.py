@@ -150,11 +150,13 @@ def reference_points(reference, t) -> np.ndarray | None:
     """
     if reference is None:
         return None
-    if not hasattr(reference, "at") and hasattr(reference, "as_law"):  # a controller
-        if not hasattr(reference, "tracking_error"):  # a goal (a point), or a velocity law's reference (not a place)
-            place = getattr(reference, "goal", getattr(reference, "position", None))
-            return None if place is None else np.asarray(place, dtype=float)[:2].reshape(1, 2)
+    if not hasattr(reference, "at") and hasattr(reference, "reference"):
+        if not hasattr(reference, "tracking_error"):  # a velocity law: its reference is not a place
+            return None
         reference = reference.reference
+    elif not hasattr(reference, "at") and hasattr(reference, "as_law"):  # a controller that goes to a place
+        place = getattr(reference, "goal", getattr(reference, "position", None))
+        return None if place is None else np.asarray(place, dtype=float)[:2].reshape(1, 2)
     if hasattr(reference, "at"):
         t = np.asarray(t, dtype=float)
         if t.size == 0:
