@@ -266,9 +266,15 @@ class _Controller:
             raise FloatingPointError(f"{type(self).__name__}: the law's output is not finite (inf or nan) at t = {float(t)!r}, {shown}")
         return out
 
-    def __call__(self, t, pose, velocity) -> np.ndarray:
-        """The law in Python: the input [N m or N, N, N m] at time t [s], pose (x, y, psi) in I and xi in B."""
-        return self._evaluate(t, pose, velocity, np.zeros(0))
+    @property
+    def initial_state(self) -> np.ndarray:
+        """The law's states at t = 0, shape (n_states,) (what the engine starts them from)."""
+        return np.zeros(self.n_states)
+
+    def __call__(self, t, pose, velocity, z=None) -> np.ndarray:
+        """The law in Python: the input [N m or N, N, N m] at time t [s], pose (x, y, psi) in I and xi in
+        B, followed by z' where the law has states z (default ``initial_state``)."""
+        return self._evaluate(t, pose, velocity, self.initial_state if z is None else z)
 
     def _design(self) -> None:
         """The model the law is designed on (:func:`ideal_rolling` of ``model``), as ``design_model``."""
@@ -517,9 +523,7 @@ class TurnInPlace(_Controller):
         self._design()
         if _command(self.design_model) == "tau":
             raise TypeError(f"model: a turn in place takes a wheeled robot, got {check._show(self.model)}")
-        heading = check.bounded("heading", check.finite("heading", self.heading))
-        if heading.ndim != 0:
-            raise ValueError(f"heading: expected one angle [rad], got shape {heading.shape}")
+        heading = _one_number("heading", check.bounded("heading", check.finite("heading", self.heading)), what="one angle [rad]")
         position = check.bounded("position", check.finite("position", self.position))
         if position.shape != (2,):
             raise ValueError(f"position: expected (x, y) of shape (2,), got shape {position.shape}")
@@ -527,12 +531,10 @@ class TurnInPlace(_Controller):
             object.__setattr__(self, name, float(_gains(name, getattr(self, name), 1)[0]))
         for name in ("ki", "kx", "ku"):
             object.__setattr__(self, name, float(_nonnegative_gains(name, getattr(self, name), 1)[0]))
-        z0 = check.finite("initial", self.initial)
-        if z0.ndim != 0:
-            raise ValueError(f"initial: expected one value [rad], got shape {z0.shape}")
-        object.__setattr__(self, "heading", float(heading))
+        z0 = _one_number("initial", self.initial, what="one value [rad]")
+        object.__setattr__(self, "heading", heading)
         object.__setattr__(self, "position", check.frozen(np.array(position, dtype=float)))
-        object.__setattr__(self, "initial", float(z0))
+        object.__setattr__(self, "initial", z0)
         _unicycle_mobility(self.design_model, "a turn in place")
         terms = self._terms(self.design_model)
         gains = [self.k_psi, self.max_rate, self.kp, self.ki, self.kx, self.ku, self.heading]
@@ -547,11 +549,6 @@ class TurnInPlace(_Controller):
     def initial_state(self) -> np.ndarray:
         """The state at t = 0, shape (1,)."""
         return np.array([self.initial])
-
-    def __call__(self, t, pose, velocity, z=None) -> np.ndarray:
-        """The law in Python at time t [s], pose (x, y, psi) in I, xi in B and its state z (default
-        ``initial``): the input, followed by z'."""
-        return self._evaluate(t, pose, velocity, self.initial_state if z is None else z)
 
 
 def _nonnegative_gains(name: str, value, size: int) -> np.ndarray:
@@ -674,6 +671,14 @@ class VelocityPID(_Controller):
 _STEERING_INPUTS = {"steering_commands": False, "steering_rates": True}  # the input: whether it is a rate
 
 
+def _one_number(name: str, value, *, what: str) -> float:
+    """One finite number (``what``, for the message), or a ValueError naming ``name``."""
+    x = check.finite(name, value)
+    if x.ndim != 0:
+        raise ValueError(f"{name}: expected {what}, got shape {x.shape}")
+    return float(x)
+
+
 def _one_value(name: str, value, *, what: str) -> float:
     """One finite number > 0 (of ``what``, for the message), or a ValueError naming ``name``."""
     x = check.bounded(name, check.positive(name, value))
@@ -749,12 +754,10 @@ class PurePursuit(_FollowsPath, _Controller):
         unlimited = isinstance(lock, (int, float, np.floating)) and float(lock) == math.inf
         lock = math.inf if unlimited else _one_value("lock", lock, what="angle [rad]")
         k = _one_value("steering_gain", self.steering_gain, what="gain [1/s]")
-        z0 = check.finite("initial_steering", self.initial_steering)
-        if z0.ndim != 0:
-            raise ValueError(f"initial_steering: expected one angle [rad], got shape {z0.shape}")
+        z0 = _one_number("initial_steering", self.initial_steering, what="one angle [rad]")
         for field_name, value in (("lookahead_time", T), ("wheelbase", L), ("lock", lock), ("steering_gain", k)):
             object.__setattr__(self, field_name, value)
-        object.__setattr__(self, "initial_steering", float(z0))
+        object.__setattr__(self, "initial_steering", z0)
         self._set_law(laws.pure_pursuit, [L, T, lock, float(rates), k], laws.pack_reference(self.reference))
 
     @property
@@ -766,11 +769,6 @@ class PurePursuit(_FollowsPath, _Controller):
     def initial_state(self) -> np.ndarray:
         """The state at t = 0, shape (n_states,)."""
         return np.full(self.n_states, self.initial_steering)
-
-    def __call__(self, t, pose, velocity, z=None) -> np.ndarray:
-        """The law in Python at time t [s], pose (x, y, psi) in I and xi in B: the steering angle [rad], or
-        its rate [rad/s] followed by delta_c' (with delta_c = ``z``, default ``initial_steering``)."""
-        return self._evaluate(t, pose, velocity, self.initial_state if z is None else z)
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -819,24 +817,18 @@ class SpeedPI(_Controller):
         object.__setattr__(self, "input_name", name)
         object.__setattr__(self, "size", int(size))
         kp = _one_value("kp", self.kp, what="gain")
-        ki = float(_nonnegative_gains("ki", self.ki, 1)[0]) if np.ndim(self.ki) == 0 else None
-        kx = float(_nonnegative_gains("position_gain", self.position_gain, 1)[0]) if np.ndim(self.position_gain) == 0 else None
-        if ki is None or kx is None:
-            raise ValueError("ki, position_gain: expected one gain each (a controller drives one robot)")
+        ki = float(_nonnegative_gains("ki", self.ki, 1)[0])
+        kx = float(_nonnegative_gains("position_gain", self.position_gain, 1)[0])
         limit = math.inf if self.limit is None else _one_value("limit", self.limit, what="limit")
         if isinstance(self.reference, Reference):
             speed, ref = 0.0, laws.pack_reference(self.reference)
         else:
             v = check.bounded("reference", check.finite("reference", self.reference))
-            if v.ndim != 0:
-                raise ValueError(f"reference: expected a Reference or one speed [m/s], got shape {v.shape}")
-            speed, ref = float(v), laws.pack_reference(None)
-        z0 = check.finite("initial", self.initial)
-        if z0.ndim != 0:
-            raise ValueError(f"initial: expected one value (the integral of the speed error [m]), got shape {z0.shape}")
-        for field_name, value in (("kp", kp), ("ki", ki), ("position_gain", kx), ("limit", limit), ("initial", float(z0))):
+            speed, ref = _one_number("reference", v, what="a Reference or one speed [m/s]"), laws.pack_reference(None)
+        z0 = _one_number("initial", self.initial, what="one value (the integral of the speed error [m])")
+        for field_name, value in (("kp", kp), ("ki", ki), ("position_gain", kx), ("limit", limit), ("initial", z0)):
             object.__setattr__(self, field_name, value)
-        self._set_law(laws.speed_pi, [float(size), kp, ki, kx, limit, float(ki > 0.0), speed], ref)
+        self._set_law(laws.speed_pi, [float(size), kp, ki, kx, limit, speed], ref)
 
     @property
     def n_states(self) -> int:
@@ -847,8 +839,3 @@ class SpeedPI(_Controller):
     def initial_state(self) -> np.ndarray:
         """The state at t = 0, shape (n_states,)."""
         return np.full(self.n_states, self.initial)
-
-    def __call__(self, t, pose, velocity, z=None) -> np.ndarray:
-        """The law in Python at time t [s], pose (x, y, psi) in I and xi in B: the outputs, followed by z'
-        where it integrates (z default ``initial``)."""
-        return self._evaluate(t, pose, velocity, self.initial_state if z is None else z)

@@ -292,7 +292,7 @@ def pure_pursuit(t, pose, velocity, z, C, out):
     axle), the circle through B tangent to the heading and through the target has the curvature
     kappa = 2 y_B / (x_B^2 + y_B^2), and the bicycle's steering angle for it is atan(L kappa), clipped to
     the lock (Coulter 1992)."""
-    L, T, lock, kd = C[0], C[1], C[2], C[4]
+    L, T, lock, ks = C[0], C[1], C[2], C[4]
     x, y, _, _, _, _, _, _, _, _, _ = reference_at(C, 5, t + T)
     c, s = math.cos(pose[2]), math.sin(pose[2])
     ex, ey = x - pose[0], y - pose[1]
@@ -301,7 +301,7 @@ def pure_pursuit(t, pose, velocity, z, C, out):
     kappa = 2.0 * yb / l2 if l2 > 0.0 else 0.0  # the target at B itself: straight on
     delta = min(max(math.atan(L * kappa), -lock), lock)
     if C[3] != 0.0:
-        rate = kd * (delta - z[0])
+        rate = ks * (delta - z[0])
         out[0] = rate
         out[1] = rate
     else:
@@ -311,25 +311,25 @@ def pure_pursuit(t, pose, velocity, z, C, out):
 @register_jitable
 def speed_pi(t, pose, velocity, z, C, out):
     """The speed PI of the driven wheels (:class:`~wmrdyn.control.SpeedPI`). C: the number of outputs n,
-    kp [N m s/m], ki [N m/m], the position gain k_x [1/s], the output's limit [N m], integral (0/1), the
-    constant speed [m/s], then the reference (kind -1: the constant speed).
+    kp [N m s/m], ki [N m/m] (0: no integral, no state), the position gain k_x [1/s], the output's limit
+    [N m], the constant speed [m/s], then the reference (kind -1: the constant speed).
 
     The speed to hold is the reference's speed |p_r'| plus k_x e_x, e_x = (p_r - p) . (cos psi, sin psi)
     the reference point's lead along the heading (a constant speed has none); with e = v - u, every
     output is clip(kp e + ki z, -limit, limit), and the integral z' = e stops while the clip holds e
     back (conditional integration, against wind-up)."""
     n, kp, ki, kx, cap = int(C[0]), C[1], C[2], C[3], C[4]
-    if C[7] < 0.0:
-        v = C[6]
+    if C[6] < 0.0:
+        v = C[5]
     else:
-        x, y, dx, dy, _, _, _, _, _, _, _ = reference_at(C, 7, t)
+        x, y, dx, dy, _, _, _, _, _, _, _ = reference_at(C, 6, t)
         lead = math.cos(pose[2]) * (x - pose[0]) + math.sin(pose[2]) * (y - pose[1])
         v = math.sqrt(dx * dx + dy * dy) + kx * lead
     e = v - velocity[0]
-    zi = z[0] if C[5] != 0.0 else 0.0
-    w = kp * e + ki * zi
+    integral = ki > 0.0
+    w = kp * e + (ki * z[0] if integral else 0.0)
     wc = min(max(w, -cap), cap)
     for a in range(n):
         out[a] = wc
-    if C[5] != 0.0:
+    if integral:
         out[n] = e if (wc == w or e * w < 0.0) else 0.0

@@ -111,8 +111,8 @@ def _steered(robot, *, batch, constraint_forces, refuse) -> Dynamics:
         layout, params = sd.layout(robot), sd.parameters(robot)
         # the rate written out for this layout: the same numbers as sd.rate, several times faster compiled;
         # and the same solve for what the samples record
-        rate, aux_rate, compiled = sd.specialized(layout).rate, sd.specialized(layout).aux_rate, True
-        records = sd.specialized(layout).records
+        module = sd.specialized(layout)
+        rate, aux_rate, records, compiled = module.rate, module.aux_rate, module.records, True
         n_records = 4 + robot.n_constraints + len(robot._steerable) + len(robot._inertial)
     except NotImplementedError:  # a linkage of the user's: the robot's own NumPy solve
         if robot.actuators is not None:

@@ -386,12 +386,16 @@ def aux_rate(Z, P, y, u, du, c, s, i):
         return u[n_in + 3 + q] + 0.0 * y[0]
     if i >= 6 + k + Z[2]:  # the actuators' states: second-order servos' rates, the motors' currents
         return _actuator_rate(Z, P, y, u, i)
-    j = i - 6 - k
-    base = 6 + ns + 8 * n_h + 4 * n_c + 4 * j
+    return _castor_rate(P, y, i, 6 + ns + 8 * n_h + 4 * n_c + 4 * (i - 6 - k))
+
+
+@register_jitable
+def _castor_rate(P, y, i, base):
+    """y_dot[i] of a castor's angle, its parameters (X, Y, alpha, d) at P[base:]: c . xi =
+    no_slip(theta) . xi / d - r with theta = alpha + y[i]."""
     X, Y, al, d = P[base], P[base + 1], P[base + 2], P[base + 3]
     th = al + y[i]
     ct, st = np.cos(th), np.sin(th)
-    # c . xi = no_slip(theta) . xi / d - r
     return (-st * y[3] + ct * y[4] + (X * ct + Y * st) * y[5]) / d - y[5]
 
 
@@ -459,6 +463,7 @@ def specialized_source(Z: tuple) -> str:
     imports = "from wmrdyn.wheeled.steered_dynamics import _beta, _beta_at, _solve3\nfrom wmrdyn.wheeled.motors import motor_torque\nfrom wmrdyn.wheeled.servo import servo_rate"
     n_h, n_c, n_r = Z[3], Z[7], Z[4]
     imports += _actuator_imports(Z[8 + 2 * n_h + n_c + n_r], Z[9 + 2 * n_h + n_c + n_r])
+    imports += "\nfrom wmrdyn.wheeled.steered_dynamics import _castor_rate" if Z[2] else ""
     imports += "\nfrom wmrdyn.wheeled.steered_dynamics import _actuator_rate" if _actuator_states(Z) else ""
     return generated_source("wmrdyn.wheeled.steered_dynamics.specialized", Z, imports, _solve_lines, aux=_aux_lines)
 
@@ -489,11 +494,9 @@ def _aux_lines(Z: tuple) -> list[str]:
         else:
             value = f"u[{a}] + 0.0 * y[0]"
         L += [f"    if i == {i}:", f"        return {value}"]
-    for j in range(nc):  # the castors: c . xi = no_slip(theta) . xi / d - r
-        i, base = 6 + k + j, 6 + ns + 8 * n_h + 4 * n_c + 4 * j
-        L += [f"    if i == {i}:", f"        X, Y, al, d = P[{base}], P[{base + 1}], P[{base + 2}], P[{base + 3}]",
-              f"        th = al + y[{i}]", "        ct, st = np.cos(th), np.sin(th)",
-              "        return (-st * y[3] + ct * y[4] + (X * ct + Y * st) * y[5]) / d - y[5]"]  # fmt: skip
+    for j in range(nc):  # the castors
+        i = 6 + k + j
+        L += [f"    if i == {i}:", f"        return _castor_rate(P, y, {i}, {6 + ns + 8 * n_h + 4 * n_c + 4 * j})"]
     return L + ["    return _actuator_rate(Z, P, y, u, i)" if _actuator_states(Z) else "    return 0.0 * y[0]"]
 
 
