@@ -23,7 +23,7 @@ import pytest
 
 import wmrdyn
 from wmrdyn import Coulomb, LinearTyre, MagicFormula, RigidBody
-from wmrdyn.engine.integrators import ROS2
+from wmrdyn.engine.integrators import ROS2, ROS2_REFRESH
 from wmrdyn.engine.protocol import HAVE_NUMBA
 from wmrdyn.model.closed_form import constant_force_motion
 
@@ -96,6 +96,49 @@ def test_stiff_tyres_at_a_millisecond_step_agree_with_radau_at_order_two():
     ratio = np.max(np.abs(coarse.pose - ref.pose[::2])) / err
     assert 3.0 < ratio < 5.0
     assert np.all(got.extra["tyre_dissipation"] >= -1e-12)
+    # W is formed every ROS2_REFRESH-th step and kept between: against W formed at every step (the NumPy
+    # twin on two robots, which reads the constant at each call), the same error to 5 %
+    from wmrdyn.engine import kernel
+
+    pair = _skid_pair(LinearTyre(10.0, 8.0))
+    kept = wmrdyn.simulate_batch(pair, dt=1e-3, method="ros2", backend="numpy", **kw)
+    try:
+        kernel.ROS2_REFRESH = 1
+        every = wmrdyn.simulate_batch(pair, dt=1e-3, method="ros2", backend="numpy", **kw)
+    finally:
+        kernel.ROS2_REFRESH = ROS2_REFRESH
+    assert not np.array_equal(kept.pose, every.pose)  # the two do differ
+    np.testing.assert_allclose(kept.pose[0], twin.pose, rtol=0, atol=1e-12)  # (robot 0 is the robot above)
+    err_every = np.max(np.abs(every.pose[0] - ref.pose))
+    assert abs(err - err_every) < 0.05 * err_every
+
+
+def _skid_pair(law):
+    """Two of _skid's robots, the first the same, the second 30 % heavier."""
+    chassis = RigidBody(mass=[20.0, 26.0], inertia=[0.8, 1.0], centroid=[(0.03, 0.01), (0.03, 0.01)])
+    return wmrdyn.SkidSteer(chassis, 0.08, 0.2, 0.25, wheel_mass=0.5, wheel_spin_inertia=2e-3, ground=law, cg_height=0.1)
+
+
+@pytest.mark.parametrize("backend", [BACKEND, "numpy"])
+def test_the_kept_factors_make_a_run_independent_of_its_kernel_calls(backend, monkeypatch):
+    """W's factors pass from one kernel call to the next (kernel.carry_width): a run cut into calls of 37
+    steps, no multiple of ROS2_REFRESH, has the bits of the run in one call, for a batch and for one robot
+    (whose calls are longer: their length is set by the robots' number)."""
+    from wmrdyn.engine import simulate as sim
+
+    pair = _skid_pair(LinearTyre(10.0, 8.0))
+    kw = dict(duration=0.5, dt=1e-3, wheel_torques=TORQUES, method="ros2", backend=backend, progress=False)
+    whole = wmrdyn.simulate_batch(pair, **kw)
+    alone = wmrdyn.simulate(_skid(LinearTyre(10.0, 8.0)), **kw)
+    monkeypatch.setattr(sim, "_CHUNK_TABLE_STEPS", 37)
+    cut = wmrdyn.simulate_batch(pair, **kw)
+    cut_alone = wmrdyn.simulate(_skid(LinearTyre(10.0, 8.0)), **kw)
+    np.testing.assert_array_equal(cut.pose, whole.pose)
+    np.testing.assert_array_equal(cut.velocity, whole.velocity)
+    np.testing.assert_array_equal(cut_alone.pose, alone.pose)
+    # (a chassis of arrays rounds its composite body's entries apart from one of scalars; on NumPy one
+    # robot runs on floats, math's atan against NumPy's)
+    np.testing.assert_allclose(alone.pose, whole.pose[0], rtol=0, atol=1e-12)
 
 
 def test_the_default_method_is_ros2_past_the_stable_step_and_rk4_below_it():

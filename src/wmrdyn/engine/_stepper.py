@@ -180,7 +180,7 @@ class Stepper:
 
     def _run(self, dyn, state, inputs, out, sums, N) -> bool:
         """The steps, in the kernel calls ``simulate_batch`` makes; returns whether the compiled kernel ran."""
-        comp = np.zeros_like(state)
+        comp = K.new_carry(dyn, state, self._method_id)
         width = max([entry.width for entry in inputs] + [1])
         nodes = np.concatenate([np.broadcast_to(e.values, (1, width, e.size)) for e in inputs] + [np.zeros((1, width, 0))], axis=2)
         mids = np.empty((0, width, nodes.shape[2]))

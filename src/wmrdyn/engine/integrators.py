@@ -108,6 +108,11 @@ ROS2_GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
 ROS2_EPS = 1.4901161193847656e-08
 """The relative increment of the Jacobian's forward differences: sqrt of the float64 epsilon."""
 
+ROS2_REFRESH = 10
+"""How often the kernels' ROS2 forms its Jacobian anew: at the steps k with k % ROS2_REFRESH == 0 of a
+run, the factors of W = I - gamma h J carried over the steps between (ROS2 is a W-method: of order 2
+for any W, Verwer et al. 1999; docs/slip.md has the accuracy and the cost)."""
+
 
 @dataclass(frozen=True)
 class ROS2(FixedStep):

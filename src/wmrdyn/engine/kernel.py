@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import _DEFERRED  # the signals a program holds back (SIGINT, SIGTERM, SIGHUP)
-from .integrators import ROS2_EPS, ROS2_GAMMA
+from .integrators import ROS2_EPS, ROS2_GAMMA, ROS2_REFRESH
 from . import scalar
 from .protocol import HAVE_NUMBA, Dynamics, generated_module, numba, register_jitable
 
@@ -368,6 +368,45 @@ def advance_numpy(dyn: Dynamics, params, state, comp, nodes, mids, method, n_ste
             _advance_numpy(*args, floats=False)
 
 
+def carry_width(dyn: Dynamics, method: int, nz: int = 0) -> int:
+    """The columns of ``comp``, the values a run carries from one kernel call to the next, per robot:
+    the Kahan compensation of each of the n = model's + controllers' states, then, for ROS2, a flag
+    (1.0: formed), the LU factors of its W row by row (ms x ms) and their pivots (ms), where ms is the
+    size of the block of stiff states (:func:`stiff_states`, and the controllers' states)."""
+    n = dyn.size + nz
+    if method != ROS2:
+        return n
+    ms = len(stiff_states(dyn)) + nz
+    return n + 1 + ms * ms + ms
+
+
+def new_carry(dyn: Dynamics, state: np.ndarray, method: int) -> np.ndarray:
+    """``comp`` for a run from ``state`` (N, n) by ``method``: zeros, :func:`carry_width` columns."""
+    return np.zeros((state.shape[0], carry_width(dyn, method, state.shape[1] - dyn.size)))
+
+
+def _carried(comp, n: int, ms: int, one: bool):
+    """ROS2's (factors, pivots) that ``comp`` carries (:func:`carry_width`), or None where it holds none:
+    lists on floats for one robot, else arrays (N, ms, ms) and (N, ms)."""
+    if comp.shape[1] < n + 1 + ms * ms + ms or comp[0, n] != 1.0:
+        return None
+    F = comp[:, n + 1 : n + 1 + ms * ms].reshape(-1, ms, ms)
+    piv = comp[:, n + 1 + ms * ms : n + 1 + ms * ms + ms]
+    if one:
+        return [[float(F[0, i, j]) for j in range(ms)] for i in range(ms)], [int(p) for p in piv[0]]
+    return F.copy(), piv.astype(np.int64)
+
+
+def _carry(comp, n: int, ms: int, W) -> None:
+    """Store ROS2's factors W = (M, pivots) in ``comp`` for the next call (where it has the columns)."""
+    if comp.shape[1] < n + 1 + ms * ms + ms:
+        return
+    M, piv = W
+    comp[:, n] = 1.0
+    comp[:, n + 1 : n + 1 + ms * ms] = np.asarray(M, dtype=np.float64).reshape(-1, ms * ms)
+    comp[:, n + 1 + ms * ms : n + 1 + ms * ms + ms] = np.asarray(piv, dtype=np.float64).reshape(-1, ms)
+
+
 def _stage_values(nodes, mids, k):
     """The inputs of step k at its start, half step and end, each a list of m arrays over the robots."""
     m = nodes.shape[2]
@@ -427,30 +466,37 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         return _project(dyn, P, values) if controllers else values
 
     stiff = stiff_states(dyn) + tuple(range(nm, n))  # a controller's own states are in W too
+    ms = len(stiff)
+    # ROS2's W, formed at the steps k0 + k that are multiples of ROS2_REFRESH and used until the next:
+    # its factors (M, the pivots) are carried in comp from one call to the next (carry_width)
+    W = _carried(comp, n, ms, one) if method == ROS2 else None
+    fresh = [True]
 
     def ros2(cs, U1, U4, du, hk, t):
         # (I - gamma h W) k1 = f(y); (I - gamma h W) k2 = f(y + h k1) - 2 k1; dy = h (3/2 k1 + 1/2 k2)
+        nonlocal W
         c1, s1 = cs
         u1 = inputs(t, y, c1, s1, U1)
         k1 = _derivative(dyn, P, tuple(y), u1, du, c1, s1, nz)
         gh = ROS2_GAMMA * hk
-        ms = len(stiff)
-        M = [[0.0] * ms for _ in range(ms)] if one else np.empty((N, ms, ms))
-        for a, q in enumerate(stiff):  # W by forward differences on the stiff states (a controller's loop included)
-            e = ROS2_EPS * xp.maximum(1.0, xp.abs(y[q]))
-            yq = list(y)
-            yq[q] = y[q] + e
-            e = yq[q] - y[q]
-            cq, sq = _turned(c1, s1, e) if q == H else (c1, s1)
-            fq = _derivative(dyn, P, tuple(yq), inputs(t, yq, cq, sq, U1) if controllers else u1, du, cq, sq, nz)
-            w = gh / e
-            for b, r in enumerate(stiff):
-                value = 1.0 - w * (fq[r] - k1[r]) if a == b else -(w * (fq[r] - k1[r]))
-                if one:
-                    M[b][a] = value
-                else:
-                    M[:, b, a] = value
-        piv = scalar.lu(M, ms) if one else _lu_numpy(M)
+        if fresh[0] or W is None:
+            M = [[0.0] * ms for _ in range(ms)] if one else np.empty((N, ms, ms))
+            for a, q in enumerate(stiff):  # W by forward differences on the stiff states (a controller's loop included)
+                e = ROS2_EPS * xp.maximum(1.0, xp.abs(y[q]))
+                yq = list(y)
+                yq[q] = y[q] + e
+                e = yq[q] - y[q]
+                cq, sq = _turned(c1, s1, e) if q == H else (c1, s1)
+                fq = _derivative(dyn, P, tuple(yq), inputs(t, yq, cq, sq, U1) if controllers else u1, du, cq, sq, nz)
+                w = gh / e
+                for b, r in enumerate(stiff):
+                    value = 1.0 - w * (fq[r] - k1[r]) if a == b else -(w * (fq[r] - k1[r]))
+                    if one:
+                        M[b][a] = value
+                    else:
+                        M[:, b, a] = value
+            W = M, (scalar.lu(M, ms) if one else _lu_numpy(M))
+        M, piv = W
         # gamma h f_t: the inputs' time dependence (a table's slope, a controller's t), by a forward difference
         e = ROS2_EPS * max(1.0, abs(t))
         e = (t + e) - t
@@ -521,6 +567,7 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         else:
             du = rates(zero)
         t = (k0 + k) * dt
+        fresh[0] = (k0 + k) % ROS2_REFRESH == 0
         d, turn = increment(cs, U1, U2, U4, du, hk, t, False)
         if H >= 0 and method == RK4:
             big = turn > _SMALL
@@ -536,7 +583,9 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
     if save_final and n_steps % save_every != 0:
         _write(dyn, out, slot, P, y, cs, sums)
     state[:] = np.stack(np.broadcast_arrays(*y, np.empty(N))[:-1], axis=-1)
-    comp[:] = np.stack(np.broadcast_arrays(*cc, np.empty(N))[:-1], axis=-1)
+    comp[:, :n] = np.stack(np.broadcast_arrays(*cc, np.empty(N))[:-1], axis=-1)
+    if W is not None:
+        _carry(comp, n, ms, W)
 
 
 # -- one robot on Python floats: the twin's run generated per structure ------------------------------
@@ -659,21 +708,24 @@ def _floats_source(key: tuple) -> str:
         lines = [f"{p}c1, s1 = ch, sh"]
         lines += derivative("k1_", Y, "U1", "t", "c1", "s1", ind)
         lines.append(f"{p}gh = GAMMA * hk")
+        # W at the steps that are multiples of REFRESH (or where none is carried), its factors kept between
+        lines.append(f"{p}if (k0 + k) % REFRESH == 0 or not formed:")
+        pi = p + "    "
         for a, q in enumerate(stiff):  # W by forward differences on the stiff states
             ay = f"abs(y{q})"
-            lines += [f"{p}e = EPS * (1.0 if 1.0 > {ay} else {ay})", f"{p}yq = y{q} + e", f"{p}e = yq - y{q}"]
-            lines.append(f"{p}cq, sq = turned(c1, s1, e)" if q == H else f"{p}cq, sq = c1, s1")
+            lines += [f"{pi}e = EPS * (1.0 if 1.0 > {ay} else {ay})", f"{pi}yq = y{q} + e", f"{pi}e = yq - y{q}"]
+            lines.append(f"{pi}cq, sq = turned(c1, s1, e)" if q == H else f"{pi}cq, sq = c1, s1")
             ys = list(Y)
             ys[q] = "yq"
-            lines += derivative(f"j{a}_", ys, "U1", "t", "cq", "sq", ind)
-            lines.append(f"{p}w{a} = gh / e")
+            lines += derivative(f"j{a}_", ys, "U1", "t", "cq", "sq", ind + 4)
+            lines.append(f"{pi}w{a} = gh / e")
 
         def entry(b, a):  # M[b][a]: row r = stiff[b] of column a's difference quotient
             r = stiff[b]
             return f"1.0 - w{a} * (j{a}_{r} - k1_{r})" if a == b else f"-(w{a} * (j{a}_{r} - k1_{r}))"
 
         rows = ["[" + g(entry(b, a) for a in range(ms)) + "]" for b in range(ms)]
-        lines += [f"{p}M = [{g(rows)}]"] + lu(ms, ind)
+        lines += [f"{pi}M = [{g(rows)}]"] + lu(ms, ind + 4) + [f"{pi}formed = True"]
         # gamma h f_t: the inputs' time dependence, by a forward difference
         lines += [f"{p}e = EPS * max(1.0, abs(t))", f"{p}e = (t + e) - t"]
         if closed:
@@ -709,10 +761,17 @@ def _floats_source(key: tuple) -> str:
         "def run(F, Z, P, Y, C, R, RM, n_steps, h, h_last, save_every, save_final, k0, dt, du, write, summing, acc):",
         "    rate, aux, saved, aux_saved, observe, project, control, turned, cos, sin = F",
         f"    {g(Y)}, = Y",
-        f"    {g(f'cc{q}' for q in range(n))}, = C",
+        f"    {g(f'cc{q}' for q in range(n))}, = C[:{n}]",
         "    U1 = U2 = U4 = R[0]",
         "    rows = []",
     ]
+    ms = len(stiff)
+    factors = [f"m{i}_{j}" for i in range(ms) for j in range(ms)]
+    pivots = [f"piv{i}" for i in range(ms)]
+    if method == ROS2:  # the factors of W that the previous call formed (kernel.carry_width)
+        L += [f"    formed = len(C) >= {n + 1 + ms * ms + ms} and C[{n}] == 1.0", "    if formed:",
+              f"        {g(factors)}, = C[{n + 1}:{n + 1 + ms * ms}]",
+              f"        {g(pivots)}, = [int(v) for v in C[{n + 1 + ms * ms}:{n + 1 + ms * ms + ms}]]"]  # fmt: skip
     L += heading(Y, "ch", "sh", 4)
     L += ["    for k in range(n_steps):", "        hk = h_last if k == n_steps - 1 else h"]
     if table:  # the step's inputs at its start, half step and end, and their slope
@@ -736,7 +795,10 @@ def _floats_source(key: tuple) -> str:
     L += save(12)
     L.append("    if save_final and n_steps % save_every != 0:")
     L += save(8)
-    L += ["    if rows:", "        write(rows)", f"    return [{g(Y)}], [{g(f'cc{q}' for q in range(n))}], acc", ""]
+    carried = [f"cc{q}" for q in range(n)]
+    if method == ROS2:
+        carried += ["1.0"] + factors + [f"float({v})" for v in pivots]
+    L += ["    if rows:", "        write(rows)", f"    return [{g(Y)}], [{g(carried)}], acc", ""]
     return "\n".join(L)
 
 
@@ -749,7 +811,7 @@ def _floats_run(key: tuple):
         linecache.cache[name] = (len(source), None, source.splitlines(True), name)  # its lines in tracebacks
         # ROS2's constants as Python floats: NumPy's float64 (ROS2_GAMMA is one) would make every value after
         # the first step one too, the same bits at a third of the speed
-        space = {"GAMMA": float(ROS2_GAMMA), "EPS": float(ROS2_EPS), "ROWS": _FLOAT_ROWS}
+        space = {"GAMMA": float(ROS2_GAMMA), "EPS": float(ROS2_EPS), "REFRESH": ROS2_REFRESH, "ROWS": _FLOAT_ROWS}
         exec(compile(source, name, "exec"), space)
         run = _FLOAT_RUNS[key] = space["run"]
     return run
@@ -778,7 +840,7 @@ def _advance_floats(dyn, params, state, comp, nodes, mids, method, n_steps, h, h
     y, c, acc = run(F, Z, P, np.asarray(state[0], dtype=float).tolist(), np.asarray(comp[0], dtype=float).tolist(), R, RM, n_steps, h, h_last, save_every, save_final, k0, dt,
                     du, write, sums is not None, 0.0 if sums is None else float(sums[0]))  # fmt: skip
     state[0] = y
-    comp[0] = c
+    comp[0, : min(len(c), comp.shape[1])] = c[: comp.shape[1]]  # (a comp without ROS2's columns: the compensations)
     if sums is not None:
         sums[0] = acc
 
@@ -1057,22 +1119,23 @@ def _ros2_source(dyn: Dynamics, k: "_Frame") -> list[str]:
     lines = []
     # ROS2: one Jacobian block by forward differences, one pivoted LU, two stages (see the module);
     # a controller's own states are in the block too (a fast derivative filter, a large integral gain)
-    lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def _ros2(P, c1, s1, y, U1, U4, du, h, M, tn{cargs}):"]
+    lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def _ros2(P, c1, s1, y, U1, U4, du, h, M, tn, fresh{cargs}):"]
     targs = f", t, i, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
     lines += [f"    u1 = _u(P, y, c1, s1, U1{targs})", "    k1 = _f(P, y, u1, du, c1, s1)", f"    gh = {ROS2_GAMMA!r} * h"]
+    lines.append("    if fresh:  # W anew (every ROS2_REFRESH steps); else M holds the factors of the last")
     for a, q in enumerate(stiff):
         ys = [f"y[{r}]" for r in range(n)]
         ys[q] = "yqq"
-        lines += [f"    e = {ROS2_EPS!r} * max(1.0, abs(y[{q}]))", f"    yqq = y[{q}] + e", f"    e = yqq - y[{q}]"]
+        lines += [f"        e = {ROS2_EPS!r} * max(1.0, abs(y[{q}]))", f"        yqq = y[{q}] + e", f"        e = yqq - y[{q}]"]
         if q == H:
-            lines.append("    cq, sq = _turned(c1, s1, e)")
+            lines.append("        cq, sq = _turned(c1, s1, e)")
         cq = "cq, sq" if q == H else "c1, s1"
-        lines.append(f"    yq = ({g(ys)},)")
+        lines.append(f"        yq = ({g(ys)},)")
         uq = f"_u(P, yq, {cq}, U1{targs})" if closed else "u1"  # a controller's loop is in W too
-        lines += [f"    fq = _f(P, yq, {uq}, du, {cq})", "    w = gh / e"]
+        lines += [f"        fq = _f(P, yq, {uq}, du, {cq})", "        w = gh / e"]
         for b, r in enumerate(stiff):
-            lines.append(f"    M[{b}, {a}] = 1.0 - w * (fq[{r}] - k1[{r}])" if a == b else f"    M[{b}, {a}] = -(w * (fq[{r}] - k1[{r}]))")
-    lines.append(f"    _lu(M, {ms})")
+            lines.append(f"        M[{b}, {a}] = 1.0 - w * (fq[{r}] - k1[{r}])" if a == b else f"        M[{b}, {a}] = -(w * (fq[{r}] - k1[{r}]))")
+    lines.append(f"        _lu(M, {ms})")
     # gamma h f_t: the inputs' time dependence (a table's slope, a controller's t), by a forward difference
     lines += [f"    e = {ROS2_EPS!r} * max(1.0, abs(tn))", "    e = (tn + e) - tn"]
     if closed:
@@ -1141,7 +1204,7 @@ def _driver_source(dyn: Dynamics, k: "_Frame") -> list[str]:
                 f"    ob = np.empty(({max(len(closed), 1)}, {max([entry[1] + entry[3] for entry in closed] + [1])}))",
                 f"    PA = np.empty((L, {max(p, 1)}))",
             ]
-            + ([f"    M = np.empty(({max(ms, 1)}, {ms + 2}))"] if suffix else [])
+            + (_carry_in(n, ms) if suffix else [])
             + [
                 "    for j in range(L):",
                 "        i = lo + j",
@@ -1166,7 +1229,8 @@ def _driver_source(dyn: Dynamics, k: "_Frame") -> list[str]:
             ]
         )
         if suffix:
-            lines.append(f"        _steps_implicit(W, L, hk, t, lo, pb, vb, zb, ob, PA, M{csig})")
+            lines += [f"        fresh = (k0 + k) % {ROS2_REFRESH} == 0 or not formed",
+                      f"        _steps_implicit(W, L, hk, t, lo, pb, vb, zb, ob, PA, M, fresh{csig})", "        formed = yes"]  # fmt: skip
         else:
             lines.append(f"        _steps(W, 0, L, method, False, hk, t, lo, pb, vb, zb, ob, PA{csig})")
         if H >= 0 and not suffix:
@@ -1199,9 +1263,36 @@ def _driver_source(dyn: Dynamics, k: "_Frame") -> list[str]:
             f"        for q in range({n}):",
             f"            state[lo + j, q] = W[q * {B} + j]",
             f"            comp[lo + j, q] = W[({oC} + q) * {B} + j]",
-            "",
         ]
+        lines += (_carry_out(n, ms) if suffix else []) + [""]
     return lines
+
+
+def _carry_in(n: int, ms: int) -> list[str]:
+    """The ROS2 block's lines that make M (L, ms, ms + 2), each lane's W (its factors, the right-hand
+    side's column, the pivots' column, :func:`_lu`), with the factors that ``comp`` carries
+    (:func:`carry_width`); ``formed``: whether it carried them."""
+    F = n + 1 + ms * ms
+    return [f"    M = np.zeros((L, {max(ms, 1)}, {ms + 2}))",
+            f"    formed = comp.shape[1] >= {F + ms} and comp[lo, {n}] == 1.0",
+            "    if formed:",
+            "        for j in range(L):",
+            f"            for a in range({ms}):",
+            f"                for b in range({ms}):",
+            f"                    M[j, a, b] = comp[lo + j, {n + 1} + {ms} * a + b]",
+            f"                M[j, a, {ms + 1}] = comp[lo + j, {F} + a]"]  # fmt: skip
+
+
+def _carry_out(n: int, ms: int) -> list[str]:
+    """The ROS2 block's lines that store each lane's factors in ``comp`` for the next call."""
+    F = n + 1 + ms * ms
+    return [f"    if comp.shape[1] >= {F + ms}:",
+            "        for j in range(L):",
+            f"            comp[lo + j, {n}] = 1.0",
+            f"            for a in range({ms}):",
+            f"                for b in range({ms}):",
+            f"                    comp[lo + j, {n + 1} + {ms} * a + b] = M[j, a, b]",
+            f"                comp[lo + j, {F} + a] = M[j, a, {ms + 1}]"]  # fmt: skip
 
 
 def _steps_source(dyn: Dynamics, k: "_Frame") -> list[str]:
@@ -1233,11 +1324,11 @@ def _steps_source(dyn: Dynamics, k: "_Frame") -> list[str]:
     lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
     lines += [
         "@numba.njit(fastmath=False, error_model='numpy')",
-        f"def _steps_implicit(W, L, hk, t, lo, pb, vb, zb, ob, PA, M{csig}):",
+        f"def _steps_implicit(W, L, hk, t, lo, pb, vb, zb, ob, PA, M, fresh{csig}):",
         "    for j in range(L):",
     ]
     lines += lane
-    lines.append(f"        d = _ros2(P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U4, du, hk, M, t{targs})")
+    lines.append(f"        d = _ros2(P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U4, du, hk, M[j], t, fresh{targs})")
     lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
     lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
     return lines

@@ -648,7 +648,7 @@ def _step(dyn, params, state0, inputs, method_id, n_steps, h, h_last, dt, save_e
     """The fixed-step run, a chunk of steps per kernel call; returns (each robot's sum of its saved
     values, whether the compiled kernel ran)."""
     state = state0.copy()
-    comp = np.zeros_like(state)
+    comp = K.new_carry(dyn, state, method_id)
     sums = np.zeros(N)  # each robot's sum of its saved values: finite if they all are
     functions_at = list(_function_inputs(inputs))
     # the compiled functions, called inside the kernel: (first column, size, takes the robot's index)
