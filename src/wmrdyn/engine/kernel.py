@@ -1119,7 +1119,10 @@ def _ros2_source(dyn: Dynamics, k: "_Frame") -> list[str]:
     lines = []
     # ROS2: one Jacobian block by forward differences, one pivoted LU, two stages (see the module);
     # a controller's own states are in the block too (a fast derivative filter, a large integral gain)
-    lines += ["@numba.njit(inline='always', fastmath=False, error_model='numpy')", f"def _ros2(P, c1, s1, y, U1, U4, du, h, M, tn, fresh{cargs}):"]
+    lines += [
+        "@numba.njit(inline='always', fastmath=False, error_model='numpy')",
+        f"def _ros2(P, c1, s1, y, U1, U4, du, h, M, tn, fresh{cargs}):",
+    ]
     targs = f", t, i, pb, vb, zb, ob, {g(ctrl)}" if closed else ""
     lines += [f"    u1 = _u(P, y, c1, s1, U1{targs})", "    k1 = _f(P, y, u1, du, c1, s1)", f"    gh = {ROS2_GAMMA!r} * h"]
     lines.append("    if fresh:  # W anew (every ROS2_REFRESH steps); else M holds the factors of the last")
@@ -1134,7 +1137,9 @@ def _ros2_source(dyn: Dynamics, k: "_Frame") -> list[str]:
         uq = f"_u(P, yq, {cq}, U1{targs})" if closed else "u1"  # a controller's loop is in W too
         lines += [f"        fq = _f(P, yq, {uq}, du, {cq})", "        w = gh / e"]
         for b, r in enumerate(stiff):
-            lines.append(f"        M[{b}, {a}] = 1.0 - w * (fq[{r}] - k1[{r}])" if a == b else f"        M[{b}, {a}] = -(w * (fq[{r}] - k1[{r}]))")
+            lines.append(
+                f"        M[{b}, {a}] = 1.0 - w * (fq[{r}] - k1[{r}])" if a == b else f"        M[{b}, {a}] = -(w * (fq[{r}] - k1[{r}]))"
+            )
     lines.append(f"        _lu(M, {ms})")
     # gamma h f_t: the inputs' time dependence (a table's slope, a controller's t), by a forward difference
     lines += [f"    e = {ROS2_EPS!r} * max(1.0, abs(tn))", "    e = (tn + e) - tn"]
