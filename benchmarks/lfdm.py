@@ -238,13 +238,16 @@ def _seconds(fn) -> float:
 
 
 def evaluations(robot) -> dict:
-    """Rate evaluations per step in the compiled kernel: RK4 4 (its stages); ROS2 1 + one per stiff
-    state (the forward-difference Jacobian) + 1 (the second stage), with constant inputs (no f_t)."""
+    """Rate evaluations per step in the compiled kernel: RK4 4 (its stages); ROS2 2 (its stages) and,
+    every ROS2_REFRESH-th step, one per stiff state (the forward-difference Jacobian), with constant
+    inputs (no f_t); ``stiff``: the size of the Jacobian block (its LU's)."""
+    from wmrdyn.engine.integrators import ROS2_REFRESH
     from wmrdyn.engine.kernel import stiff_states
     from wmrdyn.engine.simulate import describe
 
     dyn = describe(robot)
-    return {"rk4": 4, "ros2": 2 + len(stiff_states(dyn)), "states": dyn.size}
+    ms = len(stiff_states(dyn))
+    return {"rk4": 4, "ros2": 2 + ms / ROS2_REFRESH, "stiff": ms, "refresh": ROS2_REFRESH, "states": dyn.size}
 
 
 # -- the section --------------------------------------------------------------------------------------
@@ -361,9 +364,10 @@ def _rows(src, exes, smoke, size, threads_all) -> list[str]:
         "wmrdyn: longitudinal and lateral, exact within each evaluation (a 2 x 2 solve).",
         f"- **Integrator.** LFDM: half-implicit (semi-implicit) Euler, order 1, one evaluation of the rate a step. "
         f"wmrdyn: ROS2 (order 2, L-stable; `auto` picks it here, the step being past the RK4 stable-step "
-        f"estimate), {c['ros2']} evaluations a step for the car-like and {s['ros2']} for the single track "
-        f"(one, one per stiff state for the forward-difference Jacobian, one for the second stage) and an LU "
-        f"of {c['ros2'] - 2} x {c['ros2'] - 2} and {s['ros2'] - 2} x {s['ros2'] - 2}; RK4 {c['rk4']}.",
+        f"estimate), {c['ros2']:.3g} evaluations a step on average for the car-like and {s['ros2']:.3g} for the "
+        f"single track (its two stages, and every {c['refresh']}th step one per stiff state for the "
+        f"forward-difference Jacobian and an LU of {c['stiff']} x {c['stiff']} and {s['stiff']} x {s['stiff']}, "
+        f"whose factors the steps between reuse); RK4 {c['rk4']}.",
         "- **Code.** LFDM is C++ built with its own flags (`-O3`, no `-march`), its step called from C++; "
         "wmrdyn's rows are the public API from Python, each call's checks and allocations included, and "
         "its kernels compiled by Numba for the host CPU.",
