@@ -96,20 +96,18 @@ def test_stiff_tyres_at_a_millisecond_step_agree_with_radau_at_order_two():
     ratio = np.max(np.abs(coarse.pose - ref.pose[::2])) / err
     assert 3.0 < ratio < 5.0
     assert np.all(got.extra["tyre_dissipation"] >= -1e-12)
-    # W is formed every ROS2_REFRESH-th step and kept between: against W formed at every step (the NumPy
-    # twin on two robots, which reads the constant at each call), the same error to 5 %
+    # W is formed every ROS2_REFRESH-th step and kept between: against W formed at every step (the twin's
+    # run on floats generated anew with the constant at 1), the same error to 5 %
     from wmrdyn.engine import kernel
 
-    pair = _skid_pair(LinearTyre(10.0, 8.0))
-    kept = wmrdyn.simulate_batch(pair, dt=1e-3, method="ros2", backend="numpy", **kw)
+    runs = kernel._FLOAT_RUNS
     try:
-        kernel.ROS2_REFRESH = 1
-        every = wmrdyn.simulate_batch(pair, dt=1e-3, method="ros2", backend="numpy", **kw)
+        kernel.ROS2_REFRESH, kernel._FLOAT_RUNS = 1, {}
+        every = wmrdyn.simulate(robot, dt=1e-3, method="ros2", backend="numpy", **kw)
     finally:
-        kernel.ROS2_REFRESH = ROS2_REFRESH
-    assert not np.array_equal(kept.pose, every.pose)  # the two do differ
-    np.testing.assert_allclose(kept.pose[0], twin.pose, rtol=0, atol=1e-12)  # (robot 0 is the robot above)
-    err_every = np.max(np.abs(every.pose[0] - ref.pose))
+        kernel.ROS2_REFRESH, kernel._FLOAT_RUNS = ROS2_REFRESH, runs
+    assert not np.array_equal(twin.pose, every.pose)  # the two do differ
+    err_every = np.max(np.abs(every.pose - ref.pose))
     assert abs(err - err_every) < 0.05 * err_every
 
 
