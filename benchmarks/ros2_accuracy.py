@@ -10,6 +10,15 @@ largest distance from it of the position of B over the run, for ROS2 at several 
 1e-3 s (past its stable step) and at the stable step estimate, and the stable step itself. The second
 table times a batch of 1000 of them over 0.5 s (final state only, the machine's threads, best of 3):
 ROS2 at 1e-3 s against RK4 at its stable step, in the same run.
+
+    python benchmarks/ros2_accuracy.py presets   # the third table alone (a few minutes, most of it compiles)
+
+The third table takes every preset's template (``wmrdyn scenario --robot NAME``: its robot and its
+input table, the last row held to the end) on each tyre law, with the scenarios' coefficients of
+``benchmarks/first_result.py`` (the differential drive with its centroid on the axle, which a robot
+without a castor needs on tyres), for 4 s: the largest distance of B over the run between the default
+method (``"auto"``) at dt = 1e-3 s and the default method at dt = 1e-5 s, sampled every 1e-3 s, and
+the same for ROS2 with its Jacobian formed at every step rather than every ``ROS2_REFRESH``-th.
 """
 
 from __future__ import annotations
@@ -88,7 +97,69 @@ def _timed(fn) -> float:
         return time.perf_counter() - start
 
 
+PRESETS = ("differential-drive", "mecanum", "omni3", "car-like", "skid-steer")
+GROUNDS = {
+    "linear": {"model": "linear", "longitudinal_stiffness": 2000.0, "cornering_stiffness": 2000.0},
+    "magic-formula": {"model": "magic-formula", "B": 10.0, "C": 1.9, "D": 1.0, "E": 0.97},
+    "coulomb": {"model": "coulomb", "friction": 0.6},
+}
+
+
+def preset_scenario(name: str, law: str, dt: float, duration: float = 4.0):
+    """The template of preset ``name`` on ``law`` (:data:`GROUNDS`), for ``duration`` at ``dt`` by the
+    default method, its input table's last row held to the end."""
+    import tomllib
+
+    from wmrdyn.io.scenario import parse_scenario, template
+
+    data = tomllib.loads(template(name))
+    if name == "differential-drive":  # no castor: on tyres the centroid goes on the axle
+        data["robot"]["centroid"] = [0.0, 0.0]
+    data["ground"] = dict(GROUNDS[law])
+    table = data.get("input", {})
+    if "times" in table and table["times"][-1] < duration:
+        for key, rows in table.items():
+            if key != "times":
+                rows.append(rows[-1])
+        table["times"].append(duration)
+    data["simulation"] = {"duration": duration, "dt": dt, "method": "auto"}
+    return parse_scenario(data, source=f"{name} on {law}")
+
+
+def presets(duration: float = 4.0) -> list[str]:
+    """The third table: the default method at 1e-3 s against itself at 1e-5 s, every preset on every law;
+    beside it ROS2 with W formed at every step (the twin's run on floats, generated with
+    ``kernel.ROS2_REFRESH`` at 1), what keeping W for ten steps costs in accuracy."""
+    from wmrdyn.engine import kernel
+    from wmrdyn.engine.simulate import resolve_method
+
+    L = ["| preset | law | method at 1e-3 s / 1e-5 s | distance of B [m] | W every step: distance [m] | ratio |",
+         "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    for name in PRESETS:
+        for law in GROUNDS:
+            coarse, fine = (preset_scenario(name, law, dt, duration) for dt in (1e-3, 1e-5))
+            got = wmrdyn.simulate(coarse.robot, progress=False, **coarse.simulation_options())
+            ref = wmrdyn.simulate(fine.robot, progress=False, save_every=100, **fine.simulation_options())
+            options = dict(coarse.simulation_options(), method="ros2", backend="numpy")
+            runs, refresh = kernel._FLOAT_RUNS, kernel.ROS2_REFRESH
+            try:
+                kernel.ROS2_REFRESH, kernel._FLOAT_RUNS = 1, {}
+                every = wmrdyn.simulate(coarse.robot, progress=False, **options)
+            finally:
+                kernel.ROS2_REFRESH, kernel._FLOAT_RUNS = refresh, runs
+            methods = " / ".join(resolve_method(sc.robot, sc.dt) for sc in (coarse, fine))
+            d, e = (float(np.max(np.linalg.norm(x.pose[:, :2] - ref.pose[:, :2], axis=-1))) for x in (got, every))
+            L.append(f"| {name} | {law} | {methods} | {d:.2g} | {e:.2g} | {d / e:.2g} |")
+            print(L[-1], flush=True)
+    return L
+
+
 if __name__ == "__main__":
-    print("\n".join(table()))
-    print()
-    print("\n".join(speed()))
+    import sys
+
+    if sys.argv[1:] == ["presets"]:
+        print("\n".join(presets()))
+    else:
+        print("\n".join(table()))
+        print()
+        print("\n".join(speed()))
