@@ -111,6 +111,25 @@ def test_stiff_tyres_at_a_millisecond_step_agree_with_radau_at_order_two():
     assert abs(err - err_every) < 0.05 * err_every
 
 
+def test_a_car_steered_on_stiff_tyres_keeps_its_steering_in_the_implicit_block():
+    """The car-like template on LinearTyre, steered at 0.3 rad/s (a stable explicit step of 4e-7 s): at
+    dt = 1e-3 s within 1e-4 m of dt = 1e-5 s over 2 s (1.2e-5 m). The steering state is slow, but the
+    tyres' forces turn with it: with its column outside ROS2's block the run was 2.9 mm off."""
+    import tomllib
+
+    from wmrdyn.io.scenario import parse_scenario, template
+
+    data = tomllib.loads(template("car-like"))
+    data["ground"] = {"model": "linear", "longitudinal_stiffness": 2000.0, "cornering_stiffness": 2000.0}
+    runs = []
+    for dt, every in ((1e-3, 1), (1e-5, 100)):
+        data["simulation"] = {"duration": 2.0, "dt": dt, "method": "ros2"}
+        sc = parse_scenario(data)
+        assert sc.robot.dynamics(None, batch=False).options["stable_step"] < 1e-6
+        runs.append(wmrdyn.simulate(sc.robot, progress=False, backend=BACKEND, save_every=every, **sc.simulation_options()))
+    assert np.max(np.linalg.norm(runs[0].pose[:, :2] - runs[1].pose[:, :2], axis=-1)) < 1e-4
+
+
 def _skid_pair(law):
     """Two of _skid's robots, the first the same, the second 30 % heavier."""
     chassis = RigidBody(mass=[20.0, 26.0], inertia=[0.8, 1.0], centroid=[(0.03, 0.01), (0.03, 0.01)])

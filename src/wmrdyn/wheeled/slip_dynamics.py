@@ -673,9 +673,12 @@ def slip_dynamics(robot, *, batch: bool, refuse) -> Dynamics:
                  # with the same bits and speed (docs/architecture.md; a tyre law's lanes do not vectorize)
                  "array_params": True,
                  "selectors": tuple(6 + ns + WHEEL_PARAMETERS * j + _KIND for j in range(n_g)),
-                 # the fast modes live in xi and the spins (the tyres' forces depend on the contact
-                 # velocities only) and the motors' currents (L / R): ROS2's Jacobian block
-                 "stiff": (3, 4, 5) + tuple(6 + k + g for g in range(n_s)) + tuple(range(at_currents, at_currents + n_cur))},
+                 # ROS2's Jacobian block: every state but the pose. The fast modes live in xi and the spins
+                 # (the tyres' forces on the contact velocities) and the motors' currents (L / R); the
+                 # steering states and a second-order servo's rates are slow themselves, but the forces
+                 # turn with them, and without their columns a car steered at 0.3 rad/s on stiff tyres
+                 # was 1.9 mm off after 4 s at dt = 1e-3 s, with them 8.8e-7 m (docs/slip.md)
+                 "stiff": tuple(range(3, len(names)))},
     )  # fmt: skip
 
 
