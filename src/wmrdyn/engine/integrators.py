@@ -130,7 +130,8 @@ class ROS2(FixedStep):
     Prothero-Robinson equation loses an order). Here W = df/dy and f_t by forward differences
     (increments sqrt(eps) max(1, |y_q|) and sqrt(eps) max(1, |t|)).
     The engine's fused step (``method="ros2"``) forms W only on the states a model marks stiff
-    (``Dynamics.options["stiff"]``, every state by default) and solves with its own pivoted LU.
+    (``Dynamics.options["stiff"]``, every state by default), only at every :data:`ROS2_REFRESH`-th
+    step, and solves with its pivoted LU's factors until the next; this integrator forms W at every step.
     """
 
     name: ClassVar[str] = "ros2"

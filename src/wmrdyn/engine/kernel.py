@@ -19,6 +19,9 @@ How a step is computed, and why (both paths):
   stage's heading.
 - Every update y <- y + dy is summed with Kahan compensation, so rounding does not build up over
   millions of steps.
+- ROS2 forms its Jacobian block and factors W at every :data:`ROS2_REFRESH`-th step of a run and
+  solves with those factors at the steps between; ``comp``, which carries the compensations from one
+  kernel call to the next, carries the factors too (:func:`carry_width`).
 - The compiled path works on blocks of :data:`BLOCK` robots, each stage a loop over the block, so
   that the compiler runs it in SIMD lanes; the blocks are shared out among threads in contiguous ranges
   (:class:`Kernel`).
@@ -1112,8 +1115,9 @@ def _increment_source(dyn: Dynamics, k: "_Frame") -> list[str]:
 
 
 def _ros2_source(dyn: Dynamics, k: "_Frame") -> list[str]:
-    """``_ros2``: one ROS2 step, a Jacobian block by forward differences, one pivoted LU, two stages
-    (see the module)."""
+    """``_ros2``: one ROS2 step, two stages solved with the factors in M; where ``fresh`` (every
+    :data:`ROS2_REFRESH`-th step of a run), first the Jacobian block by forward differences and its
+    pivoted LU into M (see the module)."""
     H, m, n, g, closed, ctrl, cargs, stiff = k.H, k.m, k.n, ", ".join, k.closed, k.ctrl, k.cargs, k.stiff
     ms = len(k.stiff)
     lines = []
