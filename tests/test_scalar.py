@@ -64,8 +64,8 @@ def test_a_function_on_floats_gives_the_numbers_of_the_original_and_leaves_it_al
     assert tyres.tyre_forces.__globals__["np"] is np  # the module's own functions keep NumPy
     rng = np.random.default_rng(3)
     for kappa, alpha in rng.normal(scale=0.3, size=(200, 2)):
-        want = tyres.tyre_forces(tyres.MAGIC_FORMULA, P, 0, np.float64(kappa), np.float64(alpha), 1.0, 2.0)
-        got = fast(tyres.MAGIC_FORMULA, P, 0, float(kappa), float(alpha), 1.0, 2.0)
+        want = tyres.tyre_forces(tyres.MAGIC_FORMULA, P, 0, np.float64(kappa), np.float64(alpha), 1.0, 2.0, np.tan(alpha))
+        got = fast(tyres.MAGIC_FORMULA, P, 0, float(kappa), float(alpha), 1.0, 2.0, float(np.tan(alpha)))
         assert all(isinstance(g, float) for g in got)
         np.testing.assert_allclose(got, want, rtol=2e-15, atol=1e-300)
 

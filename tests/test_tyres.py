@@ -223,7 +223,7 @@ def test_compiled_forces_equal_numpy(name):
     @numba.njit
     def run(kappa, alpha, Fz, v, out):
         for i in range(kappa.size):
-            out[i, 0], out[i, 1] = tyres.tyre_forces(kind, P, 0, kappa[i], alpha[i], Fz[i], v[i])
+            out[i, 0], out[i, 1] = tyres.tyre_forces(kind, P, 0, kappa[i], alpha[i], Fz[i], v[i], np.tan(alpha[i]))
 
     rng = np.random.default_rng(7)
     k, a = rng.uniform(-1.5, 1.5, 500), rng.uniform(-1.2, 1.2, 500)

@@ -363,9 +363,11 @@ def _contact_lines(Z: tuple, j: int) -> list[str]:
     L += [f"    vx{j}, vy{j} = contact_velocity(X{j}, Y{j}, ct{j}, st{j}, y[3], y[4], y[5])",
           f"    tr{j} = P[{b + 4}] * y[{6 + k + Z[11 + 4 * j]}]",
           f"    ka{j}, al{j}, vf{j} = slip(vx{j}, vy{j}, tr{j}, P[{b + 6 + N_TYRE_PARAMETERS - 1}])"]  # fmt: skip
+    # tan(alpha) is v_y / v_ref, whose arctangent alpha is (Coulomb's slip velocity takes it: no tan of an atan)
+    L.append(f"    ta{j} = vy{j} / vf{j}")
     if Z[10 + 4 * j] == 1:  # a Swedish wheel: the rollers leave the lateral direction free
-        L.append(f"    al{j} = 0.0 * al{j}")
-    L.append(f"    px{j}, py{j} = tyre_forces(selector(P[{b + _KIND}]), P, {b + 6}, ka{j}, al{j}, 1.0 + 0.0 * vx{j}, vf{j})")
+        L += [f"    al{j} = 0.0 * al{j}", f"    ta{j} = 0.0 * ta{j}"]
+    L.append(f"    px{j}, py{j} = tyre_forces(selector(P[{b + _KIND}]), P, {b + 6}, ka{j}, al{j}, 1.0 + 0.0 * vx{j}, vf{j}, ta{j})")
     return L
 
 

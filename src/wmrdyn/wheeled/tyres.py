@@ -85,12 +85,16 @@ def magic_formula(B, C, D, E, s):
 
 
 @register_jitable
-def tyre_forces(kind, P, o, kappa, alpha, Fz, v_ref):
-    """(F_x, F_y) [N] in the wheel's axes from the slip ratio ``kappa``, the slip angle ``alpha`` [rad],
-    the normal load ``Fz`` [N] and the reference speed ``v_ref`` [m/s] (see the module).
+def tyre_forces(kind, P, o, kappa, alpha, Fz, v_ref, tan_alpha):
+    """(F_x, F_y) [N] in the wheel's axes from the slip ratio ``kappa``, the slip angle ``alpha`` [rad]
+    and its tangent ``tan_alpha``, the normal load ``Fz`` [N] and the reference speed ``v_ref`` [m/s]
+    (see the module).
 
     ``kind``: :data:`LINEAR`, :data:`MAGIC_FORMULA` or :data:`COULOMB` (an integer fixed per wheel);
     ``P``: a sequence that holds the law's parameters (:meth:`TyreLaw.parameters`) from index ``o``.
+    Coulomb's slip velocity takes ``tan_alpha``: a model that has v_y / v_ref, whose arctangent alpha
+    is (:func:`slip`), passes it, and saves the tangent of the arctangent (the same number to
+    rounding); :meth:`TyreLaw.forces`, given alpha, passes tan(alpha).
     """
     if kind == LINEAR:  # P[o:] = (C_k, C_a, mu or inf)
         fx = P[o] * kappa
@@ -108,7 +112,7 @@ def tyre_forces(kind, P, o, kappa, alpha, Fz, v_ref):
     # Coulomb, P[o:] = (mu, v_eps, w): on the slip velocity v_s = v_ref (-kappa, tan alpha); w = 0 combined
     # (|F| <= mu F_z), w = 1 each axis on its own (|F_x|, |F_y| <= mu F_z): no branch, so arrays of laws mix
     sx = -v_ref * kappa
-    sy = v_ref * np.tan(alpha)
+    sy = v_ref * tan_alpha
     e2 = P[o + 1] * P[o + 1]
     keep = 1.0 - P[o + 2]
     mu = P[o] * Fz
@@ -200,7 +204,7 @@ class TyreLaw:
         P = self.parameters()
         P = tuple(P[..., j] for j in range(N_TYRE_PARAMETERS))
         with np.errstate(all="ignore"):
-            fx, fy = tyre_forces(self.kind, P, 0, k, a, Fz, v)
+            fx, fy = tyre_forces(self.kind, P, 0, k, a, Fz, v, np.tan(a))
         out = np.asarray(fx, dtype=float), np.asarray(fy, dtype=float)
         _finite(self, "forces", out, kappa=k, alpha=a, normal_load=Fz, speed=v)
         return out
