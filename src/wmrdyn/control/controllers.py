@@ -57,6 +57,7 @@ __all__ = [
     "Tracking",
     "VelocityPID",
     "PoseRegulation",
+    "TurnInPlace",
     "PurePursuit",
     "SpeedPI",
     "model_terms",
@@ -456,15 +457,13 @@ class PoseRegulation(_Controller):
 
     def __post_init__(self):
         self._design()
-        goal = check.bounded("goal", check.finite("goal", self.goal))
-        if goal.shape != (3,):
-            raise ValueError(f"goal: expected the pose (x, y, psi) of shape (3,), got shape {goal.shape}")
+        goal = _point("goal", self.goal, 3, what="the pose (x, y, psi)")
         if _command(self.design_model) == "tau":
             raise TypeError(f"model: pose regulation takes a differential drive (a WheeledRobot), got {check._show(self.model)}")
         for name in ("gamma", "k", "h", "kv"):
             object.__setattr__(self, name, float(_gains(name, getattr(self, name), 1)[0]))
         _unicycle_mobility(self.design_model, "pose regulation")
-        object.__setattr__(self, "goal", check.frozen(np.array(goal, dtype=float)))
+        object.__setattr__(self, "goal", goal)
         terms = self._terms(self.design_model)
         self._set_law(laws.pose_regulation, terms, [self.gamma, self.k, self.h, self.kv], self.goal)
 
@@ -523,17 +522,15 @@ class TurnInPlace(_Controller):
         self._design()
         if _command(self.design_model) == "tau":
             raise TypeError(f"model: a turn in place takes a wheeled robot, got {check._show(self.model)}")
-        heading = _one_number("heading", check.bounded("heading", check.finite("heading", self.heading)), what="one angle [rad]")
-        position = check.bounded("position", check.finite("position", self.position))
-        if position.shape != (2,):
-            raise ValueError(f"position: expected (x, y) of shape (2,), got shape {position.shape}")
+        heading = _one_number("heading", check.bounded("heading", self.heading), what="one angle [rad]")
+        position = _point("position", self.position, 2, what="(x, y)")
         for name in ("k_psi", "max_rate", "kp"):
             object.__setattr__(self, name, float(_gains(name, getattr(self, name), 1)[0]))
         for name in ("ki", "kx", "ku"):
             object.__setattr__(self, name, float(_nonnegative_gains(name, getattr(self, name), 1)[0]))
         z0 = _one_number("initial", self.initial, what="one value [rad]")
         object.__setattr__(self, "heading", heading)
-        object.__setattr__(self, "position", check.frozen(np.array(position, dtype=float)))
+        object.__setattr__(self, "position", position)
         object.__setattr__(self, "initial", z0)
         _unicycle_mobility(self.design_model, "a turn in place")
         terms = self._terms(self.design_model)
@@ -679,6 +676,15 @@ def _one_number(name: str, value, *, what: str) -> float:
     return float(x)
 
 
+def _point(name: str, value, size: int, *, what: str) -> np.ndarray:
+    """A point or pose of exactly ``size`` finite entries, each at most 1e12 in magnitude (``what``, for
+    the message), read-only; or a ValueError naming ``name``."""
+    x = check.bounded(name, value)
+    if x.shape != (size,):
+        raise ValueError(f"{name}: expected {what} of shape ({size},), got shape {x.shape}")
+    return check.frozen(np.array(x, dtype=float))
+
+
 def _one_value(name: str, value, *, what: str) -> float:
     """One finite number > 0 (of ``what``, for the message), or a ValueError naming ``name``."""
     x = check.bounded(name, check.positive(name, value))
@@ -733,10 +739,11 @@ class PurePursuit(_FollowsPath, _Controller):
         object.__setattr__(self, "design_model", self.model)
         if not isinstance(self.reference, Reference):
             raise TypeError(f"reference: expected a Line, Circle, FigureEight or TableReference, got {check._show(self.reference)}")
-        steering = [(name, size) for name, size in describe(self.model).inputs if name in _STEERING_INPUTS]
+        inputs = describe(self.model).inputs
+        steering = [(name, size) for name, size in inputs if name in _STEERING_INPUTS]
         if len(steering) != 1 or steering[0][1] != 1:
             raise TypeError(f"model: pure pursuit steers a robot with one steering input (steering_commands or steering_rates), "
-                            f"{type(self.model).__name__} takes {[name for name, _ in describe(self.model).inputs]}")  # fmt: skip
+                            f"{type(self.model).__name__} takes {[name for name, _ in inputs]}")  # fmt: skip
         name = steering[0][0]
         rates = _STEERING_INPUTS[name]
         object.__setattr__(self, "input_name", name)
@@ -811,7 +818,8 @@ class SpeedPI(_Controller):
 
     def __post_init__(self):
         object.__setattr__(self, "design_model", self.model)
-        name, size = describe(self.model).inputs[0] if describe(self.model).inputs else ("", 0)
+        inputs = describe(self.model).inputs
+        name, size = inputs[0] if inputs else ("", 0)
         if name in ("", "tau"):
             raise TypeError(f"model: the speed PI drives a wheeled robot's wheels, {type(self.model).__name__} has none")
         object.__setattr__(self, "input_name", name)
@@ -823,7 +831,7 @@ class SpeedPI(_Controller):
         if isinstance(self.reference, Reference):
             speed, ref = 0.0, laws.pack_reference(self.reference)
         else:
-            v = check.bounded("reference", check.finite("reference", self.reference))
+            v = check.bounded("reference", self.reference)
             speed, ref = _one_number("reference", v, what="a Reference or one speed [m/s]"), laws.pack_reference(None)
         z0 = _one_number("initial", self.initial, what="one value (the integral of the speed error [m])")
         for field_name, value in (("kp", kp), ("ki", ki), ("position_gain", kx), ("limit", limit), ("initial", z0)):

@@ -379,8 +379,13 @@ def carry_width(dyn: Dynamics, method: int, nz: int = 0) -> int:
     n = dyn.size + nz
     if method != ROS2:
         return n
-    ms = len(stiff_states(dyn)) + nz
-    return n + 1 + ms * ms + ms
+    return _factor_columns(n, len(stiff_states(dyn)) + nz)[2]
+
+
+def _factor_columns(n: int, ms: int) -> tuple[int, int, int]:
+    """Where ROS2's factors lie in ``comp`` (:func:`carry_width`): (the factors' first column, the
+    pivots' first, the end), after the n compensations and the flag in column n."""
+    return n + 1, n + 1 + ms * ms, n + 1 + ms * ms + ms
 
 
 def new_carry(dyn: Dynamics, state: np.ndarray, method: int) -> np.ndarray:
@@ -391,10 +396,11 @@ def new_carry(dyn: Dynamics, state: np.ndarray, method: int) -> np.ndarray:
 def _carried(comp, n: int, ms: int, one: bool):
     """ROS2's (factors, pivots) that ``comp`` carries (:func:`carry_width`), or None where it holds none:
     lists on floats for one robot, else arrays (N, ms, ms) and (N, ms)."""
-    if comp.shape[1] < n + 1 + ms * ms + ms or comp[0, n] != 1.0:
+    f, p, end = _factor_columns(n, ms)
+    if comp.shape[1] < end or comp[0, n] != 1.0:
         return None
-    F = comp[:, n + 1 : n + 1 + ms * ms].reshape(-1, ms, ms)
-    piv = comp[:, n + 1 + ms * ms : n + 1 + ms * ms + ms]
+    F = comp[:, f:p].reshape(-1, ms, ms)
+    piv = comp[:, p:end]
     if one:
         return [[float(F[0, i, j]) for j in range(ms)] for i in range(ms)], [int(p) for p in piv[0]]
     return F.copy(), piv.astype(np.int64)
@@ -402,12 +408,13 @@ def _carried(comp, n: int, ms: int, one: bool):
 
 def _carry(comp, n: int, ms: int, W) -> None:
     """Store ROS2's factors W = (M, pivots) in ``comp`` for the next call (where it has the columns)."""
-    if comp.shape[1] < n + 1 + ms * ms + ms:
+    f, p, end = _factor_columns(n, ms)
+    if comp.shape[1] < end:
         return
     M, piv = W
     comp[:, n] = 1.0
-    comp[:, n + 1 : n + 1 + ms * ms] = np.asarray(M, dtype=np.float64).reshape(-1, ms * ms)
-    comp[:, n + 1 + ms * ms : n + 1 + ms * ms + ms] = np.asarray(piv, dtype=np.float64).reshape(-1, ms)
+    comp[:, f:p] = np.asarray(M, dtype=np.float64).reshape(-1, ms * ms)
+    comp[:, p:end] = np.asarray(piv, dtype=np.float64).reshape(-1, ms)
 
 
 def _stage_values(nodes, mids, k):
@@ -473,7 +480,7 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
     # ROS2's W, formed at the steps k0 + k that are multiples of ROS2_REFRESH and used until the next:
     # its factors (M, the pivots) are carried in comp from one call to the next (carry_width)
     W = _carried(comp, n, ms, one) if method == ROS2 else None
-    fresh = [True]
+    fresh = True  # set at each step below, read by ros2
 
     def ros2(cs, U1, U4, du, hk, t):
         # (I - gamma h W) k1 = f(y); (I - gamma h W) k2 = f(y + h k1) - 2 k1; dy = h (3/2 k1 + 1/2 k2)
@@ -482,7 +489,7 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         u1 = inputs(t, y, c1, s1, U1)
         k1 = _derivative(dyn, P, tuple(y), u1, du, c1, s1, nz)
         gh = ROS2_GAMMA * hk
-        if fresh[0] or W is None:
+        if fresh or W is None:
             M = [[0.0] * ms for _ in range(ms)] if one else np.empty((N, ms, ms))
             for a, q in enumerate(stiff):  # W by forward differences on the stiff states (a controller's loop included)
                 e = ROS2_EPS * xp.maximum(1.0, xp.abs(y[q]))
@@ -570,7 +577,7 @@ def _advance_numpy(dyn, params, state, comp, nodes, mids, method, n_steps, h, h_
         else:
             du = rates(zero)
         t = (k0 + k) * dt
-        fresh[0] = (k0 + k) % ROS2_REFRESH == 0
+        fresh = (k0 + k) % ROS2_REFRESH == 0
         d, turn = increment(cs, U1, U2, U4, du, hk, t, False)
         if H >= 0 and method == RK4:
             big = turn > _SMALL
@@ -772,9 +779,9 @@ def _floats_source(key: tuple) -> str:
     factors = [f"m{i}_{j}" for i in range(ms) for j in range(ms)]
     pivots = [f"piv{i}" for i in range(ms)]
     if method == ROS2:  # the factors of W that the previous call formed (kernel.carry_width)
-        L += [f"    formed = len(C) >= {n + 1 + ms * ms + ms} and C[{n}] == 1.0", "    if formed:",
-              f"        {g(factors)}, = C[{n + 1}:{n + 1 + ms * ms}]",
-              f"        {g(pivots)}, = [int(v) for v in C[{n + 1 + ms * ms}:{n + 1 + ms * ms + ms}]]"]  # fmt: skip
+        f, q, end = _factor_columns(n, ms)
+        L += [f"    formed = len(C) >= {end} and C[{n}] == 1.0", "    if formed:",
+              f"        {g(factors)}, = C[{f}:{q}]", f"        {g(pivots)}, = [int(v) for v in C[{q}:{end}]]"]  # fmt: skip
     L += heading(Y, "ch", "sh", 4)
     L += ["    for k in range(n_steps):", "        hk = h_last if k == n_steps - 1 else h"]
     if table:  # the step's inputs at its start, half step and end, and their slope
@@ -1281,26 +1288,26 @@ def _carry_in(n: int, ms: int) -> list[str]:
     """The ROS2 block's lines that make M (L, ms, ms + 2), each lane's W (its factors, the right-hand
     side's column, the pivots' column, :func:`_lu`), with the factors that ``comp`` carries
     (:func:`carry_width`); ``formed``: whether it carried them."""
-    F = n + 1 + ms * ms
+    f, F, end = _factor_columns(n, ms)
     return [f"    M = np.zeros((L, {max(ms, 1)}, {ms + 2}))",
-            f"    formed = comp.shape[1] >= {F + ms} and comp[lo, {n}] == 1.0",
+            f"    formed = comp.shape[1] >= {end} and comp[lo, {n}] == 1.0",
             "    if formed:",
             "        for j in range(L):",
             f"            for a in range({ms}):",
             f"                for b in range({ms}):",
-            f"                    M[j, a, b] = comp[lo + j, {n + 1} + {ms} * a + b]",
+            f"                    M[j, a, b] = comp[lo + j, {f} + {ms} * a + b]",
             f"                M[j, a, {ms + 1}] = comp[lo + j, {F} + a]"]  # fmt: skip
 
 
 def _carry_out(n: int, ms: int) -> list[str]:
     """The ROS2 block's lines that store each lane's factors in ``comp`` for the next call."""
-    F = n + 1 + ms * ms
-    return [f"    if comp.shape[1] >= {F + ms}:",
+    f, F, end = _factor_columns(n, ms)
+    return [f"    if comp.shape[1] >= {end}:",
             "        for j in range(L):",
             f"            comp[lo + j, {n}] = 1.0",
             f"            for a in range({ms}):",
             f"                for b in range({ms}):",
-            f"                    comp[lo + j, {n + 1} + {ms} * a + b] = M[j, a, b]",
+            f"                    comp[lo + j, {f} + {ms} * a + b] = M[j, a, b]",
             f"                comp[lo + j, {F} + a] = M[j, a, {ms + 1}]"]  # fmt: skip
 
 

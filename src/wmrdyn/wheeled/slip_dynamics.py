@@ -350,8 +350,9 @@ def _contact_lines(Z: tuple, j: int) -> list[str]:
     """Ground wheel j's contact, written out for the layout Z: ``ct{j}, st{j}`` (c, s of its traction
     direction in B, turned by its steering angle beta where it steers), ``vx{j}, vy{j}`` [m/s] (the
     contact's velocity in those axes), ``tr{j}`` [m/s] (the tread speed), ``ka{j}, al{j}`` (kappa, alpha
-    [rad]; alpha 0 on a Swedish wheel, whose rollers leave the lateral direction free) and ``px{j},
-    py{j}`` (F_x / F_z, F_y / F_z in its axes: every law's force is proportional to the normal load).
+    [rad]; alpha 0 on a Swedish wheel, whose rollers leave the lateral direction free), ``vf{j}`` [m/s]
+    (v_ref), ``ta{j}`` (tan alpha = v_y / v_ref) and ``px{j}, py{j}`` (F_x / F_z, F_y / F_z in its axes:
+    every law's force is proportional to the normal load).
     Its indices are constants and its branches on Z are taken here, so that a layout without steering
     compiles no steering linkage and none of Z's lookups."""
     k, ns = Z[1], Z[6]
