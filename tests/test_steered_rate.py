@@ -188,7 +188,10 @@ _JITTED = {}
 
 
 def _jitted(Z, n_p, n_y, n_u):
-    """A numba.njit wrapper that builds the tuples of literal length from 1-D arrays."""
+    """A numba.njit wrapper that builds the tuples of literal length from 1-D arrays, around the layout's
+    specialized ``rate`` and ``aux_rate``: what the kernels compile (the generic :func:`sd.rate` runs on
+    NumPy only, and ``test_the_rate_specialized_to_a_layout_gives_the_same_numbers`` holds the two to the
+    bit there)."""
     key = (Z, n_p, n_y, n_u)
     if key not in _JITTED:
         numba = pytest.importorskip("numba")
@@ -196,7 +199,8 @@ def _jitted(Z, n_p, n_y, n_u):
             pytest.skip("Numba is disabled (WMRDYN_DISABLE_NUMBA)")
         from numba.np.unsafe.ndarray import to_fixed_tuple
 
-        rate, aux_rate = sd.rate, sd.aux_rate
+        module = sd.specialized(Z)
+        rate, aux_rate = module.rate, module.aux_rate
 
         @numba.njit(cache=False)
         def call(p, yv, uv, duv):
