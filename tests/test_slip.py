@@ -112,11 +112,12 @@ def test_stiffening_tyres_converge_to_ideal_rolling(name):
     if ideal.steering_size:
         kw["steering_rates"] = [0.2]
     # ideal rolling is not stiff: RK4 at 1e-4 s on the twin is exact to rounding here (and compiles nothing);
-    # the tyres, at 1000 per unit load, are: at 1e-5 s, in kernels that other checks compile too (RK4's of
-    # this module's; the mecanum's ROS2, whose error of order 2 is far below the smallest slip error here,
-    # which test_kernels' compiled records check compiles)
+    # the tyres, at 1000 per unit load, are: at 1e-5 s, in kernels that other checks compile too (the
+    # differential drive's RK4, this module's; the mecanum's and the car's ROS2, whose error of order 2 is
+    # far below the smallest slip error here, which test_kernels' compiled records check and test_ros2's
+    # steered car compile)
     ref = wmrdyn.simulate_batch(ideal, dt=1e-4, method="rk4", backend="numpy", **kw)
-    got = wmrdyn.simulate_batch(slipping, dt=1e-5, method="ros2" if name == "mecanum" else "rk4", backend=BACKEND, **kw)
+    got = wmrdyn.simulate_batch(slipping, dt=1e-5, method="rk4" if name == "differential drive" else "ros2", backend=BACKEND, **kw)
     err = np.linalg.norm(got.pose[:, -1, :2] - ref.pose[0, -1, :2], axis=-1)
     assert np.all(np.isfinite(err)) and err[0] > 1e-4, err
     assert err[1] <= 0.2 * err[0] and err[2] <= 0.2 * err[1], err
@@ -498,7 +499,10 @@ def test_a_turning_skid_steer_keeps_its_centre_of_rotation_within_the_wheelbase(
     (Kozlowski and Pazderski) stays between the axles, and each side's tread runs faster than the
     ground under it on the driven side (the side ICRs lie outside the wheels)."""
     robot = _skid(MagicFormula(10.0, 1.9, 0.8, 0.97, lateral=(8.0, 1.3, 0.8, -0.5)), cg_height=0.1)
-    res = wmrdyn.simulate(robot, duration=3.0, dt=2e-5, wheel_torques=(1.0, 2.5), save_every=500, backend=BACKEND, progress=False)
+    # ROS2, in the kernel that test_ros2's check against Radau compiles (at 1e-4 s its error of order 2 is
+    # some 1e-8 m, where every assertion below has a margin of centimetres or more)
+    res = wmrdyn.simulate(robot, duration=3.0, dt=1e-4, method="ros2", wheel_torques=(1.0, 2.5), save_every=100, backend=BACKEND,
+                          progress=False)  # fmt: skip
     u, v, r = res.velocity[-1]
     assert r > 0.1 and u > 0.05
     x_icr = -v / r
