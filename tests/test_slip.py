@@ -93,6 +93,37 @@ def test_the_rate_is_the_forces_on_the_body_and_the_wheels(name, law):
         np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
 
 
+@pytest.mark.parametrize("name", ["differential drive", "mecanum", "car-like"])
+def test_the_rate_takes_the_arctangent_of_the_slip_only_for_the_laws_that_use_alpha(name, monkeypatch):
+    """Coulomb takes tan(alpha) = v_y / v_ref itself (``tyres.coulomb_forces``): a robot on it evaluates
+    its rate without one arctangent (they cost a tyre robot's kernels most of an evaluation), the linear
+    law takes one a wheel (none on a Mecanum's free rollers, whose slip angle is 0 but still its
+    arctangent's). The counted rate gives the same numbers as the uncounted one."""
+    calls = []
+    arctan = np.arctan
+
+    def counted(x):
+        calls.append(x)
+        return arctan(x)
+
+    rng = np.random.default_rng(4)
+    for law, per_wheel in ((Coulomb(0.8), 0), (LinearTyre(12.0, 9.0, friction=0.9), 1)):
+        robot = _robots(law)[name]
+        Z, P = sl.layout(robot), sl.parameters(robot)
+        module = sl.specialized(Z)
+        k, n_g = robot.steering_size, len(robot.wheels)
+        y = np.concatenate([rng.normal(size=6), rng.uniform(-0.4, 0.4, k), rng.normal(size=n_g) * 15])
+        u = np.concatenate([rng.normal(size=robot.n_inputs), rng.normal(size=3), rng.normal(size=k)])
+        args = (Z, tuple(P[0]), tuple(y), tuple(u), tuple(np.zeros_like(u)), np.cos(y[2]), np.sin(y[2]))
+        plain = module.rate(*args)
+        calls.clear()
+        with monkeypatch.context() as m:
+            m.setattr(np, "arctan", counted)
+            got = module.rate(*args)
+        assert len(calls) == per_wheel * n_g, (type(law).__name__, len(calls))
+        np.testing.assert_array_equal(np.array(got, dtype=float), np.array(plain, dtype=float))
+
+
 @pytest.mark.filterwarnings("ignore:dt.*stable step:RuntimeWarning")  # the estimate is at rest; these robots move
 @pytest.mark.parametrize("name", ["differential drive", "mecanum", "car-like"])
 def test_stiffening_tyres_converge_to_ideal_rolling(name):

@@ -114,6 +114,15 @@ def test_slip_textbook_limits_and_the_blend():
     np.testing.assert_allclose(-v * k, vx - Rw, rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose(v * np.tan(a), vy, rtol=1e-13, atol=1e-15)
     assert np.all(np.abs(k) <= 2.0)
+    # slip_tangent, what the rates take: the same kappa and v_ref, and tan(alpha) = v_y / v_ref whose
+    # arctangent is slip's alpha to the bit; Coulomb's forces from it are tyre_forces' to the bit
+    kt, t, vt = tyres.slip_tangent(vx, vy, Rw, v_min)
+    assert np.array_equal(kt, k) and np.array_equal(vt, v) and np.array_equal(np.arctan(t), a) and np.array_equal(t, vy / v)
+    for law in (Coulomb(0.6), Coulomb(0.7, slip_speed=1e-3, combined=False)):
+        P, Fz = law.parameters(), rng.uniform(10.0, 50.0, 1000)
+        want = tyres.tyre_forces(law.kind, P, 0, k, a, Fz, v, t)
+        got = tyres.coulomb_forces(P, 0, k, t, Fz, v)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
 
 
 def test_contact_velocity_is_the_wheels_rows_times_xi():

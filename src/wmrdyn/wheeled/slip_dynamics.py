@@ -77,7 +77,7 @@ from .servo import INPUT as SERVO_INPUT, servo_order, servo_parameters, servo_st
 from .steering import AckermannSteering, IndependentSteering
 from .motors import (MOTOR_PARAMETERS, inductances, initial_currents, motor_extras, motor_kind, motor_parameters, motor_records,
                      motor_stable_rates, rk4_stable_step)  # fmt: skip
-from .tyres import N_TYRE_PARAMETERS, TyreLaw, contact_velocity
+from .tyres import COULOMB, N_TYRE_PARAMETERS, TyreLaw, contact_velocity
 
 __all__ = ["layout", "parameters", "normal_loads", "stable_step", "specialized", "slip_dynamics", "WHEEL_PARAMETERS"]
 
@@ -337,7 +337,8 @@ def specialized(Z: tuple):
 def specialized_source(Z: tuple) -> str:
     """The Python source of :func:`specialized`'s module."""
     imports = (
-        "from wmrdyn.engine.protocol import selector\nfrom wmrdyn.wheeled.tyres import contact_velocity, slip, tyre_forces\n"
+        "from wmrdyn.engine.protocol import selector\n"
+        "from wmrdyn.wheeled.tyres import contact_velocity, slip, slip_tangent, tyre_forces, coulomb_forces\n"
         "from wmrdyn.wheeled.slip_dynamics import body_solve\nfrom wmrdyn.wheeled.steered_dynamics import _beta, _beta_at\n"
         "from wmrdyn.wheeled.motors import motor_torque\nfrom wmrdyn.wheeled.servo import servo_rate"
     ) + _actuator_imports(Z[7], Z[8 + 4 * Z[2]])
@@ -346,13 +347,15 @@ def specialized_source(Z: tuple) -> str:
     return generated_source("wmrdyn.wheeled.slip_dynamics.specialized", Z, imports, _lines)
 
 
-def _contact_lines(Z: tuple, j: int) -> list[str]:
+def _contact_lines(Z: tuple, j: int, records: bool) -> list[str]:
     """Ground wheel j's contact, written out for the layout Z: ``ct{j}, st{j}`` (c, s of its traction
     direction in B, turned by its steering angle beta where it steers), ``vx{j}, vy{j}`` [m/s] (the
-    contact's velocity in those axes), ``tr{j}`` [m/s] (the tread speed), ``ka{j}, al{j}`` (kappa, alpha
-    [rad]; alpha 0 on a Swedish wheel, whose rollers leave the lateral direction free), ``vf{j}`` [m/s]
-    (v_ref), ``ta{j}`` (tan alpha = v_y / v_ref) and ``px{j}, py{j}`` (F_x / F_z, F_y / F_z in its axes:
-    every law's force is proportional to the normal load).
+    contact's velocity in those axes), ``tr{j}`` [m/s] (the tread speed), ``ka{j}`` (kappa), ``vf{j}``
+    [m/s] (v_ref), ``ta{j}`` (tan alpha = v_y / v_ref; 0 on a Swedish wheel, whose rollers leave the
+    lateral direction free) and ``px{j}, py{j}`` (F_x / F_z, F_y / F_z in its axes: every law's force is
+    proportional to the normal load); with ``records`` also ``al{j}``, alpha [rad], which the samples
+    record. The rate takes the arctangent for alpha only where the law uses alpha: on ``Coulomb`` it
+    calls :func:`~wmrdyn.wheeled.tyres.coulomb_forces` on tan alpha, with the same numbers.
     Its indices are constants and its branches on Z are taken here, so that a layout without steering
     compiles no steering linkage and none of Z's lookups."""
     k, ns = Z[1], Z[6]
@@ -362,13 +365,23 @@ def _contact_lines(Z: tuple, j: int) -> list[str]:
         L += [f"    cb{j}, sb{j}, bd{j}, bdd{j} = _beta(Z, P, y, u, du, {col}, sd, cd)",
               f"    ct{j}, st{j} = ct{j} * cb{j} - st{j} * sb{j}, st{j} * cb{j} + ct{j} * sb{j}"]  # fmt: skip
     L += [f"    vx{j}, vy{j} = contact_velocity(X{j}, Y{j}, ct{j}, st{j}, y[3], y[4], y[5])",
-          f"    tr{j} = P[{b + 4}] * y[{6 + k + Z[11 + 4 * j]}]",
-          f"    ka{j}, al{j}, vf{j} = slip(vx{j}, vy{j}, tr{j}, P[{b + 6 + N_TYRE_PARAMETERS - 1}])"]  # fmt: skip
-    # tan(alpha) is v_y / v_ref, whose arctangent alpha is (Coulomb's slip velocity takes it: no tan of an atan)
-    L.append(f"    ta{j} = vy{j} / vf{j}")
-    if Z[10 + 4 * j] == 1:  # a Swedish wheel: the rollers leave the lateral direction free
-        L += [f"    al{j} = 0.0 * al{j}", f"    ta{j} = 0.0 * ta{j}"]
-    L.append(f"    px{j}, py{j} = tyre_forces(selector(P[{b + _KIND}]), P, {b + 6}, ka{j}, al{j}, 1.0 + 0.0 * vx{j}, vf{j}, ta{j})")
+          f"    tr{j} = P[{b + 4}] * y[{6 + k + Z[11 + 4 * j]}]"]  # fmt: skip
+    v_min = f"P[{b + 6 + N_TYRE_PARAMETERS - 1}]"
+    swedish = Z[10 + 4 * j] == 1  # a Swedish wheel: the rollers leave the lateral direction free
+    if records:
+        # tan(alpha) is v_y / v_ref, whose arctangent alpha is (Coulomb's slip velocity takes it: no tan of an atan)
+        L += [f"    ka{j}, al{j}, vf{j} = slip(vx{j}, vy{j}, tr{j}, {v_min})", f"    ta{j} = vy{j} / vf{j}"]
+        if swedish:
+            L += [f"    al{j} = 0.0 * al{j}", f"    ta{j} = 0.0 * ta{j}"]
+        L.append(f"    px{j}, py{j} = tyre_forces(selector(P[{b + _KIND}]), P, {b + 6}, ka{j}, al{j}, 1.0 + 0.0 * vx{j}, vf{j}, ta{j})")
+        return L
+    L.append(f"    ka{j}, ta{j}, vf{j} = slip_tangent(vx{j}, vy{j}, tr{j}, {v_min})")
+    if swedish:  # atan(0 * t) is 0 * atan(t), its sign too
+        L.append(f"    ta{j} = 0.0 * ta{j}")
+    L += [f"    if selector(P[{b + _KIND}]) == {COULOMB}:",
+          f"        px{j}, py{j} = coulomb_forces(P, {b + 6}, ka{j}, ta{j}, 1.0 + 0.0 * vx{j}, vf{j})",
+          "    else:",
+          f"        px{j}, py{j} = tyre_forces(selector(P[{b + _KIND}]), P, {b + 6}, ka{j}, np.arctan(ta{j}), 1.0 + 0.0 * vx{j}, vf{j}, ta{j})"]  # fmt: skip
     return L
 
 
@@ -385,7 +398,7 @@ def _lines(Z: tuple, *, records: bool) -> list[str]:
     F0 = 6 + N_TYRE_PARAMETERS  # a wheel's static load, then h c_j, in its block
     for j in range(n_g):
         L += [
-            *_contact_lines(Z, j),  # ct, st, vx, vy, tr, ka, al, px, py of wheel j
+            *_contact_lines(Z, j, records),  # ct, st, vx, vy, tr, ka, ta, px, py of wheel j (al too in the records)
             f"    bx{j}, by{j} = ct{j} * px{j} - st{j} * py{j}, st{j} * px{j} + ct{j} * py{j}",  # per unit load, in B
         ]
     if Z[3] == 1:  # load transfer: [I + h sum_j b_j c_j^T] (m a) = tau_xy + sum_j F0_j b_j, then F_z,j = F0_j - h c_j . (m a)

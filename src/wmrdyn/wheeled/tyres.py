@@ -63,7 +63,8 @@ from ..engine.protocol import register_jitable
 
 __all__ = [
     "LinearTyre", "MagicFormula", "Coulomb", "TyreLaw", "TYRE_LAWS",
-    "magic_formula", "tyre_forces", "contact_velocity", "slip", "dissipated_power", "N_TYRE_PARAMETERS",
+    "magic_formula", "tyre_forces", "coulomb_forces", "contact_velocity", "slip", "slip_tangent", "dissipated_power",
+    "N_TYRE_PARAMETERS",
 ]  # fmt: skip
 
 LINEAR, MAGIC_FORMULA, COULOMB = 0, 1, 2
@@ -92,9 +93,10 @@ def tyre_forces(kind, P, o, kappa, alpha, Fz, v_ref, tan_alpha):
 
     ``kind``: :data:`LINEAR`, :data:`MAGIC_FORMULA` or :data:`COULOMB` (an integer fixed per wheel);
     ``P``: a sequence that holds the law's parameters (:meth:`TyreLaw.parameters`) from index ``o``.
-    Coulomb's slip velocity takes ``tan_alpha``: a model that has v_y / v_ref, whose arctangent alpha
-    is (:func:`slip`), passes it, and saves the tangent of the arctangent (the same number to
-    rounding); :meth:`TyreLaw.forces`, given alpha, passes tan(alpha).
+    Coulomb's slip velocity takes ``tan_alpha`` (:func:`coulomb_forces`), the others ``alpha``:
+    :meth:`TyreLaw.forces`, given alpha, passes tan(alpha); a model that has v_y / v_ref
+    (:func:`slip_tangent`) calls :func:`coulomb_forces` itself on ``Coulomb`` and takes the arctangent
+    for the others only, so that a robot on ``Coulomb`` takes none.
     """
     if kind == LINEAR:  # P[o:] = (C_k, C_a, mu or inf)
         fx = P[o] * kappa
@@ -109,8 +111,14 @@ def tyre_forces(kind, P, o, kappa, alpha, Fz, v_ref, tan_alpha):
         cap = 1.0 / np.maximum(np.sqrt(ex * ex + ey * ey), 1e-300)  # the friction ellipse
         scale = np.minimum(cap, 1.0) * Fz
         return fx * scale, fy * scale
-    # Coulomb, P[o:] = (mu, v_eps, w): on the slip velocity v_s = v_ref (-kappa, tan alpha); w = 0 combined
-    # (|F| <= mu F_z), w = 1 each axis on its own (|F_x|, |F_y| <= mu F_z): no branch, so arrays of laws mix
+    return coulomb_forces(P, o, kappa, tan_alpha, Fz, v_ref)
+
+
+@register_jitable(inline="always")
+def coulomb_forces(P, o, kappa, tan_alpha, Fz, v_ref):
+    """:func:`tyre_forces` of ``Coulomb``, P[o:] = (mu, v_eps, w), on the slip velocity
+    v_s = v_ref (-kappa, tan alpha) [m/s]: w = 0 combined (|F| <= mu F_z), w = 1 each axis on its own
+    (|F_x|, |F_y| <= mu F_z), with no branch, so that arrays of laws mix."""
     sx = -v_ref * kappa
     sy = v_ref * tan_alpha
     e2 = P[o + 1] * P[o + 1]
@@ -132,8 +140,16 @@ def contact_velocity(x, y, cos_theta, sin_theta, u, v, r):
 def slip(v_x, v_y, tread_speed, v_min):
     """(kappa, alpha [rad], v_ref [m/s]) from the contact velocity (v_x, v_y) [m/s] in the wheel's axes,
     the tread speed R omega [m/s] and the blend speed v_min [m/s] (see the module)."""
+    kappa, tan_alpha, v_ref = slip_tangent(v_x, v_y, tread_speed, v_min)
+    return kappa, np.arctan(tan_alpha), v_ref
+
+
+@register_jitable
+def slip_tangent(v_x, v_y, tread_speed, v_min):
+    """(kappa, tan alpha = v_y / v_ref, v_ref [m/s]): :func:`slip` without the arctangent (which
+    :func:`coulomb_forces` does not take)."""
     v_ref = np.maximum(np.maximum(np.abs(v_x), np.abs(tread_speed)), v_min)
-    return (tread_speed - v_x) / v_ref, np.arctan(v_y / v_ref), v_ref
+    return (tread_speed - v_x) / v_ref, v_y / v_ref, v_ref
 
 
 @register_jitable
