@@ -152,6 +152,44 @@ def test_is_compiled_answers_true_where_numbas_cache_cannot_be_read():
     assert is_compiled(Kernel(), (1,)) is True
 
 
+def test_is_compiled_remembers_a_yes_for_arguments_of_the_same_kinds():
+    import numpy as np
+
+    from wmrdyn.engine._compile import is_compiled
+
+    class Counting:  # a dispatcher compiled for the types of its overloads, counting its typings
+        __name__ = "advance"
+
+        def __init__(self):
+            self.typed, self.overloads, self._cache = 0, {}, None
+
+        def typeof_pyval(self, value):
+            self.typed += 1
+            return (type(value), getattr(value, "dtype", None), np.ndim(value))
+
+    class Kernel:
+        module_name = "test_first_run_counting_kernel"
+
+        def __init__(self):
+            self.dispatcher = Counting()
+
+        def arguments(self, args):
+            return (0, 1) + tuple(args)
+
+    k = Kernel()
+    args = (np.zeros((3, 2)), 1e-3, 4)
+    assert is_compiled(k, args) is True  # no overload and no cache to read: the answer is yes, not remembered
+    assert k.dispatcher.typed == 5
+    k.dispatcher.overloads = {tuple(k.dispatcher.typeof_pyval(a) for a in k.arguments(args)): None}
+    k.dispatcher.typed = 0
+    assert is_compiled(k, args) is True and k.dispatcher.typed == 5  # typed once, then remembered
+    assert is_compiled(k, (np.ones((5, 2)), 2e-3, 7)) is True and k.dispatcher.typed == 5  # the same kinds: not typed
+    is_compiled(k, (np.zeros((3, 2), dtype=np.float32), 1e-3, 4))  # another dtype is typed again
+    assert k.dispatcher.typed == 10
+    other = Kernel()  # another kernel of the same module and function name shares what was found
+    assert is_compiled(other, (np.zeros((3, 2)), 1e-3, 4)) is True and other.dispatcher.typed == 0
+
+
 _COUNT = """
 import json, sys
 from numba.core import event

@@ -46,18 +46,48 @@ def is_compiled(kernel, args) -> bool:
 
     Numba's cache index is read the way Numba reads it (keyed by signature, machine and bytecode; an
     index older than the source file counts as empty). Where that cannot be read (another Numba
-    version), the answer is True, so that the job simply runs compiled as it always did.
+    version), the answer is True, so that the job simply runs compiled as it always did. A yes is
+    remembered for the process, keyed by the arguments' kinds (:func:`_kinds`): typing the 16-18
+    arguments took about 0.1 ms, twice a call (the backend's choice, then the compile lock), a tenth of
+    a 10 000-step run of one rigid body.
     """
+    kinds = _kinds(args)
+    key = (getattr(kernel, "module_name", None), getattr(getattr(kernel, "dispatcher", None), "__name__", None), kinds)
+    if kinds is not None and key in _known:
+        return True
     try:
         dispatcher = kernel.dispatcher
         sig = tuple(dispatcher.typeof_pyval(a) for a in kernel.arguments(args))
         if any(tuple(k) == sig for k in dispatcher.overloads):
-            return True
-        cache = dispatcher._cache
-        key = cache._index_key(sig, dispatcher.targetctx.codegen())
-        return key in cache._cache_file._load_index()
+            found = True
+        else:
+            cache = dispatcher._cache
+            found = cache._index_key(sig, dispatcher.targetctx.codegen()) in cache._cache_file._load_index()
     except Exception:  # private Numba API: never let a change there break a simulation
         return True
+    if found and kinds is not None:
+        _known.add(key)
+    return found
+
+
+_known: set = set()
+"""The (kernel module, function, argument kinds) that :func:`is_compiled` found compiled in this process."""
+
+
+def _kinds(args) -> tuple | None:
+    """What Numba's types of ``args`` are made of, cheaply: an array's dtype, dimensions, layout and
+    flags, a number's Python type; None where an argument is anything else (a closed loop's function,
+    whose type is its identity), so that such calls are typed every time."""
+    out = []
+    for a in args:
+        if isinstance(a, np.ndarray):
+            f = a.flags
+            out.append((a.dtype.str, a.ndim, f.c_contiguous, f.f_contiguous, f.writeable, f.aligned))
+        elif isinstance(a, (bool, int, float, np.number, np.bool_)):
+            out.append(type(a))
+        else:
+            return None
+    return tuple(out)
 
 
 DEFAULT_COST = KernelCost(compile_seconds=15.0, numpy_step_seconds=3e-4, numpy_robot_step_seconds=2e-6, numpy_one_step_seconds=1e-4)
