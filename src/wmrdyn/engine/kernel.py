@@ -1248,7 +1248,7 @@ def _driver_source(dyn: Dynamics, k: "_Frame") -> list[str]:
             lines += [f"        fresh = (k0 + k) % {ROS2_REFRESH} == 0 or not formed",
                       f"        _steps_implicit(W, L, hk, t, lo, pb, vb, zb, ob, PA, M, fresh{csig})", "        formed = yes"]  # fmt: skip
         else:
-            lines.append(f"        _steps(W, 0, L, method, False, hk, t, lo, pb, vb, zb, ob, PA{csig})")
+            lines.append(f"        _steps_lanes(W, L, method, hk, t, lo, pb, vb, zb, ob, PA{csig})")
         if H >= 0 and not suffix:
             lines += [
                 "        if method == 1:",
@@ -1330,14 +1330,20 @@ def _steps_source(dyn: Dynamics, k: "_Frame") -> list[str]:
     ]
     if closed and dyn.project is not None:
         lane.append("        du = _m_project(Z, P, du)")
-    # one function for every lane of the block (j0 = 0, L) and for one lane's step again with cos and sin
-    # of every stage's heading (exact): the model's arithmetic is typed and compiled once for both
-    lines += ["@numba.njit(fastmath=False, error_model='numpy')", f"def _steps(W, j0, L, method, exact, hk, t, lo, pb, vb, zb, ob, PA{csig}):",
-              "    for j in range(j0, L):"]  # fmt: skip
-    lines += lane
-    lines.append(f"        d = _increment(method, exact, P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U2, U4, du, hk{targs})")
-    lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
-    lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
+    # the step of every lane of the block, inlined into it (as a call once a step, one robot ran a quarter
+    # slower: the loads of P and the inputs come back every step), its lane loop from a literal 0 so that
+    # LLVM vectorizes it; and, as a function of its own, one lane's step again with cos and sin of every
+    # stage's heading (exact): each typed once
+    for name, args, start, exact, inline in (
+        ("_steps_lanes", "L, method", "", "False", ", inline='always'"),
+        ("_steps", "j0, L, method, exact", "j0, ", "exact", ""),
+    ):
+        lines += [f"@numba.njit(fastmath=False{inline}, error_model='numpy')", f"def {name}(W, {args}, hk, t, lo, pb, vb, zb, ob, PA{csig}):",
+                  f"    for j in range({start}L):"]  # fmt: skip
+        lines += lane
+        lines.append(f"        d = _increment(method, {exact}, P, W[{oCS * B} + j], W[{(oCS + 1) * B} + j], y, U1, U2, U4, du, hk{targs})")
+        lines += [f"        W[{(oD + q) * B} + j] = d[{q}]" for q in range(n)]
+        lines += [f"        W[{oT * B} + j] = d[{n}]", ""]
     lines += [
         "@numba.njit(fastmath=False, error_model='numpy')",
         f"def _steps_implicit(W, L, hk, t, lo, pb, vb, zb, ob, PA, M, fresh{csig}):",
