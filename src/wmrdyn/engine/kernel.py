@@ -109,16 +109,18 @@ def _flush(S, lo, L, held, out, slot, sums):
     kernel, its column count read from ``out`` (S has at least one): compiled once per process rather
     than once per kernel module, and run once per :data:`_HELD` saves, off the hot path."""
     n = out.shape[2]
+    a = np.empty(n)  # one running sum per column: independent additions, not one chain through every value
     for j in range(L):
         R = out[lo + j]
-        total = 0.0
-        for q in range(n):
-            a = 0.0  # one running sum per column: independent additions, not one chain through every value
-            for b in range(held):
+        a[:] = 0.0
+        for b in range(held):  # a sample's row of out at a time, in the order of memory
+            for q in range(n):
                 x = S[j, b, q]
                 R[slot + b, q] = x
-                a += x
-            total += a
+                a[q] += x
+        total = 0.0
+        for q in range(n):
+            total += a[q]
         sums[lo + j] += total
 
 
