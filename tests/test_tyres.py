@@ -114,15 +114,22 @@ def test_slip_textbook_limits_and_the_blend():
     np.testing.assert_allclose(-v * k, vx - Rw, rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose(v * np.tan(a), vy, rtol=1e-13, atol=1e-15)
     assert np.all(np.abs(k) <= 2.0)
-    # slip_tangent, what the rates take: the same kappa and v_ref, and tan(alpha) = v_y / v_ref whose
-    # arctangent is slip's alpha to the bit; Coulomb's forces from it are tyre_forces' to the bit
+    # slip_tangent, what the rates take, against its definitions written out here: v_ref the largest of
+    # |v_x|, |R omega| and v_min, kappa = (R omega - v_x) / v_ref, tan(alpha) = v_y / v_ref
     kt, t, vt = tyres.slip_tangent(vx, vy, Rw, v_min)
-    assert np.array_equal(kt, k) and np.array_equal(vt, v) and np.array_equal(np.arctan(t), a) and np.array_equal(t, vy / v)
-    for law in (Coulomb(0.6), Coulomb(0.7, slip_speed=1e-3, combined=False)):
-        P, Fz = law.parameters(), rng.uniform(10.0, 50.0, 1000)
-        want = tyres.tyre_forces(law.kind, P, 0, k, a, Fz, v, t)
-        got = tyres.coulomb_forces(P, 0, k, t, Fz, v)
-        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    ref = np.max(np.stack([np.abs(vx), np.abs(Rw), np.full_like(vx, v_min)]), axis=0)
+    assert np.array_equal(vt, ref) and np.array_equal(kt, (Rw - vx) / ref) and np.array_equal(t, vy / ref)
+    # Coulomb's forces from it, against the regularized law written out here, on the slip velocity
+    # v_s = (v_x - R omega, v_y): combined -mu F_z v_s / sqrt(|v_s|^2 + v_eps^2), per axis each on its own
+    sx, sy, Fz = vx - Rw, vy, rng.uniform(10.0, 50.0, 1000)
+    for law, combined in ((Coulomb(0.6), True), (Coulomb(0.7, slip_speed=1e-3, combined=False), False)):
+        mu, eps = float(law.friction), float(law.slip_speed)
+        fx, fy = tyres.coulomb_forces(law.parameters(), 0, kt, t, Fz, vt)
+        if combined:
+            want = -mu * Fz * np.stack([sx, sy]) / np.sqrt(sx**2 + sy**2 + eps**2)
+        else:
+            want = -mu * Fz * np.stack([sx / np.sqrt(sx**2 + eps**2), sy / np.sqrt(sy**2 + eps**2)])
+        np.testing.assert_allclose(np.stack([fx, fy]), want, rtol=1e-12, atol=1e-12)
 
 
 def test_contact_velocity_is_the_wheels_rows_times_xi():

@@ -404,7 +404,7 @@ def _carried(comp, n: int, ms: int, one: bool):
     F = comp[:, f:p].reshape(-1, ms, ms)
     piv = comp[:, p:end]
     if one:
-        return [[float(F[0, i, j]) for j in range(ms)] for i in range(ms)], [int(p) for p in piv[0]]
+        return [[float(F[0, i, j]) for j in range(ms)] for i in range(ms)], [int(v) for v in piv[0]]
     return F.copy(), piv.astype(np.int64)
 
 

@@ -338,7 +338,7 @@ def specialized_source(Z: tuple) -> str:
     """The Python source of :func:`specialized`'s module."""
     imports = (
         "from wmrdyn.engine.protocol import selector\n"
-        "from wmrdyn.wheeled.tyres import contact_velocity, slip, slip_tangent, tyre_forces, coulomb_forces\n"
+        "from wmrdyn.wheeled.tyres import contact_velocity, slip_tangent, tyre_forces, coulomb_forces\n"
         "from wmrdyn.wheeled.slip_dynamics import body_solve\nfrom wmrdyn.wheeled.steered_dynamics import _beta, _beta_at\n"
         "from wmrdyn.wheeled.motors import motor_torque\nfrom wmrdyn.wheeled.servo import servo_rate"
     ) + _actuator_imports(Z[7], Z[8 + 4 * Z[2]])
@@ -366,22 +366,17 @@ def _contact_lines(Z: tuple, j: int, records: bool) -> list[str]:
               f"    ct{j}, st{j} = ct{j} * cb{j} - st{j} * sb{j}, st{j} * cb{j} + ct{j} * sb{j}"]  # fmt: skip
     L += [f"    vx{j}, vy{j} = contact_velocity(X{j}, Y{j}, ct{j}, st{j}, y[3], y[4], y[5])",
           f"    tr{j} = P[{b + 4}] * y[{6 + k + Z[11 + 4 * j]}]"]  # fmt: skip
-    v_min = f"P[{b + 6 + N_TYRE_PARAMETERS - 1}]"
-    swedish = Z[10 + 4 * j] == 1  # a Swedish wheel: the rollers leave the lateral direction free
-    if records:
-        # tan(alpha) is v_y / v_ref, whose arctangent alpha is (Coulomb's slip velocity takes it: no tan of an atan)
-        L += [f"    ka{j}, al{j}, vf{j} = slip(vx{j}, vy{j}, tr{j}, {v_min})", f"    ta{j} = vy{j} / vf{j}"]
-        if swedish:
-            L += [f"    al{j} = 0.0 * al{j}", f"    ta{j} = 0.0 * ta{j}"]
-        L.append(f"    px{j}, py{j} = tyre_forces(selector(P[{b + _KIND}]), P, {b + 6}, ka{j}, al{j}, 1.0 + 0.0 * vx{j}, vf{j}, ta{j})")
-        return L
-    L.append(f"    ka{j}, ta{j}, vf{j} = slip_tangent(vx{j}, vy{j}, tr{j}, {v_min})")
-    if swedish:  # atan(0 * t) is 0 * atan(t), its sign too
+    L += [f"    ka{j}, ta{j}, vf{j} = slip_tangent(vx{j}, vy{j}, tr{j}, P[{b + 6 + N_TYRE_PARAMETERS - 1}])",
+          f"    kd{j} = selector(P[{b + _KIND}])"]  # fmt: skip
+    if Z[10 + 4 * j] == 1:  # a Swedish wheel: the rollers leave the lateral direction free (atan(0 t) = 0 atan(t), its sign too)
         L.append(f"    ta{j} = 0.0 * ta{j}")
-    L += [f"    if selector(P[{b + _KIND}]) == {COULOMB}:",
+    if records:  # alpha, which the samples record
+        return L + [f"    al{j} = np.arctan(ta{j})",
+                    f"    px{j}, py{j} = tyre_forces(kd{j}, P, {b + 6}, ka{j}, al{j}, 1.0 + 0.0 * vx{j}, vf{j}, ta{j})"]  # fmt: skip
+    L += [f"    if kd{j} == {COULOMB}:",
           f"        px{j}, py{j} = coulomb_forces(P, {b + 6}, ka{j}, ta{j}, 1.0 + 0.0 * vx{j}, vf{j})",
           "    else:",
-          f"        px{j}, py{j} = tyre_forces(selector(P[{b + _KIND}]), P, {b + 6}, ka{j}, np.arctan(ta{j}), 1.0 + 0.0 * vx{j}, vf{j}, ta{j})"]  # fmt: skip
+          f"        px{j}, py{j} = tyre_forces(kd{j}, P, {b + 6}, ka{j}, np.arctan(ta{j}), 1.0 + 0.0 * vx{j}, vf{j}, ta{j})"]  # fmt: skip
     return L
 
 
